@@ -1,0 +1,1 @@
+"""Planning core: parameters, one step, walks, legs and stability (numpy and scipy only)."""

@@ -1,0 +1,439 @@
+"""The parameter model: every parameter of the package, its default, its rule.
+
+One name everywhere: the dotted name (``timing.double_support_s``) is the ROS parameter, the
+YAML key under ``gait_planner: ros__parameters:`` and the ``-p name:=value`` of the CLI.
+Each group is a frozen dataclass; each field carries its paper symbol, unit, description and
+range in its metadata, from which :data:`PARAMETER_SPECS` (used by the node to declare its
+parameters) is derived, so the table exists once.
+"""
+
+from dataclasses import dataclass, field, fields, replace
+import math
+from typing import Any, Mapping
+
+import yaml
+
+from .errors import ParameterError
+
+NODE_NAME = 'gait_planner'
+METHODS = (1, 2, 3)
+BOUNDARIES = ('rest', 'clamped', 'natural')
+CONTACTS = ('pivot', 'knots')
+ZMP_MODELS = ('point', 'multibody')
+TERRAIN_TYPES = ('level', 'rough', 'stairs', 'obstacles')
+STORAGES = ('mcap', 'sqlite3')
+MAX_STEPS = 10000
+
+
+def _p(default, description, symbol='-', unit='-', low=None, high=None, choices=None,
+       read_only=False):
+    meta = {'description': description, 'symbol': symbol, 'unit': unit, 'low': low,
+            'high': high, 'choices': choices, 'read_only': read_only}
+    if isinstance(default, list):
+        return field(default_factory=lambda: tuple(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Breakpoint times of one walking step (Fig. 4)."""
+
+    double_support_s: float = _p(0.15, 'double-support interval, toe-off time', 'T_d', 's', 0.0)
+    apex_time_s: float = _p(0.5, 'time of the swing apex', 'T_m', 's', 0.0)
+    step_period_s: float = _p(0.9, 'period of one walking step', 'T_c', 's', 0.0)
+
+
+@dataclass(frozen=True)
+class Foot:
+    """Foot geometry and contact angles (Fig. 2-3)."""
+
+    ankle_height_m: float = _p(0.07, 'ankle height above the sole', 'L_an', 'm', 0.0)
+    heel_length_m: float = _p(0.08, 'ankle to heel', 'L_ab', 'm', 0.0)
+    toe_length_m: float = _p(0.08, 'ankle to toe', 'L_af', 'm', 0.0)
+    toe_off_angle_rad: float = _p(0.5, 'foot angle at toe-off', 'q_b', 'rad', 0.0, math.pi / 2)
+    heel_strike_angle_rad: float = _p(0.5, 'foot angle at heel strike', 'q_f', 'rad', 0.0,
+                                      math.pi / 2)
+
+
+@dataclass(frozen=True)
+class Swing:
+    """Highest point of the swing ankle."""
+
+    apex_x_m: float = _p(0.24, 'apex x of the swing ankle from the start of the swing', 'L_ao',
+                         'm', 0.0)
+    apex_height_m: float = _p(0.12, 'apex height of the swing ankle', 'H_ao', 'm', 0.0)
+
+
+@dataclass(frozen=True)
+class Step:
+    """Step length."""
+
+    length_m: float = _p(0.25, 'length of one step', 'D_s', 'm', 0.0)
+
+
+@dataclass(frozen=True)
+class Hip:
+    """Hip trajectory parameters (Eq. 4-6)."""
+
+    liftoff_offset_m: float = _p(0.10, 'hip behind the support ankle at the start of single '
+                                 'support', 'x_sd', 'm', 0.0)
+    touchdown_offset_m: float = _p(0.11, 'hip ahead of the support ankle at the end of single '
+                                   'support', 'x_ed', 'm', 0.0)
+    min_height_m: float = _p(0.62, 'hip height in the middle of double support', 'H_hmin', 'm',
+                             0.0)
+    max_height_m: float = _p(0.63, 'hip height in the middle of single support', 'H_hmax', 'm',
+                             0.0)
+    optimize_offsets: bool = _p(False, 'choose x_sd, x_ed that maximise the ZMP margin (Eq. 5)')
+
+
+@dataclass(frozen=True)
+class Leg:
+    """Planar two-link legs."""
+
+    thigh_length_m: float = _p(0.30, 'hip to knee', unit='m', low=0.0)
+    shank_length_m: float = _p(0.30, 'knee to ankle', unit='m', low=0.0)
+    hip_width_m: float = _p(0.12, 'distance between the hips (display only)', unit='m', low=0.0)
+
+
+@dataclass(frozen=True)
+class Walk:
+    """How a walk is interpolated and how long it is."""
+
+    method: int = _p(3, "the paper's interpolation method", '1, 2, 3', choices=METHODS)
+    boundary: str = _p('rest', 'end conditions of method 3', choices=BOUNDARIES)
+    contact: str = _p('pivot', 'contact model: pivot (no slip) or knots (the paper)',
+                      choices=CONTACTS)
+    num_steps: int = _p(6, 'number of steps of a walk', low=1, high=MAX_STEPS)
+    via_velocities: tuple = _p([0.0] * 8, 'method 1 via velocities: ankle x at T_d, T_m, T_c; '
+                               'ankle z at T_d, T_m, T_c; pitch at T_d, T_c', 'v_xd ...',
+                               'm/s, rad/s')
+    plan_on_startup: bool = _p(True, 'the node plans walk.num_steps from x = 0 when it starts')
+
+
+@dataclass(frozen=True)
+class Zmp:
+    """Stability model."""
+
+    model: str = _p('point', 'ZMP model: point mass at the hip or multibody', choices=ZMP_MODELS)
+
+
+@dataclass(frozen=True)
+class Mass:
+    """Link masses of the multibody ZMP model (per link, each leg has one of each)."""
+
+    trunk_kg: float = _p(10.0, 'trunk mass at the hip', unit='kg', low=0.0)
+    thigh_kg: float = _p(2.0, 'thigh mass at its middle', unit='kg', low=0.0)
+    shank_kg: float = _p(1.5, 'shank mass at its middle', unit='kg', low=0.0)
+    foot_kg: float = _p(0.5, 'foot mass at the ankle', unit='kg', low=0.0)
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """The ground the walk crosses (x measured from where the walk starts)."""
+
+    type: str = _p('level', 'level, rough, stairs or obstacles', choices=TERRAIN_TYPES)
+    foothold_heights_m: tuple = _p([], 'rough: ground height at each foothold', 'h_g', 'm')
+    foothold_slopes_rad: tuple = _p([], 'rough: ground slope at each foothold', 'q_g', 'rad')
+    stair_height_m: float = _p(0.04, 'stairs: riser height', 'S_h', 'm', 0.0)
+    num_stairs: int = _p(3, 'stairs: number of risers', low=0, high=MAX_STEPS)
+    obstacles_m: tuple = _p([], 'obstacles: x_start, length, height per box', unit='m')
+    clearance_m: float = _p(0.02, 'obstacles: clearance of every sole point over a box',
+                            unit='m', low=0.0)
+
+
+@dataclass(frozen=True)
+class Stream:
+    """Node streaming (not used by the core)."""
+
+    rate_hz: float = _p(100.0, 'rate of the setpoint streams', unit='Hz', low=1.0, high=1000.0)
+    frame_id: str = _p('odom', 'frame of the paths and of the plan service')
+    autostart: bool = _p(True, 'a successful ~/plan starts streaming at once')
+
+
+@dataclass(frozen=True)
+class Record:
+    """Node recording (not used by the core); read-only at run time."""
+
+    enabled: bool = _p(True, 'record every streamed walk to a bag')
+    directory: str = _p('bags', 'folder of the bags', read_only=True)
+    storage: str = _p('mcap', 'bag storage plugin', choices=STORAGES, read_only=True)
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    """All parameters, grouped as their dotted names are."""
+
+    timing: Timing = field(default_factory=Timing)
+    foot: Foot = field(default_factory=Foot)
+    swing: Swing = field(default_factory=Swing)
+    step: Step = field(default_factory=Step)
+    hip: Hip = field(default_factory=Hip)
+    leg: Leg = field(default_factory=Leg)
+    walk: Walk = field(default_factory=Walk)
+    zmp: Zmp = field(default_factory=Zmp)
+    mass: Mass = field(default_factory=Mass)
+    terrain: Terrain = field(default_factory=Terrain)
+    stream: Stream = field(default_factory=Stream)
+    record: Record = field(default_factory=Record)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], base: 'GaitParams' = None) -> 'GaitParams':
+        """Build validated parameters from dotted names, starting from ``base`` (defaults).
+
+        Raises
+        ------
+        ParameterError
+            For an unknown name, a value of the wrong type, or a broken rule.
+
+        """
+        base = cls() if base is None else base
+        groups = {f.name: getattr(base, f.name) for f in fields(cls)}
+        changes = {}
+        for name, value in values.items():
+            spec = SPEC_BY_NAME.get(name)
+            if spec is None:
+                raise ParameterError(name, value, 'unknown parameter')
+            changes.setdefault(spec.group, {})[spec.field] = spec.coerce(value)
+        for group, group_changes in changes.items():
+            groups[group] = replace(groups[group], **group_changes)
+        params = cls(**groups)
+        validate(params)
+        return params
+
+    def with_overrides(self, values: Mapping[str, Any]) -> 'GaitParams':
+        """Return a validated copy with some parameters changed."""
+        return GaitParams.from_mapping(values, base=self)
+
+    def to_mapping(self) -> dict:
+        """Return every parameter by dotted name (lists as lists)."""
+        return {spec.name: spec.get(self) for spec in PARAMETER_SPECS}
+
+    def to_yaml(self) -> str:
+        """Return the parameters as a ROS params file for the node ``gait_planner``."""
+        return yaml.safe_dump({NODE_NAME: {'ros__parameters': self.to_mapping()}},
+                              sort_keys=False)
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """Description of one parameter, derived from the dataclass field."""
+
+    name: str
+    group: str
+    field: str
+    default: Any
+    kind: str
+    description: str
+    symbol: str
+    unit: str
+    low: Any
+    high: Any
+    choices: Any
+    read_only: bool
+
+    def get(self, params: GaitParams):
+        """Return this parameter's value in ``params`` (tuples as lists)."""
+        value = getattr(getattr(params, self.group), self.field)
+        return list(value) if self.kind == 'float_list' else value
+
+    def coerce(self, value):
+        """Convert ``value`` to this parameter's type or raise ParameterError."""
+        if self.kind == 'bool':
+            if isinstance(value, bool):
+                return value
+            raise ParameterError(self.name, value, 'must be a boolean (true or false)')
+        if self.kind == 'str':
+            if isinstance(value, str):
+                return value
+            raise ParameterError(self.name, value, 'must be a string')
+        if self.kind == 'int':
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+                    isinstance(value, float) and not value.is_integer()):
+                raise ParameterError(self.name, value, 'must be an integer')
+            return int(value)
+        if self.kind == 'float':
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(self.name, value, 'must be a number')
+            if not math.isfinite(value):
+                raise ParameterError(self.name, value, 'must be a finite number')
+            return float(value)
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
+            raise ParameterError(self.name, value, 'must be a list of numbers')
+        items = list(value)
+        for item in items:
+            if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(
+                    item):
+                raise ParameterError(self.name, items, 'must be a list of finite numbers')
+        return tuple(float(item) for item in items)
+
+
+def _kind(default):
+    if isinstance(default, bool):
+        return 'bool'
+    if isinstance(default, int):
+        return 'int'
+    if isinstance(default, float):
+        return 'float'
+    if isinstance(default, str):
+        return 'str'
+    return 'float_list'
+
+
+def _specs():
+    specs = []
+    defaults = GaitParams()
+    for group_field in fields(GaitParams):
+        group = getattr(defaults, group_field.name)
+        for f in fields(group):
+            default = getattr(group, f.name)
+            specs.append(ParamSpec(
+                name=f'{group_field.name}.{f.name}', group=group_field.name, field=f.name,
+                default=list(default) if isinstance(default, tuple) else default,
+                kind=_kind(default), **f.metadata))
+    return tuple(specs)
+
+
+PARAMETER_SPECS = _specs()
+SPEC_BY_NAME = {spec.name: spec for spec in PARAMETER_SPECS}
+
+
+def _check(ok, name, value, rule):
+    if not ok:
+        raise ParameterError(name, value, rule)
+
+
+def toe_off_ankle_x_m(foot: Foot) -> float:
+    """Return the ankle x at toe-off on level ground, Eq. (1) at t = T_d."""
+    q = foot.toe_off_angle_rad
+    return foot.ankle_height_m * math.sin(q) + foot.toe_length_m * (1.0 - math.cos(q))
+
+
+def heel_strike_ankle_x_m(foot: Foot, swing_length_m: float) -> float:
+    """Return the ankle x at heel strike on level ground, Eq. (1) at t = T_c."""
+    q = foot.heel_strike_angle_rad
+    return (swing_length_m - foot.ankle_height_m * math.sin(q)
+            - foot.heel_length_m * (1.0 - math.cos(q)))
+
+
+def contact_ankle_heights_m(foot: Foot):
+    """Return the ankle heights above the ground at toe-off and at heel strike, Eq. (2)."""
+    qb, qf = foot.toe_off_angle_rad, foot.heel_strike_angle_rad
+    return (foot.toe_length_m * math.sin(qb) + foot.ankle_height_m * math.cos(qb),
+            foot.heel_length_m * math.sin(qf) + foot.ankle_height_m * math.cos(qf))
+
+
+def validate(params: GaitParams) -> None:
+    """Check every single and cross-parameter rule; raise ParameterError on the first broken.
+
+    Reachability of the planned ankle poses depends on the whole walk and is checked by the
+    planner, which raises ParameterError naming ``leg.thigh_length_m``.
+    """
+    for spec in PARAMETER_SPECS:
+        value = spec.get(params)
+        if spec.choices is not None:
+            _check(value in spec.choices, spec.name, value,
+                   'must be one of ' + ', '.join(str(c) for c in spec.choices))
+        if spec.kind == 'float' and spec.low is not None:
+            strict = spec.name not in ('terrain.stair_height_m', 'terrain.clearance_m',
+                                       'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad')
+            _check(value > spec.low if strict else value >= spec.low, spec.name, value,
+                   f"must be {'>' if strict else '>='} {spec.low}")
+        if spec.kind in ('float', 'int') and spec.high is not None:
+            open_high = spec.name.endswith('_angle_rad')
+            _check(value < spec.high if open_high else value <= spec.high, spec.name, value,
+                   f"must be {'<' if open_high else '<='} {spec.high:g}")
+        if spec.kind == 'int' and spec.low is not None:
+            _check(value >= spec.low, spec.name, value, f'must be >= {spec.low}')
+        if spec.kind == 'str' and spec.choices is None:
+            _check(value.strip() != '', spec.name, value, 'must not be empty')
+    t, foot, swing, hip = params.timing, params.foot, params.swing, params.hip
+    _check(t.step_period_s > t.double_support_s, 'timing.step_period_s', t.step_period_s,
+           f'must be > timing.double_support_s ({t.double_support_s:g})')
+    _check(t.double_support_s < t.apex_time_s < t.step_period_s, 'timing.apex_time_s',
+           t.apex_time_s, f'must satisfy timing.double_support_s ({t.double_support_s:g}) < '
+           f'timing.apex_time_s < timing.step_period_s ({t.step_period_s:g})')
+    d_s = params.step.length_m
+    x_lo, x_hi = toe_off_ankle_x_m(foot), heel_strike_ankle_x_m(foot, 2.0 * d_s)
+    _check(x_lo < swing.apex_x_m < x_hi, 'swing.apex_x_m', swing.apex_x_m,
+           f'must lie strictly between the toe-off ankle x ({x_lo:.6g}) and the heel-strike '
+           f'ankle x ({x_hi:.6g}) of a step of 2 * step.length_m')
+    z_b, z_f = contact_ankle_heights_m(foot)
+    _check(swing.apex_height_m > max(z_b, z_f), 'swing.apex_height_m', swing.apex_height_m,
+           f'must be above both contact ankle heights ({z_b:.6g} at toe-off, {z_f:.6g} at '
+           f'heel strike)')
+    for name, value in (('hip.liftoff_offset_m', hip.liftoff_offset_m),
+                        ('hip.touchdown_offset_m', hip.touchdown_offset_m)):
+        _check(0.0 < value < 0.5 * d_s, name, value,
+               f'must lie in (0, step.length_m / 2) = (0, {0.5 * d_s:g})')
+    _check(hip.max_height_m >= hip.min_height_m, 'hip.max_height_m', hip.max_height_m,
+           f'must be >= hip.min_height_m ({hip.min_height_m:g})')
+    vias = params.walk.via_velocities
+    _check(len(vias) == 8, 'walk.via_velocities', list(vias), 'must have 8 values')
+    _validate_terrain(params.terrain)
+
+
+def _validate_terrain(terrain: Terrain) -> None:
+    for name in ('foothold_slopes_rad',):
+        for value in getattr(terrain, name):
+            _check(abs(value) < math.pi / 4, f'terrain.{name}', list(getattr(terrain, name)),
+                   'every slope must lie in (-pi/4, pi/4)')
+    boxes = terrain.obstacles_m
+    _check(len(boxes) % 3 == 0, 'terrain.obstacles_m', list(boxes),
+           'must hold x_start, length, height for each box (a multiple of 3 values)')
+    for i in range(0, len(boxes), 3):
+        x0, length, height = boxes[i:i + 3]
+        _check(x0 >= 0.0 and length > 0.0 and height > 0.0, 'terrain.obstacles_m', list(boxes),
+               f'box {i // 3 + 1} needs x_start >= 0, length > 0 and height > 0')
+
+
+def parse_override(text: str):
+    """Parse one ``name:=value`` (ROS syntax, value as YAML) into ``(name, value)``."""
+    name, sep, raw = text.partition(':=')
+    if not sep or not name.strip():
+        raise ParameterError('-p', text, 'must be written name:=value')
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ''
+    except yaml.YAMLError as exc:
+        raise ParameterError(name.strip(), raw, f'is not valid YAML ({exc.problem})') from None
+    return name.strip(), value
+
+
+def read_params_file(path) -> dict:
+    """Read a ROS params file and return its ``gait_planner`` parameters as dotted names.
+
+    Nested mappings (``timing: {double_support_s: 0.15}``) and dotted keys are both accepted;
+    the node section may be ``gait_planner``, ``/gait_planner`` or ``/**``.
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            document = yaml.safe_load(stream)
+    except OSError as exc:
+        raise ParameterError('--params', str(path), f'cannot be read ({exc.strerror})') from None
+    except yaml.YAMLError as exc:
+        raise ParameterError('--params', str(path), f'is not valid YAML ({exc})') from None
+    if not isinstance(document, dict):
+        raise ParameterError('--params', str(path), 'must hold a mapping')
+    for key in (NODE_NAME, '/' + NODE_NAME, '/**'):
+        section = document.get(key)
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            return _flatten(section['ros__parameters'])
+    raise ParameterError('--params', str(path),
+                         f'must hold {NODE_NAME}: ros__parameters: {{...}}')
+
+
+def _flatten(mapping, prefix=''):
+    flat = {}
+    for key, value in mapping.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            flat.update(_flatten(value, name + '.'))
+        else:
+            flat[name] = value
+    return flat
+
+
+def load_params(path=None, overrides=()) -> GaitParams:
+    """Load parameters from an optional params file and ``name:=value`` overrides."""
+    values = read_params_file(path) if path else {}
+    values.update(parse_override(text) for text in overrides)
+    return GaitParams.from_mapping(values)
