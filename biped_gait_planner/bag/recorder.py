@@ -1,0 +1,575 @@
+"""
+Record ROS messages to a new rosbag2 bag with rosbags, off the caller's thread.
+
+:class:`BagRecorder` is what the node records its streams with.  ``write`` only appends to a
+bounded queue (it never blocks and never does I/O); a background thread converts each message to
+the rosbags ``Stores.ROS2_JAZZY`` class of its type, serialises it with the typestore (not with
+``rclpy.serialization``, see SPEC 14) and writes it.
+
+Crash safety: the writer thread closes the current MCAP chunk and flushes the file every
+``flush_interval_s`` (0.25 s by default); for sqlite3 it commits at the same interval.  A bag whose
+process was killed (SIGKILL) therefore holds every message older than that interval, and
+:func:`biped_gait_planner.bag.recover.recover_bag` salvages them.  The custom data given at
+construction is written at once (an MCAP metadata record named ``biped_gait_planner`` in the data
+section, or the table ``biped_gait_planner_custom_data`` in the sqlite3 file), so that a salvaged
+bag keeps it too.
+
+Custom data written by the recorder itself at ``close``: ``package_version``
+(``biped_gait_planner.__version__``), ``summary`` (YAML of the ``summary`` argument) and
+``recorder`` (YAML: storage, message counts, dropped messages, error).  The keys that the node
+provides are documented in :mod:`biped_gait_planner.bag.verify`.
+"""
+
+import atexit
+import collections
+from dataclasses import dataclass, field
+import datetime
+import io
+import os
+from pathlib import Path
+import re
+import sqlite3
+import threading
+import time
+import weakref
+
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.storage_mcap import write_record, write_string, write_uint32
+from rosbags.typesys import get_typestore, Stores
+import yaml
+
+from .convert import MessageConverter
+from .errors import RecordError
+from .qos import QosSpec
+from .. import __version__
+
+STORAGES = ('mcap', 'sqlite3')
+KEY_VERSION = 'package_version'
+KEY_SUMMARY = 'summary'
+KEY_RECORDER = 'recorder'
+EARLY_METADATA_NAME = 'biped_gait_planner'
+EARLY_TABLE = 'biped_gait_planner_custom_data'
+_PREFIX_RULE = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$')
+_TOPIC_RULE = re.compile(r'^/[A-Za-z0-9_/~{}]+$')
+_MAX_SERIAL = 9999
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    """
+    What a closed recorder wrote.
+
+    Attributes
+    ----------
+    path : str
+        The bag folder.
+    storage : str
+        ``'mcap'`` or ``'sqlite3'``.
+    message_counts : dict
+        Messages in the bag, by topic (every added topic, zero included).
+    dropped : int
+        Messages given to ``write`` that are not in the bag (queue full, recorder closed or
+        failed).
+    error : str or None
+        Why recording stopped early (disk full, size limit, ...), else None.
+    bytes_written : int
+        Serialised message bytes in the bag.
+
+    """
+
+    path: str
+    storage: str
+    message_counts: dict = field(default_factory=dict)
+    dropped: int = 0
+    error: str = None
+    bytes_written: int = 0
+
+    @property
+    def message_count(self) -> int:
+        """Return the number of messages in the bag."""
+        return sum(self.message_counts.values())
+
+
+@dataclass
+class _Topic:
+    name: str
+    msgtype: str
+    qos: QosSpec
+    connection: object
+    convert: object
+    count: int = 0
+
+
+def normalize_msgtype(msgtype: str) -> str:
+    """Return ``pkg/msg/Name`` for ``pkg/msg/Name`` or ``pkg/Name``."""
+    parts = str(msgtype).strip().split('/')
+    if len(parts) == 2:
+        parts = [parts[0], 'msg', parts[1]]
+    return '/'.join(parts)
+
+
+def _custom_value(key, value):
+    if not isinstance(key, str) or not key:
+        raise ValueError(f'custom_data key {key!r}: must be a non-empty string')
+    if isinstance(value, str):
+        return value
+    return yaml.safe_dump(value, sort_keys=False)
+
+
+_OPEN_RECORDERS = weakref.WeakSet()
+
+
+@atexit.register
+def _close_at_exit():
+    for recorder in list(_OPEN_RECORDERS):
+        recorder.close()
+
+
+class BagRecorder:
+    """
+    Record messages to a new bag folder under ``directory``.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        Folder of the bags; created if missing.  The bag is a new sub-folder
+        ``<prefix>_<YYYYmmddTHHMMSS>_<NNNN>`` (local time, serial number from 0001): an existing
+        bag is never overwritten and the bag never lies outside ``directory``.
+    storage : str
+        ``'mcap'`` (default) or ``'sqlite3'``.
+    custom_data : dict, optional
+        Metadata ``custom_data`` entries (key -> str; other values are stored as YAML).
+    max_queue : int
+        Messages waiting for the writer thread at most; more are dropped and counted.
+    prefix : str
+        First part of the bag name (letters, digits, ``_.-``).
+    flush_interval_s : float
+        Period of the chunk flush (MCAP) or commit (sqlite3) that makes a killed bag salvageable.
+    max_bag_bytes : int, optional
+        Stop recording (error ``size limit``) once the serialised messages exceed this size.
+    on_error : callable, optional
+        Called once, from the writer thread, with the :class:`RecordError` that stopped recording.
+
+    Raises
+    ------
+    RecordError
+        If an argument is invalid or the bag cannot be created in ``directory``.
+
+    """
+
+    def __init__(self, directory, storage='mcap', custom_data=None, max_queue=20000,
+                 prefix='walk', flush_interval_s=0.25, max_bag_bytes=None, on_error=None):
+        self.directory = Path(directory)
+        if storage not in STORAGES:
+            raise RecordError(directory, f'storage = {storage!r}: must be one of '
+                              f'{", ".join(STORAGES)}')
+        if not isinstance(prefix, str) or not _PREFIX_RULE.match(prefix):
+            raise RecordError(directory, f'prefix = {prefix!r}: must be 1-64 letters, digits '
+                              'or _.- and start with a letter or digit')
+        if not isinstance(max_queue, int) or max_queue < 1:
+            raise RecordError(directory, f'max_queue = {max_queue!r}: must be an integer >= 1')
+        if not flush_interval_s > 0:
+            raise RecordError(directory, f'flush_interval_s = {flush_interval_s!r}: must be > 0')
+        if max_bag_bytes is not None and not max_bag_bytes > 0:
+            raise RecordError(directory, f'max_bag_bytes = {max_bag_bytes!r}: must be > 0')
+        try:
+            self._custom_data = {k: _custom_value(k, v) for k, v in (custom_data or {}).items()}
+        except ValueError as err:
+            raise RecordError(directory, str(err)) from None
+        self.storage = storage
+        self.max_queue = max_queue
+        self.flush_interval_s = float(flush_interval_s)
+        self.max_bag_bytes = max_bag_bytes
+        self._on_error = on_error
+        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._convert = MessageConverter(self._typestore)
+        self._topics = {}
+        self._queue = collections.deque()
+        self._writer_lock = threading.Lock()
+        self._close_lock = threading.RLock()
+        self._drop_lock = threading.Lock()
+        self._closing = threading.Event()
+        self._open = False
+        self._finishing = False
+        self._info = None
+        self._error = None
+        self._dropped = 0
+        self._bytes = 0
+        self._writer = None
+        self.path = self._create(prefix)
+        self._open = True
+        self._thread = threading.Thread(target=self._run, name=f'bag-writer {self.path.name}',
+                                        daemon=True)
+        self._thread.start()
+        _OPEN_RECORDERS.add(self)
+
+    # --- creation -------------------------------------------------------------------------
+
+    def _create(self, prefix):
+        directory = self.directory
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise RecordError(directory, f'cannot create the folder: {err.strerror or err}') \
+                from None
+        if not directory.is_dir():
+            raise RecordError(directory, 'is not a folder')
+        if not os.access(directory, os.W_OK | os.X_OK):
+            raise RecordError(directory, 'the folder is not writable')
+        base = directory.resolve()
+        stamp = datetime.datetime.now().strftime('%Y%m%dT%H%M%S')
+        plugin = StoragePlugin.MCAP if self.storage == 'mcap' else StoragePlugin.SQLITE3
+        for serial in range(1, _MAX_SERIAL + 1):
+            path = base / f'{prefix}_{stamp}_{serial:04d}'
+            if path.parent != base:  # pragma: no cover - excluded by the prefix rule
+                raise RecordError(directory, f'bag name {path.name!r} escapes the folder')
+            if os.path.lexists(path):
+                continue
+            writer = Writer(path, version=9, storage_plugin=plugin)
+            try:
+                writer.open()
+            except WriterError:
+                if os.path.lexists(path):
+                    continue  # created by someone else meanwhile
+                raise RecordError(directory, f'cannot create the bag {path.name}') from None
+            except OSError as err:
+                raise RecordError(directory, f'cannot create the bag {path.name}: '
+                                  f'{err.strerror or err}') from None
+            self._writer = writer
+            try:
+                if self.storage == 'sqlite3':
+                    self._share_sqlite_connection()
+                self._write_early_custom_data()
+            except OSError as err:
+                self._abort()
+                raise RecordError(path, f'cannot write the bag: {err.strerror or err}') \
+                    from None
+            return path
+        raise RecordError(directory, f'more than {_MAX_SERIAL} bags named {prefix}_{stamp}_*')
+
+    def _share_sqlite_connection(self):
+        # rosbags opens the database for the creating thread only; the writer thread uses it
+        # too (always under _writer_lock), so reopen it without the same-thread check.
+        storage = self._writer.storage
+        storage.conn.commit()
+        storage.conn.close()
+        storage.conn = sqlite3.connect(f'file:{storage.path}', uri=True, check_same_thread=False)
+        storage.cursor = storage.conn.cursor()
+
+    def _write_early_custom_data(self):
+        storage = self._writer.storage
+        if self.storage == 'mcap':
+            rec = io.BytesIO()
+            write_string(rec, EARLY_METADATA_NAME)
+            sub = io.BytesIO()
+            for key, value in self._custom_data.items():
+                write_string(sub, key)
+                write_string(sub, value)
+            write_uint32(rec, sub.tell())
+            rec.write(sub.getbuffer())
+            write_record(storage.bio, 0x0C, rec)
+            storage.bio.flush()
+        else:
+            storage.cursor.execute(f'CREATE TABLE IF NOT EXISTS {EARLY_TABLE}'
+                                   '(key TEXT PRIMARY KEY, value TEXT NOT NULL)')
+            storage.cursor.executemany(f'INSERT OR REPLACE INTO {EARLY_TABLE} VALUES(?, ?)',
+                                       list(self._custom_data.items()))
+            storage.conn.commit()
+
+    # --- public API -----------------------------------------------------------------------
+
+    @property
+    def dropped(self) -> int:
+        """Return the number of messages dropped so far."""
+        return self._dropped
+
+    @property
+    def queued(self) -> int:
+        """Return the number of messages waiting for the writer thread."""
+        return len(self._queue)
+
+    @property
+    def message_counts(self) -> dict:
+        """Return the messages written so far, by topic."""
+        return {name: topic.count for name, topic in self._topics.items()}
+
+    @property
+    def error(self):
+        """Return the :class:`RecordError` that stopped recording, or None."""
+        return self._error
+
+    @property
+    def closed(self) -> bool:
+        """Return whether ``close`` has finished."""
+        return self._info is not None
+
+    def add_topic(self, name: str, msgtype: str, qos: QosSpec = None):
+        """
+        Add a topic; its QoS is stored as ``offered_qos_profiles`` in the bag.
+
+        Parameters
+        ----------
+        name : str
+            Absolute topic name, e.g. ``/gait_planner/setpoints``.
+        msgtype : str
+            ``pkg/msg/Name`` (or ``pkg/Name``), known to the ROS 2 Jazzy typestore.
+        qos : QosSpec, optional
+            The offered QoS (default: reliable, volatile, depth 10).
+
+        Raises
+        ------
+        RecordError
+            For a bad or duplicate name, an unknown type, or a closed recorder.
+
+        """
+        qos = QosSpec() if qos is None else qos
+        msgtype = normalize_msgtype(msgtype)
+        if not isinstance(name, str) or not _TOPIC_RULE.match(name) or '//' in name:
+            raise RecordError(self.path, f'topic name {name!r}: must be absolute, e.g. /a/b')
+        if not isinstance(qos, QosSpec):
+            raise RecordError(self.path, f'topic {name}: qos = {qos!r}: must be a QosSpec')
+        if not self._convert.knows(msgtype):
+            raise RecordError(self.path, f'topic {name}: message type {msgtype!r} is not a '
+                              'ROS 2 Jazzy type known to rosbags')
+        with self._close_lock:
+            if not self._open or self._finishing:
+                raise RecordError(self.path, f'topic {name}: the recorder is closed')
+            if name in self._topics:
+                raise RecordError(self.path, f'topic {name}: added twice')
+            with self._writer_lock:
+                try:
+                    connection = self._writer.add_connection(
+                        name, msgtype, typestore=self._typestore,
+                        offered_qos_profiles=[qos.to_rosbags()])
+                except (WriterError, OSError) as err:
+                    raise RecordError(self.path, f'topic {name}: {err}') from None
+            self._topics[name] = _Topic(name, msgtype, qos, connection,
+                                        self._convert.converter(msgtype))
+
+    def set_custom_data(self, key: str, value) -> None:
+        """
+        Set one ``custom_data`` entry (str, or any YAML-able value) before ``close``.
+
+        Raises
+        ------
+        RecordError
+            For a bad key or a closed recorder.
+
+        """
+        try:
+            value = _custom_value(key, value)
+        except ValueError as err:
+            raise RecordError(self.path, str(err)) from None
+        with self._close_lock:
+            if not self._open or self._finishing:
+                raise RecordError(self.path, f'custom_data {key!r}: the recorder is closed')
+            self._custom_data[key] = value
+            with self._writer_lock:
+                if self._writer is not None and self._writer.storage is not None:
+                    try:
+                        self._write_early_custom_data()
+                    except OSError:
+                        pass  # the entry is still written at close
+
+    def write(self, name: str, stamp_ns: int, msg) -> bool:
+        """
+        Queue one message for writing; never blocks.
+
+        Parameters
+        ----------
+        name : str
+            A topic added with :meth:`add_topic`.
+        stamp_ns : int
+            Log time of the message in ns (the node uses the publication time).
+        msg : object
+            An rclpy message, a rosbags message, or any object with the message's fields as
+            attributes.  It must not be changed after this call (it is converted later).
+
+        Returns
+        -------
+        bool
+            True if queued; False if dropped (queue full, recorder closed or failed).
+
+        Raises
+        ------
+        RecordError
+            If ``name`` was never added (a programming error).
+
+        """
+        topic = self._topics.get(name)
+        if topic is None:
+            raise RecordError(self.path, f'topic {name!r} was not added')
+        if not self._open or self._finishing or self._error is not None \
+                or len(self._queue) >= self.max_queue:
+            with self._drop_lock:
+                self._dropped += 1
+            return False
+        self._queue.append((topic, stamp_ns, msg))
+        return True
+
+    def close(self, summary=None) -> BagInfo:
+        """
+        Write everything queued, the custom data and the index; close the bag.
+
+        Safe to call from any thread and more than once (later calls return the same
+        :class:`BagInfo`).  Messages written after ``close`` started are dropped and counted.
+
+        Parameters
+        ----------
+        summary : dict, optional
+            Stored as YAML under ``custom_data['summary']``.
+
+        """
+        with self._close_lock:
+            if self._info is not None:
+                return self._info
+            if self._finishing:  # re-entered (signal handler during close): report so far
+                return self._make_info()
+            self._finishing = True
+        self._closing.set()
+        if threading.current_thread() is self._thread:
+            self._drain()
+        else:
+            self._thread.join()
+        with self._drop_lock:  # raced past the closed check in write: not in the bag
+            self._dropped += len(self._queue)
+            self._queue.clear()
+        with self._close_lock:
+            custom = dict(self._custom_data)
+            custom[KEY_VERSION] = __version__
+            if summary is not None:
+                custom[KEY_SUMMARY] = _custom_value(KEY_SUMMARY, summary)
+            with self._writer_lock:
+                writer, self._writer = self._writer, None
+                custom[KEY_RECORDER] = yaml.safe_dump({
+                    'storage': self.storage,
+                    'message_counts': self.message_counts,
+                    'dropped': self._dropped,
+                    'error': None if self._error is None else str(self._error),
+                }, sort_keys=False)
+                try:
+                    for key, value in custom.items():
+                        writer.set_custom_data(key, value)
+                finally:
+                    try:
+                        writer.close()
+                    except Exception as err:  # noqa: B902 - disk full etc.: keep the reason
+                        self._set_error(f'cannot finish the bag: {err}')
+                        try:
+                            writer.abort()
+                        except Exception:  # noqa: B902
+                            pass
+            self._open = False
+            self._info = self._make_info()
+            _OPEN_RECORDERS.discard(self)
+            return self._info
+
+    def __enter__(self):
+        """Return the recorder."""
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        """Close the recorder (also after an exception: what was written is kept)."""
+        self.close()
+        return False
+
+    # --- writer thread --------------------------------------------------------------------
+
+    def _make_info(self):
+        return BagInfo(path=str(self.path), storage=self.storage,
+                       message_counts=self.message_counts, dropped=self._dropped,
+                       error=None if self._error is None else str(self._error),
+                       bytes_written=self._bytes)
+
+    def _run(self):
+        queue = self._queue
+        next_flush = time.monotonic() + self.flush_interval_s
+        while True:
+            try:
+                item = queue.popleft()
+            except IndexError:
+                if self._closing.is_set():
+                    return
+                if time.monotonic() >= next_flush:
+                    self._flush()
+                    next_flush = time.monotonic() + self.flush_interval_s
+                time.sleep(0.005)
+                continue
+            self._write_item(item)
+            # Hand the GIL over after each message: the caller's real-time thread runs first.
+            os.sched_yield()
+            if time.monotonic() >= next_flush:
+                self._flush()
+                next_flush = time.monotonic() + self.flush_interval_s
+
+    def _drain(self):
+        queue = self._queue
+        while queue:
+            self._write_item(queue.popleft())
+
+    def _write_item(self, item):
+        topic, stamp_ns, msg = item
+        if self._error is not None or self._writer is None:
+            with self._drop_lock:
+                self._dropped += 1
+            return
+        try:
+            data = self._typestore.serialize_cdr(topic.convert(msg), topic.msgtype)
+        except Exception as err:  # noqa: B902 - a message that does not fit its type
+            self._fail(f'topic {topic.name}: cannot convert a {type(msg).__name__} to '
+                       f'{topic.msgtype}: {err}')
+            return
+        if self.max_bag_bytes is not None and self._bytes + len(data) > self.max_bag_bytes:
+            self._fail(f'size limit: the bag would exceed max_bag_bytes = {self.max_bag_bytes}')
+            return
+        try:
+            with self._writer_lock:
+                self._writer.write(topic.connection, int(stamp_ns), data)
+        except Exception as err:  # noqa: B902 - OSError (disk full), WriterError
+            reason = err.strerror if isinstance(err, OSError) and err.strerror else err
+            self._fail(f'cannot write to the bag: {reason}')
+            return
+        topic.count += 1
+        self._bytes += len(data)
+
+    def _flush(self):
+        reason = None
+        with self._writer_lock:
+            writer = self._writer
+            if writer is None or writer.storage is None or self._error is not None:
+                return
+            storage = writer.storage
+            try:
+                if self.storage == 'mcap':
+                    if storage.chunk.msgs:
+                        storage.close_chunk()
+                    storage.bio.flush()
+                else:
+                    storage.conn.commit()
+            except Exception as err:  # noqa: B902
+                reason = err.strerror if isinstance(err, OSError) and err.strerror else err
+        if reason is not None:
+            self._fail(f'cannot write to the bag: {reason}', drops=0)
+
+    def _set_error(self, reason):
+        if self._error is None:
+            self._error = RecordError(self.path, reason)
+
+    def _fail(self, reason, drops=1):
+        first = self._error is None
+        self._set_error(reason)
+        with self._drop_lock:
+            self._dropped += drops
+        if first and self._on_error is not None:
+            try:
+                self._on_error(self._error)
+            except Exception:  # noqa: B902 - the callback must not kill the writer thread
+                pass
+
+    def _abort(self):
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            try:
+                writer.abort()
+            except Exception:  # noqa: B902
+                pass
