@@ -1,0 +1,71 @@
+# biped_gait_planner: set-up, run, test, benchmark (SPEC 13).
+# Everything runs from the project's own .venv, built from PyPI by `make venv`.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+ROOT := $(patsubst %/,%,$(dir $(abspath $(lastword $(MAKEFILE_LIST)))))
+PYTHON ?= python3
+VENV ?= $(ROOT)/.venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.biped_gait_planner.stamp
+# Seconds one test may take before pytest-timeout fails it.
+TEST_TIMEOUT ?= 300
+PYTEST_ARGS ?=
+
+# DDS stays on this machine unless the caller opens it (e.g. ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
+# make run). Tests, benchmarks and the colcon check always use LOCALHOST (see their recipes).
+ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export ROS_AUTOMATIC_DISCOVERY_RANGE
+LOCAL := env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+
+.PHONY: help venv run test pytest bench colcon-check figures constraints clean
+
+help:
+	@echo 'make venv          create .venv from requirements.txt (PyPI) and install the package'
+	@echo 'make run           start the node gait_planner with config/table1.yaml'
+	@echo 'make test          the whole test suite, then the colcon check'
+	@echo 'make bench         benchmarks (bench/run.py), results in bench/results.json'
+	@echo 'make colcon-check  colcon build + colcon test of the package in a temporary workspace'
+	@echo 'make figures       the paper figures and the walk animation in docs/figures'
+
+venv: $(STAMP)
+
+# Rebuilt only when the requirements or the package metadata change.
+$(STAMP): requirements.txt constraints.txt setup.py setup.cfg package.xml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --disable-pip-version-check -q -r requirements.txt
+	$(PY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	@touch $@
+
+run: $(STAMP)
+	cd $(ROOT) && $(VENV)/bin/gait_planner --ros-args --params-file config/table1.yaml
+
+test: pytest colcon-check
+
+pytest: $(STAMP)
+	cd $(ROOT) && $(LOCAL) $(PY) -m pytest test -q --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
+
+bench: $(STAMP)
+	cd $(ROOT) && $(LOCAL) $(PY) bench/run.py
+
+colcon-check: $(STAMP)
+	cd $(ROOT) && $(LOCAL) VENV=$(VENV) TEST_TIMEOUT=$(TEST_TIMEOUT) .ci/colcon-check
+
+figures: $(STAMP)
+	cd $(ROOT) && $(VENV)/bin/biped_gait figures --out docs/figures
+
+# Re-pin every transitive dependency from a fresh venv (after changing requirements.txt).
+constraints:
+	rm -rf /tmp/biped_gait_constraints_venv
+	$(PYTHON) -m venv /tmp/biped_gait_constraints_venv
+	grep -v '^-c ' requirements.txt > /tmp/biped_gait_requirements.txt
+	/tmp/biped_gait_constraints_venv/bin/pip install -q -r /tmp/biped_gait_requirements.txt
+	{ echo '# Every package in the venv of `make venv`, pinned (pip freeze of a fresh install of'; \
+	  echo '# requirements.txt). Regenerate: make constraints'; \
+	  /tmp/biped_gait_constraints_venv/bin/pip freeze --all | grep -v "^pip=="; } > constraints.txt
+	rm -rf /tmp/biped_gait_constraints_venv
+
+clean:
+	rm -rf $(VENV) build install log *.egg-info .pytest_cache .hypothesis
