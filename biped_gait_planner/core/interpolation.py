@@ -1,0 +1,198 @@
+"""The paper's three interpolation methods, built on scipy.interpolate.
+
+Every function returns a :class:`scipy.interpolate.PPoly` of degree 3 whose domain is exactly the
+knot interval; the walk assembles these pieces with :func:`concatenate`.
+"""
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, make_interp_spline, PPoly
+
+from .errors import ParameterError
+
+#: End conditions of method 3 as (derivative order, value) pairs, SPEC 4.
+BOUNDARY_CONDITIONS = {
+    'rest': [(1, 0.0), (2, 0.0)],
+    'clamped': [(1, 0.0)],
+    'natural': [(2, 0.0)],
+}
+
+
+def _strip(pp: PPoly) -> PPoly:
+    """Drop the zero-length intervals that PPoly.from_spline keeps at repeated knots."""
+    keep = np.nonzero(np.diff(pp.x) > 0.0)[0]
+    x = np.append(pp.x[keep], pp.x[keep[-1] + 1])
+    return PPoly(pp.c[:, keep], x, extrapolate=False)
+
+
+def _virtual_knots(t, n_left, n_right):
+    """Knot vector for a cubic B-spline with extra end conditions (SPEC 3 erratum 4).
+
+    Each end with two conditions needs one virtual knot; it is placed in that end's first
+    (last) interval, so a single interval gets them at its thirds.
+    """
+    t = np.asarray(t, dtype=float)
+    extra = [[] for _ in range(len(t) - 1)]
+    for _ in range(n_left - 1):
+        extra[0].append('left')
+    for _ in range(n_right - 1):
+        extra[-1].append('right')
+    interior = list(t[1:-1])
+    for i, marks in enumerate(extra):
+        if marks:
+            fractions = np.arange(1, len(marks) + 1) / (len(marks) + 1)
+            interior.extend(t[i] + fractions * (t[i + 1] - t[i]))
+    return np.concatenate([[t[0]] * 4, np.sort(interior), [t[-1]] * 4])
+
+
+def c2_spline(t, y, start, end) -> PPoly:
+    """Return the C2 cubic spline through ``(t, y)`` with derivative conditions at both ends.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Strictly increasing knot times (at least two) and values.
+    start, end : list of (int, float)
+        ``(order, value)`` conditions at ``t[0]`` and ``t[-1]``, order 1 or 2, one or two each.
+
+    """
+    t = np.asarray(t, dtype=float)
+    knots = _virtual_knots(t, len(start), len(end))
+    spline = make_interp_spline(t, np.asarray(y, dtype=float), k=3, t=knots,
+                                bc_type=(list(start), list(end)))
+    return _strip(PPoly.from_spline(spline))
+
+
+def hermite(t, y, v) -> PPoly:
+    """Return the piecewise cubic Hermite interpolant with velocities ``v`` (methods 1-2)."""
+    spline = CubicHermiteSpline(np.asarray(t, float), np.asarray(y, float), np.asarray(v, float))
+    return PPoly(spline.c, spline.x, extrapolate=False)
+
+
+def heuristic_velocities(t, y, v_start=0.0, v_end=0.0):
+    """Return via velocities by Eq. (9)-(10).
+
+    Zero where the slopes of the neighbouring segments differ in sign, else their mean; the
+    end velocities are ``v_start`` and ``v_end``.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    slopes = np.diff(y) / np.diff(t)
+    left, right = slopes[:-1], slopes[1:]
+    inner = np.where(np.sign(left) == np.sign(right), 0.5 * (left + right), 0.0)
+    return np.concatenate([[v_start], inner, [v_end]])
+
+
+def interpolate(t, y, method, boundary='rest', via_velocities=None) -> PPoly:
+    """Interpolate one channel through its knots with the paper's method 1, 2 or 3.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Knot times and values.
+    method : int
+        1: Hermite with ``via_velocities`` at the inner knots (end velocities 0);
+        2: Hermite with Eq. (9)-(10) velocities; 3: C2 spline with ``boundary``.
+    boundary : str
+        ``rest``, ``clamped`` or ``natural`` (method 3 only).
+    via_velocities : array_like, optional
+        Method 1: one velocity per inner knot.
+
+    """
+    if method == 1:
+        via = np.asarray(via_velocities, dtype=float)
+        if via.shape != (len(t) - 2,):
+            raise ParameterError('walk.via_velocities', list(via), f'needs {len(t) - 2} '
+                                 'values for this channel')
+        return hermite(t, y, np.concatenate([[0.0], via, [0.0]]))
+    if method == 2:
+        return hermite(t, y, heuristic_velocities(t, y))
+    if method == 3:
+        conditions = BOUNDARY_CONDITIONS[boundary]
+        return c2_spline(t, y, conditions, conditions)
+    raise ParameterError('walk.method', method, 'must be one of 1, 2, 3')
+
+
+def periodic_spline(t, y) -> PPoly:
+    """Return the C2 periodic cubic spline through ``(t, y)`` (``y[0] == y[-1]``)."""
+    spline = CubicSpline(np.asarray(t, float), np.asarray(y, float), bc_type='periodic')
+    return PPoly(spline.c, spline.x, extrapolate='periodic')
+
+
+def join(t0, state0, t1, state1, method) -> PPoly:
+    """Return a cubic piece from state ``(p, v, a)`` at ``t0`` to ``state1`` at ``t1``.
+
+    Method 3 matches position, velocity and acceleration (C2, two virtual knots); methods 1-2
+    match position and velocity (one cubic Hermite segment, C1).
+    """
+    if method == 3:
+        return c2_spline([t0, t1], [state0[0], state1[0]],
+                         [(1, state0[1]), (2, state0[2])], [(1, state1[1]), (2, state1[2])])
+    return hermite([t0, t1], [state0[0], state1[0]], [state0[1], state1[1]])
+
+
+def constant(t0, t1, value) -> PPoly:
+    """Return the constant ``value`` on ``[t0, t1]`` as a cubic PPoly."""
+    c = np.zeros((4, 1))
+    c[3, 0] = value
+    return PPoly(c, np.array([t0, t1], dtype=float), extrapolate=False)
+
+
+def shifted(pp: PPoly, dt: float, dy: float = 0.0, t0=None, t1=None) -> PPoly:
+    """Return ``pp(t - dt) + dy`` restricted to ``[t0, t1]`` (default: the shifted domain).
+
+    A periodic ``pp`` is unrolled over as many periods as the interval needs.
+    """
+    x = pp.x + dt
+    c = pp.c.copy()
+    if t0 is None:
+        t0, t1 = x[0], x[-1]
+    if pp.extrapolate == 'periodic':
+        period = pp.x[-1] - pp.x[0]
+        first = int(np.floor((t0 - x[0]) / period + 1e-12))
+        last = int(np.ceil((t1 - x[0]) / period - 1e-12))
+        reps = max(last - first, 1)
+        x = np.concatenate([x[:-1] + (first + i) * period for i in range(reps)]
+                           + [[x[-1] + (last - 1) * period]])
+        c = np.tile(c, (1, reps))
+    c[-1] += dy
+    return restrict(PPoly(c, x, extrapolate=False), t0, t1)
+
+
+def restrict(pp: PPoly, t0: float, t1: float) -> PPoly:
+    """Return ``pp`` on ``[t0, t1]`` only, re-expanding the first interval at ``t0``."""
+    inner = pp.x[(pp.x > t0) & (pp.x < t1)]
+    x = np.concatenate([[t0], inner, [t1]])
+    return PPoly(_reexpand(pp, x[:-1]), x, extrapolate=False)
+
+
+def _reexpand(pp, bases):
+    """Coefficients of ``pp`` on intervals starting at ``bases`` (Taylor series at each base)."""
+    idx = np.clip(np.searchsorted(pp.x, bases, side='right') - 1, 0, len(pp.x) - 2)
+    h = bases - pp.x[idx]
+    c = pp.c[:, idx]
+    return np.array([
+        c[0],
+        3 * c[0] * h + c[1],
+        (3 * c[0] * h + 2 * c[1]) * h + c[2],
+        ((c[0] * h + c[1]) * h + c[2]) * h + c[3],
+    ])
+
+
+def concatenate(pieces) -> PPoly:
+    """Join contiguous PPoly pieces (each on its own domain) into one PPoly."""
+    xs = [pieces[0].x[:1]]
+    cs = []
+    for piece in pieces:
+        xs.append(piece.x[1:])
+        cs.append(piece.c)
+    return PPoly(np.concatenate(cs, axis=1), np.concatenate(xs), extrapolate=False)
+
+
+def merge(channels) -> PPoly:
+    """Put several scalar PPolys on their common breakpoints: one PPoly with one column each.
+
+    Every channel must cover the same domain; the result evaluates all channels in one call.
+    """
+    x = np.unique(np.concatenate([pp.x for pp in channels]))
+    columns = [_reexpand(pp, x[:-1]) for pp in channels]
+    return PPoly(np.stack(columns, axis=-1), x, extrapolate=False)

@@ -1,0 +1,272 @@
+"""One walking step (SPEC 3): the swing foot's knots and trajectory, and the periodic hip.
+
+Times here are relative to the start of the swing: double support [0, T_d], single support
+[T_d, T_c]; the swing foot moves on [0, T_c + T_d].
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from . import interpolation as ip
+from .errors import PlanningError
+from .foot import FootGeometry, Pivot, rotate
+from .params import GaitParams
+
+
+def foot_geometry(params: GaitParams) -> FootGeometry:
+    """Return the foot geometry of ``params``."""
+    f = params.foot
+    return FootGeometry(f.ankle_height_m, f.heel_length_m, f.toe_length_m)
+
+
+@dataclass(frozen=True)
+class Foothold:
+    """Where a foot rests: the sole point under the ankle at (x, height) on ground of slope."""
+
+    x_m: float
+    height_m: float
+    slope_rad: float
+
+
+@dataclass(frozen=True)
+class SwingKnots:
+    """Breakpoints of one swing (Eq. 1-3 with SPEC 3 errata), relative to the swing start."""
+
+    times_s: tuple          # 0, T_d, T_m, T_c, T_c + T_d
+    x_m: tuple              # ankle x at the five times
+    z_m: tuple              # ankle z at the five times
+    pitch_rad: tuple        # foot pitch at 0, T_d, T_c, T_c + T_d
+    toe_pivot: Pivot        # rotation about the toe during [0, T_d]
+    heel_pivot: Pivot       # rotation about the heel during [T_c, T_c + T_d]
+
+    @property
+    def pitch_times_s(self):
+        """Return the times of the pitch knots."""
+        t = self.times_s
+        return (t[0], t[1], t[3], t[4])
+
+
+def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: float,
+                apex_z_m: float, step: int = 1) -> SwingKnots:
+    """Return the knots of a swing from ``start`` to ``end`` through the apex (absolute x, z).
+
+    The toe-off pose is the flat pose rotated about the toe by ``q_b``, the heel-strike pose the
+    landing pose rotated about the heel by ``-q_f`` (SPEC 3 errata 1 and 6).
+    """
+    g = foot_geometry(params)
+    t, f = params.timing, params.foot
+    a0 = g.flat_ankle(start.x_m, start.height_m, start.slope_rad)
+    toe = g.toe(a0[0], a0[1], start.slope_rad)
+    a_b = rotate(a0, toe, f.toe_off_angle_rad)
+    a_e = g.flat_ankle(end.x_m, end.height_m, end.slope_rad)
+    heel = g.heel(a_e[0], a_e[1], end.slope_rad)
+    a_f = rotate(a_e, heel, -f.heel_strike_angle_rad)
+    if not a_b[0] < apex_x_m < a_f[0]:
+        raise PlanningError(
+            f'step {step}: the swing apex x {apex_x_m:.4f} m must lie strictly between the '
+            f'toe-off ankle x {a_b[0]:.4f} m and the heel-strike ankle x {a_f[0]:.4f} m '
+            f'(swing of {end.x_m - start.x_m:.4f} m: too short for the foot angles?)',
+            name='swing.apex_x_m', step=step)
+    if not apex_z_m > max(a_b[1], a_f[1]):
+        raise PlanningError(
+            f'step {step}: the swing apex height {apex_z_m:.4f} m must be above both contact '
+            f'ankle heights ({a_b[1]:.4f} m, {a_f[1]:.4f} m)', name='swing.apex_height_m',
+            step=step)
+    times = (0.0, t.double_support_s, t.apex_time_s, t.step_period_s,
+             t.step_period_s + t.double_support_s)
+    return SwingKnots(
+        times_s=times,
+        x_m=(a0[0], a_b[0], apex_x_m, a_f[0], a_e[0]),
+        z_m=(a0[1], a_b[1], apex_z_m, a_f[1], a_e[1]),
+        pitch_rad=(start.slope_rad, start.slope_rad + f.toe_off_angle_rad,
+                   end.slope_rad - f.heel_strike_angle_rad, end.slope_rad),
+        toe_pivot=Pivot(toe[0], toe[1], a0[0], a0[1], start.slope_rad),
+        heel_pivot=Pivot(heel[0], heel[1], a_e[0], a_e[1], end.slope_rad))
+
+
+@dataclass(frozen=True)
+class SwingTrajectory:
+    """One swing: pitch, x and z as PPolys on [0, T_c + T_d], and the pivot intervals.
+
+    Inside a pivot interval x and z are given exactly by the pivot (the PPolys hold a cubic
+    Hermite stand-in there, matching position and velocity at its ends).
+    """
+
+    knots: SwingKnots
+    x: PPoly
+    z: PPoly
+    pitch: PPoly
+    pivots: tuple           # ((t0, t1, Pivot), ...)
+
+
+def _pitch_pivot(params: GaitParams, k: SwingKnots) -> PPoly:
+    """Pitch for the pivot contact: the method's curve with the toe-off and heel-strike
+    angles as extrema (zero velocity there; zero acceleration too for method 3)."""
+    method, times, p = params.walk.method, k.pitch_times_s, k.pitch_rad
+    if method == 1:
+        via = params.walk.via_velocities
+        return ip.hermite(times, p, [0.0, via[6], via[7], 0.0])
+    if method == 2:
+        return ip.hermite(times, p, ip.heuristic_velocities(times, p))
+    ends = ip.BOUNDARY_CONDITIONS[params.walk.boundary]
+    still = [(1, 0.0), (2, 0.0)]
+    return ip.concatenate([
+        ip.c2_spline(times[0:2], p[0:2], ends, still),
+        ip.c2_spline(times[1:3], p[1:3], still, still),
+        ip.c2_spline(times[2:4], p[2:4], still, ends),
+    ])
+
+
+def _pivot_states(pivot: Pivot, pitch: PPoly, t):
+    return pivot.state(pitch(t), pitch(t, 1), pitch(t, 2))
+
+
+def swing_trajectory(params: GaitParams, k: SwingKnots) -> SwingTrajectory:
+    """Interpolate one swing with the method and contact model of ``params``."""
+    walk = params.walk
+    times = k.times_s
+    via = np.asarray(walk.via_velocities)
+    if walk.contact == 'knots':
+        return SwingTrajectory(
+            knots=k,
+            x=ip.interpolate(times, k.x_m, walk.method, walk.boundary, via[0:3]),
+            z=ip.interpolate(times, k.z_m, walk.method, walk.boundary, via[3:6]),
+            pitch=ip.interpolate(k.pitch_times_s, k.pitch_rad, walk.method, walk.boundary,
+                                 via[6:8]),
+            pivots=())
+    pitch = _pitch_pivot(params, k)
+    t_d, t_c, t_e = times[1], times[3], times[4]
+    toe_d = _pivot_states(k.toe_pivot, pitch, t_d)
+    heel_c = _pivot_states(k.heel_pivot, pitch, t_c)
+    toe_0 = _pivot_states(k.toe_pivot, pitch, 0.0)
+    heel_e = _pivot_states(k.heel_pivot, pitch, t_e)
+    channels = []
+    for axis, values, via_m in ((0, k.x_m, via[1]), (1, k.z_m, via[4])):
+        b, f = toe_d[axis], heel_c[axis]
+        seg_t, seg_y = times[1:4], values[1:4]
+        if walk.method == 3:
+            swing = ip.c2_spline(seg_t, seg_y, [(1, b[1]), (2, b[2])], [(1, f[1]), (2, f[2])])
+        else:
+            v_m = via_m if walk.method == 1 else ip.heuristic_velocities(seg_t, seg_y)[1]
+            swing = ip.hermite(seg_t, seg_y, [b[1], v_m, f[1]])
+        channels.append(ip.concatenate([
+            ip.hermite([0.0, t_d], [toe_0[axis][0], b[0]], [toe_0[axis][1], b[1]]),
+            swing,
+            ip.hermite([t_c, t_e], [f[0], heel_e[axis][0]], [f[1], heel_e[axis][1]]),
+        ]))
+    return SwingTrajectory(knots=k, x=channels[0], z=channels[1], pitch=pitch,
+                           pivots=((0.0, t_d, k.toe_pivot), (t_c, t_e, k.heel_pivot)))
+
+
+@dataclass(frozen=True)
+class PeriodicHip:
+    """The periodic hip of steady walking (SPEC 3 erratum 3), for one step length.
+
+    ``x(t) = anchor_x_m + x_periodic(t) + drift t`` and ``z(t) = z_periodic(t)``, with t from
+    the start of a swing whose support ankle is at ``anchor_x_m + step_length_m``.
+    """
+
+    x_periodic: PPoly
+    z_periodic: PPoly
+    drift_m_per_s: float
+
+    def x(self, t0, t1, dt, anchor_x_m) -> PPoly:
+        """Return x on ``[t0, t1]`` (walk time) for a periodic phase starting at ``dt``."""
+        pp = ip.shifted(self.x_periodic, dt, anchor_x_m, t0, t1)
+        c = pp.c.copy()
+        c[2] += self.drift_m_per_s
+        c[3] += self.drift_m_per_s * (pp.x[:-1] - dt)
+        return PPoly(c, pp.x, extrapolate=False)
+
+    def z(self, t0, t1, dt) -> PPoly:
+        """Return z on ``[t0, t1]`` (walk time) for a periodic phase starting at ``dt``."""
+        return ip.shifted(self.z_periodic, dt, 0.0, t0, t1)
+
+    def state(self, t, dt, anchor_x_m):
+        """Return ((x, x', x''), (z, z', z'')) at walk time ``t``."""
+        tau = t - dt
+        x = self.x_periodic
+        z = self.z_periodic
+        return ((anchor_x_m + float(x(tau)) + self.drift_m_per_s * tau,
+                 float(x(tau, 1)) + self.drift_m_per_s, float(x(tau, 2))),
+                (float(z(tau)), float(z(tau, 1)), float(z(tau, 2))))
+
+
+def _periodic(t, y, drift, method):
+    """Periodic curve through ``y`` (its last value one period's drift above the first)."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    base = y - drift * (t - t[0])
+    if method == 3:
+        return ip.periodic_spline(t, base)
+    period = t[-1] - t[0]
+    wrapped_t = np.concatenate([[t[-2] - period], t, [t[1] + period]])
+    wrapped_y = np.concatenate([[y[-2] - drift * period], y, [y[1] + drift * period]])
+    v = ip.heuristic_velocities(wrapped_t, wrapped_y)[1:-1] - drift
+    pp = ip.hermite(t, base, v)
+    return PPoly(pp.c, pp.x, extrapolate='periodic')
+
+
+def periodic_hip(params: GaitParams, step_length_m: float) -> PeriodicHip:
+    """Return the periodic hip for steps of ``step_length_m``.
+
+    The offsets ``x_sd``, ``x_ed`` scale with the step length (they are given for D_s).
+    """
+    t, hip = params.timing, params.hip
+    scale = step_length_m / params.step.length_m
+    x_sd, x_ed = hip.liftoff_offset_m * scale, hip.touchdown_offset_m * scale
+    d = step_length_m
+    drift = d / t.step_period_s
+    x_periodic = _periodic([0.0, t.double_support_s, t.step_period_s],
+                           [x_ed, d - x_sd, d + x_ed], drift, params.walk.method)
+    z_periodic = _periodic([0.5 * t.double_support_s, 0.5 * (t.step_period_s + t.double_support_s),
+                            t.step_period_s + 0.5 * t.double_support_s],
+                           [hip.min_height_m, hip.max_height_m, hip.min_height_m], 0.0,
+                           params.walk.method)
+    return PeriodicHip(x_periodic, z_periodic, drift)
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    """The paper's single walking step in its own frame (swing ankle from 0 to 2 D_s)."""
+
+    params: GaitParams
+    swing: SwingTrajectory
+    hip: PeriodicHip
+
+    @property
+    def duration_s(self) -> float:
+        """Return T_c + T_d."""
+        return self.swing.knots.times_s[-1]
+
+    def sample(self, t_s):
+        """Return (n, 6, 3): ankle x, z, pitch, hip x, z, pitch; position, velocity, accel."""
+        t = np.clip(np.asarray(t_s, dtype=float), 0.0, self.duration_s)
+        x, z = self.swing.x, self.swing.z
+        out = np.zeros((len(t), 6, 3))
+        for order in range(3):
+            out[:, 0, order] = x(t, order)
+            out[:, 1, order] = z(t, order)
+            out[:, 2, order] = self.swing.pitch(t, order)
+        for t0, t1, pivot in self.swing.pivots:
+            inside = (t >= t0) & (t <= t1)
+            p = [self.swing.pitch(t[inside], order) for order in range(3)]
+            px, pz = pivot.state(*p)
+            out[inside, 0, :] = np.column_stack(px)
+            out[inside, 1, :] = np.column_stack(pz)
+        hx = self.hip.x(0.0, self.duration_s, 0.0, 0.0)
+        hz = self.hip.z(0.0, self.duration_s, 0.0)
+        for order in range(3):
+            out[:, 3, order] = hx(t, order)
+            out[:, 4, order] = hz(t, order)
+        return out
+
+
+def plan_step(params: GaitParams) -> StepPlan:
+    """Plan the paper's single step on level ground (SPEC 3 frame and Table I knots)."""
+    d = params.step.length_m
+    k = swing_knots(params, Foothold(0.0, 0.0, 0.0), Foothold(2.0 * d, 0.0, 0.0),
+                    params.swing.apex_x_m, params.swing.apex_height_m)
+    return StepPlan(params, swing_trajectory(params, k), periodic_hip(params, d))

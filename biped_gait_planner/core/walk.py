@@ -1,0 +1,642 @@
+"""Walks of N steps (SPEC 6-7): feet, hip, joints and ZMP over the whole walk, ready to sample.
+
+A walk of N steps advances the hip by N step lengths D. It has N + 1 swings: the first (right
+foot) and the last bring a foot from beside the other to one step ahead (half steps, D), the
+others are full steps (2 D). Swing s starts at s T_c; the walk lasts N T_c + T_c + T_d. The hip
+is at rest at both ends, follows the periodic hip from the end of the first swing's single
+support to the start of the last swing, and joins these with C2 (method 3) or C1 pieces.
+"""
+
+from dataclasses import dataclass, replace
+import math
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from . import interpolation as ip
+from .errors import ParameterError, PlanningError
+from .foot import Pivot, pivot_state
+from .legs import JOINT_NAMES, leg_ik_derivatives
+from .params import GaitParams, MAX_STEPS
+from .stability import contact_intervals, Stability, stability, zmp_x
+from .step import (foot_geometry, Foothold, periodic_hip, swing_knots, swing_trajectory)
+from .terrain import Ground
+
+CARTESIAN_CHANNELS = ('left_ankle_x', 'left_ankle_z', 'left_ankle_pitch', 'right_ankle_x',
+                      'right_ankle_z', 'right_ankle_pitch', 'hip_x', 'hip_z', 'hip_pitch')
+FEET = ('left', 'right')
+#: Sampling interval of the plan-time checks (clearance, reach, stability).
+CHECK_INTERVAL_S = 0.002
+#: A sole point this far below the ground counts as penetration in the pivot contact.
+GROUND_TOLERANCE_M = 1e-6
+
+
+def _pp_to_mapping(pp: PPoly) -> dict:
+    return {'x': pp.x.tolist(), 'c': pp.c.tolist()}
+
+
+def _pp_from_mapping(m) -> PPoly:
+    return PPoly(np.asarray(m['c'], dtype=float), np.asarray(m['x'], dtype=float),
+                 extrapolate=False)
+
+
+@dataclass(frozen=True)
+class BoundaryState:
+    """The state of a running walk at a step boundary, where a new plan may take over.
+
+    The rear foot is flat and about to swing; the front foot is finishing its heel strike,
+    whose remaining motion (``front_*`` on ``[0, front_tail_s]``) the new plan inherits.
+    """
+
+    time_s: float
+    rear_foot: str
+    rear: Foothold
+    front: Foothold
+    hip_x: tuple
+    hip_z: tuple
+    front_x: PPoly
+    front_z: PPoly
+    front_pitch: PPoly
+    front_pivot: Pivot = None
+    origin_x_m: float = 0.0
+    front_index: int = 0
+
+    @property
+    def front_tail_s(self) -> float:
+        """Return how long the front foot still moves after the boundary."""
+        return float(self.front_x.x[-1])
+
+    def to_mapping(self) -> dict:
+        """Return a YAML/JSON-able mapping (see :meth:`from_mapping`)."""
+        return {
+            'time_s': self.time_s, 'rear_foot': self.rear_foot,
+            'rear': [self.rear.x_m, self.rear.height_m, self.rear.slope_rad],
+            'front': [self.front.x_m, self.front.height_m, self.front.slope_rad],
+            'hip_x': list(self.hip_x), 'hip_z': list(self.hip_z),
+            'front_x': _pp_to_mapping(self.front_x), 'front_z': _pp_to_mapping(self.front_z),
+            'front_pitch': _pp_to_mapping(self.front_pitch),
+            'front_pivot': None if self.front_pivot is None else [
+                self.front_pivot.center_x_m, self.front_pivot.center_z_m,
+                self.front_pivot.ankle_ref_x_m, self.front_pivot.ankle_ref_z_m,
+                self.front_pivot.pitch_ref_rad],
+            'origin_x_m': self.origin_x_m, 'front_index': self.front_index,
+        }
+
+    @classmethod
+    def from_mapping(cls, m) -> 'BoundaryState':
+        """Rebuild a state written by :meth:`to_mapping`."""
+        return cls(time_s=float(m['time_s']), rear_foot=m['rear_foot'],
+                   rear=Foothold(*map(float, m['rear'])), front=Foothold(*map(float, m['front'])),
+                   hip_x=tuple(map(float, m['hip_x'])), hip_z=tuple(map(float, m['hip_z'])),
+                   front_x=_pp_from_mapping(m['front_x']), front_z=_pp_from_mapping(m['front_z']),
+                   front_pitch=_pp_from_mapping(m['front_pitch']),
+                   front_pivot=None if m['front_pivot'] is None else Pivot(
+                       *map(float, m['front_pivot'])),
+                   origin_x_m=float(m['origin_x_m']), front_index=int(m['front_index']))
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Sampled walk: rows are times, columns channels (CARTESIAN_CHANNELS, JOINT_NAMES)."""
+
+    t_s: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    joint_position: np.ndarray
+    joint_velocity: np.ndarray
+    joint_acceleration: np.ndarray
+    zmp_x_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class _FootTrack:
+    """One foot over the whole walk; pivots as arrays (t0, t1, cx, cz, rx, rz, p_ref)."""
+
+    x: PPoly
+    z: PPoly
+    pitch: PPoly
+    pivots: np.ndarray
+
+
+def _track(pieces, pivots) -> _FootTrack:
+    return _FootTrack(x=ip.concatenate([p[0] for p in pieces]),
+                      z=ip.concatenate([p[1] for p in pieces]),
+                      pitch=ip.concatenate([p[2] for p in pieces]),
+                      pivots=np.array(pivots, dtype=float).reshape(-1, 7))
+
+
+def _pivot_row(t0, t1, pivot: Pivot):
+    return (t0, t1, pivot.center_x_m, pivot.center_z_m, pivot.ankle_ref_x_m - pivot.center_x_m,
+            pivot.ankle_ref_z_m - pivot.center_z_m, pivot.pitch_ref_rad)
+
+
+class WalkPlan:
+    """A planned walk: sample it at any times (seconds from the walk start).
+
+    Built by :func:`plan_walk`; immutable once built.
+    """
+
+    def __init__(self, *, params, request, footholds, swing_feet, tracks, hip, duration_s,
+                 num_steps, ground, check_report):
+        self.params: GaitParams = params
+        self.request: dict = request
+        self.footholds = tuple(footholds)
+        self.swing_feet = tuple(swing_feet)
+        self.duration_s = float(duration_s)
+        self.num_steps = int(num_steps)
+        self.ground = ground
+        self._tracks = tracks
+        self._hip = hip
+        self._merged = ip.merge([tracks[0].x, tracks[0].z, tracks[0].pitch, tracks[1].x,
+                                 tracks[1].z, tracks[1].pitch, hip[0], hip[1], hip[2]])
+        self._d1 = self._merged.derivative(1)
+        self._d2 = self._merged.derivative(2)
+        self.contact_report = check_report
+        self.stability: Stability = None
+        self.summary: dict = {}
+
+    # -- timing -------------------------------------------------------------------------
+    @property
+    def num_swings(self) -> int:
+        """Return the number of swings (num_steps + 1 for a walk from rest)."""
+        return len(self.swing_feet)
+
+    @property
+    def swing_start_s(self) -> np.ndarray:
+        """Return the start time of every swing."""
+        return np.arange(self.num_swings) * self.params.timing.step_period_s
+
+    @property
+    def start_x_m(self) -> float:
+        """Return where the hip starts."""
+        return float(self._hip[0](0.0))
+
+    @property
+    def goal_x_m(self) -> float:
+        """Return where the hip ends (feet side by side under it)."""
+        return float(self._hip[0](self.duration_s))
+
+    # -- sampling -----------------------------------------------------------------------
+    def sample(self, t_s) -> Samples:
+        """Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration])."""
+        t_in = np.atleast_1d(np.asarray(t_s, dtype=float))
+        t = np.clip(t_in, 0.0, self.duration_s)
+        pos, vel, acc = self._merged(t), self._d1(t), self._d2(t)
+        after = t_in > self.duration_s
+        vel[after] = 0.0
+        acc[after] = 0.0
+        for foot, track in enumerate(self._tracks):
+            if not len(track.pivots):
+                continue
+            rows = track.pivots
+            idx = np.searchsorted(rows[:, 0], t, side='right') - 1
+            inside = idx >= 0
+            inside[inside] = t[inside] <= rows[idx[inside], 1]
+            if not inside.any():
+                continue
+            r = rows[idx[inside]]
+            col = 3 * foot
+            (x, dx, ddx), (z, dz, ddz) = pivot_state(
+                pos[inside, col + 2], vel[inside, col + 2], acc[inside, col + 2],
+                r[:, 2], r[:, 3], r[:, 4], r[:, 5], r[:, 6])
+            pos[inside, col], vel[inside, col], acc[inside, col] = x, dx, ddx
+            pos[inside, col + 1], vel[inside, col + 1], acc[inside, col + 1] = z, dz, ddz
+        joints = [np.empty((len(t), 6)) for _ in range(3)]
+        leg = self.params.leg
+        states = []
+        for foot in range(2):
+            col = 3 * foot
+            state = leg_ik_derivatives(
+                (pos[:, 6], vel[:, 6], acc[:, 6]), (pos[:, 7], vel[:, 7], acc[:, 7]),
+                (pos[:, col], vel[:, col], acc[:, col]),
+                (pos[:, col + 1], vel[:, col + 1], acc[:, col + 1]),
+                (pos[:, col + 2], vel[:, col + 2], acc[:, col + 2]),
+                leg.thigh_length_m, leg.shank_length_m)
+            states.append(state)
+            for j, joint in enumerate((state.hip, state.knee, state.ankle)):
+                for order in range(3):
+                    joints[order][:, 3 * foot + j] = joint[order]
+        zmp = zmp_x(self.params, pos, acc, states)
+        return Samples(t_s=t_in, position=pos, velocity=vel, acceleration=acc,
+                       joint_position=joints[0], joint_velocity=joints[1],
+                       joint_acceleration=joints[2], zmp_x_m=zmp)
+
+    def at_time(self, t_s: float) -> Samples:
+        """Sample the walk at one time."""
+        return self.sample(np.array([t_s]))
+
+    def grid(self, rate_hz: float) -> np.ndarray:
+        """Return the sample times k / rate covering the walk (the last one >= duration)."""
+        n = int(math.ceil(self.duration_s * rate_hz - 1e-9)) + 1
+        return np.arange(n) / rate_hz
+
+    def contacts(self, t_s):
+        """Return, per foot, arrays (lo, hi) of the contact interval in x (NaN: in the air)."""
+        s = self.sample(t_s)
+        return contact_intervals(self, s)
+
+    def paths(self, max_poses: int = 2000, interval_s: float = 0.05) -> dict:
+        """Return the hip and ankle paths: name -> (t (n,), xyz (n, 3), pitch (n,)).
+
+        Poses every ``interval_s``, spaced wider on long walks to keep at most ``max_poses``.
+        """
+        n = min(int(self.duration_s / interval_s) + 1, max_poses)
+        t = np.linspace(0.0, self.duration_s, max(n, 2))
+        s = self.sample(t)
+        half = 0.5 * self.params.leg.hip_width_m
+        out = {}
+        for name, col, y in (('hip', 6, 0.0), ('left_ankle', 0, half), ('right_ankle', 3, -half)):
+            xyz = np.column_stack([s.position[:, col], np.full(len(t), y),
+                                   s.position[:, col + 1]])
+            out[name] = (t, xyz, s.position[:, col + 2])
+        return out
+
+    # -- takeover -----------------------------------------------------------------------
+    def boundary_times_s(self) -> np.ndarray:
+        """Return the step boundaries at which a new plan may take over (swing starts > 0)."""
+        return self.swing_start_s[1:]
+
+    def boundary_state(self, t_s: float):
+        """Return the state at the first step boundary at or after ``t_s``, or None."""
+        times = self.boundary_times_s()
+        later = np.nonzero(times >= t_s - 1e-12)[0]
+        if not len(later):
+            return None
+        s = int(later[0]) + 1
+        t_b = float(times[later[0]])
+        rear = self.swing_feet[s]
+        front = 1 - rear
+        tail = self.params.timing.double_support_s
+        track = self._tracks[front]
+
+        def cut(pp):
+            return ip.shifted(ip.restrict(pp, t_b, t_b + tail), -t_b)
+
+        pivot = None
+        rows = track.pivots
+        hit = np.nonzero((rows[:, 0] <= t_b + 1e-12) & (rows[:, 1] >= t_b + tail - 1e-12))[0]
+        if len(hit):
+            r = rows[hit[0]]
+            pivot = Pivot(r[2], r[3], r[2] + r[4], r[3] + r[5], r[6])
+        st = self.at_time(t_b)
+        hip_x = tuple(float(v[0, 6]) for v in (st.position, st.velocity, st.acceleration))
+        hip_z = tuple(float(v[0, 7]) for v in (st.position, st.velocity, st.acceleration))
+        return BoundaryState(
+            time_s=t_b, rear_foot=FEET[rear], rear=self.footholds[s], front=self.footholds[s + 1],
+            hip_x=hip_x, hip_z=hip_z, front_x=cut(track.x), front_z=cut(track.z),
+            front_pitch=cut(track.pitch), front_pivot=pivot, origin_x_m=self.ground.origin_x_m,
+            front_index=self._foothold_index(s + 1))
+
+    def _foothold_index(self, j):
+        start = self.request.get('start')
+        base = 0 if start is None else int(start['front_index']) - 1
+        return base + j - 1 if j >= 1 else 0
+
+
+# -- planning ---------------------------------------------------------------------------
+def _steps_for(distance_m, step_length_m):
+    n = int(math.ceil(distance_m / step_length_m - 1e-9))
+    return max(n, 0)
+
+
+def _apex(params, ground, k_start, k_support, k_end, s, geometry):
+    """Return the apex (x, z) of swing ``s`` (absolute), clearing obstacle boxes."""
+    swing_len = k_end.x_m - k_start.x_m
+    apex_x = k_start.x_m + params.swing.apex_x_m * swing_len / (2.0 * params.step.length_m)
+    apex_z = max(k_start.height_m, k_support.height_m, k_end.height_m) + \
+        params.swing.apex_height_m
+    boxes = ground.boxes()
+    lo, hi = k_start.x_m - geometry.heel_length_m, k_end.x_m + geometry.toe_length_m
+    relevant = boxes[(boxes[:, 1] > lo) & (boxes[:, 0] < hi)] if len(boxes) else boxes
+    for b, (x0, x1, h) in enumerate(relevant):
+        for hold in (k_end,):
+            if hold.x_m + geometry.toe_length_m > x0 and hold.x_m - geometry.heel_length_m < x1:
+                raise PlanningError(
+                    f'step {s + 1}: the foot would land on an obstacle (box from {x0:.3f} m to '
+                    f'{x1:.3f} m); change terrain.obstacles_m or step.length_m',
+                    name='terrain.obstacles_m', step=s + 1)
+    if len(relevant):
+        tallest = relevant[np.argmax(relevant[:, 2])]
+        apex_x = 0.5 * (tallest[0] + tallest[1])
+        foot_drop = max(geometry.heel_length_m, geometry.toe_length_m) * math.sin(
+            max(params.foot.toe_off_angle_rad, params.foot.heel_strike_angle_rad))
+        apex_z = max(apex_z, tallest[2] + params.terrain.clearance_m + geometry.ankle_height_m
+                     + foot_drop)
+    return apex_x, apex_z
+
+
+def _ground_under(plan_ground, footholds, x):
+    """Ground height under x: nearest foothold plane on rough ground, else the profile."""
+    if plan_ground.terrain.type != 'rough':
+        return plan_ground.height(x)
+    fx = np.array([f.x_m for f in footholds])
+    near = np.abs(x[..., None] - fx).argmin(axis=-1)
+    h = np.array([f.height_m for f in footholds])[near]
+    q = np.array([f.slope_rad for f in footholds])[near]
+    return h - np.tan(q) * (x - fx[near])
+
+
+def _check_swing(params, ground, footholds, swing, t0, s, contact):
+    """Check the clearance of every sole point over one swing; return (sink_m, slip_m)."""
+    g = foot_geometry(params)
+    k = swing.knots
+    t = np.union1d(np.arange(0.0, k.times_s[-1], CHECK_INTERVAL_S), k.times_s)
+    p = swing.pitch(t)
+    x, z = swing.x(t), swing.z(t)
+    for a, b, pivot in swing.pivots:
+        inside = (t >= a) & (t <= b)
+        (px, _, _), (pz, _, _) = pivot.state(p[inside], swing.pitch(t[inside], 1),
+                                              swing.pitch(t[inside], 2))
+        x[inside], z[inside] = px, pz
+    along = np.array([-g.heel_length_m, -0.5 * g.heel_length_m, 0.0, 0.5 * g.toe_length_m,
+                      g.toe_length_m])
+    sx, sz = g.sole_point(x[:, None], z[:, None], p[:, None], along[None, :])
+    depth = _ground_under(ground, footholds, sx) - sz
+    sink = float(max(depth.max(), 0.0))
+    worst = np.unravel_index(np.argmax(depth), depth.shape)
+    if contact == 'pivot' and depth[worst] > GROUND_TOLERANCE_M:
+        name = ('heel', 'rear sole', 'mid sole', 'front sole', 'toe')[worst[1]]
+        raise PlanningError(
+            f'step {s + 1}: the {name} passes {1000 * depth[worst]:.1f} mm below the ground at '
+            f't = {t0 + t[worst[0]]:.3f} s', step=s + 1, time_s=t0 + t[worst[0]])
+    for x0, x1, h in ground.boxes():
+        c = params.terrain.clearance_m
+        near = (sx > x0 - c) & (sx < x1 + c)
+        short = np.where(near, h + c - sz, -np.inf)
+        if short.max() > GROUND_TOLERANCE_M:
+            i = np.unravel_index(np.argmax(short), short.shape)
+            raise PlanningError(
+                f'step {s + 1}: the sole clears the obstacle at {x0:.3f} m by '
+                f'{1000 * (c - short[i]):.1f} mm < terrain.clearance_m at t = '
+                f'{t0 + t[i[0]]:.3f} s', name='terrain.clearance_m', step=s + 1,
+                time_s=t0 + t[i[0]])
+    slip = 0.0
+    if contact == 'knots':
+        tx, _ = g.toe(x, z, p)
+        hx, _ = g.heel(x, z, p)
+        toe_phase = t <= k.times_s[1]
+        heel_phase = t >= k.times_s[3]
+        slip = float(max(np.ptp(tx[toe_phase]), np.ptp(hx[heel_phase])))
+    return sink, slip
+
+
+def _plan_swing(params, ground, footholds, s, geometry):
+    start, support = footholds[s], footholds[s + 1]
+    end = footholds[min(s + 2, len(footholds) - 1)]
+    apex_x, apex_z = _apex(params, ground, start, support, end, s, geometry)
+    for _ in range(20):
+        knots = swing_knots(params, start, end, apex_x, apex_z, step=s + 1)
+        swing = swing_trajectory(params, knots)
+        try:
+            report = _check_swing(params, ground, footholds, swing, s *
+                                  params.timing.step_period_s, s, params.walk.contact)
+            return swing, report
+        except PlanningError as exc:
+            if exc.name != 'terrain.clearance_m':
+                raise
+            apex_z += 0.01
+    raise exc
+
+
+def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
+    """Assemble both feet over [0, duration]: still when not swinging."""
+    g = foot_geometry(params)
+    t_c = params.timing.step_period_s
+    tracks = []
+    for foot in range(2):
+        pieces, pivots = [], []
+        t = 0.0
+        if start is not None and FEET[foot] != start.rear_foot:
+            tail = start.front_tail_s
+            pieces.append((start.front_x, start.front_z, start.front_pitch))
+            if start.front_pivot is not None:
+                pivots.append(_pivot_row(0.0, tail, start.front_pivot))
+            t = tail
+            hold = start.front
+        else:
+            hold = footholds[0] if foot == swing_feet[0] else footholds[1]
+        for s, swing in enumerate(swings):
+            if swing_feet[s] != foot:
+                continue
+            t0 = s * t_c
+            if t0 > t:
+                ax, az = g.flat_ankle(hold.x_m, hold.height_m, hold.slope_rad)
+                pieces.append((ip.constant(t, t0, ax), ip.constant(t, t0, az),
+                               ip.constant(t, t0, hold.slope_rad)))
+            pieces.append((ip.shifted(swing.x, t0), ip.shifted(swing.z, t0),
+                           ip.shifted(swing.pitch, t0)))
+            for a, b, pivot in swing.pivots:
+                pivots.append(_pivot_row(t0 + a, t0 + b, pivot))
+            t = t0 + swing.knots.times_s[-1]
+            hold = footholds[min(s + 2, len(footholds) - 1)]
+        if duration_s > t + 1e-12:
+            ax, az = g.flat_ankle(hold.x_m, hold.height_m, hold.slope_rad)
+            pieces.append((ip.constant(t, duration_s, ax), ip.constant(t, duration_s, az),
+                           ip.constant(t, duration_s, hold.slope_rad)))
+        tracks.append(_track(pieces, pivots))
+    return tracks
+
+
+def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
+    """Hip x, z, pitch over the walk: start join, periodic steps, end join (SPEC 6)."""
+    t = params.timing
+    method = params.walk.method
+    per = periodic_hip(params, step_length_m)
+    anchor_t, anchor_x = t.step_period_s, footholds[1].x_m
+    t_a = t.step_period_s
+    # The last swing keeps the periodic hip through its toe-off, then the hip comes to rest.
+    t_b = (num_swings - 1) * t.step_period_s + t.double_support_s
+    # Terrain: the hip rises with the support foot (zero on level ground).
+    base_t = [0.0] + [s * t.step_period_s + 0.5 * (t.step_period_s + t.double_support_s)
+                      for s in range(num_swings)] + [duration_s]
+    base_h = [0.5 * (footholds[0].height_m + footholds[1].height_m)] + \
+        [footholds[s + 1].height_m for s in range(num_swings)] + [footholds[-1].height_m]
+    if any(base_h):
+        baseline = ip.interpolate(base_t, base_h, 3 if method == 3 else 2, 'rest')
+    else:
+        baseline = ip.constant(0.0, duration_s, 0.0)
+    z_rest = params.hip.min_height_m
+    x_end = (footholds[-1].x_m, 0.0, 0.0)
+    z_end = (z_rest, 0.0, 0.0)
+    b0 = [float(baseline(0.0, n)) for n in range(3)]
+    x0, z0 = hip_start
+    z0 = tuple(z0[n] - b0[n] for n in range(3))
+    if num_swings >= 2:
+        xa, za = per.state(t_a, anchor_t, anchor_x)
+        xb, zb = per.state(t_b, anchor_t, anchor_x)
+        x_pieces = [ip.join(0.0, x0, t_a, xa, method)]
+        z_pieces = [ip.join(0.0, z0, t_a, za, method)]
+        if t_b > t_a:
+            x_pieces.append(per.x(t_a, t_b, anchor_t, anchor_x))
+            z_pieces.append(per.z(t_a, t_b, anchor_t))
+        x_pieces.append(ip.join(t_b, xb, duration_s, x_end, method))
+        z_pieces.append(ip.join(t_b, zb, duration_s, z_end, method))
+        hip_x, hip_z = ip.concatenate(x_pieces), ip.concatenate(z_pieces)
+    else:
+        hip_x = ip.join(0.0, x0, duration_s, x_end, method)
+        hip_z = ip.join(0.0, z0, duration_s, z_end, method)
+    hip_z = ip.merge([hip_z, baseline])
+    hip_z = PPoly(hip_z.c.sum(axis=-1), hip_z.x, extrapolate=False)
+    return hip_x, hip_z, ip.constant(0.0, duration_s, 0.0)
+
+
+def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None,
+              start: BoundaryState = None) -> WalkPlan:
+    """Plan a walk that ends standing at rest with the hip at ``goal_x_m``.
+
+    Parameters
+    ----------
+    params : GaitParams
+        Validated parameters.
+    start_x_m : float
+        Where the robot stands (hip and both feet) before the walk; ignored with ``start``.
+    goal_x_m : float, optional
+        Final hip x. ``None``: ``walk.num_steps`` steps of ``step.length_m``. Otherwise the
+        smallest step count that keeps every step <= ``step.length_m``.
+    start : BoundaryState, optional
+        Take over a running walk at this step boundary (its time is the new walk's t = 0).
+
+    Raises
+    ------
+    ParameterError
+        When the legs cannot reach a planned pose or the request breaks a rule.
+    PlanningError
+        When the terrain or the foot geometry makes a step impossible (names the step).
+
+    """
+    if not all(math.isfinite(v) for v in (start_x_m, 0.0 if goal_x_m is None else goal_x_m)):
+        raise ParameterError('goal_x_m' if goal_x_m is not None and not math.isfinite(
+            goal_x_m) else 'start_x_m', goal_x_m, 'must be a finite number')
+    request = {'params': params.to_mapping(), 'start_x_m': float(start_x_m),
+               'goal_x_m': None if goal_x_m is None else float(goal_x_m),
+               'start': None if start is None else start.to_mapping()}
+    chosen = params
+    initial_margin = None
+    if params.hip.optimize_offsets:
+        from .stability import optimize_offsets
+        result = optimize_offsets(params, start_x_m=start_x_m, goal_x_m=goal_x_m, start=start)
+        chosen = params.with_overrides({'hip.liftoff_offset_m': result.liftoff_offset_m,
+                                        'hip.touchdown_offset_m': result.touchdown_offset_m})
+        initial_margin = result.initial_margin_m
+    plan = _build(chosen, request, start_x_m, goal_x_m, start)
+    if initial_margin is not None:
+        plan.stability = replace(plan.stability, initial_margin_m=initial_margin)
+        plan.summary['initial_margin_m'] = initial_margin
+    return plan
+
+
+def _build(params, request, start_x_m, goal_x_m, start) -> WalkPlan:
+    length = params.step.length_m
+    geometry = foot_geometry(params)
+    if start is None:
+        origin = float(start_x_m)
+        front_x = origin
+        rear = front = Foothold(origin, 0.0, 0.0)
+        ground = Ground(params.terrain, origin, length)
+        h0, q0 = (ground.foothold(0, origin) if params.terrain.type != 'rough' else (0.0, 0.0))
+        rear = front = Foothold(origin, h0, q0)
+        first_index = 0
+        hip_start = ((origin, 0.0, 0.0), (params.hip.min_height_m + h0, 0.0, 0.0))
+    else:
+        origin = start.origin_x_m
+        rear, front = start.rear, start.front
+        front_x = front.x_m
+        ground = Ground(params.terrain, origin, length)
+        first_index = start.front_index
+        hip_start = (start.hip_x, start.hip_z)
+    if goal_x_m is None:
+        n = params.walk.num_steps
+        step = length
+    else:
+        distance = goal_x_m - front_x
+        n = _steps_for(distance, length)
+        if n > MAX_STEPS:
+            raise ParameterError('walk.num_steps', n, f'the walk of {distance:.3f} m would need '
+                                 f'{n} steps of at most step.length_m = {length:g} m; at most '
+                                 f'{MAX_STEPS}')
+        step = distance / n if n else length
+        if start is None and n == 0:
+            raise ParameterError('goal_x_m', goal_x_m, f'must lie ahead of the start x '
+                                 f'({front_x:g}) for a walk from rest')
+    footholds = [rear, front]
+    for j in range(1, n + 1):
+        x = front_x + j * step
+        h, q = ground.foothold(first_index + j, x)
+        footholds.append(Foothold(x, h, q))
+    num_swings = n + 1
+    if start is None:
+        swing_feet = [1 if s % 2 == 0 else 0 for s in range(num_swings)]
+    else:
+        rear_foot = FEET.index(start.rear_foot)
+        swing_feet = [rear_foot if s % 2 == 0 else 1 - rear_foot for s in range(num_swings)]
+    t = params.timing
+    duration = (num_swings - 1) * t.step_period_s + t.step_period_s + t.double_support_s
+    swings, sinks, slips = [], [], []
+    for s in range(num_swings):
+        swing, (sink, slip) = _plan_swing(params, ground, footholds, s, geometry)
+        swings.append(swing)
+        sinks.append(sink)
+        slips.append(slip)
+    tracks = _feet_tracks(params, footholds, swings, swing_feet, duration, start)
+    hip = _hip(params, footholds, num_swings, step, duration, hip_start)
+    report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
+    plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
+                    tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
+                    check_report=report)
+    checks = plan.sample(np.union1d(np.arange(0.0, duration, CHECK_INTERVAL_S), [duration]))
+    _check_reach(plan, checks)
+    plan.stability = stability(plan, checks)
+    plan.summary = _summary(plan, checks)
+    return plan
+
+
+def _check_reach(plan, s):
+    leg = plan.params.leg
+    longest = leg.thigh_length_m + leg.shank_length_m
+    shortest = abs(leg.thigh_length_m - leg.shank_length_m)
+    for foot, name in enumerate(FEET):
+        r = np.hypot(s.position[:, 3 * foot] - s.position[:, 6],
+                     s.position[:, 3 * foot + 1] - s.position[:, 7])
+        i = int(np.argmax(r))
+        if r[i] >= longest - 1e-6 or not np.isfinite(r).all():
+            step = int(np.searchsorted(plan.swing_start_s, s.t_s[i], side='right'))
+            raise ParameterError(
+                'leg.thigh_length_m', leg.thigh_length_m,
+                f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
+                f'{r[i]:.4f} m at t = {s.t_s[i]:.3f} s (step {step}) needs thigh + shank > '
+                f'{r[i]:.4f} m (now {longest:.4f} m)')
+        j = int(np.argmin(r))
+        if r[j] <= shortest + 1e-6:
+            raise ParameterError(
+                'leg.shank_length_m', leg.shank_length_m,
+                f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
+                f'{r[j]:.4f} m at t = {s.t_s[j]:.3f} s is below |thigh - shank|')
+
+
+def _summary(plan, s) -> dict:
+    st = plan.stability
+    summary = {
+        'duration_s': plan.duration_s, 'num_steps': plan.num_steps,
+        'num_swings': plan.num_swings, 'start_x_m': plan.start_x_m,
+        'goal_x_m': plan.goal_x_m,
+        'margin_m': st.margin_m, 'double_support_margin_m': st.double_support_margin_m,
+        'liftoff_offset_m': st.liftoff_offset_m, 'touchdown_offset_m': st.touchdown_offset_m,
+        'max_sink_m': plan.contact_report['max_sink_m'],
+        'max_slip_m': plan.contact_report['max_slip_m'],
+    }
+    for i, name in enumerate(CARTESIAN_CHANNELS):
+        summary[f'max_abs_{name}_vel'] = float(np.abs(s.velocity[:, i]).max())
+        summary[f'max_abs_{name}_acc'] = float(np.abs(s.acceleration[:, i]).max())
+    for i, name in enumerate(JOINT_NAMES):
+        summary[f'max_abs_{name}_vel'] = float(np.abs(s.joint_velocity[:, i]).max())
+    return summary
+
+
+def plan_from_request(request: dict) -> WalkPlan:
+    """Re-plan the walk described by ``WalkPlan.request`` (as stored in bags)."""
+    params = GaitParams.from_mapping(request['params'])
+    start = request.get('start')
+    return plan_walk(params, start_x_m=float(request.get('start_x_m', 0.0)),
+                     goal_x_m=request.get('goal_x_m'),
+                     start=None if start is None else BoundaryState.from_mapping(start))
