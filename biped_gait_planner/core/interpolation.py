@@ -138,14 +138,12 @@ def constant(t0, t1, value) -> PPoly:
 
 
 def shifted(pp: PPoly, dt: float, dy: float = 0.0, t0=None, t1=None) -> PPoly:
-    """Return ``pp(t - dt) + dy`` restricted to ``[t0, t1]`` (default: the shifted domain).
+    """Return ``pp(t - dt) + dy``, restricted to ``[t0, t1]`` if given.
 
-    A periodic ``pp`` is unrolled over as many periods as the interval needs.
+    A periodic ``pp`` is unrolled over as many periods as ``[t0, t1]`` (required) needs.
     """
     x = pp.x + dt
     c = pp.c.copy()
-    if t0 is None:
-        t0, t1 = x[0], x[-1]
     if pp.extrapolate == 'periodic':
         period = pp.x[-1] - pp.x[0]
         first = int(np.floor((t0 - x[0]) / period + 1e-12))
@@ -155,14 +153,15 @@ def shifted(pp: PPoly, dt: float, dy: float = 0.0, t0=None, t1=None) -> PPoly:
                            + [[x[-1] + (last - 1) * period]])
         c = np.tile(c, (1, reps))
     c[-1] += dy
-    return restrict(PPoly(c, x, extrapolate=False), t0, t1)
+    moved = PPoly.construct_fast(c, x, extrapolate=False)
+    return moved if t0 is None else restrict(moved, t0, t1)
 
 
 def restrict(pp: PPoly, t0: float, t1: float) -> PPoly:
     """Return ``pp`` on ``[t0, t1]`` only, re-expanding the first interval at ``t0``."""
     inner = pp.x[(pp.x > t0) & (pp.x < t1)]
     x = np.concatenate([[t0], inner, [t1]])
-    return PPoly(_reexpand(pp, x[:-1]), x, extrapolate=False)
+    return PPoly.construct_fast(_reexpand(pp, x[:-1]), x, extrapolate=False)
 
 
 def _reexpand(pp, bases):

@@ -25,8 +25,10 @@ from .terrain import Ground
 CARTESIAN_CHANNELS = ('left_ankle_x', 'left_ankle_z', 'left_ankle_pitch', 'right_ankle_x',
                       'right_ankle_z', 'right_ankle_pitch', 'hip_x', 'hip_z', 'hip_pitch')
 FEET = ('left', 'right')
-#: Sampling interval of the plan-time checks (clearance, reach, stability).
+#: Sampling interval of the swing clearance check.
 CHECK_INTERVAL_S = 0.002
+#: Sampling interval of the whole-walk checks (reach, stability), phase boundaries added.
+WALK_CHECK_INTERVAL_S = 0.005
 #: A sole point this far below the ground counts as penetration in the pivot contact.
 GROUND_TOLERANCE_M = 1e-6
 
@@ -381,22 +383,37 @@ def _check_swing(params, ground, footholds, swing, t0, s, contact):
     return sink, slip
 
 
-def _plan_swing(params, ground, footholds, s, geometry):
+def _plan_swing(params, ground, footholds, s, geometry, cache):
+    """Plan swing ``s``; identical swings (relative to their start) are built once."""
     start, support = footholds[s], footholds[s + 1]
     end = footholds[min(s + 2, len(footholds) - 1)]
     apex_x, apex_z = _apex(params, ground, start, support, end, s, geometry)
+    x0 = start.x_m
+    level = ground.terrain.type == 'level'
+    error = None
     for _ in range(20):
-        knots = swing_knots(params, start, end, apex_x, apex_z, step=s + 1)
-        swing = swing_trajectory(params, knots)
-        try:
-            report = _check_swing(params, ground, footholds, swing, s *
-                                  params.timing.step_period_s, s, params.walk.contact)
+        key = tuple(round(v, 12) for v in (end.x_m - x0, start.height_m, start.slope_rad,
+                                           end.height_m, end.slope_rad, apex_x - x0, apex_z))
+        if key not in cache:
+            local = swing_knots(params, replace(start, x_m=0.0), replace(end, x_m=end.x_m - x0),
+                                apex_x - x0, apex_z, step=s + 1)
+            cache[key] = (swing_trajectory(params, local), None)
+        local_swing, report = cache[key]
+        swing = local_swing.translated(x0)
+        if report is not None and level:
             return swing, report
+        try:
+            report = _check_swing(params, ground, footholds, swing,
+                                  s * params.timing.step_period_s, s, params.walk.contact)
         except PlanningError as exc:
             if exc.name != 'terrain.clearance_m':
                 raise
+            error = exc
             apex_z += 0.01
-    raise exc
+            continue
+        cache[key] = (local_swing, report)
+        return swing, report
+    raise error
 
 
 def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
@@ -572,9 +589,9 @@ def _build(params, request, start_x_m, goal_x_m, start) -> WalkPlan:
         swing_feet = [rear_foot if s % 2 == 0 else 1 - rear_foot for s in range(num_swings)]
     t = params.timing
     duration = (num_swings - 1) * t.step_period_s + t.step_period_s + t.double_support_s
-    swings, sinks, slips = [], [], []
+    swings, sinks, slips, cache = [], [], [], {}
     for s in range(num_swings):
-        swing, (sink, slip) = _plan_swing(params, ground, footholds, s, geometry)
+        swing, (sink, slip) = _plan_swing(params, ground, footholds, s, geometry, cache)
         swings.append(swing)
         sinks.append(sink)
         slips.append(slip)
@@ -584,7 +601,10 @@ def _build(params, request, start_x_m, goal_x_m, start) -> WalkPlan:
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
                     check_report=report)
-    checks = plan.sample(np.union1d(np.arange(0.0, duration, CHECK_INTERVAL_S), [duration]))
+    starts = plan.swing_start_s
+    phases = np.concatenate([starts, starts + t.double_support_s, starts + t.step_period_s,
+                             [duration]])
+    checks = plan.sample(np.union1d(np.arange(0.0, duration, WALK_CHECK_INTERVAL_S), phases))
     _check_reach(plan, checks)
     plan.stability = stability(plan, checks)
     plan.summary = _summary(plan, checks)

@@ -1,0 +1,1 @@
+"""The offline tool ``biped_gait``."""
