@@ -1,0 +1,726 @@
+"""The ``gait_planner`` node: parameters, the plan service, fixed-rate streams and bags.
+
+The node only wires and converts; planning is the core's (:func:`plan_walk`). Threads:
+
+- the executor thread (``rclpy.spin``) runs the services, the parameter callback and the 1 Hz
+  diagnostics timer; ``~/plan`` plans, precomputes the samples and hands a :class:`Segment` to
+- the streaming thread (:class:`Streamer`), which publishes one sample per absolute deadline
+  and passes every message to the bag recorder (non-blocking), and
+- a closer thread, which closes the bag of a finished or replaced walk off the stream's path.
+"""
+
+import json
+import math
+import os
+import queue
+import shutil
+import sys
+import tempfile
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Path
+from nav_msgs.srv import GetPlan
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from .. import __version__
+from ..core.errors import ParameterError, PlanningError
+from ..core.legs import JOINT_NAMES
+from ..core.params import GaitParams, MAX_STEPS
+from ..core.walk import CARTESIAN_CHANNELS, plan_walk
+from .convert import path_msg, plan_paths, status_msg, time_msg, trajectory_msg
+from .parameters import declare_all, node_values, parameter_value, REALTIME_PRIORITY
+from .streamer import first_index_at_or_after, grid_offset_ns, Segment, Streamer
+
+try:  # the bag recorder is another helper's module
+    from ..bag.recorder import BagRecorder, QosSpec, RecordError
+except ImportError:  # pragma: no cover - only while the recorder has not landed
+    BagRecorder = QosSpec = None
+
+    class RecordError(RuntimeError):
+        """Placeholder until the recorder lands."""
+
+NODE_NAME = 'gait_planner'
+LEAD_S = 0.15
+START_LEAD_S = 0.05
+FIRST_LEAD_S = 0.5
+SETPOINT_DEPTH = 100
+GIL_SWITCH_INTERVAL_S = 0.0005
+HIP_X = CARTESIAN_CHANNELS.index('hip_x')
+OK, WARN, ERROR = 0, 1, 2
+
+
+class StartupError(RuntimeError):
+    """The node cannot start (unwritable bag folder, invalid parameters)."""
+
+
+class RequestError(ValueError):
+    """A plan request that cannot be planned (the message names field or rule)."""
+
+
+def _qos(depth, transient=False):
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if transient
+                    else DurabilityPolicy.VOLATILE))
+
+
+def _finite_pose(pose_stamped):
+    p, o = pose_stamped.pose.position, pose_stamped.pose.orientation
+    return all(math.isfinite(v) for v in (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+
+
+class GaitPlannerNode(Node):
+    """Plan walks on request and stream them at a fixed rate (SPEC 11)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        declare_all(self)
+        try:
+            self._params = GaitParams.from_mapping(node_values(self))
+        except ParameterError as exc:
+            raise StartupError(str(exc)) from None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._realtime_priority = int(self.get_parameter(REALTIME_PRIORITY).value)
+        self._record_dir = os.path.abspath(os.path.expanduser(self._params.record.directory))
+        self._check_record_directory()
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+
+        self._pub_setpoints = self.create_publisher(JointState, '~/setpoints',
+                                                    _qos(SETPOINT_DEPTH))
+        self._pub_joints = self.create_publisher(JointState, '~/joint_setpoints',
+                                                 _qos(SETPOINT_DEPTH))
+        self._pub_paths = {name: self.create_publisher(Path, f'~/{name}', _qos(1, True))
+                           for name in ('hip_path', 'left_ankle_path', 'right_ankle_path')}
+        self._pub_trajectory = self.create_publisher(JointTrajectory, '~/trajectory',
+                                                     _qos(1, True))
+        self._pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', _qos(10))
+        self._topics = {
+            'setpoints': (self._pub_setpoints.topic_name, 'sensor_msgs/msg/JointState',
+                          'volatile', SETPOINT_DEPTH),
+            'joint_setpoints': (self._pub_joints.topic_name, 'sensor_msgs/msg/JointState',
+                                'volatile', SETPOINT_DEPTH),
+            'trajectory': (self._pub_trajectory.topic_name,
+                           'trajectory_msgs/msg/JointTrajectory', 'transient_local', 1),
+            'diagnostics': (self._pub_diagnostics.topic_name,
+                            'diagnostic_msgs/msg/DiagnosticArray', 'volatile', 10),
+        }
+        for name, pub in self._pub_paths.items():
+            self._topics[name] = (pub.topic_name, 'nav_msgs/msg/Path', 'transient_local', 1)
+        self._setpoints_topic = self._pub_setpoints.topic_name
+        self._joints_topic = self._pub_joints.topic_name
+        self._cartesian_names = list(CARTESIAN_CHANNELS)
+        self._joint_names = list(JOINT_NAMES)
+
+        self._lock = threading.RLock()
+        self._walks = 0
+        self._stopped = None          # (segment, next_k) after ~/stop
+        self._queued = None           # a plan waiting for ~/start (autostart false)
+        self._last_plan_s = 0.0
+        self._continuity = {}
+        self._recording_status = 'idle'
+        self._bags = []               # paths of the bags written by this node
+        self._record_errors = 0
+        self._dropped = 0
+        self._closing = queue.SimpleQueue()
+        self._closer = threading.Thread(target=self._close_loop, name='gait_bag_closer',
+                                        daemon=True)
+        self._closer.start()
+        self._streamer = Streamer(self._emit, self._realtime_priority,
+                                  on_switch=self._on_switch, logger=self.get_logger())
+        self._streamer.start()
+        self._destroyed = False
+
+        self.create_service(GetPlan, '~/plan', self._on_plan)
+        self.create_service(Trigger, '~/start', self._on_start)
+        self.create_service(Trigger, '~/stop', self._on_stop)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+        if self._params.walk.plan_on_startup:
+            try:
+                self._plan(0.0, None, self._params, autostart=self._params.stream.autostart)
+            except (ParameterError, PlanningError, RequestError) as exc:
+                self.get_logger().error(f'start-up plan failed: {exc}')
+        self.get_logger().info(
+            f'gait_planner ready: {self._params.stream.rate_hz:g} Hz, frame '
+            f'{self._params.stream.frame_id!r}, realtime {self._streamer.rt_status}, '
+            f'bags in {self._record_dir if self._params.record.enabled else "(off)"}')
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, params):
+        updates = {p.name: parameter_value(p) for p in params if p.name != REALTIME_PRIORITY}
+        if not updates:
+            return SetParametersResult(successful=True)
+        candidate = node_values(self)
+        candidate.update(updates)
+        try:
+            new = GaitParams.from_mapping(candidate)
+        except ParameterError as exc:
+            self.get_logger().warning(f'parameter update rejected: {exc}')
+            return SetParametersResult(successful=False, reason=str(exc))
+        with self._lock:
+            self._params = new
+        self.get_logger().info('parameters updated (apply to the next plan): '
+                               + ', '.join(f'{k} = {v!r}' for k, v in updates.items()))
+        return SetParametersResult(successful=True)
+
+    def _check_record_directory(self):
+        if not self._params.record.enabled:
+            return
+        try:
+            os.makedirs(self._record_dir, exist_ok=True)
+            with tempfile.NamedTemporaryFile(dir=self._record_dir, prefix='.probe'):
+                pass
+        except OSError as exc:
+            raise StartupError(
+                f'record.directory = {self._params.record.directory!r}: cannot be written '
+                f'({exc.strerror or exc}); choose a writable folder or set '
+                'record.enabled:=false') from None
+        if BagRecorder is None:
+            self.get_logger().warning('biped_gait_planner.bag.recorder is missing: '
+                                      'walks are not recorded')
+
+    # ------------------------------------------------------------------ streaming
+    def _emit(self, segment, k, stamp_ns):
+        pos, vel, jpos, jvel = segment.row(k)
+        stamp = time_msg(stamp_ns)
+        frame = segment.info['frame_id']
+        cart = JointState()
+        cart.header.stamp = stamp
+        cart.header.frame_id = frame
+        cart.name = self._cartesian_names
+        cart.position = pos
+        cart.velocity = vel
+        joints = JointState()
+        joints.header.stamp = stamp
+        joints.header.frame_id = frame
+        joints.name = self._joint_names
+        joints.position = jpos
+        joints.velocity = jvel
+        self._pub_setpoints.publish(cart)
+        self._pub_joints.publish(joints)
+        rec = segment.recorder
+        if rec is not None:
+            rec.write(self._setpoints_topic, stamp_ns, cart)
+            rec.write(self._joints_topic, stamp_ns, joints)
+
+    def _on_switch(self, old, new):
+        """Run in the streaming thread at a takeover: hand the old bag to the closer."""
+        self._continuity = dict(new.info.get('continuity', {}))
+        self._continuity['at_stamp_ns'] = new.start_ns
+        self._retire(old, 'replaced by walk %d' % new.info['walk'])
+
+    def _retire(self, segment, reason):
+        rec, segment.recorder = segment.recorder, None
+        if rec is not None:
+            self._closing.put((rec, segment, reason))
+
+    def _close_loop(self):
+        while True:
+            item = self._closing.get()
+            if item is None:
+                return
+            self._close_recorder(*item)
+
+    def _close_recorder(self, rec, segment, reason):
+        summary = dict(segment.plan.summary)
+        summary.update({'walk': segment.info['walk'], 'ended': reason})
+        try:
+            info = rec.close(summary=summary)
+        except Exception as exc:  # noqa: B902 - report and go on
+            self._record_errors += 1
+            self.get_logger().error(f'closing bag of walk {segment.info["walk"]}: {exc}')
+            return
+        dropped = int(getattr(info, 'dropped', 0) or 0)
+        self._dropped += dropped
+        self._recording_status = f'closed walk {segment.info["walk"]} ({reason})'
+        self.get_logger().info(
+            f'bag of walk {segment.info["walk"]} closed ({reason}): '
+            f'{getattr(info, "message_counts", "?")}, dropped {dropped}')
+
+    # ------------------------------------------------------------------ planning
+    def _state(self):
+        """Return (base segment, next_k, pending, running) of the stream."""
+        active, next_k, pending, running = self._streamer.position()
+        if not running and self._stopped is not None:
+            return self._stopped[0], self._stopped[1], None, False
+        if not running:
+            return None, 0, None, False
+        return active, next_k, pending, True
+
+    def _plan(self, request_start_x, goal_x, params, autostart=True):
+        """Plan a walk from the streamed state (or ``request_start_x``) and stream or queue it.
+
+        Returns the new Segment. Raises RequestError, ParameterError or PlanningError and
+        then changes nothing.
+        """
+        with self._lock:
+            for attempt in range(4):
+                seg = self._try_plan(request_start_x, goal_x, params, autostart,
+                                     lead_s=LEAD_S * (2 ** attempt) + 2.0 * self._last_plan_s)
+                if seg is not None:
+                    return seg
+            raise PlanningError('the takeover boundary passed while planning (4 attempts)')
+
+    def _try_plan(self, request_start_x, goal_x, params, autostart, lead_s):
+        t0 = time.monotonic()
+        base, next_k, pending, running = self._state()
+        if pending is not None and running:
+            # A takeover is already scheduled: wait for it if it starts within the lead.
+            while (pending.start_ns - time.time_ns()) < lead_s * 1e9:
+                time.sleep(0.002)
+                base, next_k, pending, running = self._state()
+                if pending is None:
+                    break
+        rate_hz = params.stream.rate_hz
+        origin = {}
+        if base is None:
+            start_x = request_start_x
+            goal_x = self._check_goal(start_x, goal_x, params)
+            plan = plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
+            kind = 'fresh'
+        else:
+            if running:
+                t_ref = base.time_s(next_k) + lead_s
+                t_ref = max(t_ref, (time.time_ns() - base.start_ns) * 1e-9 + lead_s)
+            else:
+                t_ref = base.time_s(next_k)
+            boundary = (base.plan.boundary_state(t_ref)
+                        if t_ref < base.plan.duration_s else None)
+            if boundary is None:
+                start_x = float(base.final_row[0][HIP_X])
+                kind = 'standing'
+                self._log_start_mismatch(request_start_x, start_x, 'standing')
+                goal_x = self._check_goal(start_x, goal_x, params)
+                plan = plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
+                if running:
+                    end_offset = max(int(round(base.plan.duration_s * 1e9)),
+                                     time.time_ns() + int(lead_s * 1e9) - base.start_ns)
+                    k0 = first_index_at_or_after(end_offset, base.rate)
+                    origin['offset_ns'] = grid_offset_ns(k0, base.rate)
+            else:
+                s = base.plan.sample(np.array([boundary.time_s]))
+                start_x = float(s.position[0, HIP_X])
+                kind = 'takeover'
+                self._log_start_mismatch(request_start_x, start_x,
+                                         f'walking (takeover at t = {boundary.time_s:.3f} s)')
+                goal_x = self._check_goal(start_x, goal_x, params)
+                plan = plan_walk(params, start=boundary, goal_x_m=goal_x)
+                origin['offset_ns'] = int(round(boundary.time_s * 1e9))
+                origin['continuity'] = self._continuity_of(base.plan, boundary.time_s, plan)
+        seg = Segment(plan, rate_hz)
+        self._walks += 1
+        seg.info = {'walk': self._walks, 'kind': kind, 'start_x_m': start_x,
+                    'goal_x_m': goal_x, 'frame_id': params.stream.frame_id,
+                    'record': params.record.enabled, 'params': params,
+                    'continuity': origin.get('continuity', {}),
+                    'reach': self._reach_of(seg, params), 'base': base,
+                    'offset_ns': origin.get('offset_ns')}
+        self._build_plan_msgs(seg)
+        self._last_plan_s = time.monotonic() - t0
+        if not autostart:
+            self._discard_queued()
+            self._queued = seg
+            self.get_logger().info(f'walk {self._walks} planned ({kind}, {plan.num_steps} '
+                                   'steps); call ~/start to stream it')
+            return seg
+        if base is None or not running:
+            if self._stopped is not None and seg.info['offset_ns'] is not None:
+                return self._resume(seg)
+            self._play_fresh(seg)
+            return seg
+        seg.start_ns = base.start_ns + seg.info['offset_ns']
+        self._open_bag(seg)
+        if pending is not None:
+            self._discard(pending, 'replaced before it started')
+        if not self._streamer.schedule(seg):
+            self._discard(seg, 'takeover boundary passed while planning')
+            self._walks -= 1
+            return None
+        self._announce(seg)
+        return seg
+
+    def _check_goal(self, start_x, goal_x, params):
+        if goal_x is None:
+            return None
+        if abs(goal_x - start_x) <= 1e-9:
+            return None
+        if goal_x < start_x - 1e-9:
+            raise RequestError(f'goal.pose.position.x = {goal_x!r}: is behind the start '
+                               f'x = {start_x:.6g} (walks go forward along +x)')
+        steps = math.ceil((goal_x - start_x) / params.step.length_m - 1e-9)
+        if steps > MAX_STEPS:
+            raise RequestError(f'goal.pose.position.x = {goal_x!r}: needs {steps} steps of '
+                               f'step.length_m = {params.step.length_m:g} from x = '
+                               f'{start_x:.6g}, more than the maximum {MAX_STEPS}')
+        return goal_x
+
+    def _log_start_mismatch(self, request_start_x, state_x, state):
+        if request_start_x is not None and abs(request_start_x - state_x) > 1e-3:
+            self.get_logger().warning(
+                f'start.pose.position.x = {request_start_x:.6g} disagrees with the streamed '
+                f'state ({state}, hip x = {state_x:.6g}); planning from the streamed state')
+
+    @staticmethod
+    def _continuity_of(old_plan, t_s, new_plan):
+        a = old_plan.sample(np.array([t_s]))
+        b = new_plan.sample(np.array([0.0]))
+        return {
+            'position_jump': float(np.max(np.abs(a.position - b.position))),
+            'velocity_jump': float(np.max(np.abs(a.velocity - b.velocity))),
+            'acceleration_jump': float(np.max(np.abs(a.acceleration - b.acceleration))),
+            'joint_position_jump': float(np.max(np.abs(a.joint_position - b.joint_position))),
+            'joint_velocity_jump': float(np.max(np.abs(a.joint_velocity - b.joint_velocity))),
+            'takeover_time_s': float(t_s),
+        }
+
+    @staticmethod
+    def _reach_of(seg, params):
+        t = np.linspace(0.0, seg.plan.duration_s, 401)
+        s = seg.plan.sample(t)
+        hip = s.position[:, [HIP_X, HIP_X + 1]]
+        legs = params.leg.thigh_length_m + params.leg.shank_length_m
+        ratios = []
+        for col in (0, 3):
+            d = np.hypot(hip[:, 0] - s.position[:, col], hip[:, 1] - s.position[:, col + 1])
+            ratios.append(float(np.max(d)) / legs)
+        return max(ratios)
+
+    def _play_fresh(self, seg):
+        lead = FIRST_LEAD_S if self._streamer.stats.published == 0 else START_LEAD_S
+        seg.start_ns = time.time_ns() + int(lead * 1e9)
+        self._stopped = None
+        self._open_bag(seg)
+        self._streamer.play(seg, 0)
+        self._announce(seg)
+
+    def _resume(self, seg=None):
+        """Resume the stopped walk where it stopped (new time origin, new bag)."""
+        base, k = self._stopped
+        base.start_ns = time.time_ns() + int(START_LEAD_S * 1e9) - grid_offset_ns(k, base.rate)
+        self._stopped = None
+        self._open_bag(base)
+        if seg is not None and seg.info['offset_ns'] is not None:
+            seg.start_ns = base.start_ns + seg.info['offset_ns']
+            self._open_bag(seg)
+            self._streamer.play(base, k)
+            self._streamer.schedule(seg)
+            self._announce(seg)
+            return seg
+        self._build_plan_msgs(base)
+        self._streamer.play(base, k)
+        self._publish_plan_topics(base)
+        return base
+
+    def _announce(self, seg):
+        self._publish_plan_topics(seg)
+        plan = seg.plan
+        self.get_logger().info(
+            f'walk {seg.info["walk"]} ({seg.info["kind"]}): {plan.num_steps} steps, '
+            f'{plan.duration_s:.3f} s from x = {seg.info["start_x_m"]:.4g}, first sample '
+            f'{seg.start_ns} at {seg.rate_hz:g} Hz')
+
+    @staticmethod
+    def _build_plan_msgs(seg):
+        paths = plan_paths(seg.plan, seg.info['frame_id'], 0)
+        seg.info['plan_msgs'] = dict(paths, trajectory=trajectory_msg(
+            seg.plan, seg.info['frame_id'], 0))
+
+    def _publish_plan_topics(self, seg):
+        stamp = time_msg(seg.start_ns)
+        msgs = seg.info['plan_msgs']
+        for name, msg in msgs.items():
+            msg.header.stamp = stamp
+            if name != 'trajectory':
+                for pose in msg.poses:
+                    pose.header.stamp = stamp
+                self._pub_paths[name].publish(msg)
+        self._pub_trajectory.publish(msgs['trajectory'])
+        rec = seg.recorder
+        if rec is not None:
+            now = time.time_ns()
+            for name, msg in msgs.items():
+                rec.write(self._topics[name][0], now, msg)
+
+    def _open_bag(self, seg):
+        seg.recorder = None
+        if not seg.info['record'] or BagRecorder is None:
+            return
+        try:
+            rec = BagRecorder(self._record_dir, storage=seg.info['params'].record.storage,
+                              custom_data=self._custom_data(seg))
+            for topic, msgtype, durability, depth in self._topics.values():
+                rec.add_topic(topic, msgtype, QosSpec(reliability='reliable',
+                                                      durability=durability,
+                                                      history_depth=depth))
+        except (RecordError, OSError) as exc:
+            self._record_errors += 1
+            self._recording_status = f'error: {exc}'
+            self.get_logger().error(f'cannot record walk {seg.info["walk"]}: {exc}')
+            return
+        seg.recorder = rec
+        path = getattr(rec, 'path', None)
+        if path is not None:
+            self._bags.append(str(path))
+        self._recording_status = f'recording walk {seg.info["walk"]}' + (
+            f' to {path}' if path else '')
+
+    def _custom_data(self, seg):
+        params = seg.info['params']
+        plan = seg.plan
+        request = plan.request
+        try:
+            import yaml
+            request_yaml = yaml.safe_dump(request, sort_keys=False)
+        except Exception:  # noqa: B902
+            request_yaml = json.dumps(request)
+        return {
+            'gait_planner.version': __version__,
+            'gait_planner.params': params.to_yaml(),
+            'gait_planner.request': request_yaml,
+            'gait_planner.walk_start_ns': str(seg.start_ns),
+            'gait_planner.rate_hz': repr(seg.rate_hz),
+            'gait_planner.summary': json.dumps(_jsonable(plan.summary)),
+            'gait_planner.walk': str(seg.info['walk']),
+        }
+
+    def _discard(self, seg, reason):
+        rec, seg.recorder = seg.recorder, None
+        if rec is None:
+            return
+        try:
+            rec.close(summary={'ended': reason})
+        except Exception:  # noqa: B902
+            pass
+        path = getattr(rec, 'path', None)
+        if path and os.path.isdir(str(path)):
+            shutil.rmtree(str(path), ignore_errors=True)
+            if str(path) in self._bags:
+                self._bags.remove(str(path))
+
+    def _discard_queued(self):
+        self._queued = None
+
+    # ------------------------------------------------------------------ services
+    def _on_plan(self, request, response):
+        params = self._params
+        frame = params.stream.frame_id
+        response.plan = Path()
+        response.plan.header.frame_id = frame
+        response.plan.header.stamp = self.get_clock().now().to_msg()
+        try:
+            for label, pose in (('start', request.start), ('goal', request.goal)):
+                if pose.header.frame_id not in ('', frame):
+                    raise RequestError(f'{label}.header.frame_id = {pose.header.frame_id!r}: '
+                                       f'must be stream.frame_id ({frame!r}) or empty')
+                if not _finite_pose(pose):
+                    raise RequestError(f'{label}.pose = {_pose_text(pose)}: must be finite '
+                                       '(no NaN or inf)')
+            start_x = float(request.start.pose.position.x)
+            goal_x = float(request.goal.pose.position.x)
+            goal = None if goal_x == start_x else goal_x
+            seg = self._plan(start_x, goal, params, autostart=params.stream.autostart)
+        except (RequestError, ParameterError, PlanningError) as exc:
+            self.get_logger().error(f'~/plan rejected: {exc}')
+            return response
+        points, pitch = seg.plan.paths()['hip'][-2:]
+        response.plan = path_msg(points, pitch, frame,
+                                 seg.start_ns if seg.start_ns is not None else time.time_ns())
+        return response
+
+    def _on_start(self, request, response):
+        with self._lock:
+            _, _, _, running = self._streamer.position()
+            queued, self._queued = self._queued, None
+            if queued is not None:
+                if running:
+                    try:
+                        seg = self._plan(None, queued.info['goal_x_m'], queued.info['params'],
+                                         autostart=True)
+                    except (RequestError, ParameterError, PlanningError) as exc:
+                        response.success = False
+                        response.message = f'cannot start the planned walk: {exc}'
+                        return response
+                    response.message = (f'walk {seg.info["walk"]} takes over at the next step '
+                                        f'boundary (stamp {seg.start_ns})')
+                elif self._stopped is not None and queued.info['offset_ns'] is not None:
+                    seg = self._resume(queued)
+                    response.message = (f'resumed the stopped walk; walk {seg.info["walk"]} '
+                                        'takes over at its next step boundary')
+                else:
+                    self._stopped = None
+                    self._play_fresh(queued)
+                    response.message = (f'streaming walk {queued.info["walk"]} '
+                                        f'({queued.plan.num_steps} steps) from stamp '
+                                        f'{queued.start_ns}')
+                response.success = True
+                return response
+            if running:
+                response.success = True
+                response.message = 'already streaming'
+                return response
+            if self._stopped is not None:
+                seg = self._resume()
+                response.success = True
+                response.message = (f'resumed walk {seg.info["walk"]} at sample '
+                                    f'{self._streamer.position()[1]}')
+                return response
+            response.success = False
+            response.message = 'nothing to stream: call ~/plan first'
+            return response
+
+    def _on_stop(self, request, response):
+        with self._lock:
+            self._queued = None
+            _, _, _, running = self._streamer.position()
+            active, next_k, pending = self._streamer.stop()
+            if not running or active is None:
+                response.success = True
+                response.message = 'not streaming (nothing to stop)'
+                return response
+            if pending is not None:
+                self._discard(pending, 'stream stopped before the takeover')
+                self._walks -= 1
+            self._stopped = (active, next_k)
+            self._retire(active, 'stopped')
+            t = active.time_s(next_k)
+            phase = 'walking' if next_k <= active.last_walk_index else 'standing'
+            response.success = True
+            response.message = (f'stopped walk {active.info["walk"]} ({phase}) at t = '
+                                f'{min(t, active.plan.duration_s):.3f} s; last stamp '
+                                f'{active.stamp_ns(next_k - 1) if next_k else "-"}; '
+                                f'{self._streamer.stats.published} samples published')
+            return response
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics(self) -> dict:
+        """Return the node's state as a flat dict (also published on /diagnostics)."""
+        active, next_k, pending, running = self._streamer.position()
+        stats = self._streamer.stats.snapshot()
+        if not running or active is None:
+            state = 'idle'
+        elif next_k <= active.last_walk_index:
+            state = 'walking'
+        else:
+            state = 'standing'
+        values = {'state': state}
+        values.update({
+            'samples_published': stats['published'], 'late_samples': stats['late'],
+            'skipped_samples': stats['skipped'], 'max_lateness_ms': stats['max_late_ms'],
+            'p50_lateness_ms': stats['p50_late_ms'], 'p99_lateness_ms': stats['p99_late_ms'],
+            'takeovers': stats['switches'],
+            'rate_hz': active.rate_hz if active is not None else self._params.stream.rate_hz,
+            'realtime_priority': self._realtime_priority,
+            'realtime_status': self._streamer.rt_status,
+            'realtime_policy_fifo': self._streamer.policy_is_fifo(),
+            'recording': self._recording_status if self._params.record.enabled else 'off',
+            'recording_dropped': self._dropped + self._live_dropped(active),
+            'recording_errors': self._record_errors,
+            'stream_errors': len(self._streamer.errors),
+        })
+        if active is not None:
+            values['walk'] = active.info['walk']
+            values['walk_time_s'] = min(active.time_s(next_k), active.plan.duration_s)
+            values['num_steps'] = active.plan.num_steps
+            values['ik_reach_ratio'] = active.info['reach']
+            stab = getattr(active.plan, 'stability', None)
+            if stab is not None:
+                values['stability_margin_m'] = stab.margin_m
+                values['double_support_margin_m'] = stab.double_support_margin_m
+        for key, value in self._continuity.items():
+            values[f'continuity_{key}'] = value
+        return values
+
+    @staticmethod
+    def _live_dropped(active):
+        rec = getattr(active, 'recorder', None) if active is not None else None
+        return int(getattr(rec, 'dropped', 0) or 0) if rec is not None else 0
+
+    def _publish_diagnostics(self):
+        values = self.diagnostics()
+        level = OK
+        problems = []
+        if values['late_samples']:
+            problems.append(f"{values['late_samples']} late samples")
+        if self._realtime_priority > 0 and not self._streamer.rt_applied:
+            problems.append('realtime priority refused')
+        if values['recording_dropped'] or values['recording_errors']:
+            problems.append('recording problems')
+        if values.get('ik_reach_ratio', 0.0) > 1.0:
+            problems.append('legs cannot reach')
+            level = ERROR
+        if problems and level == OK:
+            level = WARN
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        message = f"{values['state']}; " + ('; '.join(problems) if problems else 'ok')
+        msg.status = [status_msg('gait_planner: stream', level, message, values)]
+        self._pub_diagnostics.publish(msg)
+        active = self._streamer.position()[0]
+        rec = getattr(active, 'recorder', None)
+        if rec is not None:
+            rec.write(self._topics['diagnostics'][0], time.time_ns(), msg)
+
+    # ------------------------------------------------------------------ shutdown
+    def destroy_node(self):
+        """Stop the stream, close every bag, then destroy the node."""
+        if not self._destroyed:
+            self._destroyed = True
+            active, _, pending = self._streamer.stop()
+            self._streamer.shutdown()
+            self._closing.put(None)
+            self._closer.join(10.0)
+            for seg, reason in ((active, 'node shut down'), (pending, 'never started')):
+                if seg is not None and seg.recorder is not None:
+                    rec, seg.recorder = seg.recorder, None
+                    self._close_recorder(rec, seg, reason)
+        return super().destroy_node()
+
+
+def _pose_text(pose):
+    p = pose.pose.position
+    return f'({p.x!r}, {p.y!r}, {p.z!r}, ...)'
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return value
+
+
+def main(args=None):
+    """Run the node until SIGINT or SIGTERM; exit 2 on a start-up error."""
+    rclpy.init(args=args)
+    try:
+        node = GaitPlannerNode()
+    except (StartupError, ParameterError) as exc:
+        print(f'gait_planner: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""ROS parameter declarations derived from the core's parameter model."""
+
+import sys
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+)
+from rclpy.parameter import Parameter
+
+from ..core.errors import ParameterError
+from ..core.params import PARAMETER_SPECS, SPEC_BY_NAME
+
+REALTIME_PRIORITY = 'stream.realtime_priority'
+NODE_ONLY = {REALTIME_PRIORITY: 0}
+
+_TYPES = {
+    'float': ParameterType.PARAMETER_DOUBLE,
+    'int': ParameterType.PARAMETER_INTEGER,
+    'str': ParameterType.PARAMETER_STRING,
+    'bool': ParameterType.PARAMETER_BOOL,
+    'float_list': ParameterType.PARAMETER_DOUBLE_ARRAY,
+}
+_PARAM_TYPES = {
+    'float': Parameter.Type.DOUBLE,
+    'int': Parameter.Type.INTEGER,
+    'str': Parameter.Type.STRING,
+    'bool': Parameter.Type.BOOL,
+    'float_list': Parameter.Type.DOUBLE_ARRAY,
+}
+
+
+def descriptor_of(spec) -> ParameterDescriptor:
+    """Return the ParameterDescriptor of a core ParamSpec (symbol, unit, range, read-only)."""
+    parts = [spec.description]
+    if spec.symbol and spec.symbol != '-':
+        parts.append(f'paper symbol {spec.symbol}')
+    if spec.unit and spec.unit != '-':
+        parts.append(f'unit {spec.unit}')
+    if spec.choices is not None:
+        parts.append('one of ' + ', '.join(str(c) for c in spec.choices))
+    d = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind],
+                            description='; '.join(parts), read_only=bool(spec.read_only))
+    if spec.kind == 'float' and (spec.low is not None or spec.high is not None):
+        low = float(spec.low) if spec.low is not None else -sys.float_info.max
+        high = float(spec.high) if spec.high is not None else sys.float_info.max
+        d.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+    if spec.kind == 'int':
+        choices = spec.choices
+        low = min(choices) if choices else spec.low
+        high = max(choices) if choices else spec.high
+        if low is not None or high is not None:
+            d.integer_range = [IntegerRange(
+                from_value=int(low) if low is not None else -(2 ** 63),
+                to_value=int(high) if high is not None else 2 ** 63 - 1, step=1)]
+    if spec.kind == 'str' and spec.choices is not None:
+        d.additional_constraints = 'one of ' + ', '.join(spec.choices)
+    return d
+
+
+def realtime_descriptor() -> ParameterDescriptor:
+    """Return the descriptor of ``stream.realtime_priority`` (node only, read-only)."""
+    return ParameterDescriptor(
+        name=REALTIME_PRIORITY, type=ParameterType.PARAMETER_INTEGER, read_only=True,
+        description='SCHED_FIFO priority of the streaming thread only; 0 = normal scheduling, '
+                    '1-99 = real-time priority (falls back with a warning when refused)',
+        integer_range=[IntegerRange(from_value=0, to_value=99, step=1)])
+
+
+def coerce_override(spec, value):
+    """Return an override value converted to the spec's ROS type, or raise ParameterError."""
+    if spec.kind == 'float' and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if spec.kind == 'float_list':
+        if value is None or (hasattr(value, '__len__') and len(value) == 0):
+            return []
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
+            raise ParameterError(spec.name, value, 'must be a list of numbers')
+        items = list(value)
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in items):
+            raise ParameterError(spec.name, items, 'must be a list of numbers')
+        return [float(v) for v in items]
+    return spec.coerce(value)
+
+
+def declare_all(node) -> None:
+    """Declare every parameter of PARAMETER_SPECS plus the node-only ones on ``node``.
+
+    Overrides (``--params-file``, ``-p``) are read here and converted (an integer given for a
+    float is accepted, an empty list is a DOUBLE_ARRAY); a value of the wrong type raises
+    ParameterError naming the parameter.
+    """
+    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    for spec in PARAMETER_SPECS:
+        value = spec.default
+        if spec.name in overrides:
+            value = coerce_override(spec, overrides[spec.name].value)
+        _declare(node, spec.name, spec.kind, value, descriptor_of(spec))
+    value = NODE_ONLY[REALTIME_PRIORITY]
+    if REALTIME_PRIORITY in overrides:
+        value = overrides[REALTIME_PRIORITY].value
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
+            raise ParameterError(REALTIME_PRIORITY, value, 'must be an integer in [0, 99]')
+    _declare(node, REALTIME_PRIORITY, 'int', value, realtime_descriptor())
+    unknown = sorted(set(overrides) - set(SPEC_BY_NAME) - set(NODE_ONLY)
+                     - {'use_sim_time', 'start_type_description_service'})
+    if unknown:
+        raise ParameterError(unknown[0], overrides[unknown[0]].value, 'unknown parameter')
+
+
+def _declare(node, name, kind, value, descriptor) -> None:
+    if kind == 'float_list':
+        node.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, descriptor,
+                               ignore_override=True)
+        node.set_parameters([Parameter(name, Parameter.Type.DOUBLE_ARRAY,
+                                       [float(v) for v in value])])
+        return
+    if kind == 'float':
+        value = float(value)
+    try:
+        node.declare_parameter(name, Parameter(name, _PARAM_TYPES[kind], value).value,
+                               descriptor, ignore_override=True)
+    except Exception as exc:  # noqa: B902 - rclpy raises several types; all name the rule
+        raise ParameterError(name, value, str(exc)) from None
+
+
+def node_values(node) -> dict:
+    """Return the node's current core parameter values by dotted name (lists as lists)."""
+    values = {}
+    for spec in PARAMETER_SPECS:
+        value = node.get_parameter(spec.name).value
+        if spec.kind == 'float_list':
+            value = [float(v) for v in (value or [])]
+        values[spec.name] = value
+    return values
+
+
+def parameter_value(param):
+    """Return a python value of an rclpy Parameter (arrays as lists)."""
+    value = param.value
+    if param.type_ in (Parameter.Type.DOUBLE_ARRAY, Parameter.Type.INTEGER_ARRAY,
+                       Parameter.Type.BOOL_ARRAY, Parameter.Type.STRING_ARRAY,
+                       Parameter.Type.BYTE_ARRAY):
+        return list(value) if value is not None else []
+    return value

@@ -1,0 +1,399 @@
+"""The streaming thread: absolute-deadline scheduling of precomputed samples.
+
+This module does not import rclpy: the thread calls an ``emit(segment, k, stamp_ns)`` function
+that fills and publishes the messages (the node's), so it can be tested on its own.
+
+Design
+------
+A :class:`Segment` is one streamed walk: its plan, the stamp of its first sample and its rate.
+Its samples are computed by vectorised ``plan.sample`` calls, in chunks of
+:data:`CHUNK_SAMPLES` (the first at plan time, later ones by a prefetch thread seconds before
+they are needed), so the streaming thread only reads rows. Sample ``k`` is stamped
+``start_ns + k / rate`` in exact integer nanoseconds; after the walk the final standing pose
+keeps streaming on the same grid.
+
+The :class:`Streamer` thread sleeps until the absolute deadline of the next sample (computed from
+the walk start, never from the previous wake-up, so there is no drift), publishes it, and counts
+lateness. A late sample is published at once; no sample is ever skipped or sent twice. A segment
+scheduled with :meth:`Streamer.schedule` takes over at its first stamp (a step boundary of the
+running walk). The thread takes a lock only for a few field reads and writes; the planner never
+holds it while planning.
+"""
+
+from collections import deque
+from fractions import Fraction
+import os
+import queue
+import threading
+import time
+
+import numpy as np
+
+CHUNK_SAMPLES = 4096
+LATE_THRESHOLD_NS = 500_000
+LATENESS_WINDOW = 1 << 16
+MAX_SLEEP_NS = 100_000_000
+
+
+def rate_fraction(rate_hz) -> Fraction:
+    """Return ``rate_hz`` as an exact fraction (denominator at most 1000)."""
+    return Fraction(rate_hz).limit_denominator(1000)
+
+
+def grid_offset_ns(k: int, rate: Fraction) -> int:
+    """Return the exact stamp offset of sample ``k`` at ``rate``: floor(k * 1e9 / rate)."""
+    return (k * 1_000_000_000 * rate.denominator) // rate.numerator
+
+
+def first_index_at_or_after(offset_ns: int, rate: Fraction) -> int:
+    """Return the smallest k whose stamp offset is >= ``offset_ns``."""
+    if offset_ns <= 0:
+        return 0
+    k = (offset_ns * rate.numerator) // (1_000_000_000 * rate.denominator)
+    while grid_offset_ns(k, rate) < offset_ns:
+        k += 1
+    while k > 0 and grid_offset_ns(k - 1, rate) >= offset_ns:
+        k -= 1
+    return k
+
+
+class Segment:
+    """One streamed walk: a plan, its first stamp, its rate and its precomputed samples.
+
+    Parameters
+    ----------
+    plan : WalkPlan
+        The walk (``plan.sample`` and ``plan.duration_s`` are used).
+    rate_hz : float
+        Sampling rate of the stream.
+    start_ns : int, optional
+        Stamp of sample 0 (may be set later, before the segment is streamed).
+    prefetch : bool
+        Compute the first chunk now (True) or lazily; the streamer's prefetch thread computes
+        the next chunk as soon as the segment is played or scheduled, and later ones one chunk
+        ahead of the stream.
+
+    """
+
+    def __init__(self, plan, rate_hz, start_ns=None, prefetch=True):
+        self.plan = plan
+        self.rate_hz = float(rate_hz)
+        self.rate = rate_fraction(rate_hz)
+        self.start_ns = start_ns
+        duration_ns = int(round(plan.duration_s * 1e9))
+        # Last sample index inside the walk; later samples repeat the final pose.
+        self.last_walk_index = max(first_index_at_or_after(duration_ns, self.rate) - 1, 0)
+        if grid_offset_ns(self.last_walk_index + 1, self.rate) == duration_ns:
+            self.last_walk_index += 1
+        self.num_walk_samples = self.last_walk_index + 1
+        self._chunks = {}
+        self._lock = threading.Lock()
+        self.misses = 0
+        final = self._rows_of(plan.sample(np.array([plan.duration_s])))
+        self.final_row = tuple(rows[0] for rows in final)
+        self.recorder = None
+        self.info = {}
+        if prefetch:
+            self.prepare_chunk(0)
+
+    @property
+    def num_chunks(self) -> int:
+        """Number of chunks that cover the walk."""
+        return (self.num_walk_samples + CHUNK_SAMPLES - 1) // CHUNK_SAMPLES
+
+    def stamp_ns(self, k: int) -> int:
+        """Return the stamp of sample ``k``."""
+        return self.start_ns + grid_offset_ns(k, self.rate)
+
+    def time_s(self, k: int) -> float:
+        """Return the walk time of sample ``k``."""
+        return grid_offset_ns(k, self.rate) * 1e-9
+
+    def times_s(self, first: int, stop: int) -> np.ndarray:
+        """Return the walk times of samples ``first .. stop - 1`` (exact grid)."""
+        k = np.arange(first, stop, dtype=np.int64)
+        num, den = self.rate.numerator, self.rate.denominator
+        return ((k * (1_000_000_000 * den)) // num) * 1e-9
+
+    @staticmethod
+    def _rows_of(samples):
+        return (samples.position.tolist(), samples.velocity.tolist(),
+                samples.joint_position.tolist(), samples.joint_velocity.tolist())
+
+    def prepare_chunk(self, c: int) -> None:
+        """Compute chunk ``c`` with one vectorised ``plan.sample`` call (idempotent)."""
+        if c < 0 or c >= self.num_chunks or c in self._chunks:
+            return
+        first = c * CHUNK_SAMPLES
+        stop = min(first + CHUNK_SAMPLES, self.num_walk_samples)
+        rows = self._rows_of(self.plan.sample(self.times_s(first, stop)))
+        with self._lock:
+            self._chunks.setdefault(c, rows)
+            for old in [key for key in self._chunks if key < c - 2]:
+                del self._chunks[old]
+
+    def row(self, k: int):
+        """Return (position, velocity, joint_position, joint_velocity) lists of sample ``k``."""
+        if k > self.last_walk_index:
+            return self.final_row
+        c, i = divmod(k, CHUNK_SAMPLES)
+        rows = self._chunks.get(c)
+        if rows is None:
+            self.misses += 1
+            self.prepare_chunk(c)
+            rows = self._chunks[c]
+        return rows[0][i], rows[1][i], rows[2][i], rows[3][i]
+
+    def all_samples(self):
+        """Return ``plan.sample`` on the whole walk grid (for paths, diagnostics and tests)."""
+        return self.plan.sample(self.times_s(0, self.num_walk_samples))
+
+
+class Stats:
+    """Counters of the streaming thread (written by the thread only)."""
+
+    def __init__(self):
+        self.published = 0
+        self.late = 0
+        self.max_late_ns = 0
+        self.skipped = 0
+        self.lateness = np.zeros(LATENESS_WINDOW, dtype=np.int64)
+        self.switches = 0
+
+    def snapshot(self) -> dict:
+        """Return the counters and lateness percentiles of the recent window."""
+        n = min(self.published, LATENESS_WINDOW)
+        window = self.lateness[:n] if n else np.zeros(1, dtype=np.int64)
+        return {
+            'published': self.published, 'late': self.late, 'skipped': self.skipped,
+            'max_late_ms': self.max_late_ns * 1e-6,
+            'p50_late_ms': float(np.percentile(window, 50)) * 1e-6,
+            'p99_late_ms': float(np.percentile(window, 99)) * 1e-6,
+            'window_max_late_ms': float(window.max()) * 1e-6,
+            'switches': self.switches,
+        }
+
+
+class Streamer:
+    """A dedicated thread that publishes segments on absolute deadlines.
+
+    Parameters
+    ----------
+    emit : callable
+        ``emit(segment, k, stamp_ns)``: fill, publish and record sample ``k``.
+    realtime_priority : int
+        0 = normal scheduling; 1-99 = SCHED_FIFO priority of this thread only.
+    on_switch : callable, optional
+        ``on_switch(old, new)`` called from the thread when a takeover happens (must not block).
+    on_prefetch : callable, optional
+        Not used by the thread; chunks are computed by the prefetch thread started here.
+    setscheduler, getscheduler : callable
+        ``os.sched_setscheduler`` / ``os.sched_getscheduler`` (injectable for tests).
+    logger : object, optional
+        Has ``warning(str)`` and ``info(str)``.
+
+    """
+
+    def __init__(self, emit, realtime_priority=0, on_switch=None,
+                 setscheduler=None, getscheduler=None, logger=None, name='gait_stream'):
+        self._emit = emit
+        self._on_switch = on_switch
+        self.realtime_priority = int(realtime_priority)
+        self._setscheduler = setscheduler or getattr(os, 'sched_setscheduler', None)
+        self._getscheduler = getscheduler or getattr(os, 'sched_getscheduler', None)
+        self._logger = logger
+        self._lock = threading.Lock()
+        self._wake = threading.Condition(self._lock)
+        self._active = None
+        self._next_k = 0
+        self._pending = None
+        self._running = False
+        self._shutdown = False
+        self._generation = 0
+        self.stats = Stats()
+        self.rt_status = 'off (stream.realtime_priority = 0)'
+        self.rt_applied = False
+        self.native_id = None
+        self._ready = threading.Event()
+        self._mono_minus_wall = time.monotonic_ns() - time.time_ns()
+        self._prefetch_queue = queue.SimpleQueue()
+        self._errors = deque(maxlen=10)
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._prefetcher = threading.Thread(target=self._prefetch_loop, name=name + '_prefetch',
+                                            daemon=True)
+
+    # ----------------------------------------------------------------- control (any thread)
+    def start(self) -> None:
+        """Start the streaming and prefetch threads and wait until the policy is set."""
+        self._prefetcher.start()
+        self._thread.start()
+        self._ready.wait(5.0)
+
+    def play(self, segment, k0=0) -> None:
+        """Stream ``segment`` from sample ``k0`` (replaces whatever streams, drops pending)."""
+        with self._lock:
+            self._active = segment
+            self._next_k = k0
+            self._pending = None
+            self._prefetch_queue.put((segment, k0 // CHUNK_SAMPLES))
+            self._prefetch_queue.put((segment, k0 // CHUNK_SAMPLES + 1))
+            self._running = True
+            self._generation += 1
+            self._wake.notify_all()
+
+    def schedule(self, segment) -> bool:
+        """Let ``segment`` take over at its first stamp; False if that stamp has passed."""
+        with self._lock:
+            if not self._running or self._active is None:
+                return False
+            if self._active.stamp_ns(self._next_k) > segment.start_ns:
+                return False
+            self._pending = segment
+            self._prefetch_queue.put((segment, 1))
+            self._generation += 1
+            return True
+
+    def stop(self):
+        """Stop streaming; return ``(segment, next_k, pending)`` where it stopped."""
+        with self._lock:
+            result = (self._active, self._next_k, self._pending)
+            self._running = False
+            self._pending = None
+            self._generation += 1
+            self._wake.notify_all()
+            return result
+
+    def position(self):
+        """Return ``(active, next_k, pending, running)``."""
+        with self._lock:
+            return self._active, self._next_k, self._pending, self._running
+
+    def shutdown(self, timeout=2.0) -> None:
+        """Stop the threads and wait for them."""
+        with self._lock:
+            self._shutdown = True
+            self._running = False
+            self._wake.notify_all()
+        self._prefetch_queue.put(None)
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+        if self._prefetcher.is_alive():
+            self._prefetcher.join(timeout)
+
+    def policy_is_fifo(self) -> bool:
+        """Return True if the streaming thread runs with SCHED_FIFO (queried now)."""
+        if self.native_id is None or self._getscheduler is None:
+            return False
+        try:
+            return self._getscheduler(self.native_id) == getattr(os, 'SCHED_FIFO', -1)
+        except OSError:
+            return False
+
+    def mono_ns_of_stamp(self, stamp_ns: int) -> int:
+        """Return the monotonic-clock deadline of a stamp (system clock)."""
+        return stamp_ns + self._mono_minus_wall
+
+    # ----------------------------------------------------------------- the thread
+    def _apply_priority(self) -> None:
+        self.native_id = threading.get_native_id()
+        if self.realtime_priority <= 0:
+            return
+        prio = self.realtime_priority
+        try:
+            if self._setscheduler is None:
+                raise OSError('os.sched_setscheduler is not available on this platform')
+            self._setscheduler(self.native_id, os.SCHED_FIFO, os.sched_param(prio))
+        except (PermissionError, OSError) as exc:
+            self.rt_status = (f'refused ({exc}); streaming at normal priority')
+            if self._logger is not None:
+                self._logger.warning(
+                    f'stream.realtime_priority = {prio}: SCHED_FIFO was refused ({exc}); '
+                    'streaming at normal priority. To allow it, give the user an rtprio limit '
+                    f'>= {prio} (e.g. "@realtime - rtprio 99" in /etc/security/limits.conf), '
+                    'or the capability CAP_SYS_NICE, and make sure the real-time budget '
+                    '/proc/sys/kernel/sched_rt_runtime_us is not 0 (in containers: run with '
+                    '--cap-add=SYS_NICE and --ulimit rtprio=99).')
+            return
+        self.rt_applied = True
+        self.rt_status = f'SCHED_FIFO priority {prio}'
+        if self._logger is not None:
+            self._logger.info(f'streaming thread runs with SCHED_FIFO priority {prio}')
+
+    def _run(self) -> None:
+        self._apply_priority()
+        self._ready.set()
+        sleep = time.sleep
+        mono = time.monotonic_ns
+        stats = self.stats
+        while True:
+            with self._lock:
+                while not self._running and not self._shutdown:
+                    self._wake.wait()
+                if self._shutdown:
+                    return
+                generation = self._generation
+                segment, k = self._active, self._next_k
+                stamp = segment.stamp_ns(k)
+                pending = self._pending
+                takeover = pending is not None and stamp >= pending.start_ns
+                if takeover:
+                    segment, k, stamp = pending, 0, pending.start_ns
+            deadline = stamp + self._mono_minus_wall
+            while True:
+                remaining = deadline - mono()
+                if remaining <= 0:
+                    break
+                if remaining <= MAX_SLEEP_NS:
+                    sleep(remaining * 1e-9)
+                    break
+                sleep(MAX_SLEEP_NS * 1e-9 / 2)
+                if self._generation != generation:
+                    break
+            with self._lock:
+                if self._shutdown:
+                    return
+                if self._generation != generation:
+                    continue
+                old = self._active
+                if takeover:
+                    self._active = segment
+                    self._pending = None
+                self._next_k = k + 1
+            if takeover:
+                stats.switches += 1
+                if self._on_switch is not None:
+                    try:
+                        self._on_switch(old, segment)
+                    except Exception as exc:  # noqa: B902 - the stream must go on
+                        self._errors.append(repr(exc))
+            if k % CHUNK_SAMPLES == 0:
+                self._prefetch_queue.put((segment, k // CHUNK_SAMPLES + 1))
+            late = mono() - deadline
+            try:
+                self._emit(segment, k, stamp)
+            except Exception as exc:  # noqa: B902 - the stream must survive a bad publish
+                self._errors.append(repr(exc))
+            if late < 0:
+                late = 0
+            stats.lateness[stats.published % LATENESS_WINDOW] = late
+            stats.published += 1
+            if late > LATE_THRESHOLD_NS:
+                stats.late += 1
+            if late > stats.max_late_ns:
+                stats.max_late_ns = late
+
+    def _prefetch_loop(self) -> None:
+        while True:
+            item = self._prefetch_queue.get()
+            if item is None:
+                return
+            segment, chunk = item
+            try:
+                segment.prepare_chunk(chunk)
+            except Exception as exc:  # noqa: B902 - reported, the thread goes on
+                self._errors.append(repr(exc))
+
+    @property
+    def errors(self):
+        """Return the last errors raised by emit or the prefetcher."""
+        return list(self._errors)
