@@ -33,10 +33,12 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <!-- launch/gait_planner.launch.py (robot_state_publisher only with
-       use_robot_state_publisher:=true) -->
+       use_robot_state_publisher:=true,
+       rviz2 only with use_rviz:=true) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz2</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
