@@ -80,7 +80,8 @@ def contact_intervals(plan, samples):
         lo, hi = heel.copy(), toe.copy()
         starts = plan.swing_start_s[np.asarray(plan.swing_feet) == foot]
         idx = np.searchsorted(starts, t, side='right') - 1
-        tau = np.where(idx >= 0, t - starts[np.maximum(idx, 0)], -1.0)
+        tau = np.where(idx >= 0, t - starts[np.maximum(idx, 0)], -1.0) if len(starts) else \
+            np.full(len(t), -1.0)
         eps = 1e-9
         toe_off = (tau >= 0) & (tau <= timing.double_support_s + eps)
         air = (tau > timing.double_support_s + eps) & (tau < timing.step_period_s - eps)

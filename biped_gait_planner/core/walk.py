@@ -383,20 +383,43 @@ def _check_swing(params, ground, footholds, swing, t0, s, contact):
     return sink, slip
 
 
+#: Apex raises tried, one after the other, when a swing does not clear the terrain.
+APEX_RAISES_M = np.arange(0.0, 0.2001, 0.01)
+
+
+def _apex_candidates(params, start, end, apex_x, apex_z, level):
+    """Apex choices in the order tried: the preferred one, then higher and shifted ones."""
+    if level:
+        return [(apex_x, apex_z)]
+    g = foot_geometry(params)
+    lo = start.x_m + g.toe_length_m
+    hi = end.x_m - g.heel_length_m
+    shifts = [apex_x] + [x for x in np.linspace(lo, hi, 7)[1:-1] if abs(x - apex_x) > 1e-9]
+    return [(x, apex_z + dz) for dz in APEX_RAISES_M for x in shifts]
+
+
 def _plan_swing(params, ground, footholds, s, geometry, cache):
-    """Plan swing ``s``; identical swings (relative to their start) are built once."""
+    """Plan swing ``s``, raising or moving its apex until every sole point clears the terrain.
+
+    Identical swings (relative to their start) are built once.
+    """
     start, support = footholds[s], footholds[s + 1]
     end = footholds[min(s + 2, len(footholds) - 1)]
     apex_x, apex_z = _apex(params, ground, start, support, end, s, geometry)
     x0 = start.x_m
     level = ground.terrain.type == 'level'
-    error = None
-    for _ in range(20):
+    first_error = None
+    for apex_x, apex_z in _apex_candidates(params, start, end, apex_x, apex_z, level):
         key = tuple(round(v, 12) for v in (end.x_m - x0, start.height_m, start.slope_rad,
                                            end.height_m, end.slope_rad, apex_x - x0, apex_z))
         if key not in cache:
-            local = swing_knots(params, replace(start, x_m=0.0), replace(end, x_m=end.x_m - x0),
-                                apex_x - x0, apex_z, step=s + 1)
+            try:
+                local = swing_knots(params, replace(start, x_m=0.0),
+                                    replace(end, x_m=end.x_m - x0), apex_x - x0, apex_z,
+                                    step=s + 1)
+            except PlanningError as exc:
+                first_error = first_error or exc
+                continue
             cache[key] = (swing_trajectory(params, local), None)
         local_swing, report = cache[key]
         swing = local_swing.translated(x0)
@@ -406,14 +429,15 @@ def _plan_swing(params, ground, footholds, s, geometry, cache):
             report = _check_swing(params, ground, footholds, swing,
                                   s * params.timing.step_period_s, s, params.walk.contact)
         except PlanningError as exc:
-            if exc.name != 'terrain.clearance_m':
-                raise
-            error = exc
-            apex_z += 0.01
+            first_error = first_error or exc
             continue
         cache[key] = (local_swing, report)
         return swing, report
-    raise error
+    if level:
+        raise first_error
+    raise PlanningError(f'{first_error}; no apex up to {APEX_RAISES_M[-1]:.2f} m higher, nor '
+                        f'shifted along the swing, clears it', name=first_error.name,
+                        step=first_error.step, time_s=first_error.time_s)
 
 
 def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
