@@ -1,4 +1,5 @@
-"""The ``gait_planner`` node: parameters, the plan service, fixed-rate streams and bags.
+"""
+The ``gait_planner`` node: parameters, the plan service, fixed-rate streams and bags.
 
 The node only wires and converts; planning is the core's (:func:`plan_walk`). Threads:
 
@@ -19,15 +20,15 @@ import tempfile
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -258,7 +259,8 @@ class GaitPlannerNode(Node):
         return active, next_k, pending, True
 
     def _plan(self, request_start_x, goal_x, params, autostart=True):
-        """Plan a walk from the streamed state (or ``request_start_x``) and stream or queue it.
+        """
+        Plan a walk from the streamed state (or ``request_start_x``) and stream or queue it.
 
         Returns the new Segment. Raises RequestError, ParameterError or PlanningError and
         then changes nothing.
@@ -467,6 +469,8 @@ class GaitPlannerNode(Node):
             self._recording_status = f'error: {exc}'
             self.get_logger().error(f'cannot record walk {seg.info["walk"]}: {exc}')
             return
+        writer_thread = getattr(rec, '_thread', None)
+        self._streamer.boost_helper(getattr(writer_thread, 'native_id', None))
         seg.recorder = rec
         path = getattr(rec, 'path', None)
         if path is not None:

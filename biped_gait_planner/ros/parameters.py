@@ -86,7 +86,8 @@ def coerce_override(spec, value):
 
 
 def declare_all(node) -> None:
-    """Declare every parameter of PARAMETER_SPECS plus the node-only ones on ``node``.
+    """
+    Declare every parameter of PARAMETER_SPECS plus the node-only ones on ``node``.
 
     Overrides (``--params-file``, ``-p``) are read here and converted (an integer given for a
     float is accepted, an empty list is a DOUBLE_ARRAY); a value of the wrong type raises

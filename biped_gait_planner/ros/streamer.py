@@ -1,4 +1,5 @@
-"""The streaming thread: absolute-deadline scheduling of precomputed samples.
+"""
+The streaming thread: absolute-deadline scheduling of precomputed samples.
 
 This module does not import rclpy: the thread calls an ``emit(segment, k, stamp_ns)`` function
 that fills and publishes the messages (the node's), so it can be tested on its own.
@@ -58,7 +59,8 @@ def first_index_at_or_after(offset_ns: int, rate: Fraction) -> int:
 
 
 class Segment:
-    """One streamed walk: a plan, its first stamp, its rate and its precomputed samples.
+    """
+    One streamed walk: a plan, its first stamp, its rate and its precomputed samples.
 
     Parameters
     ----------
@@ -98,7 +100,7 @@ class Segment:
 
     @property
     def num_chunks(self) -> int:
-        """Number of chunks that cover the walk."""
+        """Return the number of chunks that cover the walk."""
         return (self.num_walk_samples + CHUNK_SAMPLES - 1) // CHUNK_SAMPLES
 
     def stamp_ns(self, k: int) -> int:
@@ -175,7 +177,8 @@ class Stats:
 
 
 class Streamer:
-    """A dedicated thread that publishes segments on absolute deadlines.
+    """
+    A dedicated thread that publishes segments on absolute deadlines.
 
     Parameters
     ----------
@@ -289,6 +292,23 @@ class Streamer:
         except OSError:
             return False
 
+    def boost_helper(self, native_id) -> bool:
+        """
+        Give a helper thread (prefetch, bag writer) SCHED_FIFO one below the stream's priority.
+
+        Only when the stream itself runs SCHED_FIFO: a helper that holds the GIL then cannot be
+        preempted by ordinary processes while the stream waits for the GIL (priority
+        inversion). Helpers sleep when idle, so they do not starve the machine.
+        """
+        if not self.rt_applied or native_id is None or self.realtime_priority < 2:
+            return False
+        try:
+            self._setscheduler(native_id, os.SCHED_FIFO,
+                               os.sched_param(self.realtime_priority - 1))
+        except (PermissionError, OSError):
+            return False
+        return True
+
     def mono_ns_of_stamp(self, stamp_ns: int) -> int:
         """Return the monotonic-clock deadline of a stamp (system clock)."""
         return stamp_ns + self._mono_minus_wall
@@ -383,6 +403,8 @@ class Streamer:
                 stats.max_late_ns = late
 
     def _prefetch_loop(self) -> None:
+        self._ready.wait(5.0)
+        self.boost_helper(threading.get_native_id())
         while True:
             item = self._prefetch_queue.get()
             if item is None:

@@ -1,0 +1,200 @@
+"""Unit tests of the streaming thread (no ROS): grid, deadlines, takeover, real-time option."""
+
+from fractions import Fraction
+import os
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from biped_gait_planner.core.params import load_params
+from biped_gait_planner.core.walk import plan_walk
+from biped_gait_planner.ros.streamer import (
+    first_index_at_or_after,
+    grid_offset_ns,
+    rate_fraction,
+    Segment,
+    Streamer,
+)
+
+
+@pytest.fixture(scope='module')
+def plan():
+    params = load_params(None, ['walk.num_steps:=1'])
+    return plan_walk(params)
+
+
+class Log:
+    """Collect warnings and infos like an rclpy logger."""
+
+    def __init__(self):
+        self.warnings, self.infos = [], []
+
+    def warning(self, text):
+        self.warnings.append(text)
+
+    def info(self, text):
+        self.infos.append(text)
+
+
+def _collector():
+    got = []
+    lock = threading.Lock()
+
+    def emit(segment, k, stamp_ns):
+        with lock:
+            got.append((segment, k, stamp_ns, time.monotonic_ns()))
+    return got, emit
+
+
+def test_grid_is_exact_integer_arithmetic():
+    rate = rate_fraction(300.0)
+    assert rate == Fraction(300)
+    # 10 s at 300 Hz: exactly 3000 samples, stamp of sample 3000 exactly 10 s, no drift.
+    assert grid_offset_ns(3000, rate) == 10_000_000_000
+    offsets = [grid_offset_ns(k, rate) for k in range(3001)]
+    steps = set(np.diff(offsets).tolist())
+    assert steps <= {3_333_333, 3_333_334}
+    assert first_index_at_or_after(10_000_000_000, rate) == 3000
+    assert first_index_at_or_after(10_000_000_001, rate) == 3001
+    assert first_index_at_or_after(0, rate) == 0
+
+
+def test_segment_rows_match_plan_sample(plan):
+    seg = Segment(plan, 250.0, start_ns=1_000)
+    k = np.array([0, 7, seg.last_walk_index])
+    s = plan.sample(k / 250.0)
+    for i, kk in enumerate(k.tolist()):
+        pos, vel, jpos, jvel = seg.row(kk)
+        np.testing.assert_allclose(pos, s.position[i], atol=1e-12)
+        np.testing.assert_allclose(vel, s.velocity[i], atol=1e-12)
+        np.testing.assert_allclose(jpos, s.joint_position[i], atol=1e-12)
+        np.testing.assert_allclose(jvel, s.joint_velocity[i], atol=1e-12)
+    # After the walk the final standing pose at rest.
+    pos, vel, _, _ = seg.row(seg.last_walk_index + 1000)
+    final = plan.sample(np.array([plan.duration_s]))
+    np.testing.assert_allclose(pos, final.position[0], atol=1e-12)
+    assert max(abs(v) for v in vel) < 1e-9
+    assert seg.time_s(seg.last_walk_index) <= plan.duration_s + 1e-12
+    assert seg.time_s(seg.last_walk_index + 1) > plan.duration_s - 1e-12
+
+
+def test_stream_on_deadlines_without_gaps_or_duplicates(plan):
+    got, emit = _collector()
+    streamer = Streamer(emit)
+    streamer.start()
+    try:
+        seg = Segment(plan, 500.0, start_ns=time.time_ns() + 20_000_000)
+        streamer.play(seg)
+        time.sleep(0.6)
+        _, next_k, _ = streamer.stop()
+    finally:
+        streamer.shutdown()
+    ks = [k for _, k, _, _ in got]
+    assert ks == list(range(len(ks)))
+    assert next_k == len(ks)
+    assert 250 <= len(ks) <= 300
+    stamps = np.array([s for _, _, s, _ in got])
+    assert set(np.diff(stamps).tolist()) == {2_000_000}
+    # Each sample is published at (not before) its deadline.
+    lateness = np.array([mono - streamer.mono_ns_of_stamp(s) for _, _, s, mono in got])
+    assert lateness.min() >= 0
+    assert np.percentile(lateness, 50) < 2_000_000
+    snap = streamer.stats.snapshot()
+    assert snap['published'] == len(ks) and snap['skipped'] == 0
+
+
+def test_takeover_at_a_boundary_stamp_and_resume(plan):
+    got, emit = _collector()
+    switches = []
+    streamer = Streamer(emit, on_switch=lambda old, new: switches.append((old, new)))
+    streamer.start()
+    try:
+        start = time.time_ns() + 20_000_000
+        first = Segment(plan, 200.0, start_ns=start)
+        streamer.play(first)
+        second = Segment(plan, 200.0, start_ns=start + 202_500_000)  # between two samples
+        assert streamer.schedule(second)
+        time.sleep(0.45)
+        late = Segment(plan, 200.0, start_ns=start)  # its first stamp has passed
+        assert not streamer.schedule(late)
+        active, next_k, _ = streamer.stop()
+        n = len(got)
+        assert active is second
+        time.sleep(0.05)
+        assert len(got) == n  # stopped: nothing more
+        streamer.play(second, next_k)
+        time.sleep(0.05)
+        streamer.stop()
+    finally:
+        streamer.shutdown()
+    assert switches == [(first, second)]
+    old = [(k, s) for seg, k, s, _ in got if seg is first]
+    new = [(k, s) for seg, k, s, _ in got if seg is second]
+    assert [k for k, _ in old] == list(range(len(old)))
+    assert old[-1][1] < second.start_ns <= old[-1][1] + 5_000_000
+    assert [k for k, _ in new] == list(range(len(new)))
+    assert new[0][1] == second.start_ns
+    stamps = [s for _, _, s, _ in got]
+    assert stamps[:n] == sorted(set(stamps[:n]))
+
+
+def test_realtime_priority_applied_when_permitted(plan):
+    probe = {}
+
+    def try_fifo():
+        try:
+            os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(1))
+            probe['ok'] = True
+        except OSError as exc:
+            probe['ok'] = exc
+
+    t = threading.Thread(target=try_fifo)
+    t.start()
+    t.join()
+    if probe['ok'] is not True:
+        pytest.skip(f'SCHED_FIFO not permitted here ({probe["ok"]}); see the fallback test')
+    log = Log()
+    streamer = Streamer(lambda *a: None, realtime_priority=10, logger=log)
+    streamer.start()
+    try:
+        assert streamer.rt_applied
+        assert streamer.policy_is_fifo()
+        assert os.sched_getscheduler(streamer.native_id) == os.SCHED_FIFO
+        assert os.sched_getparam(streamer.native_id).sched_priority == 10
+        # Only the streaming thread: this (calling) thread keeps its normal policy.
+        assert os.sched_getscheduler(threading.get_native_id()) != os.SCHED_FIFO
+        assert 'SCHED_FIFO priority 10' in streamer.rt_status
+        assert not log.warnings
+    finally:
+        streamer.shutdown()
+
+
+def test_realtime_priority_refused_falls_back_with_one_warning(plan):
+    calls = []
+
+    def refuse(tid, policy, param):
+        calls.append((tid, policy, param.sched_priority))
+        raise PermissionError(1, 'Operation not permitted')
+
+    log = Log()
+    got, emit = _collector()
+    streamer = Streamer(emit, realtime_priority=50, setscheduler=refuse, logger=log)
+    streamer.start()
+    try:
+        seg = Segment(plan, 200.0, start_ns=time.time_ns() + 10_000_000)
+        streamer.play(seg)
+        time.sleep(0.2)
+        streamer.stop()
+    finally:
+        streamer.shutdown()
+    assert calls == [(streamer.native_id, os.SCHED_FIFO, 50)]
+    assert not streamer.rt_applied
+    assert 'refused' in streamer.rt_status
+    assert len(log.warnings) == 1
+    text = log.warnings[0]
+    assert 'stream.realtime_priority = 50' in text and 'rtprio' in text
+    assert 'CAP_SYS_NICE' in text and 'sched_rt_runtime_us' in text
+    assert len(got) >= 30  # streams at normal priority
+    assert not streamer.policy_is_fifo()
