@@ -127,12 +127,12 @@ class BagReader:
     @property
     def custom_data(self) -> dict:
         """Return the metadata ``custom_data`` (key -> str)."""
-        return dict(self._reader.metadata.custom or {})
+        return dict(self._reader.storage.metadata.custom or {})
 
     @property
     def storage(self) -> str:
         """Return ``'mcap'`` or ``'sqlite3'``."""
-        files = [str(f.get('path', '')) for f in self._reader.files]
+        files = [str(f.get('path', '')) for f in self._reader.storage.files]
         return 'mcap' if any(f.endswith('.mcap') for f in files) else 'sqlite3'
 
     @property

@@ -191,6 +191,8 @@ class BagRecorder:
         self._closing = threading.Event()
         self._open = False
         self._finishing = False
+        self._closer = None
+        self._done = threading.Event()
         self._info = None
         self._error = None
         self._dropped = 0
@@ -423,9 +425,21 @@ class BagRecorder:
         with self._close_lock:
             if self._info is not None:
                 return self._info
-            if self._finishing:  # re-entered (signal handler during close): report so far
+            wait = self._finishing
+            if wait and self._closer == threading.get_ident():
+                # Re-entered (a signal handler interrupted close): report what is known.
                 return self._make_info()
             self._finishing = True
+            self._closer = threading.get_ident()
+        if wait:  # another thread is closing: wait for it
+            self._done.wait()
+            return self._info
+        try:
+            return self._finish(summary)
+        finally:
+            self._done.set()
+
+    def _finish(self, summary):
         self._closing.set()
         if threading.current_thread() is self._thread:
             self._drain()

@@ -1,0 +1,437 @@
+"""
+Verify a recorded walk: re-plan it from the bag's custom data and compare every sample.
+
+Custom data that the node writes (``BagRecorder(custom_data=...)``), all strings:
+
+=============================  =======================================================
+key                            value
+=============================  =======================================================
+``gait_planner.request``       YAML (or JSON) of ``plan.request``; ``plan_from_request``
+                               re-plans the identical walk from it (required)
+``gait_planner.walk_start_ns`` stamp of the walk's sample 0, integer ns (required)
+``gait_planner.rate_hz``       stream rate, e.g. ``'1000.0'`` (optional: with it, every
+                               stamp must lie on the grid ``start + floor(k * 1e9 / rate)``)
+``gait_planner.params``        resolved parameters, ROS params YAML (for people)
+``gait_planner.version``       package version (the recorder also writes ``package_version``)
+``gait_planner.summary``       plan summary, JSON (the recorder writes ``summary`` at close)
+=============================  =======================================================
+
+The short names ``plan_request``, ``walk_start_stamp_ns`` and ``rate_hz`` are accepted too.
+
+What is compared, for every message (``t = (header.stamp - walk_start) * 1e-9``):
+
+- topics named ``.../setpoints`` (sensor_msgs/JointState): ``name`` must equal
+  ``CARTESIAN_CHANNELS``; ``position`` and ``velocity`` against ``plan.sample(t).position`` and
+  ``.velocity``;
+- topics named ``.../joint_setpoints``: ``name`` = ``JOINT_NAMES``; ``position`` and
+  ``velocity`` against ``.joint_position`` and ``.joint_velocity``;
+- topics named ``.../trajectory`` (trajectory_msgs/JointTrajectory): ``header.stamp`` = walk
+  start, ``joint_names`` = ``JOINT_NAMES``, and each point's positions and velocities at its
+  ``time_from_start``.
+
+Tolerance: a value passes when ``|recorded - expected| <= 1e-9 * (1 + |expected|)`` (SI units,
+so 1 nm / 1 nrad / 1 nm/s for values near zero, a relative 1e-9 for large ones).  The stream
+samples the plan at the same float times that verify uses, so an honest bag deviates by a few
+ulps at most.  Trajectory points carry ``time_from_start`` rounded to 1 ns, so their tolerance
+adds ``1e-9 s`` times the value's time derivative (velocity, acceleration).
+"""
+
+from dataclasses import dataclass, field
+from fractions import Fraction
+import json
+
+import numpy as np
+import yaml
+
+from .errors import BagReadError
+from .reader import BagReader
+
+KEY_REQUEST = 'gait_planner.request'
+KEY_WALK_START = 'gait_planner.walk_start_ns'
+KEY_RATE = 'gait_planner.rate_hz'
+KEY_PARAMS = 'gait_planner.params'
+KEY_VERSION = 'gait_planner.version'
+KEY_SUMMARY = 'gait_planner.summary'
+ALIASES = {
+    KEY_REQUEST: ('plan_request',),
+    KEY_WALK_START: ('walk_start_stamp_ns',),
+    KEY_RATE: ('rate_hz',),
+}
+TOLERANCE = 1e-9
+TIME_QUANTUM_S = 1e-9
+_BLOCK = 20000
+
+
+@dataclass(frozen=True)
+class Difference:
+    """
+    One recorded value and what the re-planned walk expects there.
+
+    Attributes
+    ----------
+    topic : str
+        Topic of the message.
+    index : int
+        Index of the message on its topic (0-based); for trajectories, of the point.
+    stamp_ns : int
+        Header stamp of the message.
+    t_s : float
+        Walk time of the sample.
+    channel : str
+        Channel (``hip_x``, ``left_knee_pitch``), or ``stamp`` / ``name`` for structure.
+    field : str
+        ``position``, ``velocity``, ``header.stamp`` or ``name``.
+    recorded : object
+        The bag's value.
+    expected : object
+        The plan's value.
+    deviation : float
+        ``|recorded - expected|`` (inf for structural differences).
+
+    """
+
+    topic: str
+    index: int
+    stamp_ns: int
+    t_s: float
+    channel: str
+    field: str
+    recorded: object
+    expected: object
+    deviation: float
+
+    def describe(self) -> str:
+        """Return the difference in words."""
+        return (f'{self.topic} sample {self.index} (stamp {self.stamp_ns} ns, t = '
+                f'{self.t_s:.9f} s) {self.channel} {self.field}: recorded {self.recorded!r}, '
+                f'expected {self.expected!r} (deviation {self.deviation:.3g})')
+
+
+@dataclass(frozen=True)
+class VerifyResult:
+    """
+    Outcome of :func:`verify_bag`.
+
+    Attributes
+    ----------
+    ok : bool
+        Every compared value is within tolerance and there was something to compare.
+    path : str
+        The bag.
+    samples_compared : int
+        Messages (trajectory: points) compared.
+    values_compared : int
+        Numbers compared.
+    largest_deviation : float
+        Largest ``|recorded - expected|`` over all values (0.0 if none).
+    largest : Difference or None
+        Where the largest deviation is.
+    first_difference : Difference or None
+        The earliest (by stamp, then topic order) value beyond tolerance.
+    differing_values : int
+        Values beyond tolerance.
+    samples_by_topic : dict
+        Messages compared per topic.
+    largest_by_topic : dict
+        Largest deviation per topic (trajectories deviate more: their times are rounded).
+    reason : str or None
+        Why the bag fails when no value differs (e.g. nothing to compare).
+
+    """
+
+    ok: bool
+    path: str
+    samples_compared: int = 0
+    values_compared: int = 0
+    largest_deviation: float = 0.0
+    largest: Difference = None
+    first_difference: Difference = None
+    differing_values: int = 0
+    samples_by_topic: dict = field(default_factory=dict)
+    largest_by_topic: dict = field(default_factory=dict)
+    reason: str = None
+
+    def describe(self) -> str:
+        """Return the verdict in one or two lines, as ``biped_gait verify`` prints it."""
+        where = f' at {self.largest.describe()}' if self.largest is not None else ''
+        if self.ok:
+            return (f'PASS {self.path}: {self.samples_compared} samples ({self.values_compared} '
+                    f'values) match the re-planned walk; largest deviation '
+                    f'{self.largest_deviation:.3g}{where}')
+        if self.first_difference is not None:
+            return (f'FAIL {self.path}: {self.differing_values} of {self.values_compared} '
+                    f'values differ; first: {self.first_difference.describe()}')
+        return f'FAIL {self.path}: {self.reason}'
+
+
+def _custom(custom, key, required, path):
+    for name in (key,) + ALIASES.get(key, ()):
+        if name in custom:
+            return custom[name]
+    if required:
+        raise BagReadError(path, f'custom_data has no {key!r}: not a bag recorded by '
+                           'gait_planner (or recorded without its plan)')
+    return None
+
+
+def _load_request(text, path):
+    try:
+        request = yaml.safe_load(text)
+    except yaml.YAMLError:
+        try:
+            request = json.loads(text)
+        except ValueError as err:
+            raise BagReadError(path, f'custom_data {KEY_REQUEST!r} is neither YAML nor JSON: '
+                               f'{err}') from None
+    if not isinstance(request, dict):
+        raise BagReadError(path, f'custom_data {KEY_REQUEST!r} is not a mapping')
+    return request
+
+
+def _grid_offset_ns(k, rate):
+    return (k * 1_000_000_000 * rate.denominator) // rate.numerator
+
+
+def _grid_index(offset_ns, rate):
+    """Return the nearest k with grid offset <= offset_ns (vectorised, int64)."""
+    k = (offset_ns * rate.numerator) // (1_000_000_000 * rate.denominator)
+    # floor(k * 1e9 / rate) <= offset: step k up while the next grid point is still <= offset.
+    for _ in range(2):
+        nxt = _grid_offset_ns(k + 1, rate)
+        k = np.where(nxt <= offset_ns, k + 1, k)
+    return k
+
+
+def _stamp(msg_time):
+    return int(msg_time.sec) * 1_000_000_000 + int(msg_time.nanosec)
+
+
+class _Comparison:
+    """Accumulates deviations and the first and largest differences."""
+
+    def __init__(self):
+        self.values = 0
+        self.samples = {}
+        self.largest = 0.0
+        self.largest_at = None
+        self.first = None
+        self.first_key = None
+        self.differing = 0
+        self.by_topic = {}
+
+    def structural(self, order, diff):
+        self.differing += 1
+        self._consider_first(order, diff)
+
+    def _consider_first(self, order, diff):
+        key = (diff.stamp_ns, order, diff.index)
+        if self.first_key is None or key < self.first_key:
+            self.first, self.first_key = diff, key
+
+    def compare(self, order, topic, index, stamps, t_s, channels, fieldname, recorded,
+                expected, slack):
+        """Compare (n, c) arrays; ``slack`` (n, c) adds to the tolerance."""
+        recorded = np.asarray(recorded, dtype=float)
+        deviation = np.abs(recorded - expected)
+        deviation = np.where(np.isnan(deviation), np.inf, deviation)
+        limit = TOLERANCE * (1.0 + np.abs(expected)) + slack
+        self.values += deviation.size
+        if deviation.size == 0:
+            return
+        flat = int(np.argmax(deviation))
+        row, col = divmod(flat, deviation.shape[1])
+        self.by_topic[topic] = max(self.by_topic.get(topic, 0.0), float(deviation[row, col]))
+        if deviation[row, col] > self.largest or self.largest_at is None:
+            self.largest = float(deviation[row, col])
+            self.largest_at = Difference(topic, int(index[row]), int(stamps[row]),
+                                         float(t_s[row]), channels[col], fieldname,
+                                         float(recorded[row, col]), float(expected[row, col]),
+                                         float(deviation[row, col]))
+        bad = deviation > limit
+        count = int(bad.sum())
+        if count:
+            self.differing += count
+            rows = np.nonzero(bad.any(axis=1))[0]
+            row = int(rows[0])
+            col = int(np.nonzero(bad[row])[0][0])
+            self._consider_first(order, Difference(
+                topic, int(index[row]), int(stamps[row]), float(t_s[row]), channels[col],
+                fieldname, float(recorded[row, col]), float(expected[row, col]),
+                float(deviation[row, col])))
+
+
+def verify_bag(path) -> VerifyResult:
+    """
+    Re-plan the walk of a bag and compare every recorded sample with the plan.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A closed bag recorded by the ``gait_planner`` node.
+
+    Returns
+    -------
+    VerifyResult
+        ``ok`` is False when a value differs (see ``first_difference``) or nothing could be
+        compared (see ``reason``).  Nothing is printed.
+
+    Raises
+    ------
+    BagReadError
+        If the bag cannot be read or lacks the custom data of a recorded walk, or its plan
+        cannot be re-planned.
+
+    """
+    from ..core.errors import ParameterError, PlanningError
+    from ..core.legs import JOINT_NAMES
+    from ..core.walk import CARTESIAN_CHANNELS, plan_from_request
+
+    with BagReader(path) as bag:
+        custom = bag.custom_data
+        folder = bag.path
+        request = _load_request(_custom(custom, KEY_REQUEST, True, folder), folder)
+        try:
+            start_ns = int(_custom(custom, KEY_WALK_START, True, folder))
+        except ValueError:
+            raise BagReadError(folder, f'custom_data {KEY_WALK_START!r} is not an integer') \
+                from None
+        rate_text = _custom(custom, KEY_RATE, False, folder)
+        rate = None
+        if rate_text is not None:
+            try:
+                rate = Fraction(float(rate_text)).limit_denominator(1000)
+            except (ValueError, OverflowError, ZeroDivisionError):
+                raise BagReadError(folder, f'custom_data {KEY_RATE!r} = {rate_text!r} is not '
+                                   'a rate') from None
+            if rate <= 0:
+                raise BagReadError(folder, f'custom_data {KEY_RATE!r} = {rate_text!r}: must '
+                                   'be > 0')
+        try:
+            plan = plan_from_request(request)
+        except (ParameterError, PlanningError, KeyError, TypeError, ValueError) as err:
+            raise BagReadError(folder, f'cannot re-plan the stored request: {err}') from None
+
+        streams = {}
+        trajectories = []
+        order = {}
+        for name, meta in bag.topics.items():
+            base = name.rsplit('/', 1)[-1]
+            if base == 'setpoints' and meta.msgtype == 'sensor_msgs/msg/JointState':
+                streams[name] = ('cartesian', CARTESIAN_CHANNELS)
+            elif base == 'joint_setpoints' and meta.msgtype == 'sensor_msgs/msg/JointState':
+                streams[name] = ('joint', JOINT_NAMES)
+            elif base == 'trajectory' and meta.msgtype == 'trajectory_msgs/msg/JointTrajectory':
+                trajectories.append(name)
+        for i, name in enumerate(sorted(streams, key=lambda n: streams[n][0]) + trajectories):
+            order[name] = i
+
+        cmp = _Comparison()
+        collected = {name: [] for name in streams}
+        traj_msgs = {name: [] for name in trajectories}
+        for topic, _, msg in bag.messages(topics=set(streams) | set(trajectories)):
+            if topic in streams:
+                collected[topic].append(msg)
+            else:
+                traj_msgs[topic].append(msg)
+
+    for topic, msgs in collected.items():
+        kind, channels = streams[topic]
+        _compare_stream(cmp, order[topic], topic, kind, channels, msgs, plan, start_ns, rate)
+    for topic, msgs in traj_msgs.items():
+        _compare_trajectories(cmp, order[topic], topic, msgs, plan, start_ns, JOINT_NAMES)
+
+    samples = sum(cmp.samples.values())
+    reason = None
+    if not streams:
+        reason = 'the bag has no .../setpoints or .../joint_setpoints JointState topic'
+    elif samples == 0:
+        reason = 'the bag has no setpoint samples to compare'
+    ok = cmp.differing == 0 and reason is None
+    return VerifyResult(ok=ok, path=str(folder), samples_compared=samples,
+                        values_compared=cmp.values, largest_deviation=cmp.largest,
+                        largest=cmp.largest_at, first_difference=cmp.first,
+                        differing_values=cmp.differing, samples_by_topic=dict(cmp.samples),
+                        largest_by_topic=dict(cmp.by_topic), reason=reason)
+
+
+def _compare_stream(cmp, order, topic, kind, channels, msgs, plan, start_ns, rate):
+    cmp.samples[topic] = len(msgs)
+    expected_names = list(channels)
+    width = len(channels)
+    keep_index, stamps, positions, velocities = [], [], [], []
+    for i, msg in enumerate(msgs):
+        stamp = _stamp(msg.header.stamp)
+        names = list(msg.name)
+        if names != expected_names:
+            cmp.structural(order, Difference(topic, i, stamp, (stamp - start_ns) * 1e-9,
+                                             'name', 'name', names, expected_names, np.inf))
+            continue
+        if len(msg.position) != width or len(msg.velocity) != width:
+            cmp.structural(order, Difference(
+                topic, i, stamp, (stamp - start_ns) * 1e-9, 'position/velocity', 'length',
+                (len(msg.position), len(msg.velocity)), (width, width), np.inf))
+            continue
+        keep_index.append(i)
+        stamps.append(stamp)
+        positions.append(msg.position)
+        velocities.append(msg.velocity)
+    if not keep_index:
+        return
+    index = np.array(keep_index)
+    stamps = np.array(stamps, dtype=np.int64)
+    positions = np.array(positions, dtype=float).reshape(-1, width)
+    velocities = np.array(velocities, dtype=float).reshape(-1, width)
+    offsets = stamps - np.int64(start_ns)
+    if rate is not None:
+        k = _grid_index(offsets, rate)
+        grid = _grid_offset_ns(k, rate)
+        off_grid = (grid != offsets) | (offsets < 0)
+        for row in np.nonzero(off_grid)[0][:1]:
+            cmp.structural(order, Difference(
+                topic, int(index[row]), int(stamps[row]), float(offsets[row]) * 1e-9, 'stamp',
+                'header.stamp', int(stamps[row]),
+                int(start_ns + max(int(grid[row]), 0)), float(abs(offsets[row] - grid[row]))))
+        cmp.differing += int(off_grid.sum()) - int(off_grid.any())
+    t_s = offsets * 1e-9
+    pos_key, vel_key = ('position', 'velocity') if kind == 'cartesian' else \
+        ('joint_position', 'joint_velocity')
+    for first in range(0, len(t_s), _BLOCK):
+        sl = slice(first, first + _BLOCK)
+        samples = plan.sample(t_s[sl])
+        zero = np.zeros_like(positions[sl])
+        cmp.compare(order, topic, index[sl], stamps[sl], t_s[sl], channels, 'position',
+                    positions[sl], getattr(samples, pos_key), zero)
+        cmp.compare(order, topic, index[sl], stamps[sl], t_s[sl], channels, 'velocity',
+                    velocities[sl], getattr(samples, vel_key), zero)
+
+
+def _compare_trajectories(cmp, order, topic, msgs, plan, start_ns, joint_names):
+    points = 0
+    for msg in msgs:
+        stamp = _stamp(msg.header.stamp)
+        if stamp != start_ns:
+            cmp.structural(order, Difference(topic, 0, stamp, 0.0, 'stamp', 'header.stamp',
+                                             stamp, start_ns, float(abs(stamp - start_ns))))
+        if list(msg.joint_names) != list(joint_names):
+            cmp.structural(order, Difference(topic, 0, stamp, 0.0, 'name', 'joint_names',
+                                             list(msg.joint_names), list(joint_names), np.inf))
+            continue
+        good = [p for p in msg.points
+                if len(p.positions) == len(joint_names) and len(p.velocities) == len(joint_names)]
+        if len(good) != len(msg.points):
+            cmp.structural(order, Difference(topic, 0, stamp, 0.0, 'points', 'length',
+                                             len(msg.points) - len(good), 0, np.inf))
+        if not good:
+            continue
+        t_s = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in good])
+        index = np.arange(len(good))
+        stamps = np.full(len(good), stamp, dtype=np.int64)
+        s = plan.sample(t_s)
+        cmp.compare(order, topic, index, stamps, t_s, joint_names, 'position',
+                    np.array([p.positions for p in good]), s.joint_position,
+                    TIME_QUANTUM_S * np.abs(s.joint_velocity))
+        cmp.compare(order, topic, index, stamps, t_s, joint_names, 'velocity',
+                    np.array([p.velocities for p in good]), s.joint_velocity,
+                    TIME_QUANTUM_S * np.abs(s.joint_acceleration))
+        points += len(good)
+    cmp.samples[topic] = points

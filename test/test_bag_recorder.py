@@ -1,0 +1,352 @@
+"""
+Tests of BagRecorder: bag layout, QoS and custom data, read back by rosbags and by mcap.
+
+Every bag is read twice, by rosbags' AnyReader and by the independent ``mcap`` +
+``mcap-ros2-support`` readers, and the counts, types, values, QoS and custom data compared with
+what was written.
+"""
+
+import threading
+import time
+
+import biped_gait_planner
+from biped_gait_planner.bag.errors import BagError, RecordError
+from biped_gait_planner.bag.qos import QosSpec
+from biped_gait_planner.bag.reader import BagReader
+from biped_gait_planner.bag.recorder import BagRecorder
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability, QosReliability
+from rosbags.typesys import get_typestore, Stores
+import yaml
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+SETPOINTS = '/gait_planner/setpoints'
+HIP_PATH = '/gait_planner/hip_path'
+TRAJECTORY = '/gait_planner/trajectory'
+DIAGNOSTICS = '/diagnostics'
+LATCHED = QosSpec('reliable', 'transient_local', 1)
+
+
+def rclpy_joint_state(k, names=('a', 'b', 'c')):
+    """Return an rclpy JointState with position k + i and velocity -k."""
+    from sensor_msgs.msg import JointState
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 100 + k // 1000, (k % 1000) * 10**6
+    msg.header.frame_id = 'odom'
+    msg.name = list(names)
+    msg.position = [k + i * 0.5 for i in range(len(names))]
+    msg.velocity = [-float(k)] * len(names)
+    return msg
+
+
+def rclpy_path(n):
+    """Return an rclpy nav_msgs/Path with n poses along x."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path as PathMsg
+    msg = PathMsg()
+    msg.header.frame_id = 'odom'
+    for i in range(n):
+        pose = PoseStamped()
+        pose.header.frame_id = 'odom'
+        pose.pose.position.x = 0.1 * i
+        pose.pose.orientation.y = np.sin(0.05)
+        pose.pose.orientation.w = np.cos(0.05)
+        msg.poses.append(pose)
+    return msg
+
+
+def rclpy_trajectory():
+    """Return an rclpy JointTrajectory with two points."""
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    msg = JointTrajectory()
+    msg.joint_names = ['j1', 'j2']
+    for i in range(2):
+        point = JointTrajectoryPoint()
+        point.positions = [0.1 * i, 0.2 * i]
+        point.velocities = [1.0, 2.0]
+        point.accelerations = [3.0, 4.0]
+        point.time_from_start.sec = i
+        point.time_from_start.nanosec = 5
+        msg.points.append(point)
+    return msg
+
+
+def rclpy_diagnostics():
+    """Return an rclpy DiagnosticArray with one WARN status (its level is a bytes field)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    status = DiagnosticStatus(level=DiagnosticStatus.WARN, name='gait_planner: stream',
+                              message='late samples', hardware_id='gait_planner')
+    status.values = [KeyValue(key='late', value='3')]
+    msg = DiagnosticArray()
+    msg.status = [status]
+    return msg
+
+
+def rosbags_joint_state(k):
+    """Return a rosbags JointState (the recorder takes these unchanged)."""
+    js = STORE.types['sensor_msgs/msg/JointState']
+    header = STORE.types['std_msgs/msg/Header']
+    stamp = STORE.types['builtin_interfaces/msg/Time']
+    return js(header(stamp(200, k), 'odom'), ['a', 'b', 'c'],
+              np.array([k, k + 0.5, k + 1.0]), np.array([-1.0 * k] * 3), np.zeros(0))
+
+
+def record_mixed(directory, storage, n=300):
+    """Record n rclpy and n rosbags JointStates, a path, a trajectory and diagnostics."""
+    rec = BagRecorder(directory, storage=storage,
+                      custom_data={'params': 'step:\n  length_m: 0.25\n', 'rate_hz': '1000.0',
+                                   'plan_request': {'goal_x_m': 1.0}})
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec('reliable', 'volatile', 50))
+    rec.add_topic(HIP_PATH, 'nav_msgs/Path', LATCHED)
+    rec.add_topic(TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory', LATCHED)
+    rec.add_topic(DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray',
+                  QosSpec('best_effort', 'volatile', 5))
+    rec.write(HIP_PATH, 10, rclpy_path(7))
+    rec.write(TRAJECTORY, 11, rclpy_trajectory())
+    for k in range(n):
+        assert rec.write(SETPOINTS, 1000 + 2 * k, rclpy_joint_state(k))
+        assert rec.write(SETPOINTS, 1001 + 2 * k, rosbags_joint_state(k))
+    rec.write(DIAGNOSTICS, 5000, rclpy_diagnostics())
+    info = rec.close(summary={'duration_s': 4.5, 'num_steps': 4})
+    return rec, info
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_round_trip_with_rosbags(tmp_path, storage):
+    n = 300
+    rec, info = record_mixed(tmp_path, storage, n)
+    assert info.dropped == 0 and info.error is None
+    assert info.message_counts == {SETPOINTS: 2 * n, HIP_PATH: 1, TRAJECTORY: 1, DIAGNOSTICS: 1}
+    assert info.path == str(rec.path) and rec.path.parent == tmp_path.resolve()
+    assert (rec.path / 'metadata.yaml').is_file()
+    suffix = '.mcap' if storage == 'mcap' else '.db3'
+    assert [p.suffix for p in rec.path.iterdir() if p.name != 'metadata.yaml'] == [suffix]
+
+    with AnyReader([rec.path], default_typestore=STORE) as reader:
+        conns = {c.topic: c for c in reader.connections}
+        assert {t: c.msgcount for t, c in conns.items()} == info.message_counts
+        assert conns[SETPOINTS].msgtype == 'sensor_msgs/msg/JointState'
+        assert conns[HIP_PATH].msgtype == 'nav_msgs/msg/Path'
+        qos = conns[HIP_PATH].ext.offered_qos_profiles[0]
+        assert qos.durability == QosDurability.TRANSIENT_LOCAL and qos.depth == 1
+        qos = conns[DIAGNOSTICS].ext.offered_qos_profiles[0]
+        assert qos.reliability == QosReliability.BEST_EFFORT and qos.depth == 5
+        assert conns[SETPOINTS].ext.offered_qos_profiles[0].depth == 50
+        positions = []
+        for conn, stamp, raw in reader.messages(connections=[conns[SETPOINTS]]):
+            msg = reader.deserialize(raw, conn.msgtype)
+            positions.append(msg.position[0])
+            k = (stamp - 1000) // 2
+            assert msg.position[0] == k and msg.velocity[2] == -k
+            assert msg.name == ['a', 'b', 'c'] and msg.header.frame_id == 'odom'
+        assert positions == [k for k in range(n) for _ in range(2)]
+        path = next(reader.deserialize(raw, c.msgtype)
+                    for c, _, raw in reader.messages(connections=[conns[HIP_PATH]]))
+        assert len(path.poses) == 7 and path.poses[3].pose.position.x == pytest.approx(0.3)
+        diag = next(reader.deserialize(raw, c.msgtype)
+                    for c, _, raw in reader.messages(connections=[conns[DIAGNOSTICS]]))
+        assert diag.status[0].level == 1 and diag.status[0].values[0].value == '3'
+        traj = next(reader.deserialize(raw, c.msgtype)
+                    for c, _, raw in reader.messages(connections=[conns[TRAJECTORY]]))
+        assert list(traj.points[1].accelerations) == [3.0, 4.0]
+        assert traj.points[1].time_from_start.sec == 1
+
+    with BagReader(rec.path) as bag:
+        custom = bag.custom_data
+        assert bag.storage == storage
+        assert bag.topics[HIP_PATH].qos == LATCHED
+    assert custom['package_version'] == biped_gait_planner.__version__
+    assert yaml.safe_load(custom['summary']) == {'duration_s': 4.5, 'num_steps': 4}
+    assert yaml.safe_load(custom['params']) == {'step': {'length_m': 0.25}}
+    assert yaml.safe_load(custom['plan_request']) == {'goal_x_m': 1.0}
+    assert yaml.safe_load(custom['recorder'])['dropped'] == 0
+
+
+def test_mcap_readers_agree(tmp_path):
+    n = 200
+    rec, info = record_mixed(tmp_path, 'mcap', n)
+    (mcap_file,) = rec.path.glob('*.mcap')
+    with mcap_file.open('rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        channels = {c.id: c for c in summary.channels.values()}
+        counts = {channels[cid].topic: count
+                  for cid, count in summary.statistics.channel_message_counts.items()}
+        assert counts == info.message_counts
+        types = {c.topic: summary.schemas[c.schema_id].name for c in channels.values()}
+        assert types[TRAJECTORY] == 'trajectory_msgs/msg/JointTrajectory'
+        qos = {c.topic: yaml.safe_load(c.metadata['offered_qos_profiles'])[0]
+               for c in channels.values()}
+        assert qos[HIP_PATH]['durability'] == 'transient_local'
+        assert qos[DIAGNOSTICS]['reliability'] == 'best_effort'
+        decoded = [(ch.topic, msg.log_time, dec)
+                   for _, ch, msg, dec in reader.iter_decoded_messages()]
+        assert len(decoded) == info.message_count
+        joint = [(t, d) for topic, t, d in decoded if topic == SETPOINTS]
+        assert [d.position[0] for _, d in joint] == [k for k in range(n) for _ in range(2)]
+        assert all(t == 1000 + i for i, (t, _) in enumerate(joint))
+        diag = next(d for topic, _, d in decoded if topic == DIAGNOSTICS)
+        assert diag.status[0].message == 'late samples'
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    custom = yaml.safe_load(meta['rosbag2']['serialized_metadata'])['custom_data']
+    assert custom['package_version'] == biped_gait_planner.__version__
+    assert yaml.safe_load(custom['summary'])['num_steps'] == 4
+
+
+def test_new_folder_every_time_never_overwrites(tmp_path):
+    taken = []
+    for _ in range(3):
+        rec = BagRecorder(tmp_path)
+        taken.append(rec.path)
+        rec.close()
+    assert len(set(taken)) == 3
+    assert all(p.parent == tmp_path.resolve() and p.name.startswith('walk_') for p in taken)
+    # A folder that already has the next name is skipped, not reused.
+    stamp = time.strftime('%Y%m%dT%H%M%S')
+    blocker = tmp_path / f'walk_{stamp}_0001'
+    blocker.mkdir(exist_ok=True)
+    (blocker / 'keep.txt').write_text('mine')
+    rec = BagRecorder(tmp_path)
+    rec.close()
+    assert rec.path != blocker and (blocker / 'keep.txt').read_text() == 'mine'
+
+
+def test_bad_directory_and_arguments_raise_record_error(tmp_path):
+    afile = tmp_path / 'a_file'
+    afile.write_text('x')
+    for directory in (afile, afile / 'sub'):
+        with pytest.raises(RecordError) as err:
+            BagRecorder(directory)
+        assert str(directory) in str(err.value)
+    with pytest.raises(RecordError, match="storage = 'rosbag1'"):
+        BagRecorder(tmp_path, storage='rosbag1')
+    with pytest.raises(RecordError, match='prefix'):
+        BagRecorder(tmp_path, prefix='../escape')
+    assert not (tmp_path.parent / 'escape').exists()
+    assert isinstance(RecordError('d', 'r'), BagError)
+
+
+def test_topic_errors(tmp_path):
+    rec = BagRecorder(tmp_path)
+    try:
+        with pytest.raises(RecordError, match='not a ROS 2 Jazzy type'):
+            rec.add_topic('/x', 'no_pkg/msg/Nothing', QosSpec())
+        with pytest.raises(RecordError, match='absolute'):
+            rec.add_topic('x', 'std_msgs/msg/String', QosSpec())
+        rec.add_topic('/x', 'std_msgs/msg/String', QosSpec())
+        with pytest.raises(RecordError, match='added twice'):
+            rec.add_topic('/x', 'std_msgs/msg/String', QosSpec())
+        with pytest.raises(RecordError, match="'/y' was not added"):
+            rec.write('/y', 1, object())
+        with pytest.raises(ValueError, match='durability'):
+            QosSpec('reliable', 'persistent', 1)
+    finally:
+        rec.close()
+
+
+def test_full_queue_drops_and_counts(tmp_path):
+    rec = BagRecorder(tmp_path, max_queue=5)
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec())
+    msgs = [rosbags_joint_state(k) for k in range(2000)]
+    accepted = sum(rec.write(SETPOINTS, k, m) for k, m in enumerate(msgs))
+    info = rec.close()
+    assert info.dropped > 0
+    assert accepted + info.dropped == 2000
+    assert info.message_counts[SETPOINTS] == accepted
+    with BagReader(rec.path) as bag:
+        assert bag.topics[SETPOINTS].message_count == accepted
+
+
+def test_close_is_idempotent_and_thread_safe(tmp_path):
+    rec = BagRecorder(tmp_path)
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec())
+    for k in range(500):
+        rec.write(SETPOINTS, k, rclpy_joint_state(k))
+    results = []
+    threads = [threading.Thread(target=lambda: results.append(rec.close())) for _ in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert len(results) == 4 and all(r is results[0] for r in results)
+    assert results[0].message_counts[SETPOINTS] == 500
+    assert rec.close() is results[0]
+    assert rec.write(SETPOINTS, 1, rclpy_joint_state(1)) is False
+    assert rec.dropped == 1
+
+
+def test_bad_message_stops_recording_with_error(tmp_path):
+    errors = []
+    rec = BagRecorder(tmp_path, on_error=errors.append)
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec())
+    for k in range(10):
+        rec.write(SETPOINTS, k, rclpy_joint_state(k))
+    rec.write(SETPOINTS, 10, object())  # not a JointState
+    deadline = time.monotonic() + 5
+    while rec.error is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert rec.write(SETPOINTS, 11, rclpy_joint_state(11)) is False
+    info = rec.close()
+    assert len(errors) == 1 and errors[0] is rec.error
+    assert 'cannot convert a object to sensor_msgs/msg/JointState' in info.error
+    assert info.message_counts[SETPOINTS] == 10 and info.dropped == 2
+    with BagReader(rec.path) as bag:
+        assert bag.topics[SETPOINTS].message_count == 10
+
+
+def test_disk_full_stops_recording_keeps_what_was_written(tmp_path):
+    errors = []
+    rec = BagRecorder(tmp_path, on_error=errors.append, flush_interval_s=0.05)
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec())
+    for k in range(20):
+        rec.write(SETPOINTS, k, rclpy_joint_state(k))
+    while rec.queued:
+        time.sleep(0.01)
+    storage = rec._writer.storage
+
+    def full(*args):
+        raise OSError(28, 'No space left on device')
+    storage.write = full
+    for k in range(20, 30):
+        rec.write(SETPOINTS, k, rclpy_joint_state(k))
+    info = rec.close()
+    assert 'No space left on device' in info.error and len(errors) == 1
+    assert info.message_counts[SETPOINTS] == 20 and info.dropped == 10
+    with AnyReader([rec.path], default_typestore=STORE) as reader:
+        assert reader.message_count == 20
+
+
+def test_size_limit(tmp_path):
+    rec = BagRecorder(tmp_path, max_bag_bytes=20000)
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec())
+    for k in range(1000):
+        rec.write(SETPOINTS, k, rclpy_joint_state(k))
+    info = rec.close()
+    assert 'size limit' in info.error
+    assert 0 < info.bytes_written <= 20000
+    assert info.message_counts[SETPOINTS] + info.dropped == 1000
+    with BagReader(rec.path) as bag:
+        assert bag.message_count == info.message_counts[SETPOINTS]
+
+
+def test_throughput_keeps_up_with_two_kilohertz(tmp_path):
+    """The writer converts and writes 9-channel rclpy JointStates well above 2000/s."""
+    names = [f'ch{i}' for i in range(9)]
+    msgs = [rclpy_joint_state(k, names) for k in range(4000)]
+    rec = BagRecorder(tmp_path, max_queue=10000)
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec())
+    start = time.perf_counter()
+    for k, msg in enumerate(msgs):
+        rec.write(SETPOINTS, k, msg)
+    enqueued = time.perf_counter()
+    info = rec.close()
+    elapsed = time.perf_counter() - start
+    rate = len(msgs) / elapsed
+    print(f'recorder: {rate:.0f} messages/s, write() {1e6 * (enqueued - start) / len(msgs):.2f} '
+          'us per call')
+    assert info.dropped == 0 and info.message_counts[SETPOINTS] == 4000
+    assert rate > 4000

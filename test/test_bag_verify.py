@@ -1,0 +1,199 @@
+"""
+Tests of verify_bag on bags of real planned walks, written the way the node writes them.
+
+The bag is recorded with BagRecorder from the node's own sample source (the streamer's
+``Segment``: vectorised ``plan.sample`` on the exact stamp grid), as rclpy JointState messages
+with the node's custom data keys; then one value (or one stamp) is changed in a copy and verify
+must name exactly that sample.
+"""
+
+import json
+from pathlib import Path
+
+from biped_gait_planner.bag.errors import BagReadError
+from biped_gait_planner.bag.qos import QosSpec
+from biped_gait_planner.bag.recorder import BagRecorder
+from biped_gait_planner.bag.verify import KEY_RATE, KEY_REQUEST, KEY_WALK_START, verify_bag
+from biped_gait_planner.core.legs import JOINT_NAMES
+from biped_gait_planner.core.params import load_params
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
+from biped_gait_planner.ros.streamer import Segment
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+SETPOINTS = '/gait_planner/setpoints'
+JOINTS = '/gait_planner/joint_setpoints'
+TRAJECTORY = '/gait_planner/trajectory'
+START_NS = 1_800_000_000_123_456_789
+
+
+@pytest.fixture(scope='module')
+def plan():
+    """Return a 2-step walk with the Table I parameters."""
+    params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides({'walk.num_steps': 2})
+    return plan_walk(params)
+
+
+def joint_state(stamp_ns, names, position, velocity):
+    """Return an rclpy JointState as the node fills it."""
+    from sensor_msgs.msg import JointState
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+    msg.header.frame_id = 'odom'
+    msg.name = list(names)
+    msg.position = list(position)
+    msg.velocity = list(velocity)
+    return msg
+
+
+def trajectory(plan, start_ns, count=50):
+    """Return an rclpy JointTrajectory of the plan (time_from_start rounded to 1 ns)."""
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    msg = JointTrajectory()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(start_ns, 10**9)
+    msg.joint_names = list(JOINT_NAMES)
+    times = np.linspace(0.0, plan.duration_s, count) + 1e-4 / 3  # not on a ns grid
+    s = plan.sample(times)
+    for i, t in enumerate(times):
+        point = JointTrajectoryPoint()
+        point.positions = s.joint_position[i].tolist()
+        point.velocities = s.joint_velocity[i].tolist()
+        point.accelerations = s.joint_acceleration[i].tolist()
+        point.time_from_start.sec, point.time_from_start.nanosec = divmod(int(round(t * 1e9)),
+                                                                          10**9)
+        msg.points.append(point)
+    return msg
+
+
+def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=None):
+    """Record the walk as the node does; ``alter(topic, k, stamp, pos, vel)`` may change one."""
+    seg = Segment(plan, rate_hz, start_ns=START_NS)
+    data = {
+        'gait_planner.version': '0.1.0',
+        'gait_planner.params': plan.params.to_yaml(),
+        KEY_REQUEST: yaml.safe_dump(plan.request, sort_keys=False),
+        KEY_WALK_START: str(START_NS),
+        KEY_RATE: repr(float(rate_hz)),
+    }
+    data.update(custom or {})
+    rec = BagRecorder(directory, custom_data=data)
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec())
+    rec.add_topic(JOINTS, 'sensor_msgs/msg/JointState', QosSpec())
+    rec.add_topic(TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory',
+                  QosSpec('reliable', 'transient_local', 1))
+    rec.write(TRAJECTORY, START_NS, trajectory(plan, START_NS))
+    total = seg.num_walk_samples + int(extra_s * rate_hz)
+    for c in range(seg.num_chunks):
+        seg.prepare_chunk(c)
+        for k in range(c * 4096, min((c + 1) * 4096, total)):
+            pos, vel, jpos, jvel = [list(x) for x in seg.row(k)]
+            stamp = seg.stamp_ns(k)
+            if alter is not None:
+                stamp = alter(SETPOINTS, k, stamp, pos, vel)
+            rec.write(SETPOINTS, stamp, joint_state(stamp, CARTESIAN_CHANNELS, pos, vel))
+            stamp = seg.stamp_ns(k)
+            if alter is not None:
+                stamp = alter(JOINTS, k, stamp, jpos, jvel)
+            rec.write(JOINTS, stamp, joint_state(stamp, JOINT_NAMES, jpos, jvel))
+    for k in range(max(seg.num_walk_samples, 4096 * seg.num_chunks), total):
+        pos, vel, jpos, jvel = [list(x) for x in seg.row(k)]
+        stamp = seg.stamp_ns(k)
+        rec.write(SETPOINTS, stamp, joint_state(stamp, CARTESIAN_CHANNELS, pos, vel))
+        rec.write(JOINTS, stamp, joint_state(stamp, JOINT_NAMES, jpos, jvel))
+    info = rec.close(summary=plan.summary)
+    assert info.dropped == 0
+    return rec.path, total
+
+
+def test_verify_passes_an_honest_bag(tmp_path, plan):
+    bag, total = record_walk(tmp_path, plan)
+    result = verify_bag(bag)
+    assert result.ok, result.describe()
+    assert result.samples_by_topic == {SETPOINTS: total, JOINTS: total, TRAJECTORY: 50}
+    assert result.samples_compared == 2 * total + 50
+    assert result.values_compared == total * 2 * (9 + 6) + 50 * 2 * 6
+    # The streams sample the plan at the very times verify uses: equal to a few ulps.
+    assert result.largest_by_topic[SETPOINTS] < 1e-14
+    assert result.largest_by_topic[JOINTS] < 1e-14
+    # Trajectory times are rounded to 1 ns: within that, not beyond.
+    assert 0.0 < result.largest_by_topic[TRAJECTORY] < 1e-6
+    assert result.largest_deviation == result.largest_by_topic[TRAJECTORY]
+    assert result.first_difference is None
+    assert result.describe().startswith('PASS ')
+    # Standing after the walk: the final pose, zero velocity (the clamp of plan.sample).
+    assert total * 1.0 / 250.0 > plan.duration_s
+
+
+@pytest.mark.parametrize('topic, k, channel, which', [
+    (SETPOINTS, 300, 'hip_z', 'position'),
+    (JOINTS, 123, 'right_knee_pitch', 'velocity'),
+])
+def test_verify_names_the_changed_sample(tmp_path, plan, topic, k, channel, which):
+    names = CARTESIAN_CHANNELS if topic == SETPOINTS else JOINT_NAMES
+    col = names.index(channel)
+    seen = {}
+
+    def alter(t, i, stamp, pos, vel):
+        if t == topic and i == k:
+            values = pos if which == 'position' else vel
+            seen['original'] = values[col]
+            values[col] += 1e-6
+            seen['stamp'] = stamp
+        return stamp
+
+    bag, _ = record_walk(tmp_path, plan, alter=alter)
+    result = verify_bag(bag)
+    assert not result.ok
+    assert result.differing_values == 1
+    diff = result.first_difference
+    assert (diff.topic, diff.index, diff.channel, diff.field) == (topic, k, channel, which)
+    assert diff.stamp_ns == seen['stamp']
+    assert diff.recorded == seen['original'] + 1e-6
+    assert diff.expected == pytest.approx(seen['original'], abs=1e-15)
+    assert diff.deviation == pytest.approx(1e-6, rel=1e-6)
+    assert result.largest_deviation == pytest.approx(1e-6, rel=1e-6)
+    text = result.describe()
+    assert text.startswith('FAIL ') and f'{topic} sample {k}' in text and channel in text
+
+
+def test_verify_rejects_an_off_grid_stamp(tmp_path, plan):
+    def alter(t, i, stamp, pos, vel):
+        return stamp + 1 if (t == SETPOINTS and i == 77) else stamp
+
+    result = verify_bag(record_walk(tmp_path, plan, alter=alter)[0])
+    assert not result.ok
+    diff = result.first_difference
+    assert (diff.topic, diff.index, diff.channel) == (SETPOINTS, 77, 'stamp')
+
+
+def test_verify_fails_a_bag_of_another_walk(tmp_path, plan):
+    other = plan_walk(plan.params.with_overrides({'swing.apex_height_m': 0.1}))
+    bag, _ = record_walk(tmp_path, plan, custom={
+        KEY_REQUEST: json.dumps(other.request)})  # JSON is accepted too
+    result = verify_bag(bag)
+    assert not result.ok and result.differing_values > 100
+    assert result.first_difference.index < 10
+
+
+def test_verify_bag_errors(tmp_path, plan):
+    with pytest.raises(BagReadError, match='no such bag'):
+        verify_bag(tmp_path / 'nothing')
+    rec = BagRecorder(tmp_path / 'plain', custom_data={'x': 'y'})
+    rec.close()
+    with pytest.raises(BagReadError, match="no 'gait_planner.request'"):
+        verify_bag(rec.path)
+    bad = dict(plan.request)
+    bad['params'] = dict(bad['params'], **{'step.length_m': -1.0})
+    rec = BagRecorder(tmp_path / 'bad', custom_data={
+        KEY_REQUEST: yaml.safe_dump(bad), KEY_WALK_START: '0'})
+    rec.close()
+    with pytest.raises(BagReadError, match='cannot re-plan.*step.length_m'):
+        verify_bag(rec.path)
+    rec = BagRecorder(tmp_path / 'empty', custom_data={
+        KEY_REQUEST: yaml.safe_dump(plan.request), KEY_WALK_START: '0'})
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec())
+    rec.close()
+    result = verify_bag(rec.path)
+    assert not result.ok and 'no setpoint samples' in result.describe()
