@@ -195,3 +195,28 @@ def merge(channels) -> PPoly:
     x = np.unique(np.concatenate([pp.x for pp in channels]))
     columns = [_reexpand(pp, x[:-1]) for pp in channels]
     return PPoly(np.stack(columns, axis=-1), x, extrapolate=False)
+
+
+def knot_jumps(pp: PPoly, orders=(0, 1, 2)) -> np.ndarray:
+    """Return |right - left| limits of each derivative order at every inner breakpoint.
+
+    Computed from the coefficients, so a C2 curve gives round-off, not a finite difference.
+    Shape (len(orders), number of inner breakpoints[, columns]).
+    """
+    h = np.diff(pp.x)[:-1].reshape((-1,) + (1,) * (pp.c.ndim - 2))
+    left = pp.c[:, :-1]
+    right = pp.c[:, 1:]
+    out = []
+    for n in orders:
+        d_left = sum(left[i] * _falling(3 - i, n) * h ** (3 - i - n) for i in range(4 - n))
+        d_right = right[3 - n] * _falling(n, n)
+        out.append(np.abs(d_right - d_left))
+    return np.array(out)
+
+
+def _falling(k, n):
+    """Return k (k - 1) ... (k - n + 1)."""
+    result = 1.0
+    for i in range(n):
+        result *= k - i
+    return result

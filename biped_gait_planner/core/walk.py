@@ -194,7 +194,7 @@ class WalkPlan:
             rows = track.pivots
             idx = np.searchsorted(rows[:, 0], t, side='right') - 1
             inside = idx >= 0
-            inside[inside] = t[inside] <= rows[idx[inside], 1]
+            inside[inside] = t[inside] <= rows[idx[inside], 1] + 1e-9
             if not inside.any():
                 continue
             r = rows[idx[inside]]
@@ -232,6 +232,27 @@ class WalkPlan:
         """Return the sample times k / rate covering the walk (the last one >= duration)."""
         n = int(math.ceil(self.duration_s * rate_hz - 1e-9)) + 1
         return np.arange(n) / rate_hz
+
+    def event_times(self) -> np.ndarray:
+        """Return the inner times where a piece of the walk begins or ends (knots, phases)."""
+        t = self.params.timing
+        starts = self.swing_start_s
+        times = np.concatenate([starts + dt for dt in (
+            0.0, t.double_support_s, t.apex_time_s, t.step_period_s,
+            t.step_period_s + t.double_support_s)] + [self._merged.x])
+        return np.unique(times[(times > 1e-9) & (times < self.duration_s - 1e-9)])
+
+    def jumps(self, t_s, eps_s: float = 1e-8) -> dict:
+        """Return the largest change of each sampled quantity across ``t_s +- eps_s``.
+
+        A continuous quantity changes by about ``2 eps_s`` times its derivative; a jump by
+        its size.
+        """
+        t = np.asarray(t_s, dtype=float)
+        a, b = self.sample(t - eps_s), self.sample(t + eps_s)
+        return {name: float(np.abs(getattr(a, name) - getattr(b, name)).max(initial=0.0))
+                for name in ('position', 'velocity', 'acceleration', 'joint_position',
+                             'joint_velocity', 'joint_acceleration')}
 
     def contacts(self, t_s):
         """Return, per foot, arrays (lo, hi) of the contact interval in x (NaN: in the air)."""

@@ -1,0 +1,122 @@
+"""Parameter model: defaults, Table I file, every rule names its parameter."""
+
+import math
+
+import pytest
+
+from biped_gait_planner.core.errors import ParameterError
+from biped_gait_planner.core.params import (GaitParams, load_params, parse_override,
+                                            PARAMETER_SPECS, read_params_file)
+
+TABLE_I = {
+    'timing.double_support_s': 0.15, 'timing.apex_time_s': 0.5, 'timing.step_period_s': 0.9,
+    'foot.ankle_height_m': 0.07, 'foot.heel_length_m': 0.08, 'foot.toe_length_m': 0.08,
+    'swing.apex_x_m': 0.24, 'swing.apex_height_m': 0.12, 'step.length_m': 0.25,
+    'foot.toe_off_angle_rad': 0.5, 'foot.heel_strike_angle_rad': 0.5,
+    'hip.liftoff_offset_m': 0.10, 'hip.touchdown_offset_m': 0.11, 'hip.min_height_m': 0.62,
+    'hip.max_height_m': 0.63,
+}
+
+
+def test_table1_file_holds_exactly_table1_as_floats():
+    values = read_params_file('config/table1.yaml')
+    assert values == TABLE_I
+    assert all(isinstance(v, float) for v in values.values())
+
+
+def test_defaults_are_table1_and_spec():
+    mapping = GaitParams().to_mapping()
+    for name, value in TABLE_I.items():
+        assert mapping[name] == value
+    assert mapping['walk.method'] == 3 and mapping['walk.boundary'] == 'rest'
+    assert mapping['walk.contact'] == 'pivot' and mapping['walk.num_steps'] == 6
+    assert mapping['walk.via_velocities'] == [0.0] * 8
+    assert mapping['stream.rate_hz'] == 100.0 and mapping['record.storage'] == 'mcap'
+
+
+def test_yaml_round_trip(tmp_path):
+    params = GaitParams().with_overrides({'walk.method': 2, 'terrain.obstacles_m': [0.4, 0.02,
+                                                                                     0.02]})
+    path = tmp_path / 'p.yaml'
+    path.write_text(params.to_yaml())
+    assert load_params(path) == params
+
+
+def test_overrides_use_ros_syntax():
+    params = load_params('config/table1.yaml', ['walk.method:=1',
+                                                'walk.via_velocities:=[1, 2, 3, 4, 5, 6, 7, 8]',
+                                                'step.length_m:=0.3'])
+    assert params.walk.method == 1
+    assert params.walk.via_velocities == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
+    assert params.step.length_m == 0.3
+    assert parse_override('hip.optimize_offsets:=true') == ('hip.optimize_offsets', True)
+
+
+@pytest.mark.parametrize('name, value, words', [
+    ('timing.double_support_s', 0.0, 'must be >'),
+    ('timing.apex_time_s', 0.95, 'timing.double_support_s'),
+    ('timing.apex_time_s', 0.1, 'timing.step_period_s'),
+    ('timing.step_period_s', 0.1, 'timing.double_support_s'),
+    ('foot.toe_off_angle_rad', math.pi / 2, '<'),
+    ('foot.heel_strike_angle_rad', -0.1, '>='),
+    ('swing.apex_x_m', 0.01, 'toe-off ankle x'),
+    ('swing.apex_x_m', 0.49, 'heel-strike ankle x'),
+    ('swing.apex_height_m', 0.09, 'contact ankle heights'),
+    ('step.length_m', -0.25, 'must be >'),
+    ('hip.liftoff_offset_m', 0.2, 'step.length_m / 2'),
+    ('hip.touchdown_offset_m', 0.0, 'must be > 0'),
+    ('hip.max_height_m', 0.5, 'hip.min_height_m'),
+    ('walk.method', 4, 'one of 1, 2, 3'),
+    ('walk.boundary', 'free', 'one of rest, clamped, natural'),
+    ('walk.contact', 'slide', 'one of pivot, knots'),
+    ('walk.num_steps', 0, '>= 1'),
+    ('walk.num_steps', 10001, '<= 10000'),
+    ('walk.num_steps', 2.5, 'integer'),
+    ('walk.via_velocities', [1.0], '8 values'),
+    ('walk.via_velocities', [float('nan')] * 8, 'finite'),
+    ('zmp.model', 'tripod', 'one of point, multibody'),
+    ('terrain.type', 'mud', 'one of level'),
+    ('terrain.obstacles_m', [0.1, 0.2], 'multiple of 3'),
+    ('terrain.obstacles_m', [0.1, -0.2, 0.1], 'length > 0'),
+    ('stream.rate_hz', 2000.0, '<= 1000'),
+    ('record.storage', 'bag', 'one of mcap, sqlite3'),
+    ('step.length_m', float('inf'), 'finite'),
+    ('step.length_m', 'long', 'number'),
+    ('hip.optimize_offsets', 1, 'boolean'),
+    ('no.such_parameter', 1.0, 'unknown parameter'),
+])
+def test_every_rule_names_parameter_value_and_rule(name, value, words):
+    with pytest.raises(ParameterError) as info:
+        GaitParams().with_overrides({name: value})
+    assert info.value.name == name
+    message = str(info.value)
+    assert message.startswith(f'{name} = ')
+    assert words in message
+
+
+def test_update_is_all_or_nothing():
+    base = GaitParams()
+    with pytest.raises(ParameterError):
+        base.with_overrides({'step.length_m': 0.3, 'timing.apex_time_s': 5.0})
+    assert base.step.length_m == 0.25
+    # a cross-parameter update is valid together though not one at a time
+    both = base.with_overrides({'step.length_m': 0.15, 'hip.liftoff_offset_m': 0.05,
+                                'hip.touchdown_offset_m': 0.05, 'swing.apex_x_m': 0.15})
+    assert both.step.length_m == 0.15
+
+
+def test_specs_have_descriptions_and_unique_names():
+    names = [s.name for s in PARAMETER_SPECS]
+    assert len(names) == len(set(names))
+    assert all(s.description for s in PARAMETER_SPECS)
+    assert {s.name for s in PARAMETER_SPECS if s.read_only} == {'record.directory',
+                                                                 'record.storage'}
+
+
+def test_bad_params_file_is_named(tmp_path):
+    with pytest.raises(ParameterError, match='--params'):
+        load_params(tmp_path / 'missing.yaml')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('other_node:\n  ros__parameters: {a: 1}\n')
+    with pytest.raises(ParameterError, match='gait_planner'):
+        load_params(bad)
