@@ -1,0 +1,118 @@
+"""
+Start the gait_planner node as its own process and talk to it with rclpy (test helper).
+
+Holds no tests: imported by the other ``test_node_*.py`` modules.
+"""
+
+import os
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLE1 = ROOT / 'config' / 'table1.yaml'
+
+
+def node_command():
+    """Return the command that starts the node: the entry point if installed, else -m."""
+    script = Path(sys.executable).with_name('gait_planner')
+    if script.exists():
+        return [str(script)]
+    found = shutil.which('gait_planner')
+    if found and Path(found).parent == Path(sys.executable).parent:
+        return [found]
+    return [sys.executable, '-m', 'biped_gait_planner.ros.node']
+
+
+def start_node(env, overrides, log_path):
+    """Start the node with config/table1.yaml and ``-p`` overrides; return the Popen."""
+    env = dict(env)
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(ROOT), env.get('PYTHONPATH')]))
+    cmd = node_command() + ['--ros-args', '--params-file', str(TABLE1)]
+    for name, value in overrides.items():
+        cmd += ['-p', f'{name}:={value}']
+    log = open(log_path, 'w')
+    return subprocess.Popen(cmd, env=env, cwd=str(ROOT), stdout=log, stderr=subprocess.STDOUT)
+
+
+def qos(depth=1000, transient=False):
+    """Return a reliable keep-last QoS (transient-local for the plan topics)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if transient
+                                  else DurabilityPolicy.VOLATILE))
+
+
+def stamp_ns(msg):
+    """Return the header stamp of a message in ns."""
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+class Client:
+    """An rclpy node in the test process, spun by a background thread."""
+
+    def __init__(self, env, name='test_client'):
+        for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOG_DIR'):
+            os.environ[key] = env[key]
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.lock = threading.Lock()
+        self._stop = False
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while not self._stop and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def subscribe(self, msg_type, topic, depth=1000, transient=False):
+        """Subscribe and return the list the messages are appended to."""
+        box = []
+
+        def cb(msg):
+            with self.lock:
+                box.append(msg)
+        self.node.create_subscription(msg_type, topic, cb, qos(depth, transient))
+        return box
+
+    def call(self, srv_type, name, request, timeout=20.0):
+        """Call a service and return the response (raise on timeout)."""
+        client = self.node.create_client(srv_type, name)
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise TimeoutError(f'service {name} not available')
+        future = client.call_async(request)
+        end = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > end:
+                raise TimeoutError(f'service {name} did not answer')
+            time.sleep(0.01)
+        self.node.destroy_client(client)
+        return future.result()
+
+    def close(self):
+        """Stop spinning and shut the context down."""
+        self._stop = True
+        self._thread.join(2.0)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def wait_for(predicate, timeout, step=0.02):
+    """Wait until ``predicate()`` is true; return its last value."""
+    end = time.monotonic() + timeout
+    value = predicate()
+    while not value and time.monotonic() < end:
+        time.sleep(step)
+        value = predicate()
+    return value

@@ -1,0 +1,282 @@
+"""
+The gait_planner node as its own process, exercised over ROS from this process.
+
+One node per module (200 Hz, 2-step walks, bags in a temporary folder); the tests run in file
+order and each leaves the node streaming.
+"""
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Path
+from nav_msgs.srv import GetPlan
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from biped_gait_planner.core.legs import JOINT_NAMES
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
+from test_node_harness import Client, stamp_ns, start_node, wait_for
+
+RATE_HZ = 200.0
+PERIOD_NS = 5_000_000
+NODE = '/gait_planner'
+
+
+@pytest.fixture(scope='module')
+def running(ros_env_module, tmp_path_factory):
+    bags = tmp_path_factory.mktemp('bags')
+    log = tmp_path_factory.mktemp('node_log') / 'node.log'
+    proc = start_node(ros_env_module, {'stream.rate_hz': RATE_HZ, 'walk.num_steps': 2,
+                                       'record.directory': str(bags)}, log)
+    client = Client(ros_env_module)
+    subs = {
+        'setpoints': client.subscribe(JointState, f'{NODE}/setpoints'),
+        'joints': client.subscribe(JointState, f'{NODE}/joint_setpoints'),
+        'hip_path': client.subscribe(Path, f'{NODE}/hip_path', 10, transient=True),
+        'left_path': client.subscribe(Path, f'{NODE}/left_ankle_path', 10, transient=True),
+        'trajectory': client.subscribe(JointTrajectory, f'{NODE}/trajectory', 10,
+                                       transient=True),
+        'diagnostics': client.subscribe(DiagnosticArray, '/diagnostics', 100),
+    }
+    ok = wait_for(lambda: len(subs['setpoints']) > 20 and subs['trajectory'], 30.0)
+    if not ok:
+        proc.kill()
+        pytest.fail('node did not stream: ' + log.read_text()[-3000:])
+    yield {'proc': proc, 'client': client, 'subs': subs, 'bags': bags, 'log': log}
+    client.close()
+    proc.terminate()
+    try:
+        proc.wait(15)
+    except Exception:  # noqa: B902
+        proc.kill()
+
+
+def _diag(running, timeout=3.0):
+    box = running['subs']['diagnostics']
+    n = len(box)
+    wait_for(lambda: len(box) > n, timeout)
+    return {kv.key: kv.value for kv in box[-1].status[0].values}
+
+
+def _plan(running, goal_x, start_x=0.0, frame='odom', start_frame=None):
+    req = GetPlan.Request()
+    req.start.header.frame_id = frame if start_frame is None else start_frame
+    req.goal.header.frame_id = frame
+    req.start.pose.position.x = start_x
+    req.goal.pose.position.x = goal_x
+    req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
+    return running['client'].call(GetPlan, f'{NODE}/plan', req).plan
+
+
+def _set(running, name, value):
+    msg = ParameterMsg(name=name)
+    if isinstance(value, bool):
+        msg.value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+    elif isinstance(value, int):
+        msg.value = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+    elif isinstance(value, float):
+        msg.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    else:
+        msg.value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    res = running['client'].call(SetParameters, f'{NODE}/set_parameters',
+                                 SetParameters.Request(parameters=[msg]))
+    return res.results[0]
+
+
+def _get(running, name):
+    res = running['client'].call(GetParameters, f'{NODE}/get_parameters',
+                                 GetParameters.Request(names=[name]))
+    v = res.values[0]
+    return {ParameterType.PARAMETER_DOUBLE: v.double_value,
+            ParameterType.PARAMETER_INTEGER: v.integer_value,
+            ParameterType.PARAMETER_STRING: v.string_value,
+            ParameterType.PARAMETER_BOOL: v.bool_value}[v.type]
+
+
+def _window(box, seconds):
+    n = len(box)
+    time.sleep(seconds)
+    return list(box[n:])
+
+
+def test_streams_on_the_grid_with_paths_and_trajectory(running):
+    subs = running['subs']
+    window = _window(subs['setpoints'], 1.0)
+    stamps = np.array([stamp_ns(m) for m in window])
+    assert len(window) >= 0.9 * RATE_HZ
+    assert set(np.diff(stamps).tolist()) == {PERIOD_NS}  # no gap, no duplicate, on the grid
+    msg = window[-1]
+    assert tuple(msg.name) == CARTESIAN_CHANNELS
+    assert len(msg.position) == 9 and len(msg.velocity) == 9
+    joints = subs['joints'][-1]
+    assert tuple(joints.name) == JOINT_NAMES
+    assert len(joints.position) == 6 and len(joints.velocity) == 6 and len(joints.effort) == 0
+    traj = subs['trajectory'][-1]
+    start = stamp_ns(traj)
+    assert (stamps[0] - start) % PERIOD_NS == 0  # stamps = walk start + k / rate
+    assert tuple(traj.joint_names) == JOINT_NAMES
+    assert traj.points[0].time_from_start.sec == 0
+    assert len(traj.points[1].accelerations) == 6
+    path = subs['hip_path'][-1]
+    assert path.header.frame_id == 'odom' and len(path.poses) > 10
+    q = path.poses[5].pose.orientation
+    assert abs(q.x) < 1e-12 and abs(q.z) < 1e-12 and abs(q.y ** 2 + q.w ** 2 - 1) < 1e-9
+    left = subs['left_path'][-1]
+    assert left.poses[0].pose.position.y > 0  # left foot at +hip_width/2
+    diag = _diag(running)
+    assert diag['state'] in ('walking', 'standing')
+    assert diag['skipped_samples'] == '0'
+    assert float(diag['ik_reach_ratio']) <= 1.0
+    assert 'stability_margin_m' in diag and 'realtime_status' in diag
+
+
+def test_parameter_updates_rejected_with_reasons_and_accepted(running):
+    res = _set(running, 'hip.liftoff_offset_m', 0.2)
+    assert not res.successful
+    assert 'hip.liftoff_offset_m' in res.reason and 'step.length_m / 2' in res.reason
+    res = _set(running, 'timing.apex_time_s', 0.1)  # cross-parameter rule T_d < T_m < T_c
+    assert not res.successful
+    assert 'timing.apex_time_s' in res.reason and 'timing.double_support_s' in res.reason
+    res = _set(running, 'walk.method', 7)
+    assert not res.successful
+    res = _set(running, 'record.directory', '/tmp/elsewhere')
+    assert not res.successful and 'read-only' in res.reason
+    assert _get(running, 'hip.liftoff_offset_m') == 0.10
+    assert _get(running, 'timing.apex_time_s') == 0.5
+    # An accepted update applies to the next plan (SPEC 11: the smallest step count that keeps
+    # each step <= step.length_m).
+    before = _plan(running, 100.0)  # far goal: planned from the streamed state
+    assert len(before.poses) > 0
+    goal = before.poses[0].pose.position.x + 4.0
+    res = _set(running, 'step.length_m', 0.2)  # breaks hip.liftoff_offset_m < D_s / 2
+    assert not res.successful and 'hip.liftoff_offset_m' in res.reason
+    advances = {}
+    for length in (0.25, 0.23):
+        assert _set(running, 'step.length_m', length).successful
+        assert _get(running, 'step.length_m') == length
+        trajectories = running['subs']['trajectory']
+        n = len(trajectories)
+        path = _plan(running, goal)
+        assert len(path.poses) > 0
+        assert wait_for(lambda: len(trajectories) > n, 5.0)
+        last = trajectories[-1].points[-1].time_from_start
+        duration = last.sec + last.nanosec * 1e-9
+        assert abs(path.poses[-1].pose.position.x - goal) < 1e-6
+        # The hip is periodic in the middle of the walk: x(t + T_c) = x(t) + D_s.
+        x = np.array([pose.pose.position.x for pose in path.poses])
+        t = np.linspace(0.0, duration, len(x))
+        mid = 0.5 * duration - 0.45
+        advance = np.interp(mid + 0.9, t, x) - np.interp(mid, t, x)
+        advances[length] = advance
+        assert advance <= length + 0.006, (length, advance)  # every step <= step.length_m
+    assert abs(advances[0.25] - 0.25) < 0.006
+    assert advances[0.23] < 0.24  # the accepted 0.23 m applies to the next plan
+    assert _set(running, 'step.length_m', 0.25).successful
+
+
+def test_bad_requests_get_an_empty_path_and_the_stream_goes_on(running):
+    subs = running['subs']
+    walk_before = _diag(running)['walk']
+    bad = [
+        dict(goal_x=math.nan),
+        dict(goal_x=math.inf),
+        dict(goal_x=-50.0, start_x=-50.0 + 1.0),   # goal behind the streamed state
+        dict(goal_x=1.0e4),                        # > 10000 steps of 0.25 m
+        dict(goal_x=5.0, frame='map'),
+        dict(goal_x=5.0, start_frame='base_link'),
+    ]
+    n = len(subs['setpoints'])
+    for kwargs in bad:
+        assert len(_plan(running, **kwargs).poses) == 0, kwargs
+    time.sleep(0.3)
+    after = list(subs['setpoints'][n:])
+    stamps = np.array([stamp_ns(m) for m in after])
+    assert len(after) > 10
+    assert set(np.diff(stamps).tolist()) == {PERIOD_NS}
+    assert _diag(running)['walk'] == walk_before  # previous plan kept
+    log = running['log'].read_text()
+    assert 'goal.pose = (nan' in log and 'must be finite' in log and 'behind' in log
+    assert 'more than the maximum 10000' in log and "must be stream.frame_id ('odom')" in log
+
+
+def test_takeover_mid_walk_has_no_jump(running):
+    subs = running['subs']
+    # Make sure a walk is running (standing -> start a long one), then replace it mid-walk.
+    first = _plan(running, 30.0)
+    assert len(first.poses)
+    wait_for(lambda: _diag(running)['state'] == 'walking', 5.0)
+    time.sleep(0.5)
+    n = len(subs['setpoints'])
+    m = len(subs['joints'])
+    takeovers = int(_diag(running)['takeovers'])
+    second = _plan(running, 30.0 + 0.75)
+    assert len(second.poses)
+    assert wait_for(lambda: int(_diag(running)['takeovers']) > takeovers, 6.0)
+    time.sleep(0.3)
+    diag = _diag(running)
+    at = int(diag['continuity_at_stamp_ns'])
+    assert float(diag['continuity_position_jump']) < 1e-9
+    assert float(diag['continuity_velocity_jump']) < 1e-9
+    assert float(diag['continuity_acceleration_jump']) < 1e-6  # method 3: C2
+    cart = list(subs['setpoints'][n:])
+    joints = list(subs['joints'][m:])
+    for msgs, columns in ((cart, 9), (joints, 6)):
+        stamps = np.array([stamp_ns(x) for x in msgs])
+        assert np.all(np.diff(stamps) > 0)
+        i = int(np.searchsorted(stamps, at))
+        assert stamps[i] == at and 5 < i < len(stamps) - 5
+        pos = np.array([x.position for x in msgs])
+        vel = np.array([x.velocity for x in msgs])
+        dt = np.diff(stamps)[:, None] * 1e-9
+        # Position moves by about velocity * dt across the switch, as anywhere else.
+        fd = np.diff(pos, axis=0) / dt
+        mean_v = 0.5 * (vel[1:] + vel[:-1])
+        err = np.abs(fd - mean_v)
+        assert err[i - 1].max() <= 2.0 * err[i - 20:i - 2].max() + 1e-6
+        # Velocity change across the switch is not larger than its neighbours' (no jump).
+        dv = np.abs(np.diff(vel, axis=0))
+        assert dv[i - 1].max() <= 1.5 * max(dv[i - 10:i - 2].max(), dv[i:i + 8].max()) + 1e-9
+        # Second difference of velocity (acceleration jump) is smooth too.
+        ddv = np.abs(np.diff(vel, 2, axis=0))
+        neighbourhood = max(ddv[i - 12:i - 3].max(), ddv[i + 1:i + 10].max())
+        assert ddv[i - 2:i].max() <= 3.0 * neighbourhood + 1e-6
+
+
+def test_stop_and_start_services(running):
+    client, subs = running['client'], running['subs']
+    res = client.call(Trigger, f'{NODE}/stop', Trigger.Request())
+    assert res.success and 'stopped walk' in res.message
+    time.sleep(0.1)
+    n = len(subs['setpoints'])
+    last = stamp_ns(subs['setpoints'][-1])
+    time.sleep(0.4)
+    assert len(subs['setpoints']) == n  # nothing while stopped
+    res = client.call(Trigger, f'{NODE}/stop', Trigger.Request())
+    assert res.success and 'not streaming' in res.message
+    assert _diag(running)['state'] == 'idle'
+    res = client.call(Trigger, f'{NODE}/start', Trigger.Request())
+    assert res.success and 'resumed' in res.message
+    assert wait_for(lambda: len(subs['setpoints']) > n + 20, 5.0)
+    resumed = list(subs['setpoints'][n:])
+    assert stamp_ns(resumed[0]) > last
+    assert set(np.diff([stamp_ns(m) for m in resumed]).tolist()) == {PERIOD_NS}
+    res = client.call(Trigger, f'{NODE}/start', Trigger.Request())
+    assert res.success and 'already streaming' in res.message
+
+
+def test_bags_hold_the_walks(running):
+    bags = sorted(p for p in running['bags'].iterdir() if p.is_dir())
+    assert len(bags) >= 3  # start-up walk, plans, takeover, resume
+    closed = [p for p in bags if (p / 'metadata.yaml').exists()]
+    assert closed
+    with Reader(closed[0]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts[f'{NODE}/setpoints'] == counts[f'{NODE}/joint_setpoints'] > 0
+    assert counts[f'{NODE}/trajectory'] == 1 and counts[f'{NODE}/hip_path'] == 1
