@@ -8,6 +8,8 @@ order and each leaves the node streaming.
 import math
 import time
 
+from biped_gait_planner.core.legs import JOINT_NAMES
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
@@ -18,11 +20,8 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory
-
-from biped_gait_planner.core.legs import JOINT_NAMES
-from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from test_node_harness import Client, stamp_ns, start_node, wait_for
+from trajectory_msgs.msg import JointTrajectory
 
 RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
@@ -185,12 +184,12 @@ def test_bad_requests_get_an_empty_path_and_the_stream_goes_on(running):
     subs = running['subs']
     walk_before = _diag(running)['walk']
     bad = [
-        dict(goal_x=math.nan),
-        dict(goal_x=math.inf),
-        dict(goal_x=-50.0, start_x=-50.0 + 1.0),   # goal behind the streamed state
-        dict(goal_x=1.0e4),                        # > 10000 steps of 0.25 m
-        dict(goal_x=5.0, frame='map'),
-        dict(goal_x=5.0, start_frame='base_link'),
+        {'goal_x': math.nan},
+        {'goal_x': math.inf},
+        {'goal_x': -50.0, 'start_x': -50.0 + 1.0},   # goal behind the streamed state
+        {'goal_x': 1.0e4},                        # > 10000 steps of 0.25 m
+        {'goal_x': 5.0, 'frame': 'map'},
+        {'goal_x': 5.0, 'start_frame': 'base_link'},
     ]
     n = len(subs['setpoints'])
     for kwargs in bad:

@@ -5,9 +5,6 @@ import os
 import threading
 import time
 
-import numpy as np
-import pytest
-
 from biped_gait_planner.core.params import load_params
 from biped_gait_planner.core.walk import plan_walk
 from biped_gait_planner.ros.streamer import (
@@ -17,6 +14,8 @@ from biped_gait_planner.ros.streamer import (
     Segment,
     Streamer,
 )
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module')

@@ -24,23 +24,23 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from .convert import path_msg, plan_paths, status_msg, time_msg, trajectory_msg
+from .parameters import declare_all, node_values, parameter_value, REALTIME_PRIORITY
+from .streamer import first_index_at_or_after, grid_offset_ns, Segment, Streamer
 from .. import __version__
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
 from ..core.params import GaitParams, MAX_STEPS
 from ..core.walk import CARTESIAN_CHANNELS, plan_walk
-from .convert import path_msg, plan_paths, status_msg, time_msg, trajectory_msg
-from .parameters import declare_all, node_values, parameter_value, REALTIME_PRIORITY
-from .streamer import first_index_at_or_after, grid_offset_ns, Segment, Streamer
 
 try:  # the bag recorder is another helper's module
     from ..bag.recorder import BagRecorder, QosSpec, RecordError
