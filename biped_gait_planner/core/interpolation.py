@@ -21,7 +21,7 @@ def _strip(pp: PPoly) -> PPoly:
     """Drop the zero-length intervals that PPoly.from_spline keeps at repeated knots."""
     keep = np.nonzero(np.diff(pp.x) > 0.0)[0]
     x = np.append(pp.x[keep], pp.x[keep[-1] + 1])
-    return PPoly(pp.c[:, keep], x, extrapolate=False)
+    return PPoly.construct_fast(pp.c[:, keep], x, extrapolate=False)
 
 
 def _virtual_knots(t, n_left, n_right):
@@ -65,7 +65,7 @@ def c2_spline(t, y, start, end) -> PPoly:
 def hermite(t, y, v) -> PPoly:
     """Return the piecewise cubic Hermite interpolant with velocities ``v`` (methods 1-2)."""
     spline = CubicHermiteSpline(np.asarray(t, float), np.asarray(y, float), np.asarray(v, float))
-    return PPoly(spline.c, spline.x, extrapolate=False)
+    return PPoly.construct_fast(spline.c, spline.x, extrapolate=False)
 
 
 def heuristic_velocities(t, y, v_start=0.0, v_end=0.0):
@@ -134,7 +134,7 @@ def constant(t0, t1, value) -> PPoly:
     """Return the constant ``value`` on ``[t0, t1]`` as a cubic PPoly."""
     c = np.zeros((4, 1))
     c[3, 0] = value
-    return PPoly(c, np.array([t0, t1], dtype=float), extrapolate=False)
+    return PPoly.construct_fast(c, np.array([t0, t1], dtype=float), extrapolate=False)
 
 
 def shifted(pp: PPoly, dt: float, dy: float = 0.0, t0=None, t1=None) -> PPoly:
@@ -184,7 +184,7 @@ def concatenate(pieces) -> PPoly:
     for piece in pieces:
         xs.append(piece.x[1:])
         cs.append(piece.c)
-    return PPoly(np.concatenate(cs, axis=1), np.concatenate(xs), extrapolate=False)
+    return PPoly.construct_fast(np.concatenate(cs, axis=1), np.concatenate(xs), extrapolate=False)
 
 
 def merge(channels) -> PPoly:
@@ -194,7 +194,7 @@ def merge(channels) -> PPoly:
     """
     x = np.unique(np.concatenate([pp.x for pp in channels]))
     columns = [_reexpand(pp, x[:-1]) for pp in channels]
-    return PPoly(np.stack(columns, axis=-1), x, extrapolate=False)
+    return PPoly.construct_fast(np.stack(columns, axis=-1), x, extrapolate=False)
 
 
 def knot_jumps(pp: PPoly, orders=(0, 1, 2)) -> np.ndarray:

@@ -110,7 +110,7 @@ class SwingTrajectory:
         k = self.knots
         knots = replace(k, x_m=tuple(v + dx_m for v in k.x_m), toe_pivot=move(k.toe_pivot),
                         heel_pivot=move(k.heel_pivot))
-        return replace(self, knots=knots, x=PPoly(c, self.x.x, extrapolate=False),
+        return replace(self, knots=knots, x=PPoly.construct_fast(c, self.x.x, extrapolate=False),
                        pivots=tuple((a, b, move(p)) for a, b, p in self.pivots))
 
 
@@ -191,7 +191,7 @@ class PeriodicHip:
         c = pp.c.copy()
         c[2] += self.drift_m_per_s
         c[3] += self.drift_m_per_s * (pp.x[:-1] - dt)
-        return PPoly(c, pp.x, extrapolate=False)
+        return PPoly.construct_fast(c, pp.x, extrapolate=False)
 
     def z(self, t0, t1, dt) -> PPoly:
         """Return z on ``[t0, t1]`` (walk time) for a periodic phase starting at ``dt``."""

@@ -180,8 +180,11 @@ class WalkPlan:
         return float(self._hip[0](self.duration_s))
 
     # -- sampling -----------------------------------------------------------------------
-    def sample(self, t_s) -> Samples:
-        """Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration])."""
+    def sample_cartesian(self, t_s):
+        """Return position, velocity, acceleration (n, 9) of CARTESIAN_CHANNELS at ``t_s``.
+
+        Times are clamped to [0, duration]; after the end the robot stands still.
+        """
         t_in = np.atleast_1d(np.asarray(t_s, dtype=float))
         t = np.clip(t_in, 0.0, self.duration_s)
         pos, vel, acc = self._merged(t), self._d1(t), self._d2(t)
@@ -204,6 +207,13 @@ class WalkPlan:
                 r[:, 2], r[:, 3], r[:, 4], r[:, 5], r[:, 6])
             pos[inside, col], vel[inside, col], acc[inside, col] = x, dx, ddx
             pos[inside, col + 1], vel[inside, col + 1], acc[inside, col + 1] = z, dz, ddz
+        return pos, vel, acc
+
+    def sample(self, t_s) -> Samples:
+        """Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration])."""
+        t_in = np.atleast_1d(np.asarray(t_s, dtype=float))
+        pos, vel, acc = self.sample_cartesian(t_in)
+        t = t_in
         joints = [np.empty((len(t), 6)) for _ in range(3)]
         leg = self.params.leg
         states = []
@@ -539,7 +549,7 @@ def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
         hip_x = ip.join(0.0, x0, duration_s, x_end, method)
         hip_z = ip.join(0.0, z0, duration_s, z_end, method)
     hip_z = ip.merge([hip_z, baseline])
-    hip_z = PPoly(hip_z.c.sum(axis=-1), hip_z.x, extrapolate=False)
+    hip_z = PPoly.construct_fast(hip_z.c.sum(axis=-1), hip_z.x, extrapolate=False)
     return hip_x, hip_z, ip.constant(0.0, duration_s, 0.0)
 
 
