@@ -207,11 +207,13 @@ class GaitPlannerNode(Node):
         joints.name = self._joint_names
         joints.position = jpos
         joints.velocity = jvel
-        self._pub_setpoints.publish(cart)
-        self._pub_joints.publish(joints)
         rec = segment.recorder
+        # Each message is recorded right after it was published (and only then).
+        self._pub_setpoints.publish(cart)
         if rec is not None:
             rec.write(self._setpoints_topic, stamp_ns, cart)
+        self._pub_joints.publish(joints)
+        if rec is not None:
             rec.write(self._joints_topic, stamp_ns, joints)
 
     def _on_switch(self, old, new):
