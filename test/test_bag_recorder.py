@@ -10,10 +10,12 @@ import threading
 import time
 
 import biped_gait_planner
+from biped_gait_planner.bag.convert import JointStateEncoder
 from biped_gait_planner.bag.errors import BagError, RecordError
 from biped_gait_planner.bag.qos import QosSpec
 from biped_gait_planner.bag.reader import BagReader
 from biped_gait_planner.bag.recorder import BagRecorder
+from hypothesis import given, settings, strategies as st
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
@@ -350,3 +352,34 @@ def test_throughput_keeps_up_with_two_kilohertz(tmp_path):
           'us per call')
     assert info.dropped == 0 and info.message_counts[SETPOINTS] == 4000
     assert rate > 4000
+
+
+@settings(max_examples=300, deadline=None)
+@given(sec=st.integers(-2**31, 2**31 - 1), nsec=st.integers(0, 2**32 - 1),
+       frame=st.text(max_size=9), names=st.lists(st.text(max_size=7), max_size=7),
+       position=st.lists(st.floats(allow_nan=False), max_size=9),
+       velocity=st.lists(st.floats(allow_nan=False), max_size=9),
+       effort=st.lists(st.floats(allow_nan=False), max_size=3), as_rclpy=st.booleans())
+def test_joint_state_encoder_equals_typestore(sec, nsec, frame, names, position, velocity,
+                                              effort, as_rclpy):
+    js = STORE.types['sensor_msgs/msg/JointState']
+    header = STORE.types['std_msgs/msg/Header']
+    stamp = STORE.types['builtin_interfaces/msg/Time']
+    reference = js(header(stamp(sec, nsec), frame), names, np.array(position, dtype=float),
+                   np.array(velocity, dtype=float), np.array(effort, dtype=float))
+    expected = bytes(STORE.serialize_cdr(reference, 'sensor_msgs/msg/JointState'))
+    if as_rclpy:
+        from sensor_msgs.msg import JointState
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+        msg.header.frame_id = frame
+        msg.name, msg.position, msg.velocity, msg.effort = names, position, velocity, effort
+    else:
+        msg = reference
+    encoder = JointStateEncoder()
+    assert encoder(msg) == expected
+    assert encoder(msg) == expected  # again, with the cached name block
+    # And what the typestore reads back is the message.
+    back = STORE.deserialize_cdr(encoder(msg), 'sensor_msgs/msg/JointState')
+    assert back.name == names and back.header.frame_id == frame
+    assert list(back.position) == position and back.header.stamp.nanosec == nsec

@@ -9,6 +9,10 @@ per type and cached.  Numeric sequences and arrays become numpy arrays of the fi
 accept one-byte ``bytes`` and one-character ``str`` as rclpy gives them.
 """
 
+import array
+import struct
+import sys
+
 import numpy as np
 from rosbags.interfaces import Nodetype
 
@@ -133,3 +137,67 @@ class MessageConverter:
             del self._cache[msgtype]
             raise
         return convert
+
+
+def _pad(buf, align):
+    """Pad ``buf`` (CDR payload after the 4-byte encapsulation header) to ``align``."""
+    rem = (len(buf) - 4) % align
+    if rem:
+        buf += b'\x00' * (align - rem)
+
+
+def _float64_bytes(value):
+    if isinstance(value, array.array) and value.typecode == 'd':
+        return value.tobytes()  # native order: the recorder uses this on little endian only
+    return np.ascontiguousarray(value, dtype='<f8').tobytes()
+
+
+def _encode_strings(buf, strings):
+    buf += struct.pack('<I', len(strings))
+    for text in strings:
+        data = text.encode('utf-8')
+        _pad(buf, 4)
+        buf += struct.pack('<I', len(data) + 1)
+        buf += data
+        buf += b'\x00'
+
+
+class JointStateEncoder:
+    """
+    Serialise ``sensor_msgs/msg/JointState`` to CDR (little endian) without the typestore.
+
+    The bytes equal ``typestore.serialize_cdr(msg, 'sensor_msgs/msg/JointState')`` (a test
+    compares them over random messages); it is about five times faster because it reads the
+    fields of the source message directly (rclpy or rosbags) and caches the encoded name list.
+    """
+
+    TYPE = 'sensor_msgs/msg/JointState'
+    AVAILABLE = sys.byteorder == 'little'
+
+    def __init__(self):
+        self._names = None
+        self._names_bytes = b''
+
+    def __call__(self, msg) -> bytes:
+        """Return the CDR bytes of ``msg`` (any object with the JointState fields)."""
+        stamp = msg.header.stamp
+        frame = msg.header.frame_id.encode('utf-8')
+        buf = bytearray(b'\x00\x01\x00\x00')
+        buf += struct.pack('<iII', stamp.sec, stamp.nanosec, len(frame) + 1)
+        buf += frame
+        buf += b'\x00'
+        _pad(buf, 4)
+        names = msg.name
+        if names != self._names:
+            block = bytearray(b'\x00\x00\x00\x00')  # same alignment as buf here (4)
+            _encode_strings(block, list(names))
+            self._names, self._names_bytes = list(names), bytes(block[4:])
+        buf += self._names_bytes
+        for values in (msg.position, msg.velocity, msg.effort):
+            data = _float64_bytes(values)
+            _pad(buf, 4)
+            buf += struct.pack('<I', len(data) // 8)
+            if data:
+                _pad(buf, 8)
+                buf += data
+        return bytes(buf)

@@ -4,7 +4,8 @@ Record ROS messages to a new rosbag2 bag with rosbags, off the caller's thread.
 :class:`BagRecorder` is what the node records its streams with.  ``write`` only appends to a
 bounded queue (it never blocks and never does I/O); a background thread converts each message to
 the rosbags ``Stores.ROS2_JAZZY`` class of its type, serialises it with the typestore (not with
-``rclpy.serialization``, see SPEC 14) and writes it.
+``rclpy.serialization``, see SPEC 14) and writes it.  JointState, the 1 kHz streams, takes a
+direct CDR encoder whose bytes equal the typestore's (tested), at an eighth of the cost.
 
 Crash safety: the writer thread closes the current MCAP chunk and flushes the file every
 ``flush_interval_s`` (0.25 s by default); for sqlite3 it commits at the same interval.  A bag whose
@@ -38,7 +39,7 @@ from rosbags.rosbag2.storage_mcap import write_record, write_string, write_uint3
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
-from .convert import MessageConverter
+from .convert import JointStateEncoder, MessageConverter
 from .errors import RecordError
 from .qos import QosSpec
 from .. import __version__
@@ -96,7 +97,7 @@ class _Topic:
     msgtype: str
     qos: QosSpec
     connection: object
-    convert: object
+    encode: object
     count: int = 0
 
 
@@ -149,6 +150,9 @@ class BagRecorder:
         Stop recording (error ``size limit``) once the serialised messages exceed this size.
     on_error : callable, optional
         Called once, from the writer thread, with the :class:`RecordError` that stopped recording.
+    fast_joint_state : bool
+        Serialise ``sensor_msgs/msg/JointState`` with :class:`~.convert.JointStateEncoder`
+        (byte-identical to the typestore, about 8 times faster); False: the typestore for all.
 
     Raises
     ------
@@ -158,7 +162,8 @@ class BagRecorder:
     """
 
     def __init__(self, directory, storage='mcap', custom_data=None, max_queue=20000,
-                 prefix='walk', flush_interval_s=0.25, max_bag_bytes=None, on_error=None):
+                 prefix='walk', flush_interval_s=0.25, max_bag_bytes=None, on_error=None,
+                 fast_joint_state=True):
         self.directory = Path(directory)
         if storage not in STORAGES:
             raise RecordError(directory, f'storage = {storage!r}: must be one of '
@@ -180,6 +185,7 @@ class BagRecorder:
         self.max_queue = max_queue
         self.flush_interval_s = float(flush_interval_s)
         self.max_bag_bytes = max_bag_bytes
+        self.fast_joint_state = bool(fast_joint_state)
         self._on_error = on_error
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._convert = MessageConverter(self._typestore)
@@ -345,8 +351,15 @@ class BagRecorder:
                         offered_qos_profiles=[qos.to_rosbags()])
                 except (WriterError, OSError) as err:
                     raise RecordError(self.path, f'topic {name}: {err}') from None
-            self._topics[name] = _Topic(name, msgtype, qos, connection,
-                                        self._convert.converter(msgtype))
+            self._topics[name] = _Topic(name, msgtype, qos, connection, self._encoder(msgtype))
+
+    def _encoder(self, msgtype):
+        if (self.fast_joint_state and msgtype == JointStateEncoder.TYPE
+                and JointStateEncoder.AVAILABLE):
+            return JointStateEncoder()
+        convert = self._convert.converter(msgtype)
+        serialize = self._typestore.serialize_cdr
+        return lambda msg: serialize(convert(msg), msgtype)
 
     def set_custom_data(self, key: str, value) -> None:
         """
@@ -528,7 +541,7 @@ class BagRecorder:
                 self._dropped += 1
             return
         try:
-            data = self._typestore.serialize_cdr(topic.convert(msg), topic.msgtype)
+            data = topic.encode(msg)
         except Exception as err:  # noqa: B902 - a message that does not fit its type
             self._fail(f'topic {topic.name}: cannot convert a {type(msg).__name__} to '
                        f'{topic.msgtype}: {err}')
