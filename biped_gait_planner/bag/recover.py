@@ -19,6 +19,8 @@ bag was closed after all), plus ``recovered_from`` (the source bag) and ``recove
 
 from dataclasses import dataclass, field
 import io
+import mmap
+import os
 from pathlib import Path
 import shutil
 import sqlite3
@@ -234,7 +236,18 @@ def _records(data, start, end):
 
 
 def _recover_mcap(storage_path, output):
-    data = memoryview(storage_path.read_bytes())
+    with storage_path.open('rb') as stream:
+        size = os.fstat(stream.fileno()).st_size
+        mapped = mmap.mmap(stream.fileno(), size, access=mmap.ACCESS_READ) if size else None
+    try:
+        return _scan_mcap(memoryview(mapped) if mapped is not None else memoryview(b''),
+                          output)
+    finally:
+        if mapped is not None:
+            mapped.close()
+
+
+def _scan_mcap(data, output):
     schemas, channels = {}, {}
     early, closing = {}, {}
     complete = False

@@ -326,17 +326,18 @@ def verify_bag(path) -> VerifyResult:
             order[name] = i
 
         cmp = _Comparison()
-        collected = {name: [] for name in streams}
+        checkers = {name: _StreamChecker(cmp, order[name], name, *streams[name], plan, start_ns,
+                                         rate)
+                    for name in streams}
         traj_msgs = {name: [] for name in trajectories}
         for topic, _, msg in bag.messages(topics=set(streams) | set(trajectories)):
-            if topic in streams:
-                collected[topic].append(msg)
+            if topic in checkers:
+                checkers[topic].add(msg)
             else:
                 traj_msgs[topic].append(msg)
+        for checker in checkers.values():
+            checker.flush()
 
-    for topic, msgs in collected.items():
-        kind, channels = streams[topic]
-        _compare_stream(cmp, order[topic], topic, kind, channels, msgs, plan, start_ns, rate)
     for topic, msgs in traj_msgs.items():
         _compare_trajectories(cmp, order[topic], topic, msgs, plan, start_ns, JOINT_NAMES)
 
@@ -354,55 +355,74 @@ def verify_bag(path) -> VerifyResult:
                         largest_by_topic=dict(cmp.by_topic), reason=reason)
 
 
-def _compare_stream(cmp, order, topic, kind, channels, msgs, plan, start_ns, rate):
-    cmp.samples[topic] = len(msgs)
-    expected_names = list(channels)
-    width = len(channels)
-    keep_index, stamps, positions, velocities = [], [], [], []
-    for i, msg in enumerate(msgs):
+class _StreamChecker:
+    """Compares the JointState messages of one topic, block by block (bounded memory)."""
+
+    def __init__(self, cmp, order, topic, kind, channels, plan, start_ns, rate):
+        self.cmp, self.order, self.topic, self.kind = cmp, order, topic, kind
+        self.channels, self.plan, self.start_ns, self.rate = channels, plan, start_ns, rate
+        self.names = list(channels)
+        self.width = len(channels)
+        self.count = 0
+        cmp.samples[topic] = 0
+        self._clear()
+
+    def _clear(self):
+        self.index, self.stamps, self.positions, self.velocities = [], [], [], []
+
+    def add(self, msg):
+        i = self.count
+        self.count += 1
+        self.cmp.samples[self.topic] = self.count
         stamp = _stamp(msg.header.stamp)
+        t_s = (stamp - self.start_ns) * 1e-9
         names = list(msg.name)
-        if names != expected_names:
-            cmp.structural(order, Difference(topic, i, stamp, (stamp - start_ns) * 1e-9,
-                                             'name', 'name', names, expected_names, np.inf))
-            continue
-        if len(msg.position) != width or len(msg.velocity) != width:
-            cmp.structural(order, Difference(
-                topic, i, stamp, (stamp - start_ns) * 1e-9, 'position/velocity', 'length',
-                (len(msg.position), len(msg.velocity)), (width, width), np.inf))
-            continue
-        keep_index.append(i)
-        stamps.append(stamp)
-        positions.append(msg.position)
-        velocities.append(msg.velocity)
-    if not keep_index:
-        return
-    index = np.array(keep_index)
-    stamps = np.array(stamps, dtype=np.int64)
-    positions = np.array(positions, dtype=float).reshape(-1, width)
-    velocities = np.array(velocities, dtype=float).reshape(-1, width)
-    offsets = stamps - np.int64(start_ns)
-    if rate is not None:
-        k = _grid_index(offsets, rate)
-        grid = _grid_offset_ns(k, rate)
-        off_grid = (grid != offsets) | (offsets < 0)
-        for row in np.nonzero(off_grid)[0][:1]:
-            cmp.structural(order, Difference(
-                topic, int(index[row]), int(stamps[row]), float(offsets[row]) * 1e-9, 'stamp',
-                'header.stamp', int(stamps[row]),
-                int(start_ns + max(int(grid[row]), 0)), float(abs(offsets[row] - grid[row]))))
-        cmp.differing += int(off_grid.sum()) - int(off_grid.any())
-    t_s = offsets * 1e-9
-    pos_key, vel_key = ('position', 'velocity') if kind == 'cartesian' else \
-        ('joint_position', 'joint_velocity')
-    for first in range(0, len(t_s), _BLOCK):
-        sl = slice(first, first + _BLOCK)
-        samples = plan.sample(t_s[sl])
-        zero = np.zeros_like(positions[sl])
-        cmp.compare(order, topic, index[sl], stamps[sl], t_s[sl], channels, 'position',
-                    positions[sl], getattr(samples, pos_key), zero)
-        cmp.compare(order, topic, index[sl], stamps[sl], t_s[sl], channels, 'velocity',
-                    velocities[sl], getattr(samples, vel_key), zero)
+        if names != self.names:
+            self.cmp.structural(self.order, Difference(self.topic, i, stamp, t_s, 'name', 'name',
+                                                       names, self.names, np.inf))
+            return
+        if len(msg.position) != self.width or len(msg.velocity) != self.width:
+            self.cmp.structural(self.order, Difference(
+                self.topic, i, stamp, t_s, 'position/velocity', 'length',
+                (len(msg.position), len(msg.velocity)), (self.width, self.width), np.inf))
+            return
+        self.index.append(i)
+        self.stamps.append(stamp)
+        self.positions.append(msg.position)
+        self.velocities.append(msg.velocity)
+        if len(self.index) >= _BLOCK:
+            self.flush()
+
+    def flush(self):
+        if not self.index:
+            return
+        cmp, order, topic, width = self.cmp, self.order, self.topic, self.width
+        index = np.array(self.index)
+        stamps = np.array(self.stamps, dtype=np.int64)
+        positions = np.array(self.positions, dtype=float).reshape(-1, width)
+        velocities = np.array(self.velocities, dtype=float).reshape(-1, width)
+        self._clear()
+        offsets = stamps - np.int64(self.start_ns)
+        if self.rate is not None:
+            k = _grid_index(offsets, self.rate)
+            grid = _grid_offset_ns(k, self.rate)
+            off_grid = (grid != offsets) | (offsets < 0)
+            for row in np.nonzero(off_grid)[0][:1]:
+                cmp.structural(order, Difference(
+                    topic, int(index[row]), int(stamps[row]), float(offsets[row]) * 1e-9,
+                    'stamp', 'header.stamp', int(stamps[row]),
+                    int(self.start_ns + max(int(grid[row]), 0)),
+                    float(abs(offsets[row] - grid[row]))))
+            cmp.differing += int(off_grid.sum()) - int(off_grid.any())
+        t_s = offsets * 1e-9
+        pos_key, vel_key = ('position', 'velocity') if self.kind == 'cartesian' else \
+            ('joint_position', 'joint_velocity')
+        samples = self.plan.sample(t_s)
+        zero = np.zeros_like(positions)
+        cmp.compare(order, topic, index, stamps, t_s, self.channels, 'position', positions,
+                    getattr(samples, pos_key), zero)
+        cmp.compare(order, topic, index, stamps, t_s, self.channels, 'velocity', velocities,
+                    getattr(samples, vel_key), zero)
 
 
 def _compare_trajectories(cmp, order, topic, msgs, plan, start_ns, joint_names):
