@@ -1,4 +1,5 @@
-"""Core benchmark: plan and sample walks at 1 kHz, against raw scipy evaluation of the splines.
+"""
+Core benchmark: plan and sample walks at 1 kHz, against raw scipy evaluation of the splines.
 
 Figures (``run()``): ``core_plan_sample_10_steps_ms`` (plan + sample a 10-step walk at 1 kHz,
 joints and ZMP included), ``core_plan_10_steps_ms``, ``core_plan_1000_steps_ms``,
@@ -10,8 +11,6 @@ Best of several repetitions; goals from issue 2 in ``goals``.
 """
 
 import time
-
-import numpy as np
 
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.walk import plan_walk

@@ -7,12 +7,11 @@ from pathlib import Path
 import subprocess
 import sys
 
-import numpy as np
-import pytest
-
 from biped_gait_planner.cli.main import STEP_CHANNELS
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
+import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 

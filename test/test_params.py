@@ -2,11 +2,10 @@
 
 import math
 
-import pytest
-
 from biped_gait_planner.core.errors import ParameterError
-from biped_gait_planner.core.params import (GaitParams, load_params, parse_override,
-                                            PARAMETER_SPECS, read_params_file)
+from biped_gait_planner.core.params import (GaitParams, load_params, PARAMETER_SPECS,
+                                            parse_override, read_params_file)
+import pytest
 
 TABLE_I = {
     'timing.double_support_s': 0.15, 'timing.apex_time_s': 0.5, 'timing.step_period_s': 0.9,
@@ -35,8 +34,8 @@ def test_defaults_are_table1_and_spec():
 
 
 def test_yaml_round_trip(tmp_path):
-    params = GaitParams().with_overrides({'walk.method': 2, 'terrain.obstacles_m': [0.4, 0.02,
-                                                                                     0.02]})
+    params = GaitParams().with_overrides({'walk.method': 2,
+                                          'terrain.obstacles_m': [0.4, 0.02, 0.02]})
     path = tmp_path / 'p.yaml'
     path.write_text(params.to_yaml())
     assert load_params(path) == params
@@ -109,8 +108,8 @@ def test_specs_have_descriptions_and_unique_names():
     names = [s.name for s in PARAMETER_SPECS]
     assert len(names) == len(set(names))
     assert all(s.description for s in PARAMETER_SPECS)
-    assert {s.name for s in PARAMETER_SPECS if s.read_only} == {'record.directory',
-                                                                 'record.storage'}
+    read_only = {s.name for s in PARAMETER_SPECS if s.read_only}
+    assert read_only == {'record.directory', 'record.storage'}
 
 
 def test_bad_params_file_is_named(tmp_path):

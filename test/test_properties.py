@@ -1,12 +1,14 @@
-"""Property tests over the parameter space: accepted sets plan finite, continuous walks;
-rejected sets name their parameter."""
+"""
+Property tests over the parameter space.
 
-import numpy as np
-from hypothesis import given, HealthCheck, settings, strategies as st
+Accepted parameter sets plan finite, continuous walks; rejected ones name their parameter.
+"""
 
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.params import GaitParams, SPEC_BY_NAME
 from biped_gait_planner.core.walk import plan_walk
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
 
 FLOATS = {
     'timing.double_support_s': (0.05, 0.3), 'timing.apex_time_s': (0.2, 0.8),

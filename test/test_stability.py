@@ -1,11 +1,10 @@
 """ZMP models, support interval, margins and the hip-offset optimiser (SPEC 8)."""
 
-import numpy as np
-import pytest
-
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.stability import GRAVITY_M_S2, optimize_offsets
 from biped_gait_planner.core.walk import plan_walk
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module')

@@ -1,11 +1,10 @@
 """One walking step: knots, methods, boundaries, contact models (SPEC 3-5)."""
 
-import numpy as np
-import pytest
-
 from biped_gait_planner.core import interpolation as ip
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.step import foot_geometry, plan_step
+import numpy as np
+import pytest
 
 TABLE_X = (0.0, 0.043353, 0.24, 0.456647, 0.5)
 TABLE_Z = (0.07, 0.099785, 0.12, 0.099785, 0.07)

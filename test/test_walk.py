@@ -2,14 +2,13 @@
 
 import json
 
-import numpy as np
-import pytest
-
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.legs import leg_fk
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.step import foot_geometry
 from biped_gait_planner.core.walk import plan_from_request, plan_walk
+import numpy as np
+import pytest
 
 EPS = 1e-7
 

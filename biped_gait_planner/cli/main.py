@@ -1,4 +1,5 @@
-"""The offline tool ``biped_gait`` (SPEC 10): plans, CSV files, figures, bags; no ROS needed.
+"""
+The offline tool ``biped_gait`` (SPEC 10): plans, CSV files, figures, bags; no ROS needed.
 
 Bad input is answered with one line on stderr that names the parameter, its value and the
 rule, and exit status 2.

@@ -2,7 +2,8 @@
 
 
 class ParameterError(ValueError):
-    """A parameter value breaks a rule.
+    """
+    A parameter value breaks a rule.
 
     Parameters
     ----------
@@ -23,7 +24,8 @@ class ParameterError(ValueError):
 
 
 class PlanningError(RuntimeError):
-    """A walk cannot be planned with the given parameters and terrain.
+    """
+    A walk cannot be planned with the given parameters and terrain.
 
     The message names the step (1-based swing index) and the time or the reason.
     The optional ``name`` is the parameter that would have to change.

@@ -1,4 +1,5 @@
-"""Foot geometry in the sagittal plane: ankle pose, sole points, rotation about a contact point.
+"""
+Foot geometry in the sagittal plane: ankle pose, sole points, rotation about a contact point.
 
 Pitch is positive toe down (REP 103, rotation about +y); a point (x, z) rotated about +y by
 angle d becomes (x cos d + z sin d, -x sin d + z cos d).
@@ -32,8 +33,12 @@ class FootGeometry:
         return self.sole_point(x_a, z_a, pitch, -self.heel_length_m)
 
     def flat_ankle(self, x_ground, h_ground, slope):
-        """Return the ankle (x, z) of the foot resting flat with its sole point under the ankle at
-        ``(x_ground, h_ground)`` on ground of ``slope`` (the foot pitch)."""
+        """
+        Return the ankle (x, z) of a foot resting flat on the ground.
+
+        The sole point under the ankle is at ``(x_ground, h_ground)``, the ground's slope is
+        ``slope`` (the foot pitch).
+        """
         return (x_ground + self.ankle_height_m * np.sin(slope),
                 h_ground + self.ankle_height_m * np.cos(slope))
 
@@ -47,7 +52,8 @@ def rotate(point, center, angle):
 
 @dataclass(frozen=True)
 class Pivot:
-    """The ankle rotating rigidly about a fixed contact point while the pitch changes.
+    """
+    The ankle rotating rigidly about a fixed contact point while the pitch changes.
 
     ``ankle(t) = rotate(ankle_ref, center, pitch(t) - pitch_ref)``.
     """
@@ -66,7 +72,8 @@ class Pivot:
 
 
 def pivot_state(p, dp, ddp, cx, cz, rx, rz, p_ref):
-    """Vectorised ankle kinematics of a pivoting foot (arrays broadcast together).
+    """
+    Vectorised ankle kinematics of a pivoting foot (arrays broadcast together).
 
     The arm ``w = R(p - p_ref) r`` turns with the pitch: velocity ``dp (w_z, -w_x)``,
     acceleration ``ddp (w_z, -w_x) - dp^2 (w_x, w_z)``.

@@ -1,4 +1,5 @@
-"""The paper's three interpolation methods, built on scipy.interpolate.
+"""
+The paper's three interpolation methods, built on scipy.interpolate.
 
 Every function returns a :class:`scipy.interpolate.PPoly` of degree 3 whose domain is exactly the
 knot interval; the walk assembles these pieces with :func:`concatenate`.
@@ -25,7 +26,8 @@ def _strip(pp: PPoly) -> PPoly:
 
 
 def _virtual_knots(t, n_left, n_right):
-    """Knot vector for a cubic B-spline with extra end conditions (SPEC 3 erratum 4).
+    """
+    Knot vector for a cubic B-spline with extra end conditions (SPEC 3 erratum 4).
 
     Each end with two conditions needs one virtual knot; it is placed in that end's first
     (last) interval, so a single interval gets them at its thirds.
@@ -45,7 +47,8 @@ def _virtual_knots(t, n_left, n_right):
 
 
 def c2_spline(t, y, start, end) -> PPoly:
-    """Return the C2 cubic spline through ``(t, y)`` with derivative conditions at both ends.
+    """
+    Return the C2 cubic spline through ``(t, y)`` with derivative conditions at both ends.
 
     Parameters
     ----------
@@ -69,7 +72,8 @@ def hermite(t, y, v) -> PPoly:
 
 
 def heuristic_velocities(t, y, v_start=0.0, v_end=0.0):
-    """Return via velocities by Eq. (9)-(10).
+    """
+    Return via velocities by Eq. (9)-(10).
 
     Zero where the slopes of the neighbouring segments differ in sign, else their mean; the
     end velocities are ``v_start`` and ``v_end``.
@@ -83,7 +87,8 @@ def heuristic_velocities(t, y, v_start=0.0, v_end=0.0):
 
 
 def interpolate(t, y, method, boundary='rest', via_velocities=None) -> PPoly:
-    """Interpolate one channel through its knots with the paper's method 1, 2 or 3.
+    """
+    Interpolate one channel through its knots with the paper's method 1, 2 or 3.
 
     Parameters
     ----------
@@ -119,7 +124,8 @@ def periodic_spline(t, y) -> PPoly:
 
 
 def join(t0, state0, t1, state1, method) -> PPoly:
-    """Return a cubic piece from state ``(p, v, a)`` at ``t0`` to ``state1`` at ``t1``.
+    """
+    Return a cubic piece from state ``(p, v, a)`` at ``t0`` to ``state1`` at ``t1``.
 
     Method 3 matches position, velocity and acceleration (C2, two virtual knots); methods 1-2
     match position and velocity (one cubic Hermite segment, C1).
@@ -138,7 +144,8 @@ def constant(t0, t1, value) -> PPoly:
 
 
 def shifted(pp: PPoly, dt: float, dy: float = 0.0, t0=None, t1=None) -> PPoly:
-    """Return ``pp(t - dt) + dy``, restricted to ``[t0, t1]`` if given.
+    """
+    Return ``pp(t - dt) + dy``, restricted to ``[t0, t1]`` if given.
 
     A periodic ``pp`` is unrolled over as many periods as ``[t0, t1]`` (required) needs.
     """
@@ -188,7 +195,8 @@ def concatenate(pieces) -> PPoly:
 
 
 def merge(channels) -> PPoly:
-    """Put several scalar PPolys on their common breakpoints: one PPoly with one column each.
+    """
+    Put several scalar PPolys on their common breakpoints: one PPoly with one column each.
 
     Every channel must cover the same domain; the result evaluates all channels in one call.
     """
@@ -198,7 +206,8 @@ def merge(channels) -> PPoly:
 
 
 def knot_jumps(pp: PPoly, orders=(0, 1, 2)) -> np.ndarray:
-    """Return |right - left| limits of each derivative order at every inner breakpoint.
+    """
+    Return |right - left| limits of each derivative order at every inner breakpoint.
 
     Computed from the coefficients, so a C2 curve gives round-off, not a finite difference.
     Shape (len(orders), number of inner breakpoints[, columns]).

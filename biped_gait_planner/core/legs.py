@@ -1,4 +1,5 @@
-"""Planar two-link legs with a hinged foot: inverse and forward kinematics (SPEC 9).
+"""
+Planar two-link legs with a hinged foot: inverse and forward kinematics (SPEC 9).
 
 With hip pitch ``a`` and ``b = a + knee``: knee = hip + L_thigh (-sin a, -cos a),
 ankle = knee + L_shank (-sin b, -cos b), foot pitch = hip + knee + ankle pitch (trunk upright).
@@ -23,7 +24,8 @@ class LegState:
 
 
 def leg_ik(hip_x, hip_z, ankle_x, ankle_z, foot_pitch, thigh_m, shank_m):
-    """Return (hip, knee, ankle) pitch for ankle and foot poses relative to the hip.
+    """
+    Return (hip, knee, ankle) pitch for ankle and foot poses relative to the hip.
 
     Arrays broadcast. Poses out of reach give NaN; :func:`reach` tells which.
     """
@@ -38,7 +40,8 @@ def reach(hip_x, hip_z, ankle_x, ankle_z):
 
 
 def leg_ik_derivatives(hip_x, hip_z, ankle_x, ankle_z, foot_pitch, thigh_m, shank_m):
-    """Inverse kinematics with velocities and accelerations.
+    """
+    Inverse kinematics with velocities and accelerations.
 
     Each pose argument is a tuple (position, velocity, acceleration) of arrays. The joint rates
     solve ``J qdot = d'`` and ``J qddot = d'' - Jdot qdot`` for the hip-to-ankle vector d.

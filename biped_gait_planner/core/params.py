@@ -1,4 +1,5 @@
-"""The parameter model: every parameter of the package, its default, its rule.
+"""
+The parameter model: every parameter of the package, its default, its rule.
 
 One name everywhere: the dotted name (``timing.double_support_s``) is the ROS parameter, the
 YAML key under ``gait_planner: ros__parameters:`` and the ``-p name:=value`` of the CLI.
@@ -131,7 +132,8 @@ class Mass:
 class Terrain:
     """The ground the walk crosses (x measured from where the walk starts)."""
 
-    type: str = _p('level', 'level, rough, stairs or obstacles', choices=TERRAIN_TYPES)
+    type: str = _p('level', 'level, rough, stairs or obstacles',  # noqa: A003 (terrain.type)
+                   choices=TERRAIN_TYPES)
     foothold_heights_m: tuple = _p([], 'rough: ground height at each foothold', 'h_g', 'm')
     foothold_slopes_rad: tuple = _p([], 'rough: ground slope at each foothold', 'q_g', 'rad')
     stair_height_m: float = _p(0.04, 'stairs: riser height', 'S_h', 'm', 0.0)
@@ -178,7 +180,8 @@ class GaitParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], base: 'GaitParams' = None) -> 'GaitParams':
-        """Build validated parameters from dotted names, starting from ``base`` (defaults).
+        """
+        Build validated parameters from dotted names, starting from ``base`` (defaults).
 
         Raises
         ------
@@ -323,7 +326,8 @@ def contact_ankle_heights_m(foot: Foot):
 
 
 def validate(params: GaitParams) -> None:
-    """Check every single and cross-parameter rule; raise ParameterError on the first broken.
+    """
+    Check every single and cross-parameter rule; raise ParameterError on the first broken.
 
     Reachability of the planned ankle poses depends on the whole walk and is checked by the
     planner, which raises ParameterError naming ``leg.thigh_length_m``.
@@ -399,7 +403,8 @@ def parse_override(text: str):
 
 
 def read_params_file(path) -> dict:
-    """Read a ROS params file and return its ``gait_planner`` parameters as dotted names.
+    """
+    Read a ROS params file and return its ``gait_planner`` parameters as dotted names.
 
     Nested mappings (``timing: {double_support_s: 0.15}``) and dotted keys are both accepted;
     the node section may be ``gait_planner``, ``/gait_planner`` or ``/**``.

@@ -32,7 +32,8 @@ class OffsetResult:
 
 
 def zmp_x(params, pos, acc, leg_states):
-    """Return the ZMP x of the ``zmp.model`` (``point`` or ``multibody``).
+    """
+    Return the ZMP x of the ``zmp.model`` (``point`` or ``multibody``).
 
     ``pos`` and ``acc`` are (n, 9) in CARTESIAN_CHANNELS order; ``leg_states`` the two
     :class:`LegState` of the left and right leg.
@@ -62,7 +63,8 @@ def zmp_x(params, pos, acc, leg_states):
 
 
 def contact_intervals(plan, samples):
-    """Return per foot the (lo, hi) x of its ground contact at each sample (NaN in the air).
+    """
+    Return per foot the (lo, hi) x of its ground contact at each sample (NaN in the air).
 
     A flat foot touches from heel to toe, a foot in toe-off at its toe, in heel strike at
     its heel; the phases come from the swing schedule.
@@ -120,7 +122,8 @@ def stability(plan, samples) -> Stability:
 
 
 def optimize_offsets(params, start_x_m=0.0, goal_x_m=None, start=None) -> OffsetResult:
-    """Choose x_sd, x_ed in (0, D_s / 2) that maximise the single-support margin (Eq. 5).
+    """
+    Choose x_sd, x_ed in (0, D_s / 2) that maximise the single-support margin (Eq. 5).
 
     A coarse grid over the open square, then Nelder-Mead from its best point; offsets whose
     walk cannot be planned count as infinitely bad.

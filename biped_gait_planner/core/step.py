@@ -1,4 +1,5 @@
-"""One walking step (SPEC 3): the swing foot's knots and trajectory, and the periodic hip.
+"""
+One walking step (SPEC 3): the swing foot's knots and trajectory, and the periodic hip.
 
 Times here are relative to the start of the swing: double support [0, T_d], single support
 [T_d, T_c]; the swing foot moves on [0, T_c + T_d].
@@ -50,7 +51,8 @@ class SwingKnots:
 
 def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: float,
                 apex_z_m: float, step: int = 1) -> SwingKnots:
-    """Return the knots of a swing from ``start`` to ``end`` through the apex (absolute x, z).
+    """
+    Return the knots of a swing from ``start`` to ``end`` through the apex (absolute x, z).
 
     The toe-off pose is the flat pose rotated about the toe by ``q_b``, the heel-strike pose the
     landing pose rotated about the heel by ``-q_f`` (SPEC 3 errata 1 and 6).
@@ -88,7 +90,8 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
 
 @dataclass(frozen=True)
 class SwingTrajectory:
-    """One swing: pitch, x and z as PPolys on [0, T_c + T_d], and the pivot intervals.
+    """
+    One swing: pitch, x and z as PPolys on [0, T_c + T_d], and the pivot intervals.
 
     Inside a pivot interval x and z are given exactly by the pivot (the PPolys hold a cubic
     Hermite stand-in there, matching position and velocity at its ends).
@@ -115,8 +118,12 @@ class SwingTrajectory:
 
 
 def _pitch_pivot(params: GaitParams, k: SwingKnots) -> PPoly:
-    """Pitch for the pivot contact: the method's curve with the toe-off and heel-strike
-    angles as extrema (zero velocity there; zero acceleration too for method 3)."""
+    """
+    Return the pitch for the pivot contact.
+
+    The method's curve with the toe-off and heel-strike angles as extrema (zero velocity there;
+    zero acceleration too for method 3).
+    """
     method, times, p = params.walk.method, k.pitch_times_s, k.pitch_rad
     if method == 1:
         via = params.walk.via_velocities
@@ -175,7 +182,8 @@ def swing_trajectory(params: GaitParams, k: SwingKnots) -> SwingTrajectory:
 
 @dataclass(frozen=True)
 class PeriodicHip:
-    """The periodic hip of steady walking (SPEC 3 erratum 3), for one step length.
+    """
+    The periodic hip of steady walking (SPEC 3 erratum 3), for one step length.
 
     ``x(t) = anchor_x_m + x_periodic(t) + drift t`` and ``z(t) = z_periodic(t)``, with t from
     the start of a swing whose support ankle is at ``anchor_x_m + step_length_m``.
@@ -223,7 +231,8 @@ def _periodic(t, y, drift, method):
 
 
 def periodic_hip(params: GaitParams, step_length_m: float) -> PeriodicHip:
-    """Return the periodic hip for steps of ``step_length_m``.
+    """
+    Return the periodic hip for steps of ``step_length_m``.
 
     The offsets ``x_sd``, ``x_ed`` scale with the step length (they are given for D_s).
     """

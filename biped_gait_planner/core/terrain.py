@@ -1,4 +1,5 @@
-"""Ground under the walk: foothold heights and slopes, the ground profile, obstacle boxes (SPEC 7).
+"""
+Ground under the walk: foothold heights and slopes, the ground profile, obstacle boxes (SPEC 7).
 
 All x are measured from where the walk starts (``origin_x_m``).
 """

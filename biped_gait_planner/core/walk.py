@@ -1,4 +1,5 @@
-"""Walks of N steps (SPEC 6-7): feet, hip, joints and ZMP over the whole walk, ready to sample.
+"""
+Walks of N steps (SPEC 6-7): feet, hip, joints and ZMP over the whole walk, ready to sample.
 
 A walk of N steps advances the hip by N step lengths D. It has N + 1 swings: the first (right
 foot) and the last bring a foot from beside the other to one step ahead (half steps, D), the
@@ -44,7 +45,8 @@ def _pp_from_mapping(m) -> PPoly:
 
 @dataclass(frozen=True)
 class BoundaryState:
-    """The state of a running walk at a step boundary, where a new plan may take over.
+    """
+    The state of a running walk at a step boundary, where a new plan may take over.
 
     The rear foot is flat and about to swing; the front foot is finishing its heel strike,
     whose remaining motion (``front_*`` on ``[0, front_tail_s]``) the new plan inherits.
@@ -134,7 +136,8 @@ def _pivot_row(t0, t1, pivot: Pivot):
 
 
 class WalkPlan:
-    """A planned walk: sample it at any times (seconds from the walk start).
+    """
+    A planned walk: sample it at any times (seconds from the walk start).
 
     Built by :func:`plan_walk`; immutable once built.
     """
@@ -181,7 +184,8 @@ class WalkPlan:
 
     # -- sampling -----------------------------------------------------------------------
     def sample_cartesian(self, t_s):
-        """Return position, velocity, acceleration (n, 9) of CARTESIAN_CHANNELS at ``t_s``.
+        """
+        Return position, velocity, acceleration (n, 9) of CARTESIAN_CHANNELS at ``t_s``.
 
         Times are clamped to [0, duration]; after the end the robot stands still.
         """
@@ -253,7 +257,8 @@ class WalkPlan:
         return np.unique(times[(times > 1e-9) & (times < self.duration_s - 1e-9)])
 
     def jumps(self, t_s, eps_s: float = 1e-8) -> dict:
-        """Return the largest change of each sampled quantity across ``t_s +- eps_s``.
+        """
+        Return the largest change of each sampled quantity across ``t_s +- eps_s``.
 
         A continuous quantity changes by about ``2 eps_s`` times its derivative; a jump by
         its size.
@@ -270,7 +275,8 @@ class WalkPlan:
         return contact_intervals(self, s)
 
     def paths(self, max_poses: int = 2000, interval_s: float = 0.05) -> dict:
-        """Return the hip and ankle paths: name -> (t (n,), xyz (n, 3), pitch (n,)).
+        """
+        Return the hip and ankle paths: name -> (t (n,), xyz (n, 3), pitch (n,)).
 
         Poses every ``interval_s``, spaced wider on long walks to keep at most ``max_poses``.
         """
@@ -379,8 +385,8 @@ def _check_swing(params, ground, footholds, swing, t0, s, contact):
     x, z = swing.x(t), swing.z(t)
     for a, b, pivot in swing.pivots:
         inside = (t >= a) & (t <= b)
-        (px, _, _), (pz, _, _) = pivot.state(p[inside], swing.pitch(t[inside], 1),
-                                              swing.pitch(t[inside], 2))
+        (px, _, _), (pz, _, _) = pivot.state(
+            p[inside], swing.pitch(t[inside], 1), swing.pitch(t[inside], 2))
         x[inside], z[inside] = px, pz
     along = np.array([-g.heel_length_m, -0.5 * g.heel_length_m, 0.0, 0.5 * g.toe_length_m,
                       g.toe_length_m])
@@ -430,7 +436,8 @@ def _apex_candidates(params, start, end, apex_x, apex_z, level):
 
 
 def _plan_swing(params, ground, footholds, s, geometry, cache):
-    """Plan swing ``s``, raising or moving its apex until every sole point clears the terrain.
+    """
+    Plan swing ``s``, raising or moving its apex until every sole point clears the terrain.
 
     Identical swings (relative to their start) are built once.
     """
@@ -555,7 +562,8 @@ def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
 
 def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None,
               start: BoundaryState = None) -> WalkPlan:
-    """Plan a walk that ends standing at rest with the hip at ``goal_x_m``.
+    """
+    Plan a walk that ends standing at rest with the hip at ``goal_x_m``.
 
     Parameters
     ----------
