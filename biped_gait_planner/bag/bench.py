@@ -147,6 +147,7 @@ def run() -> dict:
     """Run every bag benchmark (about 20 s) and return the figures."""
     figures = {}
     with tempfile.TemporaryDirectory(prefix='biped_gait_bench_bag_') as tmp:
+        measure_throughput(os.path.join(tmp, 'warm-up'), count=500)  # imports, code caches
         for storage in ('mcap', 'sqlite3'):
             values, _ = measure_throughput(os.path.join(tmp, 'throughput'), storage=storage)
             figures.update(values)
