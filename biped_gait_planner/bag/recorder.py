@@ -53,6 +53,7 @@ EARLY_TABLE = 'biped_gait_planner_custom_data'
 _PREFIX_RULE = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$')
 _TOPIC_RULE = re.compile(r'^/[A-Za-z0-9_/~{}]+$')
 _MAX_SERIAL = 9999
+_yield_gil = getattr(os, 'sched_yield', lambda: time.sleep(0))
 
 
 @dataclass(frozen=True)
@@ -524,7 +525,7 @@ class BagRecorder:
                 continue
             self._write_item(item)
             # Hand the GIL over after each message: the caller's real-time thread runs first.
-            os.sched_yield()
+            _yield_gil()
             if time.monotonic() >= next_flush:
                 self._flush()
                 next_flush = time.monotonic() + self.flush_interval_s
