@@ -1,0 +1,230 @@
+"""
+Benchmark of the gait_planner node's stream, plan service and recording (issues 3 and 6).
+
+``run()`` returns a flat dict (units in the key names). Each measurement starts its own node
+process (isolated ROS domain, LOCALHOST discovery, temporary log and bag folders):
+
+- stream at 100, 500, 1000 Hz: achieved rate and skipped samples from a subscriber in this
+  process (stamps on the grid), lateness p50/p99/max from the node's own counters
+  (publish time minus deadline, on /diagnostics);
+- a plain rclpy timer at the same rates in another process (callback time minus the ideal grid);
+- 1 kHz with both cores busy (a CPU hog this bench starts and stops), with and without
+  ``stream.realtime_priority``, and the timer under the same load;
+- ``~/plan`` latency p50/p99 for 10- and 100-step walks, from this process;
+- recording at 1 kHz: CPU of the node process with and without recording, and drops.
+
+Run: ``.venv/bin/python bench/bench_node.py`` (prints JSON).
+"""
+
+import json
+import os
+from pathlib import Path
+import random
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT))
+
+WINDOW_S = 3.0
+NODE = '/gait_planner'
+
+TIMER_SCRIPT = r"""
+import json, sys, time
+import rclpy
+rate = float(sys.argv[1]); duration = float(sys.argv[2])
+rclpy.init()
+node = rclpy.create_node('bench_timer')
+times = []
+node.create_timer(1.0 / rate, lambda: times.append(time.monotonic_ns()))
+end = time.monotonic() + duration + 0.5
+while time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.01)
+t = [x for x in times if x >= times[0] + 500_000_000]
+t = t[:]
+period = 1e9 / rate
+ideal = t[0] + period * __import__('numpy').arange(len(t))
+late = __import__('numpy').array(t) - ideal
+span = (t[-1] - t[0]) / 1e9
+print(json.dumps({'count': len(t), 'span_s': span, 'late_ns': late.tolist()}))
+"""
+
+
+def _env(tmp):
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(101, 200))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_LOG_DIR'] = str(Path(tmp) / 'log')
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(ROOT), env.get('PYTHONPATH')]))
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    return env
+
+
+class Hog:
+    """Keep both cores busy with two bounded busy-loop processes."""
+
+    def __init__(self, seconds):
+        code = f'import time\nend = time.time() + {seconds}\nwhile time.time() < end: pass\n'
+        self.procs = [subprocess.Popen([sys.executable, '-S', '-c', code]) for _ in range(2)]
+
+    def stop(self):
+        """Stop the hog processes."""
+        for p in self.procs:
+            p.kill()
+            p.wait()
+
+
+def _cpu_s(pid):
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def _node_run(rate, record=False, rt=0, load=False, plan_latency=False):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from test_node_harness import Client, stamp_ns, start_node, wait_for
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = _env(tmp)
+        overrides = {'stream.rate_hz': float(rate), 'walk.num_steps': 40,
+                     'record.enabled': 'true' if record else 'false',
+                     'record.directory': str(Path(tmp) / 'bags'),
+                     'stream.realtime_priority': rt}
+        proc = start_node(env, overrides, Path(tmp) / 'node.log')
+        client = Client(env, 'bench_client')
+        hog = None
+        try:
+            cart = client.subscribe(JointState, f'{NODE}/setpoints', 2000)
+            diags = client.subscribe(DiagnosticArray, '/diagnostics', 100)
+            if not wait_for(lambda: len(cart) > rate, 30.0):
+                raise RuntimeError('node did not stream: '
+                                   + (Path(tmp) / 'node.log').read_text()[-2000:])
+            if plan_latency:
+                out.update(_plan_latency(client))
+                return out
+            if load:
+                hog = Hog(WINDOW_S + 6)
+                time.sleep(0.5)
+            base_diag = _diag_values(diags, wait_for)
+            n0 = len(cart)
+            cpu0, t0 = _cpu_s(proc.pid), time.monotonic()
+            time.sleep(WINDOW_S)
+            cpu1, t1 = _cpu_s(proc.pid), time.monotonic()
+            window = list(cart[n0:])
+            diag = _diag_values(diags, wait_for)
+        finally:
+            if hog is not None:
+                hog.stop()
+            client.close()
+            proc.terminate()
+            proc.wait(20)
+    stamps = np.array([stamp_ns(m) for m in window], dtype=np.int64)
+    d = np.diff(stamps)
+    period = int(round(1e9 / rate))
+    span_s = (stamps[-1] - stamps[0]) * 1e-9
+    out['achieved_ratio'] = (len(stamps) - 1) / (span_s * rate)
+    out['received_ratio'] = len(stamps) / ((t1 - t0) * rate)
+    out['skipped'] = int(np.sum(np.maximum(d // period - 1, 0)))
+    out['duplicates'] = int(np.sum(d <= 0))
+    out['p50_late_ms'] = float(diag['p50_lateness_ms'])
+    out['p99_late_ms'] = float(diag['p99_lateness_ms'])
+    out['max_late_ms'] = float(diag['max_lateness_ms'])
+    out['late_samples'] = int(diag['late_samples']) - int(base_diag['late_samples'])
+    out['cpu_ratio'] = (cpu1 - cpu0) / (t1 - t0)
+    out['dropped'] = int(diag['recording_dropped'])
+    out['rt_fifo'] = diag['realtime_policy_fifo'] == 'True'
+    return out
+
+
+def _diag_values(box, wait_for):
+    n = len(box)
+    wait_for(lambda: len(box) > n, 3.0)
+    return {kv.key: kv.value for kv in box[-1].status[0].values}
+
+
+def _plan_latency(client):
+    from nav_msgs.srv import GetPlan
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    out = {}
+    for steps, calls in ((10, 10), (100, 4)):
+        value = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=steps)
+        res = client.call(SetParameters, f'{NODE}/set_parameters', SetParameters.Request(
+            parameters=[Parameter(name='walk.num_steps', value=value)]))
+        assert res.results[0].successful, res.results[0].reason
+        times = []
+        for _ in range(calls):
+            req = GetPlan.Request()  # start == goal: walk.num_steps steps from the state
+            t = time.perf_counter()
+            res = client.call(GetPlan, f'{NODE}/plan', req, timeout=60.0)
+            times.append(time.perf_counter() - t)
+            assert len(res.plan.poses) > 0
+        out[f'plan_service_{steps}_steps_p50_ms'] = float(np.percentile(times, 50) * 1e3)
+        out[f'plan_service_{steps}_steps_p99_ms'] = float(np.percentile(times, 99) * 1e3)
+    return out
+
+
+def _timer_run(rate, load=False):
+    with tempfile.TemporaryDirectory() as tmp:
+        env = _env(tmp)
+        hog = Hog(WINDOW_S + 6) if load else None
+        try:
+            res = subprocess.run([sys.executable, '-c', TIMER_SCRIPT, str(rate), str(WINDOW_S)],
+                                 env=env, capture_output=True, text=True, timeout=60)
+        finally:
+            if hog is not None:
+                hog.stop()
+    data = json.loads(res.stdout.strip().splitlines()[-1])
+    late = np.array(data['late_ns']) * 1e-6
+    late = late - min(late.min(), 0.0)
+    return {'achieved_ratio': (data['count'] - 1) / (data['span_s'] * rate) if data['span_s']
+            else 0.0,
+            'p50_late_ms': float(np.percentile(late, 50)),
+            'p99_late_ms': float(np.percentile(late, 99)),
+            'max_late_ms': float(late.max())}
+
+
+def run() -> dict:
+    """Run every measurement and return the flat results dict."""
+    results = {}
+    for rate in (100, 500, 1000):
+        r = _node_run(rate)
+        for key in ('achieved_ratio', 'skipped', 'duplicates', 'p50_late_ms', 'p99_late_ms',
+                    'max_late_ms', 'received_ratio'):
+            results[f'stream_{rate}hz_{key}'] = r[key]
+        t = _timer_run(rate)
+        for key, value in t.items():
+            results[f'rclpy_timer_{rate}hz_{key}'] = value
+    for rt, tag in ((0, 'loaded'), (50, 'loaded_rt')):
+        r = _node_run(1000, load=True, rt=rt)
+        for key in ('achieved_ratio', 'skipped', 'p50_late_ms', 'p99_late_ms', 'max_late_ms'):
+            results[f'stream_1000hz_{tag}_{key}'] = r[key]
+        if rt:
+            results['stream_1000hz_loaded_rt_fifo_applied'] = r['rt_fifo']
+    t = _timer_run(1000, load=True)
+    for key, value in t.items():
+        results[f'rclpy_timer_1000hz_loaded_{key}'] = value
+    results.update(_node_run(100, plan_latency=True))
+    off = _node_run(1000, record=False)
+    on = _node_run(1000, record=True)
+    results['record_1000hz_cpu_ratio_off'] = off['cpu_ratio']
+    results['record_1000hz_cpu_ratio_on'] = on['cpu_ratio']
+    results['record_1000hz_cpu_overhead_ratio'] = (on['cpu_ratio'] - off['cpu_ratio']) / max(
+        off['cpu_ratio'], 1e-9)
+    results['record_1000hz_dropped'] = on['dropped']
+    results['record_1000hz_skipped'] = on['skipped']
+    results['record_1000hz_p99_late_ms'] = on['p99_late_ms']
+    return results
+
+
+if __name__ == '__main__':
+    t0 = time.monotonic()
+    res = run()
+    res['bench_node_wall_s'] = time.monotonic() - t0
+    print(json.dumps(res, indent=1, sort_keys=True))
