@@ -182,7 +182,7 @@ def test_parameter_updates_rejected_with_reasons_and_accepted(running):
 
 def test_bad_requests_get_an_empty_path_and_the_stream_goes_on(running):
     subs = running['subs']
-    walk_before = _diag(running)['walk']
+    planned_before = running['log'].read_text().count(' steps, ')  # 'walk N (...): S steps, '
     bad = [
         {'goal_x': math.nan},
         {'goal_x': math.inf},
@@ -199,8 +199,8 @@ def test_bad_requests_get_an_empty_path_and_the_stream_goes_on(running):
     stamps = np.array([stamp_ns(m) for m in after])
     assert len(after) > 10
     assert set(np.diff(stamps).tolist()) == {PERIOD_NS}
-    assert _diag(running)['walk'] == walk_before  # previous plan kept
     log = running['log'].read_text()
+    assert log.count(' steps, ') == planned_before  # no new walk: the previous plan is kept
     assert 'goal.pose = (nan' in log and 'must be finite' in log and 'behind' in log
     assert 'more than the maximum 10000' in log and "must be stream.frame_id ('odom')" in log
 
