@@ -1,4 +1,4 @@
-"""Bag benchmark: recorder throughput, writer cost, recording CPU (see biped_gait_planner.bag.bench)."""
+"""Bag benchmark: recorder throughput and cost (biped_gait_planner.bag.bench)."""
 
 from biped_gait_planner.bag.bench import run
 
