@@ -42,7 +42,10 @@ $(STAMP): requirements.txt constraints.txt setup.py setup.cfg package.xml
 run: $(STAMP)
 	cd $(ROOT) && $(VENV)/bin/gait_planner --ros-args --params-file config/table1.yaml
 
-test: pytest colcon-check
+# Both parts run; the target fails if either failed.
+test: $(STAMP)
+	@rc=0; $(MAKE) --no-print-directory pytest || rc=1; \
+	  $(MAKE) --no-print-directory colcon-check || rc=1; exit $$rc
 
 pytest: $(STAMP)
 	cd $(ROOT) && $(LOCAL) $(PY) -m pytest test -q --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
