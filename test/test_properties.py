@@ -7,7 +7,7 @@ Accepted parameter sets plan finite, continuous walks; rejected ones name their 
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.params import GaitParams, SPEC_BY_NAME
 from biped_gait_planner.core.walk import plan_walk
-from hypothesis import given, HealthCheck, settings, strategies as st
+from hypothesis import example, given, HealthCheck, settings, strategies as st
 import numpy as np
 
 FLOATS = {
@@ -29,6 +29,8 @@ overrides = st.fixed_dictionaries(
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(overrides)
+@example({'foot.toe_off_angle_rad': 0.0, 'timing.double_support_s': 0.0625,
+          'hip.liftoff_offset_m': 0.0625, 'hip.touchdown_offset_m': 0.0625})
 def test_accepted_parameters_plan_finite_continuous_walks(values):
     try:
         params = GaitParams().with_overrides(values)
@@ -46,11 +48,15 @@ def test_accepted_parameters_plan_finite_continuous_walks(values):
     for array in (s.position, s.velocity, s.acceleration, s.joint_position, s.joint_velocity,
                   s.zmp_x_m):
         assert np.isfinite(array).all()
-    jumps = plan.jumps(plan.event_times(), 1e-8)
-    assert jumps['position'] < 1e-6 and jumps['joint_position'] < 1e-6
-    assert jumps['velocity'] < 1e-4 and jumps['joint_velocity'] < 1e-4
+    # A continuous quantity changes by about 2 eps times its derivative across a time, a jump
+    # by its size: shrinking eps tenfold must shrink the change about tenfold.
+    events = plan.event_times()
+    wide, narrow = plan.jumps(events, 1e-7), plan.jumps(events, 1e-8)
+    names = ['position', 'velocity', 'joint_position', 'joint_velocity']
     if params.walk.method == 3:
-        assert jumps['acceleration'] < 1e-3 and jumps['joint_acceleration'] < 1e-3
+        names += ['acceleration', 'joint_acceleration']
+    for name in names:
+        assert narrow[name] < 0.2 * wide[name] + 1e-6, name
     np.testing.assert_allclose(s.velocity[[0, -1]], 0.0, atol=1e-9)
 
 
