@@ -6,8 +6,9 @@ Each module defines ``run() -> dict`` of flat keys with their units in the names
 (``plan_10_steps_ms``); nested dicts are flattened with dots. The merged figures go to
 ``bench/results.json`` (``--out``) as ``results: {module: {key: value}}``, next to the
 previous file's results as ``previous`` and a ``comparison`` of every number present in both
-(``ratio`` = current / previous), and the JSON is printed. DDS stays on this machine
-(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) on a random ROS_DOMAIN_ID.
+(``ratio`` = current / previous), and the JSON is printed. ``figures`` holds every
+module's keys in one flat mapping (stable names such as ``core_plan_sample_10_steps_ms``).
+DDS stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) on a random ROS_DOMAIN_ID.
 
 Usage: ``bench/run.py [--only core,node] [--out bench/results.json]``. The exit status is 1
 when a module failed (its error is recorded), else 0.
@@ -114,6 +115,16 @@ def compare(current, previous):
     return out
 
 
+def merged_figures(results):
+    """Return every module's figures in one flat mapping (``module.key`` on a name clash)."""
+    seen = {}
+    for figures in results.values():
+        for key in figures:
+            seen[key] = seen.get(key, 0) + 1
+    return {(key if seen[key] == 1 else f'{module}.{key}'): value
+            for module, figures in results.items() for key, value in figures.items()}
+
+
 def git_commit():
     """Return the commit of the work tree (with ``+dirty`` when modified), or None."""
     try:
@@ -169,6 +180,7 @@ def main(argv=None):
         'env': {k: os.environ.get(k) for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE',
                                                'ROS_DOMAIN_ID')},
         'modules': sorted(modules),
+        'figures': merged_figures(results),
         'results': results,
         'errors': errors,
         'previous': previous,
