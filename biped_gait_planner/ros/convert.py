@@ -91,22 +91,40 @@ def trajectory_times_s(plan) -> np.ndarray:
     return times
 
 
-def trajectory_msg(plan, frame_id: str, start_stamp_ns: int) -> JointTrajectory:
-    """Return the six-joint JointTrajectory of a plan, stamped at its first sample."""
+def _trajectory_arrays(plan):
+    """Return times, positions, velocities, accelerations of the trajectory points."""
+    try:
+        from ..core.handoff import trajectory_points
+    except ImportError:
+        trajectory_points = None
+    if trajectory_points is not None:
+        points = trajectory_points(plan)
+        if hasattr(points, 'positions'):  # the hand-off's own samples: no second sampling
+            return (np.asarray(points.times_s, dtype=float), points.positions,
+                    points.velocities, points.accelerations)
     times = trajectory_times_s(plan)
     s = plan.sample(times)
+    return times, s.joint_position, s.joint_velocity, s.joint_acceleration
+
+
+def trajectory_msg(plan, frame_id: str, start_stamp_ns: int) -> JointTrajectory:
+    """Return the six-joint JointTrajectory of a plan, stamped at its first sample."""
+    times, q, v, a = _trajectory_arrays(plan)
     msg = JointTrajectory()
     msg.header.frame_id = frame_id
     msg.header.stamp = time_msg(start_stamp_ns)
     msg.joint_names = list(JOINT_NAMES)
+    offsets = np.rint(np.asarray(times) * 1e9).astype(np.int64).tolist()
     points = []
-    for t, q, v, a in zip(times.tolist(), s.joint_position.tolist(), s.joint_velocity.tolist(),
-                          s.joint_acceleration.tolist()):
+    for offset, qi, vi, ai in zip(offsets, np.asarray(q, dtype=float).tolist(),
+                                  np.asarray(v, dtype=float).tolist(),
+                                  np.asarray(a, dtype=float).tolist()):
         point = JointTrajectoryPoint()
-        point.positions = q
-        point.velocities = v
-        point.accelerations = a
-        point.time_from_start = duration_msg(int(round(t * 1e9)))
+        point.positions = qi
+        point.velocities = vi
+        point.accelerations = ai
+        sec, nanosec = divmod(offset, 1_000_000_000)
+        point.time_from_start = Duration(sec=sec, nanosec=nanosec)
         points.append(point)
     msg.points = points
     return msg

@@ -28,18 +28,20 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from .convert import path_msg, plan_paths, status_msg, time_msg, trajectory_msg
-from .parameters import declare_all, node_values, parameter_value, REALTIME_PRIORITY
-from .streamer import first_index_at_or_after, grid_offset_ns, Segment, Streamer
+from .convert import path_msg, PATH_TOPICS, status_msg, time_msg, trajectory_msg
+from .parameters import (declare_all, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_ONLY, node_values,
+                         parameter_value, REALTIME_PRIORITY)
+from .streamer import first_index_at_or_after, grid_offset_ns, HEAD_SAMPLES, Segment, Streamer
 from .. import __version__
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
-from ..core.params import GaitParams, MAX_STEPS
+from ..core.params import GaitParams, MAX_STEPS, SPEC_BY_NAME
 from ..core.walk import CARTESIAN_CHANNELS, plan_walk
 
 try:  # the bag recorder is another helper's module
@@ -56,6 +58,7 @@ START_LEAD_S = 0.05
 FIRST_LEAD_S = 0.5
 SETPOINT_DEPTH = 100
 GIL_SWITCH_INTERVAL_S = 0.0005
+RECENT_WINDOW_S = 10.0
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
 OK, WARN, ERROR = 0, 1, 2
 
@@ -90,8 +93,11 @@ class GaitPlannerNode(Node):
             self._params = GaitParams.from_mapping(node_values(self))
         except ParameterError as exc:
             raise StartupError(str(exc)) from None
+        self.add_pre_set_parameters_callback(self._coerce_updates)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._realtime_priority = int(self.get_parameter(REALTIME_PRIORITY).value)
+        self._max_bag_bytes = int(self.get_parameter(MAX_BAG_BYTES).value) or None
+        self._max_request_steps = int(self.get_parameter(MAX_REQUEST_STEPS).value)
         self._record_dir = os.path.abspath(os.path.expanduser(self._params.record.directory))
         self._check_record_directory()
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
@@ -136,6 +142,12 @@ class GaitPlannerNode(Node):
         self._closer = threading.Thread(target=self._close_loop, name='gait_bag_closer',
                                         daemon=True)
         self._closer.start()
+        self._publish_lock = threading.Lock()
+        self._announce_seq = 0
+        self._finisher = queue.SimpleQueue()
+        self._finisher_thread = threading.Thread(target=self._finish_loop,
+                                                 name='gait_plan_finisher', daemon=True)
+        self._finisher_thread.start()
         self._streamer = Streamer(self._emit, self._realtime_priority,
                                   on_switch=self._on_switch, logger=self.get_logger())
         self._streamer.start()
@@ -157,8 +169,46 @@ class GaitPlannerNode(Node):
             f'bags in {self._record_dir if self._params.record.enabled else "(off)"}')
 
     # ------------------------------------------------------------------ parameters
+    @staticmethod
+    def _coerce_updates(params):
+        """Pre-set callback: an integer given for a float parameter is that float (as in -p)."""
+        out = []
+        for p in params:
+            spec = SPEC_BY_NAME.get(p.name)
+            if spec is not None and spec.kind == 'float' and p.type_ == Parameter.Type.INTEGER:
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            elif (spec is not None and spec.kind == 'float_list'
+                  and p.type_ == Parameter.Type.INTEGER_ARRAY):
+                p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
+            out.append(p)
+        return out
+
+    def _apply_descriptor(self, parameter, descriptor=None, check_read_only=True):
+        """Check a value against its descriptor; a refusal says ``name = value: rule``."""
+        result = super()._apply_descriptor(parameter, descriptor, check_read_only)
+        if not result.successful and getattr(self, '_params', None) is not None:
+            result.reason = self._descriptor_reason(parameter, result.reason)
+        return result
+
+    def _descriptor_reason(self, parameter, reason):
+        name = parameter.name
+        value = parameter_value(parameter)
+        spec = SPEC_BY_NAME.get(name)
+        if name in NODE_ONLY or (spec is not None and spec.read_only):
+            if 'read-only' in reason or 'read only' in reason:
+                return f'{name} = {value!r}: read-only (fixed when the node starts)'
+        if spec is not None:
+            candidate = node_values(self)
+            candidate[name] = value
+            try:
+                GaitParams.from_mapping(candidate)
+            except ParameterError as exc:
+                if exc.name == name:
+                    return str(exc)
+        return f'{name} = {value!r}: {reason}'
+
     def _on_set_parameters(self, params):
-        updates = {p.name: parameter_value(p) for p in params if p.name != REALTIME_PRIORITY}
+        updates = {p.name: parameter_value(p) for p in params if p.name not in NODE_ONLY}
         if not updates:
             return SetParametersResult(successful=True)
         candidate = node_values(self)
@@ -166,8 +216,13 @@ class GaitPlannerNode(Node):
         try:
             new = GaitParams.from_mapping(candidate)
         except ParameterError as exc:
-            self.get_logger().warning(f'parameter update rejected: {exc}')
-            return SetParametersResult(successful=False, reason=str(exc))
+            reason = str(exc)
+            if exc.name not in updates:
+                # A cross-parameter rule broke on another parameter: name the update first.
+                changed = ', '.join(f'{k} = {v!r}' for k, v in updates.items())
+                reason = f'{changed}: breaks the rule {reason}'
+            self.get_logger().warning(f'parameter update rejected: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
         with self._lock:
             self._params = new
         self.get_logger().info('parameters updated (apply to the next plan): '
@@ -237,6 +292,8 @@ class GaitPlannerNode(Node):
     def _close_recorder(self, rec, segment, reason):
         summary = dict(segment.plan.summary)
         summary.update({'walk': segment.info['walk'], 'ended': reason})
+        if isinstance(rec, _PendingBag) and not rec.wait_open():
+            return  # never opened: reported when opening failed
         try:
             info = rec.close(summary=summary)
         except Exception as exc:  # noqa: B902 - report and go on
@@ -245,7 +302,11 @@ class GaitPlannerNode(Node):
             return
         dropped = int(getattr(info, 'dropped', 0) or 0)
         self._dropped += dropped
-        self._recording_status = f'closed walk {segment.info["walk"]} ({reason})'
+        error = getattr(info, 'error', None)
+        if error:
+            self._recording_status = f'error: walk {segment.info["walk"]}: {error}'
+        else:
+            self._recording_status = f'closed walk {segment.info["walk"]} ({reason})'
         self.get_logger().info(
             f'bag of walk {segment.info["walk"]} closed ({reason}): '
             f'{getattr(info, "message_counts", "?")}, dropped {dropped}')
@@ -260,7 +321,7 @@ class GaitPlannerNode(Node):
             return None, 0, None, False
         return active, next_k, pending, True
 
-    def _plan(self, request_start_x, goal_x, params, autostart=True):
+    def _plan(self, request_start_x, goal_x, params, autostart=True, max_steps=None):
         """
         Plan a walk from the streamed state (or ``request_start_x``) and stream or queue it.
 
@@ -270,13 +331,13 @@ class GaitPlannerNode(Node):
         with self._lock:
             for attempt in range(4):
                 seg = self._try_plan(request_start_x, goal_x, params, autostart,
-                                     lead_s=LEAD_S * (2 ** attempt) + 2.0 * self._last_plan_s)
+                                     lead_s=LEAD_S * (2 ** attempt) + 2.0 * self._last_plan_s,
+                                     max_steps=max_steps)
                 if seg is not None:
                     return seg
             raise PlanningError('the takeover boundary passed while planning (4 attempts)')
 
-    def _try_plan(self, request_start_x, goal_x, params, autostart, lead_s):
-        t0 = time.monotonic()
+    def _try_plan(self, request_start_x, goal_x, params, autostart, lead_s, max_steps=None):
         base, next_k, pending, running = self._state()
         if pending is not None and running:
             # A takeover is already scheduled: wait for it if it starts within the lead.
@@ -285,11 +346,12 @@ class GaitPlannerNode(Node):
                 base, next_k, pending, running = self._state()
                 if pending is None:
                     break
+        t0 = time.monotonic()  # planning time (without the wait): sets the next lead
         rate_hz = params.stream.rate_hz
         origin = {}
         if base is None:
             start_x = request_start_x
-            goal_x = self._check_goal(start_x, goal_x, params)
+            goal_x = self._check_goal(start_x, goal_x, params, max_steps)
             plan = plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
             kind = 'fresh'
         else:
@@ -304,7 +366,7 @@ class GaitPlannerNode(Node):
                 start_x = float(base.final_row[0][HIP_X])
                 kind = 'standing'
                 self._log_start_mismatch(request_start_x, start_x, 'standing')
-                goal_x = self._check_goal(start_x, goal_x, params)
+                goal_x = self._check_goal(start_x, goal_x, params, max_steps)
                 plan = plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
                 if running:
                     end_offset = max(int(round(base.plan.duration_s * 1e9)),
@@ -317,19 +379,21 @@ class GaitPlannerNode(Node):
                 kind = 'takeover'
                 self._log_start_mismatch(request_start_x, start_x,
                                          f'walking (takeover at t = {boundary.time_s:.3f} s)')
-                goal_x = self._check_goal(start_x, goal_x, params)
+                goal_x = self._check_goal(start_x, goal_x, params, max_steps)
                 plan = plan_walk(params, start=boundary, goal_x_m=goal_x)
                 origin['offset_ns'] = int(round(boundary.time_s * 1e9))
                 origin['continuity'] = self._continuity_of(base.plan, boundary.time_s, plan)
-        seg = Segment(plan, rate_hz)
+        # Only what the stream and the answer need is done here; the other plan messages, the
+        # bag and the reach figure are made by the finisher thread (see _announce).
+        seg = Segment(plan, rate_hz, prefetch=False, head_samples=HEAD_SAMPLES)
         self._walks += 1
         seg.info = {'walk': self._walks, 'kind': kind, 'start_x_m': start_x,
                     'goal_x_m': goal_x, 'frame_id': params.stream.frame_id,
                     'record': params.record.enabled, 'params': params,
                     'continuity': origin.get('continuity', {}),
-                    'reach': self._reach_of(seg, params), 'base': base,
+                    'reach': None, 'base': base,
                     'offset_ns': origin.get('offset_ns')}
-        self._build_plan_msgs(seg)
+        self._build_hip_path(seg)
         self._last_plan_s = time.monotonic() - t0
         if not autostart:
             self._discard_queued()
@@ -353,19 +417,25 @@ class GaitPlannerNode(Node):
         self._announce(seg)
         return seg
 
-    def _check_goal(self, start_x, goal_x, params):
-        if goal_x is None:
-            return None
-        if abs(goal_x - start_x) <= 1e-9:
+    def _check_goal(self, start_x, goal_x, params, max_steps=None):
+        limit = MAX_STEPS if max_steps is None else min(max_steps, MAX_STEPS)
+        if goal_x is None or abs(goal_x - start_x) <= 1e-9:
+            if params.walk.num_steps > limit:
+                raise RequestError(
+                    f'walk.num_steps = {params.walk.num_steps}: a request may need at most '
+                    f'{MAX_REQUEST_STEPS} = {limit} steps (planning more would hold the '
+                    'answer for seconds)')
             return None
         if goal_x < start_x - 1e-9:
             raise RequestError(f'goal.pose.position.x = {goal_x!r}: is behind the start '
                                f'x = {start_x:.6g} (walks go forward along +x)')
         steps = math.ceil((goal_x - start_x) / params.step.length_m - 1e-9)
-        if steps > MAX_STEPS:
+        if steps > limit:
+            which = (f'the maximum {MAX_STEPS}' if steps > MAX_STEPS else
+                     f'{MAX_REQUEST_STEPS} = {limit}, the most a request may need')
             raise RequestError(f'goal.pose.position.x = {goal_x!r}: needs {steps} steps of '
                                f'step.length_m = {params.step.length_m:g} from x = '
-                               f'{start_x:.6g}, more than the maximum {MAX_STEPS}')
+                               f'{start_x:.6g}, more than {which}')
         return goal_x
 
     def _log_start_mismatch(self, request_start_x, state_x, state):
@@ -420,35 +490,93 @@ class GaitPlannerNode(Node):
             self._streamer.schedule(seg)
             self._announce(seg)
             return seg
-        self._build_plan_msgs(base)
         self._streamer.play(base, k)
-        self._publish_plan_topics(base)
+        self._announce(base, log=False)
         return base
 
-    def _announce(self, seg):
-        self._publish_plan_topics(seg)
+    def _announce(self, seg, log=True):
+        """
+        Publish (and record) the plan topics of a streamed walk, from the finisher thread.
+
+        ``~/plan`` answers first; the paths, the trajectory, the bag's copies and the reach
+        figure follow (tens of milliseconds for a few steps).  Topics of a walk that a newer
+        walk was announced after are recorded but not published: the latched topics always
+        end with the newest plan.
+        """
+        with self._publish_lock:
+            self._announce_seq += 1
+            seq = self._announce_seq
+        self._finisher.put((self._finish_announce, (seg, seg.start_ns, log, seq)))
+
+    def _finish_loop(self):
+        while True:
+            item = self._finisher.get()
+            if item is None:
+                return
+            func, args = item
+            try:
+                func(*args)
+            except Exception as exc:  # noqa: B902 - report and go on
+                self.get_logger().error(f'plan finisher: {exc!r}')
+
+    def _finish_announce(self, seg, start_ns, log, seq):
+        t0 = time.monotonic()
+        self._build_plan_msgs(seg)
+        if seg.info.get('reach') is None:
+            seg.info['reach'] = self._reach_of(seg, seg.info['params'])
+        self._publish_plan_topics(seg, start_ns, seq)
         plan = seg.plan
-        self.get_logger().info(
-            f'walk {seg.info["walk"]} ({seg.info["kind"]}): {plan.num_steps} steps, '
-            f'{plan.duration_s:.3f} s from x = {seg.info["start_x_m"]:.4g}, first sample '
-            f'{seg.start_ns} at {seg.rate_hz:g} Hz')
+        if log:
+            self.get_logger().info(
+                f'walk {seg.info["walk"]} ({seg.info["kind"]}): {plan.num_steps} steps, '
+                f'{plan.duration_s:.3f} s from x = {seg.info["start_x_m"]:.4g}, first sample '
+                f'{start_ns} at {seg.rate_hz:g} Hz (plan topics done '
+                f'{time.monotonic() - t0:.3f} s later)')
 
     @staticmethod
-    def _build_plan_msgs(seg):
-        paths = plan_paths(seg.plan, seg.info['frame_id'], 0)
-        seg.info['plan_msgs'] = dict(paths, trajectory=trajectory_msg(
-            seg.plan, seg.info['frame_id'], 0))
+    def _build_hip_path(seg):
+        paths = seg.plan.paths()
+        seg.info['paths'] = paths
+        points, pitch = paths['hip'][-2:]
+        seg.info['hip_path_msg'] = path_msg(points, pitch, seg.info['frame_id'], 0)
 
-    def _publish_plan_topics(self, seg):
-        stamp = time_msg(seg.start_ns)
+    @staticmethod
+    def _trajectory_of(seg):
+        traj = seg.info.get('trajectory_msg')
+        if traj is None:
+            traj = seg.info['trajectory_msg'] = trajectory_msg(seg.plan, seg.info['frame_id'], 0)
+        return traj
+
+    def _build_plan_msgs(self, seg):
+        if 'plan_msgs' in seg.info:
+            return
+        frame = seg.info['frame_id']
+        paths = seg.info.get('paths') or seg.plan.paths()
+        msgs = {}
+        for name, topic in PATH_TOPICS.items():
+            if name == 'hip' and 'hip_path_msg' in seg.info:
+                msgs[topic] = seg.info['hip_path_msg']
+                continue
+            points, pitch = paths[name][-2:]
+            msgs[topic] = path_msg(points, pitch, frame, 0)
+        msgs['trajectory'] = self._trajectory_of(seg)
+        seg.info['plan_msgs'] = msgs
+        seg.info.pop('paths', None)
+
+    def _publish_plan_topics(self, seg, start_ns, seq):
+        stamp = time_msg(start_ns)
         msgs = seg.info['plan_msgs']
-        for name, msg in msgs.items():
-            msg.header.stamp = stamp
-            if name != 'trajectory':
-                for pose in msg.poses:
-                    pose.header.stamp = stamp
-                self._pub_paths[name].publish(msg)
-        self._pub_trajectory.publish(msgs['trajectory'])
+        with self._publish_lock:
+            current = seq == self._announce_seq
+            for name, msg in msgs.items():
+                msg.header.stamp = stamp
+                if name != 'trajectory':
+                    for pose in msg.poses:
+                        pose.header.stamp = stamp
+                    if current:
+                        self._pub_paths[name].publish(msg)
+                elif current:
+                    self._pub_trajectory.publish(msg)
         rec = seg.recorder
         if rec is not None:
             now = time.time_ns()
@@ -456,12 +584,23 @@ class GaitPlannerNode(Node):
                 rec.write(self._topics[name][0], now, msg)
 
     def _open_bag(self, seg):
+        """Give ``seg`` a bag: a stand-in now (it keeps every message), the real one soon."""
         seg.recorder = None
         if not seg.info['record'] or BagRecorder is None:
             return
+        slot = _PendingBag()
+        seg.recorder = slot
+        self._finisher.put((self._finish_open_bag, (seg, slot, seg.start_ns)))
+
+    def _finish_open_bag(self, seg, slot, start_ns):
+        if slot.cancelled:
+            return
+        walk = seg.info['walk']
         try:
             rec = BagRecorder(self._record_dir, storage=seg.info['params'].record.storage,
-                              custom_data=self._custom_data(seg))
+                              custom_data=self._custom_data(seg, start_ns),
+                              max_bag_bytes=self._max_bag_bytes,
+                              on_error=lambda err: self._on_record_error(walk, err))
             for topic, msgtype, durability, depth in self._topics.values():
                 rec.add_topic(topic, msgtype, QosSpec(reliability='reliable',
                                                       durability=durability,
@@ -469,18 +608,26 @@ class GaitPlannerNode(Node):
         except (RecordError, OSError) as exc:
             self._record_errors += 1
             self._recording_status = f'error: {exc}'
-            self.get_logger().error(f'cannot record walk {seg.info["walk"]}: {exc}')
+            self.get_logger().error(f'cannot record walk {walk}: {exc}; streaming goes on')
+            slot.fail()
+            return
+        if not slot.attach(rec):  # discarded meanwhile
+            _close_and_remove(rec)
             return
         writer_thread = getattr(rec, '_thread', None)
         self._streamer.boost_helper(getattr(writer_thread, 'native_id', None))
-        seg.recorder = rec
         path = getattr(rec, 'path', None)
         if path is not None:
             self._bags.append(str(path))
-        self._recording_status = f'recording walk {seg.info["walk"]}' + (
-            f' to {path}' if path else '')
+        self._recording_status = f'recording walk {walk}' + (f' to {path}' if path else '')
 
-    def _custom_data(self, seg):
+    def _on_record_error(self, walk, err):
+        """Run in a bag writer thread when recording stops early (disk full, size limit)."""
+        self._record_errors += 1
+        self._recording_status = f'error: walk {walk}: {err}'
+        self.get_logger().error(f'recording of walk {walk} stopped: {err}; streaming goes on')
+
+    def _custom_data(self, seg, start_ns):
         params = seg.info['params']
         plan = seg.plan
         request = plan.request
@@ -493,7 +640,7 @@ class GaitPlannerNode(Node):
             'gait_planner.version': __version__,
             'gait_planner.params': params.to_yaml(),
             'gait_planner.request': request_yaml,
-            'gait_planner.walk_start_ns': str(seg.start_ns),
+            'gait_planner.walk_start_ns': str(start_ns),
             'gait_planner.rate_hz': repr(seg.rate_hz),
             'gait_planner.summary': json.dumps(_jsonable(plan.summary)),
             'gait_planner.walk': str(seg.info['walk']),
@@ -501,17 +648,13 @@ class GaitPlannerNode(Node):
 
     def _discard(self, seg, reason):
         rec, seg.recorder = seg.recorder, None
+        if isinstance(rec, _PendingBag):
+            rec = rec.cancel()  # None: never opened, and now it will not be
         if rec is None:
             return
-        try:
-            rec.close(summary={'ended': reason})
-        except Exception:  # noqa: B902
-            pass
-        path = getattr(rec, 'path', None)
-        if path and os.path.isdir(str(path)):
-            shutil.rmtree(str(path), ignore_errors=True)
-            if str(path) in self._bags:
-                self._bags.remove(str(path))
+        path = _close_and_remove(rec, reason)
+        if path in self._bags:
+            self._bags.remove(path)
 
     def _discard_queued(self):
         self._queued = None
@@ -534,13 +677,17 @@ class GaitPlannerNode(Node):
             start_x = float(request.start.pose.position.x)
             goal_x = float(request.goal.pose.position.x)
             goal = None if goal_x == start_x else goal_x
-            seg = self._plan(start_x, goal, params, autostart=params.stream.autostart)
+            seg = self._plan(start_x, goal, params, autostart=params.stream.autostart,
+                             max_steps=self._max_request_steps)
         except (RequestError, ParameterError, PlanningError) as exc:
             self.get_logger().error(f'~/plan rejected: {exc}')
             return response
-        points, pitch = seg.plan.paths()['hip'][-2:]
-        response.plan = path_msg(points, pitch, frame,
-                                 seg.start_ns if seg.start_ns is not None else time.time_ns())
+        path = seg.info['hip_path_msg']
+        if seg.start_ns is not None:
+            path.header.stamp = time_msg(seg.start_ns)
+        else:
+            path.header.stamp = time_msg(time.time_ns())
+        response.plan = path
         return response
 
     def _on_start(self, request, response):
@@ -611,7 +758,8 @@ class GaitPlannerNode(Node):
     def diagnostics(self) -> dict:
         """Return the node's state as a flat dict (also published on /diagnostics)."""
         active, next_k, pending, running = self._streamer.position()
-        stats = self._streamer.stats.snapshot()
+        rate = active.rate_hz if active is not None else self._params.stream.rate_hz
+        stats = self._streamer.stats.snapshot(recent=int(round(rate * RECENT_WINDOW_S)))
         if not running or active is None:
             state = 'idle'
         elif next_k <= active.last_walk_index:
@@ -623,6 +771,10 @@ class GaitPlannerNode(Node):
             'samples_published': stats['published'], 'late_samples': stats['late'],
             'skipped_samples': stats['skipped'], 'max_lateness_ms': stats['max_late_ms'],
             'p50_lateness_ms': stats['p50_late_ms'], 'p99_lateness_ms': stats['p99_late_ms'],
+            'recent_window_s': RECENT_WINDOW_S,
+            'recent_p50_lateness_ms': stats['recent_p50_late_ms'],
+            'recent_p99_lateness_ms': stats['recent_p99_late_ms'],
+            'recent_max_lateness_ms': stats['recent_max_late_ms'],
             'takeovers': stats['switches'],
             'rate_hz': active.rate_hz if active is not None else self._params.stream.rate_hz,
             'realtime_priority': self._realtime_priority,
@@ -637,7 +789,8 @@ class GaitPlannerNode(Node):
             values['walk'] = active.info['walk']
             values['walk_time_s'] = min(active.time_s(next_k), active.plan.duration_s)
             values['num_steps'] = active.plan.num_steps
-            values['ik_reach_ratio'] = active.info['reach']
+            if active.info.get('reach') is not None:
+                values['ik_reach_ratio'] = active.info['reach']
             stab = getattr(active.plan, 'stability', None)
             if stab is not None:
                 values['stability_margin_m'] = stab.margin_m
@@ -683,6 +836,8 @@ class GaitPlannerNode(Node):
             self._destroyed = True
             active, _, pending = self._streamer.stop()
             self._streamer.shutdown()
+            self._finisher.put(None)  # open the bags and write the plan topics still queued
+            self._finisher_thread.join(30.0)
             self._closing.put(None)
             self._closer.join(10.0)
             for seg, reason in ((active, 'node shut down'), (pending, 'never started')):
@@ -730,3 +885,99 @@ def main(args=None):
 
 if __name__ == '__main__':
     sys.exit(main())
+
+
+class _PendingBag:
+    """
+    The recorder of a walk until its bag is open: keeps every message, then hands them over.
+
+    The plan finisher opens the real :class:`BagRecorder` off the service's path and calls
+    :meth:`attach`; from then on writes go straight to it.  Thread-safe.
+    """
+
+    WAIT_S = 30.0
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._buffer = []
+        self._target = None
+        self._failed = False
+        self.cancelled = False
+        self._dropped = 0
+        self._ready = threading.Event()
+
+    @property
+    def path(self):
+        """Return the bag folder once open, else None."""
+        return getattr(self._target, 'path', None)
+
+    @property
+    def dropped(self) -> int:
+        """Return the messages dropped here and by the real recorder."""
+        target = self._target
+        return self._dropped + (int(target.dropped) if target is not None else 0)
+
+    def write(self, topic, stamp_ns, msg) -> bool:
+        """Queue one message (see :meth:`BagRecorder.write`)."""
+        target = self._target
+        if target is None:
+            with self._lock:
+                target = self._target
+                if target is None:
+                    if self._failed or self.cancelled:
+                        self._dropped += 1
+                        return False
+                    self._buffer.append((topic, stamp_ns, msg))
+                    return True
+        return target.write(topic, stamp_ns, msg)
+
+    def attach(self, rec) -> bool:
+        """Hand the kept messages to ``rec`` and forward to it; False if cancelled."""
+        with self._lock:
+            if self.cancelled:
+                return False
+            for item in self._buffer:
+                rec.write(*item)
+            self._buffer = []
+            self._target = rec
+        self._ready.set()
+        return True
+
+    def fail(self) -> None:
+        """Record that the bag could not be opened: the kept messages are dropped."""
+        with self._lock:
+            self._failed = True
+            self._dropped += len(self._buffer)
+            self._buffer = []
+        self._ready.set()
+
+    def cancel(self):
+        """Stop recording; return the real recorder if it was attached (to close), else None."""
+        with self._lock:
+            self.cancelled = True
+            self._buffer = []
+            target = self._target
+        self._ready.set()
+        return target
+
+    def wait_open(self) -> bool:
+        """Wait until the bag is open (True) or will never be (False)."""
+        return self._ready.wait(self.WAIT_S) and self._target is not None
+
+    def close(self, summary=None):
+        """Wait for the real recorder and close it; raise RecordError if it never opened."""
+        if not self.wait_open():
+            raise RecordError('(no bag)', 'the bag was never opened')
+        return self._target.close(summary=summary)
+
+
+def _close_and_remove(rec, reason='discarded'):
+    """Close a recorder and delete its bag folder; return the folder (str) or None."""
+    try:
+        rec.close(summary={'ended': reason})
+    except Exception:  # noqa: B902
+        pass
+    path = getattr(rec, 'path', None)
+    if path and os.path.isdir(str(path)):
+        shutil.rmtree(str(path), ignore_errors=True)
+    return str(path) if path else None

@@ -11,10 +11,25 @@ from rcl_interfaces.msg import (
 from rclpy.parameter import Parameter
 
 from ..core.errors import ParameterError
-from ..core.params import PARAMETER_SPECS, SPEC_BY_NAME
+from ..core.params import MAX_STEPS, PARAMETER_SPECS, SPEC_BY_NAME
 
 REALTIME_PRIORITY = 'stream.realtime_priority'
-NODE_ONLY = {REALTIME_PRIORITY: 0}
+MAX_BAG_BYTES = 'record.max_bag_bytes'
+MAX_REQUEST_STEPS = 'walk.max_request_steps'
+#: Node-only parameters (not in the core's model): name -> (default, low, high, description).
+#: All are read-only: they bound the node's resources and are fixed at start-up.
+NODE_ONLY_SPECS = {
+    REALTIME_PRIORITY: (
+        0, 0, 99, 'SCHED_FIFO priority of the streaming thread only; 0 = normal scheduling, '
+        '1-99 = real-time priority (falls back with a warning when refused)'),
+    MAX_BAG_BYTES: (
+        0, 0, 2 ** 62, 'largest bag in bytes of serialised messages; when a walk would exceed '
+        'it, recording of that walk stops with an error (streaming goes on); 0 = no limit'),
+    MAX_REQUEST_STEPS: (
+        1000, 1, MAX_STEPS, 'most steps a ~/plan request may need; larger requests are '
+        'rejected at once (the answer stays within a second)'),
+}
+NODE_ONLY = {name: spec[0] for name, spec in NODE_ONLY_SPECS.items()}
 
 _TYPES = {
     'float': ParameterType.PARAMETER_DOUBLE,
@@ -60,13 +75,18 @@ def descriptor_of(spec) -> ParameterDescriptor:
     return d
 
 
+def node_only_descriptor(name) -> ParameterDescriptor:
+    """Return the descriptor of a node-only parameter (integer, read-only)."""
+    _, low, high, description = NODE_ONLY_SPECS[name]
+    return ParameterDescriptor(
+        name=name, type=ParameterType.PARAMETER_INTEGER, read_only=True,
+        description=description, integer_range=[IntegerRange(from_value=low, to_value=high,
+                                                             step=1)])
+
+
 def realtime_descriptor() -> ParameterDescriptor:
     """Return the descriptor of ``stream.realtime_priority`` (node only, read-only)."""
-    return ParameterDescriptor(
-        name=REALTIME_PRIORITY, type=ParameterType.PARAMETER_INTEGER, read_only=True,
-        description='SCHED_FIFO priority of the streaming thread only; 0 = normal scheduling, '
-                    '1-99 = real-time priority (falls back with a warning when refused)',
-        integer_range=[IntegerRange(from_value=0, to_value=99, step=1)])
+    return node_only_descriptor(REALTIME_PRIORITY)
 
 
 def coerce_override(spec, value):
@@ -99,12 +119,13 @@ def declare_all(node) -> None:
         if spec.name in overrides:
             value = coerce_override(spec, overrides[spec.name].value)
         _declare(node, spec.name, spec.kind, value, descriptor_of(spec))
-    value = NODE_ONLY[REALTIME_PRIORITY]
-    if REALTIME_PRIORITY in overrides:
-        value = overrides[REALTIME_PRIORITY].value
-        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
-            raise ParameterError(REALTIME_PRIORITY, value, 'must be an integer in [0, 99]')
-    _declare(node, REALTIME_PRIORITY, 'int', value, realtime_descriptor())
+    for name, (default, low, high, _) in NODE_ONLY_SPECS.items():
+        value = default
+        if name in overrides:
+            value = overrides[name].value
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ParameterError(name, value, f'must be an integer in [{low}, {high}]')
+        _declare(node, name, 'int', value, node_only_descriptor(name))
     unknown = sorted(set(overrides) - set(SPEC_BY_NAME) - set(NODE_ONLY)
                      - {'use_sim_time', 'start_type_description_service'})
     if unknown:

@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 CHUNK_SAMPLES = 4096
+HEAD_SAMPLES = 256
 LATE_THRESHOLD_NS = 500_000
 LATENESS_WINDOW = 1 << 16
 MAX_SLEEP_NS = 100_000_000
@@ -72,12 +73,15 @@ class Segment:
         Stamp of sample 0 (may be set later, before the segment is streamed).
     prefetch : bool
         Compute the first chunk now (True) or lazily; the streamer's prefetch thread computes
-        the next chunk as soon as the segment is played or scheduled, and later ones one chunk
+        the first chunks as soon as the segment is played or scheduled, and later ones one chunk
         ahead of the stream.
+    head_samples : int
+        With ``prefetch`` False: compute this many first samples now (cheap), so that the
+        stream can start before the prefetch thread has computed the first chunk.
 
     """
 
-    def __init__(self, plan, rate_hz, start_ns=None, prefetch=True):
+    def __init__(self, plan, rate_hz, start_ns=None, prefetch=True, head_samples=0):
         self.plan = plan
         self.rate_hz = float(rate_hz)
         self.rate = rate_fraction(rate_hz)
@@ -95,8 +99,12 @@ class Segment:
         self.final_row = tuple(rows[0] for rows in final)
         self.recorder = None
         self.info = {}
+        self._head = None
         if prefetch:
             self.prepare_chunk(0)
+        elif head_samples > 0:
+            stop = min(int(head_samples), self.num_walk_samples)
+            self._head = self._rows_of(self.plan.sample(self.times_s(0, stop)))
 
     @property
     def num_chunks(self) -> int:
@@ -131,6 +139,8 @@ class Segment:
         rows = self._rows_of(self.plan.sample(self.times_s(first, stop)))
         with self._lock:
             self._chunks.setdefault(c, rows)
+            if c == 0:
+                self._head = None
             for old in [key for key in self._chunks if key < c - 2]:
                 del self._chunks[old]
 
@@ -141,6 +151,9 @@ class Segment:
         c, i = divmod(k, CHUNK_SAMPLES)
         rows = self._chunks.get(c)
         if rows is None:
+            head = self._head
+            if head is not None and k < len(head[0]):
+                return head[0][k], head[1][k], head[2][k], head[3][k]
             self.misses += 1
             self.prepare_chunk(c)
             rows = self._chunks[c]
@@ -162,18 +175,36 @@ class Stats:
         self.lateness = np.zeros(LATENESS_WINDOW, dtype=np.int64)
         self.switches = 0
 
-    def snapshot(self) -> dict:
-        """Return the counters and lateness percentiles of the recent window."""
-        n = min(self.published, LATENESS_WINDOW)
+    def snapshot(self, recent: int = 0) -> dict:
+        """
+        Return the counters and lateness percentiles.
+
+        ``p50/p99_late_ms`` cover the last :data:`LATENESS_WINDOW` samples; with ``recent`` > 0
+        the ``recent_*`` figures cover only the last ``recent`` samples (e.g. 10 s).
+        """
+        published = self.published
+        n = min(published, LATENESS_WINDOW)
         window = self.lateness[:n] if n else np.zeros(1, dtype=np.int64)
-        return {
-            'published': self.published, 'late': self.late, 'skipped': self.skipped,
+        out = {
+            'published': published, 'late': self.late, 'skipped': self.skipped,
             'max_late_ms': self.max_late_ns * 1e-6,
             'p50_late_ms': float(np.percentile(window, 50)) * 1e-6,
             'p99_late_ms': float(np.percentile(window, 99)) * 1e-6,
             'window_max_late_ms': float(window.max()) * 1e-6,
             'switches': self.switches,
         }
+        if recent > 0:
+            m = min(int(recent), n)
+            if m:
+                idx = np.arange(published - m, published) % LATENESS_WINDOW
+                last = self.lateness[idx]
+            else:
+                last = np.zeros(1, dtype=np.int64)
+            out.update({'recent_samples': m,
+                        'recent_p50_late_ms': float(np.percentile(last, 50)) * 1e-6,
+                        'recent_p99_late_ms': float(np.percentile(last, 99)) * 1e-6,
+                        'recent_max_late_ms': float(last.max()) * 1e-6})
+        return out
 
 
 class Streamer:
@@ -252,6 +283,7 @@ class Streamer:
             if self._active.stamp_ns(self._next_k) > segment.start_ns:
                 return False
             self._pending = segment
+            self._prefetch_queue.put((segment, 0))
             self._prefetch_queue.put((segment, 1))
             self._generation += 1
             return True
