@@ -26,6 +26,7 @@ from nav_msgs.srv import GetPlan
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -65,6 +66,19 @@ OK, WARN, ERROR = 0, 1, 2
 
 class StartupError(RuntimeError):
     """The node cannot start (unwritable bag folder, invalid parameters)."""
+
+
+class UndeclaredParameterError(ParameterNotDeclaredException):
+    """An update names a parameter the node does not have; str() is ``name = value: rule``."""
+
+    def __init__(self, parameters):
+        super().__init__([p.name for p in parameters])
+        self.text = '; '.join(f'{p.name} = {parameter_value(p)!r}: not a parameter of '
+                              f'{NODE_NAME} (undeclared)' for p in parameters)
+
+    def __str__(self):
+        """Return the names, values and the rule."""
+        return self.text
 
 
 class RequestError(ValueError):
@@ -161,8 +175,8 @@ class GaitPlannerNode(Node):
         if self._params.walk.plan_on_startup:
             try:
                 self._plan(0.0, None, self._params, autostart=self._params.stream.autostart)
-            except (ParameterError, PlanningError, RequestError) as exc:
-                self.get_logger().error(f'start-up plan failed: {exc}')
+            except PLAN_ERRORS as exc:
+                self.get_logger().error(f'start-up plan failed: {_plan_error_text(exc)}')
         self.get_logger().info(
             f'gait_planner ready: {self._params.stream.rate_hz:g} Hz, frame '
             f'{self._params.stream.frame_id!r}, realtime {self._streamer.rt_status}, '
@@ -182,6 +196,14 @@ class GaitPlannerNode(Node):
                 p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
             out.append(p)
         return out
+
+    def _check_undeclared_parameters(self, parameter_list):
+        """Refuse undeclared names with a reason that names them (rclpy 7.1 lists none)."""
+        names = [p for p in parameter_list
+                 if isinstance(p, Parameter) and p.name not in self._parameters]
+        if names and not self._allow_undeclared_parameters:
+            raise UndeclaredParameterError(names)
+        return super()._check_undeclared_parameters(parameter_list)
 
     def _apply_descriptor(self, parameter, descriptor=None, check_read_only=True):
         """Check a value against its descriptor; a refusal says ``name = value: rule``."""
@@ -573,10 +595,12 @@ class GaitPlannerNode(Node):
                 if name != 'trajectory':
                     for pose in msg.poses:
                         pose.header.stamp = stamp
-                    if current:
-                        self._pub_paths[name].publish(msg)
-                elif current:
-                    self._pub_trajectory.publish(msg)
+                pub = self._pub_trajectory if name == 'trajectory' else self._pub_paths[name]
+                if current:
+                    try:
+                        pub.publish(msg)
+                    except Exception as exc:  # noqa: B902 - e.g. shutting down: still record
+                        self.get_logger().warning(f'cannot publish {name}: {exc}')
         rec = seg.recorder
         if rec is not None:
             now = time.time_ns()
@@ -679,8 +703,8 @@ class GaitPlannerNode(Node):
             goal = None if goal_x == start_x else goal_x
             seg = self._plan(start_x, goal, params, autostart=params.stream.autostart,
                              max_steps=self._max_request_steps)
-        except (RequestError, ParameterError, PlanningError) as exc:
-            self.get_logger().error(f'~/plan rejected: {exc}')
+        except PLAN_ERRORS as exc:
+            self.get_logger().error(f'~/plan rejected: {_plan_error_text(exc)}')
             return response
         path = seg.info['hip_path_msg']
         if seg.start_ns is not None:
@@ -699,9 +723,10 @@ class GaitPlannerNode(Node):
                     try:
                         seg = self._plan(None, queued.info['goal_x_m'], queued.info['params'],
                                          autostart=True)
-                    except (RequestError, ParameterError, PlanningError) as exc:
+                    except PLAN_ERRORS as exc:
                         response.success = False
-                        response.message = f'cannot start the planned walk: {exc}'
+                        response.message = ('cannot start the planned walk: '
+                                            f'{_plan_error_text(exc)}')
                         return response
                     response.message = (f'walk {seg.info["walk"]} takes over at the next step '
                                         f'boundary (stamp {seg.start_ns})')
@@ -845,6 +870,19 @@ class GaitPlannerNode(Node):
                     rec, seg.recorder = seg.recorder, None
                     self._close_recorder(rec, seg, reason)
         return super().destroy_node()
+
+
+# Anything the planner raises is a refused request, never the end of the node: the core's own
+# errors name the rule; others (e.g. a singular spline system) are reported with their type.
+PLAN_ERRORS = (RequestError, ParameterError, PlanningError, ArithmeticError, ValueError,
+               np.linalg.LinAlgError, IndexError, KeyError, TypeError)
+
+
+def _plan_error_text(exc):
+    if isinstance(exc, (RequestError, ParameterError, PlanningError)):
+        return str(exc)
+    return (f'the planner failed ({type(exc).__name__}: {exc}) with these parameters; '
+            'the previous plan is kept')
 
 
 def _pose_text(pose):

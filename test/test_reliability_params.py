@@ -1,0 +1,391 @@
+"""
+Parameter fuzzing through the real rcl_interfaces services of a running node (issue 5).
+
+A seeded generator (hypothesis does not drive another process well) sends well over 1000
+updates, valid and hostile, singly, in batches (``set_parameters``: rclpy applies them one by
+one, each through the on-set callback) and atomically (``set_parameters_atomically``: one
+callback for all). A model of the node's parameters predicts every answer with the core's own
+validation (``GaitParams.from_mapping``): each refusal must name its parameter in the
+``name = value: rule`` form, each accepted update must be visible in the next plan (the
+returned hip path and the streamed setpoints equal a walk re-planned here from the model),
+read-only parameters never change, the stream never stops and the node never dies.
+"""
+
+import math
+import random
+
+from biped_gait_planner.core.errors import ParameterError
+from biped_gait_planner.core.params import GaitParams, PARAMETER_SPECS, SPEC_BY_NAME
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
+from nav_msgs.srv import GetPlan
+import numpy as np
+import pytest
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+from sensor_msgs.msg import JointState
+from test_reliability_harness import (Client, NODE, param_msg, Services, stamp_ns, start_node,
+                                      value_of, wait_for)
+
+SEED = 20260505
+UPDATES = 1100
+PLAN_EVERY = 45
+RATE_HZ = 200.0
+HIP_X = CARTESIAN_CHANNELS.index('hip_x')
+READ_ONLY = ('record.directory', 'record.storage', 'stream.realtime_priority',
+             'record.max_bag_bytes', 'walk.max_request_steps')
+UNDECLARED = ('step.lenght_m', 'no.such_param', 'walk.num_steps.x')
+ROS_KIND = {'float': 'float', 'int': 'int', 'str': 'str', 'bool': 'bool',
+            'float_list': 'float_list'}
+
+
+# ----------------------------------------------------------------------------- generation
+def _valid_value(rng, spec, current):
+    name, kind = spec.name, spec.kind
+    if name == 'stream.rate_hz':
+        return rng.choice([50.0, 100.0, 125.0, 200.0, 250.0, 300.0, 400.0])
+    if name == 'walk.num_steps':
+        return rng.choice([1, 2, 3, 6, 10, 10000])
+    if name == 'hip.optimize_offsets':
+        return rng.random() < 0.1
+    if spec.choices is not None:
+        return rng.choice(list(spec.choices))
+    if kind == 'bool':
+        return rng.random() < 0.5
+    if kind == 'str':
+        return rng.choice(['odom', 'map', 'world_2', 'odom'])
+    if kind == 'int':
+        low = spec.low if spec.low is not None else 0
+        return rng.randint(int(low), int(low) + 5)
+    if kind == 'float_list':
+        if name == 'walk.via_velocities':
+            return [round(rng.uniform(-0.05, 0.05), 4) for _ in range(8)]
+        if name == 'terrain.obstacles_m':
+            return rng.choice([[], [0.6, 0.1, 0.02]])
+        return rng.choice([[], [round(rng.uniform(-0.01, 0.01), 4) for _ in range(4)]])
+    base = current if isinstance(current, float) and current != 0.0 else float(spec.default)
+    if base == 0.0:
+        base = 0.01
+    value = base * rng.uniform(0.85, 1.15)
+    if spec.high is not None:
+        value = min(value, float(spec.high) * 0.999)
+    return round(value, 6)
+
+
+def _hostile(rng, spec):
+    """Return (value, ros_kind) that is invalid for ``spec`` (or valid after coercion)."""
+    kind = spec.kind
+    options = {
+        'float': [(math.nan, 'float'), (math.inf, 'float'), (-math.inf, 'float'),
+                  (-1.0, 'float'), (0.0, 'float'), (1e300, 'float'), (-1e-300, 'float'),
+                  ('0.2', 'str'), (True, 'bool'), ([0.1], 'float_list'), (None, 'not_set'),
+                  (rng.choice([0, 1, 2, 1000]), 'int')],
+        'int': [(-5, 'int'), (0, 'int'), (10001, 'int'), (2 ** 62, 'int'), (3.5, 'float'),
+                (2.0, 'float'), ('3', 'str'), (True, 'bool'), (None, 'not_set'),
+                ([1, 2], 'int_list')],
+        'str': [('', 'str'), ('   ', 'str'), ('x' * 2000, 'str'), ('no_such_choice', 'str'),
+                (5, 'int'), (True, 'bool'), (['odom'], 'str_list'), (None, 'not_set')],
+        'bool': [(1, 'int'), ('true', 'str'), (0.0, 'float'), ([True], 'str_list'),
+                 (None, 'not_set')],
+        'float_list': [([math.nan] * 8, 'float_list'), (['a', 'b'], 'str_list'),
+                       ([0.0] * 7, 'float_list'), ([0.01] * 5000, 'float_list'),
+                       ([1, 2, 3], 'int_list'), ([math.inf], 'float_list'), (0.5, 'float'),
+                       (None, 'not_set'), ([1.0, -0.5, 0.2], 'float_list')],
+    }[kind]
+    return rng.choice(options)
+
+
+def _update(rng, current):
+    """Return one (name, value, ros_kind) update."""
+    r = rng.random()
+    if r < 0.03:
+        return rng.choice(UNDECLARED), 1.0, 'float'
+    if r < 0.08:
+        name = rng.choice(READ_ONLY)
+        spec = SPEC_BY_NAME.get(name)
+        value = (spec.default if spec is not None else 1)
+        if isinstance(value, str):
+            value = value + '_other'
+        elif isinstance(value, int):
+            value = value + 1
+        return name, value, (ROS_KIND[spec.kind] if spec is not None else 'int')
+    spec = rng.choice([s for s in PARAMETER_SPECS if not s.read_only])
+    if r < 0.55:
+        return spec.name, _valid_value(rng, spec, current[spec.name]), ROS_KIND[spec.kind]
+    value, kind = _hostile(rng, spec)
+    return spec.name, value, kind
+
+
+# ----------------------------------------------------------------------------- the model
+def _ros_type_ok(spec, kind):
+    """Return the value kind rclpy lets through to the node (after the node's coercion)."""
+    if kind == ROS_KIND[spec.kind]:
+        return True
+    return (spec.kind == 'float' and kind == 'int') or (spec.kind == 'float_list'
+                                                       and kind == 'int_list')
+
+
+def _coerced(spec, value, kind):
+    if spec.kind == 'float' and kind == 'int':
+        return float(value)
+    if spec.kind == 'float_list' and kind == 'int_list':
+        return [float(v) for v in value]
+    return value
+
+
+def _predict(current, updates):
+    """
+    Predict an atomic update of ``updates`` [(name, value, kind)] on ``current``.
+
+    Returns (accepted, expected_reason or None, new_values, decider); ``expected_reason`` is
+    given when the node's own validation decides (exact text); ``decider`` names the update
+    refused by the checks before it (undeclared, read-only, ROS type or range).
+    """
+    for name, _, _ in updates:
+        if name in UNDECLARED:
+            return False, None, current, name
+    for name, value, kind in updates:
+        spec = SPEC_BY_NAME.get(name)
+        if name in READ_ONLY or not _ros_type_ok(spec, kind):
+            return False, None, current, name
+        value = _coerced(spec, value, kind)
+        if spec.kind == 'float' and (value != value or (spec.low is not None and value < spec.low)
+                                     or (spec.high is not None and value > spec.high)):
+            return False, None, current, name  # the ROS descriptor range
+        if spec.kind == 'int' and spec.choices is None and (
+                (spec.low is not None and value < spec.low)
+                or (spec.high is not None and value > spec.high)):
+            return False, None, current, name
+        if spec.kind == 'int' and spec.choices is not None and not (
+                min(spec.choices) <= value <= max(spec.choices)):
+            return False, None, current, name
+    candidate = dict(current)
+    changed = {}
+    for name, value, kind in updates:
+        changed[name] = _coerced(SPEC_BY_NAME[name], value, kind)
+    candidate.update(changed)
+    try:
+        GaitParams.from_mapping(candidate)
+    except ParameterError as exc:
+        if exc.name in changed:
+            return False, str(exc), current, None
+        text = ', '.join(f'{k} = {v!r}' for k, v in changed.items())
+        return False, f'{text}: breaks the rule {exc}', current, None
+    return True, None, candidate, None
+
+
+# ----------------------------------------------------------------------------- the node
+@pytest.fixture(scope='module')
+def node(ros_env_module, tmp_path_factory):
+    bags = tmp_path_factory.mktemp('bags')
+    log = tmp_path_factory.mktemp('node_log') / 'node.log'
+    proc = start_node(ros_env_module, {'stream.rate_hz': RATE_HZ, 'walk.num_steps': 2,
+                                       'walk.plan_on_startup': False,
+                                       'record.directory': str(bags)}, log)
+    client = Client(ros_env_module, 'param_fuzz_client')
+    services = Services(client)
+    cart = client.subscribe(JointState, f'{NODE}/setpoints', 5000)
+    ok = wait_for(lambda: client.node.count_publishers(f'{NODE}/setpoints') > 0, 30.0)
+    if not ok:
+        proc.kill()
+        pytest.fail('node did not start: ' + log.read_text()[-3000:])
+    yield {'proc': proc, 'client': client, 'services': services, 'cart': cart, 'log': log}
+    client.close()
+    proc.terminate()
+    try:
+        proc.wait(20)
+    except Exception:  # noqa: B902
+        proc.kill()
+
+
+def _get_all(services):
+    names = [s.name for s in PARAMETER_SPECS]
+    res, _ = services.call(GetParameters, 'get_parameters', GetParameters.Request(names=names))
+    return {name: value_of(v) for name, v in zip(names, res.values)}
+
+
+def _local_plan(params, prev, stamp, goal_x):
+    """Re-plan here what the node must have planned; return (plan or None, error or None)."""
+    # A walk that had not started yet is replaced: the new one continues from its base.
+    while prev is not None and stamp <= prev[1]:
+        prev = prev[2]
+    try:
+        if prev is None:
+            return plan_walk(params, start_x_m=-1.0, goal_x_m=goal_x), None
+        plan, start_ns, _ = prev
+        t = (stamp - start_ns) * 1e-9
+        if t < plan.duration_s - 1e-9:
+            boundary = plan.boundary_state(t - 1e-6)
+            assert boundary is not None and abs(boundary.time_s - t) < 1e-6, (t, boundary)
+            return plan_walk(params, start=boundary, goal_x_m=goal_x), None
+        final_x = float(plan.sample(np.array([plan.duration_s])).position[0, HIP_X])
+        return plan_walk(params, start_x_m=final_x, goal_x_m=goal_x), None
+    except Exception as exc:  # noqa: B902 - whatever the core raises, the node must refuse
+        return None, exc
+
+
+def _plannable(rng, current, initial):
+    """Return values back at ``initial`` except up to three fuzzed ones (valid together)."""
+    changed = [n for n in current if current[n] != initial[n] and n != 'stream.autostart']
+    keep = rng.sample(changed, min(3, len(changed)))
+    while True:
+        candidate = dict(initial)
+        candidate.update({n: current[n] for n in keep})
+        candidate['stream.autostart'] = True
+        try:
+            GaitParams.from_mapping(candidate)
+            return candidate, keep
+        except ParameterError:
+            keep.pop()
+
+
+def _check_plan(node, current, state):
+    """Plan through ~/plan and compare with the walk re-planned from the model."""
+    services = node['services']
+    target, keep = _plannable(state['rng'], current, state['initial'])
+    kinds = {s.name: ROS_KIND[s.kind] for s in PARAMETER_SPECS}
+    msgs = [param_msg(n, v, kinds[n]) for n, v in target.items() if current[n] != v]
+    if msgs:
+        res, _ = services.call(SetParametersAtomically, 'set_parameters_atomically',
+                               SetParametersAtomically.Request(parameters=msgs))
+        assert res.result.successful, res.result.reason
+    current.clear()
+    current.update(target)
+    state['kept'] += len(keep)
+    params = GaitParams.from_mapping(current)
+    goal_x = state['goal_x'] + 0.8
+    req = GetPlan.Request()
+    req.start.pose.position.x = -1.0
+    req.goal.pose.position.x = goal_x
+    req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
+    res, _ = services.call(GetPlan, 'plan', req, timeout=30.0)
+    path = res.plan
+    if not path.poses:
+        # The node could not plan: then neither can the model, from any base state it may use.
+        local, err = _local_plan(params, state['prev'], stamp_ns(path), goal_x) \
+            if state['prev'] is None else (None, 'unknown base')
+        if state['prev'] is None:
+            assert local is None, 'the node refused a walk that the model plans'
+        state['refused'] += 1
+        return
+    stamp = stamp_ns(path)
+    local, err = _local_plan(params, state['prev'], stamp, goal_x)
+    assert err is None, f'the node planned a walk that the model refuses: {err!r}'
+    t, xyz, pitch = local.paths()['hip']
+    got = np.array([[p.pose.position.x, p.pose.position.z] for p in path.poses])
+    got_pitch = np.array([2.0 * math.atan2(p.pose.orientation.y, p.pose.orientation.w)
+                          for p in path.poses])
+    assert got.shape == (len(t), 2)
+    np.testing.assert_allclose(got, xyz[:, [0, 2]], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(got_pitch, pitch, atol=1e-9, rtol=0)
+    state['segments'].append((stamp, local, params.stream.rate_hz))
+    base = state['prev']
+    while base is not None and stamp <= base[1]:
+        base = base[2]
+    state['prev'] = (local, stamp, base)
+    state['goal_x'] = goal_x
+    state['checked'] += 1
+
+
+def test_parameter_fuzzing_through_the_services(node):
+    rng = random.Random(SEED)
+    services, cart, proc = node['services'], node['cart'], node['proc']
+    current = _get_all(services)
+    GaitParams.from_mapping(current)  # the node starts valid
+    counts = {'updates': 0, 'accepted': 0, 'rejected': 0, 'single': 0, 'batched': 0,
+              'atomic': 0, 'read_only': 0}
+    state = {'prev': None, 'goal_x': -1.0, 'segments': [], 'checked': 0, 'refused': 0,
+             'kept': 0, 'initial': dict(current), 'rng': random.Random(SEED + 1)}
+    next_plan = 0
+    while counts['updates'] < UPDATES:
+        if counts['updates'] >= next_plan:
+            _check_plan(node, current, state)
+            next_plan += PLAN_EVERY
+        mode = rng.random()
+        size = 1 if mode < 0.55 else rng.randint(2, 5)
+        updates = [_update(rng, current) for _ in range(size)]
+        msgs = [param_msg(n, v, k) for n, v, k in updates]
+        if mode < 0.85:
+            counts['single' if size == 1 else 'batched'] += 1
+            res, _ = services.call(SetParameters, 'set_parameters',
+                                   SetParameters.Request(parameters=msgs))
+            assert len(res.results) == size
+            for (name, value, kind), result in zip(updates, res.results):
+                ok, reason, new, decider = _predict(current, [(name, value, kind)])
+                _check_result(result, ok, reason, decider, [name], (name, value, kind))
+                current = new
+                counts['accepted' if ok else 'rejected'] += 1
+                counts['read_only'] += name in READ_ONLY
+        else:
+            counts['atomic'] += 1
+            res, _ = services.call(SetParametersAtomically, 'set_parameters_atomically',
+                                   SetParametersAtomically.Request(parameters=msgs))
+            ok, reason, new, decider = _predict(current, updates)
+            _check_result(res.result, ok, reason, decider, [u[0] for u in updates], updates)
+            current = new
+            counts['accepted' if ok else 'rejected'] += size if ok else 1
+            counts['read_only'] += sum(u[0] in READ_ONLY for u in updates)
+        counts['updates'] += size
+        assert proc.poll() is None, 'the node died'
+    _check_plan(node, current, state)
+    # Rejected updates changed nothing: the node holds exactly the model's values.
+    final = _get_all(services)
+    for name, value in current.items():
+        assert final[name] == pytest.approx(value, nan_ok=False) if isinstance(value, float) \
+            else final[name] == value, name
+    assert counts['updates'] >= 1000 and counts['accepted'] > 300 and counts['rejected'] > 300
+    assert counts['batched'] > 50 and counts['atomic'] > 50 and counts['read_only'] > 20
+    assert state['checked'] >= 15 and state['kept'] >= 20, state
+    _check_stream(cart, state['segments'])
+    assert proc.poll() is None
+    print('param fuzz', counts, 'plans checked', state['checked'], 'refused', state['refused'],
+          'fuzzed values in checked plans', state['kept'])
+
+
+def _check_result(result, ok, reason, decider, names, what):
+    assert result.successful == ok, (what, result.reason)
+    if ok:
+        return
+    assert any(name in result.reason for name in names), (what, result.reason)
+    if reason is not None:
+        assert result.reason == reason, what
+        return
+    assert f'{decider} = ' in result.reason, (what, result.reason)
+    if decider in UNDECLARED:
+        assert 'undeclared' in result.reason, result.reason
+    else:
+        assert result.reason.startswith(f'{decider} = '), (what, result.reason)
+    if decider in READ_ONLY:
+        assert 'read-only' in result.reason, result.reason
+
+
+def _check_stream(cart, segments):
+    """Every sample arrived, on its walk's grid, and equals the re-planned walk."""
+    assert wait_for(lambda: len(cart) > 0, 5.0)
+    msgs = list(cart)
+    stamps = np.array([stamp_ns(m) for m in msgs], dtype=np.int64)
+    assert np.all(np.diff(stamps) > 0), 'a sample was sent twice or out of order'
+    streamed = []
+    for seg in segments:  # drop the walks replaced before they started
+        while streamed and streamed[-1][0] >= seg[0]:
+            streamed.pop()
+        streamed.append(seg)
+    segments = streamed
+    starts = [s for s, _, _ in segments]
+    for i, (start, plan, rate) in enumerate(segments):
+        end = starts[i + 1] if i + 1 < len(starts) else stamps[-1] + 1
+        sel = np.flatnonzero((stamps >= start) & (stamps < end))
+        if len(sel) < 2:
+            continue
+        seg_stamps = stamps[sel]
+        assert seg_stamps[0] == start, 'the first sample of a walk is missing'
+        d = np.diff(seg_stamps)
+        assert np.all(np.abs(d - 1e9 / rate) <= 1.0), f'gap in walk {i} at {rate} Hz'
+        pick = sel[np.linspace(0, len(sel) - 1, min(len(sel), 25)).astype(int)]
+        t = (stamps[pick] - start) * 1e-9
+        expect = plan.sample(np.minimum(t, plan.duration_s)).position
+        got = np.array([msgs[j].position for j in pick])
+        np.testing.assert_allclose(got, expect, atol=1e-9, rtol=0)
+    # Between walks: the takeover sample follows the last old one by at most one period.
+    for i in range(1, len(starts)):
+        j = int(np.searchsorted(stamps, starts[i]))
+        if 0 < j < len(stamps) and stamps[j] == starts[i]:
+            assert stamps[j] - stamps[j - 1] <= 1e9 / segments[i - 1][2] + 1
