@@ -9,9 +9,8 @@ from nav_msgs.msg import Path
 import numpy as np
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..core.legs import JOINT_NAMES
+from ..core.handoff import trajectory_points
 
-TRAJECTORY_STEP_S = 0.01
 PATH_TOPICS = {'hip': 'hip_path', 'left_ankle': 'left_ankle_path',
                'right_ankle': 'right_ankle_path'}
 
@@ -74,59 +73,28 @@ def plan_paths(plan, frame_id: str, stamp_ns: int) -> dict:
     return out
 
 
-def trajectory_times_s(plan) -> np.ndarray:
-    """Return the point times of the trajectory message (the core's hand-off, else 10 ms)."""
-    try:
-        from ..core.handoff import trajectory_points
-    except ImportError:
-        trajectory_points = None
-    if trajectory_points is not None:
-        times = trajectory_points(plan)
-        times = getattr(times, 't_s', times)
-        return np.asarray(times, dtype=float)
-    n = int(math.floor(plan.duration_s / TRAJECTORY_STEP_S + 1e-9))
-    times = np.arange(n + 1) * TRAJECTORY_STEP_S
-    if times[-1] < plan.duration_s - 1e-9:
-        times = np.append(times, plan.duration_s)
-    return times
-
-
-def _trajectory_arrays(plan):
-    """Return times, positions, velocities, accelerations of the trajectory points."""
-    try:
-        from ..core.handoff import trajectory_points
-    except ImportError:
-        trajectory_points = None
-    if trajectory_points is not None:
-        points = trajectory_points(plan)
-        if hasattr(points, 'positions'):  # the hand-off's own samples: no second sampling
-            return (np.asarray(points.times_s, dtype=float), points.positions,
-                    points.velocities, points.accelerations)
-    times = trajectory_times_s(plan)
-    s = plan.sample(times)
-    return times, s.joint_position, s.joint_velocity, s.joint_acceleration
-
-
 def trajectory_msg(plan, frame_id: str, start_stamp_ns: int) -> JointTrajectory:
-    """Return the six-joint JointTrajectory of a plan, stamped at its first sample."""
-    times, q, v, a = _trajectory_arrays(plan)
+    """
+    Return the six-joint JointTrajectory of a plan, stamped at its first sample.
+
+    The points are the core's ros2_control hand-off (:func:`trajectory_points`): cubic Hermite
+    interpolation between them stays within 1e-3 rad of the plan, quintic within 1e-4 rad.
+    """
+    points = trajectory_points(plan)
     msg = JointTrajectory()
     msg.header.frame_id = frame_id
     msg.header.stamp = time_msg(start_stamp_ns)
-    msg.joint_names = list(JOINT_NAMES)
-    offsets = np.rint(np.asarray(times) * 1e9).astype(np.int64).tolist()
-    points = []
-    for offset, qi, vi, ai in zip(offsets, np.asarray(q, dtype=float).tolist(),
-                                  np.asarray(v, dtype=float).tolist(),
-                                  np.asarray(a, dtype=float).tolist()):
+    msg.joint_names = list(points.joint_names)
+    out = []
+    for t, q, v, a in zip(points.times_s.tolist(), points.positions.tolist(),
+                          points.velocities.tolist(), points.accelerations.tolist()):
         point = JointTrajectoryPoint()
-        point.positions = qi
-        point.velocities = vi
-        point.accelerations = ai
-        sec, nanosec = divmod(offset, 1_000_000_000)
-        point.time_from_start = Duration(sec=sec, nanosec=nanosec)
-        points.append(point)
-    msg.points = points
+        point.positions = q
+        point.velocities = v
+        point.accelerations = a
+        point.time_from_start = duration_msg(int(round(t * 1e9)))
+        out.append(point)
+    msg.points = out
     return msg
 
 
