@@ -120,7 +120,8 @@ class Hog:
 
     def __init__(self, seconds, processes=None):
         n = processes or os.cpu_count() or 2
-        code = f'import time\nend = time.time() + {float(seconds)}\nwhile time.time() < end: pass\n'
+        code = (f'import time\nend = time.time() + {float(seconds)}\n'
+                'while time.time() < end: pass\n')
         self.procs = [subprocess.Popen([sys.executable, '-S', '-c', code]) for _ in range(n)]
 
     def stop(self):

@@ -119,8 +119,8 @@ def _ros_type_ok(spec, kind):
     """Return the value kind rclpy lets through to the node (after the node's coercion)."""
     if kind == ROS_KIND[spec.kind]:
         return True
-    return (spec.kind == 'float' and kind == 'int') or (spec.kind == 'float_list'
-                                                       and kind == 'int_list')
+    return ((spec.kind == 'float' and kind == 'int')
+            or (spec.kind == 'float_list' and kind == 'int_list'))
 
 
 def _coerced(spec, value, kind):
@@ -203,10 +203,7 @@ def _get_all(services):
 
 
 def _local_plan(params, prev, stamp, goal_x):
-    """Re-plan here what the node must have planned; return (plan or None, error or None)."""
-    # A walk that had not started yet is replaced: the new one continues from its base.
-    while prev is not None and stamp <= prev[1]:
-        prev = prev[2]
+    """Re-plan here what the node must have planned from ``prev``; return (plan, error)."""
     try:
         if prev is None:
             return plan_walk(params, start_x_m=-1.0, goal_x_m=goal_x), None
@@ -267,19 +264,37 @@ def _check_plan(node, current, state):
         state['refused'] += 1
         return
     stamp = stamp_ns(path)
-    local, err = _local_plan(params, state['prev'], stamp, goal_x)
-    assert err is None, f'the node planned a walk that the model refuses: {err!r}'
-    t, xyz, pitch = local.paths()['hip']
     got = np.array([[p.pose.position.x, p.pose.position.z] for p in path.poses])
     got_pitch = np.array([2.0 * math.atan2(p.pose.orientation.y, p.pose.orientation.w)
                           for p in path.poses])
-    assert got.shape == (len(t), 2)
-    np.testing.assert_allclose(got, xyz[:, [0, 2]], atol=1e-9, rtol=0)
-    np.testing.assert_allclose(got_pitch, pitch, atol=1e-9, rtol=0)
-    state['segments'].append((stamp, local, params.stream.rate_hz))
-    base = state['prev']
-    while base is not None and stamp <= base[1]:
+    # The node continues the streamed walk, or the one before it if that one had not started
+    # when the request came (a newer request replaces a walk that has not started): the path
+    # must equal the walk re-planned here from one of these.
+    candidates, base, replaced = [], state['prev'], []
+    while base is not None and len(candidates) < 4:
+        if stamp > base[1]:
+            candidates.append(base)
+        else:
+            replaced.append(base[1])  # it would start after this one: replaced
         base = base[2]
+    errors = []
+    for base in candidates or [None]:
+        local, err = _local_plan(params, base, stamp, goal_x)
+        if err is not None:
+            errors.append(repr(err))
+            continue
+        t, xyz, pitch = local.paths()['hip']
+        if got.shape == (len(t), 2) and np.allclose(got, xyz[:, [0, 2]], atol=1e-9, rtol=0) \
+                and np.allclose(got_pitch, pitch, atol=1e-9, rtol=0):
+            break
+        errors.append(f'path differs by {np.abs(got - xyz[:, [0, 2]]).max()}'
+                      if got.shape == (len(t), 2) else f'{len(got)} poses, not {len(t)}')
+    else:
+        pytest.fail(f'the plan matches no walk re-planned from the model: {errors}')
+    if base is not None:  # the walks between base and this one never started
+        replaced += [c[1] for c in candidates[:candidates.index(base)]]
+    state['segments'] = [s for s in state['segments'] if s[0] not in replaced]
+    state['segments'].append((stamp, local, params.stream.rate_hz))
     state['prev'] = (local, stamp, base)
     state['goal_x'] = goal_x
     state['checked'] += 1
@@ -363,12 +378,6 @@ def _check_stream(cart, segments):
     msgs = list(cart)
     stamps = np.array([stamp_ns(m) for m in msgs], dtype=np.int64)
     assert np.all(np.diff(stamps) > 0), 'a sample was sent twice or out of order'
-    streamed = []
-    for seg in segments:  # drop the walks replaced before they started
-        while streamed and streamed[-1][0] >= seg[0]:
-            streamed.pop()
-        streamed.append(seg)
-    segments = streamed
     starts = [s for s, _, _ in segments]
     for i, (start, plan, rate) in enumerate(segments):
         end = starts[i + 1] if i + 1 < len(starts) else stamps[-1] + 1

@@ -26,8 +26,9 @@ from nav_msgs.srv import GetPlan
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterNotDeclaredException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -60,6 +61,11 @@ FIRST_LEAD_S = 0.5
 SETPOINT_DEPTH = 100
 GIL_SWITCH_INTERVAL_S = 0.0005
 RECENT_WINDOW_S = 10.0
+PLAN_WAIT_S = 0.15
+STOP_WAIT_S = 0.8
+EXECUTOR_THREADS = 10
+MAX_BACKLOG = 4
+LONG_WALK_STEPS = 100
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
 OK, WARN, ERROR = 0, 1, 2
 
@@ -166,10 +172,18 @@ class GaitPlannerNode(Node):
                                   on_switch=self._on_switch, logger=self.get_logger())
         self._streamer.start()
         self._destroyed = False
+        self._busy_refusals = 0
+        self._planning = 0
+        self._backlog = 0          # finisher tasks queued or running
+        self._closing_backlog = 0  # bags waiting to be closed
 
-        self.create_service(GetPlan, '~/plan', self._on_plan)
-        self.create_service(Trigger, '~/start', self._on_start)
-        self.create_service(Trigger, '~/stop', self._on_stop)
+        # With the MultiThreadedExecutor of main(), requests wait for a plan in progress at most
+        # PLAN_WAIT_S, and parameter services and diagnostics never wait for planning.
+        self.create_service(GetPlan, '~/plan', self._on_plan,
+                            callback_group=ReentrantCallbackGroup())
+        triggers = ReentrantCallbackGroup()
+        self.create_service(Trigger, '~/start', self._on_start, callback_group=triggers)
+        self.create_service(Trigger, '~/stop', self._on_stop, callback_group=triggers)
         self.create_timer(1.0, self._publish_diagnostics)
 
         if self._params.walk.plan_on_startup:
@@ -245,8 +259,7 @@ class GaitPlannerNode(Node):
                 reason = f'{changed}: breaks the rule {reason}'
             self.get_logger().warning(f'parameter update rejected: {reason}')
             return SetParametersResult(successful=False, reason=reason)
-        with self._lock:
-            self._params = new
+        self._params = new  # read once per request: no lock (a plan may hold it for long)
         self.get_logger().info('parameters updated (apply to the next plan): '
                                + ', '.join(f'{k} = {v!r}' for k, v in updates.items()))
         return SetParametersResult(successful=True)
@@ -302,14 +315,24 @@ class GaitPlannerNode(Node):
     def _retire(self, segment, reason):
         rec, segment.recorder = segment.recorder, None
         if rec is not None:
-            self._closing.put((rec, segment, reason))
+            self._closing_backlog += 1
+            self._closing.put((rec, segment, reason, False))
 
     def _close_loop(self):
         while True:
             item = self._closing.get()
             if item is None:
                 return
-            self._close_recorder(*item)
+            rec, segment, reason, remove = item
+            try:
+                if remove:
+                    _close_and_remove(rec, reason)
+                else:
+                    self._close_recorder(rec, segment, reason)
+            except Exception as exc:  # noqa: B902 - report and go on
+                self.get_logger().error(f'bag closer: {exc!r}')
+            finally:
+                self._closing_backlog -= 1
 
     def _close_recorder(self, rec, segment, reason):
         summary = dict(segment.plan.summary)
@@ -361,14 +384,33 @@ class GaitPlannerNode(Node):
 
     def _try_plan(self, request_start_x, goal_x, params, autostart, lead_s, max_steps=None):
         base, next_k, pending, running = self._state()
-        if pending is not None and running:
-            # A takeover is already scheduled: wait for it if it starts within the lead.
-            while (pending.start_ns - time.time_ns()) < lead_s * 1e9:
-                time.sleep(0.002)
-                base, next_k, pending, running = self._state()
-                if pending is None:
-                    break
-        t0 = time.monotonic()  # planning time (without the wait): sets the next lead
+        removed = None
+        if pending is not None and running and autostart:
+            # A newer request replaces a walk that has not started: withdraw it first (so it
+            # cannot start while this one is planned from the walk before it).
+            if self._streamer.unschedule(pending):
+                removed = pending
+            base, next_k, pending, running = self._state()
+        try:
+            seg = self._plan_from(base, next_k, running, request_start_x, goal_x, params,
+                                  autostart, lead_s, max_steps)
+        except BaseException:
+            self._restore(removed)
+            raise
+        if seg is None:
+            self._restore(removed)
+        elif removed is not None:
+            self._discard(removed, 'replaced before it started')
+        return seg
+
+    def _restore(self, segment):
+        """Reschedule a withdrawn walk after a failed plan (or drop it if its start passed)."""
+        if segment is not None and not self._streamer.schedule(segment):
+            self._discard(segment, 'its start passed while another walk was planned')
+
+    def _plan_from(self, base, next_k, running, request_start_x, goal_x, params, autostart,
+                   lead_s, max_steps):
+        t0 = time.monotonic()
         rate_hz = params.stream.rate_hz
         origin = {}
         if base is None:
@@ -413,7 +455,7 @@ class GaitPlannerNode(Node):
                     'goal_x_m': goal_x, 'frame_id': params.stream.frame_id,
                     'record': params.record.enabled, 'params': params,
                     'continuity': origin.get('continuity', {}),
-                    'reach': None, 'base': base,
+                    'reach': None,
                     'offset_ns': origin.get('offset_ns')}
         self._build_hip_path(seg)
         self._last_plan_s = time.monotonic() - t0
@@ -430,14 +472,25 @@ class GaitPlannerNode(Node):
             return seg
         seg.start_ns = base.start_ns + seg.info['offset_ns']
         self._open_bag(seg)
-        if pending is not None:
-            self._discard(pending, 'replaced before it started')
         if not self._streamer.schedule(seg):
             self._discard(seg, 'takeover boundary passed while planning')
             self._walks -= 1
             return None
         self._announce(seg)
         return seg
+
+    def _estimated_steps(self, request_start_x, goal_x, params):
+        """Return about how many steps a request needs (from the streamed hip x)."""
+        if goal_x is None:
+            return params.walk.num_steps
+        active, next_k, _, running = self._streamer.position()
+        x = request_start_x
+        if self._stopped is not None:
+            active, next_k = self._stopped
+        if active is not None:
+            x = float(active.row(next_k)[0][HIP_X])  # the walk starts at or ahead of here
+        ratio = (goal_x - x) / params.step.length_m
+        return int(min(ratio, 10 * MAX_STEPS)) if math.isfinite(ratio) else 10 * MAX_STEPS
 
     def _check_goal(self, start_x, goal_x, params, max_steps=None):
         limit = MAX_STEPS if max_steps is None else min(max_steps, MAX_STEPS)
@@ -451,11 +504,12 @@ class GaitPlannerNode(Node):
         if goal_x < start_x - 1e-9:
             raise RequestError(f'goal.pose.position.x = {goal_x!r}: is behind the start '
                                f'x = {start_x:.6g} (walks go forward along +x)')
-        steps = math.ceil((goal_x - start_x) / params.step.length_m - 1e-9)
+        ratio = (goal_x - start_x) / params.step.length_m
+        steps = math.ceil(ratio - 1e-9) if math.isfinite(ratio) else math.inf
         if steps > limit:
             which = (f'the maximum {MAX_STEPS}' if steps > MAX_STEPS else
                      f'{MAX_REQUEST_STEPS} = {limit}, the most a request may need')
-            raise RequestError(f'goal.pose.position.x = {goal_x!r}: needs {steps} steps of '
+            raise RequestError(f'goal.pose.position.x = {goal_x!r}: needs {steps:g} steps of '
                                f'step.length_m = {params.step.length_m:g} from x = '
                                f'{start_x:.6g}, more than {which}')
         return goal_x
@@ -528,7 +582,17 @@ class GaitPlannerNode(Node):
         with self._publish_lock:
             self._announce_seq += 1
             seq = self._announce_seq
-        self._finisher.put((self._finish_announce, (seg, seg.start_ns, log, seq)))
+        self._finish(self._finish_announce, seg, seg.start_ns, log, seq)
+
+    def _defer_to_planning(self, limit_s=1.0):
+        """Let a ~/plan in progress run first (the GIL is shared), at most ``limit_s``."""
+        end = time.monotonic() + limit_s
+        while self._planning and time.monotonic() < end:
+            time.sleep(0.002)
+
+    def _finish(self, func, *args):
+        self._backlog += 1
+        self._finisher.put((func, args))
 
     def _finish_loop(self):
         while True:
@@ -536,14 +600,20 @@ class GaitPlannerNode(Node):
             if item is None:
                 return
             func, args = item
+            self._defer_to_planning()
             try:
                 func(*args)
             except Exception as exc:  # noqa: B902 - report and go on
                 self.get_logger().error(f'plan finisher: {exc!r}')
+            finally:
+                self._backlog -= 1
 
     def _finish_announce(self, seg, start_ns, log, seq):
+        if seg.info.get('discarded'):
+            return
         t0 = time.monotonic()
         self._build_plan_msgs(seg)
+        self._defer_to_planning()
         if seg.info.get('reach') is None:
             seg.info['reach'] = self._reach_of(seg, seg.info['params'])
         self._publish_plan_topics(seg, start_ns, seq)
@@ -581,6 +651,7 @@ class GaitPlannerNode(Node):
                 continue
             points, pitch = paths[name][-2:]
             msgs[topic] = path_msg(points, pitch, frame, 0)
+        self._defer_to_planning()
         msgs['trajectory'] = self._trajectory_of(seg)
         seg.info['plan_msgs'] = msgs
         seg.info.pop('paths', None)
@@ -606,6 +677,10 @@ class GaitPlannerNode(Node):
             now = time.time_ns()
             for name, msg in msgs.items():
                 rec.write(self._topics[name][0], now, msg)
+        # The publishers (transient-local) and the bag keep their copies: free the Python
+        # messages (a long walk's trajectory is tens of MB); a resume rebuilds them.
+        seg.info.pop('plan_msgs', None)
+        seg.info.pop('trajectory_msg', None)
 
     def _open_bag(self, seg):
         """Give ``seg`` a bag: a stand-in now (it keeps every message), the real one soon."""
@@ -614,10 +689,11 @@ class GaitPlannerNode(Node):
             return
         slot = _PendingBag()
         seg.recorder = slot
-        self._finisher.put((self._finish_open_bag, (seg, slot, seg.start_ns)))
+        self._finish(self._finish_open_bag, seg, slot, seg.start_ns)
 
     def _finish_open_bag(self, seg, slot, start_ns):
-        if slot.cancelled:
+        if slot.cancelled or seg.info.get('discarded'):
+            slot.cancel()
             return
         walk = seg.info['walk']
         try:
@@ -671,14 +747,18 @@ class GaitPlannerNode(Node):
         }
 
     def _discard(self, seg, reason):
+        seg.info['discarded'] = reason  # never streamed: the finisher skips it
         rec, seg.recorder = seg.recorder, None
         if isinstance(rec, _PendingBag):
             rec = rec.cancel()  # None: never opened, and now it will not be
         if rec is None:
             return
-        path = _close_and_remove(rec, reason)
+        path = str(getattr(rec, 'path', ''))
         if path in self._bags:
             self._bags.remove(path)
+        # Closing costs tens of milliseconds (metadata YAML): off the service's thread.
+        self._closing_backlog += 1
+        self._closing.put((rec, seg, reason, True))
 
     def _discard_queued(self):
         self._queued = None
@@ -701,8 +781,41 @@ class GaitPlannerNode(Node):
             start_x = float(request.start.pose.position.x)
             goal_x = float(request.goal.pose.position.x)
             goal = None if goal_x == start_x else goal_x
-            seg = self._plan(start_x, goal, params, autostart=params.stream.autostart,
-                             max_steps=self._max_request_steps)
+            # Bounded work: while the topics and bags of earlier walks are still being made,
+            # a new walk is refused (memory and CPU stay bounded under a flood of requests).
+            if self._backlog > MAX_BACKLOG or self._closing_backlog > MAX_BACKLOG:
+                self._busy_refusals += 1
+                raise RequestError(f'busy: {self._backlog} plan announcements and '
+                                   f'{self._closing_backlog} bags are still being written; '
+                                   'the walk streamed stays; try again')
+            # A long walk (hundreds of steps: tenths of a second to plan, seconds for its
+            # trajectory) is only planned when nothing else is being computed.
+            est = self._estimated_steps(start_x, goal, params)
+            if goal is not None and est > self._max_request_steps + 2:  # surely too far
+                limit = min(self._max_request_steps, MAX_STEPS)
+                which = (f'the maximum {MAX_STEPS}' if est > MAX_STEPS + 2 else
+                         f'{MAX_REQUEST_STEPS} = {limit}, the most a request may need')
+                raise RequestError(f'goal.pose.position.x = {goal!r}: needs about {est:g} steps '
+                                   f'of step.length_m = {params.step.length_m:g} from the '
+                                   f'streamed hip x, more than {which}')
+            if est > LONG_WALK_STEPS and (self._backlog or self._closing_backlog
+                                          or self._planning):
+                self._busy_refusals += 1
+                raise RequestError(f'busy: a walk of about {est} steps is planned only when no '
+                                   'other plan, plan topics or bag are being computed; the walk '
+                                   'streamed stays; try again')
+            # Bounded answer: a request waits at most PLAN_WAIT_S for a plan in progress.
+            if not self._lock.acquire(timeout=PLAN_WAIT_S):
+                self._busy_refusals += 1
+                raise RequestError(f'busy: another ~/plan is being computed (waited {PLAN_WAIT_S} '
+                                   's); the walk streamed stays; try again')
+            self._planning += 1
+            try:
+                seg = self._plan(start_x, goal, params, autostart=params.stream.autostart,
+                                 max_steps=self._max_request_steps)
+            finally:
+                self._planning -= 1
+                self._lock.release()
         except PLAN_ERRORS as exc:
             self.get_logger().error(f'~/plan rejected: {_plan_error_text(exc)}')
             return response
@@ -715,69 +828,89 @@ class GaitPlannerNode(Node):
         return response
 
     def _on_start(self, request, response):
-        with self._lock:
-            _, _, _, running = self._streamer.position()
-            queued, self._queued = self._queued, None
-            if queued is not None:
-                if running:
-                    try:
-                        seg = self._plan(None, queued.info['goal_x_m'], queued.info['params'],
-                                         autostart=True)
-                    except PLAN_ERRORS as exc:
-                        response.success = False
-                        response.message = ('cannot start the planned walk: '
-                                            f'{_plan_error_text(exc)}')
-                        return response
-                    response.message = (f'walk {seg.info["walk"]} takes over at the next step '
-                                        f'boundary (stamp {seg.start_ns})')
-                elif self._stopped is not None and queued.info['offset_ns'] is not None:
-                    seg = self._resume(queued)
-                    response.message = (f'resumed the stopped walk; walk {seg.info["walk"]} '
-                                        'takes over at its next step boundary')
-                else:
-                    self._stopped = None
-                    self._play_fresh(queued)
-                    response.message = (f'streaming walk {queued.info["walk"]} '
-                                        f'({queued.plan.num_steps} steps) from stamp '
-                                        f'{queued.start_ns}')
-                response.success = True
-                return response
-            if running:
-                response.success = True
-                response.message = 'already streaming'
-                return response
-            if self._stopped is not None:
-                seg = self._resume()
-                response.success = True
-                response.message = (f'resumed walk {seg.info["walk"]} at sample '
-                                    f'{self._streamer.position()[1]}')
-                return response
+        if not self._lock.acquire(timeout=PLAN_WAIT_S):
+            self._busy_refusals += 1
             response.success = False
-            response.message = 'nothing to stream: call ~/plan first'
+            response.message = f'busy: a plan is being computed (waited {PLAN_WAIT_S} s)'
             return response
+        try:
+            return self._start(response)
+        finally:
+            self._lock.release()
+
+    def _start(self, response):
+        _, _, _, running = self._streamer.position()
+        queued, self._queued = self._queued, None
+        if queued is not None:
+            if running:
+                try:
+                    seg = self._plan(None, queued.info['goal_x_m'], queued.info['params'],
+                                     autostart=True)
+                except PLAN_ERRORS as exc:
+                    response.success = False
+                    response.message = ('cannot start the planned walk: '
+                                        f'{_plan_error_text(exc)}')
+                    return response
+                response.message = (f'walk {seg.info["walk"]} takes over at the next step '
+                                    f'boundary (stamp {seg.start_ns})')
+            elif self._stopped is not None and queued.info['offset_ns'] is not None:
+                seg = self._resume(queued)
+                response.message = (f'resumed the stopped walk; walk {seg.info["walk"]} '
+                                    'takes over at its next step boundary')
+            else:
+                self._stopped = None
+                self._play_fresh(queued)
+                response.message = (f'streaming walk {queued.info["walk"]} '
+                                    f'({queued.plan.num_steps} steps) from stamp '
+                                    f'{queued.start_ns}')
+            response.success = True
+            return response
+        if running:
+            response.success = True
+            response.message = 'already streaming'
+            return response
+        if self._stopped is not None:
+            seg = self._resume()
+            response.success = True
+            response.message = (f'resumed walk {seg.info["walk"]} at sample '
+                                f'{self._streamer.position()[1]}')
+            return response
+        response.success = False
+        response.message = 'nothing to stream: call ~/plan first'
+        return response
 
     def _on_stop(self, request, response):
-        with self._lock:
-            self._queued = None
-            _, _, _, running = self._streamer.position()
-            active, next_k, pending = self._streamer.stop()
-            if not running or active is None:
-                response.success = True
-                response.message = 'not streaming (nothing to stop)'
-                return response
-            if pending is not None:
-                self._discard(pending, 'stream stopped before the takeover')
-                self._walks -= 1
-            self._stopped = (active, next_k)
-            self._retire(active, 'stopped')
-            t = active.time_s(next_k)
-            phase = 'walking' if next_k <= active.last_walk_index else 'standing'
-            response.success = True
-            response.message = (f'stopped walk {active.info["walk"]} ({phase}) at t = '
-                                f'{min(t, active.plan.duration_s):.3f} s; last stamp '
-                                f'{active.stamp_ns(next_k - 1) if next_k else "-"}; '
-                                f'{self._streamer.stats.published} samples published')
+        if not self._lock.acquire(timeout=STOP_WAIT_S):
+            self._busy_refusals += 1
+            response.success = False
+            response.message = f'busy: a plan is being computed (waited {STOP_WAIT_S} s)'
             return response
+        try:
+            return self._stop(response)
+        finally:
+            self._lock.release()
+
+    def _stop(self, response):
+        self._queued = None
+        _, _, _, running = self._streamer.position()
+        active, next_k, pending = self._streamer.stop()
+        if not running or active is None:
+            response.success = True
+            response.message = 'not streaming (nothing to stop)'
+            return response
+        if pending is not None:
+            self._discard(pending, 'stream stopped before the takeover')
+            self._walks -= 1
+        self._stopped = (active, next_k)
+        self._retire(active, 'stopped')
+        t = active.time_s(next_k)
+        phase = 'walking' if next_k <= active.last_walk_index else 'standing'
+        response.success = True
+        response.message = (f'stopped walk {active.info["walk"]} ({phase}) at t = '
+                            f'{min(t, active.plan.duration_s):.3f} s; last stamp '
+                            f'{active.stamp_ns(next_k - 1) if next_k else "-"}; '
+                            f'{self._streamer.stats.published} samples published')
+        return response
 
     # ------------------------------------------------------------------ diagnostics
     def diagnostics(self) -> dict:
@@ -809,6 +942,7 @@ class GaitPlannerNode(Node):
             'recording_dropped': self._dropped + self._live_dropped(active),
             'recording_errors': self._record_errors,
             'stream_errors': len(self._streamer.errors),
+            'plan_busy_refusals': self._busy_refusals,
         })
         if active is not None:
             values['walk'] = active.info['walk']
@@ -902,8 +1036,18 @@ def _jsonable(value):
     return value
 
 
+def _limit_malloc_arenas(count=2):
+    """Use at most ``count`` glibc malloc arenas: many executor threads would each keep one."""
+    try:
+        import ctypes
+        ctypes.CDLL('libc.so.6').mallopt(-8, count)  # M_ARENA_MAX
+    except (OSError, AttributeError):  # not glibc
+        pass
+
+
 def main(args=None):
     """Run the node until SIGINT or SIGTERM; exit 2 on a start-up error."""
+    _limit_malloc_arenas()
     rclpy.init(args=args)
     try:
         node = GaitPlannerNode()
@@ -912,7 +1056,7 @@ def main(args=None):
         rclpy.try_shutdown()
         return 2
     try:
-        rclpy.spin(node)
+        rclpy.spin(node, executor=MultiThreadedExecutor(num_threads=EXECUTOR_THREADS))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -26,7 +26,7 @@ NODE_ONLY_SPECS = {
         0, 0, 2 ** 62, 'largest bag in bytes of serialised messages; when a walk would exceed '
         'it, recording of that walk stops with an error (streaming goes on); 0 = no limit'),
     MAX_REQUEST_STEPS: (
-        1000, 1, MAX_STEPS, 'most steps a ~/plan request may need; larger requests are '
+        500, 1, MAX_STEPS, 'most steps a ~/plan request may need; larger requests are '
         'rejected at once (the answer stays within a second)'),
 }
 NODE_ONLY = {name: spec[0] for name, spec in NODE_ONLY_SPECS.items()}

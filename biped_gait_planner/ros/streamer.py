@@ -288,6 +288,16 @@ class Streamer:
             self._generation += 1
             return True
 
+    def unschedule(self, segment) -> bool:
+        """Withdraw ``segment`` if it is pending and has not taken over; True if withdrawn."""
+        with self._lock:
+            if self._pending is not segment:
+                return False
+            self._pending = None
+            self._generation += 1
+            self._wake.notify_all()
+            return True
+
     def stop(self):
         """Stop streaming; return ``(segment, next_k, pending)`` where it stopped."""
         with self._lock:

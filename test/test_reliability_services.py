@@ -1,0 +1,245 @@
+"""
+Service fuzzing of a running, recording node (issue 5).
+
+Over 1000 ``~/plan`` (nav_msgs/GetPlan) and ``~/start`` (std_srvs/Trigger) requests with hostile
+content (NaN, inf, huge, negative, goals behind, empty and unknown frames, start == goal, goals
+just within and just beyond the step limits) come from 8 service clients at once. Every request
+is answered within 1 s, the node's memory grows by less than 20 MB over the run, the stream
+never misses a sample, and a refused request never changes the walk. ``~/stop`` and ``~/start``
+at random moments then stop and resume the stream cleanly.
+"""
+
+import math
+import random
+import threading
+import time
+
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.srv import GetPlan
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from test_reliability_harness import (Client, NODE, rss_mb, Services, stamp_gaps, stamp_ns,
+                                      start_node, wait_for)
+
+SEED = 5
+RATE_HZ = 200.0
+PERIOD_NS = 5_000_000
+CLIENTS = 8
+REQUESTS = 1040
+MAX_ANSWER_S = 1.0
+MAX_GROWTH_MB = 20.0
+MAX_REQUEST_STEPS = 500  # the node's default walk.max_request_steps
+STEP_M = 0.25
+HIP_X = 6
+
+
+@pytest.fixture(scope='module')
+def node(ros_env_module, tmp_path_factory):
+    bags = tmp_path_factory.mktemp('bags')
+    log = tmp_path_factory.mktemp('node_log') / 'node.log'
+    proc = start_node(ros_env_module, {'stream.rate_hz': RATE_HZ, 'walk.num_steps': 2,
+                                       'record.directory': str(bags)}, log)
+    client = Client(ros_env_module, 'service_fuzz_client')
+    cart = client.subscribe(JointState, f'{NODE}/setpoints', 5000)
+    if not wait_for(lambda: len(cart) > 20, 30.0):
+        proc.kill()
+        pytest.fail('node did not stream: ' + log.read_text()[-3000:])
+    yield {'proc': proc, 'client': client, 'cart': cart, 'log': log, 'bags': bags}
+    client.close()
+    proc.terminate()
+    try:
+        proc.wait(20)
+    except Exception:  # noqa: B902
+        proc.kill()
+
+
+def _pose(x, frame='odom', y=0.0, z=0.0, w=1.0, qx=0.0):
+    p = PoseStamped()
+    p.header.frame_id = frame
+    p.pose.position.x, p.pose.position.y, p.pose.position.z = x, y, z
+    p.pose.orientation.x, p.pose.orientation.w = qx, w
+    return p
+
+
+def _request(rng, hip_x):
+    """Return (kind, request, expect_plan) with hostile content; hip_x: a recent hip x."""
+    r = rng.random()
+    ahead = hip_x + 40.0  # beyond any takeover point of the walks planned here
+    if r < 0.10:
+        bad = rng.choice([math.nan, math.inf, -math.inf])
+        field = rng.choice(['sx', 'gx', 'gy', 'gz', 'qx', 'w'])
+        start, goal = _pose(0.0), _pose(ahead)
+        target = {'sx': start.pose.position, 'gx': goal.pose.position,
+                  'gy': goal.pose.position, 'gz': goal.pose.position,
+                  'qx': goal.pose.orientation, 'w': goal.pose.orientation}[field]
+        attr = {'sx': 'x', 'gx': 'x', 'gy': 'y', 'gz': 'z', 'qx': 'x', 'w': 'w'}[field]
+        setattr(target, attr, bad)
+        return 'non-finite', GetPlan.Request(start=start, goal=goal), False
+    if r < 0.20:
+        x = rng.choice([1e6, 1e300, -1e300, 2.6e3, 1.7e308])
+        return 'huge', GetPlan.Request(start=_pose(0.0), goal=_pose(x)), False
+    if r < 0.28:
+        steps = MAX_REQUEST_STEPS + rng.randint(1, 50)
+        return 'over the limit', GetPlan.Request(
+            start=_pose(0.0), goal=_pose(hip_x + STEP_M * steps + 1.0)), False
+    if r < 0.38:
+        return 'behind', GetPlan.Request(start=_pose(hip_x),
+                                         goal=_pose(hip_x - rng.uniform(1.0, 1e4))), False
+    if r < 0.48:
+        frame = rng.choice(['map', 'base_link', 'x' * 500, 'odom ', '\u00e9t\u00e9', '/odom'])
+        which = rng.random() < 0.5
+        return 'unknown frame', GetPlan.Request(
+            start=_pose(0.0, frame if which else 'odom'),
+            goal=_pose(ahead, 'odom' if which else frame)), False
+    if r < 0.56:
+        return 'trigger start', Trigger.Request(), None
+    if r < 0.62:
+        return 'empty request', GetPlan.Request(), True  # start == goal == 0: num_steps steps
+    if r < 0.70:
+        return 'start == goal', GetPlan.Request(start=_pose(3.0, ''), goal=_pose(3.0, '')), True
+    if r < 0.74:
+        return 'tolerance', GetPlan.Request(start=_pose(0.0), goal=_pose(ahead),
+                                            tolerance=rng.choice([math.nan, -1.0, 1e30])), True
+    if r < 0.78:
+        # Near the limit: hundreds of steps, still within walk.max_request_steps.
+        return 'long walk', GetPlan.Request(start=_pose(0.0), goal=_pose(
+            hip_x + 40.0 + STEP_M * rng.randint(100, MAX_REQUEST_STEPS - 200))), True
+    return 'walk', GetPlan.Request(start=_pose(rng.uniform(-1e3, 1e3), ''),
+                                   goal=_pose(hip_x + rng.uniform(3.0, 8.0), '')), True
+
+
+def _worker(services, seed, count, results, stop, cart):
+    rng = random.Random(seed)
+    for _ in range(count):
+        if stop.is_set():
+            return
+        hip_x = cart[-1].position[HIP_X]  # where the streamed walk is now
+        kind, req, expect = _request(rng, hip_x)
+        srv = (Trigger, 'start') if isinstance(req, Trigger.Request) else (GetPlan, 'plan')
+        try:
+            res, seconds = services.call(*srv, req, timeout=10.0)
+        except TimeoutError as exc:
+            results.append((kind, None, 10.0, str(exc)))
+            stop.set()
+            return
+        if isinstance(res, GetPlan.Response):
+            planned = len(res.plan.poses) > 0
+        else:
+            planned = res.success
+        results.append((kind, planned, seconds, expect))
+
+
+def test_hostile_requests_from_8_clients(node):
+    proc, client, cart = node['proc'], node['client'], node['cart']
+    services = [Services(client) for _ in range(CLIENTS)]
+    # Warm-up with the same mix (caches, thread stacks, first bags), then the baseline memory.
+    warm = []
+    warmers = [threading.Thread(target=_worker, args=(services[i], SEED + 50 + i, 60, warm,
+                                                      threading.Event(), cart))
+               for i in range(CLIENTS)]
+    for t in warmers:
+        t.start()
+    for t in warmers:
+        t.join()
+    time.sleep(1.5)
+    rss0 = rss_mb(proc.pid)
+    n0 = len(cart)
+    results, stop = [], threading.Event()
+    per_client = REQUESTS // CLIENTS
+    threads = [threading.Thread(target=_worker, args=(services[i], SEED + 1 + i, per_client,
+                                                      results, stop, cart))
+               for i in range(CLIENTS)]
+    t0 = time.monotonic()
+    for t in threads:
+        t.start()
+    peak = rss0
+    while any(t.is_alive() for t in threads):
+        peak = max(peak, rss_mb(proc.pid))
+        time.sleep(0.2)
+    for t in threads:
+        t.join()
+    wall = time.monotonic() - t0
+    time.sleep(1.0)  # the last plan topics and bags
+    rss1 = rss_mb(proc.pid)
+    assert proc.poll() is None, 'the node died: ' + node['log'].read_text()[-3000:]
+    assert not stop.is_set(), [r for r in results if r[1] is None]
+    assert len(results) == per_client * CLIENTS >= 1000
+    times = np.array([r[2] for r in results])
+    by_kind = {}
+    for kind, planned, seconds, expect in results:
+        by_kind.setdefault(kind, []).append((planned, seconds, expect))
+    summary = {k: (len(v), round(max(s for _, s, _ in v) * 1e3, 1)) for k, v in by_kind.items()}
+    print(f'\nservice fuzz: {len(results)} requests in {wall:.1f} s, max answer '
+          f'{times.max() * 1e3:.1f} ms, p99 {np.percentile(times, 99) * 1e3:.1f} ms, '
+          f'p50 {np.percentile(times, 50) * 1e3:.1f} ms; RSS {rss0:.1f} -> {rss1:.1f} MB '
+          f'(peak {peak:.1f}); by kind (count, max ms): {summary}; busy refusals '
+          f"{node['log'].read_text().count('~/plan rejected: busy')}")
+    assert times.max() < MAX_ANSWER_S, summary
+    assert rss1 - rss0 < MAX_GROWTH_MB  # after the run (the peak is printed)
+    log = node['log'].read_text()
+    busy = log.count('~/plan rejected: busy')
+    unplanned = 0
+    for kind, items in by_kind.items():
+        for planned, _, expect in items:
+            if expect is False:
+                assert not planned, kind  # refused: an empty path
+            elif kind in ('walk', 'start == goal', 'empty request', 'tolerance', 'long walk'):
+                unplanned += not planned
+    # A valid request is planned unless it came while another plan was being computed for
+    # longer than the node waits (then it is refused at once as busy, and says so).
+    assert unplanned <= busy, (unplanned, busy)
+    valid = sum(len(v) for k, v in by_kind.items()
+                if k in ('walk', 'start == goal', 'empty request', 'tolerance', 'long walk'))
+    assert valid - unplanned >= 20  # it keeps planning under the flood
+    assert len(by_kind) >= 10
+    # The stream went on: every sample on the 200 Hz grid, none twice.
+    window = list(cart[n0:])
+    assert len(window) >= 0.9 * RATE_HZ * wall
+    skipped, duplicates = stamp_gaps(window, PERIOD_NS)
+    assert skipped == 0 and duplicates == 0
+    assert set(np.diff([stamp_ns(m) for m in window]).tolist()) == {PERIOD_NS}
+    assert 'must be finite' in log and 'behind' in log and 'walk.max_request_steps' in log
+    assert 'Traceback' not in log
+
+
+def test_stop_and_start_at_random_moments(node):
+    proc, client, cart = node['proc'], node['client'], node['cart']
+    services = Services(client)
+    rng = random.Random(SEED + 100)
+    answers = []
+    for _ in range(12):
+        time.sleep(rng.uniform(0.0, 0.3))
+        res, s1 = services.call(Trigger, 'stop', Trigger.Request())
+        assert res.success
+        n = len(cart)
+        time.sleep(rng.uniform(0.05, 0.2))
+        res, s2 = services.call(Trigger, 'start', Trigger.Request())
+        assert res.success, res.message
+        answers += [s1, s2]
+        assert wait_for(lambda: len(cart) > n + 5, 5.0)
+    time.sleep(0.3)
+    stamps = np.array([stamp_ns(m) for m in cart], dtype=np.int64)
+    assert np.all(np.diff(stamps) > 0)  # a resumed walk never repeats a sample
+    assert max(answers) < MAX_ANSWER_S
+    assert proc.poll() is None
+
+
+def test_valid_requests_one_at_a_time_are_all_planned(node):
+    proc, client, cart = node['proc'], node['client'], node['cart']
+    services = Services(client)
+    rng = random.Random(SEED + 200)
+    times = []
+    for i in range(20):
+        hip_x = cart[-1].position[HIP_X]
+        goal = hip_x + rng.uniform(2.0, 6.0) if i % 4 else hip_x
+        req = GetPlan.Request(start=_pose(hip_x, ''), goal=_pose(goal, ''))
+        res, seconds = services.call(GetPlan, 'plan', req)
+        assert len(res.plan.poses) > 0, node['log'].read_text()[-1500:]
+        times.append(seconds)
+        time.sleep(0.25)
+    print(f'\nsequential plans: p50 {np.percentile(times, 50) * 1e3:.1f} ms, max '
+          f'{max(times) * 1e3:.1f} ms')
+    assert max(times) < MAX_ANSWER_S
+    assert proc.poll() is None
