@@ -19,7 +19,6 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-import numpy as np
 import pytest
 from rcl_interfaces.srv import SetParameters
 from rosbags.highlevel import AnyReader
@@ -105,6 +104,7 @@ def test_sigkill_then_recover_through_the_cli(ros_env, tmp_path):
 
 
 class _Stamped:
+
     def __init__(self, ns):
         self.header = type('H', (), {})()
         self.header.stamp = type('T', (), {'sec': ns // 10**9, 'nanosec': ns % 10**9})()
