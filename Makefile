@@ -72,3 +72,10 @@ constraints:
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info .pytest_cache .hypothesis
+
+# Long reliability run (issue 5), by hand: 1 kHz with recording, RSS and stamp drift every 10 s.
+# SOAK_MINUTES=3 make soak for a shorter run.
+SOAK_MINUTES ?= 10
+.PHONY: soak
+soak: $(STAMP)
+	cd $(ROOT) && $(LOCAL) $(PY) bench/soak.py --minutes $(SOAK_MINUTES)
