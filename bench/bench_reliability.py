@@ -1,0 +1,167 @@
+"""
+Benchmark figures of issue 5 (reliability): service and parameter fuzzing against a live node.
+
+``run()`` returns a flat dict (units in the key names), in about 40 s. One node process
+(200 Hz, recording, isolated ROS domain, temporary folders):
+
+- ``service_fuzz_*``: 8 clients send the hostile mix of ``test/test_reliability_services.py``
+  at once; answer time p50/p99/max, busy refusals, node RSS growth, samples skipped;
+- ``plan_service_10_steps_persistent_*``: ``~/plan`` of 10-step walks one at a time from a
+  persistent client (no service discovery per call, unlike bench_node's figure);
+- ``param_fuzz_*``: the seeded update mix of ``test/test_reliability_params.py`` through
+  SetParameters: updates per second, answer p50, and mismatches with the model (0 expected).
+
+Run: ``.venv/bin/python bench/bench_reliability.py`` (prints JSON).
+"""
+
+import json
+import os
+from pathlib import Path
+import random
+import sys
+import tempfile
+import threading
+import time
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT))
+NODE = '/gait_planner'
+CLIENTS = 8
+
+
+def _env(tmp):
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(231, 232))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_LOG_DIR'] = str(Path(tmp) / 'log')
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(ROOT), env.get('PYTHONPATH')]))
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    return env
+
+
+def _service_fuzz(client, services, cart, proc, log, out):
+    from test_reliability_harness import rss_mb, stamp_gaps
+    from test_reliability_services import _worker
+    warm = []
+    threads = [threading.Thread(target=_worker, args=(services[i], 900 + i, 20, warm,
+                                                      threading.Event(), cart))
+               for i in range(CLIENTS)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    time.sleep(1.5)
+    rss0 = rss_mb(proc.pid)
+    busy0 = log.read_text().count('~/plan rejected: busy')
+    n0 = len(cart)
+    results, stop = [], threading.Event()
+    threads = [threading.Thread(target=_worker, args=(services[i], 100 + i, 80, results, stop,
+                                                      cart))
+               for i in range(CLIENTS)]
+    t0 = time.monotonic()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    wall = time.monotonic() - t0
+    time.sleep(1.5)
+    times = np.array([r[2] for r in results]) * 1e3
+    skipped, dup = stamp_gaps(list(cart[n0:]), 5_000_000)
+    out.update({
+        'service_fuzz_requests': len(results),
+        'service_fuzz_requests_per_s': len(results) / wall,
+        'service_fuzz_answer_p50_ms': float(np.percentile(times, 50)),
+        'service_fuzz_answer_p99_ms': float(np.percentile(times, 99)),
+        'service_fuzz_answer_max_ms': float(times.max()),
+        'service_fuzz_busy_refusals': log.read_text().count('~/plan rejected: busy') - busy0,
+        'service_fuzz_rss_growth_mb': rss_mb(proc.pid) - rss0,
+        'service_fuzz_stream_skipped': skipped + dup,
+        'service_fuzz_node_alive': proc.poll() is None,
+    })
+
+
+def _sequential_plans(services, cart, out):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.srv import GetPlan
+    from rcl_interfaces.srv import SetParameters
+    from test_reliability_harness import param_msg
+    res, _ = services.call(SetParameters, 'set_parameters', SetParameters.Request(
+        parameters=[param_msg('walk.num_steps', 10)]))
+    assert res.results[0].successful
+    times = []
+    for _ in range(15):
+        req = GetPlan.Request(start=PoseStamped(), goal=PoseStamped())  # num_steps steps
+        res, seconds = services.call(GetPlan, 'plan', req)
+        assert res.plan.poses, 'a 10-step plan was refused'
+        times.append(seconds * 1e3)
+        time.sleep(0.3)
+    out['plan_service_10_steps_persistent_p50_ms'] = float(np.percentile(times, 50))
+    out['plan_service_10_steps_persistent_p99_ms'] = float(np.percentile(times, 99))
+
+
+def _param_fuzz(services, out, updates=400):
+    from biped_gait_planner.core.params import PARAMETER_SPECS
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from test_reliability_harness import param_msg, value_of
+    from test_reliability_params import _predict, _update
+    names = [s.name for s in PARAMETER_SPECS]
+    res, _ = services.call(GetParameters, 'get_parameters', GetParameters.Request(names=names))
+    current = {n: value_of(v) for n, v in zip(names, res.values)}
+    rng = random.Random(77)
+    times, mismatches, accepted = [], 0, 0
+    t0 = time.monotonic()
+    for _ in range(updates):
+        name, value, kind = _update(rng, current)
+        res, seconds = services.call(SetParameters, 'set_parameters', SetParameters.Request(
+            parameters=[param_msg(name, value, kind)]))
+        times.append(seconds * 1e3)
+        ok, reason, new, _ = _predict(current, [(name, value, kind)])
+        result = res.results[0]
+        mismatches += (result.successful != ok) or (reason is not None
+                                                    and result.reason != reason)
+        accepted += ok
+        current = new
+    wall = time.monotonic() - t0
+    out.update({'param_fuzz_updates': updates, 'param_fuzz_accepted': accepted,
+                'param_fuzz_mismatches': mismatches,
+                'param_fuzz_updates_per_s': updates / wall,
+                'param_fuzz_answer_p50_ms': float(np.percentile(times, 50))})
+
+
+def run() -> dict:
+    """Run every measurement and return the flat results dict."""
+    from sensor_msgs.msg import JointState
+    from test_reliability_harness import Client, Services, start_node, wait_for
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = _env(tmp)
+        log = Path(tmp) / 'node.log'
+        proc = start_node(env, {'stream.rate_hz': 200.0, 'walk.num_steps': 2,
+                                'record.directory': str(Path(tmp) / 'bags')}, log)
+        client = Client(env, 'bench_reliability')
+        try:
+            cart = client.subscribe(JointState, f'{NODE}/setpoints', 5000)
+            if not wait_for(lambda: len(cart) > 50, 30.0):
+                raise RuntimeError('node did not stream: ' + log.read_text()[-2000:])
+            services = [Services(client) for _ in range(CLIENTS)]
+            _service_fuzz(client, services, cart, proc, log, out)
+            _sequential_plans(services[0], cart, out)
+            _param_fuzz(services[0], out)
+        finally:
+            client.close()
+            proc.terminate()
+            try:
+                proc.wait(20)
+            except Exception:  # noqa: B902
+                proc.kill()
+    return out
+
+
+if __name__ == '__main__':
+    t0 = time.monotonic()
+    res = run()
+    res['bench_reliability_wall_s'] = time.monotonic() - t0
+    print(json.dumps(res, indent=1, sort_keys=True))
