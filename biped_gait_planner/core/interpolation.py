@@ -8,7 +8,7 @@ knot interval; the walk assembles these pieces with :func:`concatenate`.
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, make_interp_spline, PPoly
 
-from .errors import ParameterError
+from .errors import ParameterError, PlanningError
 
 #: End conditions of method 3 as (derivative order, value) pairs, SPEC 4.
 BOUNDARY_CONDITIONS = {
@@ -60,8 +60,12 @@ def c2_spline(t, y, start, end) -> PPoly:
     """
     t = np.asarray(t, dtype=float)
     knots = _virtual_knots(t, len(start), len(end))
-    spline = make_interp_spline(t, np.asarray(y, dtype=float), k=3, t=knots,
-                                bc_type=(list(start), list(end)))
+    try:
+        spline = make_interp_spline(t, np.asarray(y, dtype=float), k=3, t=knots,
+                                    bc_type=(list(start), list(end)))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise PlanningError(f'cannot interpolate through the knot times {t.tolist()} s ({exc}); '
+                            'the timing.* intervals are too short or too uneven') from None
     return _strip(PPoly.from_spline(spline))
 
 
