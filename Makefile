@@ -37,6 +37,12 @@ $(STAMP): requirements.txt constraints.txt setup.py setup.cfg package.xml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --disable-pip-version-check -q -r requirements.txt
 	$(PY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	@# setup.cfg puts the console scripts in lib/biped_gait_planner (the ament layout that
+	@# `ros2 run` needs); link them into the venv's bin as well, for make run and the tests.
+	@for script in gait_planner biped_gait; do \
+	  if [ -x $(VENV)/lib/biped_gait_planner/$$script ]; then \
+	    ln -sf $(VENV)/lib/biped_gait_planner/$$script $(VENV)/bin/$$script; fi; done
+	@test -x $(VENV)/bin/gait_planner && test -x $(VENV)/bin/biped_gait
 	@touch $@
 
 run: $(STAMP)

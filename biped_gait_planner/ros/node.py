@@ -1065,9 +1065,6 @@ def main(args=None):
     return 0
 
 
-if __name__ == '__main__':
-    sys.exit(main())
-
 
 class _PendingBag:
     """
@@ -1163,3 +1160,7 @@ def _close_and_remove(rec, reason='discarded'):
     if path and os.path.isdir(str(path)):
         shutil.rmtree(str(path), ignore_errors=True)
     return str(path) if path else None
+
+
+if __name__ == '__main__':
+    sys.exit(main())
