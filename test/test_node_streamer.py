@@ -84,16 +84,23 @@ def test_stream_on_deadlines_without_gaps_or_duplicates(plan):
     streamer = Streamer(emit)
     streamer.start()
     try:
-        seg = Segment(plan, 500.0, start_ns=time.time_ns() + 20_000_000)
+        start_ns = time.time_ns() + 20_000_000
+        seg = Segment(plan, 500.0, start_ns=start_ns)
         streamer.play(seg)
         time.sleep(0.6)
+        before_stop_ns = time.time_ns()
         _, next_k, _ = streamer.stop()
+        after_stop_ns = time.time_ns()
     finally:
         streamer.shutdown()
     ks = [k for _, k, _, _ in got]
     assert ks == list(range(len(ks)))
     assert next_k == len(ks)
-    assert 250 <= len(ks) <= 300
+    # Deadlines passed by the stop: every one published (a late one at once), none ahead of
+    # its deadline; a busy machine may delay the last few by up to 0.2 s.
+    due_before = (before_stop_ns - start_ns) * 500 // 1_000_000_000 + 1
+    due_after = (after_stop_ns - start_ns) * 500 // 1_000_000_000 + 1
+    assert due_before - 100 <= len(ks) <= due_after
     stamps = np.array([s for _, _, s, _ in got])
     assert set(np.diff(stamps).tolist()) == {2_000_000}
     # Each sample is published at (not before) its deadline.

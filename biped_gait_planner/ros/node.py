@@ -1065,7 +1065,6 @@ def main(args=None):
     return 0
 
 
-
 class _PendingBag:
     """
     The recorder of a walk until its bag is open: keeps every message, then hands them over.
