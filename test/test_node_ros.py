@@ -153,7 +153,7 @@ def test_parameter_updates_rejected_with_reasons_and_accepted(running):
     # each step <= step.length_m).
     before = _plan(running, 100.0)  # far goal: planned from the streamed state
     assert len(before.poses) > 0
-    goal = before.poses[0].pose.position.x + 4.0
+    goal = before.poses[0].pose.position.x + 10.0  # >= 40 steps: D > 0.25 * 40 / 41
     res = _set(running, 'step.length_m', 0.2)  # breaks hip.liftoff_offset_m < D_s / 2
     assert not res.successful and 'hip.liftoff_offset_m' in res.reason
     advances = {}
@@ -175,8 +175,10 @@ def test_parameter_updates_rejected_with_reasons_and_accepted(running):
         advance = np.interp(mid + 0.9, t, x) - np.interp(mid, t, x)
         advances[length] = advance
         assert advance <= length + 0.006, (length, advance)  # every step <= step.length_m
-    assert abs(advances[0.25] - 0.25) < 0.006
-    assert advances[0.23] < 0.24  # the accepted 0.23 m applies to the next plan
+    # From the streamed state the distance is not a multiple of D_s: the smallest step count
+    # gives D in (0.25 * 40 / 41, 0.25], measured here within 0.006 m.
+    assert advances[0.25] > 0.25 * 40 / 41 - 0.006
+    assert advances[0.23] < 0.25 * 40 / 41 - 0.006  # the accepted 0.23 m applies
     assert _set(running, 'step.length_m', 0.25).successful
 
 

@@ -99,7 +99,10 @@ def test_sigkill_then_recover_through_the_cli(ros_env, tmp_path):
     # Every sample older than one second before the kill is there, in order, no gap.
     old = [s for s in seen if s < kill_ns - 1_000_000_000]
     assert len(old) > 500
-    assert stamps[:len(old)] == old
+    # The subscriber may have joined after the first samples: compare from its first one.
+    assert old[0] in stamps
+    first = stamps.index(old[0])
+    assert stamps[first:first + len(old)] == old
     assert stamp_gaps([_Stamped(s) for s in stamps], 2_000_000) == (0, 0)
 
 

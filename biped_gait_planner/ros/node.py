@@ -62,6 +62,8 @@ SETPOINT_DEPTH = 1000  # one second at 1 kHz: a late burst is not lost by a reli
 GIL_SWITCH_INTERVAL_S = 0.0005
 RECENT_WINDOW_S = 10.0
 PLAN_WAIT_S = 0.15
+# How long a long walk waits for earlier plan topics and bags to be done before it is refused.
+LONG_WALK_WAIT_S = 0.3
 STOP_WAIT_S = 0.8
 EXECUTOR_THREADS = 10
 MAX_BACKLOG = 4
@@ -764,6 +766,15 @@ class GaitPlannerNode(Node):
         self._queued = None
 
     # ------------------------------------------------------------------ services
+    def _wait_idle(self, timeout_s):
+        """Wait up to ``timeout_s`` until no plan, plan topics or bag are being computed."""
+        deadline = time.monotonic() + timeout_s
+        while self._backlog or self._closing_backlog or self._planning:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.01)
+        return True
+
     def _on_plan(self, request, response):
         params = self._params
         frame = params.stream.frame_id
@@ -798,8 +809,7 @@ class GaitPlannerNode(Node):
                 raise RequestError(f'goal.pose.position.x = {goal!r}: needs about {est:g} steps '
                                    f'of step.length_m = {params.step.length_m:g} from the '
                                    f'streamed hip x, more than {which}')
-            if est > LONG_WALK_STEPS and (self._backlog or self._closing_backlog
-                                          or self._planning):
+            if est > LONG_WALK_STEPS and not self._wait_idle(LONG_WALK_WAIT_S):
                 self._busy_refusals += 1
                 raise RequestError(f'busy: a walk of about {est} steps is planned only when no '
                                    'other plan, plan topics or bag are being computed; the walk '
