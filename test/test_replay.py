@@ -97,7 +97,8 @@ def test_subscriber_receives_the_replay(tmp_path, ros_isolation, raw, loops):
     proc = start_subscriber(ros_isolation, spec)
     try:
         result = replay_bag(bag, rate=2.0, loop=loops > 1, max_loops=loops, topic_prefix=prefix,
-                            wait_for_subscribers=1, wait_timeout_s=15.0, raw=raw)
+                            wait_for_subscribers=1, wait_timeout_s=15.0, raw=raw,
+                            start_delay_s=0.5)  # both ends matched before the first message
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
