@@ -837,16 +837,20 @@ class GaitPlannerNode(Node):
         response.plan = path
         return response
 
-    def _on_start(self, request, response):
-        if not self._lock.acquire(timeout=PLAN_WAIT_S):
+    def _trigger(self, response, action, wait_s):
+        """Run a Trigger service's ``action`` under the plan lock, or answer busy."""
+        if not self._lock.acquire(timeout=wait_s):
             self._busy_refusals += 1
             response.success = False
-            response.message = f'busy: a plan is being computed (waited {PLAN_WAIT_S} s)'
+            response.message = f'busy: a plan is being computed (waited {wait_s} s)'
             return response
         try:
-            return self._start(response)
+            return action(response)
         finally:
             self._lock.release()
+
+    def _on_start(self, request, response):
+        return self._trigger(response, self._start, PLAN_WAIT_S)
 
     def _start(self, response):
         _, _, _, running = self._streamer.position()
@@ -890,15 +894,7 @@ class GaitPlannerNode(Node):
         return response
 
     def _on_stop(self, request, response):
-        if not self._lock.acquire(timeout=STOP_WAIT_S):
-            self._busy_refusals += 1
-            response.success = False
-            response.message = f'busy: a plan is being computed (waited {STOP_WAIT_S} s)'
-            return response
-        try:
-            return self._stop(response)
-        finally:
-            self._lock.release()
+        return self._trigger(response, self._stop, STOP_WAIT_S)
 
     def _stop(self, response):
         self._queued = None
