@@ -116,3 +116,13 @@ def wait_for(predicate, timeout, step=0.02):
         time.sleep(step)
         value = predicate()
     return value
+
+
+def stop_node(proc, client, timeout_s=20.0):
+    """Close the test's client, then SIGTERM the node (SIGKILL if it does not exit)."""
+    client.close()
+    proc.terminate()
+    try:
+        proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()

@@ -20,7 +20,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from test_node_harness import Client, stamp_ns, start_node, wait_for
+from test_node_harness import Client, stamp_ns, start_node, stop_node, wait_for
 from trajectory_msgs.msg import JointTrajectory
 
 RATE_HZ = 200.0
@@ -49,12 +49,7 @@ def running(ros_env_module, tmp_path_factory):
         proc.kill()
         pytest.fail('node did not stream: ' + log.read_text()[-3000:])
     yield {'proc': proc, 'client': client, 'subs': subs, 'bags': bags, 'log': log}
-    client.close()
-    proc.terminate()
-    try:
-        proc.wait(15)
-    except Exception:  # noqa: B902
-        proc.kill()
+    stop_node(proc, client)
 
 
 def _diag(running, timeout=3.0):

@@ -14,11 +14,11 @@ import time
 
 import numpy as np
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
-from test_node_harness import Client, stamp_ns, start_node, wait_for
+from test_node_harness import Client, stamp_ns, start_node, stop_node, wait_for
 
 NODE = '/gait_planner'
 __all__ = ['Client', 'Hog', 'NODE', 'param_msg', 'Services', 'rss_mb', 'stamp_ns', 'start_node',
-           'stamp_gaps', 'wait_for', 'wait_streaming']
+           'stamp_gaps', 'stop_node', 'wait_for', 'wait_streaming']
 
 
 def param_msg(name, value, kind=None):

@@ -23,7 +23,7 @@ import pytest
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from sensor_msgs.msg import JointState
 from test_reliability_harness import (Client, NODE, param_msg, Services, stamp_ns, start_node,
-                                      value_of, wait_for)
+                                      stop_node, value_of, wait_for)
 
 SEED = 20260505
 UPDATES = 1100
@@ -188,12 +188,7 @@ def node(ros_env_module, tmp_path_factory):
         proc.kill()
         pytest.fail('node did not start: ' + log.read_text()[-3000:])
     yield {'proc': proc, 'client': client, 'services': services, 'cart': cart, 'log': log}
-    client.close()
-    proc.terminate()
-    try:
-        proc.wait(20)
-    except Exception:  # noqa: B902
-        proc.kill()
+    stop_node(proc, client)
 
 
 def _get_all(services):

@@ -21,7 +21,7 @@ import pytest
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from test_reliability_harness import (Client, NODE, rss_mb, Services, stamp_gaps, stamp_ns,
-                                      start_node, wait_for)
+                                      start_node, stop_node, wait_for)
 
 SEED = 5
 RATE_HZ = 200.0
@@ -47,12 +47,7 @@ def node(ros_env_module, tmp_path_factory):
         proc.kill()
         pytest.fail('node did not stream: ' + log.read_text()[-3000:])
     yield {'proc': proc, 'client': client, 'cart': cart, 'log': log, 'bags': bags}
-    client.close()
-    proc.terminate()
-    try:
-        proc.wait(20)
-    except Exception:  # noqa: B902
-        proc.kill()
+    stop_node(proc, client)
 
 
 def _pose(x, frame='odom', y=0.0, z=0.0, w=1.0, qx=0.0):
