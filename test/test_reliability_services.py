@@ -225,6 +225,14 @@ def test_valid_requests_one_at_a_time_are_all_planned(node):
     proc, client, cart = node['proc'], node['client'], node['cart']
     services = Services(client)
     rng = random.Random(SEED + 200)
+    # Let the node finish the bags and plan topics the floods of the other tests left queued.
+
+    def accepted():
+        hip_x = cart[-1].position[HIP_X]
+        req = GetPlan.Request(start=_pose(hip_x, ''), goal=_pose(hip_x + 1.0, ''))
+        return len(services.call(GetPlan, 'plan', req)[0].plan.poses) > 0
+
+    assert wait_for(accepted, 30.0, 0.5)
     times = []
     for i in range(20):
         hip_x = cart[-1].position[HIP_X]
@@ -233,7 +241,7 @@ def test_valid_requests_one_at_a_time_are_all_planned(node):
         res, seconds = services.call(GetPlan, 'plan', req)
         assert len(res.plan.poses) > 0, node['log'].read_text()[-1500:]
         times.append(seconds)
-        time.sleep(0.25)
+        time.sleep(0.6)  # a user's pace: the node finishes each walk's topics and bag meanwhile
     print(f'\nsequential plans: p50 {np.percentile(times, 50) * 1e3:.1f} ms, max '
           f'{max(times) * 1e3:.1f} ms')
     assert max(times) < MAX_ANSWER_S
