@@ -19,7 +19,6 @@ Run: ``.venv/bin/python bench/bench_node.py`` (prints JSON).
 import json
 import os
 from pathlib import Path
-import random
 import subprocess
 import sys
 import tempfile
@@ -30,6 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / 'bench'))
 
 WINDOW_S = 3.0
 NODE = '/gait_planner'
@@ -56,13 +56,8 @@ print(json.dumps({'count': len(t), 'span_s': span, 'late_ns': late.tolist()}))
 
 
 def _env(tmp):
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(101, 200))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_LOG_DIR'] = str(Path(tmp) / 'log')
-    env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(ROOT), env.get('PYTHONPATH')]))
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    return env
+    from benchlib import isolated_env
+    return isolated_env(tmp, domains=(101, 200))
 
 
 class Hog:

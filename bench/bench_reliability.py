@@ -15,7 +15,6 @@ Run: ``.venv/bin/python bench/bench_reliability.py`` (prints JSON).
 """
 
 import json
-import os
 from pathlib import Path
 import random
 import sys
@@ -28,18 +27,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / 'bench'))
 NODE = '/gait_planner'
 CLIENTS = 8
 
 
 def _env(tmp):
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(231, 232))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_LOG_DIR'] = str(Path(tmp) / 'log')
-    env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(ROOT), env.get('PYTHONPATH')]))
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    return env
+    from benchlib import isolated_env
+    return isolated_env(tmp, domains=(231, 232))
 
 
 def _service_fuzz(client, services, cart, proc, log, out):

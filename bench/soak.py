@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 from pathlib import Path
-import random
 import signal
 import sys
 import tempfile
@@ -26,18 +25,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / 'bench'))
 NODE = '/gait_planner'
 RATE_HZ = 1000.0
 PERIOD_NS = 1_000_000
 
 
 def _env(tmp):
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(201, 230))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_LOG_DIR'] = str(Path(tmp) / 'log')
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    return env
+    from benchlib import isolated_env
+    return isolated_env(tmp, domains=(201, 230))
 
 
 class _Counter:
