@@ -766,15 +766,6 @@ class GaitPlannerNode(Node):
         self._queued = None
 
     # ------------------------------------------------------------------ services
-    def _wait_backlog(self, timeout_s):
-        """Wait up to ``timeout_s`` until the plan-topic and bag backlogs are within bounds."""
-        deadline = time.monotonic() + timeout_s
-        while self._backlog > MAX_BACKLOG or self._closing_backlog > MAX_BACKLOG:
-            if time.monotonic() >= deadline:
-                return False
-            time.sleep(0.01)
-        return True
-
     def _wait_idle(self, timeout_s):
         """Wait up to ``timeout_s`` until no plan, plan topics or bag are being computed."""
         deadline = time.monotonic() + timeout_s
@@ -803,7 +794,7 @@ class GaitPlannerNode(Node):
             goal = None if goal_x == start_x else goal_x
             # Bounded work: while the topics and bags of earlier walks are still being made,
             # a new walk is refused (memory and CPU stay bounded under a flood of requests).
-            if not self._wait_backlog(LONG_WALK_WAIT_S):
+            if self._backlog > MAX_BACKLOG or self._closing_backlog > MAX_BACKLOG:
                 self._busy_refusals += 1
                 raise RequestError(f'busy: {self._backlog} plan announcements and '
                                    f'{self._closing_backlog} bags are still being written; '
