@@ -5,6 +5,8 @@ Every function returns a :class:`scipy.interpolate.PPoly` of degree 3 whose doma
 knot interval; the walk assembles these pieces with :func:`concatenate`.
 """
 
+import functools
+
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, make_interp_spline, PPoly
 
@@ -135,9 +137,30 @@ def join(t0, state0, t1, state1, method) -> PPoly:
     match position and velocity (one cubic Hermite segment, C1).
     """
     if method == 3:
-        return c2_spline([t0, t1], [state0[0], state1[0]],
-                         [(1, state0[1]), (2, state0[2])], [(1, state1[1]), (2, state1[2])])
+        # The C2 join is linear in the six end values: combine the joins of unit end values
+        # (built once per duration by :func:`c2_spline`) instead of solving again.
+        basis, x = _c2_join_basis(float(t1) - float(t0))
+        values = np.array([state0[0], state0[1], state0[2], state1[0], state1[1], state1[2]],
+                          dtype=float)
+        return PPoly.construct_fast(np.tensordot(values, basis, axes=1), x + t0,
+                                    extrapolate=False)
     return hermite([t0, t1], [state0[0], state1[0]], [state0[1], state1[1]])
+
+
+@functools.lru_cache(maxsize=256)
+def _c2_join_basis(duration_s: float):
+    """Return the coefficients (6, 4, n) of the C2 joins of unit end values, and breakpoints."""
+    pieces = []
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = 1.0
+        pieces.append(c2_spline([0.0, duration_s], [e[0], e[3]], [(1, e[1]), (2, e[2])],
+                                [(1, e[4]), (2, e[5])]))
+    basis = np.stack([pp.c for pp in pieces])
+    basis.flags.writeable = False
+    x = pieces[0].x.copy()
+    x.flags.writeable = False
+    return basis, x
 
 
 def constant(t0, t1, value) -> PPoly:

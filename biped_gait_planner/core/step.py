@@ -6,6 +6,7 @@ Times here are relative to the start of the swing: double support [0, T_d], sing
 """
 
 from dataclasses import dataclass, replace
+import functools
 
 import numpy as np
 from scipy.interpolate import PPoly
@@ -230,11 +231,13 @@ def _periodic(t, y, drift, method):
     return PPoly(pp.c, pp.x, extrapolate='periodic')
 
 
+@functools.lru_cache(maxsize=64)
 def periodic_hip(params: GaitParams, step_length_m: float) -> PeriodicHip:
     """
     Return the periodic hip for steps of ``step_length_m``.
 
     The offsets ``x_sd``, ``x_ed`` scale with the step length (they are given for D_s).
+    Memoised (parameters and step length): re-plans with the same parameters share it.
     """
     t, hip = params.timing, params.hip
     scale = step_length_m / params.step.length_m

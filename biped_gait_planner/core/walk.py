@@ -8,8 +8,10 @@ is at rest at both ends, follows the periodic hip from the end of the first swin
 support to the start of the last swing, and joins these with C2 (method 3) or C1 pieces.
 """
 
+from collections import OrderedDict
 from dataclasses import dataclass, replace
 import math
+import threading
 
 import numpy as np
 from scipy.interpolate import PPoly
@@ -32,6 +34,8 @@ CHECK_INTERVAL_S = 0.002
 WALK_CHECK_INTERVAL_S = 0.005
 #: A sole point this far below the ground counts as penetration in the pivot contact.
 GROUND_TOLERANCE_M = 1e-6
+#: How many distinct swings (parameters and shape) are kept between plans.
+SWING_CACHE_SIZE = 256
 
 
 def _pp_to_mapping(pp: PPoly) -> dict:
@@ -158,8 +162,45 @@ class WalkPlan:
         self._d1 = self._merged.derivative(1)
         self._d2 = self._merged.derivative(2)
         self.contact_report = check_report
-        self.stability: Stability = None
-        self.summary: dict = {}
+        self._stability: Stability = None
+        self._summary: dict = None
+        self._lazy_lock = threading.Lock()
+
+    # -- figures (computed on first use: a plan is ready to stream before them) ----------
+    def check_times_s(self) -> np.ndarray:
+        """Return the times of the whole-walk checks: every 5 ms and every phase boundary."""
+        t = self.params.timing
+        starts = self.swing_start_s
+        phases = np.concatenate([starts, starts + t.double_support_s, starts + t.step_period_s,
+                                 [self.duration_s]])
+        return np.union1d(np.arange(0.0, self.duration_s, WALK_CHECK_INTERVAL_S), phases)
+
+    def _figures(self):
+        with self._lazy_lock:
+            if self._stability is None or self._summary is None:
+                checks = self.sample(self.check_times_s())
+                if self._stability is None:
+                    self._stability = stability(self, checks)
+                if self._summary is None:
+                    self._summary = _summary(self, checks)
+
+    @property
+    def stability(self) -> Stability:
+        """Return the ZMP stability figures of the walk (SPEC 8)."""
+        if self._stability is None:
+            self._figures()
+        return self._stability
+
+    @stability.setter
+    def stability(self, value: Stability) -> None:
+        self._stability = value
+
+    @property
+    def summary(self) -> dict:
+        """Return the summary of the walk: duration, steps, margins, maxima."""
+        if self._summary is None:
+            self._figures()
+        return self._summary
 
     # -- timing -------------------------------------------------------------------------
     @property
@@ -282,13 +323,12 @@ class WalkPlan:
         """
         n = min(int(self.duration_s / interval_s) + 1, max_poses)
         t = np.linspace(0.0, self.duration_s, max(n, 2))
-        s = self.sample(t)
+        pos = self.sample_cartesian(t)[0]
         half = 0.5 * self.params.leg.hip_width_m
         out = {}
         for name, col, y in (('hip', 6, 0.0), ('left_ankle', 0, half), ('right_ankle', 3, -half)):
-            xyz = np.column_stack([s.position[:, col], np.full(len(t), y),
-                                   s.position[:, col + 1]])
-            out[name] = (t, xyz, s.position[:, col + 2])
+            xyz = np.column_stack([pos[:, col], np.full(len(t), y), pos[:, col + 1]])
+            out[name] = (t, xyz, pos[:, col + 2])
         return out
 
     # -- takeover -----------------------------------------------------------------------
@@ -318,9 +358,9 @@ class WalkPlan:
         if len(hit):
             r = rows[hit[0]]
             pivot = Pivot(r[2], r[3], r[2] + r[4], r[3] + r[5], r[6])
-        st = self.at_time(t_b)
-        hip_x = tuple(float(v[0, 6]) for v in (st.position, st.velocity, st.acceleration))
-        hip_z = tuple(float(v[0, 7]) for v in (st.position, st.velocity, st.acceleration))
+        state = self.sample_cartesian(np.array([t_b]))
+        hip_x = tuple(float(v[0, 6]) for v in state)
+        hip_z = tuple(float(v[0, 7]) for v in state)
         return BoundaryState(
             time_s=t_b, rear_foot=FEET[rear], rear=self.footholds[s], front=self.footholds[s + 1],
             hip_x=hip_x, hip_z=hip_z, front_x=cut(track.x), front_z=cut(track.z),
@@ -435,11 +475,51 @@ def _apex_candidates(params, start, end, apex_x, apex_z, level):
     return [(x, apex_z + dz) for dz in APEX_RAISES_M for x in shifts]
 
 
-def _plan_swing(params, ground, footholds, s, geometry, cache):
+class _SwingCache:
+    """
+    Swings relative to their start, by parameters and shape, shared by all plans (thread-safe).
+
+    A swing depends only on the parameters and on its footholds and apex relative to its start,
+    so re-planning with the same parameters (a new goal, a takeover) builds no swing twice. The
+    clearance report is kept only for level ground, where it does not depend on where the swing
+    is. Bounded: the least recently used entries go first.
+    """
+
+    def __init__(self, size: int):
+        self._size = size
+        self._items = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key):
+        """Return ``(swing, report)`` or None."""
+        with self._lock:
+            item = self._items.get(key)
+            if item is not None:
+                self._items.move_to_end(key)
+            return item
+
+    def put(self, key, swing, report) -> None:
+        """Keep ``swing`` (and its level-ground clearance ``report``, or None)."""
+        with self._lock:
+            self._items[key] = (swing, report)
+            self._items.move_to_end(key)
+            while len(self._items) > self._size:
+                self._items.popitem(last=False)
+
+    def clear(self) -> None:
+        """Forget every swing."""
+        with self._lock:
+            self._items.clear()
+
+
+SWINGS = _SwingCache(SWING_CACHE_SIZE)
+
+
+def _plan_swing(params, ground, footholds, s, geometry):
     """
     Plan swing ``s``, raising or moving its apex until every sole point clears the terrain.
 
-    Identical swings (relative to their start) are built once.
+    Identical swings (relative to their start, same parameters) are built once (``SWINGS``).
     """
     start, support = footholds[s], footholds[s + 1]
     end = footholds[min(s + 2, len(footholds) - 1)]
@@ -448,9 +528,11 @@ def _plan_swing(params, ground, footholds, s, geometry, cache):
     level = ground.terrain.type == 'level'
     first_error = None
     for apex_x, apex_z in _apex_candidates(params, start, end, apex_x, apex_z, level):
-        key = tuple(round(v, 12) for v in (end.x_m - x0, start.height_m, start.slope_rad,
-                                           end.height_m, end.slope_rad, apex_x - x0, apex_z))
-        if key not in cache:
+        key = (params,) + tuple(round(v, 12) for v in (
+            end.x_m - x0, start.height_m, start.slope_rad, end.height_m, end.slope_rad,
+            apex_x - x0, apex_z))
+        cached = SWINGS.get(key)
+        if cached is None:
             try:
                 local = swing_knots(params, replace(start, x_m=0.0),
                                     replace(end, x_m=end.x_m - x0), apex_x - x0, apex_z,
@@ -458,8 +540,9 @@ def _plan_swing(params, ground, footholds, s, geometry, cache):
             except PlanningError as exc:
                 first_error = first_error or exc
                 continue
-            cache[key] = (swing_trajectory(params, local), None)
-        local_swing, report = cache[key]
+            cached = (swing_trajectory(params, local), None)
+            SWINGS.put(key, *cached)
+        local_swing, report = cached
         swing = local_swing.translated(x0)
         if report is not None and level:
             return swing, report
@@ -469,7 +552,8 @@ def _plan_swing(params, ground, footholds, s, geometry, cache):
         except PlanningError as exc:
             first_error = first_error or exc
             continue
-        cache[key] = (local_swing, report)
+        if level:
+            SWINGS.put(key, local_swing, report)
         return swing, report
     if level:
         raise first_error
@@ -602,7 +686,7 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
     plan = _build(chosen, request, start_x_m, goal_x_m, start)
     if initial_margin is not None:
         plan.stability = replace(plan.stability, initial_margin_m=initial_margin)
-        plan.summary['initial_margin_m'] = initial_margin
+        plan.summary['initial_margin_m'] = initial_margin  # computes the figures now
     return plan
 
 
@@ -652,9 +736,9 @@ def _build(params, request, start_x_m, goal_x_m, start) -> WalkPlan:
         swing_feet = [rear_foot if s % 2 == 0 else 1 - rear_foot for s in range(num_swings)]
     t = params.timing
     duration = (num_swings - 1) * t.step_period_s + t.step_period_s + t.double_support_s
-    swings, sinks, slips, cache = [], [], [], {}
+    swings, sinks, slips = [], [], []
     for s in range(num_swings):
-        swing, (sink, slip) = _plan_swing(params, ground, footholds, s, geometry, cache)
+        swing, (sink, slip) = _plan_swing(params, ground, footholds, s, geometry)
         swings.append(swing)
         sinks.append(sink)
         slips.append(slip)
@@ -664,37 +748,31 @@ def _build(params, request, start_x_m, goal_x_m, start) -> WalkPlan:
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
                     check_report=report)
-    starts = plan.swing_start_s
-    phases = np.concatenate([starts, starts + t.double_support_s, starts + t.step_period_s,
-                             [duration]])
-    checks = plan.sample(np.union1d(np.arange(0.0, duration, WALK_CHECK_INTERVAL_S), phases))
-    _check_reach(plan, checks)
-    plan.stability = stability(plan, checks)
-    plan.summary = _summary(plan, checks)
+    check_t = plan.check_times_s()
+    _check_reach(plan, check_t, plan.sample_cartesian(check_t)[0])
     return plan
 
 
-def _check_reach(plan, s):
+def _check_reach(plan, t, pos):
     leg = plan.params.leg
     longest = leg.thigh_length_m + leg.shank_length_m
     shortest = abs(leg.thigh_length_m - leg.shank_length_m)
     for foot, name in enumerate(FEET):
-        r = np.hypot(s.position[:, 3 * foot] - s.position[:, 6],
-                     s.position[:, 3 * foot + 1] - s.position[:, 7])
+        r = np.hypot(pos[:, 3 * foot] - pos[:, 6], pos[:, 3 * foot + 1] - pos[:, 7])
         i = int(np.argmax(r))
         if r[i] >= longest - 1e-6 or not np.isfinite(r).all():
-            step = int(np.searchsorted(plan.swing_start_s, s.t_s[i], side='right'))
+            step = int(np.searchsorted(plan.swing_start_s, t[i], side='right'))
             raise ParameterError(
                 'leg.thigh_length_m', leg.thigh_length_m,
                 f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
-                f'{r[i]:.4f} m at t = {s.t_s[i]:.3f} s (step {step}) needs thigh + shank > '
+                f'{r[i]:.4f} m at t = {t[i]:.3f} s (step {step}) needs thigh + shank > '
                 f'{r[i]:.4f} m (now {longest:.4f} m)')
         j = int(np.argmin(r))
         if r[j] <= shortest + 1e-6:
             raise ParameterError(
                 'leg.shank_length_m', leg.shank_length_m,
                 f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
-                f'{r[j]:.4f} m at t = {s.t_s[j]:.3f} s is below |thigh - shank|')
+                f'{r[j]:.4f} m at t = {t[j]:.3f} s is below |thigh - shank|')
 
 
 def _summary(plan, s) -> dict:
