@@ -4,7 +4,7 @@ import math
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from nav_msgs.msg import Path
 import numpy as np
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -32,35 +32,61 @@ def stamp_ns_of(msg_time) -> int:
     return msg_time.sec * 1_000_000_000 + msg_time.nanosec
 
 
-def pitch_quaternion(pitch_rad: float):
-    """Return (x, y, z, w) of a rotation by ``pitch_rad`` about +y (SPEC 1)."""
-    half = 0.5 * float(pitch_rad)
-    return 0.0, math.sin(half), 0.0, math.cos(half)
-
-
 def quaternion_pitch(q) -> float:
-    """Return the pitch of a quaternion made by :func:`pitch_quaternion`."""
+    """Return the pitch of a quaternion that rotates about +y only (as in :func:`path_msg`)."""
     return 2.0 * math.atan2(q.y, q.w)
 
 
+def _direct_slots(*classes) -> bool:
+    """Return True if the generated message classes keep each field in slot ``_<field>``."""
+    return all({'_check_fields'} | {f'_{name}' for name in cls.get_fields_and_field_types()}
+               <= set(cls.__slots__) for cls in classes)
+
+
+# Building a pose through the generated constructors costs about 13 us (six objects, default
+# values, property setters); writing the slots directly costs about 1 us and serialises to
+# the same bytes (test_convert). Used when the generated classes have the usual slots.
+_FAST_POSES = _direct_slots(PoseStamped, Pose, Point, Quaternion)
+
+
 def path_msg(points, pitch, frame_id: str, stamp_ns: int) -> Path:
-    """Return a nav_msgs/Path of (n, 3) ``points`` with ``pitch`` (n,) as quaternions."""
+    """
+    Return a nav_msgs/Path of (n, 3) ``points`` with ``pitch`` (n,) as quaternions.
+
+    Every pose shares the path's header object (frame and stamp).
+    """
     path = Path()
     path.header.frame_id = frame_id
     path.header.stamp = time_msg(stamp_ns)
-    stamp = path.header.stamp
-    poses = []
-    for (x, y, z), p in zip(np.asarray(points, dtype=float).tolist(),
-                            np.asarray(pitch, dtype=float).tolist()):
-        pose = PoseStamped()
-        pose.header.frame_id = frame_id
-        pose.header.stamp = stamp
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
-        o = pose.pose.orientation
-        o.x, o.y, o.z, o.w = pitch_quaternion(p)
-        poses.append(pose)
-    path.poses = poses
+    header = path.header
+    xyz = np.asarray(points, dtype=float).tolist()
+    half = 0.5 * np.asarray(pitch, dtype=float)
+    qy, qw = np.sin(half).tolist(), np.cos(half).tolist()
+    path.poses = (_poses_direct if _FAST_POSES else _poses_generated)(header, xyz, qy, qw)
     return path
+
+
+def _poses_direct(header, xyz, qy, qw):
+    new = object.__new__
+    poses = []
+    for (x, y, z), sy, cw in zip(xyz, qy, qw):
+        point = new(Point)
+        point._check_fields, point._x, point._y, point._z = False, x, y, z
+        quat = new(Quaternion)
+        quat._check_fields, quat._x, quat._y, quat._z, quat._w = False, 0.0, sy, 0.0, cw
+        pose = new(Pose)
+        pose._check_fields, pose._position, pose._orientation = False, point, quat
+        stamped = new(PoseStamped)
+        stamped._check_fields, stamped._header, stamped._pose = False, header, pose
+        poses.append(stamped)
+    return poses
+
+
+def _poses_generated(header, xyz, qy, qw):
+    return [PoseStamped(header=header, pose=Pose(position=Point(x=x, y=y, z=z),
+                                                 orientation=Quaternion(x=0.0, y=sy, z=0.0,
+                                                                        w=cw)))
+            for (x, y, z), sy, cw in zip(xyz, qy, qw)]
 
 
 def plan_paths(plan, frame_id: str, stamp_ns: int) -> dict:

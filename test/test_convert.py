@@ -1,0 +1,50 @@
+"""The message conversions of the node: paths built fast serialise like the generated ones."""
+
+import math
+
+from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.walk import plan_walk
+from biped_gait_planner.ros import convert
+from nav_msgs.msg import Path
+import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
+
+
+def _plan_path(fast, monkeypatch):
+    monkeypatch.setattr(convert, '_FAST_POSES', fast)
+    points, pitch = plan_walk(GaitParams()).paths()['left_ankle'][-2:]
+    return points, pitch, convert.path_msg(points, pitch, 'odom', 1_234_567_890_123)
+
+
+def test_direct_slots_give_the_same_bytes_as_the_generated_constructors(monkeypatch):
+    assert convert._FAST_POSES, 'the generated classes changed: the fast path is off'
+    _, _, fast = _plan_path(True, monkeypatch)
+    _, _, slow = _plan_path(False, monkeypatch)
+    assert len(fast.poses) > 100
+    assert serialize_message(fast) == serialize_message(slow)
+
+
+def test_path_poses_carry_the_points_pitch_frame_and_stamp(monkeypatch):
+    points, pitch, msg = _plan_path(True, monkeypatch)
+    back = deserialize_message(serialize_message(msg), Path)
+    assert back.header.frame_id == 'odom'
+    assert (back.header.stamp.sec, back.header.stamp.nanosec) == (1234, 567_890_123)
+    xyz = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                    for p in back.poses])
+    assert np.allclose(xyz, points, atol=0.0, rtol=0.0)
+    got = np.array([convert.quaternion_pitch(p.pose.orientation) for p in back.poses])
+    assert np.allclose(got, pitch, atol=1e-12)
+    assert all(p.header.frame_id == 'odom' and p.header.stamp == back.header.stamp
+               for p in back.poses)
+    q = back.poses[len(back.poses) // 2].pose.orientation
+    assert q.x == 0.0 and q.z == 0.0 and math.isclose(q.y ** 2 + q.w ** 2, 1.0)
+
+
+def test_direct_slots_check_refuses_a_class_without_them():
+    class Odd:
+        __slots__ = ['x']
+
+        @classmethod
+        def get_fields_and_field_types(cls):
+            return {'x': 'double'}
+    assert not convert._direct_slots(Odd)
