@@ -17,6 +17,7 @@ import random
 from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.params import GaitParams, PARAMETER_SPECS, SPEC_BY_NAME
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
+from biped_gait_planner.ros.node import RESPONSE_INTERVAL_S
 from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
@@ -278,7 +279,7 @@ def _check_plan(node, current, state):
         if err is not None:
             errors.append(repr(err))
             continue
-        t, xyz, pitch = local.paths()['hip']
+        t, xyz, pitch = local.paths(interval_s=RESPONSE_INTERVAL_S)['hip']
         if got.shape == (len(t), 2) and np.allclose(got, xyz[:, [0, 2]], atol=1e-9, rtol=0) \
                 and np.allclose(got_pitch, pitch, atol=1e-9, rtol=0):
             break

@@ -10,6 +10,7 @@ The node only wires and converts; planning is the core's (:func:`plan_walk`). Th
 - a closer thread, which closes the bag of a finished or replaced walk off the stream's path.
 """
 
+import gc
 import json
 import math
 import os
@@ -62,6 +63,9 @@ SETPOINT_DEPTH = 1000  # one second at 1 kHz: a late burst is not lost by a reli
 GIL_SWITCH_INTERVAL_S = 0.0005
 RECENT_WINDOW_S = 10.0
 PLAN_WAIT_S = 0.15
+# The ~/plan answer has one hip pose per this much walk time (~/hip_path: one per 0.05 s):
+# a Python client spends about 40 us converting each pose it receives.
+RESPONSE_INTERVAL_S = 0.1
 # How long a long walk waits for earlier plan topics and bags to be done before it is refused.
 LONG_WALK_WAIT_S = 0.3
 STOP_WAIT_S = 0.8
@@ -155,7 +159,7 @@ class GaitPlannerNode(Node):
         self._stopped = None          # (segment, next_k) after ~/stop
         self._queued = None           # a plan waiting for ~/start (autostart false)
         self._last_plan_s = 0.0
-        self._continuity = {}
+        self._switched = None         # the segment of the last takeover
         self._recording_status = 'idle'
         self._bags = []               # paths of the bags written by this node
         self._record_errors = 0
@@ -165,13 +169,20 @@ class GaitPlannerNode(Node):
                                         daemon=True)
         self._closer.start()
         self._publish_lock = threading.Lock()
+        # Set while no ~/plan answer is being computed or sent: the plan finisher and the
+        # streamer's prefetch wait for it, so they do not take the GIL from the answer.
+        self._quiet = threading.Event()
+        self._quiet.set()
+        self._answer_lock = threading.Lock()
+        self._answering = 0
         self._announce_seq = 0
         self._finisher = queue.SimpleQueue()
         self._finisher_thread = threading.Thread(target=self._finish_loop,
                                                  name='gait_plan_finisher', daemon=True)
         self._finisher_thread.start()
         self._streamer = Streamer(self._emit, self._realtime_priority,
-                                  on_switch=self._on_switch, logger=self.get_logger())
+                                  on_switch=self._on_switch, logger=self.get_logger(),
+                                  prefetch_gate=self._quiet)
         self._streamer.start()
         self._destroyed = False
         self._busy_refusals = 0
@@ -181,8 +192,9 @@ class GaitPlannerNode(Node):
 
         # With the MultiThreadedExecutor of main(), requests wait for a plan in progress at most
         # PLAN_WAIT_S, and parameter services and diagnostics never wait for planning.
-        self.create_service(GetPlan, '~/plan', self._on_plan,
-                            callback_group=ReentrantCallbackGroup())
+        plan_service = self.create_service(GetPlan, '~/plan', self._on_plan,
+                                           callback_group=ReentrantCallbackGroup())
+        self._release_after_send(plan_service)
         triggers = ReentrantCallbackGroup()
         self.create_service(Trigger, '~/start', self._on_start, callback_group=triggers)
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=triggers)
@@ -310,8 +322,7 @@ class GaitPlannerNode(Node):
 
     def _on_switch(self, old, new):
         """Run in the streaming thread at a takeover: hand the old bag to the closer."""
-        self._continuity = dict(new.info.get('continuity', {}))
-        self._continuity['at_stamp_ns'] = new.start_ns
+        self._switched = new
         self._retire(old, 'replaced by walk %d' % new.info['walk'])
 
     def _retire(self, segment, reason):
@@ -440,26 +451,27 @@ class GaitPlannerNode(Node):
                     k0 = first_index_at_or_after(end_offset, base.rate)
                     origin['offset_ns'] = grid_offset_ns(k0, base.rate)
             else:
-                s = base.plan.sample(np.array([boundary.time_s]))
-                start_x = float(s.position[0, HIP_X])
+                start_x = float(boundary.hip_x[0])
                 kind = 'takeover'
                 self._log_start_mismatch(request_start_x, start_x,
                                          f'walking (takeover at t = {boundary.time_s:.3f} s)')
                 goal_x = self._check_goal(start_x, goal_x, params, max_steps)
                 plan = plan_walk(params, start=boundary, goal_x_m=goal_x)
                 origin['offset_ns'] = int(round(boundary.time_s * 1e9))
-                origin['continuity'] = self._continuity_of(base.plan, boundary.time_s, plan)
+                origin['continuity_of'] = (base.plan, boundary.time_s)
         # Only what the stream and the answer need is done here; the other plan messages, the
         # bag and the reach figure are made by the finisher thread (see _announce).
-        seg = Segment(plan, rate_hz, prefetch=False, head_samples=HEAD_SAMPLES)
+        # A takeover starts LEAD_S or more from now: the prefetch thread has its first samples
+        # ready by then. A walk from rest starts sooner: it gets its first samples now.
+        seg = Segment(plan, rate_hz, prefetch=False,
+                      head_samples=HEAD_SAMPLES if kind != 'takeover' else 0)
         self._walks += 1
         seg.info = {'walk': self._walks, 'kind': kind, 'start_x_m': start_x,
                     'goal_x_m': goal_x, 'frame_id': params.stream.frame_id,
                     'record': params.record.enabled, 'params': params,
-                    'continuity': origin.get('continuity', {}),
+                    'continuity_of': origin.get('continuity_of'),
                     'reach': None,
                     'offset_ns': origin.get('offset_ns')}
-        self._build_hip_path(seg)
         self._last_plan_s = time.monotonic() - t0
         if not autostart:
             self._discard_queued()
@@ -518,9 +530,25 @@ class GaitPlannerNode(Node):
 
     def _log_start_mismatch(self, request_start_x, state_x, state):
         if request_start_x is not None and abs(request_start_x - state_x) > 1e-3:
-            self.get_logger().warning(
+            self._log_later(
                 f'start.pose.position.x = {request_start_x:.6g} disagrees with the streamed '
                 f'state ({state}, hip x = {state_x:.6g}); planning from the streamed state')
+
+    def _continuity(self):
+        """Return the jumps at the last takeover."""
+        seg = self._switched
+        return {} if seg is None else self._continuity_for(seg)
+
+    def _continuity_for(self, seg):
+        """Return (and keep) the jumps where ``seg`` takes over; made off the ~/plan answer."""
+        values = seg.info.get('continuity')
+        if values is None:
+            source = seg.info.get('continuity_of')
+            values = {} if source is None else self._continuity_of(*source, seg.plan)
+            values['at_stamp_ns'] = seg.start_ns
+            seg.info['continuity'] = values
+            seg.info['continuity_of'] = None  # the old plan may be freed
+        return values
 
     @staticmethod
     def _continuity_of(old_plan, t_s, new_plan):
@@ -587,28 +615,60 @@ class GaitPlannerNode(Node):
         self._finish(self._finish_announce, seg, seg.start_ns, log, seq)
 
     def _defer_to_planning(self, limit_s=1.0):
-        """Let a ~/plan in progress run first (the GIL is shared), at most ``limit_s``."""
-        end = time.monotonic() + limit_s
-        while self._planning and time.monotonic() < end:
-            time.sleep(0.002)
+        """Let a ~/plan answer in progress go first (the GIL is shared), at most ``limit_s``."""
+        self._quiet.wait(limit_s)
+
+    def _answer_begins(self):
+        with self._answer_lock:
+            self._answering += 1
+            self._quiet.clear()
+
+    def _answer_ends(self):
+        with self._answer_lock:
+            self._answering -= 1
+            if self._answering <= 0:
+                self._answering = 0
+                self._quiet.set()
+
+    def _release_after_send(self, service):
+        """
+        End a ~/plan answer once its response is sent, not when the callback returns.
+
+        The executor serialises and sends the returned response after the callback; the
+        finisher and the prefetch wait until then (rclpy has no hook for it, so the service's
+        ``send_response`` is wrapped).
+        """
+        send = service.send_response
+
+        def send_response(response, header):
+            try:
+                send(response, header)
+            finally:
+                self._answer_ends()
+        service.send_response = send_response
 
     def _finish(self, func, *args):
         self._backlog += 1
-        self._finisher.put((func, args))
+        self._finisher.put((func, args, True))
+
+    def _log_later(self, text):
+        """Log a warning from the finisher, after the answer (a line costs ~1 ms: /rosout)."""
+        self._finisher.put((self.get_logger().warning, (text,), False))
 
     def _finish_loop(self):
         while True:
             item = self._finisher.get()
             if item is None:
                 return
-            func, args = item
+            func, args, counted = item
             self._defer_to_planning()
             try:
                 func(*args)
             except Exception as exc:  # noqa: B902 - report and go on
                 self.get_logger().error(f'plan finisher: {exc!r}')
             finally:
-                self._backlog -= 1
+                if counted:
+                    self._backlog -= 1
 
     def _finish_announce(self, seg, start_ns, log, seq):
         if seg.info.get('discarded'):
@@ -618,6 +678,7 @@ class GaitPlannerNode(Node):
         self._defer_to_planning()
         if seg.info.get('reach') is None:
             seg.info['reach'] = self._reach_of(seg, seg.info['params'])
+        self._continuity_for(seg)
         self._publish_plan_topics(seg, start_ns, seq)
         plan = seg.plan
         if log:
@@ -628,11 +689,10 @@ class GaitPlannerNode(Node):
                 f'{time.monotonic() - t0:.3f} s later)')
 
     @staticmethod
-    def _build_hip_path(seg):
-        paths = seg.plan.paths()
-        seg.info['paths'] = paths
-        points, pitch = paths['hip'][-2:]
-        seg.info['hip_path_msg'] = path_msg(points, pitch, seg.info['frame_id'], 0)
+    def _response_path(seg, stamp_ns):
+        """Return the hip path of the ~/plan answer (one pose per RESPONSE_INTERVAL_S)."""
+        points, pitch = seg.plan.paths(interval_s=RESPONSE_INTERVAL_S)['hip'][-2:]
+        return path_msg(points, pitch, seg.info['frame_id'], stamp_ns)
 
     @staticmethod
     def _trajectory_of(seg):
@@ -645,18 +705,14 @@ class GaitPlannerNode(Node):
         if 'plan_msgs' in seg.info:
             return
         frame = seg.info['frame_id']
-        paths = seg.info.get('paths') or seg.plan.paths()
+        paths = seg.plan.paths()
         msgs = {}
         for name, topic in PATH_TOPICS.items():
-            if name == 'hip' and 'hip_path_msg' in seg.info:
-                msgs[topic] = seg.info['hip_path_msg']
-                continue
             points, pitch = paths[name][-2:]
             msgs[topic] = path_msg(points, pitch, frame, 0)
         self._defer_to_planning()
         msgs['trajectory'] = self._trajectory_of(seg)
         seg.info['plan_msgs'] = msgs
-        seg.info.pop('paths', None)
 
     def _publish_plan_topics(self, seg, start_ns, seq):
         stamp = time_msg(start_ns)
@@ -776,6 +832,14 @@ class GaitPlannerNode(Node):
         return True
 
     def _on_plan(self, request, response):
+        self._answer_begins()  # ended by send_response (see _release_after_send)
+        try:
+            return self._answer_plan(request, response)
+        except BaseException:
+            self._answer_ends()
+            raise
+
+    def _answer_plan(self, request, response):
         params = self._params
         frame = params.stream.frame_id
         response.plan = Path()
@@ -829,12 +893,8 @@ class GaitPlannerNode(Node):
         except PLAN_ERRORS as exc:
             self.get_logger().error(f'~/plan rejected: {_plan_error_text(exc)}')
             return response
-        path = seg.info['hip_path_msg']
-        if seg.start_ns is not None:
-            path.header.stamp = time_msg(seg.start_ns)
-        else:
-            path.header.stamp = time_msg(time.time_ns())
-        response.plan = path
+        response.plan = self._response_path(
+            seg, seg.start_ns if seg.start_ns is not None else time.time_ns())
         return response
 
     def _trigger(self, response, action, wait_s):
@@ -960,7 +1020,7 @@ class GaitPlannerNode(Node):
             if stab is not None:
                 values['stability_margin_m'] = stab.margin_m
                 values['double_support_margin_m'] = stab.double_support_margin_m
-        for key, value in self._continuity.items():
+        for key, value in self._continuity().items():
             values[f'continuity_{key}'] = value
         return values
 
@@ -1061,6 +1121,10 @@ def main(args=None):
         print(f'gait_planner: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    # Everything loaded so far (modules, parameters, the start-up plan) lives as long as the
+    # node: keep it out of the garbage collector's scans, which would pause answers for ms.
+    gc.collect()
+    gc.freeze()
     try:
         rclpy.spin(node, executor=MultiThreadedExecutor(num_threads=EXECUTOR_THREADS))
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -35,6 +35,8 @@ HEAD_SAMPLES = 256
 LATE_THRESHOLD_NS = 500_000
 LATENESS_WINDOW = 1 << 16
 MAX_SLEEP_NS = 100_000_000
+#: The longest the prefetch thread waits for its gate (the first chunk is needed soon).
+PREFETCH_HOLD_S = 0.05
 
 
 def rate_fraction(rate_hz) -> Fraction:
@@ -95,8 +97,7 @@ class Segment:
         self._chunks = {}
         self._lock = threading.Lock()
         self.misses = 0
-        final = self._rows_of(plan.sample(np.array([plan.duration_s])))
-        self.final_row = tuple(rows[0] for rows in final)
+        self._final_row = None
         self.recorder = None
         self.info = {}
         self._head = None
@@ -105,6 +106,14 @@ class Segment:
         elif head_samples > 0:
             stop = min(int(head_samples), self.num_walk_samples)
             self._head = self._rows_of(self.plan.sample(self.times_s(0, stop)))
+
+    @property
+    def final_row(self):
+        """Return the row of the final standing pose (streamed after the walk)."""
+        if self._final_row is None:
+            final = self._rows_of(self.plan.sample(np.array([self.plan.duration_s])))
+            self._final_row = tuple(rows[0] for rows in final)
+        return self._final_row
 
     @property
     def num_chunks(self) -> int:
@@ -137,6 +146,8 @@ class Segment:
         first = c * CHUNK_SAMPLES
         stop = min(first + CHUNK_SAMPLES, self.num_walk_samples)
         rows = self._rows_of(self.plan.sample(self.times_s(first, stop)))
+        if c == 0:
+            _ = self.final_row  # computed here, off the streaming path
         with self._lock:
             self._chunks.setdefault(c, rows)
             if c == 0:
@@ -225,11 +236,15 @@ class Streamer:
         ``os.sched_setscheduler`` / ``os.sched_getscheduler`` (injectable for tests).
     logger : object, optional
         Has ``warning(str)`` and ``info(str)``.
+    prefetch_gate : threading.Event, optional
+        The prefetch thread computes a chunk only while this is set (or after
+        :data:`PREFETCH_HOLD_S`): the owner clears it while latency-critical work runs.
 
     """
 
     def __init__(self, emit, realtime_priority=0, on_switch=None,
-                 setscheduler=None, getscheduler=None, logger=None, name='gait_stream'):
+                 setscheduler=None, getscheduler=None, logger=None, name='gait_stream',
+                 prefetch_gate=None):
         self._emit = emit
         self._on_switch = on_switch
         self.realtime_priority = int(realtime_priority)
@@ -251,6 +266,7 @@ class Streamer:
         self._ready = threading.Event()
         self._mono_minus_wall = time.monotonic_ns() - time.time_ns()
         self._prefetch_queue = queue.SimpleQueue()
+        self._prefetch_gate = prefetch_gate
         self._errors = deque(maxlen=10)
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._prefetcher = threading.Thread(target=self._prefetch_loop, name=name + '_prefetch',
@@ -452,6 +468,8 @@ class Streamer:
             if item is None:
                 return
             segment, chunk = item
+            if self._prefetch_gate is not None:
+                self._prefetch_gate.wait(PREFETCH_HOLD_S)
             try:
                 segment.prepare_chunk(chunk)
             except Exception as exc:  # noqa: B902 - reported, the thread goes on
