@@ -10,7 +10,7 @@ import threading
 import time
 
 import biped_gait_planner
-from biped_gait_planner.bag.convert import JointStateEncoder
+from biped_gait_planner.bag.convert import JointStateEncoder, JointStateTemplate
 from biped_gait_planner.bag.errors import BagError, RecordError
 from biped_gait_planner.bag.qos import QosSpec
 from biped_gait_planner.bag.reader import BagReader
@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability, QosReliability
+from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
@@ -383,3 +384,38 @@ def test_joint_state_encoder_equals_typestore(sec, nsec, frame, names, position,
     back = STORE.deserialize_cdr(encoder(msg), 'sensor_msgs/msg/JointState')
     assert back.name == names and back.header.frame_id == frame
     assert list(back.position) == position and back.header.stamp.nanosec == nsec
+
+
+@pytest.mark.parametrize('frame', ['', 'o', 'odom', 'world_2', 'a_long_frame_name'])
+@pytest.mark.parametrize('names', [[], ['hip_x'], ['l_hip', 'l_knee', 'l_ankle', 'r_hip',
+                                                   'r_knee', 'r_ankle'],
+                                   [f'j{"x" * k}' for k in range(9)]])
+def test_joint_state_template_bytes_equal_the_typestore(frame, names):
+    rng = np.random.default_rng(len(frame) * 10 + len(names))
+    template = JointStateTemplate(frame, names)
+    for _ in range(3):
+        stamp = int(rng.integers(0, 2 ** 40))
+        position = rng.uniform(-2, 2, len(names)).tolist()
+        velocity = rng.uniform(-2, 2, len(names)).tolist()
+        reference = STORE.types['sensor_msgs/msg/JointState'](
+            STORE.types['std_msgs/msg/Header'](
+                STORE.types['builtin_interfaces/msg/Time'](stamp // 10 ** 9, stamp % 10 ** 9),
+                frame), names, np.array(position), np.array(velocity), np.zeros(0))
+        data = template.pack(stamp, position, velocity)
+        assert data == bytes(STORE.serialize_cdr(reference, 'sensor_msgs/msg/JointState'))
+        assert len(data) == template.size
+
+
+def test_recorder_writes_cdr_bytes_as_given(tmp_path):
+    template = JointStateTemplate('odom', ['a', 'b'])
+    rec = BagRecorder(tmp_path)
+    rec.add_topic('/js', 'sensor_msgs/msg/JointState', QosSpec())
+    for k in range(50):
+        assert rec.write('/js', k * 1_000_000, template.pack(k * 1_000_000, [k, 1.0], [0.5, k]))
+    info = rec.close()
+    assert info.message_counts == {'/js': 50} and info.dropped == 0
+    with Reader(info.path) as reader:
+        got = [STORE.deserialize_cdr(raw, 'sensor_msgs/msg/JointState')
+               for _, _, raw in reader.messages()]
+    assert [list(m.position) for m in got] == [[float(k), 1.0] for k in range(50)]
+    assert got[7].header.stamp.nanosec == 7_000_000 and got[7].name == ['a', 'b']

@@ -16,12 +16,14 @@ def _plan_path(fast, monkeypatch):
     return points, pitch, convert.path_msg(points, pitch, 'odom', 1_234_567_890_123)
 
 
-def test_direct_slots_give_the_same_bytes_as_the_generated_constructors(monkeypatch):
+def test_direct_slots_give_the_same_message_as_the_generated_constructors(monkeypatch):
     assert convert._FAST_POSES, 'the generated classes changed: the fast path is off'
     _, _, fast = _plan_path(True, monkeypatch)
     _, _, slow = _plan_path(False, monkeypatch)
     assert len(fast.poses) > 100
-    assert serialize_message(fast) == serialize_message(slow)
+    assert fast == slow  # field by field
+    # Serialised and read back (rclpy's padding bytes are uninitialised: compare messages).
+    assert deserialize_message(serialize_message(fast), Path) == slow
 
 
 def test_path_poses_carry_the_points_pitch_frame_and_stamp(monkeypatch):

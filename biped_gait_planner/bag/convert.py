@@ -201,3 +201,58 @@ class JointStateEncoder:
                 _pad(buf, 8)
                 buf += data
         return bytes(buf)
+
+
+class JointStateTemplate:
+    """
+    The CDR bytes of ``sensor_msgs/msg/JointState`` with a fixed frame and joint names.
+
+    Only the stamp, the positions and the velocities change from message to message (the
+    effort is empty), so the message is one precompiled :class:`struct.Struct` with the
+    constant parts as byte fields: about a microsecond per message.  The bytes equal the
+    typestore's (tested); the node publishes them as a serialised message and records the same
+    bytes.
+
+    Parameters
+    ----------
+    frame_id : str
+        ``header.frame_id`` of every message.
+    names : sequence of str
+        ``name``; ``position`` and ``velocity`` have one value per name.
+
+    """
+
+    def __init__(self, frame_id: str, names):
+        if not JointStateEncoder.AVAILABLE:
+            raise RuntimeError('JointStateTemplate writes little-endian CDR: big-endian host')
+        self.frame_id = str(frame_id)
+        self.names = tuple(str(n) for n in names)
+        n = len(self.names)
+        frame = self.frame_id.encode('utf-8')
+        buf = bytearray(b'\x00\x01\x00\x00' + bytes(8))  # encapsulation, stamp
+        buf += struct.pack('<I', len(frame) + 1) + frame + b'\x00'
+        _pad(buf, 4)
+        _encode_strings(buf, list(self.names))
+        cuts = []
+        for _ in range(2):  # position, velocity
+            _pad(buf, 4)
+            buf += struct.pack('<I', n)
+            if n:
+                _pad(buf, 8)
+            cuts.append(len(buf))
+            buf += bytes(8 * n)
+        _pad(buf, 4)
+        buf += struct.pack('<I', 0)  # effort
+        pos_at, vel_at = cuts
+        self._parts = (bytes(buf[12:pos_at]), bytes(buf[pos_at + 8 * n:vel_at]),
+                       bytes(buf[vel_at + 8 * n:]))
+        self._struct = struct.Struct(f'<4siI{len(self._parts[0])}s{n}d{len(self._parts[1])}s'
+                                     f'{n}d{len(self._parts[2])}s')
+        self.size = self._struct.size
+
+    def pack(self, stamp_ns: int, position, velocity) -> bytes:
+        """Return the message stamped ``stamp_ns`` (integer ns) with these values."""
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        head, middle, tail = self._parts
+        return self._struct.pack(b'\x00\x01\x00\x00', sec, nanosec, head, *position, middle,
+                                 *velocity, tail)

@@ -400,6 +400,7 @@ class BagRecorder:
         msg : object
             An rclpy message, a rosbags message, or any object with the message's fields as
             attributes.  It must not be changed after this call (it is converted later).
+            ``bytes`` are taken as the message's CDR serialisation and written as they are.
 
         Returns
         -------
@@ -542,7 +543,7 @@ class BagRecorder:
                 self._dropped += 1
             return
         try:
-            data = topic.encode(msg)
+            data = msg if type(msg) is bytes else topic.encode(msg)
         except Exception as err:  # noqa: B902 - a message that does not fit its type
             self._fail(f'topic {topic.name}: cannot convert a {type(msg).__name__} to '
                        f'{topic.msgtype}: {err}')

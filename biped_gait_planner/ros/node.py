@@ -42,18 +42,12 @@ from .parameters import (declare_all, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_ONL
                          parameter_value, REALTIME_PRIORITY)
 from .streamer import first_index_at_or_after, grid_offset_ns, HEAD_SAMPLES, Segment, Streamer
 from .. import __version__
+from ..bag.convert import JointStateTemplate
+from ..bag.recorder import BagRecorder, QosSpec, RecordError
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
 from ..core.params import GaitParams, MAX_STEPS, SPEC_BY_NAME
 from ..core.walk import CARTESIAN_CHANNELS, plan_walk
-
-try:  # the bag recorder is another helper's module
-    from ..bag.recorder import BagRecorder, QosSpec, RecordError
-except ImportError:  # pragma: no cover - only while the recorder has not landed
-    BagRecorder = QosSpec = None
-
-    class RecordError(RuntimeError):
-        """Placeholder until the recorder lands."""
 
 NODE_NAME = 'gait_planner'
 LEAD_S = 0.15
@@ -151,8 +145,7 @@ class GaitPlannerNode(Node):
             self._topics[name] = (pub.topic_name, 'nav_msgs/msg/Path', 'transient_local', 1)
         self._setpoints_topic = self._pub_setpoints.topic_name
         self._joints_topic = self._pub_joints.topic_name
-        self._cartesian_names = list(CARTESIAN_CHANNELS)
-        self._joint_names = list(JOINT_NAMES)
+        self._templates = {}          # frame_id -> (setpoints, joint_setpoints) templates
 
         self._lock = threading.RLock()
         self._walks = 0
@@ -290,27 +283,14 @@ class GaitPlannerNode(Node):
                 f'record.directory = {self._params.record.directory!r}: cannot be written '
                 f'({exc.strerror or exc}); choose a writable folder or set '
                 'record.enabled:=false') from None
-        if BagRecorder is None:
-            self.get_logger().warning('biped_gait_planner.bag.recorder is missing: '
-                                      'walks are not recorded')
 
     # ------------------------------------------------------------------ streaming
     def _emit(self, segment, k, stamp_ns):
         pos, vel, jpos, jvel = segment.row(k)
-        stamp = time_msg(stamp_ns)
-        frame = segment.info['frame_id']
-        cart = JointState()
-        cart.header.stamp = stamp
-        cart.header.frame_id = frame
-        cart.name = self._cartesian_names
-        cart.position = pos
-        cart.velocity = vel
-        joints = JointState()
-        joints.header.stamp = stamp
-        joints.header.frame_id = frame
-        joints.name = self._joint_names
-        joints.position = jpos
-        joints.velocity = jvel
+        cart_template, joint_template = segment.info['templates']
+        # Serialised here (about 1 us each), published as such and recorded as the same bytes.
+        cart = cart_template.pack(stamp_ns, pos, vel)
+        joints = joint_template.pack(stamp_ns, jpos, jvel)
         rec = segment.recorder
         # Each message is recorded right after it was published (and only then).
         self._pub_setpoints.publish(cart)
@@ -319,6 +299,14 @@ class GaitPlannerNode(Node):
         self._pub_joints.publish(joints)
         if rec is not None:
             rec.write(self._joints_topic, stamp_ns, joints)
+
+    def _templates_for(self, frame_id):
+        """Return the JointState templates of the two setpoint topics in ``frame_id``."""
+        pair = self._templates.get(frame_id)
+        if pair is None:
+            pair = self._templates[frame_id] = (JointStateTemplate(frame_id, CARTESIAN_CHANNELS),
+                                                JointStateTemplate(frame_id, JOINT_NAMES))
+        return pair
 
     def _on_switch(self, old, new):
         """Run in the streaming thread at a takeover: hand the old bag to the closer."""
@@ -470,6 +458,7 @@ class GaitPlannerNode(Node):
                     'goal_x_m': goal_x, 'frame_id': params.stream.frame_id,
                     'record': params.record.enabled, 'params': params,
                     'continuity_of': origin.get('continuity_of'),
+                    'templates': self._templates_for(params.stream.frame_id),
                     'reach': None,
                     'offset_ns': origin.get('offset_ns')}
         self._last_plan_s = time.monotonic() - t0
@@ -743,7 +732,7 @@ class GaitPlannerNode(Node):
     def _open_bag(self, seg):
         """Give ``seg`` a bag: a stand-in now (it keeps every message), the real one soon."""
         seg.recorder = None
-        if not seg.info['record'] or BagRecorder is None:
+        if not seg.info['record']:
             return
         slot = _PendingBag()
         seg.recorder = slot
