@@ -10,8 +10,10 @@ process (isolated ROS domain, LOCALHOST discovery, temporary log and bag folders
 - a plain rclpy timer at the same rates in another process (callback time minus the ideal grid);
 - 1 kHz with both cores busy (a CPU hog this bench starts and stops), with and without
   ``stream.realtime_priority``, and the timer under the same load;
-- ``~/plan`` latency p50/p99 for 10- and 100-step walks, from this process;
-- recording at 1 kHz: CPU of the node process with and without recording, and drops.
+- ``~/plan`` latency p50/p99 for 10- and 100-step walks, from this process through one
+  persistent client (as a user's node calls it; 0.3 s between requests);
+- recording at 1 kHz: CPU of the node process with and without recording over 6 s once the
+  bag is open and the plan topics are written (steady state), and drops.
 
 Run: ``.venv/bin/python bench/bench_node.py`` (prints JSON).
 """
@@ -80,7 +82,8 @@ def _cpu_s(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def _node_run(rate, record=False, rt=0, load=False, plan_latency=False):
+def _node_run(rate, record=False, rt=0, load=False, plan_latency=False, settle_s=0.0,
+              window_s=WINDOW_S):
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     from test_node_harness import Client, stamp_ns, start_node, wait_for
@@ -103,13 +106,14 @@ def _node_run(rate, record=False, rt=0, load=False, plan_latency=False):
             if plan_latency:
                 out.update(_plan_latency(client))
                 return out
+            time.sleep(settle_s)  # e.g. until the plan topics are recorded: steady state
             if load:
-                hog = Hog(WINDOW_S + 6)
+                hog = Hog(window_s + 6)
                 time.sleep(0.5)
             base_diag = _diag_values(diags, wait_for)
             n0 = len(cart)
             cpu0, t0 = _cpu_s(proc.pid), time.monotonic()
-            time.sleep(WINDOW_S)
+            time.sleep(window_s)
             cpu1, t1 = _cpu_s(proc.pid), time.monotonic()
             window = list(cart[n0:])
             diag = _diag_values(diags, wait_for)
@@ -144,22 +148,25 @@ def _diag_values(box, wait_for):
 
 
 def _plan_latency(client):
+    """Time ~/plan as a user's node does: one persistent client, one request at a time."""
     from nav_msgs.srv import GetPlan
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
+    from test_reliability_harness import Services
+    services = Services(client)
     out = {}
-    for steps, calls in ((10, 10), (100, 4)):
+    for steps, calls in ((10, 20), (100, 6)):
         value = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=steps)
-        res = client.call(SetParameters, f'{NODE}/set_parameters', SetParameters.Request(
+        res, _ = services.call(SetParameters, 'set_parameters', SetParameters.Request(
             parameters=[Parameter(name='walk.num_steps', value=value)]))
         assert res.results[0].successful, res.results[0].reason
         times = []
         for _ in range(calls):
             req = GetPlan.Request()  # start == goal: walk.num_steps steps from the state
-            t = time.perf_counter()
-            res = client.call(GetPlan, f'{NODE}/plan', req, timeout=60.0)
-            times.append(time.perf_counter() - t)
+            res, seconds = services.call(GetPlan, 'plan', req, timeout=60.0)
+            times.append(seconds)
             assert len(res.plan.poses) > 0
+            time.sleep(0.3)  # a user's pace: the node's plan topics are done by then
         out[f'plan_service_{steps}_steps_p50_ms'] = float(np.percentile(times, 50) * 1e3)
         out[f'plan_service_{steps}_steps_p99_ms'] = float(np.percentile(times, 99) * 1e3)
     return out
@@ -206,8 +213,9 @@ def run() -> dict:
     for key, value in t.items():
         results[f'rclpy_timer_1000hz_loaded_{key}'] = value
     results.update(_node_run(100, plan_latency=True))
-    off = _node_run(1000, record=False)
-    on = _node_run(1000, record=True)
+    # Steady state: the bag is open and the plan topics are recorded before the window.
+    off = _node_run(1000, record=False, settle_s=2.0, window_s=6.0)
+    on = _node_run(1000, record=True, settle_s=2.0, window_s=6.0)
     results['record_1000hz_cpu_ratio_off'] = off['cpu_ratio']
     results['record_1000hz_cpu_ratio_on'] = on['cpu_ratio']
     results['record_1000hz_cpu_overhead_ratio'] = (on['cpu_ratio'] - off['cpu_ratio']) / max(

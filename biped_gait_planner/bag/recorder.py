@@ -54,6 +54,10 @@ _PREFIX_RULE = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$')
 _TOPIC_RULE = re.compile(r'^/[A-Za-z0-9_/~{}]+$')
 _MAX_SERIAL = 9999
 _yield_gil = getattr(os, 'sched_yield', lambda: time.sleep(0))
+#: Messages the writer thread writes between two hand-overs of the GIL.
+WRITE_BATCH = 16
+#: How long the writer thread sleeps when nothing is queued.
+IDLE_SLEEP_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -514,18 +518,17 @@ class BagRecorder:
         queue = self._queue
         next_flush = time.monotonic() + self.flush_interval_s
         while True:
-            try:
-                item = queue.popleft()
-            except IndexError:
+            if not queue:
                 if self._closing.is_set():
                     return
                 if time.monotonic() >= next_flush:
                     self._flush()
                     next_flush = time.monotonic() + self.flush_interval_s
-                time.sleep(0.005)
+                self._closing.wait(IDLE_SLEEP_S)
                 continue
-            self._write_item(item)
-            # Hand the GIL over after each message: the caller's real-time thread runs first.
+            # A few messages at a time, then the GIL goes to the caller's real-time thread.
+            for _ in range(min(len(queue), WRITE_BATCH)):
+                self._write_item(queue.popleft())
             _yield_gil()
             if time.monotonic() >= next_flush:
                 self._flush()
