@@ -60,6 +60,7 @@ PLAN_WAIT_S = 0.15
 # The ~/plan answer has one hip pose per this much walk time (~/hip_path: one per 0.05 s):
 # a Python client spends about 40 us converting each pose it receives.
 RESPONSE_INTERVAL_S = 0.1
+TRIM_INTERVAL_S = 2.0
 # How long a long walk waits for earlier plan topics and bags to be done before it is refused.
 LONG_WALK_WAIT_S = 0.3
 STOP_WAIT_S = 0.8
@@ -167,6 +168,7 @@ class GaitPlannerNode(Node):
         self._quiet = threading.Event()
         self._quiet.set()
         self._answer_lock = threading.Lock()
+        self._answer_local = threading.local()
         self._answering = 0
         self._announce_seq = 0
         self._finisher = queue.SimpleQueue()
@@ -179,6 +181,7 @@ class GaitPlannerNode(Node):
         self._streamer.start()
         self._destroyed = False
         self._busy_refusals = 0
+        self._last_trim = 0.0
         self._planning = 0
         self._backlog = 0          # finisher tasks queued or running
         self._closing_backlog = 0  # bags waiting to be closed
@@ -608,11 +611,19 @@ class GaitPlannerNode(Node):
         self._quiet.wait(limit_s)
 
     def _answer_begins(self):
+        """Mark this thread's ~/plan answer as a planned one: others wait until it is sent."""
+        if getattr(self._answer_local, 'holding', False):
+            return
+        self._answer_local.holding = True
         with self._answer_lock:
             self._answering += 1
             self._quiet.clear()
 
     def _answer_ends(self):
+        """End this thread's planned answer, if it has one (refusals never began one)."""
+        if not getattr(self._answer_local, 'holding', False):
+            return
+        self._answer_local.holding = False
         with self._answer_lock:
             self._answering -= 1
             if self._answering <= 0:
@@ -821,7 +832,6 @@ class GaitPlannerNode(Node):
         return True
 
     def _on_plan(self, request, response):
-        self._answer_begins()  # ended by send_response (see _release_after_send)
         try:
             return self._answer_plan(request, response)
         except BaseException:
@@ -873,6 +883,9 @@ class GaitPlannerNode(Node):
                 raise RequestError(f'busy: another ~/plan is being computed (waited {PLAN_WAIT_S} '
                                    's); the walk streamed stays; try again')
             self._planning += 1
+            # Ended by send_response (see _release_after_send): the finisher and the prefetch
+            # wait until this answer is sent; a quick refusal holds nobody.
+            self._answer_begins()
             try:
                 seg = self._plan(start_x, goal, params, autostart=params.stream.autostart,
                                  max_steps=self._max_request_steps)
@@ -1013,12 +1026,27 @@ class GaitPlannerNode(Node):
             values[f'continuity_{key}'] = value
         return values
 
+    def _trim_when_idle(self):
+        """
+        Return freed memory to the system once the work of a burst of requests is done.
+
+        A flood of plans frees tens of MB of messages and samples that glibc would keep: at
+        most every TRIM_INTERVAL_S, with nothing planned, announced or closed, it is trimmed.
+        """
+        now = time.monotonic()
+        if now - self._last_trim < TRIM_INTERVAL_S or self._planning or self._backlog \
+                or self._closing_backlog or not self._quiet.is_set():
+            return
+        self._last_trim = now
+        _trim_heap()
+
     @staticmethod
     def _live_dropped(active):
         rec = getattr(active, 'recorder', None) if active is not None else None
         return int(getattr(rec, 'dropped', 0) or 0) if rec is not None else 0
 
     def _publish_diagnostics(self):
+        self._trim_when_idle()
         values = self.diagnostics()
         level = OK
         problems = []
@@ -1091,13 +1119,27 @@ def _jsonable(value):
     return value
 
 
-def _limit_malloc_arenas(count=2):
-    """Use at most ``count`` glibc malloc arenas: many executor threads would each keep one."""
+def _libc():
     try:
         import ctypes
-        ctypes.CDLL('libc.so.6').mallopt(-8, count)  # M_ARENA_MAX
-    except (OSError, AttributeError):  # not glibc
-        pass
+        return ctypes.CDLL('libc.so.6')
+    except OSError:  # not glibc
+        return None
+
+
+_LIBC = _libc()
+
+
+def _limit_malloc_arenas(count=2):
+    """Use at most ``count`` glibc malloc arenas: many executor threads would each keep one."""
+    if _LIBC is not None and hasattr(_LIBC, 'mallopt'):
+        _LIBC.mallopt(-8, count)  # M_ARENA_MAX
+
+
+def _trim_heap():
+    """Give the heap's free memory back to the system (glibc ``malloc_trim``)."""
+    if _LIBC is not None and hasattr(_LIBC, 'malloc_trim'):
+        _LIBC.malloc_trim(0)
 
 
 def main(args=None):
