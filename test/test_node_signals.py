@@ -48,8 +48,8 @@ def test_signal_closes_the_bag_with_every_message(signum, ros_env, tmp_path):
                   if c.topic == f'{NODE}/setpoints']
     assert counts[f'{NODE}/setpoints'] == seen_cart
     assert seen_joints == seen_cart
-    # Known race (open, see the closing note): the joint setpoint of the very sample at which
-    # the signal lands can be published and not recorded; every earlier one is in the bag.
-    assert seen_joints - 1 <= counts[f'{NODE}/joint_setpoints'] <= seen_joints
+    # The node's own signal handler stops the stream between samples: the last sample is on
+    # both topics and in the bag, or on neither.
+    assert counts[f'{NODE}/joint_setpoints'] == seen_joints
     assert counts[f'{NODE}/trajectory'] == 1
     assert stamps == [stamp_ns(m) for m in cart]  # log time = planned stamp, same messages

@@ -16,6 +16,7 @@ import math
 import os
 import queue
 import shutil
+import signal
 import sys
 import tempfile
 import threading
@@ -33,6 +34,7 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -1072,6 +1074,10 @@ class GaitPlannerNode(Node):
             rec.write(self._topics['diagnostics'][0], time.time_ns(), msg)
 
     # ------------------------------------------------------------------ shutdown
+    def stop_streaming(self):
+        """Stop the streaming thread after the sample it is publishing (idempotent)."""
+        self._streamer.shutdown()
+
     def destroy_node(self):
         """Stop the stream, close every bag, then destroy the node."""
         if not self._destroyed:
@@ -1145,13 +1151,21 @@ def _trim_heap():
 def main(args=None):
     """Run the node until SIGINT or SIGTERM; exit 2 on a start-up error."""
     _limit_malloc_arenas()
-    rclpy.init(args=args)
+    # Own SIGINT/SIGTERM handlers instead of rclpy's: rclpy's shut the context down at once, so
+    # the sample being streamed could be published on one topic and not on the other.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = GaitPlannerNode()
     except (StartupError, ParameterError) as exc:
         print(f'gait_planner: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+
+    def on_signal(signum, frame):
+        node.stop_streaming()  # the sample in flight is published and recorded whole
+        rclpy.try_shutdown()   # then spin ends (ExternalShutdownException)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
     # Everything loaded so far (modules, parameters, the start-up plan) lives as long as the
     # node: keep it out of the garbage collector's scans, which would pause answers for ms.
     gc.collect()
