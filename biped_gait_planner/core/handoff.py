@@ -8,6 +8,11 @@ reproduce the planned joint angles on the 1 kHz grid: the cubic within
 ``cubic_tolerance_rad`` (1e-3 rad) and the quintic within ``tolerance_rad`` (1e-4 rad).
 It starts from a uniform grid and halves every interval whose interpolation error on the
 check grid is too large, until none is.
+
+The two interpolants are evaluated here in closed form, vectorised over every candidate
+interval at once: scipy's ``BPoly.from_derivatives`` builds the quintic one interval at a time
+in Python (tried: 0.97 s instead of 0.13 s for a 100-step walk). test_handoff checks both
+formulas against ``CubicHermiteSpline`` and ``BPoly.from_derivatives``.
 """
 
 from dataclasses import dataclass
