@@ -27,11 +27,6 @@ def duration_msg(offset_ns: int) -> Duration:
     return Duration(sec=sec, nanosec=nanosec)
 
 
-def stamp_ns_of(msg_time) -> int:
-    """Return the integer nanoseconds of a builtin_interfaces/Time."""
-    return msg_time.sec * 1_000_000_000 + msg_time.nanosec
-
-
 def quaternion_pitch(q) -> float:
     """Return the pitch of a quaternion that rotates about +y only (as in :func:`path_msg`)."""
     return 2.0 * math.atan2(q.y, q.w)

@@ -3,10 +3,13 @@ The ``gait_planner`` node: parameters, the plan service, fixed-rate streams and 
 
 The node only wires and converts; planning is the core's (:func:`plan_walk`). Threads:
 
-- the executor thread (``rclpy.spin``) runs the services, the parameter callback and the 1 Hz
-  diagnostics timer; ``~/plan`` plans, precomputes the samples and hands a :class:`Segment` to
-- the streaming thread (:class:`Streamer`), which publishes one sample per absolute deadline
-  and passes every message to the bag recorder (non-blocking), and
+- the executor threads (``rclpy.spin``) run the services, the parameter callback and the 1 Hz
+  diagnostics timer; ``~/plan`` plans, answers and hands a :class:`Segment` to
+- the streaming thread (:class:`Streamer`), which packs and publishes one sample per absolute
+  deadline and passes the same bytes to the bag recorder (non-blocking);
+- the streamer's prefetch thread computes the segment's samples in chunks, ahead of the stream;
+- the plan finisher, after the ~/plan answer is sent: the paths and trajectory topics, opening
+  the bag, the reach figure and deferred log lines;
 - a closer thread, which closes the bag of a finished or replaced walk off the stream's path.
 """
 
@@ -33,15 +36,15 @@ from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from .convert import path_msg, PATH_TOPICS, status_msg, time_msg, trajectory_msg
+from .convert import path_msg, plan_paths, status_msg, trajectory_msg
 from .parameters import (declare_all, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_ONLY, node_values,
                          parameter_value, REALTIME_PRIORITY)
+from .replay import qos_profile
 from .streamer import first_index_at_or_after, grid_offset_ns, HEAD_SAMPLES, Segment, Streamer
 from .. import __version__
 from ..bag.convert import JointStateTemplate
@@ -94,13 +97,6 @@ class RequestError(ValueError):
     """A plan request that cannot be planned (the message names field or rule)."""
 
 
-def _qos(depth, transient=False):
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if transient
-                    else DurabilityPolicy.VOLATILE))
-
-
 def _finite_pose(pose_stamped):
     p, o = pose_stamped.pose.position, pose_stamped.pose.orientation
     return all(math.isfinite(v) for v in (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
@@ -125,27 +121,15 @@ class GaitPlannerNode(Node):
         self._check_record_directory()
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
 
-        self._pub_setpoints = self.create_publisher(JointState, '~/setpoints',
-                                                    _qos(SETPOINT_DEPTH))
-        self._pub_joints = self.create_publisher(JointState, '~/joint_setpoints',
-                                                 _qos(SETPOINT_DEPTH))
-        self._pub_paths = {name: self.create_publisher(Path, f'~/{name}', _qos(1, True))
+        self._topics = {}  # name -> (topic, type, QosSpec): what is published and recorded
+        publisher = self._publisher
+        self._pub_setpoints = publisher('setpoints', JointState, SETPOINT_DEPTH)
+        self._pub_joints = publisher('joint_setpoints', JointState, SETPOINT_DEPTH)
+        self._pub_paths = {name: publisher(name, Path, 1, transient=True)
                            for name in ('hip_path', 'left_ankle_path', 'right_ankle_path')}
-        self._pub_trajectory = self.create_publisher(JointTrajectory, '~/trajectory',
-                                                     _qos(1, True))
-        self._pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', _qos(10))
-        self._topics = {
-            'setpoints': (self._pub_setpoints.topic_name, 'sensor_msgs/msg/JointState',
-                          'volatile', SETPOINT_DEPTH),
-            'joint_setpoints': (self._pub_joints.topic_name, 'sensor_msgs/msg/JointState',
-                                'volatile', SETPOINT_DEPTH),
-            'trajectory': (self._pub_trajectory.topic_name,
-                           'trajectory_msgs/msg/JointTrajectory', 'transient_local', 1),
-            'diagnostics': (self._pub_diagnostics.topic_name,
-                            'diagnostic_msgs/msg/DiagnosticArray', 'volatile', 10),
-        }
-        for name, pub in self._pub_paths.items():
-            self._topics[name] = (pub.topic_name, 'nav_msgs/msg/Path', 'transient_local', 1)
+        self._pub_trajectory = publisher('trajectory', JointTrajectory, 1, transient=True)
+        self._pub_diagnostics = publisher('diagnostics', DiagnosticArray, 10,
+                                          topic='/diagnostics')
         self._setpoints_topic = self._pub_setpoints.topic_name
         self._joints_topic = self._pub_joints.topic_name
         self._templates = {}          # frame_id -> (setpoints, joint_setpoints) templates
@@ -184,7 +168,6 @@ class GaitPlannerNode(Node):
         self._destroyed = False
         self._busy_refusals = 0
         self._last_trim = 0.0
-        self._planning = 0
         self._backlog = 0          # finisher tasks queued or running
         self._closing_backlog = 0  # bags waiting to be closed
 
@@ -207,6 +190,15 @@ class GaitPlannerNode(Node):
             f'gait_planner ready: {self._params.stream.rate_hz:g} Hz, frame '
             f'{self._params.stream.frame_id!r}, realtime {self._streamer.rt_status}, '
             f'bags in {self._record_dir if self._params.record.enabled else "(off)"}')
+
+    def _publisher(self, name, msg_type, depth, transient=False, topic=None):
+        """Create a reliable publisher of ``~/name`` and note it for the bags."""
+        qos = QosSpec(reliability='reliable', history_depth=depth,
+                      durability='transient_local' if transient else 'volatile')
+        pub = self.create_publisher(msg_type, topic or f'~/{name}', qos_profile(qos))
+        type_name = '/'.join(msg_type.__module__.split('.')[:2] + [msg_type.__name__])
+        self._topics[name] = (pub.topic_name, type_name, qos)
+        return pub
 
     # ------------------------------------------------------------------ parameters
     @staticmethod
@@ -292,7 +284,7 @@ class GaitPlannerNode(Node):
     # ------------------------------------------------------------------ streaming
     def _emit(self, segment, k, stamp_ns):
         pos, vel, jpos, jvel = segment.row(k)
-        cart_template, joint_template = segment.info['templates']
+        cart_template, joint_template = segment.templates
         # Serialised here (about 1 us each), published as such and recorded as the same bytes.
         cart = cart_template.pack(stamp_ns, pos, vel)
         joints = joint_template.pack(stamp_ns, jpos, jvel)
@@ -459,16 +451,14 @@ class GaitPlannerNode(Node):
         seg = Segment(plan, rate_hz, prefetch=False,
                       head_samples=HEAD_SAMPLES if kind != 'takeover' else 0)
         self._walks += 1
+        seg.templates = self._templates_for(params.stream.frame_id)
         seg.info = {'walk': self._walks, 'kind': kind, 'start_x_m': start_x,
                     'goal_x_m': goal_x, 'frame_id': params.stream.frame_id,
                     'record': params.record.enabled, 'params': params,
                     'continuity_of': origin.get('continuity_of'),
-                    'templates': self._templates_for(params.stream.frame_id),
-                    'reach': None,
                     'offset_ns': origin.get('offset_ns')}
         self._last_plan_s = time.monotonic() - t0
         if not autostart:
-            self._discard_queued()
             self._queued = seg
             self.get_logger().info(f'walk {self._walks} planned ({kind}, {plan.num_steps} '
                                    'steps); call ~/start to stream it')
@@ -491,12 +481,9 @@ class GaitPlannerNode(Node):
         """Return about how many steps a request needs (from the streamed hip x)."""
         if goal_x is None:
             return params.walk.num_steps
-        active, next_k, _, running = self._streamer.position()
-        x = request_start_x
-        if self._stopped is not None:
-            active, next_k = self._stopped
-        if active is not None:
-            x = float(active.row(next_k)[0][HIP_X])  # the walk starts at or ahead of here
+        base, next_k, _, _ = self._state()
+        # The walk starts at or ahead of the streamed (or stopped) hip.
+        x = request_start_x if base is None else float(base.row(next_k)[0][HIP_X])
         ratio = (goal_x - x) / params.step.length_m
         return int(min(ratio, 10 * MAX_STEPS)) if math.isfinite(ratio) else 10 * MAX_STEPS
 
@@ -608,7 +595,7 @@ class GaitPlannerNode(Node):
             seq = self._announce_seq
         self._finish(self._finish_announce, seg, seg.start_ns, log, seq)
 
-    def _defer_to_planning(self, limit_s=1.0):
+    def _defer_to_answer(self, limit_s=1.0):
         """Let a ~/plan answer in progress go first (the GIL is shared), at most ``limit_s``."""
         self._quiet.wait(limit_s)
 
@@ -628,8 +615,7 @@ class GaitPlannerNode(Node):
         self._answer_local.holding = False
         with self._answer_lock:
             self._answering -= 1
-            if self._answering <= 0:
-                self._answering = 0
+            if not self._answering:
                 self._quiet.set()
 
     def _release_after_send(self, service):
@@ -663,7 +649,7 @@ class GaitPlannerNode(Node):
             if item is None:
                 return
             func, args, counted = item
-            self._defer_to_planning()
+            self._defer_to_answer()
             try:
                 func(*args)
             except Exception as exc:  # noqa: B902 - report and go on
@@ -676,12 +662,15 @@ class GaitPlannerNode(Node):
         if seg.info.get('discarded'):
             return
         t0 = time.monotonic()
-        self._build_plan_msgs(seg)
-        self._defer_to_planning()
+        frame = seg.info['frame_id']
+        msgs = plan_paths(seg.plan, frame, start_ns)
+        self._defer_to_answer()
+        msgs['trajectory'] = trajectory_msg(seg.plan, frame, start_ns)
+        self._defer_to_answer()
         if seg.info.get('reach') is None:
             seg.info['reach'] = self._reach_of(seg, seg.info['params'])
         self._continuity_for(seg)
-        self._publish_plan_topics(seg, start_ns, seq)
+        self._publish_plan_topics(seg, msgs, seq)
         plan = seg.plan
         if log:
             self.get_logger().info(
@@ -696,38 +685,12 @@ class GaitPlannerNode(Node):
         points, pitch = seg.plan.paths(interval_s=RESPONSE_INTERVAL_S)['hip'][-2:]
         return path_msg(points, pitch, seg.info['frame_id'], stamp_ns)
 
-    @staticmethod
-    def _trajectory_of(seg):
-        traj = seg.info.get('trajectory_msg')
-        if traj is None:
-            traj = seg.info['trajectory_msg'] = trajectory_msg(seg.plan, seg.info['frame_id'], 0)
-        return traj
-
-    def _build_plan_msgs(self, seg):
-        if 'plan_msgs' in seg.info:
-            return
-        frame = seg.info['frame_id']
-        paths = seg.plan.paths()
-        msgs = {}
-        for name, topic in PATH_TOPICS.items():
-            points, pitch = paths[name][-2:]
-            msgs[topic] = path_msg(points, pitch, frame, 0)
-        self._defer_to_planning()
-        msgs['trajectory'] = self._trajectory_of(seg)
-        seg.info['plan_msgs'] = msgs
-
-    def _publish_plan_topics(self, seg, start_ns, seq):
-        stamp = time_msg(start_ns)
-        msgs = seg.info['plan_msgs']
+    def _publish_plan_topics(self, seg, msgs, seq):
+        """Publish the plan topics (unless a newer walk was announced) and record them."""
         with self._publish_lock:
-            current = seq == self._announce_seq
-            for name, msg in msgs.items():
-                msg.header.stamp = stamp
-                if name != 'trajectory':
-                    for pose in msg.poses:
-                        pose.header.stamp = stamp
-                pub = self._pub_trajectory if name == 'trajectory' else self._pub_paths[name]
-                if current:
+            if seq == self._announce_seq:
+                for name, msg in msgs.items():
+                    pub = self._pub_trajectory if name == 'trajectory' else self._pub_paths[name]
                     try:
                         pub.publish(msg)
                     except Exception as exc:  # noqa: B902 - e.g. shutting down: still record
@@ -737,10 +700,6 @@ class GaitPlannerNode(Node):
             now = time.time_ns()
             for name, msg in msgs.items():
                 rec.write(self._topics[name][0], now, msg)
-        # The publishers (transient-local) and the bag keep their copies: free the Python
-        # messages (a long walk's trajectory is tens of MB); a resume rebuilds them.
-        seg.info.pop('plan_msgs', None)
-        seg.info.pop('trajectory_msg', None)
 
     def _open_bag(self, seg):
         """Give ``seg`` a bag: a stand-in now (it keeps every message), the real one soon."""
@@ -761,10 +720,8 @@ class GaitPlannerNode(Node):
                               custom_data=self._custom_data(seg, start_ns),
                               max_bag_bytes=self._max_bag_bytes,
                               on_error=lambda err: self._on_record_error(walk, err))
-            for topic, msgtype, durability, depth in self._topics.values():
-                rec.add_topic(topic, msgtype, QosSpec(reliability='reliable',
-                                                      durability=durability,
-                                                      history_depth=depth))
+            for topic, msgtype, qos in self._topics.values():
+                rec.add_topic(topic, msgtype, qos)
         except (RecordError, OSError) as exc:
             self._record_errors += 1
             self._recording_status = f'error: {exc}'
@@ -820,14 +777,11 @@ class GaitPlannerNode(Node):
         self._closing_backlog += 1
         self._closing.put((rec, seg, reason, True))
 
-    def _discard_queued(self):
-        self._queued = None
-
     # ------------------------------------------------------------------ services
     def _wait_idle(self, timeout_s):
         """Wait up to ``timeout_s`` until no plan, plan topics or bag are being computed."""
         deadline = time.monotonic() + timeout_s
-        while self._backlog or self._closing_backlog or self._planning:
+        while self._backlog or self._closing_backlog or not self._quiet.is_set():
             if time.monotonic() >= deadline:
                 return False
             time.sleep(0.01)
@@ -884,7 +838,6 @@ class GaitPlannerNode(Node):
                 self._busy_refusals += 1
                 raise RequestError(f'busy: another ~/plan is being computed (waited {PLAN_WAIT_S} '
                                    's); the walk streamed stays; try again')
-            self._planning += 1
             # Ended by send_response (see _release_after_send): the finisher and the prefetch
             # wait until this answer is sent; a quick refusal holds nobody.
             self._answer_begins()
@@ -892,7 +845,6 @@ class GaitPlannerNode(Node):
                 seg = self._plan(start_x, goal, params, autostart=params.stream.autostart,
                                  max_steps=self._max_request_steps)
             finally:
-                self._planning -= 1
                 self._lock.release()
         except PLAN_ERRORS as exc:
             self.get_logger().error(f'~/plan rejected: {_plan_error_text(exc)}')
@@ -1036,8 +988,8 @@ class GaitPlannerNode(Node):
         most every TRIM_INTERVAL_S, with nothing planned, announced or closed, it is trimmed.
         """
         now = time.monotonic()
-        if now - self._last_trim < TRIM_INTERVAL_S or self._planning or self._backlog \
-                or self._closing_backlog or not self._quiet.is_set():
+        if now - self._last_trim < TRIM_INTERVAL_S or self._backlog or self._closing_backlog \
+                or not self._quiet.is_set():
             return
         self._last_trim = now
         _trim_heap()

@@ -84,11 +84,6 @@ def node_only_descriptor(name) -> ParameterDescriptor:
                                                              step=1)])
 
 
-def realtime_descriptor() -> ParameterDescriptor:
-    """Return the descriptor of ``stream.realtime_priority`` (node only, read-only)."""
-    return node_only_descriptor(REALTIME_PRIORITY)
-
-
 def coerce_override(spec, value):
     """Return an override value converted to the spec's ROS type, or raise ParameterError."""
     if spec.kind == 'float' and isinstance(value, int) and not isinstance(value, bool):

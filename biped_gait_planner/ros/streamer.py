@@ -8,8 +8,9 @@ Design
 ------
 A :class:`Segment` is one streamed walk: its plan, the stamp of its first sample and its rate.
 Its samples are computed by vectorised ``plan.sample`` calls, in chunks of
-:data:`CHUNK_SAMPLES` (the first at plan time, later ones by a prefetch thread seconds before
-they are needed), so the streaming thread only reads rows. Sample ``k`` is stamped
+:data:`CHUNK_SAMPLES` by a prefetch thread (the first when the segment is played or scheduled,
+later ones seconds before they are needed; optionally a few head samples at once), so the
+streaming thread only reads rows. Sample ``k`` is stamped
 ``start_ns + k / rate`` in exact integer nanoseconds; after the walk the final standing pose
 keeps streaming on the same grid.
 
@@ -96,9 +97,9 @@ class Segment:
         self.num_walk_samples = self.last_walk_index + 1
         self._chunks = {}
         self._lock = threading.Lock()
-        self.misses = 0
         self._final_row = None
-        self.recorder = None
+        self.recorder = None     # the owner's bag recorder of this walk (``write``), or None
+        self.templates = None    # the owner's message templates of this walk's samples
         self.info = {}
         self._head = None
         if prefetch:
@@ -165,14 +166,9 @@ class Segment:
             head = self._head
             if head is not None and k < len(head[0]):
                 return head[0][k], head[1][k], head[2][k], head[3][k]
-            self.misses += 1
             self.prepare_chunk(c)
             rows = self._chunks[c]
         return rows[0][i], rows[1][i], rows[2][i], rows[3][i]
-
-    def all_samples(self):
-        """Return ``plan.sample`` on the whole walk grid (for paths, diagnostics and tests)."""
-        return self.plan.sample(self.times_s(0, self.num_walk_samples))
 
 
 class Stats:
@@ -230,8 +226,6 @@ class Streamer:
         0 = normal scheduling; 1-99 = SCHED_FIFO priority of this thread only.
     on_switch : callable, optional
         ``on_switch(old, new)`` called from the thread when a takeover happens (must not block).
-    on_prefetch : callable, optional
-        Not used by the thread; chunks are computed by the prefetch thread started here.
     setscheduler, getscheduler : callable
         ``os.sched_setscheduler`` / ``os.sched_getscheduler`` (injectable for tests).
     logger : object, optional
