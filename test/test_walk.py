@@ -9,6 +9,7 @@ from biped_gait_planner.core.step import foot_geometry
 from biped_gait_planner.core.walk import plan_from_request, plan_walk
 import numpy as np
 import pytest
+import yaml
 
 EPS = 1e-7
 
@@ -117,7 +118,7 @@ def test_request_round_trip_replans_the_identical_walk():
     params = _params(terrain__type='rough', terrain__foothold_heights_m=[0.01, 0.0, 0.02, 0.0],
                      terrain__foothold_slopes_rad=[0.05, 0.0, 0.0, -0.05], walk__num_steps=4)
     old = plan_walk(params)
-    new = plan_walk(params, goal_x_m=3.0, start=old.boundary_state(1.0)) if False else old
+    new = old
     request = json.loads(json.dumps(new.request))
     again = plan_from_request(request)
     t = new.grid(250.0)
@@ -125,6 +126,10 @@ def test_request_round_trip_replans_the_identical_walk():
     takeover = plan_walk(GaitParams(), goal_x_m=2.0, start=plan_walk(GaitParams())
                          .boundary_state(1.0))
     again = plan_from_request(json.loads(json.dumps(takeover.request)))
+    np.testing.assert_array_equal(again.sample(t).joint_position,
+                                  takeover.sample(t).joint_position)
+    # As bags store it: YAML (safe_dump takes plain Python values only, no numpy scalars).
+    again = plan_from_request(yaml.safe_load(yaml.safe_dump(takeover.request)))
     np.testing.assert_array_equal(again.sample(t).joint_position,
                                   takeover.sample(t).joint_position)
 

@@ -12,7 +12,8 @@ import numpy as np  # noqa: E402
 
 from ..core.legs import JOINT_NAMES, leg_fk  # noqa: E402
 from ..core.params import GaitParams  # noqa: E402
-from ..core.step import plan_step  # noqa: E402
+from ..core.stability import contact_intervals  # noqa: E402
+from ..core.step import foot_geometry, plan_step  # noqa: E402
 from ..core.walk import plan_walk  # noqa: E402
 
 
@@ -90,7 +91,7 @@ def _walk_figures(params: GaitParams, out: Path):
     fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
 
-    (lo_l, hi_l), (lo_r, hi_r) = plan.contacts(t)
+    (lo_l, hi_l), (lo_r, hi_r) = contact_intervals(plan, s)
     lo, hi = np.fmin(lo_l, lo_r), np.fmax(hi_l, hi_r)
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.fill_between(t, lo, hi, color='tab:green', alpha=0.3, label='support interval')
@@ -115,7 +116,7 @@ def _animation(plan, path: Path, fps: int = 20):
     """Write an animated stick figure of the walk (GIF)."""
     t = np.arange(0.0, plan.duration_s + 1e-9, 1.0 / fps)
     s = plan.sample(t)
-    leg, foot = plan.params.leg, plan.params.foot
+    leg, g = plan.params.leg, foot_geometry(plan.params)
     fig, ax = plt.subplots(figsize=(8, 3.2))
     x_min = s.position[:, [0, 3, 6]].min() - 0.2
     x_max = s.position[:, [0, 3, 6]].max() + 0.2
@@ -135,11 +136,7 @@ def _animation(plan, path: Path, fps: int = 20):
         for side, line in enumerate(lines):
             a, k, an = s.joint_position[i, 3 * side:3 * side + 3]
             knee, ankle, p = leg_fk(a, k, an, hx, hz, leg.thigh_length_m, leg.shank_length_m)
-            c, sn = np.cos(p), np.sin(p)
-            heel = (ankle[0] - foot.heel_length_m * c - foot.ankle_height_m * sn,
-                    ankle[1] + foot.heel_length_m * sn - foot.ankle_height_m * c)
-            toe = (ankle[0] + foot.toe_length_m * c - foot.ankle_height_m * sn,
-                   ankle[1] - foot.toe_length_m * sn - foot.ankle_height_m * c)
+            heel, toe = g.heel(*ankle, p), g.toe(*ankle, p)
             line.set_data([hx, knee[0], ankle[0], heel[0], toe[0], ankle[0]],
                           [hz, knee[1], ankle[1], heel[1], toe[1], ankle[1]])
         trunk.set_data([hx, hx], [hz, hz + 0.3])

@@ -23,17 +23,6 @@ class LegState:
     ankle: tuple
 
 
-def leg_ik(hip_x, hip_z, ankle_x, ankle_z, foot_pitch, thigh_m, shank_m):
-    """
-    Return (hip, knee, ankle) pitch for ankle and foot poses relative to the hip.
-
-    Arrays broadcast. Poses out of reach give NaN; :func:`reach` tells which.
-    """
-    state = leg_ik_derivatives((hip_x, 0.0, 0.0), (hip_z, 0.0, 0.0), (ankle_x, 0.0, 0.0),
-                               (ankle_z, 0.0, 0.0), (foot_pitch, 0.0, 0.0), thigh_m, shank_m)
-    return state.hip[0], state.knee[0], state.ankle[0]
-
-
 def reach(hip_x, hip_z, ankle_x, ankle_z):
     """Return the hip-to-ankle distance."""
     return np.hypot(np.asarray(ankle_x) - hip_x, np.asarray(ankle_z) - hip_z)

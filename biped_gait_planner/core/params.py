@@ -377,10 +377,10 @@ def validate(params: GaitParams) -> None:
 
 
 def _validate_terrain(terrain: Terrain) -> None:
-    for name in ('foothold_slopes_rad',):
-        for value in getattr(terrain, name):
-            _check(abs(value) < math.pi / 4, f'terrain.{name}', list(getattr(terrain, name)),
-                   'every slope must lie in (-pi/4, pi/4)')
+    slopes = terrain.foothold_slopes_rad
+    for value in slopes:
+        _check(abs(value) < math.pi / 4, 'terrain.foothold_slopes_rad', list(slopes),
+               'every slope must lie in (-pi/4, pi/4)')
     boxes = terrain.obstacles_m
     _check(len(boxes) % 3 == 0, 'terrain.obstacles_m', list(boxes),
            'must hold x_start, length, height for each box (a multiple of 3 values)')

@@ -6,6 +6,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from .errors import ParameterError, PlanningError
+from .step import foot_geometry
 
 GRAVITY_M_S2 = 9.80665
 
@@ -71,14 +72,14 @@ def contact_intervals(plan, samples):
     """
     t = samples.t_s
     timing = plan.params.timing
-    f = plan.params.foot
+    g = foot_geometry(plan.params)
     start = plan.request.get('start')
     out = []
     for foot in range(2):
         col = 3 * foot
         x, z, p = (samples.position[:, col + i] for i in range(3))
-        toe = x + f.toe_length_m * np.cos(p) - f.ankle_height_m * np.sin(p)
-        heel = x - f.heel_length_m * np.cos(p) - f.ankle_height_m * np.sin(p)
+        toe, _ = g.toe(x, z, p)
+        heel, _ = g.heel(x, z, p)
         lo, hi = heel.copy(), toe.copy()
         starts = plan.swing_start_s[np.asarray(plan.swing_feet) == foot]
         idx = np.searchsorted(starts, t, side='right') - 1

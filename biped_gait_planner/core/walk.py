@@ -19,7 +19,7 @@ from scipy.interpolate import PPoly
 from . import interpolation as ip
 from .errors import ParameterError, PlanningError
 from .foot import Pivot, pivot_state
-from .legs import JOINT_NAMES, leg_ik_derivatives
+from .legs import JOINT_NAMES, leg_ik_derivatives, reach
 from .params import GaitParams, MAX_STEPS
 from .stability import contact_intervals, Stability, stability, zmp_x
 from .step import (foot_geometry, Foothold, periodic_hip, swing_knots, swing_trajectory)
@@ -36,6 +36,9 @@ WALK_CHECK_INTERVAL_S = 0.005
 GROUND_TOLERANCE_M = 1e-6
 #: How many distinct swings (parameters and shape) are kept between plans.
 SWING_CACHE_SIZE = 256
+#: Longest check grid (samples, ~220 B each) a plan keeps from its reach check for its figures;
+#: longer walks (> ~500 s) sample it again rather than hold it while they stream.
+KEEP_CHECKS_MAX_SAMPLES = 100000
 
 
 def _pp_to_mapping(pp: PPoly) -> dict:
@@ -76,18 +79,20 @@ class BoundaryState:
 
     def to_mapping(self) -> dict:
         """Return a YAML/JSON-able mapping (see :meth:`from_mapping`)."""
+        def floats(values):
+            return [float(v) for v in values]  # plain floats: yaml.safe_dump refuses numpy's
+
+        p = self.front_pivot
         return {
-            'time_s': self.time_s, 'rear_foot': self.rear_foot,
-            'rear': [self.rear.x_m, self.rear.height_m, self.rear.slope_rad],
-            'front': [self.front.x_m, self.front.height_m, self.front.slope_rad],
-            'hip_x': list(self.hip_x), 'hip_z': list(self.hip_z),
+            'time_s': float(self.time_s), 'rear_foot': self.rear_foot,
+            'rear': floats([self.rear.x_m, self.rear.height_m, self.rear.slope_rad]),
+            'front': floats([self.front.x_m, self.front.height_m, self.front.slope_rad]),
+            'hip_x': floats(self.hip_x), 'hip_z': floats(self.hip_z),
             'front_x': _pp_to_mapping(self.front_x), 'front_z': _pp_to_mapping(self.front_z),
             'front_pitch': _pp_to_mapping(self.front_pitch),
-            'front_pivot': None if self.front_pivot is None else [
-                self.front_pivot.center_x_m, self.front_pivot.center_z_m,
-                self.front_pivot.ankle_ref_x_m, self.front_pivot.ankle_ref_z_m,
-                self.front_pivot.pitch_ref_rad],
-            'origin_x_m': self.origin_x_m, 'front_index': self.front_index,
+            'front_pivot': None if p is None else floats(
+                [p.center_x_m, p.center_z_m, p.ankle_ref_x_m, p.ankle_ref_z_m, p.pitch_ref_rad]),
+            'origin_x_m': float(self.origin_x_m), 'front_index': int(self.front_index),
         }
 
     @classmethod
@@ -147,7 +152,7 @@ class WalkPlan:
     """
 
     def __init__(self, *, params, request, footholds, swing_feet, tracks, hip, duration_s,
-                 num_steps, ground, check_report):
+                 num_steps, ground, check_report, initial_margin_m=None):
         self.params: GaitParams = params
         self.request: dict = request
         self.footholds = tuple(footholds)
@@ -162,6 +167,10 @@ class WalkPlan:
         self._d1 = self._merged.derivative(1)
         self._d2 = self._merged.derivative(2)
         self.contact_report = check_report
+        self._initial_margin_m = initial_margin_m
+        #: (t, position, velocity, acceleration) on the check grid, kept by the planner's reach
+        #: check for the figures (dropped once they exist).
+        self._checks = None
         self._stability: Stability = None
         self._summary: dict = None
         self._lazy_lock = threading.Lock()
@@ -175,14 +184,24 @@ class WalkPlan:
                                  [self.duration_s]])
         return np.union1d(np.arange(0.0, self.duration_s, WALK_CHECK_INTERVAL_S), phases)
 
+    def _check_grid(self):
+        """Return the check times and their Cartesian position, velocity, acceleration."""
+        t = self.check_times_s()
+        return (t,) + self.sample_cartesian(t)
+
     def _figures(self):
         with self._lazy_lock:
-            if self._stability is None or self._summary is None:
-                checks = self.sample(self.check_times_s())
-                if self._stability is None:
-                    self._stability = stability(self, checks)
-                if self._summary is None:
-                    self._summary = _summary(self, checks)
+            if self._summary is None:
+                checks = self._sample_from_cartesian(*(self._checks or self._check_grid()))
+                self._checks = None
+                st = stability(self, checks)
+                if self._initial_margin_m is not None:
+                    st = replace(st, initial_margin_m=self._initial_margin_m)
+                self._stability = st
+                summary = _summary(self, checks)
+                if self._initial_margin_m is not None:
+                    summary['initial_margin_m'] = self._initial_margin_m
+                self._summary = summary
 
     @property
     def stability(self) -> Stability:
@@ -190,10 +209,6 @@ class WalkPlan:
         if self._stability is None:
             self._figures()
         return self._stability
-
-    @stability.setter
-    def stability(self, value: Stability) -> None:
-        self._stability = value
 
     @property
     def summary(self) -> dict:
@@ -257,8 +272,10 @@ class WalkPlan:
     def sample(self, t_s) -> Samples:
         """Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration])."""
         t_in = np.atleast_1d(np.asarray(t_s, dtype=float))
-        pos, vel, acc = self.sample_cartesian(t_in)
-        t = t_in
+        return self._sample_from_cartesian(t_in, *self.sample_cartesian(t_in))
+
+    def _sample_from_cartesian(self, t, pos, vel, acc) -> Samples:
+        """Complete :meth:`sample_cartesian`'s arrays at times ``t`` with joints and ZMP."""
         joints = [np.empty((len(t), 6)) for _ in range(3)]
         leg = self.params.leg
         states = []
@@ -275,7 +292,7 @@ class WalkPlan:
                 for order in range(3):
                     joints[order][:, 3 * foot + j] = joint[order]
         zmp = zmp_x(self.params, pos, acc, states)
-        return Samples(t_s=t_in, position=pos, velocity=vel, acceleration=acc,
+        return Samples(t_s=t, position=pos, velocity=vel, acceleration=acc,
                        joint_position=joints[0], joint_velocity=joints[1],
                        joint_acceleration=joints[2], zmp_x_m=zmp)
 
@@ -387,14 +404,13 @@ def _apex(params, ground, k_start, k_support, k_end, s, geometry):
         params.swing.apex_height_m
     boxes = ground.boxes()
     lo, hi = k_start.x_m - geometry.heel_length_m, k_end.x_m + geometry.toe_length_m
-    relevant = boxes[(boxes[:, 1] > lo) & (boxes[:, 0] < hi)] if len(boxes) else boxes
-    for b, (x0, x1, h) in enumerate(relevant):
-        for hold in (k_end,):
-            if hold.x_m + geometry.toe_length_m > x0 and hold.x_m - geometry.heel_length_m < x1:
-                raise PlanningError(
-                    f'step {s + 1}: the foot would land on an obstacle (box from {x0:.3f} m to '
-                    f'{x1:.3f} m); change terrain.obstacles_m or step.length_m',
-                    name='terrain.obstacles_m', step=s + 1)
+    relevant = boxes[(boxes[:, 1] > lo) & (boxes[:, 0] < hi)]
+    for x0, x1, _ in relevant:
+        if k_end.x_m + geometry.toe_length_m > x0 and k_end.x_m - geometry.heel_length_m < x1:
+            raise PlanningError(
+                f'step {s + 1}: the foot would land on an obstacle (box from {x0:.3f} m to '
+                f'{x1:.3f} m); change terrain.obstacles_m or step.length_m',
+                name='terrain.obstacles_m', step=s + 1)
     if len(relevant):
         tallest = relevant[np.argmax(relevant[:, 2])]
         apex_x = 0.5 * (tallest[0] + tallest[1])
@@ -479,10 +495,10 @@ class _SwingCache:
     """
     Swings relative to their start, by parameters and shape, shared by all plans (thread-safe).
 
-    A swing depends only on the parameters and on its footholds and apex relative to its start,
-    so re-planning with the same parameters (a new goal, a takeover) builds no swing twice. The
-    clearance report is kept only for level ground, where it does not depend on where the swing
-    is. Bounded: the least recently used entries go first.
+    A swing depends only on the parameters of :func:`_swing_key` and on its footholds and apex
+    relative to its start, so re-planning (a new goal, a takeover, other hip offsets or step
+    count) builds no swing twice. The clearance report is kept only for level ground, where it
+    does not depend on where the swing is. Bounded: the least recently used entries go first.
     """
 
     def __init__(self, size: int):
@@ -515,11 +531,26 @@ class _SwingCache:
 SWINGS = _SwingCache(SWING_CACHE_SIZE)
 
 
+def _swing_key(params):
+    """
+    Return the parameters a swing and its level-ground clearance report depend on.
+
+    :func:`swing_knots` reads ``timing`` and ``foot`` (the apex comes in as numbers),
+    :func:`swing_trajectory` the ``walk`` interpolation and contact model, and
+    :func:`_check_swing` on level ground (no boxes, zero height) the ``foot`` geometry and
+    ``walk.contact``. Hip, step, swing, leg, terrain and the step count do not enter.
+    """
+    walk = params.walk
+    return (params.timing, params.foot, walk.method, walk.boundary, walk.contact,
+            walk.via_velocities)
+
+
 def _plan_swing(params, ground, footholds, s, geometry):
     """
     Plan swing ``s``, raising or moving its apex until every sole point clears the terrain.
 
-    Identical swings (relative to their start, same parameters) are built once (``SWINGS``).
+    Identical swings (relative to their start, same :func:`_swing_key`) are built once
+    (``SWINGS``).
     """
     start, support = footholds[s], footholds[s + 1]
     end = footholds[min(s + 2, len(footholds) - 1)]
@@ -527,8 +558,9 @@ def _plan_swing(params, ground, footholds, s, geometry):
     x0 = start.x_m
     level = ground.terrain.type == 'level'
     first_error = None
+    params_key = _swing_key(params)
     for apex_x, apex_z in _apex_candidates(params, start, end, apex_x, apex_z, level):
-        key = (params,) + tuple(round(v, 12) for v in (
+        key = (params_key,) + tuple(round(v, 12) for v in (
             end.x_m - x0, start.height_m, start.slope_rad, end.height_m, end.slope_rad,
             apex_x - x0, apex_z))
         cached = SWINGS.get(key)
@@ -683,20 +715,15 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
         chosen = params.with_overrides({'hip.liftoff_offset_m': result.liftoff_offset_m,
                                         'hip.touchdown_offset_m': result.touchdown_offset_m})
         initial_margin = result.initial_margin_m
-    plan = _build(chosen, request, start_x_m, goal_x_m, start)
-    if initial_margin is not None:
-        plan.stability = replace(plan.stability, initial_margin_m=initial_margin)
-        plan.summary['initial_margin_m'] = initial_margin  # computes the figures now
-    return plan
+    return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin)
 
 
-def _build(params, request, start_x_m, goal_x_m, start) -> WalkPlan:
+def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -> WalkPlan:
     length = params.step.length_m
     geometry = foot_geometry(params)
     if start is None:
         origin = float(start_x_m)
         front_x = origin
-        rear = front = Foothold(origin, 0.0, 0.0)
         ground = Ground(params.terrain, origin, length)
         h0, q0 = (ground.foothold(0, origin) if params.terrain.type != 'rough' else (0.0, 0.0))
         rear = front = Foothold(origin, h0, q0)
@@ -747,9 +774,11 @@ def _build(params, request, start_x_m, goal_x_m, start) -> WalkPlan:
     report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
-                    check_report=report)
-    check_t = plan.check_times_s()
-    _check_reach(plan, check_t, plan.sample_cartesian(check_t)[0])
+                    check_report=report, initial_margin_m=initial_margin_m)
+    checks = plan._check_grid()
+    _check_reach(plan, checks[0], checks[1])
+    if len(checks[0]) <= KEEP_CHECKS_MAX_SAMPLES:
+        plan._checks = checks
     return plan
 
 
@@ -758,7 +787,7 @@ def _check_reach(plan, t, pos):
     longest = leg.thigh_length_m + leg.shank_length_m
     shortest = abs(leg.thigh_length_m - leg.shank_length_m)
     for foot, name in enumerate(FEET):
-        r = np.hypot(pos[:, 3 * foot] - pos[:, 6], pos[:, 3 * foot + 1] - pos[:, 7])
+        r = reach(pos[:, 6], pos[:, 7], pos[:, 3 * foot], pos[:, 3 * foot + 1])
         i = int(np.argmax(r))
         if r[i] >= longest - 1e-6 or not np.isfinite(r).all():
             step = int(np.searchsorted(plan.swing_start_s, t[i], side='right'))
