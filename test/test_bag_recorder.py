@@ -6,11 +6,12 @@ Every bag is read twice, by rosbags' AnyReader and by the independent ``mcap`` +
 what was written.
 """
 
+import tempfile
 import threading
 import time
 
 import biped_gait_planner
-from biped_gait_planner.bag.convert import JointStateEncoder, JointStateTemplate
+from biped_gait_planner.bag.convert import JointStateTemplate
 from biped_gait_planner.bag.errors import BagError, RecordError
 from biped_gait_planner.bag.qos import QosSpec
 from biped_gait_planner.bag.reader import BagReader
@@ -355,35 +356,46 @@ def test_throughput_keeps_up_with_two_kilohertz(tmp_path):
     assert rate > 4000
 
 
-@settings(max_examples=300, deadline=None)
-@given(sec=st.integers(-2**31, 2**31 - 1), nsec=st.integers(0, 2**32 - 1),
-       frame=st.text(max_size=9), names=st.lists(st.text(max_size=7), max_size=7),
-       position=st.lists(st.floats(allow_nan=False), max_size=9),
-       velocity=st.lists(st.floats(allow_nan=False), max_size=9),
-       effort=st.lists(st.floats(allow_nan=False), max_size=3), as_rclpy=st.booleans())
-def test_joint_state_encoder_equals_typestore(sec, nsec, frame, names, position, velocity,
-                                              effort, as_rclpy):
+def _joint_state_values(n):
+    floats = st.lists(st.floats(allow_nan=False), min_size=n, max_size=n)
+    return st.tuples(st.integers(-2**31, 2**31 - 1), st.integers(0, 10**9 - 1),
+                     st.text(max_size=9), st.lists(st.text(max_size=7), min_size=n, max_size=n),
+                     floats, floats, st.booleans())
+
+
+@settings(max_examples=40, deadline=None)
+@given(states=st.lists(st.integers(0, 7).flatmap(_joint_state_values), min_size=1, max_size=8))
+def test_recorded_joint_state_objects_equal_the_template_bytes(states):
+    """A JointState object goes through the typestore into the bytes JointStateTemplate packs."""
     js = STORE.types['sensor_msgs/msg/JointState']
     header = STORE.types['std_msgs/msg/Header']
     stamp = STORE.types['builtin_interfaces/msg/Time']
-    reference = js(header(stamp(sec, nsec), frame), names, np.array(position, dtype=float),
-                   np.array(velocity, dtype=float), np.array(effort, dtype=float))
-    expected = bytes(STORE.serialize_cdr(reference, 'sensor_msgs/msg/JointState'))
-    if as_rclpy:
-        from sensor_msgs.msg import JointState
-        msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-        msg.header.frame_id = frame
-        msg.name, msg.position, msg.velocity, msg.effort = names, position, velocity, effort
-    else:
-        msg = reference
-    encoder = JointStateEncoder()
-    assert encoder(msg) == expected
-    assert encoder(msg) == expected  # again, with the cached name block
-    # And what the typestore reads back is the message.
-    back = STORE.deserialize_cdr(encoder(msg), 'sensor_msgs/msg/JointState')
-    assert back.name == names and back.header.frame_id == frame
-    assert list(back.position) == position and back.header.stamp.nanosec == nsec
+    with tempfile.TemporaryDirectory() as directory:
+        rec = BagRecorder(directory)
+        rec.add_topic('/js', 'sensor_msgs/msg/JointState', QosSpec())
+        for k, (sec, nsec, frame, names, position, velocity, as_rclpy) in enumerate(states):
+            if as_rclpy:
+                from sensor_msgs.msg import JointState
+                msg = JointState()
+                msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+                msg.header.frame_id = frame
+                msg.name, msg.position, msg.velocity = names, position, velocity
+            else:
+                msg = js(header(stamp(sec, nsec), frame), names, np.array(position, dtype=float),
+                         np.array(velocity, dtype=float), np.zeros(0))
+            assert rec.write('/js', k, msg)
+        info = rec.close()
+        assert info.message_counts == {'/js': len(states)} and info.error is None
+        with Reader(info.path) as reader:
+            stored = [bytes(raw) for _, _, raw in reader.messages()]
+    assert len(stored) == len(states)
+    for data, (sec, nsec, frame, names, position, velocity, _) in zip(stored, states):
+        template = JointStateTemplate(frame, names)
+        assert data == template.pack(sec * 10**9 + nsec, position, velocity)
+        # And what the typestore reads back is the message.
+        back = STORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
+        assert back.name == names and back.header.frame_id == frame
+        assert list(back.position) == position and back.header.stamp.nanosec == nsec
 
 
 @pytest.mark.parametrize('frame', ['', 'o', 'odom', 'world_2', 'a_long_frame_name'])

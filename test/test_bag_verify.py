@@ -2,14 +2,15 @@
 Tests of verify_bag on bags of real planned walks, written the way the node writes them.
 
 The bag is recorded with BagRecorder from the node's own sample source (the streamer's
-``Segment``: vectorised ``plan.sample`` on the exact stamp grid), as rclpy JointState messages
-with the node's custom data keys; then one value (or one stamp) is changed in a copy and verify
-must name exactly that sample.
+``Segment``: vectorised ``plan.sample`` on the exact stamp grid), as JointState CDR bytes packed
+by ``JointStateTemplate`` with the node's custom data keys; then one value (or one stamp) is
+changed in a copy and verify must name exactly that sample.
 """
 
 import json
 from pathlib import Path
 
+from biped_gait_planner.bag.convert import JointStateTemplate
 from biped_gait_planner.bag.errors import BagReadError
 from biped_gait_planner.bag.qos import QosSpec
 from biped_gait_planner.bag.recorder import BagRecorder
@@ -34,18 +35,6 @@ def plan():
     """Return a 2-step walk with the Table I parameters."""
     params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides({'walk.num_steps': 2})
     return plan_walk(params)
-
-
-def joint_state(stamp_ns, names, position, velocity):
-    """Return an rclpy JointState as the node fills it."""
-    from sensor_msgs.msg import JointState
-    msg = JointState()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
-    msg.header.frame_id = 'odom'
-    msg.name = list(names)
-    msg.position = list(position)
-    msg.velocity = list(velocity)
-    return msg
 
 
 def trajectory(plan, start_ns, count=50):
@@ -84,6 +73,8 @@ def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=
     rec.add_topic(TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory',
                   QosSpec('reliable', 'transient_local', 1))
     rec.write(TRAJECTORY, START_NS, trajectory(plan, START_NS))
+    cart = JointStateTemplate('odom', CARTESIAN_CHANNELS)
+    joints = JointStateTemplate('odom', JOINT_NAMES)
     total = seg.num_walk_samples + int(extra_s * rate_hz)
     for c in range(seg.num_chunks):
         seg.prepare_chunk(c)
@@ -92,16 +83,16 @@ def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=
             stamp = seg.stamp_ns(k)
             if alter is not None:
                 stamp = alter(SETPOINTS, k, stamp, pos, vel)
-            rec.write(SETPOINTS, stamp, joint_state(stamp, CARTESIAN_CHANNELS, pos, vel))
+            rec.write(SETPOINTS, stamp, cart.pack(stamp, pos, vel))
             stamp = seg.stamp_ns(k)
             if alter is not None:
                 stamp = alter(JOINTS, k, stamp, jpos, jvel)
-            rec.write(JOINTS, stamp, joint_state(stamp, JOINT_NAMES, jpos, jvel))
+            rec.write(JOINTS, stamp, joints.pack(stamp, jpos, jvel))
     for k in range(max(seg.num_walk_samples, 4096 * seg.num_chunks), total):
         pos, vel, jpos, jvel = [list(x) for x in seg.row(k)]
         stamp = seg.stamp_ns(k)
-        rec.write(SETPOINTS, stamp, joint_state(stamp, CARTESIAN_CHANNELS, pos, vel))
-        rec.write(JOINTS, stamp, joint_state(stamp, JOINT_NAMES, jpos, jvel))
+        rec.write(SETPOINTS, stamp, cart.pack(stamp, pos, vel))
+        rec.write(JOINTS, stamp, joints.pack(stamp, jpos, jvel))
     info = rec.close(summary=plan.summary)
     assert info.dropped == 0
     return rec.path, total
@@ -171,7 +162,7 @@ def test_verify_rejects_an_off_grid_stamp(tmp_path, plan):
 def test_verify_fails_a_bag_of_another_walk(tmp_path, plan):
     other = plan_walk(plan.params.with_overrides({'swing.apex_height_m': 0.1}))
     bag, _ = record_walk(tmp_path, plan, custom={
-        KEY_REQUEST: json.dumps(other.request)})  # JSON is accepted too
+        KEY_REQUEST: json.dumps(other.request)})  # JSON is YAML too
     result = verify_bag(bag)
     assert not result.ok and result.differing_values > 100
     assert result.first_difference.index < 10

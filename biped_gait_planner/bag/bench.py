@@ -2,8 +2,9 @@
 Benchmark of the bag area: recorder throughput, CPU cost of recording at 1 kHz, recovery speed.
 
 ``run()`` returns flat figures with their units in the names (the ``bench/run.py`` convention).
-Messages are sensor_msgs/JointState with nine channels (position and velocity), built as rclpy
-messages when rclpy's message package is importable, else as rosbags messages.
+Messages are sensor_msgs/JointState CDR bytes packed by :class:`~.convert.JointStateTemplate`, as
+the node packs, publishes and records them: nine Cartesian channels on ``setpoints``, six joints
+on ``joint_setpoints`` (position and velocity).
 """
 
 import os
@@ -15,40 +16,26 @@ import time
 
 import numpy as np
 
+from .convert import JointStateTemplate
 from .qos import QosSpec
 from .recorder import BagRecorder
 from .recover import recover_bag
+from ..core.legs import JOINT_NAMES
+from ..core.walk import CARTESIAN_CHANNELS
 
-_NAMES = ['left_ankle_x', 'left_ankle_z', 'left_ankle_pitch', 'right_ankle_x', 'right_ankle_z',
-          'right_ankle_pitch', 'hip_x', 'hip_z', 'hip_pitch']
 _TOPICS = ('/gait_planner/setpoints', '/gait_planner/joint_setpoints')
+_CHANNELS = (CARTESIAN_CHANNELS, JOINT_NAMES)
 
 
 def _factory():
-    try:
-        from sensor_msgs.msg import JointState
-    except ImportError:  # no ROS: rosbags messages
-        from rosbags.typesys import get_typestore, Stores
-        store = get_typestore(Stores.ROS2_JAZZY)
-        cls = store.types['sensor_msgs/msg/JointState']
-        header = store.types['std_msgs/msg/Header']
-        stamp = store.types['builtin_interfaces/msg/Time']
+    """Return ``make(i, k, stamp_ns)``: the bytes of sample ``k`` on ``_TOPICS[i]``."""
+    templates = [JointStateTemplate('odom', names) for names in _CHANNELS]
 
-        def make_rosbags(k):
-            sec, nsec = divmod(k * 1_000_000, 10**9)
-            return cls(header(stamp(sec, nsec), 'odom'), list(_NAMES),
-                       np.full(9, k * 1e-3), np.full(9, 0.5), np.zeros(0))
-        return make_rosbags, 'rosbags'
-
-    def make_rclpy(k):
-        msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 10**9)
-        msg.header.frame_id = 'odom'
-        msg.name = _NAMES
-        msg.position = [k * 1e-3] * 9
-        msg.velocity = [0.5] * 9
-        return msg
-    return make_rclpy, 'rclpy'
+    def make(i, k, stamp_ns):
+        template = templates[i]
+        n = len(template.names)
+        return template.pack(stamp_ns, [k * 1e-3] * n, [0.5] * n)  # as the node's _emit
+    return make
 
 
 def _cpu_s():
@@ -58,8 +45,8 @@ def _cpu_s():
 
 def measure_throughput(directory, count=20000, storage='mcap'):
     """Enqueue ``count`` JointStates at once; return figures of the end-to-end write."""
-    make, kind = _factory()
-    msgs = [make(k) for k in range(count)]
+    make = _factory()
+    msgs = [make(0, k, k * 1_000_000) for k in range(count)]
     rec = BagRecorder(directory, storage=storage, max_queue=count + 1)
     rec.add_topic(_TOPICS[0], 'sensor_msgs/msg/JointState', QosSpec())
     start = time.perf_counter()
@@ -73,13 +60,13 @@ def measure_throughput(directory, count=20000, storage='mcap'):
         f'record_{storage}_write_call_us': 1e6 * (enqueued - start) / count,
         f'record_{storage}_dropped': info.dropped,
         f'record_{storage}_bytes_per_msg': info.bytes_written / max(count, 1),
-        'record_message_kind': kind,
+        'record_message_kind': 'cdr_bytes',
     }, rec.path
 
 
 def _stream(seconds, rate_hz, recorder):
-    """Run a deadline loop that builds two JointStates per tick (as the node does)."""
-    make, _ = _factory()
+    """Run a deadline loop that packs two JointStates per tick (as the node does)."""
+    make = _factory()
     period = int(1e9 / rate_hz)
     ticks = int(seconds * rate_hz)
     late = np.empty(ticks)
@@ -91,10 +78,10 @@ def _stream(seconds, rate_hz, recorder):
         if delay > 0:
             time.sleep(delay / 1e9)
         late[k] = (time.monotonic_ns() - deadline) / 1e6
-        for topic in _TOPICS:
-            msg = make(k)
+        for i, topic in enumerate(_TOPICS):
+            data = make(i, k, deadline)
             if recorder is not None:
-                recorder.write(topic, deadline, msg)
+                recorder.write(topic, deadline, data)
     info = recorder.close() if recorder is not None else None
     return _cpu_s() - cpu0, late, info
 

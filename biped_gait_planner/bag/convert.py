@@ -7,9 +7,11 @@ a rosbags message of another store, a ``types.SimpleNamespace``).  One converter
 per type and cached.  Numeric sequences and arrays become numpy arrays of the field's dtype
 (``array.array``, lists, tuples, numpy arrays and bytes are accepted); ``byte`` and ``char`` fields
 accept one-byte ``bytes`` and one-character ``str`` as rclpy gives them.
+
+:class:`JointStateTemplate` packs the node's ``sensor_msgs/msg/JointState`` streams straight to
+CDR bytes, which the node publishes and records as they are.
 """
 
-import array
 import struct
 import sys
 
@@ -23,6 +25,8 @@ _DTYPES = {
     'float32': np.float32, 'float64': np.float64,
 }
 _FLOATS = ('float32', 'float64')
+#: Whether the host is little endian, as the CDR that :class:`JointStateTemplate` writes.
+LITTLE_ENDIAN = sys.byteorder == 'little'
 
 
 def _byte(value):
@@ -146,12 +150,6 @@ def _pad(buf, align):
         buf += b'\x00' * (align - rem)
 
 
-def _float64_bytes(value):
-    if isinstance(value, array.array) and value.typecode == 'd':
-        return value.tobytes()  # native order: the recorder uses this on little endian only
-    return np.ascontiguousarray(value, dtype='<f8').tobytes()
-
-
 def _encode_strings(buf, strings):
     buf += struct.pack('<I', len(strings))
     for text in strings:
@@ -160,47 +158,6 @@ def _encode_strings(buf, strings):
         buf += struct.pack('<I', len(data) + 1)
         buf += data
         buf += b'\x00'
-
-
-class JointStateEncoder:
-    """
-    Serialise ``sensor_msgs/msg/JointState`` to CDR (little endian) without the typestore.
-
-    The bytes equal ``typestore.serialize_cdr(msg, 'sensor_msgs/msg/JointState')`` (a test
-    compares them over random messages); it is about five times faster because it reads the
-    fields of the source message directly (rclpy or rosbags) and caches the encoded name list.
-    """
-
-    TYPE = 'sensor_msgs/msg/JointState'
-    AVAILABLE = sys.byteorder == 'little'
-
-    def __init__(self):
-        self._names = None
-        self._names_bytes = b''
-
-    def __call__(self, msg) -> bytes:
-        """Return the CDR bytes of ``msg`` (any object with the JointState fields)."""
-        stamp = msg.header.stamp
-        frame = msg.header.frame_id.encode('utf-8')
-        buf = bytearray(b'\x00\x01\x00\x00')
-        buf += struct.pack('<iII', stamp.sec, stamp.nanosec, len(frame) + 1)
-        buf += frame
-        buf += b'\x00'
-        _pad(buf, 4)
-        names = msg.name
-        if names != self._names:
-            block = bytearray(b'\x00\x00\x00\x00')  # same alignment as buf here (4)
-            _encode_strings(block, list(names))
-            self._names, self._names_bytes = list(names), bytes(block[4:])
-        buf += self._names_bytes
-        for values in (msg.position, msg.velocity, msg.effort):
-            data = _float64_bytes(values)
-            _pad(buf, 4)
-            buf += struct.pack('<I', len(data) // 8)
-            if data:
-                _pad(buf, 8)
-                buf += data
-        return bytes(buf)
 
 
 class JointStateTemplate:
@@ -223,7 +180,7 @@ class JointStateTemplate:
     """
 
     def __init__(self, frame_id: str, names):
-        if not JointStateEncoder.AVAILABLE:
+        if not LITTLE_ENDIAN:
             raise RuntimeError('JointStateTemplate writes little-endian CDR: big-endian host')
         self.frame_id = str(frame_id)
         self.names = tuple(str(n) for n in names)

@@ -2,10 +2,11 @@
 Record ROS messages to a new rosbag2 bag with rosbags, off the caller's thread.
 
 :class:`BagRecorder` is what the node records its streams with.  ``write`` only appends to a
-bounded queue (it never blocks and never does I/O); a background thread converts each message to
-the rosbags ``Stores.ROS2_JAZZY`` class of its type, serialises it with the typestore (not with
-``rclpy.serialization``, see SPEC 14) and writes it.  JointState, the 1 kHz streams, takes a
-direct CDR encoder whose bytes equal the typestore's (tested), at an eighth of the cost.
+bounded queue (it never blocks and never does I/O); a background thread converts each message
+object to the rosbags ``Stores.ROS2_JAZZY`` class of its type, serialises it with the typestore
+(not with ``rclpy.serialization``, see SPEC 14) and writes it.  ``bytes`` are taken as CDR and
+written as they are: the node's 1 kHz JointState streams come packed by
+:class:`~biped_gait_planner.bag.convert.JointStateTemplate` (the bytes it also publishes).
 
 Crash safety: the writer thread closes the current MCAP chunk and flushes the file every
 ``flush_interval_s`` (0.25 s by default); for sqlite3 it commits at the same interval.  A bag whose
@@ -39,7 +40,7 @@ from rosbags.rosbag2.storage_mcap import write_record, write_string, write_uint3
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
-from .convert import JointStateEncoder, MessageConverter
+from .convert import MessageConverter
 from .errors import RecordError
 from .qos import QosSpec
 from .. import __version__
@@ -100,7 +101,6 @@ class BagInfo:
 class _Topic:
     name: str
     msgtype: str
-    qos: QosSpec
     connection: object
     encode: object
     count: int = 0
@@ -155,9 +155,6 @@ class BagRecorder:
         Stop recording (error ``size limit``) once the serialised messages exceed this size.
     on_error : callable, optional
         Called once, from the writer thread, with the :class:`RecordError` that stopped recording.
-    fast_joint_state : bool
-        Serialise ``sensor_msgs/msg/JointState`` with :class:`~.convert.JointStateEncoder`
-        (byte-identical to the typestore, about 8 times faster); False: the typestore for all.
 
     Raises
     ------
@@ -167,8 +164,7 @@ class BagRecorder:
     """
 
     def __init__(self, directory, storage='mcap', custom_data=None, max_queue=20000,
-                 prefix='walk', flush_interval_s=0.25, max_bag_bytes=None, on_error=None,
-                 fast_joint_state=True):
+                 prefix='walk', flush_interval_s=0.25, max_bag_bytes=None, on_error=None):
         self.directory = Path(directory)
         if storage not in STORAGES:
             raise RecordError(directory, f'storage = {storage!r}: must be one of '
@@ -190,7 +186,6 @@ class BagRecorder:
         self.max_queue = max_queue
         self.flush_interval_s = float(flush_interval_s)
         self.max_bag_bytes = max_bag_bytes
-        self.fast_joint_state = bool(fast_joint_state)
         self._on_error = on_error
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._convert = MessageConverter(self._typestore)
@@ -311,11 +306,6 @@ class BagRecorder:
         """Return the :class:`RecordError` that stopped recording, or None."""
         return self._error
 
-    @property
-    def closed(self) -> bool:
-        """Return whether ``close`` has finished."""
-        return self._info is not None
-
     def add_topic(self, name: str, msgtype: str, qos: QosSpec = None):
         """
         Add a topic; its QoS is stored as ``offered_qos_profiles`` in the bag.
@@ -356,40 +346,12 @@ class BagRecorder:
                         offered_qos_profiles=[qos.to_rosbags()])
                 except (WriterError, OSError) as err:
                     raise RecordError(self.path, f'topic {name}: {err}') from None
-            self._topics[name] = _Topic(name, msgtype, qos, connection, self._encoder(msgtype))
+            self._topics[name] = _Topic(name, msgtype, connection, self._encoder(msgtype))
 
     def _encoder(self, msgtype):
-        if (self.fast_joint_state and msgtype == JointStateEncoder.TYPE
-                and JointStateEncoder.AVAILABLE):
-            return JointStateEncoder()
         convert = self._convert.converter(msgtype)
         serialize = self._typestore.serialize_cdr
         return lambda msg: serialize(convert(msg), msgtype)
-
-    def set_custom_data(self, key: str, value) -> None:
-        """
-        Set one ``custom_data`` entry (str, or any YAML-able value) before ``close``.
-
-        Raises
-        ------
-        RecordError
-            For a bad key or a closed recorder.
-
-        """
-        try:
-            value = _custom_value(key, value)
-        except ValueError as err:
-            raise RecordError(self.path, str(err)) from None
-        with self._close_lock:
-            if not self._open or self._finishing:
-                raise RecordError(self.path, f'custom_data {key!r}: the recorder is closed')
-            self._custom_data[key] = value
-            with self._writer_lock:
-                if self._writer is not None and self._writer.storage is not None:
-                    try:
-                        self._write_early_custom_data()
-                    except OSError:
-                        pass  # the entry is still written at close
 
     def write(self, name: str, stamp_ns: int, msg) -> bool:
         """

@@ -182,23 +182,17 @@ def recover_bag(path, out=None) -> RecoverResult:
     out = _default_out(folder) if out is None else Path(out)
     if out.exists():
         raise RecordError(out, 'exists already, not overwriting')
-    if storage == 'mcap':
+    if storage == 'mcap':  # checked before the new bag exists: a non-MCAP file leaves none
         with storage_path.open('rb') as stream:
             if stream.read(len(_MAGIC)) != _MAGIC:
                 raise BagReadError(storage_path, 'not an MCAP file (bad magic)')
-        output = _Output(out, storage)
-        try:
-            early, closing, complete, lost = _recover_mcap(storage_path, output)
-        except BaseException:
-            output.writer.close()
-            raise
-    else:
-        output = _Output(out, storage)
-        try:
-            early, closing, complete, lost = _recover_sqlite(storage_path, output)
-        except BaseException:
-            output.writer.close()
-            raise
+    scan = _recover_mcap if storage == 'mcap' else _recover_sqlite
+    output = _Output(out, storage)
+    try:
+        early, closing, complete, lost = scan(storage_path, output)
+    except BaseException:
+        output.writer.close()
+        raise
     custom = dict(closing)
     custom.update(early)
     custom['recovered_from'] = str(folder)

@@ -6,7 +6,7 @@ Custom data that the node writes (``BagRecorder(custom_data=...)``), all strings
 =============================  =======================================================
 key                            value
 =============================  =======================================================
-``gait_planner.request``       YAML (or JSON) of ``plan.request``; ``plan_from_request``
+``gait_planner.request``       YAML of ``plan.request``; ``plan_from_request``
                                re-plans the identical walk from it (required)
 ``gait_planner.walk_start_ns`` stamp of the walk's sample 0, integer ns (required)
 ``gait_planner.rate_hz``       stream rate, e.g. ``'1000.0'`` (optional: with it, every
@@ -14,9 +14,8 @@ key                            value
 ``gait_planner.params``        resolved parameters, ROS params YAML (for people)
 ``gait_planner.version``       package version (the recorder also writes ``package_version``)
 ``gait_planner.summary``       plan summary, JSON (the recorder writes ``summary`` at close)
+``gait_planner.walk``          the node's walk number (for people)
 =============================  =======================================================
-
-The short names ``plan_request``, ``walk_start_stamp_ns`` and ``rate_hz`` are accepted too.
 
 What is compared, for every message (``t = (header.stamp - walk_start) * 1e-9``):
 
@@ -37,14 +36,13 @@ adds ``1e-9 s`` times the value's time derivative (velocity, acceleration).
 """
 
 from dataclasses import dataclass, field
-from fractions import Fraction
-import json
 
 import numpy as np
 import yaml
 
 from .errors import BagReadError
 from .reader import BagReader
+from ..ros.streamer import grid_offset_ns, rate_fraction
 
 KEY_REQUEST = 'gait_planner.request'
 KEY_WALK_START = 'gait_planner.walk_start_ns'
@@ -52,11 +50,7 @@ KEY_RATE = 'gait_planner.rate_hz'
 KEY_PARAMS = 'gait_planner.params'
 KEY_VERSION = 'gait_planner.version'
 KEY_SUMMARY = 'gait_planner.summary'
-ALIASES = {
-    KEY_REQUEST: ('plan_request',),
-    KEY_WALK_START: ('walk_start_stamp_ns',),
-    KEY_RATE: ('rate_hz',),
-}
+KEY_WALK = 'gait_planner.walk'
 TOLERANCE = 1e-9
 TIME_QUANTUM_S = 1e-9
 _BLOCK = 20000
@@ -165,9 +159,8 @@ class VerifyResult:
 
 
 def _custom(custom, key, required, path):
-    for name in (key,) + ALIASES.get(key, ()):
-        if name in custom:
-            return custom[name]
+    if key in custom:
+        return custom[key]
     if required:
         raise BagReadError(path, f'custom_data has no {key!r}: not a bag recorded by '
                            'gait_planner (or recorded without its plan)')
@@ -177,19 +170,11 @@ def _custom(custom, key, required, path):
 def _load_request(text, path):
     try:
         request = yaml.safe_load(text)
-    except yaml.YAMLError:
-        try:
-            request = json.loads(text)
-        except ValueError as err:
-            raise BagReadError(path, f'custom_data {KEY_REQUEST!r} is neither YAML nor JSON: '
-                               f'{err}') from None
+    except yaml.YAMLError as err:
+        raise BagReadError(path, f'custom_data {KEY_REQUEST!r} is not YAML: {err}') from None
     if not isinstance(request, dict):
         raise BagReadError(path, f'custom_data {KEY_REQUEST!r} is not a mapping')
     return request
-
-
-def _grid_offset_ns(k, rate):
-    return (k * 1_000_000_000 * rate.denominator) // rate.numerator
 
 
 def _grid_index(offset_ns, rate):
@@ -197,7 +182,7 @@ def _grid_index(offset_ns, rate):
     k = (offset_ns * rate.numerator) // (1_000_000_000 * rate.denominator)
     # floor(k * 1e9 / rate) <= offset: step k up while the next grid point is still <= offset.
     for _ in range(2):
-        nxt = _grid_offset_ns(k + 1, rate)
+        nxt = grid_offset_ns(k + 1, rate)
         k = np.where(nxt <= offset_ns, k + 1, k)
     return k
 
@@ -299,7 +284,7 @@ def verify_bag(path) -> VerifyResult:
         rate = None
         if rate_text is not None:
             try:
-                rate = Fraction(float(rate_text)).limit_denominator(1000)
+                rate = rate_fraction(float(rate_text))
             except (ValueError, OverflowError, ZeroDivisionError):
                 raise BagReadError(folder, f'custom_data {KEY_RATE!r} = {rate_text!r} is not '
                                    'a rate') from None
@@ -405,7 +390,7 @@ class _StreamChecker:
         offsets = stamps - np.int64(self.start_ns)
         if self.rate is not None:
             k = _grid_index(offsets, self.rate)
-            grid = _grid_offset_ns(k, self.rate)
+            grid = grid_offset_ns(k, self.rate)
             off_grid = (grid != offsets) | (offsets < 0)
             for row in np.nonzero(off_grid)[0][:1]:
                 cmp.structural(order, Difference(

@@ -125,7 +125,7 @@ def cmd_replay(args):
     if not (np.isfinite(args.rate) and args.rate > 0.0):
         raise ParameterError('--rate', args.rate, 'must be > 0')
     result = replay_bag(args.bag, rate=args.rate, loop=args.loop)
-    print(result.describe() if hasattr(result, 'describe') else result)
+    print(result.describe())
     return 0
 
 

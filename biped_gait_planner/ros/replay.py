@@ -3,12 +3,12 @@ Replay a bag: republish every topic with its recorded QoS and timing (``biped_ga
 
 Each topic gets a publisher with the QoS stored in the bag (``offered_qos_profiles``: reliability,
 durability, keep-last depth), so transient-local paths and trajectories are latched again.
-Messages are read with rosbags in log-time order, deserialised with the ROS 2 Jazzy typestore and
-converted to the rclpy message class of their type (imported as ``<pkg>.msg``) by a small generic
-converter; ``raw=True`` publishes the stored CDR bytes unchanged instead.  Message ``i`` is
-published at ``start + (log_time_i - log_time_0) / rate`` on the monotonic clock (absolute
-deadlines, no drift); ``timing='header'`` uses the spacing of the header stamps instead, for
-messages that have one.
+Messages are read with rosbags in log-time order and their stored CDR bytes are published as
+they are (``raw=True``, the default); ``raw=False`` deserialises them with the ROS 2 Jazzy
+typestore and converts them to the rclpy message class of their type (imported as ``<pkg>.msg``)
+with a small generic converter.  Message ``i`` is published at
+``start + (log_time_i - log_time_0) / rate`` on the monotonic clock (absolute deadlines, no
+drift).
 """
 
 import array
@@ -57,7 +57,7 @@ class ReplayResult:
     max_late_ms : float
         Largest delay of a publication behind its deadline.
     interrupted : bool
-        Whether SIGINT/SIGTERM or a stop request ended the replay early.
+        Whether SIGINT/SIGTERM or an rclpy shutdown ended the replay early.
 
     """
 
@@ -183,16 +183,9 @@ class RosMessageConverter:
         return convert
 
 
-def _header_stamp(msg):
-    header = getattr(msg, 'header', None)
-    if header is None:
-        return None
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
-
-
-def replay_bag(path, rate=1.0, loop=False, topics=None, topic_prefix='', node=None,
-               wait_for_subscribers=0, wait_timeout_s=10.0, start_delay_s=0.0, raw=False,
-               timing='log', max_loops=None, should_stop=None) -> ReplayResult:
+def replay_bag(path, rate=1.0, loop=False, topics=None, topic_prefix='',
+               wait_for_subscribers=0, wait_timeout_s=10.0, start_delay_s=0.0, raw=True,
+               max_loops=None) -> ReplayResult:
     """
     Republish a bag with its recorded QoS and timing.
 
@@ -208,9 +201,6 @@ def replay_bag(path, rate=1.0, loop=False, topics=None, topic_prefix='', node=No
         Only these recorded topics.
     topic_prefix : str
         Prepended to every topic name (e.g. ``/replay``), to keep away from a live node.
-    node : rclpy.node.Node, optional
-        Publish from this node (the caller spins and shuts down); else a node
-        ``gait_bag_replay`` is created, with ``rclpy.init`` if needed.
     wait_for_subscribers : int
         Before publishing, wait up to ``wait_timeout_s`` until every publisher has this many
         subscriptions.
@@ -219,13 +209,10 @@ def replay_bag(path, rate=1.0, loop=False, topics=None, topic_prefix='', node=No
     start_delay_s : float
         Sleep after creating the publishers (discovery), before the first message.
     raw : bool
-        Publish the stored CDR bytes instead of converted messages.
-    timing : str
-        ``'log'`` (log-time spacing) or ``'header'`` (header stamp spacing where present).
+        Publish the stored CDR bytes as they are (default); False: rclpy messages converted
+        from the typestore's.
     max_loops : int, optional
         Stop after this many passes (with ``loop``).
-    should_stop : callable, optional
-        Polled between messages; True ends the replay.
 
     Returns
     -------
@@ -241,8 +228,6 @@ def replay_bag(path, rate=1.0, loop=False, topics=None, topic_prefix='', node=No
     """
     if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
         raise BagError(path, f'rate = {rate!r}: must be a finite number > 0')
-    if timing not in ('log', 'header'):
-        raise BagError(path, f"timing = {timing!r}: must be 'log' or 'header'")
     if topic_prefix and (not topic_prefix.startswith('/') or topic_prefix.endswith('/')):
         raise BagError(path, f'topic_prefix = {topic_prefix!r}: must start with / and not '
                        'end with /')
@@ -253,12 +238,10 @@ def replay_bag(path, rate=1.0, loop=False, topics=None, topic_prefix='', node=No
         raise BagReadError(path, f'no topic {sorted(set(topics) - set(metas))[0]!r} in the bag')
     classes = {name: message_class(meta.msgtype) for name, meta in metas.items()}
 
-    own_context = node is None and not rclpy.ok()
+    own_context = not rclpy.ok()
     if own_context:
         rclpy.init()
-    own_node = node is None
-    if own_node:
-        node = rclpy.create_node('gait_bag_replay')
+    node = rclpy.create_node('gait_bag_replay')
     publishers = {}
     try:
         for name, meta in metas.items():
@@ -268,19 +251,15 @@ def replay_bag(path, rate=1.0, loop=False, topics=None, topic_prefix='', node=No
         if start_delay_s > 0:
             time.sleep(start_delay_s)
         context = node.context
-
-        def stop():
-            return not context.ok() or (should_stop is not None and should_stop())
-        return _play(path, metas, classes, publishers, topic_prefix, rate, loop, raw, timing,
-                     max_loops, stop)
+        return _play(path, metas, classes, publishers, topic_prefix, rate, loop, raw, max_loops,
+                     lambda: not context.ok())
     finally:
         for publisher in publishers.values():
             try:
                 node.destroy_publisher(publisher)
             except Exception:  # noqa: B902 - shutting down anyway
                 pass
-        if own_node:
-            node.destroy_node()
+        node.destroy_node()
         if own_context:
             rclpy.try_shutdown()
 
@@ -295,8 +274,7 @@ def _wait_for_subscribers(publishers, count, timeout_s):
         time.sleep(0.02)
 
 
-def _play(path, metas, classes, publishers, prefix, rate, loop, raw, timing, max_loops,
-          should_stop):
+def _play(path, metas, classes, publishers, prefix, rate, loop, raw, max_loops, stopped):
     convert = RosMessageConverter()
     published = {prefix + name: 0 for name in metas}
     started = time.monotonic()
@@ -309,24 +287,17 @@ def _play(path, metas, classes, publishers, prefix, rate, loop, raw, timing, max
                 origin = None
                 t0 = time.monotonic_ns()
                 for topic, log_ns, data in bag.messages(topics=set(metas), raw=True):
-                    if should_stop():
+                    if stopped():
                         interrupted = True
                         break
-                    msg = None
                     if raw:
                         out = bytes(data)
                     else:
-                        msg = bag.typestore.deserialize_cdr(data, metas[topic].msgtype)
-                        out = convert(classes[topic], msg)
-                    when = log_ns
-                    if timing == 'header':
-                        if msg is None:
-                            msg = bag.typestore.deserialize_cdr(data, metas[topic].msgtype)
-                        when = _header_stamp(msg)
-                        when = log_ns if when is None else when
+                        out = convert(classes[topic],
+                                      bag.typestore.deserialize_cdr(data, metas[topic].msgtype))
                     if origin is None:
-                        origin = when
-                    deadline = t0 + int(max(when - origin, 0) / rate)
+                        origin = log_ns
+                    deadline = t0 + int(max(log_ns - origin, 0) / rate)
                     delay = deadline - time.monotonic_ns()
                     if delay > 0:
                         time.sleep(delay / 1e9)
