@@ -40,6 +40,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
+import yaml
 
 from .convert import path_msg, plan_paths, status_msg, trajectory_msg
 from .parameters import (declare_all, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_ONLY, node_values,
@@ -49,6 +50,8 @@ from .streamer import first_index_at_or_after, grid_offset_ns, HEAD_SAMPLES, Seg
 from .. import __version__
 from ..bag.convert import JointStateTemplate
 from ..bag.recorder import BagRecorder, QosSpec, RecordError
+from ..bag.verify import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_VERSION, KEY_WALK,
+                          KEY_WALK_START)
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
 from ..core.params import GaitParams, MAX_STEPS, SPEC_BY_NAME
@@ -165,6 +168,7 @@ class GaitPlannerNode(Node):
                                   on_switch=self._on_switch, logger=self.get_logger(),
                                   prefetch_gate=self._quiet)
         self._streamer.start()
+        self._streamer.shield()  # the other threads cannot hold the GIL while preempted
         self._destroyed = False
         self._busy_refusals = 0
         self._last_trim = 0.0
@@ -722,7 +726,7 @@ class GaitPlannerNode(Node):
                               on_error=lambda err: self._on_record_error(walk, err))
             for topic, msgtype, qos in self._topics.values():
                 rec.add_topic(topic, msgtype, qos)
-        except (RecordError, OSError) as exc:
+        except Exception as exc:  # noqa: B902 - whatever failed, the slot must not wait for it
             self._record_errors += 1
             self._recording_status = f'error: {exc}'
             self.get_logger().error(f'cannot record walk {walk}: {exc}; streaming goes on')
@@ -731,8 +735,6 @@ class GaitPlannerNode(Node):
         if not slot.attach(rec):  # discarded meanwhile
             _close_and_remove(rec)
             return
-        writer_thread = getattr(rec, '_thread', None)
-        self._streamer.boost_helper(getattr(writer_thread, 'native_id', None))
         path = getattr(rec, 'path', None)
         if path is not None:
             self._bags.append(str(path))
@@ -747,20 +749,14 @@ class GaitPlannerNode(Node):
     def _custom_data(self, seg, start_ns):
         params = seg.info['params']
         plan = seg.plan
-        request = plan.request
-        try:
-            import yaml
-            request_yaml = yaml.safe_dump(request, sort_keys=False)
-        except Exception:  # noqa: B902
-            request_yaml = json.dumps(request)
         return {
-            'gait_planner.version': __version__,
-            'gait_planner.params': params.to_yaml(),
-            'gait_planner.request': request_yaml,
-            'gait_planner.walk_start_ns': str(start_ns),
-            'gait_planner.rate_hz': repr(seg.rate_hz),
-            'gait_planner.summary': json.dumps(_jsonable(plan.summary)),
-            'gait_planner.walk': str(seg.info['walk']),
+            KEY_VERSION: __version__,
+            KEY_PARAMS: params.to_yaml(),
+            KEY_REQUEST: yaml.safe_dump(plan.request, sort_keys=False),
+            KEY_WALK_START: str(start_ns),
+            KEY_RATE: repr(seg.rate_hz),
+            KEY_SUMMARY: json.dumps(_jsonable(plan.summary)),
+            KEY_WALK: str(seg.info['walk']),
         }
 
     def _discard(self, seg, reason):

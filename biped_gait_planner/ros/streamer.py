@@ -36,6 +36,8 @@ HEAD_SAMPLES = 256
 LATE_THRESHOLD_NS = 500_000
 LATENESS_WINDOW = 1 << 16
 MAX_SLEEP_NS = 100_000_000
+#: SCHED_FIFO priority of the process's other threads when the stream runs SCHED_FIFO.
+HELPER_PRIORITY = 1
 #: The longest the prefetch thread waits for its gate (the first chunk is needed soon).
 PREFETCH_HOLD_S = 0.05
 
@@ -344,22 +346,30 @@ class Streamer:
         except OSError:
             return False
 
-    def boost_helper(self, native_id) -> bool:
+    def shield(self) -> int:
         """
-        Give a helper thread (prefetch, bag writer) SCHED_FIFO one below the stream's priority.
+        Give every other thread of this process SCHED_FIFO priority 1; return how many.
 
-        Only when the stream itself runs SCHED_FIFO: a helper that holds the GIL then cannot be
-        preempted by ordinary processes while the stream waits for the GIL (priority
-        inversion). Helpers sleep when idle, so they do not starve the machine.
+        Only when the stream itself runs SCHED_FIFO. A thread that holds the GIL while ordinary
+        processes preempt it would make the stream wait for the GIL for a whole time slice
+        (priority inversion: measured up to 12 ms with both cores busy). At the lowest real-time
+        priority no ordinary process preempts them, and the stream still preempts them all.
+        Threads started later (executor workers, bag writers) inherit it from their creator.
+        They all sleep when idle, so they do not starve the machine.
         """
-        if not self.rt_applied or native_id is None or self.realtime_priority < 2:
-            return False
-        try:
-            self._setscheduler(native_id, os.SCHED_FIFO,
-                               os.sched_param(self.realtime_priority - 1))
-        except (PermissionError, OSError):
-            return False
-        return True
+        if not self.rt_applied:
+            return 0
+        shielded = 0
+        for name in os.listdir('/proc/self/task'):
+            tid = int(name)
+            if tid == self.native_id:
+                continue
+            try:
+                self._setscheduler(tid, os.SCHED_FIFO, os.sched_param(HELPER_PRIORITY))
+            except (PermissionError, OSError):
+                continue
+            shielded += 1
+        return shielded
 
     def mono_ns_of_stamp(self, stamp_ns: int) -> int:
         """Return the monotonic-clock deadline of a stamp (system clock)."""
@@ -456,7 +466,6 @@ class Streamer:
 
     def _prefetch_loop(self) -> None:
         self._ready.wait(5.0)
-        self.boost_helper(threading.get_native_id())
         while True:
             item = self._prefetch_queue.get()
             if item is None:
