@@ -34,6 +34,8 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'bench'))
 
 WINDOW_S = 3.0
+# Loaded runs: long enough for the node's last-10-s lateness figures to cover the load only.
+LOADED_WINDOW_S = 10.5
 NODE = '/gait_planner'
 
 TIMER_SCRIPT = r"""
@@ -47,33 +49,22 @@ node.create_timer(1.0 / rate, lambda: times.append(time.monotonic_ns()))
 end = time.monotonic() + duration + 0.5
 while time.monotonic() < end:
     rclpy.spin_once(node, timeout_sec=0.01)
-t = [x for x in times if x >= times[0] + 500_000_000]
-t = t[:]
+import numpy as np
+t = np.array([x for x in times if x >= times[0] + 500_000_000], dtype=float)
 period = 1e9 / rate
-ideal = t[0] + period * __import__('numpy').arange(len(t))
-late = __import__('numpy').array(t) - ideal
+# Each callback against the latest slot of the timer's grid at or before it (rcl skips the
+# slots it missed): lateness is the delay of a callback, missed slots are counted apart.
+slot = np.floor((t - t[0]) / period + 1e-6)
+late = t - (t[0] + slot * period)
 span = (t[-1] - t[0]) / 1e9
-print(json.dumps({'count': len(t), 'span_s': span, 'late_ns': late.tolist()}))
+print(json.dumps({'count': len(t), 'slots': int(slot[-1]) + 1, 'span_s': span,
+                  'late_ns': late.tolist()}))
 """
 
 
 def _env(tmp):
     from benchlib import isolated_env
     return isolated_env(tmp, domains=(101, 200))
-
-
-class Hog:
-    """Keep both cores busy with two bounded busy-loop processes."""
-
-    def __init__(self, seconds):
-        code = f'import time\nend = time.time() + {seconds}\nwhile time.time() < end: pass\n'
-        self.procs = [subprocess.Popen([sys.executable, '-S', '-c', code]) for _ in range(2)]
-
-    def stop(self):
-        """Stop the hog processes."""
-        for p in self.procs:
-            p.kill()
-            p.wait()
 
 
 def _cpu_s(pid):
@@ -108,7 +99,8 @@ def _node_run(rate, record=False, rt=0, load=False, plan_latency=False, settle_s
                 return out
             time.sleep(settle_s)  # e.g. until the plan topics are recorded: steady state
             if load:
-                hog = Hog(window_s + 6)
+                from test_reliability_harness import Hog
+                hog = Hog(window_s + 6, processes=2)
                 time.sleep(0.5)
             base_diag = _diag_values(diags, wait_for)
             n0 = len(cart)
@@ -131,9 +123,12 @@ def _node_run(rate, record=False, rt=0, load=False, plan_latency=False, settle_s
     out['received_ratio'] = len(stamps) / ((t1 - t0) * rate)
     out['skipped'] = int(np.sum(np.maximum(d // period - 1, 0)))
     out['duplicates'] = int(np.sum(d <= 0))
-    out['p50_late_ms'] = float(diag['p50_lateness_ms'])
-    out['p99_late_ms'] = float(diag['p99_lateness_ms'])
-    out['max_late_ms'] = float(diag['max_lateness_ms'])
+    # The node's lateness figures: over its last 10 s when the window is that long (the loaded
+    # runs: load only), else since it started.
+    recent = 'recent_' if window_s >= float(diag['recent_window_s']) else ''
+    out['p50_late_ms'] = float(diag[f'{recent}p50_lateness_ms'])
+    out['p99_late_ms'] = float(diag[f'{recent}p99_lateness_ms'])
+    out['max_late_ms'] = float(diag[f'{recent}max_lateness_ms'])
     out['late_samples'] = int(diag['late_samples']) - int(base_diag['late_samples'])
     out['cpu_ratio'] = (cpu1 - cpu0) / (t1 - t0)
     out['dropped'] = int(diag['recording_dropped'])
@@ -175,7 +170,8 @@ def _plan_latency(client):
 def _timer_run(rate, load=False):
     with tempfile.TemporaryDirectory() as tmp:
         env = _env(tmp)
-        hog = Hog(WINDOW_S + 6) if load else None
+        from test_reliability_harness import Hog
+        hog = Hog(WINDOW_S + 6, processes=2) if load else None
         try:
             res = subprocess.run([sys.executable, '-c', TIMER_SCRIPT, str(rate), str(WINDOW_S)],
                                  env=env, capture_output=True, text=True, timeout=60)
@@ -187,6 +183,7 @@ def _timer_run(rate, load=False):
     late = late - min(late.min(), 0.0)
     return {'achieved_ratio': (data['count'] - 1) / (data['span_s'] * rate) if data['span_s']
             else 0.0,
+            'missed_ticks': data['slots'] - data['count'],
             'p50_late_ms': float(np.percentile(late, 50)),
             'p99_late_ms': float(np.percentile(late, 99)),
             'max_late_ms': float(late.max())}
@@ -204,8 +201,9 @@ def run() -> dict:
         for key, value in t.items():
             results[f'rclpy_timer_{rate}hz_{key}'] = value
     for rt, tag in ((0, 'loaded'), (50, 'loaded_rt')):
-        r = _node_run(1000, load=True, rt=rt)
-        for key in ('achieved_ratio', 'skipped', 'p50_late_ms', 'p99_late_ms', 'max_late_ms'):
+        r = _node_run(1000, load=True, rt=rt, window_s=LOADED_WINDOW_S)
+        for key in ('achieved_ratio', 'skipped', 'p50_late_ms', 'p99_late_ms', 'max_late_ms',
+                    'late_samples'):
             results[f'stream_1000hz_{tag}_{key}'] = r[key]
         if rt:
             results['stream_1000hz_loaded_rt_fifo_applied'] = r['rt_fifo']

@@ -6,8 +6,9 @@ Benchmark figures of issue 5 (reliability): service and parameter fuzzing agains
 
 - ``service_fuzz_*``: 8 clients send the hostile mix of ``test/test_reliability_services.py``
   at once; answer time p50/p99/max, busy refusals, node RSS growth, samples skipped;
-- ``plan_service_10_steps_persistent_*``: ``~/plan`` of 10-step walks one at a time from a
-  persistent client (no service discovery per call, unlike bench_node's figure);
+- ``plan_service_10_steps_recording_200hz_*``: ``~/plan`` of 10-step walks one at a time from
+  a persistent client after the fuzzing, with the node recording at 200 Hz (bench_node's
+  ``plan_service_10_steps_*`` is the same call at 100 Hz without recording);
 - ``param_fuzz_*``: the seeded update mix of ``test/test_reliability_params.py`` through
   SetParameters: updates per second, answer p50, and mismatches with the model (0 expected).
 
@@ -93,8 +94,8 @@ def _sequential_plans(services, cart, out):
         assert res.plan.poses, 'a 10-step plan was refused'
         times.append(seconds * 1e3)
         time.sleep(0.3)
-    out['plan_service_10_steps_persistent_p50_ms'] = float(np.percentile(times, 50))
-    out['plan_service_10_steps_persistent_p99_ms'] = float(np.percentile(times, 99))
+    out['plan_service_10_steps_recording_200hz_p50_ms'] = float(np.percentile(times, 50))
+    out['plan_service_10_steps_recording_200hz_p99_ms'] = float(np.percentile(times, 99))
 
 
 def _param_fuzz(services, out, updates=400):

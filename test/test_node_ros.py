@@ -66,7 +66,16 @@ def _plan(running, goal_x, start_x=0.0, frame='odom', start_frame=None):
     req.start.pose.position.x = start_x
     req.goal.pose.position.x = goal_x
     req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
-    return running['client'].call(GetPlan, f'{NODE}/plan', req).plan
+    # A `busy` refusal (the plan topics or bags of earlier walks still being written) is
+    # retried as a client would, for a few seconds; any other answer is returned.
+    deadline = time.monotonic() + 10.0
+    while True:
+        busy = running['log'].read_text().count('rejected: busy')
+        plan = running['client'].call(GetPlan, f'{NODE}/plan', req).plan
+        if plan.poses or time.monotonic() > deadline or \
+                running['log'].read_text().count('rejected: busy') == busy:
+            return plan
+        time.sleep(0.3)
 
 
 def _set(running, name, value):

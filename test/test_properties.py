@@ -4,6 +4,8 @@ Property tests over the parameter space.
 Accepted parameter sets plan finite, continuous walks; rejected ones name their parameter.
 """
 
+import re
+
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.params import GaitParams, SPEC_BY_NAME
 from biped_gait_planner.core.walk import plan_walk
@@ -31,6 +33,7 @@ overrides = st.fixed_dictionaries(
 @given(overrides)
 @example({'foot.toe_off_angle_rad': 0.0, 'timing.double_support_s': 0.0625,
           'hip.liftoff_offset_m': 0.0625, 'hip.touchdown_offset_m': 0.0625})
+@example({})  # Table I: reaches the sampling checks below
 def test_accepted_parameters_plan_finite_continuous_walks(values):
     try:
         params = GaitParams().with_overrides(values)
@@ -41,7 +44,8 @@ def test_accepted_parameters_plan_finite_continuous_walks(values):
     try:
         plan = plan_walk(params)
     except (ParameterError, PlanningError) as exc:
-        assert 'step' in str(exc) or exc.name in SPEC_BY_NAME
+        # The refusal names a parameter or the step that fails.
+        assert exc.name in SPEC_BY_NAME or re.search(r'\bstep \d+', str(exc)), str(exc)
         return
     t = plan.grid(200.0)
     s = plan.sample(t)

@@ -375,6 +375,7 @@ def _check_stream(cart, segments):
     stamps = np.array([stamp_ns(m) for m in msgs], dtype=np.int64)
     assert np.all(np.diff(stamps) > 0), 'a sample was sent twice or out of order'
     starts = [s for s, _, _ in segments]
+    checked = 0
     for i, (start, plan, rate) in enumerate(segments):
         end = starts[i + 1] if i + 1 < len(starts) else stamps[-1] + 1
         sel = np.flatnonzero((stamps >= start) & (stamps < end))
@@ -389,6 +390,9 @@ def _check_stream(cart, segments):
         expect = plan.sample(np.minimum(t, plan.duration_s)).position
         got = np.array([msgs[j].position for j in pick])
         np.testing.assert_allclose(got, expect, atol=1e-9, rtol=0)
+        checked += 1
+    # Every walk that streamed was compared (the newest may not have started yet).
+    assert checked >= len(segments) - 1, (checked, len(segments))
     # Between walks: the takeover sample follows the last old one by at most one period.
     for i in range(1, len(starts)):
         j = int(np.searchsorted(stamps, starts[i]))

@@ -153,6 +153,7 @@ def test_hostile_requests_from_8_clients(node):
     _settle(services[0])
     rss0 = rss_mb(proc.pid)
     n0 = len(cart)
+    busy0 = node['log'].read_text().count('~/plan rejected: busy')
     results, stop = [], threading.Event()
     per_client = REQUESTS // CLIENTS
     threads = [threading.Thread(target=_worker, args=(services[i], SEED + 1 + i, per_client,
@@ -168,6 +169,7 @@ def test_hostile_requests_from_8_clients(node):
     for t in threads:
         t.join()
     wall = time.monotonic() - t0
+    busy = node['log'].read_text().count('~/plan rejected: busy') - busy0  # of the flood
     # The same ordinary walk as before the baseline (what the node keeps for the walk it streams
     # and latches depends on that walk), then the idle node gives the memory it freed back to
     # the system (malloc_trim): the resident size returns near its baseline.
@@ -188,12 +190,10 @@ def test_hostile_requests_from_8_clients(node):
     print(f'\nservice fuzz: {len(results)} requests in {wall:.1f} s, max answer '
           f'{times.max() * 1e3:.1f} ms, p99 {np.percentile(times, 99) * 1e3:.1f} ms, '
           f'p50 {np.percentile(times, 50) * 1e3:.1f} ms; RSS {rss0:.1f} -> {rss1:.1f} MB '
-          f'(peak {peak:.1f}); by kind (count, max ms): {summary}; busy refusals '
-          f"{node['log'].read_text().count('~/plan rejected: busy')}")
+          f'(peak {peak:.1f}); by kind (count, max ms): {summary}; busy refusals {busy}')
     assert times.max() < MAX_ANSWER_S, summary
     assert rss1 - rss0 < MAX_GROWTH_MB  # after the run (the peak is printed)
     log = node['log'].read_text()
-    busy = log.count('~/plan rejected: busy')
     unplanned = 0
     for kind, items in by_kind.items():
         for planned, _, expect in items:

@@ -7,8 +7,7 @@ from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
 import numpy as np
 import pytest
-
-yourdfpy = pytest.importorskip('yourdfpy', reason='test_depend yourdfpy (pip install yourdfpy)')
+import yourdfpy
 
 URDF_PATH = Path(__file__).resolve().parents[1] / 'urdf' / 'biped_sagittal.urdf'
 SIDES = ('left', 'right')
