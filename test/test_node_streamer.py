@@ -1,7 +1,11 @@
 """Unit tests of the streaming thread (no ROS): grid, deadlines, takeover, real-time option."""
 
 from fractions import Fraction
+import json
 import os
+from pathlib import Path
+import subprocess
+import sys
 import threading
 import time
 
@@ -175,6 +179,60 @@ def test_realtime_priority_applied_when_permitted(plan):
         assert not log.warnings
     finally:
         streamer.shutdown()
+
+
+SHIELD_SCRIPT = r"""
+import json, os, threading, time
+from biped_gait_planner.ros.streamer import Streamer
+stop = threading.Event()
+helper = threading.Thread(target=stop.wait)
+helper.start()
+streamer = Streamer(lambda *a: None, realtime_priority=10)
+streamer.start()
+shielded = streamer.shield()
+late = threading.Thread(target=stop.wait)  # started after: inherits from its creator
+late.start()
+policy = {}
+for name in os.listdir('/proc/self/task'):
+    tid = int(name)
+    policy[tid] = (os.sched_getscheduler(tid) == os.SCHED_FIFO,
+                   os.sched_getparam(tid).sched_priority)
+print(json.dumps({'shielded': shielded, 'stream': streamer.native_id, 'policy': policy,
+                  'late': late.native_id, 'helper': helper.native_id}))
+stop.set()
+streamer.shutdown()
+"""
+
+
+def test_shield_puts_the_other_threads_at_fifo_1():
+    if not _fifo_permitted():
+        pytest.skip('SCHED_FIFO not permitted here; see the fallback test')
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    out = subprocess.run([sys.executable, '-c', SHIELD_SCRIPT], env=env, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout.strip().splitlines()[-1])
+    policy = {int(k): tuple(v) for k, v in data['policy'].items()}
+    assert policy[data['stream']] == (True, 10)
+    others = [v for k, v in policy.items() if k != data['stream']]
+    assert data['shielded'] >= 3 and len(others) >= 4  # main, helper, prefetch, late
+    assert all(v == (True, 1) for v in others), policy
+    assert policy[data['late']] == (True, 1) and policy[data['helper']] == (True, 1)
+
+
+def _fifo_permitted():
+    probe = {}
+
+    def try_fifo():
+        try:
+            os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(1))
+            probe['ok'] = True
+        except OSError:
+            probe['ok'] = False
+    t = threading.Thread(target=try_fifo)
+    t.start()
+    t.join()
+    return probe['ok']
 
 
 def test_realtime_priority_refused_falls_back_with_one_warning(plan):

@@ -53,7 +53,7 @@ from ..bag.recorder import BagRecorder, QosSpec, RecordError
 from ..bag.verify import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_VERSION, KEY_WALK,
                           KEY_WALK_START)
 from ..core.errors import ParameterError, PlanningError
-from ..core.legs import JOINT_NAMES
+from ..core.legs import JOINT_NAMES, reach
 from ..core.params import GaitParams, MAX_STEPS, SPEC_BY_NAME
 from ..core.walk import CARTESIAN_CHANNELS, plan_walk
 
@@ -550,15 +550,11 @@ class GaitPlannerNode(Node):
 
     @staticmethod
     def _reach_of(seg, params):
-        t = np.linspace(0.0, seg.plan.duration_s, 401)
-        s = seg.plan.sample(t)
-        hip = s.position[:, [HIP_X, HIP_X + 1]]
+        """Return the longest hip-ankle distance of the walk over the leg length."""
+        pos = seg.plan.sample_cartesian(np.linspace(0.0, seg.plan.duration_s, 401))[0]
         legs = params.leg.thigh_length_m + params.leg.shank_length_m
-        ratios = []
-        for col in (0, 3):
-            d = np.hypot(hip[:, 0] - s.position[:, col], hip[:, 1] - s.position[:, col + 1])
-            ratios.append(float(np.max(d)) / legs)
-        return max(ratios)
+        return max(float(np.max(reach(pos[:, HIP_X], pos[:, HIP_X + 1], pos[:, col],
+                                      pos[:, col + 1]))) for col in (0, 3)) / legs
 
     def _play_fresh(self, seg):
         lead = FIRST_LEAD_S if self._streamer.stats.published == 0 else START_LEAD_S

@@ -20,8 +20,9 @@ MAX_REQUEST_STEPS = 'walk.max_request_steps'
 #: All are read-only: they bound the node's resources and are fixed at start-up.
 NODE_ONLY_SPECS = {
     REALTIME_PRIORITY: (
-        0, 0, 99, 'SCHED_FIFO priority of the streaming thread only; 0 = normal scheduling, '
-        '1-99 = real-time priority (falls back with a warning when refused)'),
+        0, 0, 99, 'SCHED_FIFO priority of the streaming thread; 0 = normal scheduling, '
+        '1-99 = real-time priority (the other threads of the node then run at SCHED_FIFO 1; '
+        'falls back with a warning when refused)'),
     MAX_BAG_BYTES: (
         0, 0, 2 ** 62, 'largest bag in bytes of serialised messages; when a walk would exceed '
         'it, recording of that walk stops with an error (streaming goes on); 0 = no limit'),

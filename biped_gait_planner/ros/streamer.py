@@ -225,7 +225,8 @@ class Streamer:
     emit : callable
         ``emit(segment, k, stamp_ns)``: fill, publish and record sample ``k``.
     realtime_priority : int
-        0 = normal scheduling; 1-99 = SCHED_FIFO priority of this thread only.
+        0 = normal scheduling; 1-99 = SCHED_FIFO priority of this thread (see :meth:`shield`
+        for the owner's other threads).
     on_switch : callable, optional
         ``on_switch(old, new)`` called from the thread when a takeover happens (must not block).
     setscheduler, getscheduler : callable
