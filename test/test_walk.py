@@ -230,3 +230,22 @@ def test_obstacle_raises_the_apex_and_bad_obstacles_fail_naming_the_step():
 def test_too_short_steps_fail_naming_the_step():
     with pytest.raises(PlanningError, match='step 1: the swing apex x'):
         plan_walk(GaitParams(), goal_x_m=0.05)
+
+
+def test_positions_and_paths_are_the_sampled_positions():
+    plan = plan_walk(_params(**TERRAINS['stairs']))
+    t = np.concatenate([plan.grid(200.0), [plan.duration_s + 1.0]])
+    pos = plan.sample_cartesian(t)[0]
+    np.testing.assert_array_equal(plan.positions(t), pos)
+    every = plan.paths(interval_s=0.1)
+    hip = plan.paths(interval_s=0.1, names=('hip',))
+    assert set(every) == {'hip', 'left_ankle', 'right_ankle'} and set(hip) == {'hip'}
+    for a, b in zip(every['hip'], hip['hip']):
+        np.testing.assert_array_equal(a, b)
+    times, xyz, pitch = every['left_ankle']
+    left = plan.sample_cartesian(times)[0]
+    np.testing.assert_allclose(xyz[:, [0, 2]], left[:, [0, 1]], atol=1e-15)
+    np.testing.assert_allclose(pitch, left[:, 2], atol=1e-15)
+    assert np.all(xyz[:, 1] == 0.5 * plan.params.leg.hip_width_m)
+    with pytest.raises(ValueError, match='names = .*must be some of'):
+        plan.paths(names=('pelvis',))

@@ -176,10 +176,11 @@ def shifted(pp: PPoly, dt: float, dy: float = 0.0, t0=None, t1=None) -> PPoly:
 
     A periodic ``pp`` is unrolled over as many periods as ``[t0, t1]`` (required) needs.
     """
-    x = pp.x + dt
+    x0 = pp.x  # one read of each property: scipy converts the array on every read
+    x = x0 + dt
     c = pp.c.copy()
     if pp.extrapolate == 'periodic':
-        period = pp.x[-1] - pp.x[0]
+        period = x0[-1] - x0[0]
         first = int(np.floor((t0 - x[0]) / period + 1e-12))
         last = int(np.ceil((t1 - x[0]) / period - 1e-12))
         reps = max(last - first, 1)
@@ -193,15 +194,17 @@ def shifted(pp: PPoly, dt: float, dy: float = 0.0, t0=None, t1=None) -> PPoly:
 
 def restrict(pp: PPoly, t0: float, t1: float) -> PPoly:
     """Return ``pp`` on ``[t0, t1]`` only, re-expanding the first interval at ``t0``."""
-    inner = pp.x[(pp.x > t0) & (pp.x < t1)]
+    px = pp.x
+    inner = px[(px > t0) & (px < t1)]
     x = np.concatenate([[t0], inner, [t1]])
     return PPoly.construct_fast(_reexpand(pp, x[:-1]), x, extrapolate=False)
 
 
 def _reexpand(pp, bases):
     """Coefficients of ``pp`` on intervals starting at ``bases`` (Taylor series at each base)."""
-    idx = np.clip(np.searchsorted(pp.x, bases, side='right') - 1, 0, len(pp.x) - 2)
-    h = bases - pp.x[idx]
+    px = pp.x
+    idx = np.clip(np.searchsorted(px, bases, side='right') - 1, 0, len(px) - 2)
+    h = bases - px[idx]
     c = pp.c[:, idx]
     return np.array([
         c[0],
@@ -213,11 +216,11 @@ def _reexpand(pp, bases):
 
 def concatenate(pieces) -> PPoly:
     """Join contiguous PPoly pieces (each on its own domain) into one PPoly."""
-    xs = [pieces[0].x[:1]]
-    cs = []
+    xs, cs = [], []
     for piece in pieces:
         xs.append(piece.x[1:])
         cs.append(piece.c)
+    xs[0] = pieces[0].x
     return PPoly.construct_fast(np.concatenate(cs, axis=1), np.concatenate(xs), extrapolate=False)
 
 

@@ -5,7 +5,7 @@ Times here are relative to the start of the swing: double support [0, T_d], sing
 [T_d, T_c]; the swing foot moves on [0, T_c + T_d].
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import functools
 
 import numpy as np
@@ -103,19 +103,6 @@ class SwingTrajectory:
     z: PPoly
     pitch: PPoly
     pivots: tuple           # ((t0, t1, Pivot), ...)
-
-    def translated(self, dx_m: float) -> 'SwingTrajectory':
-        """Return the same swing moved forward by ``dx_m``."""
-        def move(p: Pivot) -> Pivot:
-            return replace(p, center_x_m=p.center_x_m + dx_m, ankle_ref_x_m=p.ankle_ref_x_m + dx_m)
-
-        c = self.x.c.copy()
-        c[3] += dx_m
-        k = self.knots
-        knots = replace(k, x_m=tuple(v + dx_m for v in k.x_m), toe_pivot=move(k.toe_pivot),
-                        heel_pivot=move(k.heel_pivot))
-        return replace(self, knots=knots, x=PPoly.construct_fast(c, self.x.x, extrapolate=False),
-                       pivots=tuple((a, b, move(p)) for a, b, p in self.pivots))
 
 
 def _pitch_pivot(params: GaitParams, k: SwingKnots) -> PPoly:

@@ -36,9 +36,8 @@ WALK_CHECK_INTERVAL_S = 0.005
 GROUND_TOLERANCE_M = 1e-6
 #: How many distinct swings (parameters and shape) are kept between plans.
 SWING_CACHE_SIZE = 256
-#: Longest check grid (samples, ~220 B each) a plan keeps from its reach check for its figures;
-#: longer walks (> ~500 s) sample it again rather than hold it while they stream.
-KEEP_CHECKS_MAX_SAMPLES = 100000
+#: Names of the paths of :meth:`WalkPlan.paths`: (name, position column, lateral offset sign).
+PATHS = (('hip', 6, 0.0), ('left_ankle', 0, 1.0), ('right_ankle', 3, -1.0))
 
 
 def _pp_to_mapping(pp: PPoly) -> dict:
@@ -139,9 +138,11 @@ def _track(pieces, pivots) -> _FootTrack:
                       pivots=np.array(pivots, dtype=float).reshape(-1, 7))
 
 
-def _pivot_row(t0, t1, pivot: Pivot):
-    return (t0, t1, pivot.center_x_m, pivot.center_z_m, pivot.ankle_ref_x_m - pivot.center_x_m,
-            pivot.ankle_ref_z_m - pivot.center_z_m, pivot.pitch_ref_rad)
+def _pivot_row(t0, t1, pivot: Pivot, dx_m=0.0):
+    """Return the pivot row of ``pivot`` moved forward by ``dx_m`` (the arm does not change)."""
+    return (t0, t1, pivot.center_x_m + dx_m, pivot.center_z_m,
+            pivot.ankle_ref_x_m - pivot.center_x_m, pivot.ankle_ref_z_m - pivot.center_z_m,
+            pivot.pitch_ref_rad)
 
 
 class WalkPlan:
@@ -168,9 +169,6 @@ class WalkPlan:
         self._d2 = self._merged.derivative(2)
         self.contact_report = check_report
         self._initial_margin_m = initial_margin_m
-        #: (t, position, velocity, acceleration) on the check grid, kept by the planner's reach
-        #: check for the figures (dropped once they exist).
-        self._checks = None
         self._stability: Stability = None
         self._summary: dict = None
         self._lazy_lock = threading.Lock()
@@ -184,16 +182,10 @@ class WalkPlan:
                                  [self.duration_s]])
         return np.union1d(np.arange(0.0, self.duration_s, WALK_CHECK_INTERVAL_S), phases)
 
-    def _check_grid(self):
-        """Return the check times and their Cartesian position, velocity, acceleration."""
-        t = self.check_times_s()
-        return (t,) + self.sample_cartesian(t)
-
     def _figures(self):
         with self._lazy_lock:
             if self._summary is None:
-                checks = self._sample_from_cartesian(*(self._checks or self._check_grid()))
-                self._checks = None
+                checks = self.sample(self.check_times_s())
                 st = stability(self, checks)
                 if self._initial_margin_m is not None:
                     st = replace(st, initial_margin_m=self._initial_margin_m)
@@ -247,10 +239,28 @@ class WalkPlan:
         """
         t_in = np.atleast_1d(np.asarray(t_s, dtype=float))
         t = np.clip(t_in, 0.0, self.duration_s)
-        pos, vel, acc = self._merged(t), self._d1(t), self._d2(t)
+        pos, vel, acc = self._pivoting(t, (self._merged(t), self._d1(t), self._d2(t)))
         after = t_in > self.duration_s
         vel[after] = 0.0
         acc[after] = 0.0
+        return pos, vel, acc
+
+    def positions(self, t_s) -> np.ndarray:
+        """
+        Return the Cartesian positions, shape (n, 9), at ``t_s`` (clamped to the walk).
+
+        The position part of :meth:`sample_cartesian`, at a third of its cost.
+        """
+        t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
+        return self._pivoting(t, (self._merged(t),))[0]
+
+    def _pivoting(self, t, values):
+        """
+        Put the exact pivot kinematics into the ankle x and z of ``values`` (in place).
+
+        ``values`` holds position[, velocity, acceleration] (n, 9) at clamped times ``t``;
+        inside a pivot interval the ankle follows the pitch (the PPolys hold a stand-in).
+        """
         for foot, track in enumerate(self._tracks):
             if not len(track.pivots):
                 continue
@@ -262,20 +272,16 @@ class WalkPlan:
                 continue
             r = rows[idx[inside]]
             col = 3 * foot
-            (x, dx, ddx), (z, dz, ddz) = pivot_state(
-                pos[inside, col + 2], vel[inside, col + 2], acc[inside, col + 2],
-                r[:, 2], r[:, 3], r[:, 4], r[:, 5], r[:, 6])
-            pos[inside, col], vel[inside, col], acc[inside, col] = x, dx, ddx
-            pos[inside, col + 1], vel[inside, col + 1], acc[inside, col + 1] = z, dz, ddz
-        return pos, vel, acc
+            pitch = [v[inside, col + 2] for v in values] + [0.0] * (3 - len(values))
+            x, z = pivot_state(*pitch, r[:, 2], r[:, 3], r[:, 4], r[:, 5], r[:, 6])
+            for order, v in enumerate(values):
+                v[inside, col], v[inside, col + 1] = x[order], z[order]
+        return values
 
     def sample(self, t_s) -> Samples:
         """Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration])."""
-        t_in = np.atleast_1d(np.asarray(t_s, dtype=float))
-        return self._sample_from_cartesian(t_in, *self.sample_cartesian(t_in))
-
-    def _sample_from_cartesian(self, t, pos, vel, acc) -> Samples:
-        """Complete :meth:`sample_cartesian`'s arrays at times ``t`` with joints and ZMP."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        pos, vel, acc = self.sample_cartesian(t)
         joints = [np.empty((len(t), 6)) for _ in range(3)]
         leg = self.params.leg
         states = []
@@ -332,20 +338,28 @@ class WalkPlan:
         s = self.sample(t_s)
         return contact_intervals(self, s)
 
-    def paths(self, max_poses: int = 2000, interval_s: float = 0.05) -> dict:
+    def paths(self, max_poses: int = 2000, interval_s: float = 0.05, names=None) -> dict:
         """
         Return the hip and ankle paths: name -> (t (n,), xyz (n, 3), pitch (n,)).
 
         Poses every ``interval_s``, spaced wider on long walks to keep at most ``max_poses``.
+        ``names`` picks some of ``hip``, ``left_ankle``, ``right_ankle`` (default: all).
         """
+        known = [name for name, _, _ in PATHS]
+        if names is not None and not set(names) <= set(known):
+            raise ValueError(f'names = {names!r}: must be some of {known}')
         n = min(int(self.duration_s / interval_s) + 1, max_poses)
         t = np.linspace(0.0, self.duration_s, max(n, 2))
-        pos = self.sample_cartesian(t)[0]
+        if names is not None and set(names) <= {'hip'}:
+            pos = self._merged(t)  # the hip never pivots
+        else:
+            pos = self.positions(t)
         half = 0.5 * self.params.leg.hip_width_m
         out = {}
-        for name, col, y in (('hip', 6, 0.0), ('left_ankle', 0, half), ('right_ankle', 3, -half)):
-            xyz = np.column_stack([pos[:, col], np.full(len(t), y), pos[:, col + 1]])
-            out[name] = (t, xyz, pos[:, col + 2])
+        for name, col, side in PATHS:
+            if names is None or name in names:
+                xyz = np.column_stack([pos[:, col], np.full(len(t), side * half), pos[:, col + 1]])
+                out[name] = (t, xyz, pos[:, col + 2])
         return out
 
     # -- takeover -----------------------------------------------------------------------
@@ -432,8 +446,12 @@ def _ground_under(plan_ground, footholds, x):
     return h - np.tan(q) * (x - fx[near])
 
 
-def _check_swing(params, ground, footholds, swing, t0, s, contact):
-    """Check the clearance of every sole point over one swing; return (sink_m, slip_m)."""
+def _check_swing(params, ground, footholds, swing, x0_m, t0, s, contact):
+    """
+    Check the clearance of every sole point over one swing; return (sink_m, slip_m).
+
+    ``swing`` is planned from x = 0 and starts at ``x0_m`` (walk time ``t0``).
+    """
     g = foot_geometry(params)
     k = swing.knots
     t = np.union1d(np.arange(0.0, k.times_s[-1], CHECK_INTERVAL_S), k.times_s)
@@ -444,6 +462,7 @@ def _check_swing(params, ground, footholds, swing, t0, s, contact):
         (px, _, _), (pz, _, _) = pivot.state(
             p[inside], swing.pitch(t[inside], 1), swing.pitch(t[inside], 2))
         x[inside], z[inside] = px, pz
+    x += x0_m
     along = np.array([-g.heel_length_m, -0.5 * g.heel_length_m, 0.0, 0.5 * g.toe_length_m,
                       g.toe_length_m])
     sx, sz = g.sole_point(x[:, None], z[:, None], p[:, None], along[None, :])
@@ -549,7 +568,8 @@ def _plan_swing(params, ground, footholds, s, geometry):
     """
     Plan swing ``s``, raising or moving its apex until every sole point clears the terrain.
 
-    Identical swings (relative to their start, same :func:`_swing_key`) are built once
+    Returns ``((swing, x0_m), (sink_m, slip_m))``: the swing is planned from x = 0 and starts
+    at ``x0_m``. Identical swings (same :func:`_swing_key` and local shape) are built once
     (``SWINGS``).
     """
     start, support = footholds[s], footholds[s + 1]
@@ -574,19 +594,18 @@ def _plan_swing(params, ground, footholds, s, geometry):
                 continue
             cached = (swing_trajectory(params, local), None)
             SWINGS.put(key, *cached)
-        local_swing, report = cached
-        swing = local_swing.translated(x0)
+        swing, report = cached
         if report is not None and level:
-            return swing, report
+            return (swing, x0), report
         try:
-            report = _check_swing(params, ground, footholds, swing,
+            report = _check_swing(params, ground, footholds, swing, x0,
                                   s * params.timing.step_period_s, s, params.walk.contact)
         except PlanningError as exc:
             first_error = first_error or exc
             continue
         if level:
-            SWINGS.put(key, local_swing, report)
-        return swing, report
+            SWINGS.put(key, swing, report)
+        return (swing, x0), report
     if level:
         raise first_error
     raise PlanningError(f'{first_error}; no apex up to {APEX_RAISES_M[-1]:.2f} m higher, nor '
@@ -595,7 +614,7 @@ def _plan_swing(params, ground, footholds, s, geometry):
 
 
 def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
-    """Assemble both feet over [0, duration]: still when not swinging."""
+    """Assemble both feet over [0, duration] from ``swings`` ((swing, x0_m) each)."""
     g = foot_geometry(params)
     t_c = params.timing.step_period_s
     tracks = []
@@ -611,7 +630,7 @@ def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
             hold = start.front
         else:
             hold = footholds[0] if foot == swing_feet[0] else footholds[1]
-        for s, swing in enumerate(swings):
+        for s, (swing, x0) in enumerate(swings):
             if swing_feet[s] != foot:
                 continue
             t0 = s * t_c
@@ -619,10 +638,10 @@ def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
                 ax, az = g.flat_ankle(hold.x_m, hold.height_m, hold.slope_rad)
                 pieces.append((ip.constant(t, t0, ax), ip.constant(t, t0, az),
                                ip.constant(t, t0, hold.slope_rad)))
-            pieces.append((ip.shifted(swing.x, t0), ip.shifted(swing.z, t0),
+            pieces.append((ip.shifted(swing.x, t0, x0), ip.shifted(swing.z, t0),
                            ip.shifted(swing.pitch, t0)))
             for a, b, pivot in swing.pivots:
-                pivots.append(_pivot_row(t0 + a, t0 + b, pivot))
+                pivots.append(_pivot_row(t0 + a, t0 + b, pivot, x0))
             t = t0 + swing.knots.times_s[-1]
             hold = footholds[min(s + 2, len(footholds) - 1)]
         if duration_s > t + 1e-12:
@@ -775,10 +794,8 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
                     check_report=report, initial_margin_m=initial_margin_m)
-    checks = plan._check_grid()
-    _check_reach(plan, checks[0], checks[1])
-    if len(checks[0]) <= KEEP_CHECKS_MAX_SAMPLES:
-        plan._checks = checks
+    t_check = plan.check_times_s()
+    _check_reach(plan, t_check, plan.positions(t_check))
     return plan
 
 

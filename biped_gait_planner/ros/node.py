@@ -551,7 +551,7 @@ class GaitPlannerNode(Node):
     @staticmethod
     def _reach_of(seg, params):
         """Return the longest hip-ankle distance of the walk over the leg length."""
-        pos = seg.plan.sample_cartesian(np.linspace(0.0, seg.plan.duration_s, 401))[0]
+        pos = seg.plan.positions(np.linspace(0.0, seg.plan.duration_s, 401))
         legs = params.leg.thigh_length_m + params.leg.shank_length_m
         return max(float(np.max(reach(pos[:, HIP_X], pos[:, HIP_X + 1], pos[:, col],
                                       pos[:, col + 1]))) for col in (0, 3)) / legs
@@ -682,7 +682,7 @@ class GaitPlannerNode(Node):
     @staticmethod
     def _response_path(seg, stamp_ns):
         """Return the hip path of the ~/plan answer (one pose per RESPONSE_INTERVAL_S)."""
-        points, pitch = seg.plan.paths(interval_s=RESPONSE_INTERVAL_S)['hip'][-2:]
+        points, pitch = seg.plan.paths(interval_s=RESPONSE_INTERVAL_S, names=('hip',))['hip'][-2:]
         return path_msg(points, pitch, seg.info['frame_id'], stamp_ns)
 
     def _publish_plan_topics(self, seg, msgs, seq):
