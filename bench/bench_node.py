@@ -12,8 +12,9 @@ process (isolated ROS domain, LOCALHOST discovery, temporary log and bag folders
   ``stream.realtime_priority``, and the timer under the same load;
 - ``~/plan`` latency p50/p99 for 10- and 100-step walks, from this process through one
   persistent client (as a user's node calls it; 0.3 s between requests);
-- recording at 1 kHz: CPU of the node process with and without recording over 6 s once the
-  bag is open and the plan topics are written (steady state), and drops.
+- recording at 1 kHz: CPU of one node process in alternating 7.5 s windows without and with
+  recording (``record.enabled`` applies to the next plan), each once the new walk's plan
+  topics and bag are written (steady state); the median of the on/off ratios, and drops.
 
 Run: ``.venv/bin/python bench/bench_node.py`` (prints JSON).
 """
@@ -36,6 +37,11 @@ sys.path.insert(0, str(ROOT / 'bench'))
 WINDOW_S = 3.0
 # Loaded runs: long enough for the node's last-10-s lateness figures to cover the load only.
 LOADED_WINDOW_S = 10.5
+#: Recording cost: on-windows (between off-windows), their length and the wait before each.
+RECORD_PAIRS = 3
+#: Settle + window > the node's 10 s lateness window: the p99 excludes the plan itself.
+RECORD_WINDOW_S = 7.5
+RECORD_SETTLE_S = 3.0
 NODE = '/gait_planner'
 
 TIMER_SCRIPT = r"""
@@ -211,17 +217,81 @@ def run() -> dict:
     for key, value in t.items():
         results[f'rclpy_timer_1000hz_loaded_{key}'] = value
     results.update(_node_run(100, plan_latency=True))
-    # Steady state: the bag is open and the plan topics are recorded before the window.
-    off = _node_run(1000, record=False, settle_s=2.0, window_s=6.0)
-    on = _node_run(1000, record=True, settle_s=2.0, window_s=6.0)
-    results['record_1000hz_cpu_ratio_off'] = off['cpu_ratio']
-    results['record_1000hz_cpu_ratio_on'] = on['cpu_ratio']
-    results['record_1000hz_cpu_overhead_ratio'] = (on['cpu_ratio'] - off['cpu_ratio']) / max(
-        off['cpu_ratio'], 1e-9)
-    results['record_1000hz_dropped'] = on['dropped']
-    results['record_1000hz_skipped'] = on['skipped']
-    results['record_1000hz_p99_late_ms'] = on['p99_late_ms']
+    results.update(_recording_cost())
     return results
+
+
+def _recording_cost():
+    """
+    CPU of one node at 1 kHz in alternating windows without and with recording.
+
+    ``record.enabled`` applies to the next plan: the bench sets it, plans (a takeover of the
+    running walk), waits RECORD_SETTLE_S (the plan topics and the new bag are written) and
+    measures the node process's CPU over RECORD_WINDOW_S. Windows: off, on, off, ... off
+    (RECORD_PAIRS on-windows). Each on-window is compared with the mean of the off-windows
+    around it (one process, neighbouring seconds: separate node processes differ by a few
+    hundredths of a core on this shared VM, as much as recording costs); the figure is the
+    median of those ratios, and every ratio is listed.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.srv import GetPlan
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from sensor_msgs.msg import JointState
+    from test_node_harness import Client, start_node, wait_for
+    from test_reliability_harness import Services
+    cpu, dropped, late, counts = [], [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        env = _env(tmp)
+        proc = start_node(env, {'stream.rate_hz': 1000.0, 'walk.num_steps': 40,
+                                'record.enabled': 'false', 'stream.realtime_priority': 0,
+                                'record.directory': str(Path(tmp) / 'bags')},
+                          Path(tmp) / 'node.log')
+        client = Client(env, 'bench_client')
+        try:
+            cart = client.subscribe(JointState, f'{NODE}/setpoints', 2000)
+            diags = client.subscribe(DiagnosticArray, '/diagnostics', 100)
+            if not wait_for(lambda: len(cart) > 1000, 30.0):
+                raise RuntimeError('node did not stream: '
+                                   + (Path(tmp) / 'node.log').read_text()[-2000:])
+            services = Services(client)
+            time.sleep(RECORD_SETTLE_S)
+            for window in range(2 * RECORD_PAIRS + 1):
+                record = window % 2 == 1
+                if window:
+                    value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=record)
+                    res, _ = services.call(SetParameters, 'set_parameters', SetParameters.Request(
+                        parameters=[Parameter(name='record.enabled', value=value)]))
+                    assert res.results[0].successful, res.results[0].reason
+                    res, _ = services.call(GetPlan, 'plan', GetPlan.Request(), timeout=60.0)
+                    assert len(res.plan.poses) > 0
+                    time.sleep(RECORD_SETTLE_S)
+                n0 = len(cart)
+                cpu0, t0 = _cpu_s(proc.pid), time.monotonic()
+                time.sleep(RECORD_WINDOW_S)
+                cpu.append((_cpu_s(proc.pid) - cpu0) / (time.monotonic() - t0))
+                counts.append(len(cart) - n0)
+                if record:
+                    diag = _diag_values(diags, wait_for)
+                    dropped.append(int(diag['recording_dropped']))
+                    late.append(float(diag['recent_p99_lateness_ms']))
+        finally:
+            client.close()
+            proc.terminate()
+            proc.wait(20)
+        bags = sorted(p for p in (Path(tmp) / 'bags').iterdir() if p.is_dir())
+    off, on = cpu[0::2], cpu[1::2]
+    ratios = [on[i] / (0.5 * (off[i] + off[i + 1])) - 1.0 for i in range(RECORD_PAIRS)]
+    return {
+        'record_1000hz_cpu_ratio_off': float(np.mean(off)),
+        'record_1000hz_cpu_ratio_on': float(np.mean(on)),
+        'record_1000hz_cpu_overhead_ratio': float(np.median(ratios)),
+        'record_1000hz_cpu_overhead_ratio_runs': [round(r, 4) for r in ratios],
+        'record_1000hz_dropped': int(sum(dropped)),
+        'record_1000hz_bags': len(bags),
+        'record_1000hz_received_ratio': float(min(counts) / (RECORD_WINDOW_S * 1000.0)),
+        'record_1000hz_p99_late_ms': float(max(late)),
+    }
 
 
 if __name__ == '__main__':

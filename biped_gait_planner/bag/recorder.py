@@ -54,9 +54,12 @@ EARLY_TABLE = 'biped_gait_planner_custom_data'
 _PREFIX_RULE = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$')
 _TOPIC_RULE = re.compile(r'^/[A-Za-z0-9_/~{}]+$')
 _MAX_SERIAL = 9999
-_yield_gil = getattr(os, 'sched_yield', lambda: time.sleep(0))
 #: Messages the writer thread writes between two hand-overs of the GIL.
 WRITE_BATCH = 16
+#: The writer's sleep after each batch: a thread waiting for the GIL (the caller's real-time
+#: stream) takes it then. A mere yield would let the writer take it back at once, and the
+#: stream wait a whole switch interval.
+BATCH_PAUSE_S = 0.0001
 
 
 @dataclass(frozen=True)
@@ -487,7 +490,7 @@ class BagRecorder:
             next_flush = time.monotonic() + self.flush_interval_s
             while queue:
                 self._write_batch([queue.popleft() for _ in range(min(len(queue), WRITE_BATCH))])
-                _yield_gil()
+                time.sleep(BATCH_PAUSE_S)
                 if time.monotonic() >= next_flush:
                     break  # behind: flush what is written, then go on at once
             if closing and not queue:
