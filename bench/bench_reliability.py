@@ -40,10 +40,11 @@ def _env(tmp):
 
 def _service_fuzz(client, services, cart, proc, log, out):
     from test_reliability_harness import rss_mb, stamp_gaps
-    from test_reliability_services import _worker
+    from test_reliability_services import request_worker
     warm = []
-    threads = [threading.Thread(target=_worker, args=(services[i], 900 + i, 20, warm,
-                                                      threading.Event(), cart))
+    threads = [threading.Thread(target=request_worker,
+                                args=(services[i], 900 + i, 20, warm,
+                                      threading.Event(), cart))
                for i in range(CLIENTS)]
     for t in threads:
         t.start()
@@ -54,8 +55,9 @@ def _service_fuzz(client, services, cart, proc, log, out):
     busy0 = log.read_text().count('~/plan rejected: busy')
     n0 = len(cart)
     results, stop = [], threading.Event()
-    threads = [threading.Thread(target=_worker, args=(services[i], 100 + i, 80, results, stop,
-                                                      cart))
+    threads = [threading.Thread(target=request_worker,
+                                args=(services[i], 100 + i, 80, results, stop,
+                                      cart))
                for i in range(CLIENTS)]
     t0 = time.monotonic()
     for t in threads:
@@ -102,7 +104,7 @@ def _param_fuzz(services, out, updates=400):
     from biped_gait_planner.core.params import PARAMETER_SPECS
     from rcl_interfaces.srv import GetParameters, SetParameters
     from test_reliability_harness import param_msg, value_of
-    from test_reliability_params import _predict, _update
+    from test_reliability_params import predict_update, random_update
     names = [s.name for s in PARAMETER_SPECS]
     res, _ = services.call(GetParameters, 'get_parameters', GetParameters.Request(names=names))
     current = {n: value_of(v) for n, v in zip(names, res.values)}
@@ -110,11 +112,11 @@ def _param_fuzz(services, out, updates=400):
     times, mismatches, accepted = [], 0, 0
     t0 = time.monotonic()
     for _ in range(updates):
-        name, value, kind = _update(rng, current)
+        name, value, kind = random_update(rng, current)
         res, seconds = services.call(SetParameters, 'set_parameters', SetParameters.Request(
             parameters=[param_msg(name, value, kind)]))
         times.append(seconds * 1e3)
-        ok, reason, new, _ = _predict(current, [(name, value, kind)])
+        ok, reason, new, _ = predict_update(current, [(name, value, kind)])
         result = res.results[0]
         mismatches += (result.successful != ok) or (reason is not None
                                                     and result.reason != reason)

@@ -94,7 +94,7 @@ def _hostile(rng, spec):
     return rng.choice(options)
 
 
-def _update(rng, current):
+def random_update(rng, current):
     """Return one (name, value, ros_kind) update."""
     r = rng.random()
     if r < 0.03:
@@ -132,7 +132,7 @@ def _coerced(spec, value, kind):
     return value
 
 
-def _predict(current, updates):
+def predict_update(current, updates):
     """
     Predict an atomic update of ``updates`` [(name, value, kind)] on ``current``.
 
@@ -312,7 +312,7 @@ def test_parameter_fuzzing_through_the_services(node):
             next_plan += PLAN_EVERY
         mode = rng.random()
         size = 1 if mode < 0.55 else rng.randint(2, 5)
-        updates = [_update(rng, current) for _ in range(size)]
+        updates = [random_update(rng, current) for _ in range(size)]
         msgs = [param_msg(n, v, k) for n, v, k in updates]
         if mode < 0.85:
             counts['single' if size == 1 else 'batched'] += 1
@@ -320,7 +320,7 @@ def test_parameter_fuzzing_through_the_services(node):
                                    SetParameters.Request(parameters=msgs))
             assert len(res.results) == size
             for (name, value, kind), result in zip(updates, res.results):
-                ok, reason, new, decider = _predict(current, [(name, value, kind)])
+                ok, reason, new, decider = predict_update(current, [(name, value, kind)])
                 _check_result(result, ok, reason, decider, [name], (name, value, kind))
                 current = new
                 counts['accepted' if ok else 'rejected'] += 1
@@ -329,7 +329,7 @@ def test_parameter_fuzzing_through_the_services(node):
             counts['atomic'] += 1
             res, _ = services.call(SetParametersAtomically, 'set_parameters_atomically',
                                    SetParametersAtomically.Request(parameters=msgs))
-            ok, reason, new, decider = _predict(current, updates)
+            ok, reason, new, decider = predict_update(current, updates)
             _check_result(res.result, ok, reason, decider, [u[0] for u in updates], updates)
             current = new
             counts['accepted' if ok else 'rejected'] += size if ok else 1

@@ -108,7 +108,8 @@ def _request(rng, hip_x):
                                    goal=_pose(hip_x + rng.uniform(3.0, 8.0), '')), True
 
 
-def _worker(services, seed, count, results, stop, cart):
+def request_worker(services, seed, count, results, stop, cart):
+    """Send ``count`` seeded hostile requests; append (kind, planned, seconds, expect)."""
     rng = random.Random(seed)
     for _ in range(count):
         if stop.is_set():
@@ -143,8 +144,9 @@ def test_hostile_requests_from_8_clients(node):
     services = [Services(client) for _ in range(CLIENTS)]
     # Warm-up with the same mix (caches, thread stacks, first bags), then the baseline memory.
     warm = []
-    warmers = [threading.Thread(target=_worker, args=(services[i], SEED + 50 + i, 60, warm,
-                                                      threading.Event(), cart))
+    warmers = [threading.Thread(target=request_worker,
+                                args=(services[i], SEED + 50 + i, 60, warm,
+                                      threading.Event(), cart))
                for i in range(CLIENTS)]
     for t in warmers:
         t.start()
@@ -156,8 +158,9 @@ def test_hostile_requests_from_8_clients(node):
     busy0 = node['log'].read_text().count('~/plan rejected: busy')
     results, stop = [], threading.Event()
     per_client = REQUESTS // CLIENTS
-    threads = [threading.Thread(target=_worker, args=(services[i], SEED + 1 + i, per_client,
-                                                      results, stop, cart))
+    threads = [threading.Thread(target=request_worker,
+                                args=(services[i], SEED + 1 + i, per_client,
+                                      results, stop, cart))
                for i in range(CLIENTS)]
     t0 = time.monotonic()
     for t in threads:
