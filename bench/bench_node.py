@@ -38,7 +38,7 @@ WINDOW_S = 3.0
 # Loaded runs: long enough for the node's last-10-s lateness figures to cover the load only.
 LOADED_WINDOW_S = 10.5
 #: Recording cost: on-windows (between off-windows), their length and the wait before each.
-RECORD_PAIRS = 3
+RECORD_PAIRS = 5
 #: Settle + window > the node's 10 s lateness window: the p99 excludes the plan itself.
 RECORD_WINDOW_S = 7.5
 RECORD_SETTLE_S = 3.0
