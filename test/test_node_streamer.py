@@ -1,6 +1,7 @@
 """Unit tests of the streaming thread (no ROS): grid, deadlines, takeover, real-time option."""
 
 from fractions import Fraction
+import gc
 import json
 import os
 from pathlib import Path
@@ -62,6 +63,17 @@ def test_grid_is_exact_integer_arithmetic():
     assert first_index_at_or_after(10_000_000_000, rate) == 3000
     assert first_index_at_or_after(10_000_000_001, rate) == 3001
     assert first_index_at_or_after(0, rate) == 0
+
+
+def test_precomputed_rows_leave_the_garbage_collectors_scans(plan):
+    # The full collections hold the GIL the stream waits for: thousands of precomputed rows
+    # must not make them longer (as lists they made them 12-40 ms per plan, measured).
+    seg = Segment(plan, 1000.0, start_ns=1_000)
+    seg.prepare_chunk(0)
+    gc.collect()
+    rows = [seg.row(k) for k in range(0, seg.last_walk_index, 97)]
+    assert len(rows) > 10
+    assert not any(gc.is_tracked(part) for row in rows for part in row)
 
 
 def test_segment_rows_match_plan_sample(plan):

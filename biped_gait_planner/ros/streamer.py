@@ -139,8 +139,11 @@ class Segment:
 
     @staticmethod
     def _rows_of(samples):
-        return (samples.position.tolist(), samples.velocity.tolist(),
-                samples.joint_position.tolist(), samples.joint_velocity.tolist())
+        # Rows as tuples of floats, which the garbage collector stops tracking at its first
+        # pass: as lists, the 16k rows of each chunk were scanned by every full collection,
+        # which holds the GIL (12-40 ms per plan cycle, the stream waiting).
+        return tuple([tuple(row) for row in values.tolist()] for values in (
+            samples.position, samples.velocity, samples.joint_position, samples.joint_velocity))
 
     def prepare_chunk(self, c: int) -> None:
         """Compute chunk ``c`` with one vectorised ``plan.sample`` call (idempotent)."""
@@ -159,7 +162,7 @@ class Segment:
                 del self._chunks[old]
 
     def row(self, k: int):
-        """Return (position, velocity, joint_position, joint_velocity) lists of sample ``k``."""
+        """Return (position, velocity, joint_position, joint_velocity) tuples of sample ``k``."""
         if k > self.last_walk_index:
             return self.final_row
         c, i = divmod(k, CHUNK_SAMPLES)
