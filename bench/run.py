@@ -10,7 +10,8 @@ previous file's results as ``previous`` and a ``comparison`` of every number pre
 module's keys in one flat mapping (stable names such as ``core_plan_sample_10_steps_ms``).
 DDS stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) on a random ROS_DOMAIN_ID.
 
-Usage: ``bench/run.py [--only core,node] [--out bench/results.json]``. The exit status is 1
+Usage: ``bench/run.py [--only core,node] [--out bench/results.json]``. With ``--only`` the
+modules not run keep their previous figures (named in ``carried_over``). The exit status is 1
 when a module failed (its error is recorded), else 0.
 """
 
@@ -172,6 +173,9 @@ def main(argv=None):
         'git_commit': previous_doc.get('git_commit'),
         'results': previous_doc.get('results', {}),
     }
+    # ``--only``: the other modules keep their last figures (listed in ``carried_over``).
+    carried = {name: figures for name, figures in previous['results'].items()
+               if name not in results}
     doc = {
         'timestamp': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
         'git_commit': git_commit(),
@@ -180,8 +184,9 @@ def main(argv=None):
         'env': {k: os.environ.get(k) for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE',
                                                'ROS_DOMAIN_ID')},
         'modules': sorted(modules),
-        'figures': merged_figures(results),
-        'results': results,
+        'carried_over': sorted(carried),
+        'figures': merged_figures({**carried, **results}),
+        'results': {**carried, **results},
         'errors': errors,
         'previous': previous,
         'comparison': compare(results, previous['results']),

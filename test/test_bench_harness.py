@@ -59,8 +59,15 @@ def test_merges_modules_keeps_previous_and_compares(tmp_path):
     row = doc2['comparison']['fast']['plan_ms']
     assert row == {'previous': 4.0, 'current': 6.0, 'ratio': 1.5}
 
+    (bench / 'bench_broken.py').write_text(FAST)  # mended: both run and have figures
+    assert _run(bench, 7.0).returncode == 0
     only = _run(bench, 5.0, '--only', 'fast')
     assert only.returncode == 0, only.stderr
-    assert json.loads(only.stdout)['modules'] == ['fast']
+    doc3 = json.loads(only.stdout)
+    assert doc3['modules'] == ['fast'] and doc3['carried_over'] == ['broken']
+    # The module not run keeps its last figures; the one run has its new ones.
+    assert doc3['results']['broken']['plan_ms'] == 7.0
+    assert doc3['results']['fast']['plan_ms'] == 5.0
+    assert doc3['comparison']['fast']['plan_ms']['ratio'] == round(5.0 / 7.0, 4)
     missing = _run(bench, 5.0, '--only', 'nope')
     assert missing.returncode != 0 and 'nope' in missing.stderr
