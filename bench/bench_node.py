@@ -79,6 +79,18 @@ def _cpu_s(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
+def _task_cpu_s(pid, comm):
+    """Return {tid: CPU seconds (schedstat, ns resolution)} of the threads named ``comm``."""
+    out = {}
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        try:
+            if (task / 'comm').read_text().strip() == comm:
+                out[task.name] = int((task / 'schedstat').read_text().split()[0]) * 1e-9
+        except (OSError, ValueError, IndexError):
+            continue  # ended meanwhile
+    return out
+
+
 def _node_run(rate, record=False, rt=0, load=False, plan_latency=False, settle_s=0.0,
               window_s=WINDOW_S):
     from diagnostic_msgs.msg import DiagnosticArray
@@ -231,7 +243,8 @@ def _recording_cost():
     (RECORD_PAIRS on-windows). Each on-window is compared with the mean of the off-windows
     around it (one process, neighbouring seconds: separate node processes differ by a few
     hundredths of a core on this shared VM, as much as recording costs); the figure is the
-    median of those ratios, and every ratio is listed.
+    median of those ratios, and every ratio is listed. Beside it, from the same windows: the
+    bag writer threads' CPU (by their OS thread name) over the rest of the node's.
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.srv import GetPlan
@@ -240,7 +253,8 @@ def _recording_cost():
     from sensor_msgs.msg import JointState
     from test_node_harness import Client, start_node, wait_for
     from test_reliability_harness import Services
-    cpu, dropped, late, counts = [], [], [], []
+    from biped_gait_planner.threadnames import BAG_WRITER
+    cpu, writer, dropped, late, worst, counts = [], [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         env = _env(tmp)
         proc = start_node(env, {'stream.rate_hz': 1000.0, 'walk.num_steps': 40,
@@ -267,14 +281,19 @@ def _recording_cost():
                     assert len(res.plan.poses) > 0
                     time.sleep(RECORD_SETTLE_S)
                 n0 = len(cart)
+                w0 = _task_cpu_s(proc.pid, BAG_WRITER)
                 cpu0, t0 = _cpu_s(proc.pid), time.monotonic()
                 time.sleep(RECORD_WINDOW_S)
-                cpu.append((_cpu_s(proc.pid) - cpu0) / (time.monotonic() - t0))
+                seconds = time.monotonic() - t0
+                cpu.append((_cpu_s(proc.pid) - cpu0) / seconds)
+                w1 = _task_cpu_s(proc.pid, BAG_WRITER)
+                writer.append(sum(w1[t] - w0[t] for t in w1 if t in w0) / seconds)
                 counts.append(len(cart) - n0)
                 if record:
                     diag = _diag_values(diags, wait_for)
                     dropped.append(int(diag['recording_dropped']))
                     late.append(float(diag['recent_p99_lateness_ms']))
+                    worst.append(float(diag['recent_max_lateness_ms']))
         finally:
             client.close()
             proc.terminate()
@@ -282,15 +301,23 @@ def _recording_cost():
         bags = sorted(p for p in (Path(tmp) / 'bags').iterdir() if p.is_dir())
     off, on = cpu[0::2], cpu[1::2]
     ratios = [on[i] / (0.5 * (off[i] + off[i + 1])) - 1.0 for i in range(RECORD_PAIRS)]
+    # The bag writer threads' own CPU over the rest of the node, in the same on-window: what
+    # the host's drift between windows cannot blur (it leaves out the ~0.5 us per message the
+    # stream thread spends queueing).
+    writers = [w / (c - w) for w, c in zip(writer[1::2], on)]
     return {
         'record_1000hz_cpu_ratio_off': float(np.mean(off)),
         'record_1000hz_cpu_ratio_on': float(np.mean(on)),
         'record_1000hz_cpu_overhead_ratio': float(np.median(ratios)),
         'record_1000hz_cpu_overhead_ratio_runs': [round(r, 4) for r in ratios],
+        'record_1000hz_writer_cpu_ratio': float(np.median(writers)),
+        'record_1000hz_writer_cpu_ratio_runs': [round(r, 4) for r in writers],
+        'record_1000hz_writer_us_per_msg': float(np.median(writer[1::2]) / 2000.0 * 1e6),
         'record_1000hz_dropped': int(sum(dropped)),
         'record_1000hz_bags': len(bags),
         'record_1000hz_received_ratio': float(min(counts) / (RECORD_WINDOW_S * 1000.0)),
         'record_1000hz_p99_late_ms': float(max(late)),
+        'record_1000hz_max_late_ms': float(max(worst)),
     }
 
 

@@ -6,8 +6,10 @@ order and each leaves the node streaming.
 """
 
 import math
+import pathlib
 import time
 
+from biped_gait_planner import threadnames
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from diagnostic_msgs.msg import DiagnosticArray
@@ -107,6 +109,19 @@ def _window(box, seconds):
     n = len(box)
     time.sleep(seconds)
     return list(box[n:])
+
+
+def test_threads_carry_their_names_in_proc(running):
+    # top -H and the recording benchmark tell the node's threads apart by these names.
+    names = set()
+    for task in pathlib.Path(f"/proc/{running['proc'].pid}/task").iterdir():
+        try:
+            names.add((task / 'comm').read_text().strip())
+        except OSError:
+            continue
+    expected = {threadnames.STREAM, threadnames.PREFETCH, threadnames.FINISHER,
+                threadnames.CLOSER, threadnames.BAG_WRITER}
+    assert expected <= names, names
 
 
 def test_streams_on_the_grid_with_paths_and_trajectory(running):

@@ -43,7 +43,7 @@ import yaml
 from .convert import MessageConverter
 from .errors import RecordError
 from .qos import QosSpec
-from .. import __version__
+from .. import __version__, threadnames
 
 STORAGES = ('mcap', 'sqlite3')
 KEY_VERSION = 'package_version'
@@ -482,6 +482,7 @@ class BagRecorder:
         # written in one go, which costs a third less CPU per message than waking every few
         # milliseconds (cold caches). A few messages at a time, then the GIL goes to the
         # caller's real-time thread.
+        threadnames.set_os_thread_name(threadnames.BAG_WRITER)
         queue = self._queue
         next_flush = time.monotonic() + self.flush_interval_s
         while True:

@@ -47,7 +47,7 @@ from .parameters import (declare_all, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_ONL
                          parameter_value, REALTIME_PRIORITY)
 from .replay import qos_profile
 from .streamer import first_index_at_or_after, grid_offset_ns, HEAD_SAMPLES, Segment, Streamer
-from .. import __version__
+from .. import __version__, threadnames
 from ..bag.convert import JointStateTemplate
 from ..bag.recorder import BagRecorder, QosSpec, RecordError
 from ..bag.verify import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_VERSION, KEY_WALK,
@@ -321,6 +321,7 @@ class GaitPlannerNode(Node):
             self._closing.put((rec, segment, reason, False))
 
     def _close_loop(self):
+        threadnames.set_os_thread_name(threadnames.CLOSER)
         while True:
             item = self._closing.get()
             if item is None:
@@ -644,6 +645,7 @@ class GaitPlannerNode(Node):
         self._finisher.put((self.get_logger().warning, (text,), False))
 
     def _finish_loop(self):
+        threadnames.set_os_thread_name(threadnames.FINISHER)
         while True:
             item = self._finisher.get()
             if item is None:

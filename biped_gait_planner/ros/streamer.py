@@ -31,6 +31,8 @@ import time
 
 import numpy as np
 
+from .. import threadnames
+
 CHUNK_SAMPLES = 4096
 HEAD_SAMPLES = 256
 LATE_THRESHOLD_NS = 500_000
@@ -406,6 +408,7 @@ class Streamer:
             self._logger.info(f'streaming thread runs with SCHED_FIFO priority {prio}')
 
     def _run(self) -> None:
+        threadnames.set_os_thread_name(threadnames.STREAM)
         self._apply_priority()
         self._ready.set()
         sleep = time.sleep
@@ -469,6 +472,7 @@ class Streamer:
                 stats.max_late_ns = late
 
     def _prefetch_loop(self) -> None:
+        threadnames.set_os_thread_name(threadnames.PREFETCH)
         self._ready.wait(5.0)
         while True:
             item = self._prefetch_queue.get()
