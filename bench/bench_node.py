@@ -7,7 +7,8 @@ process (isolated ROS domain, LOCALHOST discovery, temporary log and bag folders
 - stream at 100, 500, 1000 Hz: achieved rate and skipped samples from a subscriber in this
   process (stamps on the grid), lateness p50/p99/max from the node's own counters
   (publish time minus deadline, on /diagnostics);
-- a plain rclpy timer at the same rates in another process (callback time minus the ideal grid);
+- a plain rclpy timer at the same rates in another process: callbacks against the timer's own
+  grid (its phase estimated from the callbacks), missed ticks apart, the widest gap;
 - 1 kHz with both cores busy (a CPU hog this bench starts and stops), with and without
   ``stream.realtime_priority``, and the timer under the same load;
 - ``~/plan`` latency p50/p99 for 10- and 100-step walks, from this process through one
@@ -57,14 +58,21 @@ while time.monotonic() < end:
     rclpy.spin_once(node, timeout_sec=0.01)
 import numpy as np
 t = np.array([x for x in times if x >= times[0] + 500_000_000], dtype=float)
+t -= t[0]
 period = 1e9 / rate
-# Each callback against the latest slot of the timer's grid at or before it (rcl skips the
-# slots it missed): lateness is the delay of a callback, missed slots are counted apart.
-slot = np.floor((t - t[0]) / period + 1e-6)
-late = t - (t[0] + slot * period)
-span = (t[-1] - t[0]) / 1e9
-print(json.dumps({'count': len(t), 'slots': int(slot[-1]) + 1, 'span_s': span,
-                  'late_ns': late.tolist()}))
+# The timer's grid: its callbacks cluster at one phase of the period, which starts after the
+# widest gap between their phases (the first callback may itself be late: a grid through it
+# would put on-time callbacks a whole period late). Each callback is measured against the
+# latest slot at or before it (rcl skips the slots it missed); empty slots are counted apart.
+phase = np.sort(np.mod(t, period))
+gaps = np.diff(np.concatenate([phase, [phase[0] + period]]))
+start = phase[(int(np.argmax(gaps)) + 1) % len(phase)]
+slot = np.floor((t - start) / period + 1e-9)
+late = t - (start + slot * period)
+slots = int(slot[-1] - slot[0]) + 1
+print(json.dumps({'count': len(t), 'slots': slots, 'missed': slots - len(np.unique(slot)),
+                  'span_s': t[-1] / 1e9, 'late_ns': late.tolist(),
+                  'max_gap_ns': float(np.diff(t).max())}))
 """
 
 
@@ -198,13 +206,13 @@ def _timer_run(rate, load=False):
                 hog.stop()
     data = json.loads(res.stdout.strip().splitlines()[-1])
     late = np.array(data['late_ns']) * 1e-6
-    late = late - min(late.min(), 0.0)
     return {'achieved_ratio': (data['count'] - 1) / (data['span_s'] * rate) if data['span_s']
             else 0.0,
-            'missed_ticks': data['slots'] - data['count'],
+            'missed_ticks': data['missed'],
             'p50_late_ms': float(np.percentile(late, 50)),
             'p99_late_ms': float(np.percentile(late, 99)),
-            'max_late_ms': float(late.max())}
+            'max_late_ms': float(late.max()),  # below one period: later is a missed tick
+            'max_gap_ms': data['max_gap_ns'] * 1e-6}
 
 
 def run() -> dict:
