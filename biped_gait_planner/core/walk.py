@@ -350,10 +350,7 @@ class WalkPlan:
             raise ValueError(f'names = {names!r}: must be some of {known}')
         n = min(int(self.duration_s / interval_s) + 1, max_poses)
         t = np.linspace(0.0, self.duration_s, max(n, 2))
-        if names is not None and set(names) <= {'hip'}:
-            pos = self._merged(t)  # the hip never pivots
-        else:
-            pos = self.positions(t)
+        pos = self.positions(t)
         half = 0.5 * self.params.leg.hip_width_m
         out = {}
         for name, col, side in PATHS:
@@ -540,11 +537,6 @@ class _SwingCache:
             self._items.move_to_end(key)
             while len(self._items) > self._size:
                 self._items.popitem(last=False)
-
-    def clear(self) -> None:
-        """Forget every swing."""
-        with self._lock:
-            self._items.clear()
 
 
 SWINGS = _SwingCache(SWING_CACHE_SIZE)
