@@ -249,3 +249,13 @@ def test_positions_and_paths_are_the_sampled_positions():
     assert np.all(xyz[:, 1] == 0.5 * plan.params.leg.hip_width_m)
     with pytest.raises(ValueError, match='names = .*must be some of'):
         plan.paths(names=('pelvis',))
+
+
+def test_max_reach_is_the_longest_hip_ankle_distance(table1_walk):
+    plan = table1_walk
+    t = plan.grid(1000.0)
+    pos = plan.positions(t)
+    dense = max(np.hypot(pos[:, col] - pos[:, 6], pos[:, col + 1] - pos[:, 7]).max()
+                for col in (0, 3))
+    assert plan.max_reach_m == pytest.approx(dense, abs=1e-4)
+    assert plan.max_reach_m < plan.params.leg.thigh_length_m + plan.params.leg.shank_length_m

@@ -168,6 +168,9 @@ class WalkPlan:
         self._d1 = self._merged.derivative(1)
         self._d2 = self._merged.derivative(2)
         self.contact_report = check_report
+        #: The longest hip-ankle distance of either leg on the check grid (set by the planner's
+        #: reach check, which refuses a walk that reaches thigh + shank).
+        self.max_reach_m: float = None
         self._initial_margin_m = initial_margin_m
         self._stability: Stability = None
         self._summary: dict = None
@@ -787,12 +790,14 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
                     check_report=report, initial_margin_m=initial_margin_m)
     t_check = plan.check_times_s()
-    _check_reach(plan, t_check, plan.positions(t_check))
+    plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
     return plan
 
 
 def _check_reach(plan, t, pos):
+    """Raise ParameterError when a leg cannot reach a pose; return the longest distance."""
     leg = plan.params.leg
+    longest_m = 0.0
     longest = leg.thigh_length_m + leg.shank_length_m
     shortest = abs(leg.thigh_length_m - leg.shank_length_m)
     for foot, name in enumerate(FEET):
@@ -811,6 +816,8 @@ def _check_reach(plan, t, pos):
                 'leg.shank_length_m', leg.shank_length_m,
                 f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
                 f'{r[j]:.4f} m at t = {t[j]:.3f} s is below |thigh - shank|')
+        longest_m = max(longest_m, float(r[i]))
+    return longest_m
 
 
 def _summary(plan, s) -> dict:

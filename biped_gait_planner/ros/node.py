@@ -9,7 +9,7 @@ The node only wires and converts; planning is the core's (:func:`plan_walk`). Th
   deadline and passes the same bytes to the bag recorder (non-blocking);
 - the streamer's prefetch thread computes the segment's samples in chunks, ahead of the stream;
 - the plan finisher, after the ~/plan answer is sent: the paths and trajectory topics, opening
-  the bag, the reach figure and deferred log lines;
+  the bag, the takeover's continuity figures and deferred log lines;
 - a closer thread, which closes the bag of a finished or replaced walk off the stream's path.
 """
 
@@ -53,7 +53,7 @@ from ..bag.recorder import BagRecorder, QosSpec, RecordError
 from ..bag.verify import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_VERSION, KEY_WALK,
                           KEY_WALK_START)
 from ..core.errors import ParameterError, PlanningError
-from ..core.legs import JOINT_NAMES, reach
+from ..core.legs import JOINT_NAMES
 from ..core.params import GaitParams, MAX_STEPS, SPEC_BY_NAME
 from ..core.walk import CARTESIAN_CHANNELS, plan_walk
 
@@ -450,7 +450,7 @@ class GaitPlannerNode(Node):
                 origin['offset_ns'] = int(round(boundary.time_s * 1e9))
                 origin['continuity_of'] = (base.plan, boundary.time_s)
         # Only what the stream and the answer need is done here; the other plan messages, the
-        # bag and the reach figure are made by the finisher thread (see _announce).
+        # bag and the continuity figures are made by the finisher thread (see _announce).
         # A takeover starts LEAD_S or more from now: the prefetch thread has its first samples
         # ready by then. A walk from rest starts sooner: it gets its first samples now.
         seg = Segment(plan, rate_hz, prefetch=False,
@@ -549,14 +549,6 @@ class GaitPlannerNode(Node):
             'takeover_time_s': float(t_s),
         }
 
-    @staticmethod
-    def _reach_of(seg, params):
-        """Return the longest hip-ankle distance of the walk over the leg length."""
-        pos = seg.plan.positions(np.linspace(0.0, seg.plan.duration_s, 401))
-        legs = params.leg.thigh_length_m + params.leg.shank_length_m
-        return max(float(np.max(reach(pos[:, HIP_X], pos[:, HIP_X + 1], pos[:, col],
-                                      pos[:, col + 1]))) for col in (0, 3)) / legs
-
     def _play_fresh(self, seg):
         lead = FIRST_LEAD_S if self._streamer.stats.published == 0 else START_LEAD_S
         seg.start_ns = time.time_ns() + int(lead * 1e9)
@@ -586,10 +578,10 @@ class GaitPlannerNode(Node):
         """
         Publish (and record) the plan topics of a streamed walk, from the finisher thread.
 
-        ``~/plan`` answers first; the paths, the trajectory, the bag's copies and the reach
-        figure follow (tens of milliseconds for a few steps).  Topics of a walk that a newer
-        walk was announced after are recorded but not published: the latched topics always
-        end with the newest plan.
+        ``~/plan`` answers first; the paths, the trajectory, the bag's copies and the
+        continuity figures follow (tens of milliseconds for a few steps).  Topics of a walk
+        that a newer walk was announced after are recorded but not published: the latched
+        topics always end with the newest plan.
         """
         with self._publish_lock:
             self._announce_seq += 1
@@ -669,8 +661,6 @@ class GaitPlannerNode(Node):
         self._defer_to_answer()
         msgs['trajectory'] = trajectory_msg(seg.plan, frame, start_ns)
         self._defer_to_answer()
-        if seg.info.get('reach') is None:
-            seg.info['reach'] = self._reach_of(seg, seg.info['params'])
         self._continuity_for(seg)
         self._publish_plan_topics(seg, msgs, seq)
         plan = seg.plan
@@ -964,8 +954,9 @@ class GaitPlannerNode(Node):
             values['walk'] = active.info['walk']
             values['walk_time_s'] = min(active.time_s(next_k), active.plan.duration_s)
             values['num_steps'] = active.plan.num_steps
-            if active.info.get('reach') is not None:
-                values['ik_reach_ratio'] = active.info['reach']
+            leg = active.plan.params.leg
+            values['ik_reach_ratio'] = active.plan.max_reach_m / (leg.thigh_length_m
+                                                                  + leg.shank_length_m)
             stab = getattr(active.plan, 'stability', None)
             if stab is not None:
                 values['stability_margin_m'] = stab.margin_m
