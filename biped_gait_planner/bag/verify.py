@@ -42,7 +42,7 @@ import yaml
 
 from .errors import BagReadError
 from .reader import BagReader
-from ..ros.streamer import grid_offset_ns, rate_fraction
+from ..core.timegrid import grid_offset_ns, rate_fraction
 
 KEY_REQUEST = 'gait_planner.request'
 KEY_WALK_START = 'gait_planner.walk_start_ns'

@@ -46,7 +46,7 @@ from .convert import path_msg, plan_paths, status_msg, trajectory_msg
 from .parameters import (declare_all, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_ONLY, node_values,
                          parameter_value, REALTIME_PRIORITY)
 from .replay import qos_profile
-from .streamer import first_index_at_or_after, grid_offset_ns, HEAD_SAMPLES, Segment, Streamer
+from .streamer import HEAD_SAMPLES, Segment, Streamer
 from .. import __version__, threadnames
 from ..bag.convert import JointStateTemplate
 from ..bag.recorder import BagRecorder, QosSpec, RecordError
@@ -55,6 +55,7 @@ from ..bag.verify import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_VE
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
 from ..core.params import GaitParams, MAX_STEPS, SPEC_BY_NAME
+from ..core.timegrid import first_index_at_or_after, grid_offset_ns
 from ..core.walk import CARTESIAN_CHANNELS, plan_walk
 
 NODE_NAME = 'gait_planner'

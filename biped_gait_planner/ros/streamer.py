@@ -23,7 +23,6 @@ holds it while planning.
 """
 
 from collections import deque
-from fractions import Fraction
 import os
 import queue
 import threading
@@ -32,6 +31,7 @@ import time
 import numpy as np
 
 from .. import threadnames
+from ..core.timegrid import first_index_at_or_after, grid_offset_ns, rate_fraction
 
 CHUNK_SAMPLES = 4096
 HEAD_SAMPLES = 256
@@ -42,28 +42,6 @@ MAX_SLEEP_NS = 100_000_000
 HELPER_PRIORITY = 1
 #: The longest the prefetch thread waits for its gate (the first chunk is needed soon).
 PREFETCH_HOLD_S = 0.05
-
-
-def rate_fraction(rate_hz) -> Fraction:
-    """Return ``rate_hz`` as an exact fraction (denominator at most 1000)."""
-    return Fraction(rate_hz).limit_denominator(1000)
-
-
-def grid_offset_ns(k: int, rate: Fraction) -> int:
-    """Return the exact stamp offset of sample ``k`` at ``rate``: floor(k * 1e9 / rate)."""
-    return (k * 1_000_000_000 * rate.denominator) // rate.numerator
-
-
-def first_index_at_or_after(offset_ns: int, rate: Fraction) -> int:
-    """Return the smallest k whose stamp offset is >= ``offset_ns``."""
-    if offset_ns <= 0:
-        return 0
-    k = (offset_ns * rate.numerator) // (1_000_000_000 * rate.denominator)
-    while grid_offset_ns(k, rate) < offset_ns:
-        k += 1
-    while k > 0 and grid_offset_ns(k - 1, rate) >= offset_ns:
-        k -= 1
-    return k
 
 
 class Segment:

@@ -1,0 +1,31 @@
+"""
+The exact sample grid of a stream: sample ``k`` at ``k / rate`` seconds, in integer nanoseconds.
+
+The rate is held as an exact fraction, so that every stamp is ``floor(k * 1e9 / rate)`` with no
+floating-point drift over hours; the streamer stamps its samples on this grid and ``verify``
+checks recorded stamps against it.
+"""
+
+from fractions import Fraction
+
+
+def rate_fraction(rate_hz) -> Fraction:
+    """Return ``rate_hz`` as an exact fraction (denominator at most 1000)."""
+    return Fraction(rate_hz).limit_denominator(1000)
+
+
+def grid_offset_ns(k: int, rate: Fraction) -> int:
+    """Return the exact stamp offset of sample ``k`` at ``rate``: floor(k * 1e9 / rate)."""
+    return (k * 1_000_000_000 * rate.denominator) // rate.numerator
+
+
+def first_index_at_or_after(offset_ns: int, rate: Fraction) -> int:
+    """Return the smallest k whose stamp offset is >= ``offset_ns``."""
+    if offset_ns <= 0:
+        return 0
+    k = (offset_ns * rate.numerator) // (1_000_000_000 * rate.denominator)
+    while grid_offset_ns(k, rate) < offset_ns:
+        k += 1
+    while k > 0 and grid_offset_ns(k - 1, rate) >= offset_ns:
+        k -= 1
+    return k
