@@ -2,8 +2,9 @@
 Names of the package's threads as the operating system shows them.
 
 ``top -H -p PID`` and ``/proc/PID/task/*/comm`` then tell the streaming thread, the bag
-writers and the planner's helpers apart (Python 3.11 does not pass thread names to the OS).
-The benchmark reads the bag writers' CPU this way.
+writers and the planner's helpers apart. The threads are created with these names (the bag
+writer's followed by its bag) and, as Python 3.11 does not pass a thread's name to the OS, each
+sets it there when it starts. The benchmark reads the bag writers' CPU this way.
 """
 
 import threading

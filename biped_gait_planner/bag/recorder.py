@@ -207,7 +207,8 @@ class BagRecorder:
         self._writer = None
         self.path = self._create(prefix)
         self._open = True
-        self._thread = threading.Thread(target=self._run, name=f'bag-writer {self.path.name}',
+        self._thread = threading.Thread(target=self._run,
+                                        name=f'{threadnames.BAG_WRITER} {self.path.name}',
                                         daemon=True)
         self._thread.start()
         _OPEN_RECORDERS.add(self)

@@ -149,7 +149,7 @@ class GaitPlannerNode(Node):
         self._record_errors = 0
         self._dropped = 0
         self._closing = queue.SimpleQueue()
-        self._closer = threading.Thread(target=self._close_loop, name='gait_bag_closer',
+        self._closer = threading.Thread(target=self._close_loop, name=threadnames.CLOSER,
                                         daemon=True)
         self._closer.start()
         self._publish_lock = threading.Lock()
@@ -163,7 +163,7 @@ class GaitPlannerNode(Node):
         self._announce_seq = 0
         self._finisher = queue.SimpleQueue()
         self._finisher_thread = threading.Thread(target=self._finish_loop,
-                                                 name='gait_plan_finisher', daemon=True)
+                                                 name=threadnames.FINISHER, daemon=True)
         self._finisher_thread.start()
         self._streamer = Streamer(self._emit, self._realtime_priority,
                                   on_switch=self._on_switch, logger=self.get_logger(),

@@ -223,8 +223,7 @@ class Streamer:
     """
 
     def __init__(self, emit, realtime_priority=0, on_switch=None,
-                 setscheduler=None, getscheduler=None, logger=None, name='gait_stream',
-                 prefetch_gate=None):
+                 setscheduler=None, getscheduler=None, logger=None, prefetch_gate=None):
         self._emit = emit
         self._on_switch = on_switch
         self.realtime_priority = int(realtime_priority)
@@ -248,9 +247,9 @@ class Streamer:
         self._prefetch_queue = queue.SimpleQueue()
         self._prefetch_gate = prefetch_gate
         self._errors = deque(maxlen=10)
-        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
-        self._prefetcher = threading.Thread(target=self._prefetch_loop, name=name + '_prefetch',
-                                            daemon=True)
+        self._thread = threading.Thread(target=self._run, name=threadnames.STREAM, daemon=True)
+        self._prefetcher = threading.Thread(target=self._prefetch_loop,
+                                            name=threadnames.PREFETCH, daemon=True)
 
     # ----------------------------------------------------------------- control (any thread)
     def start(self) -> None:
