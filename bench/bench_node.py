@@ -20,6 +20,7 @@ process (isolated ROS domain, LOCALHOST discovery, temporary log and bag folders
 Run: ``.venv/bin/python bench/bench_node.py`` (prints JSON).
 """
 
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -40,6 +41,7 @@ WINDOW_S = 3.0
 LOADED_WINDOW_S = 10.5
 #: Recording cost: on-windows (between off-windows), their length and the wait before each.
 RECORD_PAIRS = 5
+RECORD_RATE_HZ = 1000.0
 #: Settle + window > the node's 10 s lateness window: the p99 excludes the plan itself.
 RECORD_WINDOW_S = 7.5
 RECORD_SETTLE_S = 3.0
@@ -99,48 +101,68 @@ def _task_cpu_s(pid, comm):
     return out
 
 
-def _node_run(rate, record=False, rt=0, load=False, plan_latency=False, settle_s=0.0,
-              window_s=WINDOW_S):
+@contextlib.contextmanager
+def _streaming_node(rate, rt=0, **overrides):
+    """
+    Start a node streaming at ``rate`` (40-step walks, not recording) and a client of it.
+
+    Yields ``(proc, client, cart, diags, tmp)``: the process, the client node, the received
+    setpoints and /diagnostics (lists that grow), and the run's temporary folder.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
-    from test_node_harness import Client, stamp_ns, start_node, wait_for
-    out = {}
+    from test_node_harness import Client, start_node, wait_for
     with tempfile.TemporaryDirectory() as tmp:
         env = _env(tmp)
-        overrides = {'stream.rate_hz': float(rate), 'walk.num_steps': 40,
-                     'record.enabled': 'true' if record else 'false',
-                     'record.directory': str(Path(tmp) / 'bags'),
-                     'stream.realtime_priority': rt}
-        proc = start_node(env, overrides, Path(tmp) / 'node.log')
+        settings = {'stream.rate_hz': float(rate), 'walk.num_steps': 40,
+                    'record.enabled': 'false', 'record.directory': str(Path(tmp) / 'bags'),
+                    'stream.realtime_priority': rt, **overrides}
+        proc = start_node(env, settings, Path(tmp) / 'node.log')
         client = Client(env, 'bench_client')
-        hog = None
         try:
             cart = client.subscribe(JointState, f'{NODE}/setpoints', 2000)
             diags = client.subscribe(DiagnosticArray, '/diagnostics', 100)
             if not wait_for(lambda: len(cart) > rate, 30.0):
                 raise RuntimeError('node did not stream: '
                                    + (Path(tmp) / 'node.log').read_text()[-2000:])
-            if plan_latency:
-                out.update(_plan_latency(client))
-                return out
-            time.sleep(settle_s)  # e.g. until the plan topics are recorded: steady state
+            yield proc, client, cart, diags, tmp
+        finally:
+            client.close()
+            proc.terminate()
+            proc.wait(20)
+
+
+def _set_parameter(services, name, value):
+    """Set one parameter of the node through SetParameters; assert it was accepted."""
+    from rcl_interfaces.srv import SetParameters
+    from test_reliability_harness import param_msg
+    res, _ = services.call(SetParameters, 'set_parameters', SetParameters.Request(
+        parameters=[param_msg(name, value)]))
+    assert res.results[0].successful, res.results[0].reason
+
+
+def _node_run(rate, rt=0, load=False, plan_latency=False, window_s=WINDOW_S):
+    from test_node_harness import stamp_ns, wait_for
+    out = {}
+    hog = None
+    with _streaming_node(rate, rt=rt) as (proc, client, cart, diags, _):
+        if plan_latency:
+            return _plan_latency(client)
+        try:
             if load:
                 from test_reliability_harness import Hog
                 hog = Hog(window_s + 6, processes=2)
                 time.sleep(0.5)
             base_diag = _diag_values(diags, wait_for)
             n0 = len(cart)
-            cpu0, t0 = _cpu_s(proc.pid), time.monotonic()
+            t0 = time.monotonic()
             time.sleep(window_s)
-            cpu1, t1 = _cpu_s(proc.pid), time.monotonic()
+            t1 = time.monotonic()
             window = list(cart[n0:])
             diag = _diag_values(diags, wait_for)
         finally:
             if hog is not None:
                 hog.stop()
-            client.close()
-            proc.terminate()
-            proc.wait(20)
     stamps = np.array([stamp_ns(m) for m in window], dtype=np.int64)
     d = np.diff(stamps)
     period = int(round(1e9 / rate))
@@ -156,8 +178,6 @@ def _node_run(rate, record=False, rt=0, load=False, plan_latency=False, settle_s
     out['p99_late_ms'] = float(diag[f'{recent}p99_lateness_ms'])
     out['max_late_ms'] = float(diag[f'{recent}max_lateness_ms'])
     out['late_samples'] = int(diag['late_samples']) - int(base_diag['late_samples'])
-    out['cpu_ratio'] = (cpu1 - cpu0) / (t1 - t0)
-    out['dropped'] = int(diag['recording_dropped'])
     out['rt_fifo'] = diag['realtime_policy_fifo'] == 'True'
     return out
 
@@ -171,16 +191,11 @@ def _diag_values(box, wait_for):
 def _plan_latency(client):
     """Time ~/plan as a user's node does: one persistent client, one request at a time."""
     from nav_msgs.srv import GetPlan
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
     from test_reliability_harness import Services
     services = Services(client)
     out = {}
     for steps, calls in ((10, 20), (100, 6)):
-        value = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=steps)
-        res, _ = services.call(SetParameters, 'set_parameters', SetParameters.Request(
-            parameters=[Parameter(name='walk.num_steps', value=value)]))
-        assert res.results[0].successful, res.results[0].reason
+        _set_parameter(services, 'walk.num_steps', steps)
         times = []
         for _ in range(calls):
             req = GetPlan.Request()  # start == goal: walk.num_steps steps from the state
@@ -254,58 +269,35 @@ def _recording_cost():
     median of those ratios, and every ratio is listed. Beside it, from the same windows: the
     bag writer threads' CPU (by their OS thread name) over the rest of the node's.
     """
-    from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.srv import GetPlan
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
-    from sensor_msgs.msg import JointState
-    from test_node_harness import Client, start_node, wait_for
+    from test_node_harness import wait_for
     from test_reliability_harness import Services
     from biped_gait_planner.threadnames import BAG_WRITER
     cpu, writer, dropped, late, worst, counts = [], [], [], [], [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        env = _env(tmp)
-        proc = start_node(env, {'stream.rate_hz': 1000.0, 'walk.num_steps': 40,
-                                'record.enabled': 'false', 'stream.realtime_priority': 0,
-                                'record.directory': str(Path(tmp) / 'bags')},
-                          Path(tmp) / 'node.log')
-        client = Client(env, 'bench_client')
-        try:
-            cart = client.subscribe(JointState, f'{NODE}/setpoints', 2000)
-            diags = client.subscribe(DiagnosticArray, '/diagnostics', 100)
-            if not wait_for(lambda: len(cart) > 1000, 30.0):
-                raise RuntimeError('node did not stream: '
-                                   + (Path(tmp) / 'node.log').read_text()[-2000:])
-            services = Services(client)
-            time.sleep(RECORD_SETTLE_S)
-            for window in range(2 * RECORD_PAIRS + 1):
-                record = window % 2 == 1
-                if window:
-                    value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=record)
-                    res, _ = services.call(SetParameters, 'set_parameters', SetParameters.Request(
-                        parameters=[Parameter(name='record.enabled', value=value)]))
-                    assert res.results[0].successful, res.results[0].reason
-                    res, _ = services.call(GetPlan, 'plan', GetPlan.Request(), timeout=60.0)
-                    assert len(res.plan.poses) > 0
-                    time.sleep(RECORD_SETTLE_S)
-                n0 = len(cart)
-                w0 = _task_cpu_s(proc.pid, BAG_WRITER)
-                cpu0, t0 = _cpu_s(proc.pid), time.monotonic()
-                time.sleep(RECORD_WINDOW_S)
-                seconds = time.monotonic() - t0
-                cpu.append((_cpu_s(proc.pid) - cpu0) / seconds)
-                w1 = _task_cpu_s(proc.pid, BAG_WRITER)
-                writer.append(sum(w1[t] - w0[t] for t in w1 if t in w0) / seconds)
-                counts.append(len(cart) - n0)
-                if record:
-                    diag = _diag_values(diags, wait_for)
-                    dropped.append(int(diag['recording_dropped']))
-                    late.append(float(diag['recent_p99_lateness_ms']))
-                    worst.append(float(diag['recent_max_lateness_ms']))
-        finally:
-            client.close()
-            proc.terminate()
-            proc.wait(20)
+    with _streaming_node(RECORD_RATE_HZ) as (proc, client, cart, diags, tmp):
+        services = Services(client)
+        time.sleep(RECORD_SETTLE_S)
+        for window in range(2 * RECORD_PAIRS + 1):
+            record = window % 2 == 1
+            if window:
+                _set_parameter(services, 'record.enabled', record)
+                res, _ = services.call(GetPlan, 'plan', GetPlan.Request(), timeout=60.0)
+                assert len(res.plan.poses) > 0
+                time.sleep(RECORD_SETTLE_S)
+            n0 = len(cart)
+            w0 = _task_cpu_s(proc.pid, BAG_WRITER)
+            cpu0, t0 = _cpu_s(proc.pid), time.monotonic()
+            time.sleep(RECORD_WINDOW_S)
+            seconds = time.monotonic() - t0
+            cpu.append((_cpu_s(proc.pid) - cpu0) / seconds)
+            w1 = _task_cpu_s(proc.pid, BAG_WRITER)
+            writer.append(sum(w1[t] - w0[t] for t in w1 if t in w0) / seconds)
+            counts.append(len(cart) - n0)
+            if record:
+                diag = _diag_values(diags, wait_for)
+                dropped.append(int(diag['recording_dropped']))
+                late.append(float(diag['recent_p99_lateness_ms']))
+                worst.append(float(diag['recent_max_lateness_ms']))
         bags = sorted(p for p in (Path(tmp) / 'bags').iterdir() if p.is_dir())
     off, on = cpu[0::2], cpu[1::2]
     ratios = [on[i] / (0.5 * (off[i] + off[i + 1])) - 1.0 for i in range(RECORD_PAIRS)]
@@ -320,10 +312,12 @@ def _recording_cost():
         'record_1000hz_cpu_overhead_ratio_runs': [round(r, 4) for r in ratios],
         'record_1000hz_writer_cpu_ratio': float(np.median(writers)),
         'record_1000hz_writer_cpu_ratio_runs': [round(r, 4) for r in writers],
-        'record_1000hz_writer_us_per_msg': float(np.median(writer[1::2]) / 2000.0 * 1e6),
+        # Two setpoint topics at the stream rate.
+        'record_1000hz_writer_us_per_msg': float(np.median(writer[1::2])
+                                                 / (2 * RECORD_RATE_HZ) * 1e6),
         'record_1000hz_dropped': int(sum(dropped)),
         'record_1000hz_bags': len(bags),
-        'record_1000hz_received_ratio': float(min(counts) / (RECORD_WINDOW_S * 1000.0)),
+        'record_1000hz_received_ratio': float(min(counts) / (RECORD_WINDOW_S * RECORD_RATE_HZ)),
         'record_1000hz_p99_late_ms': float(max(late)),
         'record_1000hz_max_late_ms': float(max(worst)),
     }
