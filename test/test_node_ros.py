@@ -28,6 +28,8 @@ from trajectory_msgs.msg import JointTrajectory
 RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
 NODE = '/gait_planner'
+MAX_REQUEST_STEPS = 1000
+REACH_ERROR = '~/plan rejected: leg.thigh_length_m = 0.25: legs must reach'
 
 
 @pytest.fixture(scope='module')
@@ -35,6 +37,7 @@ def running(ros_env_module, tmp_path_factory):
     bags = tmp_path_factory.mktemp('bags')
     log = tmp_path_factory.mktemp('node_log') / 'node.log'
     proc = start_node(ros_env_module, {'stream.rate_hz': RATE_HZ, 'walk.num_steps': 2,
+                                       'walk.max_request_steps': MAX_REQUEST_STEPS,
                                        'record.directory': str(bags)}, log)
     client = Client(ros_env_module)
     subs = {
@@ -267,6 +270,61 @@ def test_takeover_mid_walk_has_no_jump(running):
         ddv = np.abs(np.diff(vel, 2, axis=0))
         neighbourhood = max(ddv[i - 12:i - 3].max(), ddv[i + 1:i + 10].max())
         assert ddv[i - 2:i].max() <= 3.0 * neighbourhood + 1e-6
+
+
+def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
+    """
+    A request that fails while a newer walk waits for its step boundary changes nothing.
+
+    Walk A runs; walk P is planned to take over at A's next boundary, a few tenths of a second
+    ahead; then a request that fails only after planning hundreds of steps (the legs are made
+    too short for them) is sent at once and answers after that boundary. P must still take
+    over on time and walk to its goal.
+    """
+    subs = running['subs']
+    hip_x = CARTESIAN_CHANNELS.index('hip_x')
+    first = _plan(running, 40.0)
+    assert len(first.poses)
+    a_start = stamp_ns(first)
+    assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) >= a_start, 5.0)
+    period_ns = int(round(_get(running, 'timing.step_period_s') * 1e9))
+    tries, ahead_s = [], 0.25
+    for _ in range(8):
+        # Boundaries of A: its swings start every step period from its first stamp.
+        b = a_start + int(math.ceil((time.time_ns() + (ahead_s + 0.05) * 1e9 - a_start)
+                                    / period_ns)) * period_ns
+        time.sleep(max(0.0, (b - time.time_ns()) * 1e-9 - ahead_s))
+        x = subs['setpoints'][-1].position[hip_x]
+        walk_p = _plan(running, x + 1.0)
+        assert len(walk_p.poses)
+        s_p = stamp_ns(walk_p)
+        assert (s_p - a_start) % period_ns == 0  # P takes over at a boundary of A
+        if s_p != b:  # the planning lead needed the boundary after: try again (P replaced)
+            tries.append(('next boundary', ahead_s))
+            ahead_s += 0.1
+            continue
+        assert _set(running, 'leg.thigh_length_m', 0.25).successful
+        reach_errors = running['log'].read_text().count(REACH_ERROR)
+        failed = _plan(running, x + 0.245 * MAX_REQUEST_STEPS)  # about 0.7 s to fail
+        answered_ns = time.time_ns()
+        assert _set(running, 'leg.thigh_length_m', 0.30).successful
+        assert len(failed.poses) == 0
+        if running['log'].read_text().count(REACH_ERROR) == reach_errors:
+            tries.append(('refused before planning', (answered_ns - s_p) * 1e-9))
+            continue  # busy: it did not plan while P was waiting
+        tries.append(('failed after the boundary by', (answered_ns - s_p) * 1e-9))
+        if answered_ns > s_p + 0.1e9:  # well after: the answer's way back is ~ms
+            break
+    else:
+        pytest.fail(f'the failing request never outlasted the boundary: {tries}')
+    # P took over at its boundary and walks to its goal: the stream ends in its final pose.
+    final = walk_p.poses[-1].pose.position
+    assert wait_for(lambda: abs(subs['setpoints'][-1].position[hip_x] - final.x) < 1e-9, 8.0), \
+        running['log'].read_text()[-3000:]
+    msgs = [m for m in list(subs['setpoints']) if stamp_ns(m) >= s_p]
+    stamps = np.array([stamp_ns(m) for m in msgs])
+    assert stamps[0] == s_p and set(np.diff(stamps).tolist()) == {PERIOD_NS}
+    assert msgs[-1].position[hip_x + 1] == pytest.approx(final.z, abs=1e-9)
 
 
 def test_stop_and_start_services(running):

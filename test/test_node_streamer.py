@@ -157,6 +157,32 @@ def test_takeover_at_a_boundary_stamp_and_resume(plan):
     assert stamps[:n] == sorted(set(stamps[:n]))
 
 
+def test_schedule_replaces_only_the_walk_it_names_while_it_waits(plan):
+    got, emit = _collector()
+    streamer = Streamer(emit)
+    streamer.start()
+    try:
+        start = time.time_ns() + 20_000_000
+        first = Segment(plan, 200.0, start_ns=start)
+        streamer.play(first)
+        waiting = Segment(plan, 200.0, start_ns=start + 300_000_000)
+        newer = Segment(plan, 200.0, start_ns=start + 250_000_000)
+        assert streamer.schedule(waiting)
+        assert not streamer.schedule(newer)  # another walk waits: it must be named
+        assert not streamer.schedule(newer, replaces=first)
+        assert streamer.position()[2] is waiting
+        assert streamer.schedule(newer, replaces=waiting)
+        assert streamer.position()[2] is newer
+        time.sleep(0.4)  # newer has taken over: nothing waits
+        late = Segment(plan, 200.0, start_ns=start + 900_000_000)
+        assert not streamer.schedule(late, replaces=newer)
+        assert streamer.position()[0] is newer and streamer.position()[2] is None
+    finally:
+        streamer.shutdown()
+    assert {seg for seg, _, _, _ in got} == {first, newer}
+    assert [s for seg, _, s, _ in got if seg is newer][0] == newer.start_ns
+
+
 def test_realtime_priority_applied_when_permitted(plan):
     probe = {}
 

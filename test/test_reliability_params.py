@@ -345,7 +345,7 @@ def test_parameter_fuzzing_through_the_services(node):
     assert counts['updates'] >= 1000 and counts['accepted'] > 300 and counts['rejected'] > 300
     assert counts['batched'] > 50 and counts['atomic'] > 50 and counts['read_only'] > 20
     assert state['checked'] >= 15 and state['kept'] >= 20, state
-    _check_stream(cart, state['segments'])
+    _check_stream(cart, state['segments'], node['log'].read_text()[-6000:])
     assert proc.poll() is None
     print('param fuzz', counts, 'plans checked', state['checked'], 'refused', state['refused'],
           'fuzzed values in checked plans', state['kept'])
@@ -368,7 +368,7 @@ def _check_result(result, ok, reason, decider, names, what):
         assert 'read-only' in result.reason, result.reason
 
 
-def _check_stream(cart, segments):
+def _check_stream(cart, segments, log_tail=''):
     """Every sample arrived, on its walk's grid, and equals the re-planned walk."""
     assert wait_for(lambda: len(cart) > 0, 5.0)
     msgs = list(cart)
@@ -389,7 +389,14 @@ def _check_stream(cart, segments):
         t = (stamps[pick] - start) * 1e-9
         expect = plan.sample(np.minimum(t, plan.duration_s)).position
         got = np.array([msgs[j].position for j in pick])
-        np.testing.assert_allclose(got, expect, atol=1e-9, rtol=0)
+        bad = np.abs(got - expect) > 1e-9
+        assert not bad.any(), (
+            f'walk {i} of {len(segments)} (first stamp {start}, {rate:g} Hz, '
+            f'{plan.num_steps} steps, {plan.duration_s:.4f} s, {len(sel)} samples streamed): '
+            f'sample(s) at t = {sorted(set(np.round(t[np.any(bad, axis=1)], 6)))} s differ '
+            f'in {sorted({CARTESIAN_CHANNELS[c] for c in np.flatnonzero(bad.any(axis=0))})} '
+            f'by up to {np.abs(got - expect).max():.3g}; got {got[np.any(bad, axis=1)]!r}, '
+            f'planned {expect[np.any(bad, axis=1)]!r}; the node log ends:\n{log_tail}')
         checked += 1
     # Every walk that streamed was compared (the newest may not have started yet).
     assert checked >= len(segments) - 1, (checked, len(segments))

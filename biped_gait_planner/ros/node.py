@@ -379,41 +379,19 @@ class GaitPlannerNode(Node):
         """
         with self._lock:
             for attempt in range(4):
-                seg = self._try_plan(request_start_x, goal_x, params, autostart,
-                                     lead_s=LEAD_S * (2 ** attempt) + 2.0 * self._last_plan_s,
-                                     max_steps=max_steps)
+                base, next_k, pending, running = self._state()
+                # A newer request replaces a walk that has not started. It is planned from
+                # the walk streamed now, while that one stays scheduled: if this plan fails,
+                # nothing has changed; if that one starts meanwhile, None (planned again).
+                seg = self._plan_from(base, next_k, running, request_start_x, goal_x, params,
+                                      autostart, LEAD_S * (2 ** attempt) + 2.0 * self._last_plan_s,
+                                      max_steps, replaces=pending if autostart else None)
                 if seg is not None:
                     return seg
             raise PlanningError('the takeover boundary passed while planning (4 attempts)')
 
-    def _try_plan(self, request_start_x, goal_x, params, autostart, lead_s, max_steps=None):
-        base, next_k, pending, running = self._state()
-        removed = None
-        if pending is not None and running and autostart:
-            # A newer request replaces a walk that has not started: withdraw it first (so it
-            # cannot start while this one is planned from the walk before it).
-            if self._streamer.unschedule(pending):
-                removed = pending
-            base, next_k, pending, running = self._state()
-        try:
-            seg = self._plan_from(base, next_k, running, request_start_x, goal_x, params,
-                                  autostart, lead_s, max_steps)
-        except BaseException:
-            self._restore(removed)
-            raise
-        if seg is None:
-            self._restore(removed)
-        elif removed is not None:
-            self._discard(removed, 'replaced before it started')
-        return seg
-
-    def _restore(self, segment):
-        """Reschedule a withdrawn walk after a failed plan (or drop it if its start passed)."""
-        if segment is not None and not self._streamer.schedule(segment):
-            self._discard(segment, 'its start passed while another walk was planned')
-
     def _plan_from(self, base, next_k, running, request_start_x, goal_x, params, autostart,
-                   lead_s, max_steps):
+                   lead_s, max_steps, replaces=None):
         t0 = time.monotonic()
         rate_hz = params.stream.rate_hz
         origin = {}
@@ -476,10 +454,14 @@ class GaitPlannerNode(Node):
             return seg
         seg.start_ns = base.start_ns + seg.info['offset_ns']
         self._open_bag(seg)
-        if not self._streamer.schedule(seg):
-            self._discard(seg, 'takeover boundary passed while planning')
+        if not self._streamer.schedule(seg, replaces=replaces):
+            self._discard(seg, 'takeover boundary passed while planning'
+                          if self._streamer.position()[2] is replaces else
+                          'the walk it was to replace started while planning')
             self._walks -= 1
             return None
+        if replaces is not None:
+            self._discard(replaces, 'replaced before it started')
         self._announce(seg)
         return seg
 

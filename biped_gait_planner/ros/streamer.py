@@ -270,10 +270,15 @@ class Streamer:
             self._generation += 1
             self._wake.notify_all()
 
-    def schedule(self, segment) -> bool:
-        """Let ``segment`` take over at its first stamp; False if that stamp has passed."""
+    def schedule(self, segment, replaces=None) -> bool:
+        """
+        Let ``segment`` take over at its first stamp, in place of the pending ``replaces``.
+
+        Returns False, and changes nothing, if that stamp has passed or if the segment waiting
+        to take over is not ``replaces`` (None: none may wait), e.g. because it has started.
+        """
         with self._lock:
-            if not self._running or self._active is None:
+            if not self._running or self._active is None or self._pending is not replaces:
                 return False
             if self._active.stamp_ns(self._next_k) > segment.start_ns:
                 return False
@@ -281,16 +286,6 @@ class Streamer:
             self._prefetch_queue.put((segment, 0))
             self._prefetch_queue.put((segment, 1))
             self._generation += 1
-            return True
-
-    def unschedule(self, segment) -> bool:
-        """Withdraw ``segment`` if it is pending and has not taken over; True if withdrawn."""
-        with self._lock:
-            if self._pending is not segment:
-                return False
-            self._pending = None
-            self._generation += 1
-            self._wake.notify_all()
             return True
 
     def stop(self):
