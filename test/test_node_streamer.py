@@ -1,5 +1,6 @@
 """Unit tests of the streaming thread (no ROS): grid, deadlines, takeover, real-time option."""
 
+import contextlib
 from fractions import Fraction
 import gc
 import json
@@ -47,6 +48,20 @@ def _collector():
     return got, emit
 
 
+@contextlib.contextmanager
+def _playing(plan, rate_hz, **kwargs):
+    """Yield ``(streamer, first, got)``: a streamer playing ``plan`` from 20 ms from now."""
+    got, emit = _collector()
+    streamer = Streamer(emit, **kwargs)
+    streamer.start()
+    try:
+        first = Segment(plan, rate_hz, start_ns=time.time_ns() + 20_000_000)
+        streamer.play(first)
+        yield streamer, first, got
+    finally:
+        streamer.shutdown()
+
+
 def test_grid_is_exact_integer_arithmetic():
     rate = rate_fraction(300.0)
     assert rate == Fraction(300)
@@ -91,19 +106,12 @@ def test_segment_rows_match_plan_sample(plan):
 
 
 def test_stream_on_deadlines_without_gaps_or_duplicates(plan):
-    got, emit = _collector()
-    streamer = Streamer(emit)
-    streamer.start()
-    try:
-        start_ns = time.time_ns() + 20_000_000
-        seg = Segment(plan, 500.0, start_ns=start_ns)
-        streamer.play(seg)
+    with _playing(plan, 500.0) as (streamer, seg, got):
+        start_ns = seg.start_ns
         time.sleep(0.6)
         before_stop_ns = time.time_ns()
         _, next_k, _ = streamer.stop()
         after_stop_ns = time.time_ns()
-    finally:
-        streamer.shutdown()
     ks = [k for _, k, _, _ in got]
     assert ks == list(range(len(ks)))
     assert next_k == len(ks)
@@ -123,14 +131,10 @@ def test_stream_on_deadlines_without_gaps_or_duplicates(plan):
 
 
 def test_takeover_at_a_boundary_stamp_and_resume(plan):
-    got, emit = _collector()
     switches = []
-    streamer = Streamer(emit, on_switch=lambda old, new: switches.append((old, new)))
-    streamer.start()
-    try:
-        start = time.time_ns() + 20_000_000
-        first = Segment(plan, 200.0, start_ns=start)
-        streamer.play(first)
+    with _playing(plan, 200.0, on_switch=lambda old, new: switches.append((old, new))) as (
+            streamer, first, got):
+        start = first.start_ns
         second = Segment(plan, 200.0, start_ns=start + 202_500_000)  # between two samples
         assert streamer.schedule(second)
         time.sleep(0.45)
@@ -144,8 +148,6 @@ def test_takeover_at_a_boundary_stamp_and_resume(plan):
         streamer.play(second, next_k)
         time.sleep(0.05)
         streamer.stop()
-    finally:
-        streamer.shutdown()
     assert switches == [(first, second)]
     old = [(k, s) for seg, k, s, _ in got if seg is first]
     new = [(k, s) for seg, k, s, _ in got if seg is second]
@@ -158,13 +160,8 @@ def test_takeover_at_a_boundary_stamp_and_resume(plan):
 
 
 def test_schedule_replaces_only_the_walk_it_names_while_it_waits(plan):
-    got, emit = _collector()
-    streamer = Streamer(emit)
-    streamer.start()
-    try:
-        start = time.time_ns() + 20_000_000
-        first = Segment(plan, 200.0, start_ns=start)
-        streamer.play(first)
+    with _playing(plan, 200.0) as (streamer, first, got):
+        start = first.start_ns
         waiting = Segment(plan, 200.0, start_ns=start + 300_000_000)
         newer = Segment(plan, 200.0, start_ns=start + 250_000_000)
         assert streamer.schedule(waiting)
@@ -177,8 +174,6 @@ def test_schedule_replaces_only_the_walk_it_names_while_it_waits(plan):
         late = Segment(plan, 200.0, start_ns=start + 900_000_000)
         assert not streamer.schedule(late, replaces=newer)
         assert streamer.position()[0] is newer and streamer.position()[2] is None
-    finally:
-        streamer.shutdown()
     assert {seg for seg, _, _, _ in got} == {first, newer}
     assert [s for seg, _, s, _ in got if seg is newer][0] == newer.start_ns
 
