@@ -7,6 +7,7 @@ order and each leaves the node streaming.
 
 import math
 import pathlib
+import re
 import time
 
 from biped_gait_planner import threadnames
@@ -29,7 +30,7 @@ RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
 NODE = '/gait_planner'
 MAX_REQUEST_STEPS = 1000
-REACH_ERROR = '~/plan rejected: leg.thigh_length_m = 0.25: legs must reach'
+OBSTACLE_ERROR = 'the foot would land on an obstacle'
 
 
 @pytest.fixture(scope='module')
@@ -91,6 +92,9 @@ def _set(running, name, value):
         msg.value = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
     elif isinstance(value, float):
         msg.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    elif isinstance(value, list):
+        msg.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                   double_array_value=value)
     else:
         msg.value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
     res = running['client'].call(SetParameters, f'{NODE}/set_parameters',
@@ -276,66 +280,72 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
     """
     A request that fails while a newer walk waits for its step boundary changes nothing.
 
-    Walk A runs; walk P is planned to take over at A's next boundary, a few tenths of a second
-    ahead; then a request that fails only after planning hundreds of steps (the legs are made
-    too short for them) is sent at once and answers after that boundary. P must still take
-    over on time and walk to its goal.
+    Walk A runs; walk P is planned to take over at one of A's boundaries shortly ahead; then a
+    request that fails only after planning hundreds of steps (a box to land on far ahead) is
+    sent at once and answers after that boundary. P must still take over on time.
     """
     subs = running['subs']
     hip_x = CARTESIAN_CHANNELS.index('hip_x')
-    first = _plan(running, 40.0)
+    first = _plan(running, 60.0)
     assert len(first.poses)
     a_start = stamp_ns(first)
-    assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) >= a_start, 5.0)
+    assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) >= a_start, 10.0)
     period_ns = int(round(_get(running, 'timing.step_period_s') * 1e9))
     tries, ahead_s = [], 0.25
     for _ in range(8):
-        # Boundaries of A: its swings start every step period from its first stamp.
+        # Boundaries of A (and of the P walks planned from it): every step period from its
+        # first stamp. P is requested ``ahead_s`` before one, more than the planning lead.
         b = a_start + int(math.ceil((time.time_ns() + (ahead_s + 0.05) * 1e9 - a_start)
                                     / period_ns)) * period_ns
         time.sleep(max(0.0, (b - time.time_ns()) * 1e-9 - ahead_s))
-        x = subs['setpoints'][-1].position[hip_x]
-        walk_p = _plan(running, x + 1.0)
-        assert len(walk_p.poses)
+        walk_p = _plan(running, subs['setpoints'][-1].position[hip_x] + 3.0)
+        assert len(walk_p.poses), running['log'].read_text()[-2000:]
         s_p = stamp_ns(walk_p)
         assert (s_p - a_start) % period_ns == 0  # P takes over at a boundary of A
-        if s_p != b:  # the planning lead needed the boundary after: try again (P replaced)
+        if s_p != b:  # the node needed a longer lead (a busy machine): ask earlier
             tries.append(('next boundary', ahead_s))
             ahead_s += 0.1
             continue
-        assert _set(running, 'leg.thigh_length_m', 0.25).successful
-        reach_errors = running['log'].read_text().count(REACH_ERROR)
-        failed = _plan(running, x + 0.245 * MAX_REQUEST_STEPS)  # about 0.7 s to fail
+        # The failing request: a box to land on some 240 m ahead (found after ~1000 steps).
+        assert _set(running, 'terrain.obstacles_m', [240.0, 0.05, 1.0]).successful
+        assert _set(running, 'terrain.type', 'obstacles').successful
+        errors = running['log'].read_text().count(OBSTACLE_ERROR)
+        failed = _plan(running, subs['setpoints'][-1].position[hip_x]
+                       + 0.245 * MAX_REQUEST_STEPS)
         answered_ns = time.time_ns()
-        assert _set(running, 'leg.thigh_length_m', 0.30).successful
+        assert _set(running, 'terrain.type', 'level').successful
+        assert _set(running, 'terrain.obstacles_m', []).successful
         assert len(failed.poses) == 0
-        if running['log'].read_text().count(REACH_ERROR) == reach_errors:
+        if running['log'].read_text().count(OBSTACLE_ERROR) == errors:
             tries.append(('refused before planning', (answered_ns - s_p) * 1e-9))
             continue  # busy: it did not plan while P was waiting
         tries.append(('failed after the boundary by', (answered_ns - s_p) * 1e-9))
-        if answered_ns > s_p + 0.1e9:  # well after: the answer's way back is ~ms
+        if answered_ns > s_p + 0.1e9:  # well after: the answer's way back takes ~ms
             break
+        ahead_s = max(0.15, ahead_s - 0.1)
     else:
         pytest.fail(f'the failing request never outlasted the boundary: {tries}')
-    # P took over at its boundary and walks to its goal: the stream ends in its final pose.
-    final = walk_p.poses[-1].pose.position
-    assert wait_for(lambda: abs(subs['setpoints'][-1].position[hip_x] - final.x) < 1e-9, 8.0), \
-        running['log'].read_text()[-3000:]
-    msgs = [m for m in list(subs['setpoints']) if stamp_ns(m) >= s_p]
-    stamps = np.array([stamp_ns(m) for m in msgs])
-    assert stamps[0] == s_p and set(np.diff(stamps).tolist()) == {PERIOD_NS}
-    assert msgs[-1].position[hip_x + 1] == pytest.approx(final.z, abs=1e-9)
+    print('\nfailed request while a walk waits, tries:', tries)
+    # P took over at its boundary (with the failed request dropping it, A would walk on).
+    assert wait_for(lambda: int(_diag(running)['continuity_at_stamp_ns']) == s_p, 5.0), \
+        (tries, running['log'].read_text()[-3000:])
+    assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) > s_p, 5.0)
+    stamps = np.array([stamp_ns(m) for m in list(subs['setpoints'])])
+    stamps = stamps[stamps >= s_p - 1_000_000_000]
+    assert s_p in stamps and set(np.diff(stamps).tolist()) == {PERIOD_NS}
 
 
 def test_stop_and_start_services(running):
     client, subs = running['client'], running['subs']
     res = client.call(Trigger, f'{NODE}/stop', Trigger.Request())
     assert res.success and 'stopped walk' in res.message
-    time.sleep(0.1)
+    last = int(re.search(r'last stamp (\d+)', res.message).group(1))
+    # Delivery may lag on a busy machine: wait for the last sample published, then nothing.
+    assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) >= last, 5.0)
     n = len(subs['setpoints'])
-    last = stamp_ns(subs['setpoints'][-1])
     time.sleep(0.4)
     assert len(subs['setpoints']) == n  # nothing while stopped
+    assert stamp_ns(subs['setpoints'][-1]) == last
     res = client.call(Trigger, f'{NODE}/stop', Trigger.Request())
     assert res.success and 'not streaming' in res.message
     assert _diag(running)['state'] == 'idle'

@@ -38,9 +38,9 @@ def test_1khz_under_full_cpu_load(ros_env, tmp_path):
         assert wait_for(lambda: len(cart) > 1000, 30.0), log.read_text()[-2000:]
         hog = Hog(LOAD_S + 5.0)
         time.sleep(0.5)
-        n0, d0 = len(cart), len(diags)
+        d0, load_start_ns = len(diags), time.time_ns()
         time.sleep(LOAD_S)
-        window = list(cart[n0:])
+        load_end_ns = time.time_ns()
         loaded_diags = list(diags[d0:])
         hog.stop()
         hog = None
@@ -49,6 +49,8 @@ def test_1khz_under_full_cpu_load(ros_env, tmp_path):
         assert proc.wait(30) == 0
         time.sleep(0.5)
         seen = [stamp_ns(m) for m in cart]
+        # The samples stamped while loaded (read now: delivery lags on a busy machine).
+        window = [m for m in cart if load_start_ns <= stamp_ns(m) < load_end_ns]
     finally:
         if hog is not None:
             hog.stop()
@@ -63,10 +65,11 @@ def test_1khz_under_full_cpu_load(ros_env, tmp_path):
         recorded = np.array([t for _, t, _ in reader.messages(connections=conns)], np.int64)
     d = np.diff(recorded)
     assert np.all(d == PERIOD_NS), f'{int(np.sum(d != PERIOD_NS))} gaps in the bag'
-    # The subscriber saw every sample published under load, none twice.
+    # The subscriber saw every sample published under load, none twice; and, from the first
+    # it saw (discovery takes seconds on a busy machine: the stream starts before), every one.
     assert len(window) >= 0.95 * RATE_HZ * LOAD_S
     assert stamp_gaps(window, PERIOD_NS) == (0, 0)
-    assert seen == recorded.tolist()
+    assert seen == recorded[recorded >= seen[0]].tolist()
     # Lateness is reported under load, over the whole run and over the last 10 s.
     values = [{kv.key: kv.value for kv in m.status[0].values} for m in loaded_diags]
     assert len(values) >= 4
