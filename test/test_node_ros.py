@@ -335,6 +335,27 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
     assert s_p in stamps and set(np.diff(stamps).tolist()) == {PERIOD_NS}
 
 
+def test_autostart_off_holds_the_plan_until_start(running):
+    subs = running['subs']
+    hip_x = CARTESIAN_CHANNELS.index('hip_x')
+    assert _set(running, 'stream.autostart', False).successful
+    try:
+        takeovers = int(_diag(running)['takeovers'])
+        held = _plan(running, subs['setpoints'][-1].position[hip_x] + 2.0)
+        assert len(held.poses)  # the answer is the planned walk's hip path
+        time.sleep(1.5)
+        assert int(_diag(running)['takeovers']) == takeovers  # held: nothing took over
+        assert 'call ~/start to stream it' in running['log'].read_text()
+        res = running['client'].call(Trigger, f'{NODE}/start', Trigger.Request())
+        assert res.success and 'takes over at the next step boundary' in res.message, \
+            res.message
+        at = int(re.search(r'stamp (\d+)', res.message).group(1))
+        assert wait_for(lambda: int(_diag(running)['continuity_at_stamp_ns']) == at, 5.0)
+        assert int(_diag(running)['takeovers']) == takeovers + 1
+    finally:
+        assert _set(running, 'stream.autostart', True).successful
+
+
 def test_stop_and_start_services(running):
     client, subs = running['client'], running['subs']
     res = client.call(Trigger, f'{NODE}/stop', Trigger.Request())
