@@ -12,6 +12,7 @@ read-only parameters never change, the stream never stops and the node never die
 """
 
 import math
+import os
 import random
 
 from biped_gait_planner.core.errors import ParameterError
@@ -26,7 +27,8 @@ from sensor_msgs.msg import JointState
 from test_reliability_harness import (Client, NODE, param_msg, Services, stamp_ns, start_node,
                                       stop_node, value_of, wait_for)
 
-SEED = 20260505
+#: Fixed in CI (reproducible); ``BIPED_FUZZ_SEED=N make pytest`` explores other sequences.
+SEED = int(os.environ.get('BIPED_FUZZ_SEED', '20260505'))
 UPDATES = 1100
 PLAN_EVERY = 45
 RATE_HZ = 200.0
@@ -148,7 +150,8 @@ def predict_update(current, updates):
         if name in READ_ONLY or not _ros_type_ok(spec, kind):
             return False, None, current, name
         value = _coerced(spec, value, kind)
-        if spec.kind == 'float' and (value != value or (spec.low is not None and value < spec.low)
+        if spec.kind == 'float' and (not math.isfinite(value)  # the range ends at +-max float
+                                     or (spec.low is not None and value < spec.low)
                                      or (spec.high is not None and value > spec.high)):
             return False, None, current, name  # the ROS descriptor range
         if spec.kind == 'int' and spec.choices is None and (
