@@ -10,6 +10,7 @@ at random moments then stop and resume the stream cleanly.
 """
 
 import math
+import os
 import random
 import threading
 import time
@@ -23,7 +24,8 @@ from std_srvs.srv import Trigger
 from test_reliability_harness import (Client, NODE, rss_mb, Services, stamp_gaps, stamp_ns,
                                       start_node, stop_node, wait_for)
 
-SEED = 5
+#: Fixed in CI (reproducible); ``BIPED_FUZZ_SEED=N`` explores other sequences.
+SEED = int(os.environ.get('BIPED_FUZZ_SEED', '5'))
 RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
 CLIENTS = 8
