@@ -352,6 +352,15 @@ def test_autostart_off_holds_the_plan_until_start(running):
         at = int(re.search(r'stamp (\d+)', res.message).group(1))
         assert wait_for(lambda: int(_diag(running)['continuity_at_stamp_ns']) == at, 5.0)
         assert int(_diag(running)['takeovers']) == takeovers + 1
+        # A held walk that cannot start (the streamed walk has passed its goal) stays held.
+        x = subs['setpoints'][-1].position[hip_x]
+        assert len(_plan(running, x + 0.6).poses)
+        assert wait_for(lambda: subs['setpoints'][-1].position[hip_x] > x + 0.7, 10.0)
+        for _ in range(2):
+            res = running['client'].call(Trigger, f'{NODE}/start', Trigger.Request())
+            assert not res.success and 'cannot start the planned walk (it stays held)' in \
+                res.message and 'behind' in res.message, res.message
+        assert int(_diag(running)['takeovers']) == takeovers + 1
     finally:
         assert _set(running, 'stream.autostart', True).successful
 

@@ -844,8 +844,9 @@ class GaitPlannerNode(Node):
                     seg = self._plan(None, queued.info['goal_x_m'], queued.info['params'],
                                      autostart=True)
                 except PLAN_ERRORS as exc:
+                    self._queued = queued  # still held: ~/start again, or a new ~/plan
                     response.success = False
-                    response.message = ('cannot start the planned walk: '
+                    response.message = ('cannot start the planned walk (it stays held): '
                                         f'{_plan_error_text(exc)}')
                     return response
                 response.message = (f'walk {seg.info["walk"]} takes over at the next step '
