@@ -341,7 +341,7 @@ def test_autostart_off_holds_the_plan_until_start(running):
     assert _set(running, 'stream.autostart', False).successful
     try:
         takeovers = int(_diag(running)['takeovers'])
-        held = _plan(running, subs['setpoints'][-1].position[hip_x] + 2.0)
+        held = _plan(running, subs['setpoints'][-1].position[hip_x] + 6.0)
         assert len(held.poses)  # the answer is the planned walk's hip path
         time.sleep(1.5)
         assert int(_diag(running)['takeovers']) == takeovers  # held: nothing took over
@@ -354,8 +354,8 @@ def test_autostart_off_holds_the_plan_until_start(running):
         assert int(_diag(running)['takeovers']) == takeovers + 1
         # A held walk that cannot start (the streamed walk has passed its goal) stays held.
         x = subs['setpoints'][-1].position[hip_x]
-        assert len(_plan(running, x + 0.6).poses)
-        assert wait_for(lambda: subs['setpoints'][-1].position[hip_x] > x + 0.7, 10.0)
+        assert len(_plan(running, x + 1.0).poses)
+        assert wait_for(lambda: subs['setpoints'][-1].position[hip_x] > x + 1.1, 15.0)
         for _ in range(2):
             res = running['client'].call(Trigger, f'{NODE}/start', Trigger.Request())
             assert not res.success and 'cannot start the planned walk (it stays held)' in \
