@@ -483,7 +483,7 @@ class BagRecorder:
         # written in one go, which costs a third less CPU per message than waking every few
         # milliseconds (cold caches). A few messages at a time, then the GIL goes to the
         # caller's real-time thread.
-        threadnames.set_os_thread_name(threadnames.BAG_WRITER)
+        threadnames.name_os_thread()
         queue = self._queue
         next_flush = time.monotonic() + self.flush_interval_s
         while True:

@@ -322,7 +322,7 @@ class GaitPlannerNode(Node):
             self._closing.put((rec, segment, reason, False))
 
     def _close_loop(self):
-        threadnames.set_os_thread_name(threadnames.CLOSER)
+        threadnames.name_os_thread()
         while True:
             item = self._closing.get()
             if item is None:
@@ -620,7 +620,7 @@ class GaitPlannerNode(Node):
         self._finisher.put((self.get_logger().warning, (text,), False))
 
     def _finish_loop(self):
-        threadnames.set_os_thread_name(threadnames.FINISHER)
+        threadnames.name_os_thread()
         while True:
             item = self._finisher.get()
             if item is None:

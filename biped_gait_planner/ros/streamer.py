@@ -380,7 +380,7 @@ class Streamer:
             self._logger.info(f'streaming thread runs with SCHED_FIFO priority {prio}')
 
     def _run(self) -> None:
-        threadnames.set_os_thread_name(threadnames.STREAM)
+        threadnames.name_os_thread()
         self._apply_priority()
         self._ready.set()
         sleep = time.sleep
@@ -444,7 +444,7 @@ class Streamer:
                 stats.max_late_ns = late
 
     def _prefetch_loop(self) -> None:
-        threadnames.set_os_thread_name(threadnames.PREFETCH)
+        threadnames.name_os_thread()
         self._ready.wait(5.0)
         while True:
             item = self._prefetch_queue.get()
