@@ -797,27 +797,27 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
 def _check_reach(plan, t, pos):
     """Raise ParameterError when a leg cannot reach a pose; return the longest distance."""
     leg = plan.params.leg
-    longest_m = 0.0
-    longest = leg.thigh_length_m + leg.shank_length_m
-    shortest = abs(leg.thigh_length_m - leg.shank_length_m)
+    farthest_m = 0.0
+    legs_m = leg.thigh_length_m + leg.shank_length_m
+    shortest_m = abs(leg.thigh_length_m - leg.shank_length_m)
     for foot, name in enumerate(FEET):
         r = reach(pos[:, 6], pos[:, 7], pos[:, 3 * foot], pos[:, 3 * foot + 1])
         i = int(np.argmax(r))
-        if r[i] >= longest - 1e-6 or not np.isfinite(r).all():
+        if r[i] >= legs_m - 1e-6 or not np.isfinite(r).all():
             step = int(np.searchsorted(plan.swing_start_s, t[i], side='right'))
             raise ParameterError(
                 'leg.thigh_length_m', leg.thigh_length_m,
                 f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
                 f'{r[i]:.4f} m at t = {t[i]:.3f} s (step {step}) needs thigh + shank > '
-                f'{r[i]:.4f} m (now {longest:.4f} m)')
+                f'{r[i]:.4f} m (now {legs_m:.4f} m)')
         j = int(np.argmin(r))
-        if r[j] <= shortest + 1e-6:
+        if r[j] <= shortest_m + 1e-6:
             raise ParameterError(
                 'leg.shank_length_m', leg.shank_length_m,
                 f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
                 f'{r[j]:.4f} m at t = {t[j]:.3f} s is below |thigh - shank|')
-        longest_m = max(longest_m, float(r[i]))
-    return longest_m
+        farthest_m = max(farthest_m, float(r[i]))
+    return farthest_m
 
 
 def _summary(plan, s) -> dict:
