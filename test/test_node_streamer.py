@@ -12,7 +12,8 @@ import threading
 import time
 
 from biped_gait_planner.core.params import load_params
-from biped_gait_planner.core.timegrid import first_index_at_or_after, grid_offset_ns, rate_fraction
+from biped_gait_planner.core.timegrid import (first_index_at_or_after, grid_offset_ns,
+                                              last_index_at_or_before, rate_fraction)
 from biped_gait_planner.core.walk import plan_walk
 from biped_gait_planner.ros.streamer import Segment, Streamer
 import numpy as np
@@ -73,6 +74,12 @@ def test_grid_is_exact_integer_arithmetic():
     assert first_index_at_or_after(10_000_000_000, rate) == 3000
     assert first_index_at_or_after(10_000_000_001, rate) == 3001
     assert first_index_at_or_after(0, rate) == 0
+    # The largest index at or before an offset, for one offset or many (bag verify).
+    assert last_index_at_or_before(10_000_000_000, rate) == 3000
+    assert last_index_at_or_before(9_999_999_999, rate) == 2999
+    many = np.array(offsets, dtype=np.int64)
+    assert last_index_at_or_before(many, rate).tolist() == list(range(3001))
+    assert last_index_at_or_before(many - 1, rate)[1:].tolist() == list(range(3000))
 
 
 def test_precomputed_rows_leave_the_garbage_collectors_scans(plan):

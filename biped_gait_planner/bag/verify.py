@@ -42,7 +42,7 @@ import yaml
 
 from .errors import BagReadError
 from .reader import BagReader
-from ..core.timegrid import grid_offset_ns, rate_fraction
+from ..core.timegrid import grid_offset_ns, last_index_at_or_before, rate_fraction
 
 KEY_REQUEST = 'gait_planner.request'
 KEY_WALK_START = 'gait_planner.walk_start_ns'
@@ -175,16 +175,6 @@ def _load_request(text, path):
     if not isinstance(request, dict):
         raise BagReadError(path, f'custom_data {KEY_REQUEST!r} is not a mapping')
     return request
-
-
-def _grid_index(offset_ns, rate):
-    """Return the nearest k with grid offset <= offset_ns (vectorised, int64)."""
-    k = (offset_ns * rate.numerator) // (1_000_000_000 * rate.denominator)
-    # floor(k * 1e9 / rate) <= offset: step k up while the next grid point is still <= offset.
-    for _ in range(2):
-        nxt = grid_offset_ns(k + 1, rate)
-        k = np.where(nxt <= offset_ns, k + 1, k)
-    return k
 
 
 def _stamp(msg_time):
@@ -389,7 +379,7 @@ class _StreamChecker:
         self._clear()
         offsets = stamps - np.int64(self.start_ns)
         if self.rate is not None:
-            k = _grid_index(offsets, self.rate)
+            k = last_index_at_or_before(offsets, self.rate)
             grid = grid_offset_ns(k, self.rate)
             off_grid = (grid != offsets) | (offsets < 0)
             for row in np.nonzero(off_grid)[0][:1]:

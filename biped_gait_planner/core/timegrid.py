@@ -8,6 +8,8 @@ checks recorded stamps against it.
 
 from fractions import Fraction
 
+import numpy as np
+
 
 def rate_fraction(rate_hz) -> Fraction:
     """Return ``rate_hz`` as an exact fraction (denominator at most 1000)."""
@@ -28,4 +30,13 @@ def first_index_at_or_after(offset_ns: int, rate: Fraction) -> int:
         k += 1
     while k > 0 and grid_offset_ns(k - 1, rate) >= offset_ns:
         k -= 1
+    return k
+
+
+def last_index_at_or_before(offset_ns, rate: Fraction):
+    """Return the largest k whose stamp offset is <= ``offset_ns`` (an int or an int64 array)."""
+    k = (offset_ns * rate.numerator) // (1_000_000_000 * rate.denominator)
+    # Grid offsets are floored: step k up while the next grid point is still <= offset_ns.
+    for _ in range(2):
+        k = np.where(grid_offset_ns(k + 1, rate) <= offset_ns, k + 1, k)
     return k

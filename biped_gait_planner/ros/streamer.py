@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from .. import threadnames
-from ..core.timegrid import first_index_at_or_after, grid_offset_ns, rate_fraction
+from ..core.timegrid import grid_offset_ns, last_index_at_or_before, rate_fraction
 
 CHUNK_SAMPLES = 4096
 HEAD_SAMPLES = 256
@@ -73,9 +73,7 @@ class Segment:
         self.start_ns = start_ns
         duration_ns = int(round(plan.duration_s * 1e9))
         # Last sample index inside the walk; later samples repeat the final pose.
-        self.last_walk_index = max(first_index_at_or_after(duration_ns, self.rate) - 1, 0)
-        if grid_offset_ns(self.last_walk_index + 1, self.rate) == duration_ns:
-            self.last_walk_index += 1
+        self.last_walk_index = max(int(last_index_at_or_before(duration_ns, self.rate)), 0)
         self.num_walk_samples = self.last_walk_index + 1
         self._chunks = {}
         self._lock = threading.Lock()
@@ -113,9 +111,7 @@ class Segment:
 
     def times_s(self, first: int, stop: int) -> np.ndarray:
         """Return the walk times of samples ``first .. stop - 1`` (exact grid)."""
-        k = np.arange(first, stop, dtype=np.int64)
-        num, den = self.rate.numerator, self.rate.denominator
-        return ((k * (1_000_000_000 * den)) // num) * 1e-9
+        return grid_offset_ns(np.arange(first, stop, dtype=np.int64), self.rate) * 1e-9
 
     @staticmethod
     def _rows_of(samples):
