@@ -18,12 +18,12 @@ from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
-from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from test_node_harness import Client, stamp_ns, start_node, stop_node, wait_for
+from test_reliability_harness import param_msg, value_of
 from trajectory_msgs.msg import JointTrajectory
 
 RATE_HZ = 200.0
@@ -65,7 +65,7 @@ def _diag(running, timeout=3.0):
     return {kv.key: kv.value for kv in box[-1].status[0].values}
 
 
-def _plan(running, goal_x, start_x=0.0, frame='odom', start_frame=None):
+def _plan(running, goal_x, start_x=0.0, frame='odom', start_frame=None, retry_busy=True):
     req = GetPlan.Request()
     req.start.header.frame_id = frame if start_frame is None else start_frame
     req.goal.header.frame_id = frame
@@ -73,8 +73,9 @@ def _plan(running, goal_x, start_x=0.0, frame='odom', start_frame=None):
     req.goal.pose.position.x = goal_x
     req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
     # A `busy` refusal (the plan topics or bags of earlier walks still being written) is
-    # retried as a client would, for a few seconds; any other answer is returned.
-    deadline = time.monotonic() + 10.0
+    # retried as a client would, for a few seconds (unless ``retry_busy`` is False); any other
+    # answer is returned.
+    deadline = time.monotonic() + (10.0 if retry_busy else 0.0)
     while True:
         busy = running['log'].read_text().count('rejected: busy')
         plan = running['client'].call(GetPlan, f'{NODE}/plan', req).plan
@@ -85,31 +86,15 @@ def _plan(running, goal_x, start_x=0.0, frame='odom', start_frame=None):
 
 
 def _set(running, name, value):
-    msg = ParameterMsg(name=name)
-    if isinstance(value, bool):
-        msg.value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
-    elif isinstance(value, int):
-        msg.value = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
-    elif isinstance(value, float):
-        msg.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-    elif isinstance(value, list):
-        msg.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-                                   double_array_value=value)
-    else:
-        msg.value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
     res = running['client'].call(SetParameters, f'{NODE}/set_parameters',
-                                 SetParameters.Request(parameters=[msg]))
+                                 SetParameters.Request(parameters=[param_msg(name, value)]))
     return res.results[0]
 
 
 def _get(running, name):
     res = running['client'].call(GetParameters, f'{NODE}/get_parameters',
                                  GetParameters.Request(names=[name]))
-    v = res.values[0]
-    return {ParameterType.PARAMETER_DOUBLE: v.double_value,
-            ParameterType.PARAMETER_INTEGER: v.integer_value,
-            ParameterType.PARAMETER_STRING: v.string_value,
-            ParameterType.PARAMETER_BOOL: v.bool_value}[v.type]
+    return value_of(res.values[0])
 
 
 def _window(box, seconds):
@@ -310,15 +295,16 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
         assert _set(running, 'terrain.obstacles_m', [240.0, 0.05, 1.0]).successful
         assert _set(running, 'terrain.type', 'obstacles').successful
         errors = running['log'].read_text().count(OBSTACLE_ERROR)
+        sent_ns = time.time_ns()
         failed = _plan(running, subs['setpoints'][-1].position[hip_x]
-                       + 0.245 * MAX_REQUEST_STEPS)
+                       + 0.245 * MAX_REQUEST_STEPS, retry_busy=False)
         answered_ns = time.time_ns()
         assert _set(running, 'terrain.type', 'level').successful
         assert _set(running, 'terrain.obstacles_m', []).successful
         assert len(failed.poses) == 0
-        if running['log'].read_text().count(OBSTACLE_ERROR) == errors:
-            tries.append(('refused before planning', (answered_ns - s_p) * 1e-9))
-            continue  # busy: it did not plan while P was waiting
+        if running['log'].read_text().count(OBSTACLE_ERROR) == errors or sent_ns >= s_p:
+            tries.append(('refused before planning or sent late', (answered_ns - s_p) * 1e-9))
+            continue  # it did not plan while P was waiting
         tries.append(('failed after the boundary by', (answered_ns - s_p) * 1e-9))
         if answered_ns > s_p + 0.1e9:  # well after: the answer's way back takes ~ms
             break
