@@ -186,20 +186,9 @@ def test_schedule_replaces_only_the_walk_it_names_while_it_waits(plan):
 
 
 def test_realtime_priority_applied_when_permitted(plan):
-    probe = {}
-
-    def try_fifo():
-        try:
-            os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(1))
-            probe['ok'] = True
-        except OSError as exc:
-            probe['ok'] = exc
-
-    t = threading.Thread(target=try_fifo)
-    t.start()
-    t.join()
-    if probe['ok'] is not True:
-        pytest.skip(f'SCHED_FIFO not permitted here ({probe["ok"]}); see the fallback test')
+    permitted = _fifo_permitted()
+    if permitted is not True:
+        pytest.skip(f'SCHED_FIFO not permitted here ({permitted}); see the fallback test')
     log = Log()
     streamer = Streamer(lambda *a: None, realtime_priority=10, logger=log)
     streamer.start()
@@ -240,7 +229,7 @@ streamer.shutdown()
 
 
 def test_shield_puts_the_other_threads_at_fifo_1():
-    if not _fifo_permitted():
+    if _fifo_permitted() is not True:
         pytest.skip('SCHED_FIFO not permitted here; see the fallback test')
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
     out = subprocess.run([sys.executable, '-c', SHIELD_SCRIPT], env=env, capture_output=True,
@@ -256,14 +245,15 @@ def test_shield_puts_the_other_threads_at_fifo_1():
 
 
 def _fifo_permitted():
+    """Return True if a thread of this process may take SCHED_FIFO, else the refusal."""
     probe = {}
 
     def try_fifo():
         try:
             os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(1))
             probe['ok'] = True
-        except OSError:
-            probe['ok'] = False
+        except OSError as exc:
+            probe['ok'] = exc
     t = threading.Thread(target=try_fifo)
     t.start()
     t.join()
@@ -278,16 +268,10 @@ def test_realtime_priority_refused_falls_back_with_one_warning(plan):
         raise PermissionError(1, 'Operation not permitted')
 
     log = Log()
-    got, emit = _collector()
-    streamer = Streamer(emit, realtime_priority=50, setscheduler=refuse, logger=log)
-    streamer.start()
-    try:
-        seg = Segment(plan, 200.0, start_ns=time.time_ns() + 10_000_000)
-        streamer.play(seg)
+    with _playing(plan, 200.0, realtime_priority=50, setscheduler=refuse, logger=log) as (
+            streamer, _, got):
         time.sleep(0.2)
         streamer.stop()
-    finally:
-        streamer.shutdown()
     assert calls == [(streamer.native_id, os.SCHED_FIFO, 50)]
     assert not streamer.rt_applied
     assert 'refused' in streamer.rt_status

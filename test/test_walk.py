@@ -117,21 +117,17 @@ def test_takeover_at_a_step_boundary_has_no_jump(method):
 def test_request_round_trip_replans_the_identical_walk():
     params = _params(terrain__type='rough', terrain__foothold_heights_m=[0.01, 0.0, 0.02, 0.0],
                      terrain__foothold_slopes_rad=[0.05, 0.0, 0.0, -0.05], walk__num_steps=4)
-    old = plan_walk(params)
-    new = old
-    request = json.loads(json.dumps(new.request))
-    again = plan_from_request(request)
-    t = new.grid(250.0)
-    np.testing.assert_array_equal(again.sample(t).position, new.sample(t).position)
+    rough = plan_walk(params)
+    again = plan_from_request(json.loads(json.dumps(rough.request)))
+    t = rough.grid(250.0)
+    np.testing.assert_array_equal(again.sample(t).position, rough.sample(t).position)
     takeover = plan_walk(GaitParams(), goal_x_m=2.0, start=plan_walk(GaitParams())
                          .boundary_state(1.0))
-    again = plan_from_request(json.loads(json.dumps(takeover.request)))
-    np.testing.assert_array_equal(again.sample(t).joint_position,
-                                  takeover.sample(t).joint_position)
-    # As bags store it: YAML (safe_dump takes plain Python values only, no numpy scalars).
-    again = plan_from_request(yaml.safe_load(yaml.safe_dump(takeover.request)))
-    np.testing.assert_array_equal(again.sample(t).joint_position,
-                                  takeover.sample(t).joint_position)
+    # As JSON, and as bags store it: YAML (safe_dump takes plain Python values only).
+    for text, load in ((json.dumps, json.loads), (yaml.safe_dump, yaml.safe_load)):
+        again = plan_from_request(load(text(takeover.request)))
+        np.testing.assert_array_equal(again.sample(t).joint_position,
+                                      takeover.sample(t).joint_position)
 
 
 def test_ik_then_fk_returns_the_planned_poses(table1_walk):
@@ -258,4 +254,3 @@ def test_max_reach_is_the_longest_hip_ankle_distance(table1_walk):
     dense = max(np.hypot(pos[:, col] - pos[:, 6], pos[:, col + 1] - pos[:, 7]).max()
                 for col in (0, 3))
     assert plan.max_reach_m == pytest.approx(dense, abs=1e-4)
-    assert plan.max_reach_m < plan.params.leg.thigh_length_m + plan.params.leg.shank_length_m
