@@ -102,7 +102,7 @@ def _task_cpu_s(pid, comm):
 
 
 @contextlib.contextmanager
-def _streaming_node(rate, rt=0, **overrides):
+def _streaming_node(rate, rt=0):
     """
     Start a node streaming at ``rate`` (40-step walks, not recording) and a client of it.
 
@@ -116,7 +116,7 @@ def _streaming_node(rate, rt=0, **overrides):
         env = _env(tmp)
         settings = {'stream.rate_hz': float(rate), 'walk.num_steps': 40,
                     'record.enabled': 'false', 'record.directory': str(Path(tmp) / 'bags'),
-                    'stream.realtime_priority': rt, **overrides}
+                    'stream.realtime_priority': rt}
         proc = start_node(env, settings, Path(tmp) / 'node.log')
         client = Client(env, 'bench_client')
         try:
@@ -132,22 +132,11 @@ def _streaming_node(rate, rt=0, **overrides):
             proc.wait(20)
 
 
-def _set_parameter(services, name, value):
-    """Set one parameter of the node through SetParameters; assert it was accepted."""
-    from rcl_interfaces.srv import SetParameters
-    from test_reliability_harness import param_msg
-    res, _ = services.call(SetParameters, 'set_parameters', SetParameters.Request(
-        parameters=[param_msg(name, value)]))
-    assert res.results[0].successful, res.results[0].reason
-
-
-def _node_run(rate, rt=0, load=False, plan_latency=False, window_s=WINDOW_S):
+def _node_run(rate, rt=0, load=False, window_s=WINDOW_S):
     from test_node_harness import stamp_ns, wait_for
     out = {}
     hog = None
     with _streaming_node(rate, rt=rt) as (proc, client, cart, diags, _):
-        if plan_latency:
-            return _plan_latency(client)
         try:
             if load:
                 from test_reliability_harness import Hog
@@ -195,7 +184,7 @@ def _plan_latency(client):
     services = Services(client)
     out = {}
     for steps, calls in ((10, 20), (100, 6)):
-        _set_parameter(services, 'walk.num_steps', steps)
+        services.set_parameter('walk.num_steps', steps)
         times = []
         for _ in range(calls):
             req = GetPlan.Request()  # start == goal: walk.num_steps steps from the state
@@ -251,7 +240,8 @@ def run() -> dict:
     t = _timer_run(1000, load=True)
     for key, value in t.items():
         results[f'rclpy_timer_1000hz_loaded_{key}'] = value
-    results.update(_node_run(100, plan_latency=True))
+    with _streaming_node(100) as (_, client, _, _, _):
+        results.update(_plan_latency(client))
     results.update(_recording_cost())
     return results
 
@@ -280,20 +270,20 @@ def _recording_cost():
         for window in range(2 * RECORD_PAIRS + 1):
             record = window % 2 == 1
             if window:
-                _set_parameter(services, 'record.enabled', record)
+                services.set_parameter('record.enabled', record)
                 res, _ = services.call(GetPlan, 'plan', GetPlan.Request(), timeout=60.0)
                 assert len(res.plan.poses) > 0
                 time.sleep(RECORD_SETTLE_S)
             n0 = len(cart)
-            w0 = _task_cpu_s(proc.pid, BAG_WRITER)
+            w0 = _task_cpu_s(proc.pid, BAG_WRITER) if record else {}
             cpu0, t0 = _cpu_s(proc.pid), time.monotonic()
             time.sleep(RECORD_WINDOW_S)
             seconds = time.monotonic() - t0
             cpu.append((_cpu_s(proc.pid) - cpu0) / seconds)
-            w1 = _task_cpu_s(proc.pid, BAG_WRITER)
-            writer.append(sum(w1[t] - w0[t] for t in w1 if t in w0) / seconds)
             counts.append(len(cart) - n0)
             if record:
+                w1 = _task_cpu_s(proc.pid, BAG_WRITER)
+                writer.append(sum(w1[t] - w0[t] for t in w1 if t in w0) / seconds)
                 diag = _diag_values(diags, wait_for)
                 dropped.append(int(diag['recording_dropped']))
                 late.append(float(diag['recent_p99_lateness_ms']))
@@ -304,7 +294,7 @@ def _recording_cost():
     # The bag writer threads' own CPU over the rest of the node, in the same on-window: what
     # the host's drift between windows cannot blur (it leaves out the ~0.5 us per message the
     # stream thread spends queueing).
-    writers = [w / (c - w) for w, c in zip(writer[1::2], on)]
+    writers = [w / (c - w) for w, c in zip(writer, on)]
     return {
         'record_1000hz_cpu_ratio_off': float(np.mean(off)),
         'record_1000hz_cpu_ratio_on': float(np.mean(on)),
@@ -313,7 +303,7 @@ def _recording_cost():
         'record_1000hz_writer_cpu_ratio': float(np.median(writers)),
         'record_1000hz_writer_cpu_ratio_runs': [round(r, 4) for r in writers],
         # Two setpoint topics at the stream rate.
-        'record_1000hz_writer_us_per_msg': float(np.median(writer[1::2])
+        'record_1000hz_writer_us_per_msg': float(np.median(writer)
                                                  / (2 * RECORD_RATE_HZ) * 1e6),
         'record_1000hz_dropped': int(sum(dropped)),
         'record_1000hz_bags': len(bags),

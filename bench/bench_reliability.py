@@ -84,11 +84,7 @@ def _service_fuzz(client, services, cart, proc, log, out):
 def _sequential_plans(services, cart, out):
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.srv import GetPlan
-    from rcl_interfaces.srv import SetParameters
-    from test_reliability_harness import param_msg
-    res, _ = services.call(SetParameters, 'set_parameters', SetParameters.Request(
-        parameters=[param_msg('walk.num_steps', 10)]))
-    assert res.results[0].successful
+    services.set_parameter('walk.num_steps', 10)
     times = []
     for _ in range(15):
         req = GetPlan.Request(start=PoseStamped(), goal=PoseStamped())  # num_steps steps

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 from test_node_harness import Client, stamp_ns, start_node, stop_node, wait_for
 
 NODE = '/gait_planner'
@@ -113,6 +114,12 @@ class Services:
             cli.remove_pending_request(future)
             raise TimeoutError(f'service {name} did not answer within {timeout} s')
         return future.result(), time.perf_counter() - t0
+
+    def set_parameter(self, name, value):
+        """Set one parameter through SetParameters; assert that the node accepted it."""
+        res, _ = self.call(SetParameters, 'set_parameters',
+                           SetParameters.Request(parameters=[param_msg(name, value)]))
+        assert res.results[0].successful, res.results[0].reason
 
 
 class Hog:

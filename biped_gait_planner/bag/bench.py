@@ -60,7 +60,6 @@ def measure_throughput(directory, count=20000, storage='mcap'):
         f'record_{storage}_write_call_us': 1e6 * (enqueued - start) / count,
         f'record_{storage}_dropped': info.dropped,
         f'record_{storage}_bytes_per_msg': info.bytes_written / max(count, 1),
-        'record_message_kind': 'cdr_bytes',
     }, rec.path
 
 

@@ -568,7 +568,7 @@ class BagRecorder:
         if self._error is None:
             self._error = RecordError(self.path, reason)
 
-    def _fail(self, reason, drops=1):
+    def _fail(self, reason, drops):
         first = self._error is None
         self._set_error(reason)
         with self._drop_lock:
