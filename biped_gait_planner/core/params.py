@@ -21,6 +21,7 @@ METHODS = (1, 2, 3)
 BOUNDARIES = ('rest', 'clamped', 'natural')
 CONTACTS = ('pivot', 'knots')
 ZMP_MODELS = ('point', 'multibody')
+HIP_MODES = ('zmp', 'offsets', 'optimized')
 TERRAIN_TYPES = ('level', 'rough', 'stairs', 'obstacles')
 STORAGES = ('mcap', 'sqlite3')
 MAX_STEPS = 10000
@@ -84,7 +85,11 @@ class Hip:
                              0.0)
     max_height_m: float = _p(0.63, 'hip height in the middle of single support', 'H_hmax', 'm',
                              0.0)
-    optimize_offsets: bool = _p(False, 'choose x_sd, x_ed that maximise the ZMP margin (Eq. 5)')
+    optimize_offsets: bool = _p(False, 'choose x_sd, x_ed that maximise the ZMP margin (Eq. 5); '
+                                'true means hip.mode optimized')
+    mode: str = _p('zmp', 'hip x: zmp (the ZMP follows the support), offsets (the paper: x_sd, '
+                   'x_ed as given) or optimized (x_sd, x_ed maximise the whole-walk margin)',
+                   choices=HIP_MODES)
 
 
 @dataclass(frozen=True)
@@ -109,13 +114,21 @@ class Walk:
                                'ankle z at T_d, T_m, T_c; pitch at T_d, T_c', 'v_xd ...',
                                'm/s, rad/s')
     plan_on_startup: bool = _p(True, 'the node plans walk.num_steps from x = 0 when it starts')
+    allow_infeasible: bool = _p(False, 'plan a walk the robot cannot execute (ZMP outside the '
+                                'support, a joint limit exceeded) with a warning instead of '
+                                'refusing it')
 
 
 @dataclass(frozen=True)
 class Zmp:
     """Stability model."""
 
-    model: str = _p('point', 'ZMP model: point mass at the hip or multibody', choices=ZMP_MODELS)
+    model: str = _p('multibody', "ZMP model: the URDF's rigid bodies (multibody) or one mass at "
+                    'the hip (point)', choices=ZMP_MODELS)
+    margin_m: float = _p(0.02, 'hip.mode zmp: the ZMP reference keeps this far inside the foot '
+                         'ends where the support allows', unit='m', low=0.0)
+    tolerance_m: float = _p(0.005, 'a plan whose ZMP leaves the support by more is infeasible',
+                            unit='m', low=0.0)
 
 
 @dataclass(frozen=True)
@@ -339,6 +352,7 @@ def validate(params: GaitParams) -> None:
                    'must be one of ' + ', '.join(str(c) for c in spec.choices))
         if spec.kind == 'float' and spec.low is not None:
             strict = spec.name not in ('terrain.stair_height_m', 'terrain.clearance_m',
+                                       'zmp.margin_m', 'zmp.tolerance_m',
                                        'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad')
             _check(value > spec.low if strict else value >= spec.low, spec.name, value,
                    f"must be {'>' if strict else '>='} {spec.low}")
@@ -374,6 +388,9 @@ def validate(params: GaitParams) -> None:
     vias = params.walk.via_velocities
     _check(len(vias) == 8, 'walk.via_velocities', list(vias), 'must have 8 values')
     _validate_terrain(params.terrain)
+    if params.zmp.model == 'multibody':
+        from .body import shipped_body
+        shipped_body().check_params(params)
 
 
 def _validate_terrain(terrain: Terrain) -> None:

@@ -5,10 +5,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+from .body import shipped_body
+from .dynamics import body_wrench, multibody_wrench, zmp_on_line
 from .errors import ParameterError, PlanningError
 from .step import foot_geometry
-
-GRAVITY_M_S2 = 9.80665
 
 
 @dataclass(frozen=True)
@@ -32,55 +32,69 @@ class OffsetResult:
     initial_margin_m: float
 
 
-def zmp_x(params, pos, acc, leg_states):
+def zmp_x(params, pos, acc, leg_states, support):
     """
-    Return the ZMP x of the ``zmp.model`` (``point`` or ``multibody``).
+    Return the ZMP x of the ``zmp.model`` on the support line (SPEC 15).
 
     ``pos`` and ``acc`` are (n, 9) in CARTESIAN_CHANNELS order; ``leg_states`` the two
-    :class:`LegState` of the left and right leg.
+    :class:`LegState` of the left and right leg; ``support`` the :class:`Support` at the same
+    times. ``multibody`` is the exact reaction of the URDF's rigid bodies, ``point`` one mass
+    at the hip.
     """
-    hx, hz, ahx, ahz = pos[:, 6], pos[:, 7], acc[:, 6], acc[:, 7]
+    hip = ((pos[:, 6], pos[:, 7]), (acc[:, 6], acc[:, 7]))
     if params.zmp.model == 'point':
-        return hx - hz * ahx / (ahz + GRAVITY_M_S2)
-    m = params.mass
-    l1 = params.leg.thigh_length_m
-    bodies = [(m.trunk_kg, hx, hz, ahx, ahz)]
-    for foot, state in enumerate(leg_states):
-        a, da, dda = state.hip
-        sa, ca = np.sin(a), np.cos(a)
-        kx, kz = hx - l1 * sa, hz - l1 * ca
-        akx = ahx + l1 * (sa * da * da - ca * dda)
-        akz = ahz + l1 * (ca * da * da + sa * dda)
-        col = 3 * foot
-        ax, az, aax, aaz = pos[:, col], pos[:, col + 1], acc[:, col], acc[:, col + 1]
-        bodies += [(m.thigh_kg, 0.5 * (hx + kx), 0.5 * (hz + kz), 0.5 * (ahx + akx),
-                    0.5 * (ahz + akz)),
-                   (m.shank_kg, 0.5 * (kx + ax), 0.5 * (kz + az), 0.5 * (akx + aax),
-                    0.5 * (akz + aaz)),
-                   (m.foot_kg, ax, az, aax, aaz)]
-    num = sum(mass * (x * (ddz + GRAVITY_M_S2) - z * ddx) for mass, x, z, ddx, ddz in bodies)
-    den = sum(mass * (ddz + GRAVITY_M_S2) for mass, _, _, _, ddz in bodies)
-    return num / den
+        wrench = body_wrench(1.0, hip[0][0], hip[0][1], hip[1][0], hip[1][1])
+    else:
+        wrench = multibody_wrench(shipped_body(), hip, (pos[:, 8], 0.0, acc[:, 8]), leg_states)
+    return zmp_on_line(wrench, support.rear_x_m, support.rear_z_m, support.slope)
 
 
-def contact_intervals(plan, samples):
+@dataclass(frozen=True)
+class Support:
     """
-    Return per foot the (lo, hi) x of its ground contact at each sample (NaN in the air).
+    The support at each sample: its rear-most and front-most contact points (SPEC 15).
+
+    The ZMP is taken on the line through them (the sole on one flat foot, rear toe to front
+    heel in double support, the tread or patch under a flat foot); a single point gives the
+    horizontal line through it.
+    """
+
+    rear_x_m: np.ndarray
+    rear_z_m: np.ndarray
+    front_x_m: np.ndarray
+    front_z_m: np.ndarray
+
+    @property
+    def slope(self) -> np.ndarray:
+        """Return the slope dz/dx of the support line (0 where it is one point)."""
+        dx = self.front_x_m - self.rear_x_m
+        wide = dx > 1e-9
+        return np.where(wide, (self.front_z_m - self.rear_z_m) / np.where(wide, dx, 1.0), 0.0)
+
+    def distance(self, zmp_x_m) -> np.ndarray:
+        """Return the signed distance of ``zmp_x_m`` to the nearer end (positive inside)."""
+        return np.minimum(zmp_x_m - self.rear_x_m, self.front_x_m - zmp_x_m)
+
+
+def contact_points(plan, t_s, position):
+    """
+    Return per foot the (lo_x, lo_z, hi_x, hi_z) of its ground contact (NaN in the air).
 
     A flat foot touches from heel to toe, a foot in toe-off at its toe, in heel strike at
     its heel; the phases come from the swing schedule.
     """
-    t = samples.t_s
+    t = t_s
     timing = plan.params.timing
     g = foot_geometry(plan.params)
     start = plan.request.get('start')
     out = []
     for foot in range(2):
         col = 3 * foot
-        x, z, p = (samples.position[:, col + i] for i in range(3))
-        toe, _ = g.toe(x, z, p)
-        heel, _ = g.heel(x, z, p)
-        lo, hi = heel.copy(), toe.copy()
+        x, z, p = (position[:, col + i] for i in range(3))
+        toe = g.toe(x, z, p)
+        heel = g.heel(x, z, p)
+        lo = [heel[0].copy(), heel[1].copy()]
+        hi = [toe[0].copy(), toe[1].copy()]
         starts = plan.swing_start_s[np.asarray(plan.swing_feet) == foot]
         idx = np.searchsorted(starts, t, side='right') - 1
         tau = np.where(idx >= 0, t - starts[np.maximum(idx, 0)], -1.0) if len(starts) else \
@@ -93,12 +107,28 @@ def contact_intervals(plan, samples):
         if start is not None and ('left', 'right')[foot] != start['rear_foot']:
             tail = float(start['front_x']['x'][-1])
             strike |= (idx < 0) & (t <= tail)
-        lo[toe_off] = toe[toe_off]
-        hi[strike] = heel[strike]
-        lo[air] = np.nan
-        hi[air] = np.nan
-        out.append((lo, hi))
+        for i in range(2):
+            lo[i][toe_off] = toe[i][toe_off]
+            hi[i][strike] = heel[i][strike]
+            lo[i][air] = np.nan
+            hi[i][air] = np.nan
+        out.append((lo[0], lo[1], hi[0], hi[1]))
     return out
+
+
+def support(points) -> Support:
+    """Return the :class:`Support` of both feet's :func:`contact_points`."""
+    (llx, llz, lhx, lhz), (rlx, rlz, rhx, rhz) = points
+    rear_left = np.isnan(rlx) | (llx <= rlx)
+    front_left = np.isnan(rhx) | (lhx >= rhx)
+    return Support(np.where(rear_left, llx, rlx), np.where(rear_left, llz, rlz),
+                   np.where(front_left, lhx, rhx), np.where(front_left, lhz, rhz))
+
+
+def contact_intervals(plan, samples):
+    """Return per foot the (lo, hi) x of its ground contact at each sample (NaN in the air)."""
+    return [(lo_x, hi_x) for lo_x, _, hi_x, _ in
+            contact_points(plan, samples.t_s, samples.position)]
 
 
 def stability(plan, samples) -> Stability:

@@ -21,7 +21,9 @@ from .errors import ParameterError, PlanningError
 from .foot import Pivot, pivot_state
 from .legs import JOINT_NAMES, leg_ik_derivatives, reach
 from .params import GaitParams, MAX_STEPS
-from .stability import contact_intervals, Stability, stability, zmp_x
+from .body import shipped_body
+from .zmp_hip import fit_hip_x
+from .stability import contact_intervals, contact_points, Stability, stability, support, zmp_x
 from .step import (foot_geometry, Foothold, periodic_hip, swing_knots, swing_trajectory)
 from .terrain import Ground
 
@@ -285,22 +287,13 @@ class WalkPlan:
         """Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration])."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         pos, vel, acc = self.sample_cartesian(t)
+        states = leg_states(self.params, pos, vel, acc)
         joints = [np.empty((len(t), 6)) for _ in range(3)]
-        leg = self.params.leg
-        states = []
-        for foot in range(2):
-            col = 3 * foot
-            state = leg_ik_derivatives(
-                (pos[:, 6], vel[:, 6], acc[:, 6]), (pos[:, 7], vel[:, 7], acc[:, 7]),
-                (pos[:, col], vel[:, col], acc[:, col]),
-                (pos[:, col + 1], vel[:, col + 1], acc[:, col + 1]),
-                (pos[:, col + 2], vel[:, col + 2], acc[:, col + 2]),
-                leg.thigh_length_m, leg.shank_length_m)
-            states.append(state)
+        for foot, state in enumerate(states):
             for j, joint in enumerate((state.hip, state.knee, state.ankle)):
                 for order in range(3):
                     joints[order][:, 3 * foot + j] = joint[order]
-        zmp = zmp_x(self.params, pos, acc, states)
+        zmp = zmp_x(self.params, pos, acc, states, support(contact_points(self, t, pos)))
         return Samples(t_s=t, position=pos, velocity=vel, acceleration=acc,
                        joint_position=joints[0], joint_velocity=joints[1],
                        joint_acceleration=joints[2], zmp_x_m=zmp)
@@ -405,6 +398,26 @@ class WalkPlan:
 
 
 # -- planning ---------------------------------------------------------------------------
+def leg_states(params, pos, vel, acc):
+    """Return the :class:`LegState` of the left and right leg for Cartesian samples."""
+    leg = params.leg
+    return [leg_ik_derivatives(
+        (pos[:, 6], vel[:, 6], acc[:, 6]), (pos[:, 7], vel[:, 7], acc[:, 7]),
+        (pos[:, col], vel[:, col], acc[:, col]),
+        (pos[:, col + 1], vel[:, col + 1], acc[:, col + 1]),
+        (pos[:, col + 2], vel[:, col + 2], acc[:, col + 2]),
+        leg.thigh_length_m, leg.shank_length_m) for col in (0, 3)]
+
+
+def with_hip_x(plan: WalkPlan, hip_x: PPoly) -> WalkPlan:
+    """Return ``plan`` with another hip x (same feet, hip z and pitch)."""
+    return WalkPlan(params=plan.params, request=plan.request, footholds=plan.footholds,
+                    swing_feet=plan.swing_feet, tracks=plan._tracks,
+                    hip=(hip_x, plan._hip[1], plan._hip[2]), duration_s=plan.duration_s,
+                    num_steps=plan.num_steps, ground=plan.ground,
+                    check_report=plan.contact_report, initial_margin_m=plan._initial_margin_m)
+
+
 def _steps_for(distance_m, step_length_m):
     n = int(math.ceil(distance_m / step_length_m - 1e-9))
     return max(n, 0)
@@ -650,8 +663,10 @@ def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
 def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
     """Hip x, z, pitch over the walk: start join, periodic steps, end join (SPEC 6)."""
     t = params.timing
-    method = params.walk.method
-    per = periodic_hip(params, step_length_m)
+    # The ZMP hip needs a C2 hip z (its acceleration is in the ZMP); its x is replaced.
+    method = 3 if params.hip.mode == 'zmp' else params.walk.method
+    per = periodic_hip(params if method == params.walk.method else params.with_overrides(
+        {'walk.method': 3}), step_length_m)
     anchor_t, anchor_x = t.step_period_s, footholds[1].x_m
     t_a = t.step_period_s
     # The last swing keeps the periodic hip through its toe-off, then the hip comes to rest.
@@ -723,7 +738,7 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
                'start': None if start is None else start.to_mapping()}
     chosen = params
     initial_margin = None
-    if params.hip.optimize_offsets:
+    if params.hip.optimize_offsets or params.hip.mode == 'optimized':
         from .stability import optimize_offsets
         result = optimize_offsets(params, start_x_m=start_x_m, goal_x_m=goal_x_m, start=start)
         chosen = params.with_overrides({'hip.liftoff_offset_m': result.liftoff_offset_m,
@@ -789,6 +804,10 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
                     check_report=report, initial_margin_m=initial_margin_m)
+    if params.hip.mode == 'zmp' and not params.hip.optimize_offsets:
+        hip_x, _ = fit_hip_x(plan, hip_start[0], footholds[-1].x_m, shipped_body(),
+                             params.zmp.model == 'multibody', start is None)
+        plan = with_hip_x(plan, hip_x)
     t_check = plan.check_times_s()
     plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
     return plan

@@ -1,0 +1,196 @@
+"""
+A hip x that puts the ZMP where the feet are (``hip.mode: zmp``, issue 11, SPEC 15).
+
+The ZMP must follow the support: over the stance foot from heel to toe in single support,
+from the rear toe to the front heel in double support, and it must pass the point two
+supports share at each contact change (the stance toe at heel strike, the front heel at foot
+flat). The reference is the piecewise-linear path through those points; where two supports
+share an interval (standing, the last step's landing) it passes its middle.
+
+For a given hip z(t) and leg motion the ZMP on the support line is linear in the hip x, so
+the hip x is a C2 cubic B-spline fitted by equality-constrained linear least squares (scipy):
+the position, velocity and acceleration are fixed at both ends (the streamed state at a
+takeover or rest at the start, rest over the feet at the end). The legs' share of the ground
+reaction depends on the hip through the inverse kinematics; it is taken from the previous
+solution and the fit repeated (the two-stage idea of Kajita et al. 2003), a few times.
+"""
+
+import numpy as np
+from scipy import sparse
+from scipy.interpolate import BSpline, PPoly
+from scipy.sparse.linalg import spsolve
+
+from .dynamics import GRAVITY_M_S2
+from .errors import PlanningError
+
+#: Spacing of the hip spline's knots.
+KNOT_INTERVAL_S = 0.025
+#: Knots of the feet closer than this to one kept are dropped (the fit needs samples between).
+MIN_KNOT_GAP_S = 0.01
+#: Spacing of the times the ZMP is fitted at.
+FIT_INTERVAL_S = 0.005
+#: Fits with the legs' reaction from the previous fit (the first uses the offsets hip).
+ITERATIONS = 4
+#: Relative weight of the jerk penalty that keeps the spline smooth between samples.
+JERK_WEIGHT = 1e-8
+
+
+def _basis(knots, degree, x, order):
+    """
+    Return the sparse design matrix of the ``order``-th derivative of the B-spline basis.
+
+    The derivative of sum c_i B_{i,k} is sum k (c_{i+1} - c_i) / (t_{i+k+1} - t_{i+1})
+    B_{i+1,k-1} on the knots t[1:-1] (de Boor); applied ``order`` times to the identity.
+    """
+    n = len(knots) - degree - 1
+    operator = sparse.identity(n, format='csr')
+    t, k = knots, degree
+    for _ in range(order):
+        m = len(t) - k - 1
+        span = t[k + 1:m + k] - t[1:m]
+        scale = np.divide(k, span, out=np.zeros_like(span), where=span > 0.0)
+        operator = sparse.diags([-scale, scale], [0, 1], shape=(m - 1, m), format='csr') @ operator
+        t, k = t[1:-1], k - 1
+    return BSpline.design_matrix(x, t, k) @ operator
+
+
+def _knots(plan):
+    """
+    Return the hip spline's knots: every KNOT_INTERVAL_S and at every knot of the feet.
+
+    The feet's knots are double with methods 1 and 2, whose feet accelerations jump there:
+    the hip's acceleration may then jump too and cancel the ZMP's jump (the hip is C1 there,
+    as the methods are); with method 3 the hip is C2 everywhere.
+    """
+    duration = plan.duration_s
+    events = []
+    for t in plan.event_times():
+        if t > MIN_KNOT_GAP_S and t < duration - MIN_KNOT_GAP_S and (
+                not events or t - events[-1] > MIN_KNOT_GAP_S):
+            events.append(t)
+    events = np.asarray(events)
+    intervals = max(1, int(np.ceil(duration / KNOT_INTERVAL_S - 1e-9)))
+    uniform = np.linspace(0.0, duration, intervals + 1)
+    near = np.abs(uniform[:, None] - events[None, :]).min(axis=1, initial=np.inf)
+    inner = np.union1d(uniform[near > 0.3 * KNOT_INTERVAL_S], events)
+    if plan.params.walk.method != 3:
+        inner = np.sort(np.concatenate([inner, events]))
+    return np.concatenate([[0.0] * 3, inner, [duration] * 3])
+
+
+def _waypoints(plan, event_times_s, rest_start_x_m, end_x_m, zmp0_x_m):
+    """
+    Return (times, x) of the ZMP reference: the shared point of the supports at each event.
+
+    ``zmp0_x_m``: the ZMP at t = 0, fixed by the start state.
+    """
+    from .stability import contact_points, support
+    eps = 1e-6
+    t = np.asarray(event_times_s)
+    before, after = (support(contact_points(plan, tt, plan.positions(tt)))
+                     for tt in (np.maximum(t - eps, 0.0), np.minimum(t + eps, plan.duration_s)))
+    lo = np.maximum(before.rear_x_m, after.rear_x_m)
+    hi = np.minimum(before.front_x_m, after.front_x_m)
+    x = 0.5 * (lo + hi)
+    x[0] = zmp0_x_m if rest_start_x_m is None else rest_start_x_m
+    x[-1] = end_x_m
+    return t, x
+
+
+def _moving_mass(body):
+    """
+    Return the mass that moves with the hip and its centre (x, z) relative to the hip.
+
+    The trunk, and each leg link by the share of a hip shift it follows with the ankle held
+    (1 at the hip, 0 at the ankle, linear along the leg). Only the fit's speed of convergence
+    depends on it: the rest of the legs' reaction is taken from the previous solution.
+    """
+    trunk, *leg = body.links
+    length = body.thigh_m + body.shank_m
+    mass, mx, mz = trunk.mass_kg, trunk.mass_kg * trunk.com_x_m, trunk.mass_kg * trunk.com_z_m
+    for link, top in zip(leg, (0.0, body.thigh_m, length)):
+        depth = top - link.com_z_m
+        share = 2.0 * link.mass_kg * max(0.0, 1.0 - depth / length)
+        mass, mz = mass + share, mz - share * depth
+    return mass, mx / mass, mz / mass
+
+
+def fit_hip_x(plan, hip_start, end_x_m, body, multibody, at_rest):
+    """
+    Return the hip x (PPoly on [0, duration]) whose ZMP follows the support reference.
+
+    Parameters
+    ----------
+    plan : WalkPlan
+        The walk with its final feet and hip z; its hip x is the first guess of the legs.
+    hip_start : tuple
+        (x, x', x'') of the hip at t = 0.
+    end_x_m : float
+        Where the hip comes to rest (over the feet).
+    body : BodyModel
+        The rigid bodies (used when ``multibody``).
+    multibody : bool
+        Fit the exact ZMP of every body (else one mass at the hip).
+    at_rest : bool
+        The walk starts standing (the ZMP starts at the hip).
+
+    """
+    from .stability import contact_points, support, zmp_x
+    from .walk import with_hip_x
+    duration = plan.duration_s
+    # Midway between grid points: never on a contact event, where C1 walks jump.
+    t = np.concatenate([[0.0], np.arange(0.5 * FIT_INTERVAL_S, duration, FIT_INTERVAL_S),
+                        [duration]])
+    knots = _knots(plan)
+    b0, b2, b3 = (_basis(knots, 3, t, order) for order in (0, 2, 3))
+    ends = np.array([0.0, duration])
+    constraints = sparse.vstack([_basis(knots, 3, ends, order) for order in range(3)])
+    rhs_c = np.array([hip_start[0], end_x_m, hip_start[1], 0.0, hip_start[2], 0.0])
+
+    s = plan.sample(t)
+    sup = support(contact_points(plan, t, s.position))
+    slope = sup.slope
+    line_c = sup.rear_z_m - slope * sup.rear_x_m
+    z, ddz = s.position[:, 7], s.acceleration[:, 7]
+    g_z = ddz + GRAVITY_M_S2
+    events = np.union1d(plan.swing_start_s[:, None] + np.array(
+        [0.0, plan.params.timing.double_support_s, plan.params.timing.step_period_s,
+         plan.params.timing.step_period_s + plan.params.timing.double_support_s]), [0.0, duration])
+    events = events[(events >= 0.0) & (events <= duration)]
+    wt, wx = _waypoints(plan, events, hip_start[0] if at_rest else None, end_x_m,
+                        float(s.zmp_x_m[0]))
+    ref = np.interp(t, wt, wx)
+
+    mass, cx, cz = _moving_mass(body) if multibody else (1.0, 0.0, 0.0)
+    current = plan
+    for _ in range(ITERATIONS if multibody else 1):
+        if multibody:
+            from .dynamics import body_wrench, multibody_wrench
+            from .walk import leg_states
+            cs = current.sample(t)
+            states = leg_states(current.params, cs.position, cs.velocity, cs.acceleration)
+            hip = ((cs.position[:, 6], cs.position[:, 7]),
+                   (cs.acceleration[:, 6], cs.acceleration[:, 7]))
+            whole = multibody_wrench(body, hip, (cs.position[:, 8], 0.0, cs.acceleration[:, 8]),
+                                     states)
+            own = body_wrench(mass, hip[0][0] + cx, hip[0][1] + cz, hip[1][0], hip[1][1])
+            legs_fx = whole.force_x_n - own.force_x_n
+            legs_fz = whole.force_z_n - own.force_z_n
+            legs_m = whole.moment_y_nm - own.moment_y_nm
+        else:
+            legs_fx = legs_fz = legs_m = 0.0
+        height = z + cz - line_c - ref * slope
+        a = b0 - sparse.diags(height / g_z) @ b2
+        b = ref + (legs_m - (line_c + ref * slope) * legs_fx + ref * legs_fz) / (mass * g_z) - cx
+        normal = (a.T @ a + JERK_WEIGHT * (b3.T @ b3)).tocsc()
+        kkt = sparse.bmat([[normal, constraints.T], [constraints, None]], format='csc')
+        solution = spsolve(kkt, np.concatenate([a.T @ b, rhs_c]))
+        coefficients = solution[:normal.shape[0]]
+        if not np.isfinite(coefficients).all():
+            raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)')
+        hip_x = PPoly.from_spline(BSpline(knots, coefficients, 3, extrapolate=False))
+        keep = np.diff(hip_x.x) > 0.0
+        hip_x = PPoly.construct_fast(hip_x.c[:, keep], np.append(hip_x.x[:-1][keep], duration),
+                                     extrapolate=False)
+        current = with_hip_x(plan, hip_x)
+    return hip_x, (wt, wx)
