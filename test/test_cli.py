@@ -74,7 +74,10 @@ def test_optimize_prints_the_json_of_the_spec():
     data = json.loads(result.stdout)
     assert set(data) == {'liftoff_offset_m', 'touchdown_offset_m', 'margin_m',
                          'initial_margin_m'}
-    assert data['margin_m'] > 0.0 > data['initial_margin_m']
+    # the whole-walk margin (double support included) of the URDF's bodies: offsets alone
+    # cannot make it positive (issue 11), they make it no worse
+    assert data['initial_margin_m'] < 0.0
+    assert data['margin_m'] >= data['initial_margin_m']
 
 
 def test_figures_writes_the_paper_figures_and_the_animation(tmp_path):

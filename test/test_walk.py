@@ -71,8 +71,8 @@ def test_continuity_of_the_whole_walk(overrides, c2):
         assert j['acceleration'] > 0.05         # methods 1-2 are C1 only, and it shows
 
 
-def test_hip_is_periodic_in_the_steady_steps(table1_walk):
-    plan = table1_walk
+def test_hip_is_periodic_in_the_steady_steps():
+    plan = plan_walk(GaitParams().with_overrides({'hip.mode': 'offsets'}))
     t = np.linspace(1.0, 1.9, 91)
     a, b = plan.sample(t), plan.sample(t + 0.9)
     np.testing.assert_allclose(b.position[:, 6] - a.position[:, 6], 0.25, atol=1e-9)
@@ -156,7 +156,8 @@ def test_joint_velocities_are_the_derivatives_of_the_angles(table1_walk):
 
 def test_unreachable_pose_names_the_leg_parameter():
     with pytest.raises(ParameterError) as info:
-        plan_walk(_params(leg__thigh_length_m=0.25, leg__shank_length_m=0.25))
+        plan_walk(_params(leg__thigh_length_m=0.25, leg__shank_length_m=0.25,
+                          zmp__model='point'))
     assert info.value.name == 'leg.thigh_length_m'
     assert 'legs must reach every planned ankle pose' in str(info.value)
 

@@ -132,14 +132,10 @@ def contact_intervals(plan, samples):
 
 
 def stability(plan, samples) -> Stability:
-    """Return the single- and double-support margins of the sampled walk."""
-    (lo_l, hi_l), (lo_r, hi_r) = contact_intervals(plan, samples)
-    zmp = samples.zmp_x_m
-    left, right = ~np.isnan(lo_l), ~np.isnan(lo_r)
-    with np.errstate(invalid='ignore'):
-        lo = np.fmin(lo_l, lo_r)
-        hi = np.fmax(hi_l, hi_r)
-        distance = np.minimum(zmp - lo, hi - zmp)
+    """Return the single- and double-support margins of the sampled walk (SPEC 15)."""
+    points = contact_points(plan, samples.t_s, samples.position)
+    left, right = ~np.isnan(points[0][0]), ~np.isnan(points[1][0])
+    distance = support(points).distance(samples.zmp_x_m)
     single = left ^ right
     double = left & right
     hip = plan.params.hip
@@ -154,13 +150,15 @@ def stability(plan, samples) -> Stability:
 
 def optimize_offsets(params, start_x_m=0.0, goal_x_m=None, start=None) -> OffsetResult:
     """
-    Choose x_sd, x_ed in (0, D_s / 2) that maximise the single-support margin (Eq. 5).
+    Choose x_sd, x_ed in (0, D_s / 2) that maximise the whole-walk margin (Eq. 5).
 
-    A coarse grid over the open square, then Nelder-Mead from its best point; offsets whose
-    walk cannot be planned count as infinitely bad.
+    The margin maximised is the smaller of the single- and double-support margins of the
+    ``zmp.model`` over the whole walk (start, steps, stop), as Huang et al. 2001 do; the
+    margins returned are that figure. A coarse grid over the open square, then Nelder-Mead
+    from its best point; offsets whose walk cannot be planned count as infinitely bad.
     """
     from .walk import plan_walk
-    base = params.with_overrides({'hip.optimize_offsets': False})
+    base = params.with_overrides({'hip.optimize_offsets': False, 'hip.mode': 'offsets'})
     if base.terrain.type == 'level' and goal_x_m is None and start is None:
         base = base.with_overrides({'walk.num_steps': min(base.walk.num_steps, 3)})
     half = 0.5 * base.step.length_m
@@ -172,7 +170,8 @@ def optimize_offsets(params, start_x_m=0.0, goal_x_m=None, start=None) -> Offset
         try:
             trial = base.with_overrides({'hip.liftoff_offset_m': float(x_sd),
                                          'hip.touchdown_offset_m': float(x_ed)})
-            return plan_walk(trial, start_x_m, goal_x_m, start).stability.margin_m
+            figures = plan_walk(trial, start_x_m, goal_x_m, start).stability
+            return min(figures.margin_m, figures.double_support_margin_m)
         except (ParameterError, PlanningError):
             return -np.inf
 

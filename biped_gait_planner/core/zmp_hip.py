@@ -78,11 +78,27 @@ def _knots(plan):
     return np.concatenate([[0.0] * 3, inner, [duration] * 3])
 
 
-def _waypoints(plan, event_times_s, rest_start_x_m, end_x_m, zmp0_x_m):
+def _end_coefficients(knots, start, end_x_m):
+    """
+    Return B-spline coefficients that are zero but for the three at each end.
+
+    Those fix (x, x', x'') exactly: ``start`` at t = 0, rest at ``end_x_m`` at the end (the
+    three last coefficients equal, so the velocity and acceleration there are exactly 0).
+    """
+    n = len(knots) - 4
+    coefficients = np.zeros(n)
+    rows = np.vstack([_basis(knots, 3, knots[:1], order).toarray()[0, :3] for order in range(3)])
+    coefficients[:3] = np.linalg.solve(rows, np.asarray(start, dtype=float))
+    coefficients[n - 3:] = end_x_m
+    return coefficients
+
+
+def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m):
     """
     Return (times, x) of the ZMP reference: the shared point of the supports at each event.
 
-    ``zmp0_x_m``: the ZMP at t = 0, fixed by the start state.
+    The ZMP at the start and at the end is fixed by the hip's state there (at rest: the
+    centre of mass, ahead of the hip by the bent knees).
     """
     from .stability import contact_points, support
     eps = 1e-6
@@ -92,8 +108,7 @@ def _waypoints(plan, event_times_s, rest_start_x_m, end_x_m, zmp0_x_m):
     lo = np.maximum(before.rear_x_m, after.rear_x_m)
     hi = np.minimum(before.front_x_m, after.front_x_m)
     x = 0.5 * (lo + hi)
-    x[0] = zmp0_x_m if rest_start_x_m is None else rest_start_x_m
-    x[-1] = end_x_m
+    x[0], x[-1] = start_zmp_x_m, end_zmp_x_m
     return t, x
 
 
@@ -115,7 +130,7 @@ def _moving_mass(body):
     return mass, mx / mass, mz / mass
 
 
-def fit_hip_x(plan, hip_start, end_x_m, body, multibody, at_rest):
+def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     """
     Return the hip x (PPoly on [0, duration]) whose ZMP follows the support reference.
 
@@ -131,8 +146,6 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody, at_rest):
         The rigid bodies (used when ``multibody``).
     multibody : bool
         Fit the exact ZMP of every body (else one mass at the hip).
-    at_rest : bool
-        The walk starts standing (the ZMP starts at the hip).
 
     """
     from .stability import contact_points, support, zmp_x
@@ -143,9 +156,9 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody, at_rest):
                         [duration]])
     knots = _knots(plan)
     b0, b2, b3 = (_basis(knots, 3, t, order) for order in (0, 2, 3))
-    ends = np.array([0.0, duration])
-    constraints = sparse.vstack([_basis(knots, 3, ends, order) for order in range(3)])
-    rhs_c = np.array([hip_start[0], end_x_m, hip_start[1], 0.0, hip_start[2], 0.0])
+    fixed = _end_coefficients(knots, hip_start, end_x_m)
+    n = len(knots) - 4
+    free = slice(3, n - 3)
 
     s = plan.sample(t)
     sup = support(contact_points(plan, t, s.position))
@@ -157,8 +170,7 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody, at_rest):
         [0.0, plan.params.timing.double_support_s, plan.params.timing.step_period_s,
          plan.params.timing.step_period_s + plan.params.timing.double_support_s]), [0.0, duration])
     events = events[(events >= 0.0) & (events <= duration)]
-    wt, wx = _waypoints(plan, events, hip_start[0] if at_rest else None, end_x_m,
-                        float(s.zmp_x_m[0]))
+    wt, wx = _waypoints(plan, events, float(s.zmp_x_m[0]), float(s.zmp_x_m[-1]))
     ref = np.interp(t, wt, wx)
 
     mass, cx, cz = _moving_mass(body) if multibody else (1.0, 0.0, 0.0)
@@ -182,10 +194,12 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody, at_rest):
         height = z + cz - line_c - ref * slope
         a = b0 - sparse.diags(height / g_z) @ b2
         b = ref + (legs_m - (line_c + ref * slope) * legs_fx + ref * legs_fz) / (mass * g_z) - cx
-        normal = (a.T @ a + JERK_WEIGHT * (b3.T @ b3)).tocsc()
-        kkt = sparse.bmat([[normal, constraints.T], [constraints, None]], format='csc')
-        solution = spsolve(kkt, np.concatenate([a.T @ b, rhs_c]))
-        coefficients = solution[:normal.shape[0]]
+        a, b = a.tocsc(), b - a @ fixed
+        b3c = b3.tocsc()
+        af, jf = a[:, free], b3c[:, free]
+        normal = (af.T @ af + JERK_WEIGHT * (jf.T @ jf)).tocsc()
+        coefficients = fixed.copy()
+        coefficients[free] = spsolve(normal, af.T @ b - JERK_WEIGHT * (jf.T @ (b3c @ fixed)))
         if not np.isfinite(coefficients).all():
             raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)')
         hip_x = PPoly.from_spline(BSpline(knots, coefficients, 3, extrapolate=False))
