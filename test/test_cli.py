@@ -9,7 +9,7 @@ import sys
 
 from biped_gait_planner.cli.main import STEP_CHANNELS
 from biped_gait_planner.core.legs import JOINT_NAMES
-from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, STOP_SETTLE_S
 import numpy as np
 import pytest
 
@@ -48,7 +48,7 @@ def test_walk_csv_columns_and_overrides(tmp_path):
     header, table = _read(out)
     channels = list(CARTESIAN_CHANNELS) + list(JOINT_NAMES)
     assert header == ['t'] + [c + s for c in channels for s in ('', '_vel', '_acc')] + ['zmp_x']
-    assert table[-1, 0] == pytest.approx(3 * 0.9 + 0.15)
+    assert table[-1, 0] == pytest.approx(3 * 0.9 + 0.15 + STOP_SETTLE_S)
     assert table[-1, header.index('hip_x')] == pytest.approx(0.5)
 
 

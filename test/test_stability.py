@@ -11,7 +11,8 @@ import pytest
 
 
 #: The paper's walk: Table I's hip offsets, the point-mass ZMP (SPEC 8).
-PAPER = GaitParams().with_overrides({'hip.mode': 'offsets', 'zmp.model': 'point'})
+PAPER = GaitParams().with_overrides({'hip.mode': 'offsets', 'zmp.model': 'point',
+                                     'walk.allow_infeasible': True})
 
 
 @pytest.fixture(scope='module')

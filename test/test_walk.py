@@ -6,7 +6,7 @@ from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.legs import leg_fk
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.step import foot_geometry
-from biped_gait_planner.core.walk import plan_from_request, plan_walk
+from biped_gait_planner.core.walk import plan_from_request, plan_walk, STOP_SETTLE_S
 import numpy as np
 import pytest
 import yaml
@@ -34,7 +34,8 @@ def test_walk_starts_and_ends_standing_at_rest(table1_walk):
         np.testing.assert_allclose(s.position[row, [2, 5, 8]], 0.0, atol=1e-12)
     assert s.position[0, 6] == pytest.approx(0.0, abs=1e-12)
     assert s.position[1, 6] == pytest.approx(6 * 0.25)
-    assert plan.duration_s == pytest.approx(7 * 0.9 + 0.15)
+    # the feet stand still at 7 T_c + T_d; the ZMP hip comes to rest STOP_SETTLE_S later
+    assert plan.duration_s == pytest.approx(7 * 0.9 + 0.15 + STOP_SETTLE_S)
 
 
 def test_feet_alternate_right_first_and_rest_flat_when_not_swinging(table1_walk):
@@ -72,7 +73,8 @@ def test_continuity_of_the_whole_walk(overrides, c2):
 
 
 def test_hip_is_periodic_in_the_steady_steps():
-    plan = plan_walk(GaitParams().with_overrides({'hip.mode': 'offsets'}))
+    plan = plan_walk(GaitParams().with_overrides({'hip.mode': 'offsets',
+                                                  'walk.allow_infeasible': True}))
     t = np.linspace(1.0, 1.9, 91)
     a, b = plan.sample(t), plan.sample(t + 0.9)
     np.testing.assert_allclose(b.position[:, 6] - a.position[:, 6], 0.25, atol=1e-9)

@@ -17,15 +17,15 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from . import interpolation as ip
+from .body import shipped_body
 from .errors import ParameterError, PlanningError
 from .foot import Pivot, pivot_state
 from .legs import JOINT_NAMES, leg_ik_derivatives, reach
 from .params import GaitParams, MAX_STEPS
-from .body import shipped_body
-from .zmp_hip import fit_hip_x
 from .stability import contact_intervals, contact_points, Stability, stability, support, zmp_x
 from .step import (foot_geometry, Foothold, periodic_hip, swing_knots, swing_trajectory)
 from .terrain import Ground
+from .zmp_hip import fit_hip_x
 
 CARTESIAN_CHANNELS = ('left_ankle_x', 'left_ankle_z', 'left_ankle_pitch', 'right_ankle_x',
                       'right_ankle_z', 'right_ankle_pitch', 'hip_x', 'hip_z', 'hip_pitch')
@@ -34,6 +34,9 @@ FEET = ('left', 'right')
 CHECK_INTERVAL_S = 0.002
 #: Sampling interval of the whole-walk checks (reach, stability), phase boundaries added.
 WALK_CHECK_INTERVAL_S = 0.005
+#: hip.mode zmp: the hip comes to rest this long after the last foot is flat (it decelerates
+#: with the ZMP inside the feet side by side).
+STOP_SETTLE_S = 0.5
 #: A sole point this far below the ground counts as penetration in the pivot contact.
 GROUND_TOLERANCE_M = 1e-6
 #: How many distinct swings (parameters and shape) are kept between plans.
@@ -174,6 +177,10 @@ class WalkPlan:
         #: reach check, which refuses a walk that reaches thigh + shank).
         self.max_reach_m: float = None
         self._initial_margin_m = initial_margin_m
+        #: Why the robot could not execute the walk (None: feasible; set by the planner's
+        #: feasibility check, which refuses such a walk unless walk.allow_infeasible).
+        self.infeasibility: str = None
+        self._check_samples: Samples = None
         self._stability: Stability = None
         self._summary: dict = None
         self._lazy_lock = threading.Lock()
@@ -190,7 +197,9 @@ class WalkPlan:
     def _figures(self):
         with self._lazy_lock:
             if self._summary is None:
-                checks = self.sample(self.check_times_s())
+                checks = self._check_samples
+                if checks is None:
+                    checks = self.sample(self.check_times_s())
                 st = stability(self, checks)
                 if self._initial_margin_m is not None:
                     st = replace(st, initial_margin_m=self._initial_margin_m)
@@ -792,6 +801,8 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
         swing_feet = [rear_foot if s % 2 == 0 else 1 - rear_foot for s in range(num_swings)]
     t = params.timing
     duration = (num_swings - 1) * t.step_period_s + t.step_period_s + t.double_support_s
+    if params.hip.mode == 'zmp':
+        duration += STOP_SETTLE_S
     swings, sinks, slips = [], [], []
     for s in range(num_swings):
         swing, (sink, slip) = _plan_swing(params, ground, footholds, s, geometry)
@@ -810,7 +821,56 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
         plan = with_hip_x(plan, hip_x)
     t_check = plan.check_times_s()
     plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
+    samples = plan.sample(t_check)
+    plan._check_samples = samples
+    plan.infeasibility = _infeasibility(plan, samples)
+    if plan.infeasibility is not None and not params.walk.allow_infeasible:
+        raise PlanningError(plan.infeasibility + ' (walk.allow_infeasible:=true plans it anyway)')
     return plan
+
+
+def _step_at(plan, t_s) -> int:
+    """Return the 1-based swing running at ``t_s``."""
+    return max(1, int(np.searchsorted(plan.swing_start_s, t_s, side='right')))
+
+
+def _infeasibility(plan, samples):
+    """
+    Return why the robot cannot execute the walk, or None (SPEC 15).
+
+    The exact ZMP (``zmp.model``) may leave the support by at most ``zmp.tolerance_m``;
+    the joints keep within the URDF's position and velocity limits.
+    """
+    t = samples.t_s
+    points = contact_points(plan, t, samples.position)
+    sup = support(points)
+    behind = sup.rear_x_m - samples.zmp_x_m
+    ahead = samples.zmp_x_m - sup.front_x_m
+    outside = np.maximum(behind, ahead)
+    i = int(np.argmax(outside))
+    if outside[i] > plan.params.zmp.tolerance_m:
+        double = not (np.isnan(points[0][0][i]) or np.isnan(points[1][0][i]))
+        where = 'behind the rear end' if behind[i] >= ahead[i] else 'ahead of the front end'
+        return (f'step {_step_at(plan, t[i])}: ZMP {outside[i] * 1e3:.0f} mm {where} of the '
+                f"{'double' if double else 'single'} support [{sup.rear_x_m[i]:.3f}, "
+                f'{sup.front_x_m[i]:.3f}] m at t = {t[i]:.3f} s (zmp.tolerance_m = '
+                f'{plan.params.zmp.tolerance_m:g})')
+    limits = {limit.name: limit for limit in shipped_body().joint_limits}
+    for j, name in enumerate(JOINT_NAMES):
+        limit = limits.get(name)
+        if limit is None:
+            continue
+        q, dq = samples.joint_position[:, j], samples.joint_velocity[:, j]
+        low, high = q - limit.lower_rad, limit.upper_rad - q
+        k = int(np.argmin(np.minimum(low, high)))
+        if min(low[k], high[k]) < 0.0:
+            return (f'step {_step_at(plan, t[k])}: {name} {q[k]:.3f} rad at t = {t[k]:.3f} s '
+                    f'is outside its URDF limits [{limit.lower_rad:g}, {limit.upper_rad:g}] rad')
+        k = int(np.argmax(np.abs(dq)))
+        if abs(dq[k]) > limit.velocity_rad_s:
+            return (f'step {_step_at(plan, t[k])}: {name} turns at {abs(dq[k]):.1f} rad/s at '
+                    f't = {t[k]:.3f} s, above its URDF limit {limit.velocity_rad_s:g} rad/s')
+    return None
 
 
 def _check_reach(plan, t, pos):
@@ -846,6 +906,7 @@ def _summary(plan, s) -> dict:
         'num_swings': plan.num_swings, 'start_x_m': plan.start_x_m,
         'goal_x_m': plan.goal_x_m,
         'margin_m': st.margin_m, 'double_support_margin_m': st.double_support_margin_m,
+        'feasible': plan.infeasibility is None, 'infeasibility': plan.infeasibility,
         'liftoff_offset_m': st.liftoff_offset_m, 'touchdown_offset_m': st.touchdown_offset_m,
         'max_sink_m': plan.contact_report['max_sink_m'],
         'max_slip_m': plan.contact_report['max_slip_m'],

@@ -18,7 +18,7 @@ solution and the fit repeated (the two-stage idea of Kajita et al. 2003), a few 
 import numpy as np
 from scipy import sparse
 from scipy.interpolate import BSpline, PPoly
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import splu
 
 from .dynamics import GRAVITY_M_S2
 from .errors import PlanningError
@@ -29,7 +29,8 @@ KNOT_INTERVAL_S = 0.025
 MIN_KNOT_GAP_S = 0.01
 #: Spacing of the times the ZMP is fitted at.
 FIT_INTERVAL_S = 0.005
-#: Fits with the legs' reaction from the previous fit (the first uses the offsets hip).
+#: Fits: the first moves the trunk and a share of the legs with the hip, each later one adds
+#: the rest of the legs' reaction from the fit before.
 ITERATIONS = 4
 #: Relative weight of the jerk penalty that keeps the spline smooth between samples.
 JERK_WEIGHT = 1e-8
@@ -130,6 +131,26 @@ def _moving_mass(body):
     return mass, mx / mass, mz / mass
 
 
+def _legs_reaction(plan, t, body, moving):
+    """
+    Return the legs' part of the ground reaction (force x, z, moment) not in ``moving``.
+
+    ``moving`` is the (mass, cx, cz) the fit moves with the hip; None when a leg cannot
+    reach a pose of ``plan``.
+    """
+    from .dynamics import body_wrench, multibody_wrench
+    from .walk import leg_states
+    s = plan.sample(t)
+    hip = ((s.position[:, 6], s.position[:, 7]), (s.acceleration[:, 6], s.acceleration[:, 7]))
+    whole = multibody_wrench(body, hip, (s.position[:, 8], 0.0, s.acceleration[:, 8]),
+                             leg_states(plan.params, s.position, s.velocity, s.acceleration))
+    mass, cx, cz = moving
+    own = body_wrench(mass, hip[0][0] + cx, hip[0][1] + cz, hip[1][0], hip[1][1])
+    legs = (whole.force_x_n - own.force_x_n, whole.force_z_n - own.force_z_n,
+            whole.moment_y_nm - own.moment_y_nm)
+    return legs if all(np.isfinite(v).all() for v in legs) else None
+
+
 def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     """
     Return the hip x (PPoly on [0, duration]) whose ZMP follows the support reference.
@@ -174,37 +195,27 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     ref = np.interp(t, wt, wx)
 
     mass, cx, cz = _moving_mass(body) if multibody else (1.0, 0.0, 0.0)
-    current = plan
-    for _ in range(ITERATIONS if multibody else 1):
-        if multibody:
-            from .dynamics import body_wrench, multibody_wrench
-            from .walk import leg_states
-            cs = current.sample(t)
-            states = leg_states(current.params, cs.position, cs.velocity, cs.acceleration)
-            hip = ((cs.position[:, 6], cs.position[:, 7]),
-                   (cs.acceleration[:, 6], cs.acceleration[:, 7]))
-            whole = multibody_wrench(body, hip, (cs.position[:, 8], 0.0, cs.acceleration[:, 8]),
-                                     states)
-            own = body_wrench(mass, hip[0][0] + cx, hip[0][1] + cz, hip[1][0], hip[1][1])
-            legs_fx = whole.force_x_n - own.force_x_n
-            legs_fz = whole.force_z_n - own.force_z_n
-            legs_m = whole.moment_y_nm - own.moment_y_nm
-        else:
-            legs_fx = legs_fz = legs_m = 0.0
-        height = z + cz - line_c - ref * slope
-        a = b0 - sparse.diags(height / g_z) @ b2
+    height = z + cz - line_c - ref * slope
+    a = (b0 - sparse.diags(height / g_z) @ b2).tocsc()
+    jerk = b3.tocsc()
+    af, jf = a[:, free], jerk[:, free]
+    solve = splu((af.T @ af + JERK_WEIGHT * (jf.T @ jf)).tocsc()).solve
+    offset = a @ fixed
+    jerk_offset = JERK_WEIGHT * (jf.T @ (jerk @ fixed))
+    legs = (0.0, 0.0, 0.0)
+    for iteration in range(ITERATIONS if multibody else 1):
+        if iteration:
+            legs = _legs_reaction(with_hip_x(plan, hip_x), t, body, (mass, cx, cz))
+            if legs is None:
+                break  # a leg cannot reach: the planner's reach check names it
+        legs_fx, legs_fz, legs_m = legs
         b = ref + (legs_m - (line_c + ref * slope) * legs_fx + ref * legs_fz) / (mass * g_z) - cx
-        a, b = a.tocsc(), b - a @ fixed
-        b3c = b3.tocsc()
-        af, jf = a[:, free], b3c[:, free]
-        normal = (af.T @ af + JERK_WEIGHT * (jf.T @ jf)).tocsc()
         coefficients = fixed.copy()
-        coefficients[free] = spsolve(normal, af.T @ b - JERK_WEIGHT * (jf.T @ (b3c @ fixed)))
+        coefficients[free] = solve(af.T @ (b - offset) - jerk_offset)
         if not np.isfinite(coefficients).all():
             raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)')
         hip_x = PPoly.from_spline(BSpline(knots, coefficients, 3, extrapolate=False))
         keep = np.diff(hip_x.x) > 0.0
         hip_x = PPoly.construct_fast(hip_x.c[:, keep], np.append(hip_x.x[:-1][keep], duration),
                                      extrapolate=False)
-        current = with_hip_x(plan, hip_x)
     return hip_x, (wt, wx)
