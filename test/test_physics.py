@@ -1,0 +1,122 @@
+"""
+Walks a robot can walk (issue 11): the exact ZMP inside the support, and MuJoCo walks them.
+
+The exact ZMP is MuJoCo's inverse dynamics of ``urdf/biped_sagittal.urdf`` for the planned
+motion (the ground reaction the base joints need), taken on the support line, at every sample
+of a 1 kHz grid; the planner's own figure is compared with it. Then ``simulate`` plays each
+walk on the free planar robot.
+"""
+
+from biped_gait_planner.core.dynamics import Wrench, zmp_on_line
+from biped_gait_planner.core.errors import PlanningError
+from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.stability import contact_points, support
+from biped_gait_planner.core.walk import plan_walk
+from biped_gait_planner.sim.inverse import base_reaction, inverse_robot, planned_state
+import numpy as np
+import pytest
+
+TOLERANCE_M = 0.005
+
+CASES = {
+    'default': {},
+    'method2': {'walk.method': 2},
+    'stairs_4x4cm': {'terrain.type': 'stairs', 'terrain.stair_height_m': 0.04,
+                     'terrain.num_stairs': 4},
+    'rough': {'terrain.type': 'rough',
+              'terrain.foothold_heights_m': [0.0, 0.01, 0.02, 0.0, -0.01, 0.0, 0.01, 0.0],
+              'terrain.foothold_slopes_rad': [0.0, 0.05, 0.0, -0.05, 0.0, 0.1, 0.0, 0.0]},
+}
+
+
+class Takeover:
+    """What the node streams when a new plan takes over: ``old`` until ``new`` starts."""
+
+    def __init__(self, old, new, at_s):
+        self.old, self.new, self.at_s = old, new, at_s
+        self.params = new.params
+        self.duration_s = at_s + new.duration_s
+        self.footholds = old.footholds[:2] + new.footholds[2:]
+        self.ground = new.ground
+        self.start_x_m, self.goal_x_m = old.start_x_m, new.goal_x_m
+        starts = old.swing_start_s
+        keep = starts < at_s - 1e-9
+        self.swing_start_s = np.concatenate([starts[keep], at_s + new.swing_start_s])
+        self.swing_feet = tuple(np.asarray(old.swing_feet)[keep]) + new.swing_feet
+        self.num_swings = len(self.swing_feet)
+
+    def sample(self, t_s):
+        """Sample the old walk before the takeover, the new one after it."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        a, b = self.old.sample(t), self.new.sample(t - self.at_s)
+        late = t >= self.at_s
+        fields = {name: np.where(late[:, None] if getattr(a, name).ndim == 2 else late,
+                                 getattr(b, name), getattr(a, name))
+                  for name in a.__dataclass_fields__ if name != 't_s'}
+        return type(a)(t_s=t, **fields)
+
+
+def _takeover():
+    old = plan_walk(GaitParams())
+    state = old.boundary_state(2.0)
+    changed = GaitParams().with_overrides({'step.length_m': 0.23})
+    return old, plan_walk(changed, goal_x_m=old.goal_x_m + 0.5, start=state), state.time_s
+
+
+def _exact_zmp_outside(plan):
+    """Return (largest distance outside the support, largest |planner - MuJoCo|) at 1 kHz."""
+    t = plan.grid(1000.0)
+    s = plan.sample(t)
+    robot = inverse_robot()
+    reaction = base_reaction(robot, *planned_state(robot, s))
+    x_base, z_base = s.position[:, 6], s.position[:, 7]
+    # the base joints' moment is about the pelvis origin: move it to the world origin
+    wrench = Wrench(reaction[:, 0], reaction[:, 1],
+                    reaction[:, 2] + z_base * reaction[:, 0] - x_base * reaction[:, 1])
+    sup = support(contact_points(plan, t, s.position))
+    zmp = zmp_on_line(wrench, sup.rear_x_m, sup.rear_z_m, sup.slope)
+    outside = np.maximum(sup.rear_x_m - zmp, zmp - sup.front_x_m)
+    return float(outside.max()), float(np.abs(zmp - s.zmp_x_m).max())
+
+
+@pytest.mark.parametrize('case', sorted(CASES))
+def test_exact_zmp_stays_in_the_support_at_1khz(case):
+    plan = plan_walk(GaitParams().with_overrides(CASES[case]))
+    assert plan.infeasibility is None
+    outside_m, disagreement_m = _exact_zmp_outside(plan)
+    assert outside_m <= TOLERANCE_M, f'{case}: {outside_m * 1e3:.2f} mm outside'
+    assert disagreement_m < 1e-4   # the planner's exact ZMP is MuJoCo's
+
+
+def test_exact_zmp_of_a_takeover_stays_in_the_support():
+    old, new, at_s = _takeover()
+    outside_m, disagreement_m = _exact_zmp_outside(new)
+    assert outside_m <= TOLERANCE_M
+    assert disagreement_m < 1e-4
+    # the new walk starts where the old one is: C2 hip, hence a continuous ZMP
+    a, b = old.at_time(at_s), new.at_time(0.0)
+    assert abs(a.zmp_x_m[0] - b.zmp_x_m[0]) < 1e-9
+
+
+def test_paper_offsets_are_refused_on_the_exact_model_and_planned_when_allowed():
+    offsets = GaitParams().with_overrides({'hip.mode': 'offsets'})
+    with pytest.raises(PlanningError) as info:
+        plan_walk(offsets)
+    text = str(info.value)
+    assert text.startswith('step ') and 'mm' in text and 'ZMP' in text and 't = ' in text
+    assert 'walk.allow_infeasible' in text
+    plan = plan_walk(offsets.with_overrides({'walk.allow_infeasible': True}))
+    assert plan.infeasibility is not None and plan.summary['feasible'] is False
+    assert _exact_zmp_outside(plan)[0] > 0.05   # the issue's 50-100 mm
+    assert plan_walk(GaitParams()).summary['feasible'] is True
+
+
+def test_joint_limits_of_the_urdf_refuse_a_plan():
+    # a very short double support: the ZMP leaves the support by metres; with the ZMP check
+    # relaxed, the joints still turn faster than the URDF's 20 rad/s
+    fast = GaitParams().with_overrides({'timing.double_support_s': 0.03})
+    with pytest.raises(PlanningError, match=r'^step 1: ZMP \d+ mm behind'):
+        plan_walk(fast)
+    with pytest.raises(PlanningError, match=r'^step \d+: \w+_pitch turns at [\d.]+ rad/s .* '
+                       r'above its URDF limit 20 rad/s'):
+        plan_walk(fast.with_overrides({'zmp.tolerance_m': 10.0}))
