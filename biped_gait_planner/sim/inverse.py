@@ -1,0 +1,110 @@
+"""
+The exact ZMP of a planned motion by MuJoCo inverse dynamics (SPEC 15: physics is the contract).
+
+The plan fixes the whole motion: the base from hip x, z and pitch, the joints from their
+planned positions, velocities and accelerations. ``mujoco.mj_inverse`` with every constraint
+disabled (no contacts, no joint limits) returns the generalised forces that motion needs; those
+of the three unactuated base joints can only come from the ground, so they are its reaction:
+force x, force z and the moment about +y through the pelvis origin. The ZMP on a horizontal
+plane z = h is the point of it about which that reaction has no moment.
+"""
+
+import functools
+
+import mujoco
+import numpy as np
+
+from .model import Robot, robot_spec, zmp_x_of_wrench
+
+#: Contacts, joint limits and actuators are off: the bodies' dynamics and gravity are left.
+INVERSE_DISABLE_FLAGS = (mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+                         | mujoco.mjtDisableBit.mjDSBL_CONTACT
+                         | mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+
+
+@functools.lru_cache(maxsize=1)
+def inverse_robot() -> Robot:
+    """Return the robot without ground or servos, constraints disabled (shared, read only)."""
+    model = robot_spec().compile()
+    model.opt.disableflags |= INVERSE_DISABLE_FLAGS
+    return Robot.of(model)
+
+
+def planned_state(robot: Robot, samples):
+    """
+    Return qpos, qvel, qacc (n, nv) of the planned motion of ``samples`` (a plan's Samples).
+
+    The base is (hip_x, hip_z, hip_pitch) of the Cartesian channels, the joints JOINT_NAMES.
+    """
+    n = len(samples.t_s)
+    m = robot.model
+    qpos = np.zeros((n, m.nq))
+    qvel = np.zeros((n, m.nv))
+    qacc = np.zeros((n, m.nv))
+    for out, adr, base, joints in (
+            (qpos, robot.base_qpos, samples.position, samples.joint_position),
+            (qvel, robot.base_dof, samples.velocity, samples.joint_velocity),
+            (qacc, robot.base_dof, samples.acceleration, samples.joint_acceleration)):
+        out[:, adr] = base[:, 6:9]
+    qpos[:, robot.joint_qpos] = samples.joint_position
+    qvel[:, robot.joint_dof] = samples.joint_velocity
+    qacc[:, robot.joint_dof] = samples.joint_acceleration
+    return qpos, qvel, qacc
+
+
+def base_reaction(robot: Robot, qpos, qvel, qacc) -> np.ndarray:
+    """
+    Return the ground reaction (n, 3) that the motion (qpos, qvel, qacc) needs.
+
+    Columns: force x (N), force z (N), moment about +y through the pelvis origin (N m): the
+    generalised forces of the base joints from ``mj_inverse`` on ``robot`` (whose model must
+    have its constraints disabled, as :func:`inverse_robot`'s).
+    """
+    m = robot.model
+    data = mujoco.MjData(m)
+    qpos, qvel, qacc = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (qpos, qvel, qacc))
+    out = np.empty((len(qpos), 3))
+    for k in range(len(qpos)):
+        data.qpos[:] = qpos[k]
+        data.qvel[:] = qvel[k]
+        data.qacc[:] = qacc[k]
+        mujoco.mj_inverse(m, data)
+        out[k] = data.qfrc_inverse[robot.base_dof]
+    return out
+
+
+def zmp_x_of_motion(robot: Robot, qpos, qvel, qacc, height_m=0.0) -> np.ndarray:
+    """
+    Return the ZMP x on the plane z = ``height_m`` (scalar or per sample) of a motion.
+
+    ``qpos``, ``qvel``, ``qacc`` are (n, nq) / (n, nv) states of ``robot`` (constraints
+    disabled).
+    """
+    qpos = np.atleast_2d(np.asarray(qpos, dtype=float))
+    r = base_reaction(robot, qpos, qvel, qacc)
+    return zmp_x_of_wrench(qpos[:, robot.base_qpos[0]], qpos[:, robot.base_qpos[1]],
+                           r[:, 0], r[:, 1], r[:, 2], height_m)
+
+
+def planned_zmp_x(plan, t_s, height_m=0.0) -> np.ndarray:
+    """
+    Return the exact ZMP x of a plan at times ``t_s`` on the plane z = ``height_m``.
+
+    Parameters
+    ----------
+    plan : WalkPlan
+        The plan (its URDF robot: ``urdf/biped_sagittal.urdf``).
+    t_s : array_like
+        Walk times (clamped to the walk as by ``plan.sample``).
+    height_m : float or array_like
+        Height of the plane, one value or one per time.
+
+    Returns
+    -------
+    numpy.ndarray
+        The ZMP x per time (m).
+
+    """
+    robot = inverse_robot()
+    state = planned_state(robot, plan.sample(np.atleast_1d(np.asarray(t_s, dtype=float))))
+    return zmp_x_of_motion(robot, *state, height_m=height_m)

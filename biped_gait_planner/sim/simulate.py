@@ -1,0 +1,406 @@
+"""
+Play a plan on the URDF robot in MuJoCo and report how it went (``biped_gait simulate``).
+
+The robot stands ``SETTLE_S`` in the plan's initial pose, walks, then stands ``STAND_S`` in
+its final pose. Position servos on the six joints (:func:`~.model.add_servos`) are fed the
+plan's joint positions and velocities at every time step; the planar base is free. The
+simulation stops at a fall: a body other than a foot touching the ground, the pelvis more
+than ``FALL_DROP_M`` below the planned hip, or pitched more than ``FALL_PITCH_RAD``.
+
+Times in the report are on the walk's clock (0 at its start; the settling is negative).
+"""
+
+from dataclasses import dataclass
+import math
+
+import mujoco
+import numpy as np
+
+from .inverse import inverse_robot, planned_state, zmp_x_of_motion
+from .model import add_ground, add_servos, Robot, robot_spec, terrain_boxes, zmp_x_of_wrench
+from ..core.errors import ParameterError
+from ..core.legs import JOINT_NAMES
+from ..core.stability import contact_intervals
+from ..core.step import foot_geometry
+
+#: Servo gains of every joint: stiffness (N m per rad) and damping (N m s per rad), with the
+#: rotor inertia ARMATURE_KG_M2 of model.py. Chosen on the Table I walks (level, stairs,
+#: method 2) and standing still: the pelvis within about 10 mm of the plan, slip under 5 mm;
+#: 4000-5000 N m/rad and 60-80 N m s/rad do about as well, 2000 N m/rad lets method 2 fall.
+KP_NM_PER_RAD = 5000.0
+KV_NM_S_PER_RAD = 60.0
+#: Simulation time step (s) and the largest one accepted.
+TIMESTEP_S = 0.00025
+MAX_TIMESTEP_S = 0.00025
+#: Standing in the initial pose before the walk and in the final pose after it (s).
+SETTLE_S = 0.5
+STAND_S = 1.0
+#: Fall criteria: the pelvis this far below the planned hip z, or pitched this far.
+FALL_DROP_M = 0.10
+FALL_PITCH_RAD = 0.5
+#: A progress report every this many simulated seconds.
+PROGRESS_INTERVAL_S = 1.0
+#: The CoP is measured only where the ground carries at least this share of the weight.
+MIN_LOAD_FRACTION = 0.05
+FEET = ('left', 'right')
+
+
+def _finite(value):
+    """Return a float, or None for NaN and infinities (JSON has neither)."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+@dataclass(frozen=True)
+class ContactPhase:
+    """
+    One planned ground contact of one foot, as simulated.
+
+    ``slip_m`` is the largest horizontal drift of the foot over the ground in the phase (max -
+    min of its sliding distance): the time integral of the horizontal velocity of the foot's
+    material point at the centre of its simulated contacts, so rolling about the toe or the
+    heel is no slip (the planned slip of the ``knots`` contact model is).
+    ``rotation_rad`` is the largest |simulated - planned foot pitch| in the phase.
+    """
+
+    foot: str
+    start_s: float
+    end_s: float
+    slip_m: float
+    rotation_rad: float
+
+    def to_mapping(self) -> dict:
+        """Return the phase as a JSON-ready dict."""
+        return {'foot': self.foot, 'start_s': _finite(self.start_s),
+                'end_s': _finite(self.end_s), 'slip_m': _finite(self.slip_m),
+                'rotation_rad': _finite(self.rotation_rad)}
+
+
+@dataclass(frozen=True)
+class SimReport:
+    """
+    What a simulated walk did (SPEC 15).
+
+    Attributes
+    ----------
+    fell : bool
+        Whether a fall criterion was met (the simulation stopped there).
+    fall_time_s, fall_reason, fall_phase : float, str, str
+        When (walk clock), why, and in which phase of the walk (None when it walked).
+    walk_duration_s : float
+        The plan's duration.
+    simulated_until_s : float
+        Walk clock of the last simulated sample.
+    timestep_s, kp_nm_per_rad, kv_nm_s_per_rad, armature_kg_m2 : float
+        The simulation step, the servo gains and the servos' rotor inertia.
+    base_x_error_m, base_z_error_m, base_pitch_error_rad : float
+        Max |simulated - planned| pelvis x, z and pitch over the walk.
+    end_pitch_rad, end_speed_m_s : float
+        Pelvis pitch and speed (x, z) at the last sample: a robot still tipping when the
+        simulation ends shows here.
+    max_slip_m, max_foot_rotation_rad : float
+        The largest ``slip_m`` and ``rotation_rad`` of ``contacts``.
+    contacts : tuple of ContactPhase
+        Every planned contact phase of each foot (cut at a fall).
+    cop_error_m, cop_rms_error_m : float
+        Max and RMS |CoP - planned ZMP| in single support of the walk; the CoP is the x of
+        the measured contact forces' resultant on the plane of the stance sole.
+    exact_zmp_error_m : float
+        Max |planned ZMP - exact ZMP| in single support of the walk: the exact ZMP is that of
+        the planned motion by MuJoCo inverse dynamics (a check of the plan's own figure).
+    peak_torque_nm : dict
+        Max |servo torque| per joint (JOINT_NAMES).
+    effort_limit_nm : dict
+        The URDF effort limits the servo torques are clipped to.
+    saturated_joints : tuple of str
+        Joints whose torque reached the limit.
+    num_samples : int
+        Simulated time steps.
+
+    """
+
+    fell: bool
+    fall_time_s: float
+    fall_reason: str
+    fall_phase: str
+    walk_duration_s: float
+    simulated_until_s: float
+    timestep_s: float
+    kp_nm_per_rad: float
+    kv_nm_s_per_rad: float
+    armature_kg_m2: float
+    base_x_error_m: float
+    base_z_error_m: float
+    base_pitch_error_rad: float
+    end_pitch_rad: float
+    end_speed_m_s: float
+    max_slip_m: float
+    max_foot_rotation_rad: float
+    contacts: tuple
+    cop_error_m: float
+    cop_rms_error_m: float
+    exact_zmp_error_m: float
+    peak_torque_nm: dict
+    effort_limit_nm: dict
+    saturated_joints: tuple
+    num_samples: int
+
+    def to_mapping(self) -> dict:
+        """Return the report as a JSON-ready dict (non-finite numbers as None)."""
+        out = {}
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            if name == 'contacts':
+                value = [c.to_mapping() for c in value]
+            elif isinstance(value, dict):
+                value = {k: _finite(v) for k, v in value.items()}
+            elif isinstance(value, tuple):
+                value = list(value)
+            elif isinstance(value, float):
+                value = _finite(value)
+            out[name] = value
+        return out
+
+    def describe(self) -> str:
+        """Return a short human summary (a few lines)."""
+        if self.fell:
+            head = (f'fell at t = {self.fall_time_s:.3f} s ({self.fall_phase}): '
+                    f'{self.fall_reason}')
+        else:
+            head = f'walked: {self.walk_duration_s:.2f} s without a fall'
+        joint = max(self.peak_torque_nm, key=self.peak_torque_nm.get)
+        mm = 1000.0
+        return '\n'.join([
+            head,
+            f'base error: x {mm * self.base_x_error_m:.1f} mm, z {mm * self.base_z_error_m:.1f} '
+            f'mm, pitch {self.base_pitch_error_rad:.3f} rad; at the end pitch '
+            f'{self.end_pitch_rad:+.3f} rad, speed {self.end_speed_m_s:.3f} m/s',
+            f'feet in contact: slip {mm * self.max_slip_m:.2f} mm, unplanned rotation '
+            f'{self.max_foot_rotation_rad:.3f} rad ({len(self.contacts)} contact phases)',
+            f'CoP - planned ZMP (single support): max {mm * self.cop_error_m:.1f} mm, rms '
+            f'{mm * self.cop_rms_error_m:.1f} mm; planned - exact ZMP max '
+            f'{mm * self.exact_zmp_error_m:.1f} mm',
+            f'peak torque {self.peak_torque_nm[joint]:.1f} N m ({joint})'
+            + (f'; at the effort limit: {", ".join(self.saturated_joints)}'
+               if self.saturated_joints else ''),
+            f'{self.num_samples} samples of {1000.0 * self.timestep_s:g} ms'])
+
+
+def build_simulation(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
+                     timestep_s=TIMESTEP_S) -> Robot:
+    """
+    Return the robot with the plan's ground and terrain, servos and simulation options.
+
+    Raises
+    ------
+    ParameterError
+        When the time step is out of range or the plan's legs and feet are not the URDF's.
+
+    """
+    if not (math.isfinite(timestep_s) and 0.0 < timestep_s <= MAX_TIMESTEP_S):
+        raise ParameterError('timestep_s', timestep_s, f'must be > 0 and <= {MAX_TIMESTEP_S} s')
+    spec = robot_spec()
+    boxes, floor_z = terrain_boxes(plan)
+    add_ground(spec, boxes, floor_z)
+    add_servos(spec, kp_nm_per_rad, kv_nm_s_per_rad)
+    spec.option.timestep = timestep_s
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    robot = Robot.of(spec.compile())
+    robot.check_dimensions(plan.params)
+    return robot
+
+
+def _phase_name(plan, t):
+    """Return the phase of the walk at walk time ``t`` in words."""
+    if t < 0.0:
+        return 'settling before the walk'
+    if t > plan.duration_s:
+        return 'standing after the walk'
+    timing = plan.params.timing
+    s = int(np.searchsorted(plan.swing_start_s, t, side='right')) - 1
+    tau = t - plan.swing_start_s[s]
+    foot = FEET[plan.swing_feet[s]]
+    if tau <= timing.double_support_s:
+        return f'swing {s + 1} of {plan.num_swings}, {foot} toe-off'
+    if tau < timing.step_period_s:
+        return f'swing {s + 1} of {plan.num_swings}, {foot} foot in the air'
+    return f'swing {s + 1} of {plan.num_swings}, {foot} heel strike'
+
+
+def _runs(mask):
+    """Return (start, stop) index pairs of the runs of True in ``mask``."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1))
+
+
+def simulate(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
+             timestep_s=TIMESTEP_S, settle_s=SETTLE_S, stand_s=STAND_S,
+             progress=None) -> SimReport:
+    """
+    Simulate a plan on the URDF robot and return the :class:`SimReport`.
+
+    Parameters
+    ----------
+    plan : WalkPlan
+        The walk (``plan_walk``), from rest.
+    kp_nm_per_rad, kv_nm_s_per_rad : float
+        Servo gains.
+    timestep_s : float
+        Simulation time step, at most ``MAX_TIMESTEP_S``.
+    settle_s, stand_s : float
+        Standing before and after the walk.
+    progress : callable, optional
+        Called as ``progress(simulated_s, total_s)`` every ``PROGRESS_INTERVAL_S``.
+
+    Raises
+    ------
+    ParameterError
+        See :func:`build_simulation`.
+
+    """
+    robot = build_simulation(plan, kp_nm_per_rad, kv_nm_s_per_rad, timestep_s)
+    m = robot.model
+    d = mujoco.MjData(m)
+    total_s = settle_s + plan.duration_s + stand_s
+    n = int(round(total_s / timestep_s)) + 1
+    t_walk = np.arange(n) * timestep_s - settle_s
+    s = plan.sample(t_walk)
+    ctrl = np.hstack([s.joint_position, s.joint_velocity])
+    hip_z = s.position[:, 7]
+    qpos0, _, _ = planned_state(robot, plan.sample(np.zeros(1)))
+    d.qpos[:] = qpos0[0]
+    mujoco.mj_forward(m, d)
+
+    qpos = np.empty((n, m.nq))
+    feet_rot = np.empty((n, 2, 2))
+    # Per foot: (omega_y, v_x) of its com-based velocity, and the centre (x, z) of its contacts.
+    feet_vel = np.empty((n, 2, 2))
+    touch = np.full((n, 2, 2), np.nan)
+    centre_z = np.empty(n)
+    root = m.body_rootid[robot.foot_body[0]]
+    soles = robot.foot_geom
+    reaction = np.empty((n, 3))
+    torque = np.empty((n, 6))
+    feet = robot.foot_body
+    base_dof, joint_dof = robot.base_dof, robot.joint_dof
+    body_geom = robot.body_geom
+    z_adr, pitch_adr = robot.base_qpos[1], robot.base_qpos[2]
+    every = max(1, int(round(PROGRESS_INTERVAL_S / timestep_s)))
+    reason = None
+    k = -1
+    for k in range(n):
+        d.ctrl[:] = ctrl[k]
+        qpos[k] = d.qpos
+        mujoco.mj_step(m, d)
+        # Kinematics, contacts and forces of mj_step are those of the state before it (t_k).
+        feet_rot[k] = d.xmat[feet][:, 0:3:2]
+        feet_vel[k] = d.cvel[feet][:, 1:4:2]
+        centre_z[k] = d.subtree_com[root, 2]
+        reaction[k] = d.qfrc_constraint[base_dof]
+        torque[k] = d.qfrc_actuator[joint_dof]
+        if d.ncon:
+            geoms = d.contact.geom
+            touching = body_geom[geoms]
+            if touching.any():
+                body = m.body(int(m.geom_bodyid[geoms[touching][0]])).name
+                reason = f'{body} touched the ground'
+            for foot in range(2):
+                hit = (geoms == soles[foot]).any(axis=1)
+                if hit.any():
+                    touch[k, foot] = d.contact.pos[hit][:, 0:3:2].mean(axis=0)
+        q = qpos[k]
+        if reason is None and q[z_adr] < hip_z[k] - FALL_DROP_M:
+            reason = (f'the pelvis dropped {1000.0 * (hip_z[k] - q[z_adr]):.0f} mm below the '
+                      f'planned hip (limit {1000.0 * FALL_DROP_M:.0f} mm)')
+        if reason is None and abs(q[pitch_adr]) > FALL_PITCH_RAD:
+            reason = f'the pelvis pitched {q[pitch_adr]:+.3f} rad (limit {FALL_PITCH_RAD} rad)'
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            reason = 'the simulation diverged (MuJoCo reset it)'
+        if reason is not None:
+            break
+        if progress is not None and k and k % every == 0:
+            progress(k * timestep_s, total_s)
+    count = k + 1
+    end_speed = float(np.hypot(*d.qvel[robot.base_dof[:2]]))
+    # Horizontal velocity of the foot's material point at its contact centre (slip speed):
+    # v_x + omega_y (z - z_c), the com-based velocity being about the subtree centre z_c.
+    slip_speed = feet_vel[:, :, 1] + feet_vel[:, :, 0] * (touch[:, :, 1] - centre_z[:, None])
+    return _report(plan, robot, s, count, qpos[:count], feet_rot[:count],
+                   slip_speed[:count] * timestep_s, reaction[:count], torque[:count], reason,
+                   (timestep_s, kp_nm_per_rad, kv_nm_s_per_rad, end_speed))
+
+
+def _exact_zmp_error(plan, s, single, sole_z):
+    """Return max |planned - exact ZMP| over the ``single`` support samples of ``s``."""
+    if not single.any():
+        return float('nan')
+    robot = inverse_robot()
+    state = planned_state(robot, plan.sample(s.t_s[single]))
+    exact = zmp_x_of_motion(robot, *state, height_m=sole_z[single])
+    return float(np.abs(exact - s.zmp_x_m[single]).max())
+
+
+def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reason, setup):
+    """Return the :class:`SimReport` of the first ``count`` samples of the grid ``s``."""
+    g = foot_geometry(plan.params)
+    t_all = s.t_s
+    t = t_all[:count]
+    planned_contacts = contact_intervals(plan, s)
+    touching_all = [~np.isnan(lo) for lo, _ in planned_contacts]
+    walk_all = (t_all >= 0.0) & (t_all <= plan.duration_s + 1e-12)
+    single_all = walk_all & (touching_all[0] ^ touching_all[1])
+    stance = np.where(touching_all[0], 0, 1)
+    rows = np.arange(len(t_all))
+    sole_z_all = g.sole_point(s.position[rows, 3 * stance], s.position[rows, 3 * stance + 1],
+                              s.position[rows, 3 * stance + 2], 0.0)[1]
+    exact_error = _exact_zmp_error(plan, s, single_all, sole_z_all)
+    base = qpos[:, robot.base_qpos]
+    plan_pos = s.position[:count]
+    walk = (t >= 0.0) & (t <= plan.duration_s + 1e-12)
+
+    def max_abs(values, mask=walk):
+        return float(np.abs(values[mask]).max()) if mask.any() else float('nan')
+
+    errors = [max_abs(base[:, i] - plan_pos[:, 6 + i]) for i in range(3)]
+    contacts = []
+    for foot in range(2):
+        sim_p = np.arctan2(feet_rot[:, foot, 1], feet_rot[:, foot, 0])
+        rotation = np.abs(sim_p - plan_pos[:, 3 * foot + 2])
+        step = np.nan_to_num(slide[:, foot])
+        for a, b in _runs(touching_all[foot][:count]):
+            drift = np.concatenate([[0.0], np.cumsum(step[a:b])])
+            contacts.append(ContactPhase(FEET[foot], float(t[a]), float(t[b - 1]),
+                                         float(np.ptp(drift)), float(rotation[a:b].max())))
+    contacts.sort(key=lambda c: (c.start_s, c.foot))
+    single = single_all[:count]
+    cop = zmp_x_of_wrench(base[:, 0], base[:, 1], reaction[:, 0], reaction[:, 1],
+                          reaction[:, 2], sole_z_all[:count])
+    weight = robot.model.body_subtreemass[0] * -robot.model.opt.gravity[2]
+    loaded = single & (reaction[:, 1] > MIN_LOAD_FRACTION * weight)
+    cop_error = cop - s.zmp_x_m[:count]
+    limits = robot.effort_limit_nm()
+    peaks = np.abs(torque).max(axis=0) if count else np.zeros(6)
+    fell = reason is not None
+    timestep_s, kp, kv, end_speed = setup
+    joints = robot.model.dof_armature[robot.joint_dof]
+    return SimReport(
+        fell=fell, fall_time_s=float(t[-1]) if fell else None, fall_reason=reason,
+        fall_phase=_phase_name(plan, float(t[-1])) if fell else None,
+        walk_duration_s=plan.duration_s, simulated_until_s=float(t[-1]),
+        timestep_s=timestep_s, kp_nm_per_rad=kp, kv_nm_s_per_rad=kv,
+        armature_kg_m2=float(joints.max()),
+        base_x_error_m=errors[0], base_z_error_m=errors[1], base_pitch_error_rad=errors[2],
+        end_pitch_rad=float(base[-1, 2]), end_speed_m_s=end_speed,
+        max_slip_m=max((c.slip_m for c in contacts), default=float('nan')),
+        max_foot_rotation_rad=max((c.rotation_rad for c in contacts), default=float('nan')),
+        contacts=tuple(contacts), cop_error_m=max_abs(cop_error, loaded),
+        cop_rms_error_m=float(np.sqrt(np.mean(cop_error[loaded] ** 2))) if loaded.any()
+        else float('nan'),
+        exact_zmp_error_m=exact_error,
+        peak_torque_nm={name: float(v) for name, v in zip(JOINT_NAMES, peaks)},
+        effort_limit_nm={name: float(v) for name, v in zip(JOINT_NAMES, limits)},
+        saturated_joints=tuple(name for name, v, lim in zip(JOINT_NAMES, peaks, limits)
+                               if v >= lim - 1e-6),
+        num_samples=count)
