@@ -129,6 +129,37 @@ def cmd_replay(args):
     return 0
 
 
+def cmd_simulate(args):
+    """Play the walk on the URDF in MuJoCo; exit 1 when the robot falls."""
+    try:
+        from ..sim.simulate import simulate
+    except ImportError as exc:
+        raise UsageError(f'simulate needs the mujoco package ({exc})') from None
+    plan = plan_walk(_params(args))
+    out = None
+    if args.out:
+        try:
+            out = open(args.out, 'w', encoding='utf-8')
+        except OSError as exc:
+            raise ParameterError('--out', args.out,
+                                 f'cannot be written ({exc.strerror})') from None
+
+    def progress(done_s, total_s):
+        print(f'biped_gait: simulated {done_s:.0f} of {total_s:.1f} s', file=sys.stderr,
+              flush=True)
+
+    try:
+        report = simulate(plan, progress=progress)
+        if out is not None:
+            json.dump(report.to_mapping(), out, indent=2)
+            out.write('\n')
+    finally:
+        if out is not None:
+            out.close()
+    print(report.describe())
+    return 1 if report.fell else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``biped_gait``."""
     common = _Parser(add_help=False)
@@ -161,6 +192,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('bag')
     p.add_argument('--out', default=None, help='folder of the recovered bag')
     p.set_defaults(func=cmd_recover)
+    p = sub.add_parser('simulate', help='play the walk on the URDF in MuJoCo (exit 1: fell)')
+    p.add_argument('--params', metavar='F.yaml', help="the node's params file")
+    p.add_argument('-p', action='append', metavar='name:=value',
+                   help='override a parameter (ROS syntax, repeatable)')
+    p.add_argument('--out', default=None, metavar='F.json', help='write the report as JSON')
+    p.set_defaults(func=cmd_simulate)
     return parser
 
 
