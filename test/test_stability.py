@@ -1,9 +1,9 @@
 """ZMP models, support interval, margins and the hip-offset optimiser (SPEC 8)."""
 
 from biped_gait_planner.core.body import shipped_body
+from biped_gait_planner.core.dynamics import GRAVITY_M_S2
 from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.dynamics import GRAVITY_M_S2
 from biped_gait_planner.core.stability import optimize_offsets
 from biped_gait_planner.core.walk import plan_walk
 import numpy as np

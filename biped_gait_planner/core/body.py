@@ -114,7 +114,8 @@ def read_urdf(path) -> BodyModel:
         root = ElementTree.parse(path).getroot()
         links = []
         for name in LINKS:
-            element = root.find(f"link[@name='{'pelvis' if name == 'pelvis' else 'left_' + name}']")
+            urdf_name = name if name == 'pelvis' else 'left_' + name
+            element = root.find(f"link[@name='{urdf_name}']")
             inertial = element.find('inertial')
             origin = inertial.find('origin')
             xyz = _floats(None if origin is None else origin.get('xyz'), 3)

@@ -169,7 +169,7 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
         Fit the exact ZMP of every body (else one mass at the hip).
 
     """
-    from .stability import contact_points, support, zmp_x
+    from .stability import contact_points, support
     from .walk import with_hip_x
     duration = plan.duration_s
     # Midway between grid points: never on a contact event, where C1 walks jump.
@@ -203,6 +203,7 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     offset = a @ fixed
     jerk_offset = JERK_WEIGHT * (jf.T @ (jerk @ fixed))
     legs = (0.0, 0.0, 0.0)
+    hip_x = None
     for iteration in range(ITERATIONS if multibody else 1):
         if iteration:
             legs = _legs_reaction(with_hip_x(plan, hip_x), t, body, (mass, cx, cz))

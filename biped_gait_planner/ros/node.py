@@ -428,6 +428,10 @@ class GaitPlannerNode(Node):
                 plan = plan_walk(params, start=boundary, goal_x_m=goal_x)
                 origin['offset_ns'] = int(round(boundary.time_s * 1e9))
                 origin['continuity_of'] = (base.plan, boundary.time_s)
+        if plan.infeasibility is not None:
+            # walk.allow_infeasible: planned as asked, but the robot cannot execute it
+            self.get_logger().warning(f'walk.allow_infeasible: streaming an infeasible walk: '
+                                      f'{plan.infeasibility}')
         # Only what the stream and the answer need is done here; the other plan messages, the
         # bag and the continuity figures are made by the finisher thread (see _announce).
         # A takeover starts LEAD_S or more from now: the prefetch thread has its first samples
@@ -979,6 +983,10 @@ class GaitPlannerNode(Node):
             problems.append('realtime priority refused')
         if values['recording_dropped'] or values['recording_errors']:
             problems.append('recording problems')
+        active = self._streamer.position()[0]
+        infeasible = getattr(getattr(active, 'plan', None), 'infeasibility', None)
+        if infeasible is not None:
+            problems.append(f'infeasible walk (walk.allow_infeasible): {infeasible}')
         if values.get('ik_reach_ratio', 0.0) > 1.0:
             problems.append('legs cannot reach')
             level = ERROR
