@@ -16,12 +16,12 @@ import math
 import mujoco
 import numpy as np
 
-from .inverse import inverse_robot, planned_state, zmp_x_of_motion
-from .model import add_ground, add_servos, Robot, robot_spec, terrain_boxes, zmp_x_of_wrench
+from .inverse import base_reaction, inverse_robot, planned_state
+from .model import add_ground, add_servos, Robot, robot_spec, terrain_boxes
+from ..core.dynamics import Wrench, zmp_on_line
 from ..core.errors import ParameterError
 from ..core.legs import JOINT_NAMES
-from ..core.stability import contact_intervals
-from ..core.step import foot_geometry
+from ..core.stability import contact_points, support
 
 #: Servo gains of every joint: stiffness (N m per rad) and damping (N m s per rad), with the
 #: rotor inertia ARMATURE_KG_M2 of model.py. Chosen on the Table I walks (level, stairs,
@@ -104,12 +104,15 @@ class SimReport:
         The largest ``slip_m`` and ``rotation_rad`` of ``contacts``.
     contacts : tuple of ContactPhase
         Every planned contact phase of each foot (cut at a fall).
-    cop_error_m, cop_rms_error_m : float
-        Max and RMS |CoP - planned ZMP| in single support of the walk; the CoP is the x of
-        the measured contact forces' resultant on the plane of the stance sole.
+    cop_error_m, cop_rms_error_m, cop_error_time_s : float
+        Max and RMS |CoP - planned ZMP| in single support of the walk (samples where the
+        ground carries at least MIN_LOAD_FRACTION of the weight). The CoP is where the
+        resultant of the simulated contact forces meets the planned support line (the stance
+        sole), the line the planned ZMP is taken on; the time of the max.
     exact_zmp_error_m : float
         Max |planned ZMP - exact ZMP| in single support of the walk: the exact ZMP is that of
-        the planned motion by MuJoCo inverse dynamics (a check of the plan's own figure).
+        the planned motion by MuJoCo inverse dynamics, on the same line (a check of the
+        plan's own figure).
     peak_torque_nm : dict
         Max |servo torque| per joint (JOINT_NAMES).
     effort_limit_nm : dict
@@ -141,6 +144,7 @@ class SimReport:
     contacts: tuple
     cop_error_m: float
     cop_rms_error_m: float
+    cop_error_time_s: float
     exact_zmp_error_m: float
     peak_torque_nm: dict
     effort_limit_nm: dict
@@ -179,8 +183,10 @@ class SimReport:
             f'{self.end_pitch_rad:+.3f} rad, speed {self.end_speed_m_s:.3f} m/s',
             f'feet in contact: slip {mm * self.max_slip_m:.2f} mm, unplanned rotation '
             f'{self.max_foot_rotation_rad:.3f} rad ({len(self.contacts)} contact phases)',
-            f'CoP - planned ZMP (single support): max {mm * self.cop_error_m:.1f} mm, rms '
-            f'{mm * self.cop_rms_error_m:.1f} mm; planned - exact ZMP max '
+            f'CoP - planned ZMP (single support): max {mm * self.cop_error_m:.1f} mm (t = '
+            f'{math.nan if self.cop_error_time_s is None else self.cop_error_time_s:.3f} s), '
+            f'rms {mm * self.cop_rms_error_m:.1f} mm; '
+            f'planned - exact ZMP max '
             f'{mm * self.exact_zmp_error_m:.1f} mm',
             f'peak torque {self.peak_torque_nm[joint]:.1f} N m ({joint})'
             + (f'; at the effort limit: {", ".join(self.saturated_joints)}'
@@ -332,30 +338,41 @@ def simulate(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
                    (timestep_s, kp_nm_per_rad, kv_nm_s_per_rad, end_speed))
 
 
-def _exact_zmp_error(plan, s, single, sole_z):
+def _zmp_on_support(sup, rows, base_x, base_z, reaction):
+    """
+    Return the x on the support line where a ground reaction has no moment (SPEC 15).
+
+    ``reaction`` (n, 3) holds the base joints' generalised forces (force x, force z, moment
+    about the pelvis origin ``(base_x, base_z)``); ``sup`` is the plan's :class:`Support` and
+    ``rows`` the samples of it that the reaction belongs to.
+    """
+    fx, fz = reaction[:, 0], reaction[:, 1]
+    wrench = Wrench(fx, fz, reaction[:, 2] + base_z * fx - base_x * fz)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return zmp_on_line(wrench, sup.rear_x_m[rows], sup.rear_z_m[rows], sup.slope[rows])
+
+
+def _exact_zmp_error(plan, s, single, sup):
     """Return max |planned - exact ZMP| over the ``single`` support samples of ``s``."""
     if not single.any():
         return float('nan')
     robot = inverse_robot()
-    state = planned_state(robot, plan.sample(s.t_s[single]))
-    exact = zmp_x_of_motion(robot, *state, height_m=sole_z[single])
+    sub = plan.sample(s.t_s[single])
+    reaction = base_reaction(robot, *planned_state(robot, sub))
+    exact = _zmp_on_support(sup, single, sub.position[:, 6], sub.position[:, 7], reaction)
     return float(np.abs(exact - s.zmp_x_m[single]).max())
 
 
 def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reason, setup):
     """Return the :class:`SimReport` of the first ``count`` samples of the grid ``s``."""
-    g = foot_geometry(plan.params)
     t_all = s.t_s
     t = t_all[:count]
-    planned_contacts = contact_intervals(plan, s)
-    touching_all = [~np.isnan(lo) for lo, _ in planned_contacts]
+    points = contact_points(plan, t_all, s.position)
+    sup = support(points)
+    touching_all = [~np.isnan(lo_x) for lo_x, _, _, _ in points]
     walk_all = (t_all >= 0.0) & (t_all <= plan.duration_s + 1e-12)
     single_all = walk_all & (touching_all[0] ^ touching_all[1])
-    stance = np.where(touching_all[0], 0, 1)
-    rows = np.arange(len(t_all))
-    sole_z_all = g.sole_point(s.position[rows, 3 * stance], s.position[rows, 3 * stance + 1],
-                              s.position[rows, 3 * stance + 2], 0.0)[1]
-    exact_error = _exact_zmp_error(plan, s, single_all, sole_z_all)
+    exact_error = _exact_zmp_error(plan, s, single_all, sup)
     base = qpos[:, robot.base_qpos]
     plan_pos = s.position[:count]
     walk = (t >= 0.0) & (t <= plan.duration_s + 1e-12)
@@ -375,11 +392,11 @@ def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reas
                                          float(np.ptp(drift)), float(rotation[a:b].max())))
     contacts.sort(key=lambda c: (c.start_s, c.foot))
     single = single_all[:count]
-    cop = zmp_x_of_wrench(base[:, 0], base[:, 1], reaction[:, 0], reaction[:, 1],
-                          reaction[:, 2], sole_z_all[:count])
+    cop = _zmp_on_support(sup, np.arange(count), base[:, 0], base[:, 1], reaction)
     weight = robot.model.body_subtreemass[0] * -robot.model.opt.gravity[2]
     loaded = single & (reaction[:, 1] > MIN_LOAD_FRACTION * weight)
     cop_error = cop - s.zmp_x_m[:count]
+    worst = int(np.argmax(np.where(loaded, np.abs(cop_error), -1.0))) if loaded.any() else None
     limits = robot.effort_limit_nm()
     peaks = np.abs(torque).max(axis=0) if count else np.zeros(6)
     fell = reason is not None
@@ -398,6 +415,7 @@ def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reas
         contacts=tuple(contacts), cop_error_m=max_abs(cop_error, loaded),
         cop_rms_error_m=float(np.sqrt(np.mean(cop_error[loaded] ** 2))) if loaded.any()
         else float('nan'),
+        cop_error_time_s=float(t[worst]) if worst is not None else None,
         exact_zmp_error_m=exact_error,
         peak_torque_nm={name: float(v) for name, v in zip(JOINT_NAMES, peaks)},
         effort_limit_nm={name: float(v) for name, v in zip(JOINT_NAMES, limits)},
