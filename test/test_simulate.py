@@ -211,6 +211,10 @@ def test_bad_parameter_is_one_line_and_exit_2(capsys):
     assert main(['simulate', '-p', 'walk.num_steps:=0']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith('biped_gait: error: walk.num_steps')
+    # a plan for other feet than the URDF's cannot be played on it
+    assert main(['simulate', '-p', 'walk.num_steps:=1', '-p', 'foot.toe_length_m:=0.1']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'foot.toe_length_m' in err[0] and 'URDF' in err[0]
 
 
 @pytest.fixture(scope='module')

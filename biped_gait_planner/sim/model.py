@@ -161,7 +161,7 @@ def terrain_boxes(plan):
     return tuple(boxes), 0.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Robot:
     """
     A compiled model of the robot and the indices the simulation and inverse dynamics use.
