@@ -72,7 +72,11 @@ def _knots(plan):
     events = np.asarray(events)
     intervals = max(1, int(np.ceil(duration / KNOT_INTERVAL_S - 1e-9)))
     uniform = np.linspace(0.0, duration, intervals + 1)
-    near = np.abs(uniform[:, None] - events[None, :]).min(axis=1, initial=np.inf)
+    near = np.full(len(uniform), np.inf)
+    if len(events):
+        j = np.clip(np.searchsorted(events, uniform), 1, len(events)) - 1
+        k = np.minimum(j + 1, len(events) - 1)
+        near = np.minimum(np.abs(uniform - events[j]), np.abs(uniform - events[k]))
     inner = np.union1d(uniform[near > 0.3 * KNOT_INTERVAL_S], events)
     if plan.params.walk.method != 3:
         inner = np.sort(np.concatenate([inner, events]))
@@ -131,19 +135,24 @@ def _moving_mass(body):
     return mass, mx / mass, mz / mass
 
 
-def _legs_reaction(plan, t, body, moving):
+def _legs_reaction(params, samples, hip_x, body, moving):
     """
     Return the legs' part of the ground reaction (force x, z, moment) not in ``moving``.
 
-    ``moving`` is the (mass, cx, cz) the fit moves with the hip; None when a leg cannot
-    reach a pose of ``plan``.
+    ``samples`` are the walk's samples with another hip x: the PPoly ``hip_x`` replaces their
+    hip x column (the feet and the hip z do not change). ``moving`` is the (mass, cx, cz) the
+    fit moves with the hip; None when a leg cannot reach a pose.
     """
     from .dynamics import body_wrench, multibody_wrench
     from .walk import leg_states
-    s = plan.sample(t)
-    hip = ((s.position[:, 6], s.position[:, 7]), (s.acceleration[:, 6], s.acceleration[:, 7]))
-    whole = multibody_wrench(body, hip, (s.position[:, 8], 0.0, s.acceleration[:, 8]),
-                             leg_states(plan.params, s.position, s.velocity, s.acceleration))
+    t = samples.t_s
+    pos, vel, acc = (a.copy() for a in (samples.position, samples.velocity,
+                                        samples.acceleration))
+    for order, a in enumerate((pos, vel, acc)):
+        a[:, 6] = hip_x(t, order)
+    hip = ((pos[:, 6], pos[:, 7]), (acc[:, 6], acc[:, 7]))
+    whole = multibody_wrench(body, hip, (pos[:, 8], 0.0, acc[:, 8]),
+                             leg_states(params, pos, vel, acc))
     mass, cx, cz = moving
     own = body_wrench(mass, hip[0][0] + cx, hip[0][1] + cz, hip[1][0], hip[1][1])
     legs = (whole.force_x_n - own.force_x_n, whole.force_z_n - own.force_z_n,
@@ -170,7 +179,6 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
 
     """
     from .stability import contact_points, support
-    from .walk import with_hip_x
     duration = plan.duration_s
     # Midway between grid points: never on a contact event, where C1 walks jump.
     t = np.concatenate([[0.0], np.arange(0.5 * FIT_INTERVAL_S, duration, FIT_INTERVAL_S),
@@ -206,7 +214,7 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     hip_x = None
     for iteration in range(ITERATIONS if multibody else 1):
         if iteration:
-            legs = _legs_reaction(with_hip_x(plan, hip_x), t, body, (mass, cx, cz))
+            legs = _legs_reaction(plan.params, s, hip_x, body, (mass, cx, cz))
             if legs is None:
                 break  # a leg cannot reach: the planner's reach check names it
         legs_fx, legs_fz, legs_m = legs
