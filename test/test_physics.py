@@ -34,7 +34,7 @@ class Takeover:
 
     def __init__(self, old, new, at_s):
         self.old, self.new, self.at_s = old, new, at_s
-        self.params = new.params
+        self.params, self.request = new.params, old.request
         self.duration_s = at_s + new.duration_s
         self.footholds = old.footholds[:2] + new.footholds[2:]
         self.ground = new.ground
@@ -120,3 +120,20 @@ def test_joint_limits_of_the_urdf_refuse_a_plan():
     with pytest.raises(PlanningError, match=r'^step \d+: \w+_pitch turns at [\d.]+ rad/s .* '
                        r'above its URDF limit 20 rad/s'):
         plan_walk(fast.with_overrides({'zmp.tolerance_m': 10.0}))
+
+
+def _walks(case):
+    if case == 'takeover':
+        return Takeover(*_takeover())
+    return plan_walk(GaitParams().with_overrides(CASES[case]))
+
+
+@pytest.mark.parametrize('case', sorted(CASES) + ['takeover'])
+def test_mujoco_walks_it_without_falling(case):
+    from biped_gait_planner.sim.simulate import simulate
+    report = simulate(_walks(case))
+    assert not report.fell, report.describe()
+    assert report.base_x_error_m <= 0.030, report.describe()
+    assert report.max_slip_m <= 0.010, report.describe()
+    assert report.max_foot_rotation_rad <= 0.05, report.describe()
+    print(f'\n[physics] {case}: ' + report.describe().replace('\n', '; '))
