@@ -30,7 +30,10 @@ RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
 CLIENTS = 8
 REQUESTS = 1040
-MAX_ANSWER_S = 1.0
+# A liveness bound, not a speed goal (tests never assert on time; bench/ measures the answer
+# times): no request may stall the node. A 460-step ZMP-hip plan takes ~0.4 s idle and up to
+# ~1 s with 8 clients on 2 cores.
+MAX_ANSWER_S = 5.0
 # Resident growth over 1040 requests, measured after the same ordinary walk and an idle heap
 # trim: usually under 10 MB, at worst 24 MB seen (allocator pages still held); a leak of the
 # answers, plans or bags (tens of kB each) would grow by the request count.

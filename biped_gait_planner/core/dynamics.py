@@ -37,9 +37,9 @@ def body_wrench(mass_kg, x, z, ddx, ddz, inertia_kg_m2=0.0, ddtheta=0.0) -> Wren
     return Wrench(fx, fz, z * fx - x * fz + inertia_kg_m2 * ddtheta)
 
 
-def _frame_point(origin, angle, offset_x, offset_z):
+def _frame_points(origin, angle, offsets):
     """
-    Return position and acceleration of a point fixed in a rotating link frame.
+    Return position and acceleration of points fixed in a rotating link frame.
 
     ``origin`` is ((x, z), (x'', z'')) of the frame, ``angle`` (theta, theta', theta'') its
     pitch about +y; a frame offset (c_x, c_z) is at R(theta) c, R(theta) c = (c_x cos + c_z
@@ -48,10 +48,13 @@ def _frame_point(origin, angle, offset_x, offset_z):
     (x0, z0), (ax0, az0) = origin
     th, dth, ddth = angle
     c, s = np.cos(th), np.sin(th)
-    rx, rz = offset_x * c + offset_z * s, -offset_x * s + offset_z * c
-    tx, tz = -offset_x * s + offset_z * c, -offset_x * c - offset_z * s
     w2 = dth * dth
-    return (x0 + rx, z0 + rz), (ax0 + ddth * tx - w2 * rx, az0 + ddth * tz - w2 * rz)
+    out = []
+    for offset_x, offset_z in offsets:
+        rx, rz = offset_x * c + offset_z * s, -offset_x * s + offset_z * c
+        tx, tz = -offset_x * s + offset_z * c, -offset_x * c - offset_z * s
+        out.append(((x0 + rx, z0 + rz), (ax0 + ddth * tx - w2 * rx, az0 + ddth * tz - w2 * rz)))
+    return out
 
 
 def multibody_wrench(body, hip, hip_pitch, leg_states) -> Wrench:
@@ -71,19 +74,20 @@ def multibody_wrench(body, hip, hip_pitch, leg_states) -> Wrench:
 
     """
     trunk, thigh, shank, foot = body.links
-    (com, acc) = _frame_point(hip, hip_pitch, trunk.com_x_m, trunk.com_z_m)
+    ((com, acc),) = _frame_points(hip, hip_pitch, [(trunk.com_x_m, trunk.com_z_m)])
     total = body_wrench(trunk.mass_kg, com[0], com[1], acc[0], acc[1],
                         trunk.inertia_yy_kg_m2, hip_pitch[2])
     for state in leg_states:
         angle = tuple(hip_pitch[i] + state.hip[i] for i in range(3))
         origin = hip
         for link, joint, length in ((thigh, state.knee, body.thigh_m),
-                                    (shank, state.ankle, body.shank_m), (foot, None, 0.0)):
-            com, acc = _frame_point(origin, angle, link.com_x_m, link.com_z_m)
+                                    (shank, state.ankle, body.shank_m), (foot, None, None)):
+            points = [(link.com_x_m, link.com_z_m)] + ([] if joint is None else [(0.0, -length)])
+            (com, acc), *end = _frame_points(origin, angle, points)
             total = total + body_wrench(link.mass_kg, com[0], com[1], acc[0], acc[1],
                                         link.inertia_yy_kg_m2, angle[2])
             if joint is not None:
-                origin = _frame_point(origin, angle, 0.0, -length)
+                origin = end[0]
                 angle = tuple(angle[i] + joint[i] for i in range(3))
     return total
 

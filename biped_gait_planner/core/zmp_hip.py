@@ -31,7 +31,7 @@ MIN_KNOT_GAP_S = 0.01
 FIT_INTERVAL_S = 0.005
 #: Fits: the first moves the trunk and a share of the legs with the hip, each later one adds
 #: the rest of the legs' reaction from the fit before.
-ITERATIONS = 4
+ITERATIONS = 3
 #: Relative weight of the jerk penalty that keeps the spline smooth between samples.
 JERK_WEIGHT = 1e-8
 
