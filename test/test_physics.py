@@ -23,6 +23,7 @@ CASES = {
     'method2': {'walk.method': 2},
     'stairs_4x4cm': {'terrain.type': 'stairs', 'terrain.stair_height_m': 0.04,
                      'terrain.num_stairs': 4},
+    'box_5cm': {'terrain.type': 'obstacles', 'terrain.obstacles_m': [0.6, 0.05, 0.05]},
     'rough': {'terrain.type': 'rough',
               'terrain.foothold_heights_m': [0.0, 0.01, 0.02, 0.0, -0.01, 0.0, 0.01, 0.0],
               'terrain.foothold_slopes_rad': [0.0, 0.05, 0.0, -0.05, 0.0, 0.1, 0.0, 0.0]},

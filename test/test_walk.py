@@ -189,9 +189,9 @@ def test_pivot_contact_keeps_every_sole_point_above_ground_on_every_terrain(terr
             if terrain == 'rough':
                 continue            # rough ground between footholds: checked by the planner
             assert (sz - plan.ground.height(sx)).min() > -1e-6
-            for x0, x1, h in plan.ground.boxes():
-                over = (sx > x0 - 0.01) & (sx < x1 + 0.01)
-                assert (sz[over] >= h + 0.01 - 1e-6).all()
+            for x0, x1, h in plan.ground.boxes():   # distance to the box >= clearance
+                dx = np.maximum(np.maximum(x0 - sx, sx - x1), 0.0)
+                assert (np.hypot(dx, np.maximum(sz - h, 0.0)) >= 0.01 - 1e-6).all()
     assert plan.contact_report['max_sink_m'] < 1e-6 and plan.contact_report['max_slip_m'] == 0
 
 
@@ -219,11 +219,12 @@ def test_obstacle_raises_the_apex_and_bad_obstacles_fail_naming_the_step():
     box = plan_walk(_params(**TERRAINS['obstacles'])).sample(
         np.linspace(0, 3, 601)).position[:, 1].max()
     assert box > level
-    with pytest.raises(PlanningError, match=r'step 2: the foot would land on an obstacle'):
-        plan_walk(_params(terrain__type='obstacles', terrain__obstacles_m=[0.45, 0.1, 0.02]))
-    with pytest.raises(PlanningError, match=r'step \d+: .*obstacle'):
-        plan_walk(_params(terrain__type='obstacles', terrain__obstacles_m=[0.36, 0.03, 0.05],
-                          terrain__clearance_m=0.02))
+    # a box where a foot would land: the footholds move off it
+    moved = plan_walk(_params(terrain__type='obstacles', terrain__obstacles_m=[0.45, 0.1, 0.02]))
+    assert all(f.x_m + 0.08 <= 0.45 - 0.02 or f.x_m - 0.08 >= 0.55 + 0.02
+               for f in moved.footholds)
+    with pytest.raises(PlanningError, match=r'step \d+: box 1 .* cannot be stepped over'):
+        plan_walk(_params(terrain__type='obstacles', terrain__obstacles_m=[0.45, 0.25, 0.02]))
 
 
 def test_too_short_steps_fail_naming_the_step():

@@ -71,6 +71,8 @@ class Step:
     """Step length."""
 
     length_m: float = _p(0.25, 'length of one step', 'D_s', 'm', 0.0)
+    max_length_m: float = _p(0.35, 'longest step the planner may make to step over an obstacle '
+                             '(footholds move off boxes)', unit='m', low=0.0)
 
 
 @dataclass(frozen=True)
@@ -383,6 +385,8 @@ def validate(params: GaitParams) -> None:
                         ('hip.touchdown_offset_m', hip.touchdown_offset_m)):
         _check(0.0 < value < 0.5 * d_s, name, value,
                f'must lie in (0, step.length_m / 2) = (0, {0.5 * d_s:g})')
+    _check(params.step.max_length_m >= d_s, 'step.max_length_m', params.step.max_length_m,
+           f'must be >= step.length_m ({d_s:g})')
     _check(hip.max_height_m >= hip.min_height_m, 'hip.max_height_m', hip.max_height_m,
            f'must be >= hip.min_height_m ({hip.min_height_m:g})')
     vias = params.walk.via_velocities

@@ -42,6 +42,7 @@ class SwingKnots:
     pitch_rad: tuple        # foot pitch at 0, T_d, T_c, T_c + T_d
     toe_pivot: Pivot        # rotation about the toe during [0, T_d]
     heel_pivot: Pivot       # rotation about the heel during [T_c, T_c + T_d]
+    via: tuple = ()         # extra in-air knots (t, x, z), e.g. above an obstacle's corners
 
     @property
     def pitch_times_s(self):
@@ -51,12 +52,14 @@ class SwingKnots:
 
 
 def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: float,
-                apex_z_m: float, step: int = 1) -> SwingKnots:
+                apex_z_m: float, step: int = 1, via=()) -> SwingKnots:
     """
     Return the knots of a swing from ``start`` to ``end`` through the apex (absolute x, z).
 
     The toe-off pose is the flat pose rotated about the toe by ``q_b``, the heel-strike pose the
-    landing pose rotated about the heel by ``-q_f`` (SPEC 3 errata 1 and 6).
+    landing pose rotated about the heel by ``-q_f`` (SPEC 3 errata 1 and 6). ``via``: extra
+    in-air ankle knots (x, z), e.g. above an obstacle's corners (pivot contact); each gets the
+    time at which x, linear between toe-off, apex and heel strike, reaches it.
     """
     g = foot_geometry(params)
     t, f = params.timing, params.foot
@@ -79,6 +82,14 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
             step=step)
     times = (0.0, t.double_support_s, t.apex_time_s, t.step_period_s,
              t.step_period_s + t.double_support_s)
+    xs = [a_b[0], apex_x_m, a_f[0]]
+    extra = []
+    for x, z in via:
+        if not (a_b[0] < x < a_f[0] and abs(x - apex_x_m) > 1e-6):
+            raise PlanningError(f'step {step}: the extra swing knot x {x:.4f} m must lie '
+                                f'between toe-off ({a_b[0]:.4f} m) and heel strike '
+                                f'({a_f[0]:.4f} m)', name='swing.apex_x_m', step=step)
+        extra.append((float(np.interp(x, xs, times[1:4])), float(x), float(z)))
     return SwingKnots(
         times_s=times,
         x_m=(a0[0], a_b[0], apex_x_m, a_f[0], a_e[0]),
@@ -86,7 +97,8 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
         pitch_rad=(start.slope_rad, start.slope_rad + f.toe_off_angle_rad,
                    end.slope_rad - f.heel_strike_angle_rad, end.slope_rad),
         toe_pivot=Pivot(toe[0], toe[1], a0[0], a0[1], start.slope_rad),
-        heel_pivot=Pivot(heel[0], heel[1], a_e[0], a_e[1], end.slope_rad))
+        heel_pivot=Pivot(heel[0], heel[1], a_e[0], a_e[1], end.slope_rad),
+        via=tuple(extra))
 
 
 @dataclass(frozen=True)
@@ -153,12 +165,15 @@ def swing_trajectory(params: GaitParams, k: SwingKnots) -> SwingTrajectory:
     channels = []
     for axis, values, via_m in ((0, k.x_m, via[1]), (1, k.z_m, via[4])):
         b, f = toe_d[axis], heel_c[axis]
-        seg_t, seg_y = times[1:4], values[1:4]
+        seg = sorted(list(zip(times[1:4], values[1:4])) + [(v[0], v[1 + axis]) for v in k.via])
+        seg_t, seg_y = [p[0] for p in seg], [p[1] for p in seg]
         if walk.method == 3:
             swing = ip.c2_spline(seg_t, seg_y, [(1, b[1]), (2, b[2])], [(1, f[1]), (2, f[2])])
         else:
-            v_m = via_m if walk.method == 1 else ip.heuristic_velocities(seg_t, seg_y)[1]
-            swing = ip.hermite(seg_t, seg_y, [b[1], v_m, f[1]])
+            v = ip.heuristic_velocities(seg_t, seg_y)
+            if walk.method == 1 and not k.via:
+                v[1] = via_m
+            swing = ip.hermite(seg_t, seg_y, [b[1]] + list(v[1:-1]) + [f[1]])
         channels.append(ip.concatenate([
             ip.hermite([0.0, t_d], [toe_0[axis][0], b[0]], [toe_0[axis][1], b[1]]),
             swing,

@@ -53,3 +53,92 @@ class Ground:
             risers = np.clip(np.floor(rel), 0, self.terrain.num_stairs)
             return risers * self.terrain.stair_height_m
         return np.zeros_like(x)
+
+
+#: Footholds next to a box keep this much more than terrain.clearance_m: the swing's toe
+#: lifts off and its heel comes down along curves, not straight up and down.
+CROSSING_SLACK_M = 0.015
+#: Shortest step placed before a box (a shorter one is merged into the step across it).
+MIN_STEP_M = 0.10
+
+
+def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, max_step_m,
+                    goal_fixed):
+    """
+    Return the landing x of every step from ``front_x_m`` to the goal, off every box.
+
+    No foot may stand on a box or within ``clearance_m`` of it: an ankle must keep out of
+    (x_start - c - toe - s, x_end + c + heel + s), s = CROSSING_SLACK_M. Between such
+    intervals the footholds are spread evenly (:func:`_even`); each interval is crossed by one
+    step from its near end to its far end, which must be <= ``max_step_m`` (from the foothold
+    before when the near end is less than MIN_STEP_M from it). A goal inside an interval moves
+    past it unless ``goal_fixed`` (a goal the hip must reach).
+
+    Raises
+    ------
+    PlanningError
+        Naming the box and why: the start stands on it, the goal is on it, or the step across
+        it is longer than ``max_step_m``.
+
+    """
+    zones = []
+    for k, (x0, x1, h) in sorted(enumerate(boxes, 1), key=lambda kb: kb[1][0]):
+        lo = x0 - clearance_m - toe_m - CROSSING_SLACK_M
+        hi = x1 + clearance_m + heel_m + CROSSING_SLACK_M
+        if zones and lo < zones[-1][1]:
+            zones[-1] = (zones[-1][0], max(hi, zones[-1][1]), zones[-1][2] + [k])
+        else:
+            zones.append((lo, hi, [k]))
+
+    def name(ks):
+        return ' and '.join(f'box {k} ({boxes[k - 1][0]:.3f}-{boxes[k - 1][1]:.3f} m, '
+                            f'{boxes[k - 1][2]:.3f} m high)' for k in ks)
+
+    goal = goal_x_m
+    for lo, hi, ks in zones:
+        if lo + CROSSING_SLACK_M < front_x_m < hi - CROSSING_SLACK_M:
+            raise PlanningError(f'step 1: {name(ks)} is within terrain.clearance_m of the feet '
+                                f'standing at {front_x_m:.3f} m', name='terrain.obstacles_m',
+                                step=1)
+        if lo < goal < hi:
+            if goal_fixed:
+                raise PlanningError(f'the walk would end with the feet at {goal:.3f} m, within '
+                                    f'terrain.clearance_m of {name(ks)}; choose another goal',
+                                    name='terrain.obstacles_m')
+            goal = hi
+    xs, anchor = [], front_x_m
+    for lo, hi, ks in zones:
+        if hi <= anchor or lo >= goal:
+            continue
+        if hi - lo > max_step_m + 1e-12:
+            raise PlanningError(
+                f'step {len(xs) + 2}: {name(ks)} cannot be stepped over: the step across it is '
+                f'{hi - lo:.3f} m (box, 2 x terrain.clearance_m and the foot), more than '
+                f'step.max_length_m = {max_step_m:g}', name='step.max_length_m',
+                step=len(xs) + 2)
+        if lo - anchor >= MIN_STEP_M:
+            xs += _even(anchor, lo, step_m, max_step_m)
+        elif hi - anchor > max_step_m + 1e-12:
+            raise PlanningError(
+                f'step {len(xs) + 1}: {name(ks)} is too near the foothold at {anchor:.3f} m for '
+                f'a step before it and too far for one across it ({hi - anchor:.3f} m > '
+                f'step.max_length_m = {max_step_m:g})', name='step.max_length_m',
+                step=len(xs) + 1)
+        xs.append(hi)
+        anchor = hi
+    if goal - anchor < MIN_STEP_M and xs:
+        xs[-1] = goal if goal > xs[-1] else xs[-1]
+        return xs
+    return xs + _even(anchor, goal, step_m, max_step_m)[:-1] + [goal] if goal > anchor + 1e-12 \
+        else xs
+
+
+def _even(a, b, step_m, max_step_m):
+    """
+    Return the footholds after ``a`` up to ``b``, evenly spaced.
+
+    As many steps as ``step_m`` makes nearest, none longer than ``max_step_m``: a much shorter
+    step would leave almost no double support between the rear toe and the front heel.
+    """
+    n = max(int(np.ceil((b - a) / max_step_m - 1e-9)), int(round((b - a) / step_m)), 1)
+    return [a + (b - a) * j / n for j in range(1, n + 1)] if b > a else []

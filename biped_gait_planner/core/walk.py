@@ -24,12 +24,15 @@ from .legs import JOINT_NAMES, leg_ik_derivatives, reach
 from .params import GaitParams, MAX_STEPS
 from .stability import contact_intervals, contact_points, Stability, stability, support, zmp_x
 from .step import (foot_geometry, Foothold, periodic_hip, swing_knots, swing_trajectory)
-from .terrain import Ground
+from .terrain import Ground, place_footholds
 from .zmp_hip import fit_hip_x
 
 CARTESIAN_CHANNELS = ('left_ankle_x', 'left_ankle_z', 'left_ankle_pitch', 'right_ankle_x',
                       'right_ankle_z', 'right_ankle_pitch', 'hip_x', 'hip_z', 'hip_pitch')
 FEET = ('left', 'right')
+#: The swing check, sampled every CHECK_INTERVAL_S, asks this much more than
+#: terrain.clearance_m, so that the sole keeps the clearance between the samples too.
+CLEARANCE_MARGIN_M = 0.0005
 #: Sampling interval of the swing clearance check.
 CHECK_INTERVAL_S = 0.002
 #: Sampling interval of the whole-walk checks (reach, stability), phase boundaries added.
@@ -468,6 +471,19 @@ def _ground_under(plan_ground, footholds, x):
     return h - np.tan(q) * (x - fx[near])
 
 
+def _obstacle_edges(ground):
+    """
+    Return (x0, x1, top) of everything a sole keeps terrain.clearance_m from in the air.
+
+    Obstacle boxes, and on stairs each riser (a face of no length up to its tread).
+    """
+    if ground.terrain.type == 'stairs':
+        t = ground.terrain
+        x = ground.origin_x_m + (np.arange(1, t.num_stairs + 1) - 0.5) * ground.step_length_m
+        return [(xi, xi, (i + 1) * t.stair_height_m) for i, xi in enumerate(x)]
+    return [tuple(row) for row in ground.boxes()]
+
+
 def _check_swing(params, ground, footholds, swing, x0_m, t0, s, contact):
     """
     Check the clearance of every sole point over one swing; return (sink_m, slip_m).
@@ -496,17 +512,20 @@ def _check_swing(params, ground, footholds, swing, x0_m, t0, s, contact):
         raise PlanningError(
             f'step {s + 1}: the {name} passes {1000 * depth[worst]:.1f} mm below the ground at '
             f't = {t0 + t[worst[0]]:.3f} s', step=s + 1, time_s=t0 + t[worst[0]])
-    for x0, x1, h in ground.boxes():
-        c = params.terrain.clearance_m
-        near = (sx > x0 - c) & (sx < x1 + c)
-        short = np.where(near, h + c - sz, -np.inf)
-        if short.max() > GROUND_TOLERANCE_M:
-            i = np.unravel_index(np.argmax(short), short.shape)
+    c = params.terrain.clearance_m
+    for k, (x0, x1, h) in enumerate(_obstacle_edges(ground), 1):
+        # Euclidean distance of every sole point to the box [x0, x1] x [ground, h]
+        dx = np.maximum(np.maximum(x0 - sx, sx - x1), 0.0)
+        dz = np.maximum(sz - h, 0.0)
+        gap = np.where((dx == 0.0) & (dz == 0.0), -np.minimum(h - sz, np.minimum(
+            sx - x0, x1 - sx)), np.hypot(dx, dz))
+        if gap.min() < c + CLEARANCE_MARGIN_M:
+            i = np.unravel_index(np.argmin(gap), gap.shape)
+            what = 'riser' if ground.terrain.type == 'stairs' else 'obstacle'
             raise PlanningError(
-                f'step {s + 1}: the sole clears the obstacle at {x0:.3f} m by '
-                f'{1000 * (c - short[i]):.1f} mm < terrain.clearance_m at t = '
-                f'{t0 + t[i[0]]:.3f} s', name='terrain.clearance_m', step=s + 1,
-                time_s=t0 + t[i[0]])
+                f'step {s + 1}: the sole passes {1000 * gap[i]:.1f} mm from the {what} {k} at '
+                f'{x0:.3f} m (terrain.clearance_m = {c:g}) at t = {t0 + t[i[0]]:.3f} s',
+                name='terrain.clearance_m', step=s + 1, time_s=t0 + t[i[0]])
     slip = 0.0
     if contact == 'knots':
         tx, _ = g.toe(x, z, p)
@@ -625,9 +644,46 @@ def _plan_swing(params, ground, footholds, s, geometry):
         return (swing, x0), report
     if level:
         raise first_error
-    raise PlanningError(f'{first_error}; no apex up to {APEX_RAISES_M[-1]:.2f} m higher, nor '
-                        f'shifted along the swing, clears it', name=first_error.name,
-                        step=first_error.step, time_s=first_error.time_s)
+    for via, apex_z in _corner_candidates(params, ground, start, end, apex_z, geometry):
+        apex_x = 0.5 * (via[0][0] + via[1][0])
+        try:
+            local = swing_knots(params, replace(start, x_m=0.0), replace(end, x_m=end.x_m - x0),
+                                apex_x - x0, apex_z, step=s + 1,
+                                via=[(x - x0, z) for x, z in via])
+            swing = swing_trajectory(params, local)
+            report = _check_swing(params, ground, footholds, swing, x0,
+                                  s * params.timing.step_period_s, s, params.walk.contact)
+        except PlanningError:
+            continue
+        return (swing, x0), report
+    raise PlanningError(f'{first_error}; no apex up to {APEX_RAISES_M[-1]:.2f} m higher, '
+                        f'shifted along the swing or with knots above the edges clears it',
+                        name=first_error.name, step=first_error.step, time_s=first_error.time_s)
+
+
+def _corner_candidates(params, ground, start, end, apex_z, geometry):
+    """
+    Yield extra swing knots above the near and far edges of what the swing passes over.
+
+    Obstacle boxes and risers between the swing's footholds; the ankle over each edge high
+    enough for the lowest sole point to clear it by terrain.clearance_m, then higher.
+    """
+    if params.walk.contact != 'pivot':
+        return
+    lo, hi = start.x_m + geometry.toe_length_m, end.x_m - geometry.heel_length_m
+    edges = [e for e in _obstacle_edges(ground) if e[1] >= lo and e[0] <= hi]
+    if not edges:
+        return
+    x_near, x_far = min(e[0] for e in edges), max(e[1] for e in edges)
+    top = max(e[2] for e in edges)
+    drop = max(geometry.heel_length_m, geometry.toe_length_m) * math.sin(
+        max(params.foot.toe_off_angle_rad, params.foot.heel_strike_angle_rad))
+    clear = top + params.terrain.clearance_m + geometry.ankle_height_m + drop
+    for dz in APEX_RAISES_M:
+        for lead in (0.5, 0.25, 0.75, 0.0, 1.0):
+            via = ((x_near - lead * geometry.toe_length_m, clear + dz),
+                   (x_far + lead * geometry.heel_length_m, clear + dz))
+            yield via, max(apex_z, clear + dz)
 
 
 def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
@@ -789,8 +845,14 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
             raise ParameterError('goal_x_m', goal_x_m, f'must lie ahead of the start x '
                                  f'({front_x:g}) for a walk from rest')
     footholds = [rear, front]
-    for j in range(1, n + 1):
-        x = front_x + j * step
+    landings = [front_x + j * step for j in range(1, n + 1)]
+    if len(ground.boxes()):
+        landings = place_footholds(front_x, front_x + n * step, length, ground.boxes(),
+                                   geometry.heel_length_m, geometry.toe_length_m,
+                                   params.terrain.clearance_m, params.step.max_length_m,
+                                   goal_fixed=goal_x_m is not None)
+        n = len(landings)
+    for j, x in enumerate(landings, 1):
         h, q = ground.foothold(first_index + j, x)
         footholds.append(Foothold(x, h, q))
     num_swings = n + 1

@@ -1,0 +1,87 @@
+"""
+Obstacles a walk steps over, and risers it keeps clear of (issue 11, SPEC 15).
+
+Footholds move so that no foot stands on a box or within ``terrain.clearance_m`` of it, and
+every sole point passes every box and riser edge with that clearance. The clearance is
+measured here on the sampled plan (heel, toe and three sole points at 1 kHz), not taken from
+the planner's own report.
+"""
+
+from biped_gait_planner.core.errors import PlanningError
+from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.step import foot_geometry
+from biped_gait_planner.core.walk import plan_walk
+import numpy as np
+import pytest
+
+CLEARANCE_M = 0.02
+
+
+def _box_walk(x0_m, height_m=0.05, length_m=0.05, **extra):
+    return plan_walk(GaitParams().with_overrides(dict(
+        {'terrain.type': 'obstacles', 'terrain.obstacles_m': [x0_m, length_m, height_m]},
+        **extra)))
+
+
+def _sole_points(plan):
+    t = plan.grid(1000.0)
+    pos = plan.sample(t).position
+    g = foot_geometry(plan.params)
+    along = np.linspace(-g.heel_length_m, g.toe_length_m, 5)
+    return [g.sole_point(pos[:, c, None], pos[:, c + 1, None], pos[:, c + 2, None], along)
+            for c in (0, 3)]
+
+
+def _distance_to_box(sx, sz, x0, x1, top):
+    dx = np.maximum(np.maximum(x0 - sx, sx - x1), 0.0)
+    dz = np.maximum(sz - top, 0.0)
+    return np.where((dx == 0.0) & (dz == 0.0), -1.0, np.hypot(dx, dz))
+
+
+@pytest.mark.parametrize('x0_m', [0.3, 0.5, 0.6, 0.7, 0.9, 1.1, 1.3])
+def test_a_5cm_box_is_stepped_over_with_clearance(x0_m):
+    plan = _box_walk(x0_m)
+    x1 = x0_m + 0.05
+    g = foot_geometry(plan.params)
+    for f in plan.footholds:   # no foot stands on the box or within the clearance
+        assert f.x_m + g.toe_length_m <= x0_m - CLEARANCE_M + 1e-9 or \
+            f.x_m - g.heel_length_m >= x1 + CLEARANCE_M - 1e-9
+    assert plan.footholds[-1].x_m > x1   # crossed, not walked up to
+    steps = np.diff([f.x_m for f in plan.footholds[1:]])
+    assert steps.max() <= plan.params.step.max_length_m + 1e-9
+    for sx, sz in _sole_points(plan):
+        assert _distance_to_box(sx, sz, x0_m, x1, 0.05).min() >= CLEARANCE_M - 1e-6
+    assert plan.infeasibility is None
+
+
+def test_a_box_too_long_to_step_over_is_refused_naming_it():
+    with pytest.raises(PlanningError) as info:
+        _box_walk(0.6, length_m=0.3)
+    text = str(info.value)
+    assert 'box 1 (0.600-0.900 m, 0.050 m high) cannot be stepped over' in text
+    assert info.value.name == 'step.max_length_m'
+    # a longer step allowed by step.max_length_m crosses it... if the legs reach: they do not
+    with pytest.raises((PlanningError, Exception)):
+        _box_walk(0.6, length_m=0.3, **{'step.max_length_m': 0.6})
+
+
+def test_a_box_at_the_feet_is_refused_naming_it():
+    with pytest.raises(PlanningError, match=r'box 1 \(0\.050-0\.100 m, 0\.050 m high\) is '
+                                            r'within terrain.clearance_m of the feet'):
+        _box_walk(0.05)
+
+
+def test_a_goal_on_a_box_is_refused_when_the_hip_must_reach_it():
+    params = GaitParams().with_overrides({'terrain.type': 'obstacles',
+                                          'terrain.obstacles_m': [1.0, 0.05, 0.05]})
+    with pytest.raises(PlanningError, match='choose another goal'):
+        plan_walk(params, goal_x_m=1.02)
+
+
+def test_every_sole_point_keeps_the_clearance_from_every_riser():
+    plan = plan_walk(GaitParams().with_overrides({
+        'terrain.type': 'stairs', 'terrain.stair_height_m': 0.04, 'terrain.num_stairs': 4}))
+    risers = [((i - 0.5) * 0.25, i * 0.04) for i in range(1, 5)]
+    for sx, sz in _sole_points(plan):
+        for x, top in risers:
+            assert _distance_to_box(sx, sz, x, x, top).min() >= CLEARANCE_M - 1e-6
