@@ -4,7 +4,8 @@
 The exact ZMP by inverse dynamics is checked against hand computations (a static pose: the
 centre of mass; a pelvis accelerated and turned with the legs fixed: the sum over the bodies),
 and against finite differences of the planned motion. The command is run on short walks: a
-bad parameter, the report and its JSON, a walk that falls and one that stands still.
+bad parameter, the report and its JSON, a walk that falls and one that stands still, and the
+time series kept for figures (``simulate_with_trace``).
 """
 
 import contextlib
@@ -15,10 +16,11 @@ from biped_gait_planner.cli.main import main
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.walk import plan_walk
-from biped_gait_planner.sim.inverse import (inverse_robot, planned_state, planned_zmp_x,
-                                            zmp_x_of_motion)
+from biped_gait_planner.sim.inverse import (exact_zmp_on_support, inverse_robot, planned_state,
+                                            planned_zmp_x, zmp_x_of_motion)
 from biped_gait_planner.sim.model import FOOT_BODIES, terrain_boxes, zmp_x_of_wrench
-from biped_gait_planner.sim.simulate import build_simulation, ContactPhase, SimReport, TIMESTEP_S
+from biped_gait_planner.sim.simulate import (build_simulation, ContactPhase, SimReport, simulate,
+                                             simulate_with_trace, TIMESTEP_S, TRACE_INTERVAL_S)
 import mujoco
 import numpy as np
 import pytest
@@ -262,3 +264,35 @@ def test_an_unwalkable_plan_falls(tmp_path, capsys):
     assert 0.0 < report['fall_time_s'] < report['walk_duration_s']
     assert report['simulated_until_s'] == report['fall_time_s']
     assert report['num_samples'] < round((1.5 + report['walk_duration_s']) / TIMESTEP_S)
+
+
+def test_exact_zmp_on_the_support_line_is_that_on_the_floor_on_level_ground():
+    plan = plan_walk(GaitParams().with_overrides({'walk.num_steps': 1}))
+    t = np.linspace(0.0, plan.duration_s, 97)
+    exact = exact_zmp_on_support(plan, t)
+    assert np.allclose(exact, planned_zmp_x(plan, t), atol=1e-9)
+    assert np.abs(exact - plan.sample(t).zmp_x_m).max() < 1e-4
+
+
+def test_the_trace_of_a_fall_every_5_ms_up_to_the_fall():
+    plan = plan_walk(GaitParams().with_overrides({   # UNWALKABLE
+        'walk.num_steps': 1, 'walk.allow_infeasible': True, 'hip.mode': 'offsets',
+        'hip.liftoff_offset_m': 0.01, 'hip.touchdown_offset_m': 0.01}))
+    report, trace = simulate_with_trace(plan)
+    assert report.fell and report.to_mapping() == simulate(plan).to_mapping()
+    assert not {'t_s', 'cop_x_m', 'pelvis_x_m'} & set(report.to_mapping())
+    n = len(trace.t_s)
+    assert n == (report.num_samples - 1) // round(TRACE_INTERVAL_S / TIMESTEP_S) + 1
+    assert all(len(a) == n for a in (trace.cop_x_m, trace.pelvis_x_m, trace.ground_force_z_n))
+    assert np.allclose(np.diff(trace.t_s), TRACE_INTERVAL_S)
+    assert trace.t_s[0] == pytest.approx(-0.5) and trace.t_s[-1] <= report.fall_time_s
+    assert report.fall_time_s - trace.t_s[-1] < TRACE_INTERVAL_S
+    # the CoP is NaN exactly where the ground carries (nearly) nothing
+    weight = 9.81 * inverse_robot().model.body_subtreemass[0]
+    light = trace.ground_force_z_n <= 0.05 * weight
+    assert (np.isnan(trace.cop_x_m) == light).all() and not light[trace.t_s > -0.4].all()
+    # standing before the walk: the CoP is at the planned ZMP and the pelvis at the hip
+    rest = (trace.t_s > -0.3) & (trace.t_s < 0.0)
+    s = plan.sample(trace.t_s[rest])
+    assert np.abs(trace.cop_x_m[rest] - s.zmp_x_m).max() < 0.01
+    assert np.abs(trace.pelvis_x_m[rest] - s.position[:, 6]).max() < 0.01

@@ -6,7 +6,8 @@ planned positions, velocities and accelerations. ``mujoco.mj_inverse`` with ever
 disabled (no contacts, no joint limits) returns the generalised forces that motion needs; those
 of the three unactuated base joints can only come from the ground, so they are its reaction:
 force x, force z and the moment about +y through the pelvis origin. The ZMP on a horizontal
-plane z = h is the point of it about which that reaction has no moment.
+plane z = h is the point of it about which that reaction has no moment; on the plan's support
+line (the sole, the tread, rear toe to front heel) it is :func:`exact_zmp_on_support`.
 """
 
 import functools
@@ -15,6 +16,8 @@ import mujoco
 import numpy as np
 
 from .model import Robot, robot_spec, zmp_x_of_wrench
+from ..core.dynamics import Wrench, zmp_on_line
+from ..core.stability import contact_points, support
 
 #: Contacts, joint limits and actuators are off: the bodies' dynamics and gravity are left.
 INVERSE_DISABLE_FLAGS = (mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
@@ -108,3 +111,33 @@ def planned_zmp_x(plan, t_s, height_m=0.0) -> np.ndarray:
     robot = inverse_robot()
     state = planned_state(robot, plan.sample(np.atleast_1d(np.asarray(t_s, dtype=float))))
     return zmp_x_of_motion(robot, *state, height_m=height_m)
+
+
+def zmp_on_support(sup, rows, base_x, base_z, reaction) -> np.ndarray:
+    """
+    Return the x on the support line where a ground reaction has no moment (SPEC 15).
+
+    ``reaction`` (n, 3) holds the base joints' generalised forces (force x, force z, moment
+    about the pelvis origin ``(base_x, base_z)``); ``sup`` is the plan's :class:`Support` and
+    ``rows`` the samples of it that the reaction belongs to. NaN where the reaction has no
+    vertical force.
+    """
+    fx, fz = reaction[:, 0], reaction[:, 1]
+    wrench = Wrench(fx, fz, reaction[:, 2] + base_z * fx - base_x * fz)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return zmp_on_line(wrench, sup.rear_x_m[rows], sup.rear_z_m[rows], sup.slope[rows])
+
+
+def exact_zmp_on_support(plan, t_s) -> np.ndarray:
+    """
+    Return the exact ZMP x of a plan at times ``t_s`` on its support line.
+
+    The line is that of ``core.stability.support`` at each time (the line the plan's own
+    ``zmp_x_m`` is taken on), so on stairs and rough ground the two compare directly.
+    """
+    robot = inverse_robot()
+    samples = plan.sample(np.atleast_1d(np.asarray(t_s, dtype=float)))
+    sup = support(contact_points(plan, samples.t_s, samples.position))
+    reaction = base_reaction(robot, *planned_state(robot, samples))
+    return zmp_on_support(sup, slice(None), samples.position[:, 6], samples.position[:, 7],
+                          reaction)

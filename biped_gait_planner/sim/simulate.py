@@ -8,6 +8,8 @@ simulation stops at a fall: a body other than a foot touching the ground, the pe
 than ``FALL_DROP_M`` below the planned hip, or pitched more than ``FALL_PITCH_RAD``.
 
 Times in the report are on the walk's clock (0 at its start; the settling is negative).
+:func:`simulate_with_trace` also returns a :class:`SimTrace`, the time series of the measured
+centre of pressure and the pelvis x every ``TRACE_INTERVAL_S`` (for figures; not in the JSON).
 """
 
 from dataclasses import dataclass
@@ -16,9 +18,8 @@ import math
 import mujoco
 import numpy as np
 
-from .inverse import base_reaction, inverse_robot, planned_state
+from .inverse import base_reaction, inverse_robot, planned_state, zmp_on_support
 from .model import add_ground, add_servos, Robot, robot_spec, terrain_boxes
-from ..core.dynamics import Wrench, zmp_on_line
 from ..core.errors import ParameterError
 from ..core.legs import JOINT_NAMES
 from ..core.stability import contact_points, support
@@ -42,6 +43,8 @@ FALL_PITCH_RAD = 0.5
 PROGRESS_INTERVAL_S = 1.0
 #: The CoP is measured only where the ground carries at least this share of the weight.
 MIN_LOAD_FRACTION = 0.05
+#: The trace keeps one simulated sample every this many seconds (s).
+TRACE_INTERVAL_S = 0.005
 FEET = ('left', 'right')
 
 
@@ -194,6 +197,32 @@ class SimReport:
             f'{self.num_samples} samples of {1000.0 * self.timestep_s:g} ms'])
 
 
+@dataclass(frozen=True, eq=False)
+class SimTrace:
+    """
+    Time series of a simulated walk, one sample every ``TRACE_INTERVAL_S`` (cut at a fall).
+
+    Attributes
+    ----------
+    t_s : numpy.ndarray
+        Walk clock of each sample (the settling is negative).
+    cop_x_m : numpy.ndarray
+        The measured centre of pressure: where the resultant of the simulated contact forces
+        meets the planned support line (as ``SimReport.cop_error_m``); NaN where the ground
+        carries less than MIN_LOAD_FRACTION of the weight (no contact).
+    pelvis_x_m : numpy.ndarray
+        Simulated pelvis (base) x.
+    ground_force_z_n : numpy.ndarray
+        Vertical force of the ground on the robot (N).
+
+    """
+
+    t_s: np.ndarray
+    cop_x_m: np.ndarray
+    pelvis_x_m: np.ndarray
+    ground_force_z_n: np.ndarray
+
+
 def build_simulation(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
                      timestep_s=TIMESTEP_S) -> Robot:
     """
@@ -247,6 +276,18 @@ def simulate(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
     """
     Simulate a plan on the URDF robot and return the :class:`SimReport`.
 
+    The arguments are those of :func:`simulate_with_trace`.
+    """
+    return simulate_with_trace(plan, kp_nm_per_rad, kv_nm_s_per_rad, timestep_s, settle_s,
+                               stand_s, progress)[0]
+
+
+def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
+                        timestep_s=TIMESTEP_S, settle_s=SETTLE_S, stand_s=STAND_S,
+                        progress=None) -> tuple:
+    """
+    Simulate a plan on the URDF robot; return the :class:`SimReport` and the :class:`SimTrace`.
+
     Parameters
     ----------
     plan : WalkPlan
@@ -259,6 +300,11 @@ def simulate(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
         Standing before and after the walk.
     progress : callable, optional
         Called as ``progress(simulated_s, total_s)`` every ``PROGRESS_INTERVAL_S``.
+
+    Returns
+    -------
+    (SimReport, SimTrace)
+        The report and the time series (one sample every ``TRACE_INTERVAL_S``).
 
     Raises
     ------
@@ -338,20 +384,6 @@ def simulate(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
                    (timestep_s, kp_nm_per_rad, kv_nm_s_per_rad, end_speed))
 
 
-def _zmp_on_support(sup, rows, base_x, base_z, reaction):
-    """
-    Return the x on the support line where a ground reaction has no moment (SPEC 15).
-
-    ``reaction`` (n, 3) holds the base joints' generalised forces (force x, force z, moment
-    about the pelvis origin ``(base_x, base_z)``); ``sup`` is the plan's :class:`Support` and
-    ``rows`` the samples of it that the reaction belongs to.
-    """
-    fx, fz = reaction[:, 0], reaction[:, 1]
-    wrench = Wrench(fx, fz, reaction[:, 2] + base_z * fx - base_x * fz)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        return zmp_on_line(wrench, sup.rear_x_m[rows], sup.rear_z_m[rows], sup.slope[rows])
-
-
 def _exact_zmp_error(plan, s, single, sup):
     """Return max |planned - exact ZMP| over the ``single`` support samples of ``s``."""
     if not single.any():
@@ -359,12 +391,12 @@ def _exact_zmp_error(plan, s, single, sup):
     robot = inverse_robot()
     sub = plan.sample(s.t_s[single])
     reaction = base_reaction(robot, *planned_state(robot, sub))
-    exact = _zmp_on_support(sup, single, sub.position[:, 6], sub.position[:, 7], reaction)
+    exact = zmp_on_support(sup, single, sub.position[:, 6], sub.position[:, 7], reaction)
     return float(np.abs(exact - s.zmp_x_m[single]).max())
 
 
 def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reason, setup):
-    """Return the :class:`SimReport` of the first ``count`` samples of the grid ``s``."""
+    """Return the :class:`SimReport` and :class:`SimTrace` of the first ``count`` samples."""
     t_all = s.t_s
     t = t_all[:count]
     points = contact_points(plan, t_all, s.position)
@@ -392,7 +424,7 @@ def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reas
                                          float(np.ptp(drift)), float(rotation[a:b].max())))
     contacts.sort(key=lambda c: (c.start_s, c.foot))
     single = single_all[:count]
-    cop = _zmp_on_support(sup, np.arange(count), base[:, 0], base[:, 1], reaction)
+    cop = zmp_on_support(sup, np.arange(count), base[:, 0], base[:, 1], reaction)
     weight = robot.model.body_subtreemass[0] * -robot.model.opt.gravity[2]
     loaded = single & (reaction[:, 1] > MIN_LOAD_FRACTION * weight)
     cop_error = cop - s.zmp_x_m[:count]
@@ -402,7 +434,13 @@ def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reas
     fell = reason is not None
     timestep_s, kp, kv, end_speed = setup
     joints = robot.model.dof_armature[robot.joint_dof]
-    return SimReport(
+    every = max(1, int(round(TRACE_INTERVAL_S / timestep_s)))
+    kept = slice(0, count, every)
+    trace = SimTrace(t_s=t[kept].copy(),
+                     cop_x_m=np.where(reaction[kept, 1] > MIN_LOAD_FRACTION * weight,
+                                      cop[kept], np.nan),
+                     pelvis_x_m=base[kept, 0].copy(), ground_force_z_n=reaction[kept, 1].copy())
+    report = SimReport(
         fell=fell, fall_time_s=float(t[-1]) if fell else None, fall_reason=reason,
         fall_phase=_phase_name(plan, float(t[-1])) if fell else None,
         walk_duration_s=plan.duration_s, simulated_until_s=float(t[-1]),
@@ -422,3 +460,4 @@ def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reas
         saturated_joints=tuple(name for name, v, lim in zip(JOINT_NAMES, peaks, limits)
                                if v >= lim - 1e-6),
         num_samples=count)
+    return report, trace
