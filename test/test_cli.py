@@ -86,6 +86,9 @@ def test_figures_writes_the_paper_figures_and_the_animation(tmp_path):
     names = {p.name for p in tmp_path.iterdir()}
     assert {'fig11a_ankle_x.png', 'fig11b_ankle_z.png', 'fig11c_ankle_pitch.png',
             'fig12a_hip_x.png', 'fig12b_hip_z.png', 'walk_channels.png', 'walk_joints.png',
-            'walk_zmp.png', 'walk.gif'} <= names
+            'walk_zmp.png', 'walk.gif', 'walk_physics.png', 'walk_physics_offsets.png'} <= names
     assert (tmp_path / 'walk.gif').read_bytes()[:3] == b'GIF'
+    # every file written is printed, the physics ones too (no mujoco warning)
+    assert {Path(line).name for line in result.stdout.split()} == names
+    assert 'no physics figures' not in result.stderr
     assert all((tmp_path / n).stat().st_size > 10000 for n in names if n.endswith('.png'))

@@ -1,6 +1,14 @@
-"""Figures: the paper's Fig. 11 and 12, plots of a whole walk, and an animated stick figure."""
+"""
+Figures: the paper's Fig. 11 and 12, plots of a whole walk, and an animated stick figure.
+
+``walk_physics.png`` and ``walk_physics_offsets.png`` put the planned ZMP, the exact ZMP of
+MuJoCo inverse dynamics and the simulated centre of pressure against the support over time,
+for the walk and for the paper's hip offsets (``biped_gait_planner.sim``, imported only there,
+so that the rest needs no mujoco).
+"""
 
 from pathlib import Path
+import sys
 
 import matplotlib
 
@@ -10,9 +18,10 @@ from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..core.errors import ParameterError  # noqa: E402
 from ..core.legs import JOINT_NAMES, leg_fk  # noqa: E402
 from ..core.params import GaitParams  # noqa: E402
-from ..core.stability import contact_intervals  # noqa: E402
+from ..core.stability import contact_intervals, contact_points, support  # noqa: E402
 from ..core.step import foot_geometry, plan_step  # noqa: E402
 from ..core.walk import plan_walk  # noqa: E402
 
@@ -149,8 +158,137 @@ def _animation(plan, path: Path, fps: int = 20):
     return path
 
 
+#: The physics figures: file, overrides of the given parameters, and the walk in words.
+PHYSICS_FIGURES = (
+    ('walk_physics', {}, 'the walk'),
+    ('walk_physics_offsets', {'hip.mode': 'offsets', 'walk.allow_infeasible': True},
+     "the paper's hip offsets"),
+)
+
+
+#: The simulated pelvis this far from the planned hip x is marked (the physics tests' bound).
+OFF_PLAN_M = 0.03
+
+
+def physics_series(plan, rate_hz: float = 1000.0) -> dict:
+    """
+    Return the series of a physics figure of ``plan`` (needs mujoco).
+
+    Over the simulated time (settling, walk, standing, on the walk's clock): the support's
+    rear and front x, the planned ZMP, the exact ZMP of MuJoCo inverse dynamics on the support
+    line, and their signed distances to the nearer support end (positive inside), on a
+    ``rate_hz`` grid; the simulated CoP and pelvis x (``SimTrace``) and the ``SimReport``; the
+    first walk time without ground contact and the first with the pelvis ``OFF_PLAN_M`` off the
+    planned hip x (None when never).
+    """
+    from ..sim.inverse import exact_zmp_on_support
+    from ..sim.simulate import SETTLE_S, simulate_with_trace, STAND_S
+    report, trace = simulate_with_trace(plan)
+    n = int(round((SETTLE_S + plan.duration_s + STAND_S) * rate_hz)) + 1
+    t = np.linspace(-SETTLE_S, plan.duration_s + STAND_S, n)
+    s = plan.sample(t)
+    sup = support(contact_points(plan, t, s.position))
+    exact = exact_zmp_on_support(plan, t)
+    walk = (t >= 0.0) & (t <= plan.duration_s + 1e-9)
+    planned_d, exact_d = sup.distance(s.zmp_x_m), sup.distance(exact)
+    return {'t_s': t, 'rear_x_m': sup.rear_x_m, 'front_x_m': sup.front_x_m,
+            'zmp_x_m': s.zmp_x_m, 'exact_zmp_x_m': exact, 'hip_x_m': s.position[:, 6],
+            'zmp_distance_m': planned_d, 'exact_zmp_distance_m': exact_d,
+            'max_outside_m': float(max(0.0, -planned_d[walk].min())),
+            'exact_max_outside_m': float(max(0.0, -exact_d[walk].min())),
+            'trace': trace, 'report': report,
+            'airborne_s': _first(trace.t_s, (trace.t_s > 0.0) & np.isnan(trace.cop_x_m)),
+            'off_plan_s': _first(trace.t_s, np.abs(trace.pelvis_x_m - plan.sample(
+                trace.t_s).position[:, 6]) > OFF_PLAN_M)}
+
+
+def _first(t, mask):
+    """Return the first ``t`` where ``mask`` holds, or None."""
+    hits = np.flatnonzero(mask)
+    return float(t[hits[0]]) if len(hits) else None
+
+
+def _physics_figure(params: GaitParams, what: str, path: Path):
+    """Write one physics figure: the support band, ZMPs and CoP; the ZMP's distance to it."""
+    plan = plan_walk(params)
+    d = physics_series(plan)
+    t, trace, report = d['t_s'], d['trace'], d['report']
+    mm = 1000.0
+    tol = params.zmp.tolerance_m
+    fig, (ax, ax_d) = plt.subplots(2, 1, figsize=(9, 7), sharex=True,
+                                   gridspec_kw={'height_ratios': [3, 2]})
+    ax.fill_between(t, d['rear_x_m'], d['front_x_m'], color='tab:green', alpha=0.3, lw=0,
+                    label='support [rear, front] (planned contacts)')
+    ax.plot(t, d['zmp_x_m'], 'k-', lw=1.2, label=f'planned ZMP ({params.zmp.model} model)')
+    ax.plot(t, d['exact_zmp_x_m'], '--', color='tab:red', lw=1.0,
+            label='exact ZMP (MuJoCo inverse dynamics)')
+    ax.plot(trace.t_s, trace.cop_x_m, '-', color='tab:blue', lw=0.8, alpha=0.8,
+            label='simulated CoP (MuJoCo contact forces)')
+    ax.plot(t, d['hip_x_m'], ':', color='0.4', lw=1.0, label='planned hip x')
+    ax.plot(trace.t_s, trace.pelvis_x_m, ':', color='tab:purple', lw=1.0,
+            label='simulated pelvis x')
+    ax.set_ylabel('x [m]')
+    ax.grid(True, alpha=0.3)
+    walked = (f'fell at t = {report.fall_time_s:.2f} s' if report.fell
+              else f'walked {report.walk_duration_s:.2f} s without a fall')
+    hip = params.hip
+    offsets = (f' (x_sd {hip.liftoff_offset_m:.3f}, x_ed {hip.touchdown_offset_m:.3f} m)'
+               if hip.mode == 'offsets' else '')
+    ax.set_title(f'{what[0].upper()}{what[1:]}: {plan.num_steps} steps, hip.mode {hip.mode}'
+                 f'{offsets}, terrain {params.terrain.type}; MuJoCo: {walked}', fontsize=10)
+
+    ax_d.axhspan(-tol * mm, 0.0, color='tab:orange', alpha=0.15, lw=0)
+    ax_d.axhline(0.0, color='k', lw=0.8)
+    ax_d.axhline(-tol * mm, color='tab:orange', ls='--', lw=1.0,
+                 label=f'-zmp.tolerance_m ({tol * mm:g} mm outside)')
+    ax_d.plot(t, mm * d['zmp_distance_m'], 'k-', lw=1.2,
+              label=f'planned ZMP (max {mm * d["max_outside_m"]:.1f} mm outside)')
+    ax_d.plot(t, mm * d['exact_zmp_distance_m'], '--', color='tab:red', lw=1.0,
+              label=f'exact ZMP (max {mm * d["exact_max_outside_m"]:.1f} mm outside)')
+    both = mm * np.concatenate([d['zmp_distance_m'], d['exact_zmp_distance_m']])
+    low = min(np.nanmin(both), -2.0 * tol * mm)
+    high = np.nanmax(both)
+    pad = 0.08 * (high - low)
+    ax_d.set_ylim(low - pad, high + pad)
+    ax_d.set_ylabel('distance to the nearer\nsupport end [mm] (+ inside)')
+    ax_d.set_xlabel('t [s] (walk clock: settling before 0, standing after '
+                    f'{plan.duration_s:.2f} s)')
+    ax_d.grid(True, alpha=0.3)
+    events = (('airborne_s', 'no ground contact from t = {:.2f} s', '-.'),
+              ('off_plan_s', f'pelvis {mm * OFF_PLAN_M:.0f} mm off the planned hip x from '
+               't = {:.2f} s', (0, (1, 1))))
+    for key, label, style in events:
+        if d[key] is not None and (not report.fell or d[key] < report.fall_time_s):
+            for a in (ax, ax_d):
+                a.axvline(d[key], color='0.3', ls=style, lw=1.2,
+                          label=label.format(d[key]) if a is ax else None)
+    if report.fell:
+        for a in (ax, ax_d):
+            a.axvline(report.fall_time_s, color='tab:red', lw=1.5, alpha=0.7,
+                      label=f'fall: t = {report.fall_time_s:.2f} s' if a is ax else None)
+        ax.annotate(report.fall_reason, (report.fall_time_s, 0.03),
+                    xycoords=('data', 'axes fraction'), xytext=(-4, 0),
+                    textcoords='offset points', ha='right', fontsize=7, color='tab:red')
+    ax.legend(fontsize=7, loc='upper left')
+    ax_d.legend(fontsize=7, loc='upper left', ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _physics_figures(params: GaitParams, out: Path):
+    """Write the physics figures; without mujoco, or for a robot not the URDF's, warn."""
+    try:
+        return [_physics_figure(params.with_overrides(overrides), what, out / f'{name}.png')
+                for name, overrides, what in PHYSICS_FIGURES]
+    except (ImportError, ParameterError) as exc:
+        print(f'biped_gait: warning: no physics figures ({exc})', file=sys.stderr)
+        return []
+
+
 def write_figures(params: GaitParams, out_dir) -> list:
     """Write every figure into ``out_dir`` (created); return the paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    return _step_figures(params, out) + _walk_figures(params, out)
+    return _step_figures(params, out) + _walk_figures(params, out) + _physics_figures(params, out)
