@@ -235,7 +235,7 @@ def _physics_figure(params: GaitParams, what: str, path: Path):
     offsets = (f' (x_sd {hip.liftoff_offset_m:.3f}, x_ed {hip.touchdown_offset_m:.3f} m)'
                if hip.mode == 'offsets' else '')
     ax.set_title(f'{what[0].upper()}{what[1:]}: {plan.num_steps} steps, hip.mode {hip.mode}'
-                 f'{offsets}, terrain {params.terrain.type}; MuJoCo: {walked}', fontsize=10)
+                 f'{offsets}, terrain {params.terrain.type}\nMuJoCo: {walked}', fontsize=10)
 
     ax_d.axhspan(-tol * mm, 0.0, color='tab:orange', alpha=0.15, lw=0)
     ax_d.axhline(0.0, color='k', lw=0.8)
