@@ -8,6 +8,11 @@ nine Cartesian channels with position, velocity and acceleration, against evalua
 scipy PPolys one by one: the baseline measured in the same run),
 ``core_sampling_with_joints_vs_scipy_ratio`` (full samples: IK and ZMP as well).
 Best of several repetitions; goals from issue 2 in ``goals``.
+
+``core_plan_sample_10_steps_zmp_median_ms`` (issue 11): the same in the default
+``hip.mode: zmp`` (the hip fitted to the ZMP reference, the feasibility check), median of 21
+runs, against ``core_plan_sample_10_steps_offsets_median_ms``, the paper's offsets hip, in the
+same run (``core_zmp_vs_offsets_ratio``).
 """
 
 import time
@@ -23,6 +28,15 @@ def _best(func, repeat):
         func()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+def _median(func, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - t0)
+    return sorted(times)[len(times) // 2]
 
 
 def _raw_scipy(plan, t):
@@ -52,7 +66,13 @@ def run(repeat: int = 7) -> dict:
     cart = _best(lambda: plan1000.sample_cartesian(grid1000), 3)
     full = _best(lambda: plan1000.sample(grid1000), 3)
     raw = _best(_raw_scipy(plan1000, grid1000), 3)
+    offsets = p10.with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True})
+    zmp_median = _median(lambda: plan_walk(p10).sample(plan10.grid(1000.0)), 21)
+    offsets_median = _median(lambda: plan_walk(offsets).sample(plan10.grid(1000.0)), 21)
     return {
+        'core_plan_sample_10_steps_zmp_median_ms': 1e3 * zmp_median,
+        'core_plan_sample_10_steps_offsets_median_ms': 1e3 * offsets_median,
+        'core_zmp_vs_offsets_ratio': zmp_median / offsets_median,
         'core_plan_sample_10_steps_ms': 1e3 * plan_sample_10,
         'core_plan_10_steps_ms': 1e3 * plan_10,
         'core_plan_1000_steps_ms': 1e3 * plan_1000,
@@ -64,7 +84,9 @@ def run(repeat: int = 7) -> dict:
         'core_sampling_with_joints_vs_scipy_ratio': full / raw,
         'core_samples_10_steps': int(len(grid10)),
         'core_samples_1000_steps': int(len(grid1000)),
-        'goals': {'core_plan_sample_10_steps_ms': '<= 20', 'core_sampling_vs_scipy_ratio':
+        'goals': {'core_plan_sample_10_steps_ms': '<= 20',
+                  'core_plan_sample_10_steps_zmp_median_ms': '<= 20',
+                  'core_sampling_vs_scipy_ratio':
                   '<= 1.5', 'core_1000_vs_10_steps_ratio': '<= 120'},
     }
 

@@ -62,7 +62,7 @@ def test_overrides_use_ros_syntax():
     ('swing.apex_x_m', 0.49, 'heel-strike ankle x'),
     ('swing.apex_height_m', 0.09, 'contact ankle heights'),
     ('step.length_m', -0.25, 'must be >'),
-    ('hip.liftoff_offset_m', 0.2, 'step.length_m / 2'),
+    ('hip.liftoff_offset_m', -0.1, 'must be > 0'),
     ('hip.touchdown_offset_m', 0.0, 'must be > 0'),
     ('hip.max_height_m', 0.5, 'hip.min_height_m'),
     ('walk.method', 4, 'one of 1, 2, 3'),
@@ -119,3 +119,11 @@ def test_bad_params_file_is_named(tmp_path):
     bad.write_text('other_node:\n  ros__parameters: {a: 1}\n')
     with pytest.raises(ParameterError, match='gait_planner'):
         load_params(bad)
+
+
+def test_hip_offsets_must_lie_within_half_a_step_where_they_are_used():
+    with pytest.raises(ParameterError, match=r'step.length_m / 2\) = \(0, 0.125\) \(hip.mode '
+                                             r'offsets\)'):
+        GaitParams().with_overrides({'hip.mode': 'offsets', 'hip.liftoff_offset_m': 0.2})
+    # hip.mode zmp does not use them: a step shorter than twice the offsets is accepted
+    assert GaitParams().with_overrides({'step.length_m': 0.18}).step.length_m == 0.18

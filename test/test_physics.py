@@ -116,7 +116,7 @@ def test_joint_limits_of_the_urdf_refuse_a_plan():
     # a very short double support: the ZMP leaves the support by metres; with the ZMP check
     # relaxed, the joints still turn faster than the URDF's 20 rad/s
     fast = GaitParams().with_overrides({'timing.double_support_s': 0.03})
-    with pytest.raises(PlanningError, match=r'^step 1: ZMP \d+ mm behind'):
+    with pytest.raises(PlanningError, match=r'^step \d+: ZMP \d+ mm (behind|ahead of)'):
         plan_walk(fast)
     with pytest.raises(PlanningError, match=r'^step \d+: \w+_pitch turns at [\d.]+ rad/s .* '
                        r'above its URDF limit 20 rad/s'):
@@ -138,3 +138,21 @@ def test_mujoco_walks_it_without_falling(case):
     assert report.max_slip_m <= 0.010, report.describe()
     assert report.max_foot_rotation_rad <= 0.05, report.describe()
     print(f'\n[physics] {case}: ' + report.describe().replace('\n', '; '))
+
+
+@pytest.mark.parametrize('margin_m', [0.0, 0.02, 0.03])
+def test_zmp_keeps_the_margin_inside_the_stance_foot_away_from_contact_changes(margin_m):
+    plan = plan_walk(GaitParams().with_overrides({'zmp.margin_m': margin_m}))
+    t = plan.grid(1000.0)
+    s = plan.sample(t)
+    points = contact_points(plan, t, s.position)
+    single = np.isnan(points[0][0]) ^ np.isnan(points[1][0])
+    timing = plan.params.timing
+    events = (plan.swing_start_s[:, None] + np.array([
+        0.0, timing.double_support_s, timing.step_period_s,
+        timing.step_period_s + timing.double_support_s])).ravel()
+    away = np.abs(t[:, None] - events[None, :]).min(axis=1) > 0.08
+    distance = support(points).distance(s.zmp_x_m)[single & away]
+    assert distance.min() >= margin_m - 0.002
+    if margin_m == 0.0:
+        assert distance.min() < 0.015   # without it the path runs closer to the ends

@@ -383,8 +383,13 @@ def validate(params: GaitParams) -> None:
            f'heel strike)')
     for name, value in (('hip.liftoff_offset_m', hip.liftoff_offset_m),
                         ('hip.touchdown_offset_m', hip.touchdown_offset_m)):
+        # hip.mode zmp does not use the offsets: any positive value is accepted there
+        if hip.mode == 'zmp' and not hip.optimize_offsets:
+            _check(value > 0.0, name, value, 'must be > 0')
+            continue
         _check(0.0 < value < 0.5 * d_s, name, value,
-               f'must lie in (0, step.length_m / 2) = (0, {0.5 * d_s:g})')
+               f'must lie in (0, step.length_m / 2) = (0, {0.5 * d_s:g}) (hip.mode '
+               f'{hip.mode})')
     _check(params.step.max_length_m >= d_s, 'step.max_length_m', params.step.max_length_m,
            f'must be >= step.length_m ({d_s:g})')
     _check(hip.max_height_m >= hip.min_height_m, 'hip.max_height_m', hip.max_height_m,

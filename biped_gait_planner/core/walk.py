@@ -729,9 +729,14 @@ def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
     """Hip x, z, pitch over the walk: start join, periodic steps, end join (SPEC 6)."""
     t = params.timing
     # The ZMP hip needs a C2 hip z (its acceleration is in the ZMP); its x is replaced.
-    method = 3 if params.hip.mode == 'zmp' else params.walk.method
-    per = periodic_hip(params if method == params.walk.method else params.with_overrides(
-        {'walk.method': 3}), step_length_m)
+    zmp = params.hip.mode == 'zmp' and not params.hip.optimize_offsets
+    method = 3 if zmp else params.walk.method
+    if zmp:   # only the hip z is used; offsets inside (0, D/2) keep the periodic x defined
+        half = 0.5 * params.step.length_m
+        params = params.with_overrides({
+            'walk.method': 3, 'hip.liftoff_offset_m': min(params.hip.liftoff_offset_m, 0.8 * half),
+            'hip.touchdown_offset_m': min(params.hip.touchdown_offset_m, 0.8 * half)})
+    per = periodic_hip(params, step_length_m)
     anchor_t, anchor_x = t.step_period_s, footholds[1].x_m
     t_a = t.step_period_s
     # The last swing keeps the periodic hip through its toe-off, then the hip comes to rest.

@@ -15,6 +15,8 @@ reaction depends on the hip through the inverse kinematics; it is taken from the
 solution and the fit repeated (the two-stage idea of Kajita et al. 2003), a few times.
 """
 
+import functools
+
 import numpy as np
 from scipy import sparse
 from scipy.interpolate import BSpline, PPoly
@@ -27,11 +29,19 @@ from .errors import PlanningError
 KNOT_INTERVAL_S = 0.025
 #: Knots of the feet closer than this to one kept are dropped (the fit needs samples between).
 MIN_KNOT_GAP_S = 0.01
+#: Design matrices kept for re-plans (a few MB each for a 500-step walk).
+BASIS_CACHE_SIZE = 8
+#: The ZMP reference reaches zmp.margin_m inside the support this soon after (and before) a
+#: contact event.
+MARGIN_RAMP_S = 0.05
+#: Fit samples this close to a contact event weigh EVENT_WEIGHT (the others 1).
+EVENT_WINDOW_S = 0.03
+EVENT_WEIGHT = 4.0
 #: Spacing of the times the ZMP is fitted at.
 FIT_INTERVAL_S = 0.005
 #: Fits: the first moves the trunk and a share of the legs with the hip, each later one adds
 #: the rest of the legs' reaction from the fit before.
-ITERATIONS = 3
+ITERATIONS = 4
 #: Relative weight of the jerk penalty that keeps the spline smooth between samples.
 JERK_WEIGHT = 1e-8
 
@@ -57,7 +67,7 @@ def _basis(knots, degree, x, order):
 
 def _knots(plan):
     """
-    Return the hip spline's knots: every KNOT_INTERVAL_S and at every knot of the feet.
+    Return the hip spline's knots: at every knot of the feet, and evenly between them.
 
     The feet's knots are double with methods 1 and 2, whose feet accelerations jump there:
     the hip's acceleration may then jump too and cancel the ZMP's jump (the hip is C1 there,
@@ -70,17 +80,27 @@ def _knots(plan):
                 not events or t - events[-1] > MIN_KNOT_GAP_S):
             events.append(t)
     events = np.asarray(events)
-    intervals = max(1, int(np.ceil(duration / KNOT_INTERVAL_S - 1e-9)))
-    uniform = np.linspace(0.0, duration, intervals + 1)
-    near = np.full(len(uniform), np.inf)
-    if len(events):
-        j = np.clip(np.searchsorted(events, uniform), 1, len(events)) - 1
-        k = np.minimum(j + 1, len(events) - 1)
-        near = np.minimum(np.abs(uniform - events[j]), np.abs(uniform - events[k]))
-    inner = np.union1d(uniform[near > 0.3 * KNOT_INTERVAL_S], events)
+    # Between two knots of the feet, evenly spaced knots at most KNOT_INTERVAL_S apart: no
+    # knot interval is much shorter than the others (it would hold too few fit samples).
+    ends = np.concatenate([[0.0], events, [duration]])
+    pieces = np.maximum(1, np.ceil(np.diff(ends) / KNOT_INTERVAL_S - 1e-9).astype(int))
+    inner = np.concatenate([np.linspace(a, b, n + 1)[:-1] for a, b, n in
+                            zip(ends[:-1], ends[1:], pieces)] + [[duration]])
     if plan.params.walk.method != 3:
         inner = np.sort(np.concatenate([inner, events]))
     return np.concatenate([[0.0] * 3, inner, [duration] * 3])
+
+
+@functools.lru_cache(maxsize=BASIS_CACHE_SIZE)
+def _bases(knots_bytes, t_bytes):
+    """
+    Return the CSC design matrices of x and its 2nd and 3rd derivative at the fit times.
+
+    Cached (read only): walks of the same timing and step count share their knots and fit
+    times, so a re-plan (a new goal of the same length, a takeover) builds them once.
+    """
+    knots, t = np.frombuffer(knots_bytes), np.frombuffer(t_bytes)
+    return tuple(_basis(knots, 3, t, order).tocsc() for order in (0, 2, 3))
 
 
 def _end_coefficients(knots, start, end_x_m):
@@ -100,10 +120,13 @@ def _end_coefficients(knots, start, end_x_m):
 
 def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m):
     """
-    Return (times, x) of the ZMP reference: the shared point of the supports at each event.
+    Return (times, x) of the ZMP reference through the support.
 
-    The ZMP at the start and at the end is fixed by the hip's state there (at rest: the
-    centre of mass, ahead of the hip by the bent knees).
+    At each contact event the point the supports before and after share (the middle of a
+    shared interval); the ZMP at the start and at the end is fixed by the hip's state there
+    (at rest: the centre of mass, ahead of the hip by the bent knees). Inside each phase the
+    path moves ``zmp.margin_m`` in from the support's ends within MARGIN_RAMP_S of the events,
+    where the support is wide enough.
     """
     from .stability import contact_points, support
     eps = 1e-6
@@ -114,7 +137,20 @@ def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m):
     hi = np.minimum(before.front_x_m, after.front_x_m)
     x = 0.5 * (lo + hi)
     x[0], x[-1] = start_zmp_x_m, end_zmp_x_m
-    return t, x
+    margin = plan.params.zmp.margin_m
+    if margin <= 0.0 or len(t) < 2:
+        return t, x
+    ramp = np.minimum(MARGIN_RAMP_S, np.diff(t) / 3.0)
+    inner_t = np.concatenate([t[:-1] + ramp, t[1:] - ramp])
+    middle = 0.5 * (t[:-1] + t[1:])
+    phase = support(contact_points(plan, middle, plan.positions(middle)))
+    lo_p = np.tile(phase.rear_x_m + margin, 2)
+    hi_p = np.tile(phase.front_x_m - margin, 2)
+    inner_x = np.interp(inner_t, t, x)
+    inside = np.where(lo_p <= hi_p, np.clip(inner_x, lo_p, np.maximum(lo_p, hi_p)),
+                      0.5 * (lo_p + hi_p))
+    order = np.argsort(np.concatenate([t, inner_t]), kind='stable')
+    return np.concatenate([t, inner_t])[order], np.concatenate([x, inside])[order]
 
 
 def _moving_mass(body):
@@ -135,19 +171,17 @@ def _moving_mass(body):
     return mass, mx / mass, mz / mass
 
 
-def _legs_reaction(params, samples, hip_x, body, moving):
+def _legs_reaction(params, t, cartesian, hip_x, body, moving):
     """
     Return the legs' part of the ground reaction (force x, z, moment) not in ``moving``.
 
-    ``samples`` are the walk's samples with another hip x: the PPoly ``hip_x`` replaces their
-    hip x column (the feet and the hip z do not change). ``moving`` is the (mass, cx, cz) the
-    fit moves with the hip; None when a leg cannot reach a pose.
+    ``cartesian`` is (position, velocity, acceleration) of the walk at ``t``; the PPoly
+    ``hip_x`` replaces their hip x column (the feet and the hip z do not change). ``moving``
+    is the (mass, cx, cz) the fit moves with the hip; None when a leg cannot reach a pose.
     """
     from .dynamics import body_wrench, multibody_wrench
     from .walk import leg_states
-    t = samples.t_s
-    pos, vel, acc = (a.copy() for a in (samples.position, samples.velocity,
-                                        samples.acceleration))
+    pos, vel, acc = (a.copy() for a in cartesian)
     for order, a in enumerate((pos, vel, acc)):
         a[:, 6] = hip_x(t, order)
     hip = ((pos[:, 6], pos[:, 7]), (acc[:, 6], acc[:, 7]))
@@ -184,27 +218,33 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     t = np.concatenate([[0.0], np.arange(0.5 * FIT_INTERVAL_S, duration, FIT_INTERVAL_S),
                         [duration]])
     knots = _knots(plan)
-    b0, b2, b3 = (_basis(knots, 3, t, order) for order in (0, 2, 3))
+    b0, b2, b3 = _bases(knots.tobytes(), t.tobytes())
     fixed = _end_coefficients(knots, hip_start, end_x_m)
     n = len(knots) - 4
     free = slice(3, n - 3)
 
-    s = plan.sample(t)
-    sup = support(contact_points(plan, t, s.position))
+    # The feet and the hip z are final; the hip x is replaced by each fit.
+    position, velocity, acceleration = plan.sample_cartesian(t)
+    ends = plan.sample(np.array([0.0, duration])).zmp_x_m
+    sup = support(contact_points(plan, t, position))
     slope = sup.slope
     line_c = sup.rear_z_m - slope * sup.rear_x_m
-    z, ddz = s.position[:, 7], s.acceleration[:, 7]
+    z, ddz = position[:, 7], acceleration[:, 7]
     g_z = ddz + GRAVITY_M_S2
     events = np.union1d(plan.swing_start_s[:, None] + np.array(
         [0.0, plan.params.timing.double_support_s, plan.params.timing.step_period_s,
          plan.params.timing.step_period_s + plan.params.timing.double_support_s]), [0.0, duration])
-    events = events[(events >= 0.0) & (events <= duration)]
-    wt, wx = _waypoints(plan, events, float(s.zmp_x_m[0]), float(s.zmp_x_m[-1]))
+    events = np.unique(np.round(events[(events >= 0.0) & (events <= duration)], 9))
+    wt, wx = _waypoints(plan, events, float(ends[0]), float(ends[1]))
     ref = np.interp(t, wt, wx)
 
     mass, cx, cz = _moving_mass(body) if multibody else (1.0, 0.0, 0.0)
     height = z + cz - line_c - ref * slope
-    a = (b0 - sparse.diags(height / g_z) @ b2).tocsc()
+    # Near a contact change the ZMP has no room (the supports share a point): weigh it more.
+    near = np.abs(t[:, None] - events[None, :]).min(axis=1) if len(t) * len(events) < 4e6 \
+        else np.abs(t - events[np.clip(np.searchsorted(events, t), 0, len(events) - 1)])
+    weight = np.where(near < EVENT_WINDOW_S, EVENT_WEIGHT, 1.0)
+    a = (sparse.diags(weight) @ (b0 - sparse.diags(height / g_z) @ b2)).tocsc()
     jerk = b3.tocsc()
     af, jf = a[:, free], jerk[:, free]
     solve = splu((af.T @ af + JERK_WEIGHT * (jf.T @ jf)).tocsc()).solve
@@ -214,11 +254,13 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     hip_x = None
     for iteration in range(ITERATIONS if multibody else 1):
         if iteration:
-            legs = _legs_reaction(plan.params, s, hip_x, body, (mass, cx, cz))
+            legs = _legs_reaction(plan.params, t, (position, velocity, acceleration), hip_x,
+                                  body, (mass, cx, cz))
             if legs is None:
                 break  # a leg cannot reach: the planner's reach check names it
         legs_fx, legs_fz, legs_m = legs
-        b = ref + (legs_m - (line_c + ref * slope) * legs_fx + ref * legs_fz) / (mass * g_z) - cx
+        b = weight * (ref + (legs_m - (line_c + ref * slope) * legs_fx + ref * legs_fz)
+                      / (mass * g_z) - cx)
         coefficients = fixed.copy()
         coefficients[free] = solve(af.T @ (b - offset) - jerk_offset)
         if not np.isfinite(coefficients).all():
