@@ -156,3 +156,10 @@ def test_zmp_keeps_the_margin_inside_the_stance_foot_away_from_contact_changes(m
     assert distance.min() >= margin_m - 0.002
     if margin_m == 0.0:
         assert distance.min() < 0.015   # without it the path runs closer to the ends
+
+
+def test_mujoco_shows_the_papers_offsets_walk_falls():
+    from biped_gait_planner.sim.simulate import simulate
+    offsets = GaitParams().with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True})
+    report = simulate(plan_walk(offsets))
+    assert report.fell and report.fall_time_s < 6.45, report.describe()

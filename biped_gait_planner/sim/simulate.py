@@ -5,7 +5,8 @@ The robot stands ``SETTLE_S`` in the plan's initial pose, walks, then stands ``S
 its final pose. Position servos on the six joints (:func:`~.model.add_servos`) are fed the
 plan's joint positions and velocities at every time step; the planar base is free. The
 simulation stops at a fall: a body other than a foot touching the ground, the pelvis more
-than ``FALL_DROP_M`` below the planned hip, or pitched more than ``FALL_PITCH_RAD``.
+than ``FALL_DROP_M`` below the planned hip, pitched more than ``FALL_PITCH_RAD``, or both feet
+off the ground for more than ``FALL_AIRBORNE_S``.
 
 Times in the report are on the walk's clock (0 at its start; the settling is negative).
 :func:`simulate_with_trace` also returns a :class:`SimTrace`, the time series of the measured
@@ -38,6 +39,8 @@ SETTLE_S = 0.5
 STAND_S = 1.0
 #: Fall criteria: the pelvis this far below the planned hip z, or pitched this far.
 FALL_DROP_M = 0.10
+#: A walk has always a foot on the ground: both feet off it this long is a fall (a hop).
+FALL_AIRBORNE_S = 0.1
 FALL_PITCH_RAD = 0.5
 #: A progress report every this many simulated seconds.
 PROGRESS_INTERVAL_S = 1.0
@@ -341,6 +344,7 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     z_adr, pitch_adr = robot.base_qpos[1], robot.base_qpos[2]
     every = max(1, int(round(PROGRESS_INTERVAL_S / timestep_s)))
     reason = None
+    airborne_since = None
     k = -1
     for k in range(n):
         d.ctrl[:] = ctrl[k]
@@ -363,6 +367,12 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
                 if hit.any():
                     touch[k, foot] = d.contact.pos[hit][:, 0:3:2].mean(axis=0)
         q = qpos[k]
+        grounded = not np.isnan(touch[k, :, 0]).all()
+        airborne_since = None if grounded else (k if airborne_since is None else airborne_since)
+        if reason is None and airborne_since is not None and \
+                (k - airborne_since) * timestep_s > FALL_AIRBORNE_S:
+            reason = (f'both feet were off the ground for {1000.0 * FALL_AIRBORNE_S:.0f} ms '
+                      f'(a hop)')
         if reason is None and q[z_adr] < hip_z[k] - FALL_DROP_M:
             reason = (f'the pelvis dropped {1000.0 * (hip_z[k] - q[z_adr]):.0f} mm below the '
                       f'planned hip (limit {1000.0 * FALL_DROP_M:.0f} mm)')
