@@ -30,7 +30,7 @@ RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
 NODE = '/gait_planner'
 MAX_REQUEST_STEPS = 1000
-OBSTACLE_ERROR = 'the foot would land on an obstacle'
+INFEASIBLE_ERROR = '(zmp.tolerance_m = 0)'
 
 
 @pytest.fixture(scope='module')
@@ -148,9 +148,9 @@ def test_streams_on_the_grid_with_paths_and_trajectory(running):
 
 
 def test_parameter_updates_rejected_with_reasons_and_accepted(running):
-    res = _set(running, 'hip.liftoff_offset_m', 0.2)
+    res = _set(running, 'hip.liftoff_offset_m', -0.1)
     assert not res.successful
-    assert 'hip.liftoff_offset_m' in res.reason and 'step.length_m / 2' in res.reason
+    assert 'hip.liftoff_offset_m' in res.reason and 'must be > 0' in res.reason
     res = _set(running, 'timing.apex_time_s', 0.1)  # cross-parameter rule T_d < T_m < T_c
     assert not res.successful
     assert 'timing.apex_time_s' in res.reason and 'timing.double_support_s' in res.reason
@@ -165,8 +165,8 @@ def test_parameter_updates_rejected_with_reasons_and_accepted(running):
     before = _plan(running, 100.0)  # far goal: planned from the streamed state
     assert len(before.poses) > 0
     goal = before.poses[0].pose.position.x + 10.0  # >= 40 steps: D > 0.25 * 40 / 41
-    res = _set(running, 'step.length_m', 0.2)  # breaks hip.liftoff_offset_m < D_s / 2
-    assert not res.successful and 'hip.liftoff_offset_m' in res.reason
+    res = _set(running, 'step.length_m', 0.4)  # breaks step.max_length_m >= step.length_m
+    assert not res.successful and 'step.max_length_m' in res.reason
     advances = {}
     for length in (0.25, 0.23):
         assert _set(running, 'step.length_m', length).successful
@@ -266,8 +266,9 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
     A request that fails while a newer walk waits for its step boundary changes nothing.
 
     Walk A runs; walk P is planned to take over at one of A's boundaries shortly ahead; then a
-    request that fails only after planning hundreds of steps (a box to land on far ahead) is
-    sent at once and answers after that boundary. P must still take over on time.
+    request that fails only after planning hundreds of steps (the feasibility check, last, with
+    ``zmp.tolerance_m`` 0) is sent at once and answers after that boundary. P must still take
+    over on time.
     """
     subs = running['subs']
     hip_x = CARTESIAN_CHANNELS.index('hip_x')
@@ -291,18 +292,17 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
             tries.append(('next boundary', ahead_s))
             ahead_s += 0.1
             continue
-        # The failing request: a box to land on some 240 m ahead (found after ~1000 steps).
-        assert _set(running, 'terrain.obstacles_m', [240.0, 0.05, 1.0]).successful
-        assert _set(running, 'terrain.type', 'obstacles').successful
-        errors = running['log'].read_text().count(OBSTACLE_ERROR)
+        # The failing request: hundreds of steps planned, then refused by the feasibility
+        # check (no exact ZMP is exactly inside the support).
+        assert _set(running, 'zmp.tolerance_m', 0.0).successful
+        errors = running['log'].read_text().count(INFEASIBLE_ERROR)
         sent_ns = time.time_ns()
         failed = _plan(running, subs['setpoints'][-1].position[hip_x]
                        + 0.245 * MAX_REQUEST_STEPS, retry_busy=False)
         answered_ns = time.time_ns()
-        assert _set(running, 'terrain.type', 'level').successful
-        assert _set(running, 'terrain.obstacles_m', []).successful
+        assert _set(running, 'zmp.tolerance_m', 0.005).successful
         assert len(failed.poses) == 0
-        if running['log'].read_text().count(OBSTACLE_ERROR) == errors or sent_ns >= s_p:
+        if running['log'].read_text().count(INFEASIBLE_ERROR) == errors or sent_ns >= s_p:
             tries.append(('refused before planning or sent late', (answered_ns - s_p) * 1e-9))
             continue  # it did not plan while P was waiting
         tries.append(('failed after the boundary by', (answered_ns - s_p) * 1e-9))
