@@ -13,7 +13,7 @@ import time
 from biped_gait_planner import threadnames
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
@@ -384,3 +384,32 @@ def test_bags_hold_the_walks(running):
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts[f'{NODE}/setpoints'] == counts[f'{NODE}/joint_setpoints'] > 0
     assert counts[f'{NODE}/trajectory'] == 1 and counts[f'{NODE}/hip_path'] == 1
+
+
+def test_an_infeasible_walk_is_refused_or_streamed_with_a_warning_when_allowed(running):
+    """The paper's offsets hip leaves the support: refused; walk.allow_infeasible streams it."""
+    subs = running['subs']
+    hip_x = CARTESIAN_CHANNELS.index('hip_x')
+    assert _set(running, 'hip.mode', 'offsets').successful
+    try:
+        refusals = running['log'].read_text().count('ZMP')
+        refused = _plan(running, subs['setpoints'][-1].position[hip_x] + 2.0)
+        assert len(refused.poses) == 0
+        assert wait_for(lambda: running['log'].read_text().count('ZMP') > refusals, 3.0)
+        assert 'mm' in running['log'].read_text().split('ZMP')[-1].split('\n')[0]
+        assert _set(running, 'walk.allow_infeasible', True).successful
+        allowed = _plan(running, subs['setpoints'][-1].position[hip_x] + 2.0)
+        assert len(allowed.poses) > 0
+        start_ns = stamp_ns(allowed)
+        assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) > start_ns, 10.0)
+        box = subs['diagnostics']
+
+        def warned():
+            status = box[-1].status[0] if len(box) else None
+            return status is not None and status.level == DiagnosticStatus.WARN and \
+                'infeasible walk' in status.message
+        assert wait_for(warned, 5.0), box[-1].status[0].message if len(box) else 'no diagnostics'
+        assert 'streaming an infeasible walk' in running['log'].read_text()
+    finally:
+        assert _set(running, 'walk.allow_infeasible', False).successful
+        assert _set(running, 'hip.mode', 'zmp').successful
