@@ -75,8 +75,8 @@ def _knots(plan):
     """
     duration = plan.duration_s
     events = []
-    for t in plan.event_times():
-        if t > MIN_KNOT_GAP_S and t < duration - MIN_KNOT_GAP_S and (
+    for t in plan.event_times().tolist():
+        if MIN_KNOT_GAP_S < t < duration - MIN_KNOT_GAP_S and (
                 not events or t - events[-1] > MIN_KNOT_GAP_S):
             events.append(t)
     events = np.asarray(events)
@@ -84,8 +84,9 @@ def _knots(plan):
     # knot interval is much shorter than the others (it would hold too few fit samples).
     ends = np.concatenate([[0.0], events, [duration]])
     pieces = np.maximum(1, np.ceil(np.diff(ends) / KNOT_INTERVAL_S - 1e-9).astype(int))
-    inner = np.concatenate([np.linspace(a, b, n + 1)[:-1] for a, b, n in
-                            zip(ends[:-1], ends[1:], pieces)] + [[duration]])
+    phase = np.repeat(np.arange(len(pieces)), pieces)
+    j = np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+    inner = np.append(ends[:-1][phase] + np.diff(ends)[phase] * j / pieces[phase], duration)
     if plan.params.walk.method != 3:
         inner = np.sort(np.concatenate([inner, events]))
     return np.concatenate([[0.0] * 3, inner, [duration] * 3])
@@ -112,7 +113,9 @@ def _end_coefficients(knots, start, end_x_m):
     """
     n = len(knots) - 4
     coefficients = np.zeros(n)
-    rows = np.vstack([_basis(knots, 3, knots[:1], order).toarray()[0, :3] for order in range(3)])
+    # B_0..B_3 depend on the first eight knots only: (value, x', x'') rows at the start
+    first = BSpline(knots[:8], np.eye(4), 3)
+    rows = np.vstack([first(knots[0], order)[:3] for order in range(3)])
     coefficients[:3] = np.linalg.solve(rows, np.asarray(start, dtype=float))
     coefficients[n - 3:] = end_x_m
     return coefficients
