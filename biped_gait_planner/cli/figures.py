@@ -178,11 +178,11 @@ def physics_series(plan, rate_hz: float = 1000.0) -> dict:
     rear and front x, the planned ZMP, the exact ZMP of MuJoCo inverse dynamics on the support
     line, and their signed distances to the nearer support end (positive inside), on a
     ``rate_hz`` grid; the simulated CoP and pelvis x (``SimTrace``) and the ``SimReport``; the
-    first walk time without ground contact and the first with the pelvis ``OFF_PLAN_M`` off the
-    planned hip x (None when never).
+    first walk time without ground contact for ``FALL_AIRBORNE_S`` and the first with the
+    pelvis ``OFF_PLAN_M`` off the planned hip x (None when never).
     """
     from ..sim.inverse import exact_zmp_on_support
-    from ..sim.simulate import SETTLE_S, simulate_with_trace, STAND_S
+    from ..sim.simulate import FALL_AIRBORNE_S, SETTLE_S, simulate_with_trace, STAND_S
     report, trace = simulate_with_trace(plan)
     n = int(round((SETTLE_S + plan.duration_s + STAND_S) * rate_hz)) + 1
     t = np.linspace(-SETTLE_S, plan.duration_s + STAND_S, n)
@@ -197,9 +197,24 @@ def physics_series(plan, rate_hz: float = 1000.0) -> dict:
             'max_outside_m': float(max(0.0, -planned_d[walk].min())),
             'exact_max_outside_m': float(max(0.0, -exact_d[walk].min())),
             'trace': trace, 'report': report,
-            'airborne_s': _first(trace.t_s, (trace.t_s > 0.0) & np.isnan(trace.cop_x_m)),
+            'airborne_s': _first(trace.t_s, _lasting((trace.t_s > 0.0) & np.isnan(
+                trace.cop_x_m), trace.t_s, FALL_AIRBORNE_S)),
             'off_plan_s': _first(trace.t_s, np.abs(trace.pelvis_x_m - plan.sample(
                 trace.t_s).position[:, 6]) > OFF_PLAN_M)}
+
+
+def _lasting(mask, t, seconds):
+    """Return ``mask`` where it starts a run that holds for at least ``seconds``."""
+    out = np.zeros(len(mask), dtype=bool)
+    start = None
+    for i, hit in enumerate(np.append(mask, False)):
+        if hit and start is None:
+            start = i
+        elif not hit and start is not None:
+            if t[i - 1] - t[start] >= seconds - 1e-9:
+                out[start] = True
+            start = None
+    return out
 
 
 def _first(t, mask):
