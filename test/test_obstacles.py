@@ -38,7 +38,11 @@ def _distance_to_box(sx, sz, x0, x1, top):
     return np.where((dx == 0.0) & (dz == 0.0), -1.0, np.hypot(dx, dz))
 
 
-@pytest.mark.parametrize('x0_m', [0.3, 0.5, 0.6, 0.7, 0.9, 1.1, 1.3])
+#: Every 4 cm from 30 cm ahead of the standing feet to past the last foothold of Table I.
+POSITIONS_M = [round(0.30 + 0.04 * i, 2) for i in range(31)]
+
+
+@pytest.mark.parametrize('x0_m', POSITIONS_M)
 def test_a_5cm_box_is_stepped_over_with_clearance(x0_m):
     plan = _box_walk(x0_m)
     x1 = x0_m + 0.05

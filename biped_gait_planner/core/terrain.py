@@ -71,8 +71,9 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
     (x_start - c - toe - s, x_end + c + heel + s), s = CROSSING_SLACK_M. Between such
     intervals the footholds are spread evenly (:func:`_even`); each interval is crossed by one
     step from its near end to its far end, which must be <= ``max_step_m`` (from the foothold
-    before when the near end is less than MIN_STEP_M from it). A goal inside an interval moves
-    past it unless ``goal_fixed`` (a goal the hip must reach).
+    before when the near end is less than MIN_STEP_M from it). Unless ``goal_fixed`` (a goal
+    the hip must reach), the goal moves to whole steps of ``step_m`` past the last box crossed
+    (at least one); a fixed goal inside an interval is refused.
 
     Raises
     ------
@@ -106,6 +107,11 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
                                     f'terrain.clearance_m of {name(ks)}; choose another goal',
                                     name='terrain.obstacles_m')
             goal = hi
+    crossed = [hi for lo, hi, _ in zones if front_x_m < hi and lo < goal]
+    if crossed and not goal_fixed:
+        # A free goal ends whole steps past the last box: the last half step (the rear foot
+        # coming beside) then does not cross it too, and no step is cut short.
+        goal = crossed[-1] + step_m * max(1, round((goal - crossed[-1]) / step_m))
     xs, anchor = [], front_x_m
     for lo, hi, ks in zones:
         if hi <= anchor or lo >= goal:
