@@ -117,19 +117,13 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
         if hi <= anchor or lo >= goal:
             continue
         if hi - lo > max_step_m + 1e-12:
-            raise PlanningError(
-                f'step {len(xs) + 2}: {name(ks)} cannot be stepped over: the step across it is '
-                f'{hi - lo:.3f} m (box, 2 x terrain.clearance_m and the foot), more than '
-                f'step.max_length_m = {max_step_m:g}', name='step.max_length_m',
-                step=len(xs) + 2)
+            _too_long(len(xs) + 2, f'{name(ks)} cannot be stepped over: the step across it (box, '
+                      f'2 x terrain.clearance_m and the foot) is', hi - lo, max_step_m)
         if lo - anchor >= MIN_STEP_M:
             xs += _even(anchor, lo, step_m, max_step_m)
         elif hi - anchor > max_step_m + 1e-12:
-            raise PlanningError(
-                f'step {len(xs) + 1}: {name(ks)} is too near the foothold at {anchor:.3f} m for '
-                f'a step before it and too far for one across it ({hi - anchor:.3f} m > '
-                f'step.max_length_m = {max_step_m:g})', name='step.max_length_m',
-                step=len(xs) + 1)
+            _too_long(len(xs) + 1, f'{name(ks)} is too near the foothold at {anchor:.3f} m for a '
+                      f'step before it and too far for one across it:', hi - anchor, max_step_m)
         xs.append(hi)
         anchor = hi
     if goal - anchor < MIN_STEP_M and xs:
@@ -137,6 +131,12 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
         return xs
     return xs + _even(anchor, goal, step_m, max_step_m)[:-1] + [goal] if goal > anchor + 1e-12 \
         else xs
+
+
+def _too_long(step, what, length_m, max_step_m):
+    """Raise the PlanningError of a step that would be longer than step.max_length_m."""
+    raise PlanningError(f'step {step}: {what} {length_m:.3f} m > step.max_length_m = '
+                        f'{max_step_m:g}', name='step.max_length_m', step=step)
 
 
 def _even(a, b, step_m, max_step_m):
