@@ -272,4 +272,4 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
         keep = np.diff(hip_x.x) > 0.0
         hip_x = PPoly.construct_fast(hip_x.c[:, keep], np.append(hip_x.x[:-1][keep], duration),
                                      extrapolate=False)
-    return hip_x, (wt, wx)
+    return hip_x
