@@ -884,7 +884,7 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
                     check_report=report, initial_margin_m=initial_margin_m)
     if params.hip.mode == 'zmp' and not params.hip.optimize_offsets:
         hip_x = fit_hip_x(plan, hip_start[0], footholds[-1].x_m, shipped_body(),
-                           params.zmp.model == 'multibody')
+                          params.zmp.model == 'multibody')
         plan = with_hip_x(plan, hip_x)
     t_check = plan.check_times_s()
     plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
