@@ -413,3 +413,22 @@ def test_an_infeasible_walk_is_refused_or_streamed_with_a_warning_when_allowed(r
     finally:
         assert _set(running, 'walk.allow_infeasible', False).successful
         assert _set(running, 'hip.mode', 'zmp').successful
+
+
+def test_a_long_walk_asked_for_in_the_last_swing_starts_when_the_robot_stands(running):
+    """Walking on from a walk coming to a stop is infeasible on the exact ZMP: no takeover."""
+    subs = running['subs']
+    hip_x = CARTESIAN_CHANNELS.index('hip_x')
+    # let any earlier walk end, then a two-step walk whose last swing starts at 1.8 s
+    assert wait_for(lambda: abs(subs['setpoints'][-1].velocity[hip_x]) < 1e-9, 30.0)
+    short = _plan(running, subs['setpoints'][-1].position[hip_x] + 0.5)
+    assert len(short.poses) > 0
+    start_ns = stamp_ns(short)
+    end_ns = start_ns + int(round((3 * 0.9 + 0.15 + 0.5) * 1e9))
+    assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) >= start_ns + 1_300_000_000, 10.0)
+    fallbacks = running['log'].read_text().count('no takeover at the last swing')
+    long_walk = _plan(running, subs['setpoints'][-1].position[hip_x] + 30.0)
+    assert len(long_walk.poses) > 0, running['log'].read_text()[-2000:]
+    assert stamp_ns(long_walk) >= end_ns   # from the standing pose, after the short walk
+    print('\nfallback from the last swing logged:',
+          running['log'].read_text().count('no takeover at the last swing') > fallbacks)

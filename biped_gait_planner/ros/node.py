@@ -408,6 +408,26 @@ class GaitPlannerNode(Node):
                 t_ref = base.time_s(next_k)
             boundary = (base.plan.boundary_state(t_ref)
                         if t_ref < base.plan.duration_s else None)
+            if boundary is not None:
+                start_x = float(boundary.hip_x[0])
+                kind = 'takeover'
+                self._log_start_mismatch(request_start_x, start_x,
+                                         f'walking (takeover at t = {boundary.time_s:.3f} s)')
+                goal_x = self._check_goal(start_x, goal_x, params, max_steps)
+                try:
+                    plan = plan_walk(params, start=boundary, goal_x_m=goal_x)
+                except PlanningError as exc:
+                    if boundary.time_s < base.plan.swing_start_s[-1] - 1e-9:
+                        raise
+                    # The walk's last swing: it is coming to a stop, from which walking on
+                    # may not be feasible; the new walk starts when it stands instead.
+                    self.get_logger().info(f'no takeover at the last swing (t = '
+                                           f'{boundary.time_s:.3f} s: {exc}); the new walk '
+                                           f'starts from the standing pose')
+                    boundary = None
+                else:
+                    origin['offset_ns'] = int(round(boundary.time_s * 1e9))
+                    origin['continuity_of'] = (base.plan, boundary.time_s)
             if boundary is None:
                 start_x = float(base.final_row[0][HIP_X])
                 kind = 'standing'
@@ -419,15 +439,6 @@ class GaitPlannerNode(Node):
                                      time.time_ns() + int(lead_s * 1e9) - base.start_ns)
                     k0 = first_index_at_or_after(end_offset, base.rate)
                     origin['offset_ns'] = grid_offset_ns(k0, base.rate)
-            else:
-                start_x = float(boundary.hip_x[0])
-                kind = 'takeover'
-                self._log_start_mismatch(request_start_x, start_x,
-                                         f'walking (takeover at t = {boundary.time_s:.3f} s)')
-                goal_x = self._check_goal(start_x, goal_x, params, max_steps)
-                plan = plan_walk(params, start=boundary, goal_x_m=goal_x)
-                origin['offset_ns'] = int(round(boundary.time_s * 1e9))
-                origin['continuity_of'] = (base.plan, boundary.time_s)
         if plan.infeasibility is not None:
             # walk.allow_infeasible: planned as asked, but the robot cannot execute it
             self.get_logger().warning(f'walk.allow_infeasible: streaming an infeasible walk: '
