@@ -48,8 +48,9 @@ def make_bag(directory):
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path as PathMsg
     rec = BagRecorder(directory)
-    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec('reliable', 'volatile', 10))
-    rec.add_topic(JOINTS, 'sensor_msgs/msg/JointState', QosSpec('reliable', 'volatile', 10))
+    # The node's depth (1000): with 10, a subscriber 25 ms behind on a busy machine lost samples
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec('reliable', 'volatile', 1000))
+    rec.add_topic(JOINTS, 'sensor_msgs/msg/JointState', QosSpec('reliable', 'volatile', 1000))
     rec.add_topic(HIP_PATH, 'nav_msgs/msg/Path', QosSpec('reliable', 'transient_local', 1))
     rec.add_topic(DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray',
                   QosSpec('best_effort', 'volatile', 10))
@@ -98,7 +99,7 @@ def test_subscriber_receives_the_replay(tmp_path, ros_isolation, raw, loops):
     try:
         result = replay_bag(bag, rate=2.0, loop=loops > 1, max_loops=loops, topic_prefix=prefix,
                             wait_for_subscribers=1, wait_timeout_s=15.0, raw=raw,
-                            start_delay_s=0.5)  # both ends matched before the first message
+                            start_delay_s=2.0)  # both ends matched before the first message
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:

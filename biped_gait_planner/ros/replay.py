@@ -18,12 +18,16 @@ import time
 
 import numpy as np
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosidl_parser.definition import AbstractNestedType, Array, BasicType, NamespacedType
 
 from ..bag.errors import BagError, BagReadError
 from ..bag.reader import BagReader
+
+#: How long the replay waits, at its end, for subscribers to acknowledge reliable samples.
+ACK_TIMEOUT_S = 5.0
 
 _TYPECODES = {
     'double': 'd', 'float': 'f', 'int8': 'b', 'uint8': 'B', 'int16': 'h', 'uint16': 'H',
@@ -251,8 +255,14 @@ def replay_bag(path, rate=1.0, loop=False, topics=None, topic_prefix='',
         if start_delay_s > 0:
             time.sleep(start_delay_s)
         context = node.context
-        return _play(path, metas, classes, publishers, topic_prefix, rate, loop, raw, max_loops,
-                     lambda: not context.ok())
+        result = _play(path, metas, classes, publishers, topic_prefix, rate, loop, raw,
+                       max_loops, lambda: not context.ok())
+        # A reliable sample not yet acknowledged is lost with its publisher: let the
+        # subscribers have the last ones before the publishers go.
+        for name, publisher in publishers.items():
+            if context.ok() and metas[name].qos.reliability == 'reliable':
+                publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        return result
     finally:
         for publisher in publishers.values():
             try:
