@@ -396,7 +396,8 @@ def test_an_infeasible_walk_is_refused_or_streamed_with_a_warning_when_allowed(r
         refused = _plan(running, subs['setpoints'][-1].position[hip_x] + 2.0)
         assert len(refused.poses) == 0
         assert wait_for(lambda: running['log'].read_text().count('ZMP') > refusals, 3.0)
-        assert 'mm' in running['log'].read_text().split('ZMP')[-1].split('\n')[0]
+        line = [ln for ln in running['log'].read_text().splitlines() if 'ZMP' in ln][-1]
+        assert '[WARN]' in line and '~/plan rejected: step ' in line and ' mm ' in line, line
         assert _set(running, 'walk.allow_infeasible', True).successful
         allowed = _plan(running, subs['setpoints'][-1].position[hip_x] + 2.0)
         assert len(allowed.poses) > 0

@@ -829,7 +829,7 @@ class GaitPlannerNode(Node):
             finally:
                 self._lock.release()
         except PLAN_ERRORS as exc:
-            self.get_logger().error(f'~/plan rejected: {_plan_error_text(exc)}')
+            self.get_logger().warning(f'~/plan rejected: {_plan_error_text(exc)}')
             return response
         response.plan = self._response_path(
             seg, seg.start_ns if seg.start_ns is not None else time.time_ns())
