@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>biped_gait_planner</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Walking patterns for a planar biped robot with cubic polynomial and cubic spline
     interpolation (Thant and Aye, after Huang et al. 2001): a planning core without ROS,

@@ -56,7 +56,8 @@ def trajectory(plan, start_ns, count=50):
     return msg
 
 
-def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=None):
+def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=None,
+                channels=CARTESIAN_CHANNELS):
     """Record the walk as the node does; ``alter(topic, k, stamp, pos, vel)`` may change one."""
     seg = Segment(plan, rate_hz, start_ns=START_NS)
     data = {
@@ -73,7 +74,7 @@ def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=
     rec.add_topic(TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory',
                   QosSpec('reliable', 'transient_local', 1))
     rec.write(TRAJECTORY, START_NS, trajectory(plan, START_NS))
-    cart = JointStateTemplate('odom', CARTESIAN_CHANNELS)
+    cart = JointStateTemplate('odom', channels)
     joints = JointStateTemplate('odom', JOINT_NAMES)
     total = seg.num_walk_samples + int(extra_s * rate_hz)
     for c in range(seg.num_chunks):
@@ -96,6 +97,30 @@ def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=
     info = rec.close(summary=plan.summary)
     assert info.dropped == 0
     return rec.path, total
+
+
+def test_a_bag_of_the_first_release_still_verifies(tmp_path):
+    """Its foot pitch was ``<side>_ankle_pitch``; it knew no hip.mode (the offsets hip)."""
+    params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides({
+        'walk.num_steps': 2, 'hip.mode': 'offsets', 'walk.allow_infeasible': True,
+        'zmp.model': 'point'})
+    plan = plan_walk(params)
+    old = dict(plan.request)
+    new_names = ('hip.mode', 'walk.allow_infeasible', 'zmp.margin_m', 'zmp.tolerance_m',
+                 'step.max_length_m')
+    old['params'] = {k: v for k, v in plan.request['params'].items() if k not in new_names}
+    old_channels = [n.replace('foot_pitch', 'ankle_pitch') for n in CARTESIAN_CHANNELS]
+    assert old_channels[2] == 'left_ankle_pitch'
+    bag, total = record_walk(tmp_path, plan, channels=old_channels,
+                             custom={KEY_REQUEST: yaml.safe_dump(old, sort_keys=False)})
+    result = verify_bag(bag)
+    assert result.ok, result.describe()
+    assert result.samples_by_topic[SETPOINTS] == total
+    assert result.largest_by_topic[SETPOINTS] < 1e-12
+    # a name that was never a channel is still named as a difference
+    bag2, _ = record_walk(tmp_path / 'other', plan, channels=['x'] + old_channels[1:],
+                          custom={KEY_REQUEST: yaml.safe_dump(old, sort_keys=False)})
+    assert not verify_bag(bag2).ok
 
 
 def test_verify_passes_an_honest_bag(tmp_path, plan):

@@ -131,7 +131,7 @@ def test_fk_of_a_planned_walk_is_the_planned_ankle_pose(robot, defaults):
             # The pelvis stands at the planned hip pose in the walk frame.
             world = (hip_x + c * ax + s * az, hip_z - s * ax + c * az, trunk + pitch)
             planned = (pos[k, col[f'{side}_ankle_x']], pos[k, col[f'{side}_ankle_z']],
-                       pos[k, col[f'{side}_ankle_pitch']])
+                       pos[k, col[f'{side}_foot_pitch']])
             np.testing.assert_allclose(world, planned, atol=1e-9, err_msg=f'{side} t={t[k]}')
             core = leg_fk(q[f'{side}_hip_pitch'], q[f'{side}_knee_pitch'],
                           q[f'{side}_ankle_pitch'], 0.0, 0.0, thigh, shank)

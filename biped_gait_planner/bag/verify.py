@@ -337,6 +337,8 @@ class _StreamChecker:
         self.cmp, self.order, self.topic, self.kind = cmp, order, topic, kind
         self.channels, self.plan, self.start_ns, self.rate = channels, plan, start_ns, rate
         self.names = list(channels)
+        from ..core.walk import LEGACY_CHANNEL_NAMES   # bags of the first release verify too
+        self.legacy = LEGACY_CHANNEL_NAMES if kind == 'cartesian' else {}
         self.width = len(channels)
         self.count = 0
         cmp.samples[topic] = 0
@@ -351,7 +353,7 @@ class _StreamChecker:
         self.cmp.samples[self.topic] = self.count
         stamp = _stamp(msg.header.stamp)
         t_s = (stamp - self.start_ns) * 1e-9
-        names = list(msg.name)
+        names = [self.legacy.get(n, n) for n in msg.name]
         if names != self.names:
             self.cmp.structural(self.order, Difference(self.topic, i, stamp, t_s, 'name', 'name',
                                                        names, self.names, np.inf))

@@ -27,8 +27,13 @@ from .step import (foot_geometry, Foothold, periodic_hip, swing_knots, swing_tra
 from .terrain import Ground, place_footholds
 from .zmp_hip import fit_hip_x
 
-CARTESIAN_CHANNELS = ('left_ankle_x', 'left_ankle_z', 'left_ankle_pitch', 'right_ankle_x',
-                      'right_ankle_z', 'right_ankle_pitch', 'hip_x', 'hip_z', 'hip_pitch')
+CARTESIAN_CHANNELS = ('left_ankle_x', 'left_ankle_z', 'left_foot_pitch', 'right_ankle_x',
+                      'right_ankle_z', 'right_foot_pitch', 'hip_x', 'hip_z', 'hip_pitch')
+#: The first release's names of the Cartesian foot pitch (the ankle joint's name since SPEC 15).
+LEGACY_CHANNEL_NAMES = {'left_ankle_pitch': 'left_foot_pitch',
+                        'right_ankle_pitch': 'right_foot_pitch'}
+#: What a request of the first release (no hip.mode) was planned with.
+FIRST_RELEASE_PARAMS = {'hip.mode': 'offsets', 'walk.allow_infeasible': True}
 FEET = ('left', 'right')
 #: The swing check, sampled every CHECK_INTERVAL_S, asks this much more than
 #: terrain.clearance_m, so that the sole keeps the clearance between the samples too.
@@ -987,8 +992,16 @@ def _summary(plan, s) -> dict:
 
 
 def plan_from_request(request: dict) -> WalkPlan:
-    """Re-plan the walk described by ``WalkPlan.request`` (as stored in bags)."""
-    params = GaitParams.from_mapping(request['params'])
+    """
+    Re-plan the walk described by ``WalkPlan.request`` (as stored in bags).
+
+    A request of the first release (its parameters have no ``hip.mode``) is planned as that
+    release did: with the paper's offsets hip and without the feasibility check.
+    """
+    values = dict(request['params'])
+    if 'hip.mode' not in values:
+        values.update(FIRST_RELEASE_PARAMS)
+    params = GaitParams.from_mapping(values)
     start = request.get('start')
     return plan_walk(params, start_x_m=float(request.get('start_x_m', 0.0)),
                      goal_x_m=request.get('goal_x_m'),
