@@ -29,8 +29,10 @@ from .errors import PlanningError
 KNOT_INTERVAL_S = 0.025
 #: Knots of the feet closer than this to one kept are dropped (the fit needs samples between).
 MIN_KNOT_GAP_S = 0.01
-#: Design matrices kept for re-plans (a few MB each for a 500-step walk).
+#: Design matrices kept for re-plans, of walks up to BASIS_CACHE_MAX_SAMPLES fit samples
+#: (20 s; about 0.6 MB each): a 500-step walk's would be 13 MB.
 BASIS_CACHE_SIZE = 8
+BASIS_CACHE_MAX_SAMPLES = 4000
 #: The ZMP reference reaches zmp.margin_m inside the support this soon after (and before) a
 #: contact event.
 MARGIN_RAMP_S = 0.05
@@ -221,7 +223,8 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     t = np.concatenate([[0.0], np.arange(0.5 * FIT_INTERVAL_S, duration, FIT_INTERVAL_S),
                         [duration]])
     knots = _knots(plan)
-    b0, b2, b3 = _bases(knots.tobytes(), t.tobytes())
+    build = _bases if len(t) <= BASIS_CACHE_MAX_SAMPLES else _bases.__wrapped__
+    b0, b2, b3 = build(knots.tobytes(), t.tobytes())
     fixed = _end_coefficients(knots, hip_start, end_x_m)
     n = len(knots) - 4
     free = slice(3, n - 3)
