@@ -102,7 +102,11 @@ class Client:
     def close(self):
         """Stop spinning and shut the context down."""
         self._stop = True
-        self._thread.join(2.0)
+        # Destroying the node while the spin thread is still in spin_once crashes rclpy (a
+        # segfault of the whole pytest process, seen with two CPU hogs): wait for it.
+        self._thread.join(60.0)
+        if self._thread.is_alive():
+            return  # leave it to the process exit rather than crash
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
