@@ -45,6 +45,9 @@ WALK_CHECK_INTERVAL_S = 0.005
 #: hip.mode zmp: the hip comes to rest this long after the last foot is flat (it decelerates
 #: with the ZMP inside the feet side by side).
 STOP_SETTLE_S = 0.5
+#: The feasibility check's samples are kept for the figures up to this many (20 s of walk):
+#: a 500-step walk's would hold 30 MB for as long as the plan lives.
+KEEP_CHECK_SAMPLES = 4000
 #: A sole point this far below the ground counts as penetration in the pivot contact.
 GROUND_TOLERANCE_M = 1e-6
 #: How many distinct swings (parameters and shape) are kept between plans.
@@ -205,7 +208,7 @@ class WalkPlan:
     def _figures(self):
         with self._lazy_lock:
             if self._summary is None:
-                checks = self._check_samples
+                checks, self._check_samples = self._check_samples, None
                 if checks is None:
                     checks = self.sample(self.check_times_s())
                 st = stability(self, checks)
@@ -894,7 +897,8 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
     t_check = plan.check_times_s()
     plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
     samples = plan.sample(t_check)
-    plan._check_samples = samples
+    if len(t_check) <= KEEP_CHECK_SAMPLES:   # for the figures (dropped once they are made)
+        plan._check_samples = samples
     plan.infeasibility = _infeasibility(plan, samples)
     if plan.infeasibility is not None and not params.walk.allow_infeasible:
         raise PlanningError(plan.infeasibility + ' (walk.allow_infeasible:=true plans it anyway)')

@@ -1076,10 +1076,20 @@ def _libc():
 _LIBC = _libc()
 
 
+#: Allocations from this size on are mmapped, and so returned to the system when freed.
+MMAP_THRESHOLD_BYTES = 256 * 1024
+
+
 def _limit_malloc_arenas(count=2):
-    """Use at most ``count`` glibc malloc arenas: many executor threads would each keep one."""
+    """
+    Use at most ``count`` glibc malloc arenas: many executor threads would each keep one.
+
+    And a fixed mmap threshold: glibc's own rises after each large free, so that the plans'
+    large temporary arrays (the ZMP hip fit's) came from the heap and stayed resident.
+    """
     if _LIBC is not None and hasattr(_LIBC, 'mallopt'):
         _LIBC.mallopt(-8, count)  # M_ARENA_MAX
+        _LIBC.mallopt(-3, MMAP_THRESHOLD_BYTES)  # M_MMAP_THRESHOLD
 
 
 def _trim_heap():
