@@ -340,8 +340,9 @@ def test_autostart_off_holds_the_plan_until_start(running):
         assert int(_diag(running)['takeovers']) == takeovers + 1
         # A held walk that cannot start (the streamed walk has passed its goal) stays held.
         x = subs['setpoints'][-1].position[hip_x]
-        assert len(_plan(running, x + 1.0).poses)
-        assert wait_for(lambda: subs['setpoints'][-1].position[hip_x] > x + 1.1, 15.0)
+        held = _plan(running, x + 1.5)
+        assert len(held.poses), running['log'].read_text()[-2000:]
+        assert wait_for(lambda: subs['setpoints'][-1].position[hip_x] > x + 1.6, 15.0)
         for _ in range(2):
             res = running['client'].call(Trigger, f'{NODE}/start', Trigger.Request())
             assert not res.success and 'cannot start the planned walk (it stays held)' in \

@@ -163,3 +163,33 @@ def test_mujoco_shows_the_papers_offsets_walk_falls():
     offsets = GaitParams().with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True})
     report = simulate(plan_walk(offsets))
     assert report.fell and report.fall_time_s < 6.45, report.describe()
+
+
+@pytest.mark.parametrize('goal_m, smallest_feasible', [(0.32, False), (0.35, False),
+                                                      (0.5, True)])
+def test_a_short_walk_takes_more_steps_when_its_equal_steps_leave_no_double_support(
+        goal_m, smallest_feasible):
+    # Steps about as long as the feet (heel + toe = 0.16 m) leave a double support of a few mm
+    # to carry the stop: the smallest count (2 steps) is infeasible, one more step is not.
+    params = GaitParams()
+    smallest = plan_walk(params.with_overrides({'walk.allow_infeasible': True}),
+                         goal_x_m=goal_m)
+    assert smallest.num_steps == 2 and (smallest.infeasibility is None) == smallest_feasible
+    plan = plan_walk(params, goal_x_m=goal_m)
+    assert plan.infeasibility is None and abs(plan.footholds[-1].x_m - goal_m) < 1e-12
+    assert plan.num_steps == (2 if smallest_feasible else 3)
+    assert _exact_zmp_outside(plan)[0] <= TOLERANCE_M
+
+
+def test_a_short_takeover_goal_takes_more_steps():
+    old = plan_walk(GaitParams(), goal_x_m=6.0)
+    state = old.boundary_state(old.swing_start_s[3])
+    goal_m = state.front.x_m + 0.32  # two equal steps of 0.16 m: infeasible
+    plan = plan_walk(GaitParams(), goal_x_m=goal_m, start=state)
+    assert plan.num_steps == 3 and plan.infeasibility is None
+    assert _exact_zmp_outside(plan)[0] <= TOLERANCE_M
+
+
+def test_a_walk_that_no_step_count_makes_feasible_names_the_first_error():
+    with pytest.raises(PlanningError, match='step 2: ZMP .* double support'):
+        plan_walk(GaitParams(), goal_x_m=0.15)

@@ -48,6 +48,11 @@ STOP_SETTLE_S = 0.5
 #: The feasibility check's samples are kept for the figures up to this many (20 s of walk):
 #: a 500-step walk's would hold 30 MB for as long as the plan lives.
 KEEP_CHECK_SAMPLES = 4000
+# A walk to a goal of at most this many steps whose plan is infeasible is planned again with
+# up to EXTRA_STEPS more (shorter) steps: a short walk's equal steps can be as long as the feet
+# (heel + toe), which leaves no double support to carry the stop.
+RETRY_MAX_STEPS = 8
+EXTRA_STEPS = 2
 #: A sole point this far below the ground counts as penetration in the pivot contact.
 GROUND_TOLERANCE_M = 1e-6
 #: How many distinct swings (parameters and shape) are kept between plans.
@@ -796,7 +801,9 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
         Where the robot stands (hip and both feet) before the walk; ignored with ``start``.
     goal_x_m : float, optional
         Final hip x. ``None``: ``walk.num_steps`` steps of ``step.length_m``. Otherwise the
-        smallest step count that keeps every step <= ``step.length_m``.
+        smallest step count that keeps every step <= ``step.length_m``; when that walk (of at
+        most RETRY_MAX_STEPS steps) is infeasible, up to EXTRA_STEPS more, shorter, steps are
+        tried, and the first error is raised if none is feasible.
     start : BoundaryState, optional
         Take over a running walk at this step boundary (its time is the new walk's t = 0).
 
@@ -822,10 +829,38 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
         chosen = params.with_overrides({'hip.liftoff_offset_m': result.liftoff_offset_m,
                                         'hip.touchdown_offset_m': result.touchdown_offset_m})
         initial_margin = result.initial_margin_m
-    return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin)
+    count = (params.walk.num_steps if goal_x_m is None
+             else _step_count(params, goal_x_m, start_x_m if start is None else None, start))
+    first_error = None
+    retry = goal_x_m is not None and 0 < count <= RETRY_MAX_STEPS
+    for extra in range(EXTRA_STEPS + 1 if retry else 1):
+        try:
+            return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin,
+                          count + extra if count else 0)
+        except PlanningError as exc:
+            first_error = first_error or exc
+    raise first_error
 
 
-def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -> WalkPlan:
+def _step_count(params, goal_x_m, rest_x_m, start) -> int:
+    """Return the smallest step count to ``goal_x_m`` with steps <= ``step.length_m``."""
+    length = params.step.length_m
+    front_x = rest_x_m if start is None else start.front.x_m
+    distance = goal_x_m - front_x
+    n = _steps_for(distance, length)
+    if n > MAX_STEPS:
+        raise ParameterError('walk.num_steps', n, f'the walk of {distance:.3f} m would need '
+                             f'{n} steps of at most step.length_m = {length:g} m; at most '
+                             f'{MAX_STEPS}')
+    if start is None and n == 0:
+        raise ParameterError('goal_x_m', goal_x_m, f'must lie ahead of the start x '
+                             f'({front_x:g}) for a walk from rest')
+    return n
+
+
+def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
+           num_steps) -> WalkPlan:
+    """Assemble and check the walk of ``num_steps`` steps to ``goal_x_m`` (None: default)."""
     length = params.step.length_m
     geometry = foot_geometry(params)
     if start is None:
@@ -843,20 +878,8 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m=None) -
         ground = Ground(params.terrain, origin, length)
         first_index = start.front_index
         hip_start = (start.hip_x, start.hip_z)
-    if goal_x_m is None:
-        n = params.walk.num_steps
-        step = length
-    else:
-        distance = goal_x_m - front_x
-        n = _steps_for(distance, length)
-        if n > MAX_STEPS:
-            raise ParameterError('walk.num_steps', n, f'the walk of {distance:.3f} m would need '
-                                 f'{n} steps of at most step.length_m = {length:g} m; at most '
-                                 f'{MAX_STEPS}')
-        step = distance / n if n else length
-        if start is None and n == 0:
-            raise ParameterError('goal_x_m', goal_x_m, f'must lie ahead of the start x '
-                                 f'({front_x:g}) for a walk from rest')
+    n = num_steps
+    step = length if goal_x_m is None or n == 0 else (goal_x_m - front_x) / n
     footholds = [rear, front]
     landings = [front_x + j * step for j in range(1, n + 1)]
     if len(ground.boxes()):
