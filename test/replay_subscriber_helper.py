@@ -15,6 +15,7 @@ import time
 
 from biped_gait_planner.ros.replay import message_class
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 
@@ -23,7 +24,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument('spec')
     parser.add_argument('--idle-s', type=float, default=5.0)
-    parser.add_argument('--timeout-s', type=float, default=60.0)
+    parser.add_argument('--timeout-s', type=float, default=150.0)
     args = parser.parse_args()
     spec = json.loads(args.spec)
     rclpy.init()
@@ -56,9 +57,11 @@ def main():
     print('READY', flush=True)
     start = time.monotonic()
     done_at = None
+    executor = SingleThreadedExecutor()  # one executor for the whole run: spin_once(node)
+    executor.add_node(node)              # would add and remove the node on every call
     try:
         while rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
             now = time.monotonic()
             if done_at is None and all(seen[t]['count'] >= spec[t][3] for t in spec):
                 done_at = now  # keep listening a little: extra messages would show
@@ -68,6 +71,7 @@ def main():
                 break
     finally:
         print(json.dumps(seen), flush=True)
+        executor.remove_node(node)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -166,7 +166,7 @@ def test_mujoco_shows_the_papers_offsets_walk_falls():
 
 
 @pytest.mark.parametrize('goal_m, smallest_feasible', [(0.32, False), (0.35, False),
-                                                      (0.5, True)])
+                                                       (0.5, True)])
 def test_a_short_walk_takes_more_steps_when_its_equal_steps_leave_no_double_support(
         goal_m, smallest_feasible):
     # Steps about as long as the feet (heel + toe = 0.16 m) leave a double support of a few mm

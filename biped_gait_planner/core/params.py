@@ -25,6 +25,10 @@ HIP_MODES = ('zmp', 'offsets', 'optimized')
 TERRAIN_TYPES = ('level', 'rough', 'stairs', 'obstacles')
 STORAGES = ('mcap', 'sqlite3')
 MAX_STEPS = 10000
+#: Float parameters whose lower bound is allowed (the others must lie strictly above it).
+_LOW_INCLUDED = ('terrain.stair_height_m', 'terrain.clearance_m', 'zmp.margin_m',
+                 'zmp.tolerance_m', 'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad',
+                 'stream.rate_hz')
 
 
 def _p(default, description, symbol='-', unit='-', low=None, high=None, choices=None,
@@ -254,6 +258,38 @@ class ParamSpec:
         value = getattr(getattr(params, self.group), self.field)
         return list(value) if self.kind == 'float_list' else value
 
+    def rules(self) -> tuple:
+        """Return the single-parameter rules as (test, text) pairs, e.g. ``>= 0``."""
+        out = []
+        if self.choices is not None:
+            out.append((lambda v: v in self.choices,
+                        'one of ' + ', '.join(str(c) for c in self.choices)))
+        if self.kind in ('float', 'int') and self.low is not None:
+            low = self.low
+            if self.kind == 'float' and self.name not in _LOW_INCLUDED:
+                out.append((lambda v: v > low, f'> {low:g}'))
+            else:
+                out.append((lambda v: v >= low, f'>= {low:g}'))
+        if self.kind in ('float', 'int') and self.high is not None:
+            high = self.high
+            if self.name.endswith('_angle_rad'):
+                out.append((lambda v: v < high, f'< {high:g}'))
+            else:
+                out.append((lambda v: v <= high, f'<= {high:g}'))
+        if self.kind == 'str' and self.choices is None:
+            out.append((lambda v: v.strip() != '', 'not empty'))
+        return tuple(out)
+
+    @property
+    def rule(self) -> str:
+        """Return the single-parameter rules as text (``''``: any value of the type)."""
+        return ' and '.join(text for _, text in self.rules())
+
+    def check(self, value) -> None:
+        """Raise ParameterError naming the parameter when ``value`` breaks a rule of its own."""
+        if not all(test(value) for test, _ in self.rules()):
+            raise ParameterError(self.name, value, f'must be {self.rule}')
+
     def coerce(self, value):
         """Convert ``value`` to this parameter's type or raise ParameterError."""
         if self.kind == 'bool':
@@ -348,24 +384,7 @@ def validate(params: GaitParams) -> None:
     planner, which raises ParameterError naming ``leg.thigh_length_m``.
     """
     for spec in PARAMETER_SPECS:
-        value = spec.get(params)
-        if spec.choices is not None:
-            _check(value in spec.choices, spec.name, value,
-                   'must be one of ' + ', '.join(str(c) for c in spec.choices))
-        if spec.kind == 'float' and spec.low is not None:
-            strict = spec.name not in ('terrain.stair_height_m', 'terrain.clearance_m',
-                                       'zmp.margin_m', 'zmp.tolerance_m',
-                                       'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad')
-            _check(value > spec.low if strict else value >= spec.low, spec.name, value,
-                   f"must be {'>' if strict else '>='} {spec.low}")
-        if spec.kind in ('float', 'int') and spec.high is not None:
-            open_high = spec.name.endswith('_angle_rad')
-            _check(value < spec.high if open_high else value <= spec.high, spec.name, value,
-                   f"must be {'<' if open_high else '<='} {spec.high:g}")
-        if spec.kind == 'int' and spec.low is not None:
-            _check(value >= spec.low, spec.name, value, f'must be >= {spec.low}')
-        if spec.kind == 'str' and spec.choices is None:
-            _check(value.strip() != '', spec.name, value, 'must not be empty')
+        spec.check(spec.get(params))
     t, foot, swing, hip = params.timing, params.foot, params.swing, params.hip
     _check(t.step_period_s > t.double_support_s, 'timing.step_period_s', t.step_period_s,
            f'must be > timing.double_support_s ({t.double_support_s:g})')

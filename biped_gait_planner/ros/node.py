@@ -42,6 +42,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 import yaml
 
+from .command_line import help_text, init_error_text, params_file_error, wants_help
 from .convert import path_msg, plan_paths, status_msg, trajectory_msg
 from .parameters import (declare_all, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_ONLY, node_values,
                          parameter_value, REALTIME_PRIORITY)
@@ -1099,11 +1100,23 @@ def _trim_heap():
 
 
 def main(args=None):
-    """Run the node until SIGINT or SIGTERM; exit 2 on a start-up error."""
+    """Run the node until SIGINT or SIGTERM; exit 2 on a start-up error (one line)."""
+    argv = sys.argv if args is None else list(args)
+    if wants_help(argv):
+        sys.stdout.write(help_text())
+        return 0
     _limit_malloc_arenas()
     # Own SIGINT/SIGTERM handlers instead of rclpy's: rclpy's shut the context down at once, so
     # the sample being streamed could be published on one topic and not on the other.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    error = params_file_error(argv)
+    if error is None:
+        try:
+            rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        except Exception as exc:  # noqa: B902 - rcl reports a bad params file as RCLError
+            error = init_error_text(exc)
+    if error is not None:
+        print(f'gait_planner: {error}', file=sys.stderr)
+        return 2
     try:
         node = GaitPlannerNode()
     except (StartupError, ParameterError) as exc:

@@ -1,0 +1,69 @@
+"""
+The node's command line (issue 13): ``--help`` starts nothing; a bad start is one line, exit 2.
+
+Each case runs the installed ``gait_planner`` as a process in an empty folder (where a started
+node would create its bag folder) and reads its exit status, stdout and stderr.
+"""
+
+from pathlib import Path
+import subprocess
+import sys
+
+from biped_gait_planner.core.params import PARAMETER_SPECS
+from biped_gait_planner.ros.parameters import NODE_ONLY_SPECS
+import pytest
+
+NODE = Path(sys.executable).with_name('gait_planner')
+
+
+def _run(args, cwd, env, timeout=120):
+    return subprocess.run([str(NODE), *args], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_help_prints_usage_and_every_parameter_and_starts_nothing(tmp_path, ros_env):
+    out = _run(['--help'], tmp_path, ros_env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith('usage: gait_planner')
+    for spec in PARAMETER_SPECS:
+        line = next(x for x in out.stdout.splitlines() if x.split()[:1] == [spec.name])
+        assert repr(spec.default if spec.kind != 'float_list' else list(spec.default)) in line
+        if spec.rule:
+            assert spec.rule in line, line
+    for name in NODE_ONLY_SPECS:
+        assert f'  {name} ' in out.stdout
+    assert 'stream.rate_hz' in out.stdout and 'Hz, >= 1 and <= 1000' in out.stdout
+    assert list(tmp_path.iterdir()) == [tmp_path / 'ros_log']  # no bag folder: nothing ran
+    assert out.stderr == ''
+
+
+@pytest.mark.parametrize('content, expected', [
+    ('gait_planner:\n  ros__parameters:\n    stream.rate_hz: [1,\n', 'not valid YAML at line'),
+    ('gait_planner: [1, 2]\n', 'not a ROS params file'),
+    (None, 'no such file'),
+])
+def test_a_bad_params_file_is_one_line_naming_the_file(tmp_path, ros_env, content, expected):
+    path = tmp_path / 'params.yaml'
+    if content is not None:
+        path.write_text(content)
+    out = _run(['--ros-args', '--params-file', str(path)], tmp_path, ros_env)
+    assert out.returncode == 2
+    lines = out.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'gait_planner: --params-file {path}: ')
+    assert expected in lines[0], lines[0]
+    assert 'Traceback' not in out.stderr
+
+
+@pytest.mark.parametrize('override, expected', [
+    ('stream.rate_hz:=5000.0', 'stream.rate_hz = 5000.0: must be >= 1 and <= 1000'),
+    ('stream.rate_hz:=abc', "stream.rate_hz = 'abc': must be a number"),
+    ('walk.method:=5', 'walk.method = 5: must be one of 1, 2, 3'),
+    ('timing.step_period_s:=-1.0', 'timing.step_period_s = -1.0: must be > 0'),
+    ('record.max_bag_bytes:=-1', 'record.max_bag_bytes = -1: must be an integer in'),
+    ('no.such_parameter:=1', 'no.such_parameter = 1: unknown parameter'),
+])
+def test_a_bad_parameter_is_one_line_naming_it(tmp_path, ros_env, override, expected):
+    out = _run(['--ros-args', '-p', override, '-p', 'record.enabled:=false'], tmp_path, ros_env)
+    assert out.returncode == 2
+    lines = out.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'gait_planner: {expected}'), out.stderr
