@@ -52,7 +52,7 @@ def _service_fuzz(client, services, cart, proc, log, out):
         t.join()
     time.sleep(1.5)
     rss0 = rss_mb(proc.pid)
-    busy0 = log.read_text().count('~/plan rejected: busy')
+    busy0 = log.read_text().count(' rejected: busy')
     n0 = len(cart)
     results, stop = [], threading.Event()
     threads = [threading.Thread(target=request_worker,
@@ -74,7 +74,7 @@ def _service_fuzz(client, services, cart, proc, log, out):
         'service_fuzz_answer_p50_ms': float(np.percentile(times, 50)),
         'service_fuzz_answer_p99_ms': float(np.percentile(times, 99)),
         'service_fuzz_answer_max_ms': float(times.max()),
-        'service_fuzz_busy_refusals': log.read_text().count('~/plan rejected: busy') - busy0,
+        'service_fuzz_busy_refusals': log.read_text().count(' rejected: busy') - busy0,
         'service_fuzz_rss_growth_mb': rss_mb(proc.pid) - rss0,
         'service_fuzz_stream_skipped': skipped + dup,
         'service_fuzz_node_alive': proc.poll() is None,

@@ -398,7 +398,10 @@ def test_an_infeasible_walk_is_refused_or_streamed_with_a_warning_when_allowed(r
         assert len(refused.poses) == 0
         assert wait_for(lambda: running['log'].read_text().count('ZMP') > refusals, 3.0)
         line = [ln for ln in running['log'].read_text().splitlines() if 'ZMP' in ln][-1]
-        assert '[WARN]' in line and '~/plan rejected: step ' in line and ' mm ' in line, line
+        assert '[WARN]' in line and ' mm ' in line, line
+        # one line naming the request and the reason
+        assert re.search(r'~/plan \(start x = 0 \(odom\), goal x = [\d.]+ \(odom\)\) '
+                         r'rejected: step \d+: ZMP', line), line
         assert _set(running, 'walk.allow_infeasible', True).successful
         allowed = _plan(running, subs['setpoints'][-1].position[hip_x] + 2.0)
         assert len(allowed.poses) > 0
@@ -406,11 +409,13 @@ def test_an_infeasible_walk_is_refused_or_streamed_with_a_warning_when_allowed(r
         assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) > start_ns, 10.0)
         box = subs['diagnostics']
 
-        def warned():
+        def flagged():
             status = box[-1].status[0] if len(box) else None
-            return status is not None and status.level == DiagnosticStatus.WARN and \
-                'infeasible walk' in status.message
-        assert wait_for(warned, 5.0), box[-1].status[0].message if len(box) else 'no diagnostics'
+            return status is not None and status.level == DiagnosticStatus.ERROR and \
+                'outside the support, beyond zmp.tolerance_m' in status.message
+        assert wait_for(flagged, 5.0), box[-1].status[0].message if len(box) else 'none'
+        values = {kv.key: kv.value for kv in box[-1].status[0].values}
+        assert float(values['zmp_outside_support_m']) > 0.005  # the offsets hip's exact ZMP
         assert 'streaming an infeasible walk' in running['log'].read_text()
     finally:
         assert _set(running, 'walk.allow_infeasible', False).successful
@@ -434,3 +439,48 @@ def test_a_long_walk_asked_for_in_the_last_swing_starts_when_the_robot_stands(ru
     assert stamp_ns(long_walk) >= end_ns   # from the standing pose, after the short walk
     print('\nfallback from the last swing logged:',
           running['log'].read_text().count('no takeover at the last swing') > fallbacks)
+
+
+def test_diagnostics_judge_the_recent_window_and_name_the_last_refusal(running):
+    box = running['subs']['diagnostics']
+
+    def status():
+        return box[-1].status[0] if len(box) else None
+    # A feasible walk's figures are reported and OK.
+    hip_x = CARTESIAN_CHANNELS.index('hip_x')
+    walk = _plan(running, running['subs']['setpoints'][-1].position[hip_x] + 3.0)
+    assert len(walk.poses)
+    assert wait_for(lambda: float(_diag(running).get('zmp_outside_support_m', 1.0)) <= 0.005,
+                    10.0)
+    values = _diag(running)
+    assert 0.0 < float(values['joint_speed_limit_ratio']) < 1.0
+    assert float(values['joint_limit_clearance_rad']) > 0.0
+    refusals = int(values['plan_refusals'])
+    assert len(_plan(running, math.nan).poses) == 0
+    assert wait_for(lambda: status() is not None and 'rejected' in status().message, 5.0)
+    assert status().level >= DiagnosticStatus.WARN
+    values = {kv.key: kv.value for kv in status().values}
+    assert int(values['plan_refusals']) == refusals + 1
+    assert values['last_refused_request'].startswith('~/plan (start x = 0 (odom), goal x = nan')
+    # Ten seconds later the refusal is history: named in the values, not a problem any more.
+    assert wait_for(lambda: 'rejected' not in status().message, 30.0), status().message
+    values = {kv.key: kv.value for kv in status().values}
+    assert 'goal x = nan' in values['last_refused_request']
+
+
+def test_an_empty_start_plans_from_the_streamed_state_without_disagreeing(running):
+    subs = running['subs']
+    hip_x = CARTESIAN_CHANNELS.index('hip_x')
+    before = running['log'].read_text().count('disagrees')
+    req = GetPlan.Request()   # start left empty: no frame, all zeros
+    req.goal.header.frame_id = 'odom'
+    req.goal.pose.position.x = subs['setpoints'][-1].position[hip_x] + 2.0
+    req.goal.pose.orientation.w = 1.0
+    plan = running['client'].call(GetPlan, f'{NODE}/plan', req).plan
+    assert len(plan.poses) and abs(plan.poses[-1].pose.position.x - req.goal.pose.position.x) \
+        < 1e-6
+    # A start given and far from the streamed state is logged as disagreeing.
+    assert len(_plan(running, req.goal.pose.position.x + 1.0, start_x=-3.0).poses)
+    assert wait_for(lambda: running['log'].read_text().count('disagrees') == before + 1, 5.0)
+    time.sleep(0.5)
+    assert running['log'].read_text().count('disagrees') == before + 1

@@ -160,7 +160,7 @@ def test_hostile_requests_from_8_clients(node):
     _settle(services[0])
     rss0 = rss_mb(proc.pid)
     n0 = len(cart)
-    busy0 = node['log'].read_text().count('~/plan rejected: busy')
+    busy0 = node['log'].read_text().count(' rejected: busy')
     results, stop = [], threading.Event()
     per_client = REQUESTS // CLIENTS
     threads = [threading.Thread(target=request_worker,
@@ -177,7 +177,7 @@ def test_hostile_requests_from_8_clients(node):
     for t in threads:
         t.join()
     wall = time.monotonic() - t0
-    busy = node['log'].read_text().count('~/plan rejected: busy') - busy0  # of the flood
+    busy = node['log'].read_text().count(' rejected: busy') - busy0  # of the flood
     # The same ordinary walk as before the baseline (what the node keeps for the walk it streams
     # and latches depends on that walk), then the idle node gives the memory it freed back to
     # the system (malloc_trim): the resident size returns near its baseline.

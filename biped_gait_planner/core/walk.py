@@ -196,6 +196,8 @@ class WalkPlan:
         #: Why the robot could not execute the walk (None: feasible; set by the planner's
         #: feasibility check, which refuses such a walk unless walk.allow_infeasible).
         self.infeasibility: str = None
+        #: The figures of that check (a :class:`Feasibility`).
+        self.feasibility: Feasibility = None
         self._check_samples: Samples = None
         self._stability: Stability = None
         self._summary: dict = None
@@ -922,7 +924,8 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
     samples = plan.sample(t_check)
     if len(t_check) <= KEEP_CHECK_SAMPLES:   # for the figures (dropped once they are made)
         plan._check_samples = samples
-    plan.infeasibility = _infeasibility(plan, samples)
+    plan.feasibility = _feasibility(plan, samples)
+    plan.infeasibility = plan.feasibility.reason
     if plan.infeasibility is not None and not params.walk.allow_infeasible:
         raise PlanningError(plan.infeasibility + ' (walk.allow_infeasible:=true plans it anyway)')
     return plan
@@ -933,13 +936,25 @@ def _step_at(plan, t_s) -> int:
     return max(1, int(np.searchsorted(plan.swing_start_s, t_s, side='right')))
 
 
-def _infeasibility(plan, samples):
+@dataclass(frozen=True)
+class Feasibility:
     """
-    Return why the robot cannot execute the walk, or None (SPEC 15).
+    How far a walk is from what the robot can execute (SPEC 15), on the check grid.
 
-    The exact ZMP (``zmp.model``) may leave the support by at most ``zmp.tolerance_m``;
-    the joints keep within the URDF's position and velocity limits.
+    ``zmp_outside_m`` is the largest distance of the exact ZMP outside the support (<= 0:
+    inside everywhere); ``joint_clearance_rad`` the smallest distance of a joint to its URDF
+    position limits (< 0: beyond one); ``joint_speed_ratio`` the largest joint speed over its
+    URDF velocity limit. ``reason`` says why the walk cannot be executed (None: it can).
     """
+
+    zmp_outside_m: float
+    joint_clearance_rad: float
+    joint_speed_ratio: float
+    reason: str = None
+
+
+def _feasibility(plan, samples) -> Feasibility:
+    """Return the feasibility figures of the walk and the first rule it breaks."""
     t = samples.t_s
     points = contact_points(plan, t, samples.position)
     sup = support(points)
@@ -947,14 +962,16 @@ def _infeasibility(plan, samples):
     ahead = samples.zmp_x_m - sup.front_x_m
     outside = np.maximum(behind, ahead)
     i = int(np.argmax(outside))
+    reasons = []
     if outside[i] > plan.params.zmp.tolerance_m:
         double = not (np.isnan(points[0][0][i]) or np.isnan(points[1][0][i]))
         where = 'behind the rear end' if behind[i] >= ahead[i] else 'ahead of the front end'
-        return (f'step {_step_at(plan, t[i])}: ZMP {outside[i] * 1e3:.0f} mm {where} of the '
-                f"{'double' if double else 'single'} support [{sup.rear_x_m[i]:.3f}, "
-                f'{sup.front_x_m[i]:.3f}] m at t = {t[i]:.3f} s (zmp.tolerance_m = '
-                f'{plan.params.zmp.tolerance_m:g})')
+        reasons.append(f'step {_step_at(plan, t[i])}: ZMP {outside[i] * 1e3:.0f} mm {where} of '
+                       f"the {'double' if double else 'single'} support [{sup.rear_x_m[i]:.3f}, "
+                       f'{sup.front_x_m[i]:.3f}] m at t = {t[i]:.3f} s (zmp.tolerance_m = '
+                       f'{plan.params.zmp.tolerance_m:g})')
     limits = {limit.name: limit for limit in shipped_body().joint_limits}
+    clearance, speed_ratio = math.inf, 0.0
     for j, name in enumerate(JOINT_NAMES):
         limit = limits.get(name)
         if limit is None:
@@ -962,14 +979,19 @@ def _infeasibility(plan, samples):
         q, dq = samples.joint_position[:, j], samples.joint_velocity[:, j]
         low, high = q - limit.lower_rad, limit.upper_rad - q
         k = int(np.argmin(np.minimum(low, high)))
+        clearance = min(clearance, float(min(low[k], high[k])))
         if min(low[k], high[k]) < 0.0:
-            return (f'step {_step_at(plan, t[k])}: {name} {q[k]:.3f} rad at t = {t[k]:.3f} s '
-                    f'is outside its URDF limits [{limit.lower_rad:g}, {limit.upper_rad:g}] rad')
+            reasons.append(f'step {_step_at(plan, t[k])}: {name} {q[k]:.3f} rad at t = '
+                           f'{t[k]:.3f} s is outside its URDF limits [{limit.lower_rad:g}, '
+                           f'{limit.upper_rad:g}] rad')
         k = int(np.argmax(np.abs(dq)))
+        speed_ratio = max(speed_ratio, float(abs(dq[k]) / limit.velocity_rad_s))
         if abs(dq[k]) > limit.velocity_rad_s:
-            return (f'step {_step_at(plan, t[k])}: {name} turns at {abs(dq[k]):.1f} rad/s at '
-                    f't = {t[k]:.3f} s, above its URDF limit {limit.velocity_rad_s:g} rad/s')
-    return None
+            reasons.append(f'step {_step_at(plan, t[k])}: {name} turns at {abs(dq[k]):.1f} '
+                           f'rad/s at t = {t[k]:.3f} s, above its URDF limit '
+                           f'{limit.velocity_rad_s:g} rad/s')
+    return Feasibility(float(outside[i]), clearance, speed_ratio,
+                       reasons[0] if reasons else None)
 
 
 def _check_reach(plan, t, pos):

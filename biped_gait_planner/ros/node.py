@@ -42,6 +42,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 import yaml
 
+from . import diagnostics
 from .command_line import help_text, init_error_text, params_file_error, wants_help
 from .convert import path_msg, plan_paths, status_msg, trajectory_msg
 from .parameters import (declare_all, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_ONLY, node_values,
@@ -65,7 +66,6 @@ START_LEAD_S = 0.05
 FIRST_LEAD_S = 0.5
 SETPOINT_DEPTH = 1000  # one second at 1 kHz: a late burst is not lost by a reliable reader
 GIL_SWITCH_INTERVAL_S = 0.0005
-RECENT_WINDOW_S = 10.0
 PLAN_WAIT_S = 0.15
 # The ~/plan answer has one hip pose per this much walk time (~/hip_path: one per 0.05 s):
 # a Python client spends about 40 us converting each pose it receives.
@@ -78,7 +78,6 @@ EXECUTOR_THREADS = 10
 MAX_BACKLOG = 4
 LONG_WALK_STEPS = 100
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
-OK, WARN, ERROR = 0, 1, 2
 
 
 class StartupError(RuntimeError):
@@ -105,6 +104,12 @@ class RequestError(ValueError):
 def _finite_pose(pose_stamped):
     p, o = pose_stamped.pose.position, pose_stamped.pose.orientation
     return all(math.isfinite(v) for v in (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+
+
+def _is_empty(pose_stamped) -> bool:
+    """Return True for a pose left as constructed: no frame, position zero (any rotation)."""
+    p = pose_stamped.pose.position
+    return pose_stamped.header.frame_id == '' and not any((p.x, p.y, p.z))
 
 
 class GaitPlannerNode(Node):
@@ -173,6 +178,10 @@ class GaitPlannerNode(Node):
         self._streamer.shield()  # the other threads cannot hold the GIL while preempted
         self._destroyed = False
         self._busy_refusals = 0
+        self._last_refusal = ''
+        self._refusals = 0
+        #: Which counters grew within the recent window (the diagnostics timer's own).
+        self._recent = {'recording': diagnostics.Recent(), 'refusal': diagnostics.Recent()}
         self._last_trim = 0.0
         self._backlog = 0          # finisher tasks queued or running
         self._closing_backlog = 0  # bags waiting to be closed
@@ -397,7 +406,7 @@ class GaitPlannerNode(Node):
         rate_hz = params.stream.rate_hz
         origin = {}
         if base is None:
-            start_x = request_start_x
+            start_x = 0.0 if request_start_x is None else request_start_x
             goal_x = self._check_goal(start_x, goal_x, params, max_steps)
             plan = plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
             kind = 'fresh'
@@ -487,7 +496,7 @@ class GaitPlannerNode(Node):
             return params.walk.num_steps
         base, next_k, _, _ = self._state()
         # The walk starts at or ahead of the streamed (or stopped) hip.
-        x = request_start_x if base is None else float(base.row(next_k)[0][HIP_X])
+        x = (request_start_x or 0.0) if base is None else float(base.row(next_k)[0][HIP_X])
         ratio = (goal_x - x) / params.step.length_m
         return int(min(ratio, 10 * MAX_STEPS)) if math.isfinite(ratio) else 10 * MAX_STEPS
 
@@ -791,9 +800,11 @@ class GaitPlannerNode(Node):
                 if not _finite_pose(pose):
                     raise RequestError(f'{label}.pose = {_pose_text(pose)}: must be finite '
                                        '(no NaN or inf)')
-            start_x = float(request.start.pose.position.x)
+            # An empty start means "from where the robot is" (x = 0 before the first walk).
+            start_x = None if _is_empty(request.start) else float(request.start.pose.position.x)
             goal_x = float(request.goal.pose.position.x)
-            goal = None if goal_x == start_x else goal_x
+            empty_goal = start_x is None and _is_empty(request.goal)
+            goal = None if goal_x == start_x or empty_goal else goal_x
             # Bounded work: while the topics and bags of earlier walks are still being made,
             # a new walk is refused (memory and CPU stay bounded under a flood of requests).
             if self._backlog > MAX_BACKLOG or self._closing_backlog > MAX_BACKLOG:
@@ -830,7 +841,10 @@ class GaitPlannerNode(Node):
             finally:
                 self._lock.release()
         except PLAN_ERRORS as exc:
-            self.get_logger().warning(f'~/plan rejected: {_plan_error_text(exc)}')
+            refusal = f'~/plan ({_request_text(request)}) rejected: {_plan_error_text(exc)}'
+            self._last_refusal = refusal
+            self._refusals += 1
+            self.get_logger().warning(refusal)
             return response
         response.plan = self._response_path(
             seg, seg.start_ns if seg.start_ns is not None else time.time_ns())
@@ -923,7 +937,8 @@ class GaitPlannerNode(Node):
         """Return the node's state as a flat dict (also published on /diagnostics)."""
         active, next_k, pending, running = self._streamer.position()
         rate = active.rate_hz if active is not None else self._params.stream.rate_hz
-        stats = self._streamer.stats.snapshot(recent=int(round(rate * RECENT_WINDOW_S)))
+        recent = int(round(rate * diagnostics.RECENT_WINDOW_S))
+        stats = self._streamer.stats.snapshot(recent=recent)
         if not running or active is None:
             state = 'idle'
         elif next_k <= active.last_walk_index:
@@ -935,7 +950,7 @@ class GaitPlannerNode(Node):
             'samples_published': stats['published'], 'late_samples': stats['late'],
             'skipped_samples': stats['skipped'], 'max_lateness_ms': stats['max_late_ms'],
             'p50_lateness_ms': stats['p50_late_ms'], 'p99_lateness_ms': stats['p99_late_ms'],
-            'recent_window_s': RECENT_WINDOW_S,
+            'recent_window_s': diagnostics.RECENT_WINDOW_S,
             'recent_p50_lateness_ms': stats['recent_p50_late_ms'],
             'recent_p99_lateness_ms': stats['recent_p99_late_ms'],
             'recent_max_lateness_ms': stats['recent_max_late_ms'],
@@ -949,6 +964,9 @@ class GaitPlannerNode(Node):
             'recording_errors': self._record_errors,
             'stream_errors': len(self._streamer.errors),
             'plan_busy_refusals': self._busy_refusals,
+            'plan_refusals': self._refusals,
+            'last_refused_request': self._last_refusal,
+            'recent_late_samples': stats['recent_late'],
         })
         if active is not None:
             values['walk'] = active.info['walk']
@@ -961,6 +979,7 @@ class GaitPlannerNode(Node):
             if stab is not None:
                 values['stability_margin_m'] = stab.margin_m
                 values['double_support_margin_m'] = stab.double_support_margin_m
+            values.update(diagnostics.plan_values(active.plan))
         for key, value in self._continuity().items():
             values[f'continuity_{key}'] = value
         return values
@@ -985,28 +1004,21 @@ class GaitPlannerNode(Node):
         return int(getattr(rec, 'dropped', 0) or 0) if rec is not None else 0
 
     def _publish_diagnostics(self):
+        """Run on the executor (timer): publish and record the status of the recent window."""
         self._trim_when_idle()
         values = self.diagnostics()
-        level = OK
-        problems = []
-        if values['late_samples']:
-            problems.append(f"{values['late_samples']} late samples")
-        if self._realtime_priority > 0 and not self._streamer.rt_applied:
-            problems.append('realtime priority refused')
-        if values['recording_dropped'] or values['recording_errors']:
-            problems.append('recording problems')
+        now = time.monotonic()
+        recent = {'recording': self._recent['recording'].grew(
+                      values['recording_dropped'] + values['recording_errors'], now),
+                  'refusal': self._recent['refusal'].grew(values['plan_refusals'], now)}
+        problems = diagnostics.stream_problems(
+            values, self._realtime_priority > 0 and not self._streamer.rt_applied, recent)
         active = self._streamer.position()[0]
-        infeasible = getattr(getattr(active, 'plan', None), 'infeasibility', None)
-        if infeasible is not None:
-            problems.append(f'infeasible walk (walk.allow_infeasible): {infeasible}')
-        if values.get('ik_reach_ratio', 0.0) > 1.0:
-            problems.append('legs cannot reach')
-            level = ERROR
-        if problems and level == OK:
-            level = WARN
+        if active is not None:
+            problems += diagnostics.plan_problems(active.plan)
+        level, message = diagnostics.summary(values['state'], problems)
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        message = f"{values['state']}; " + ('; '.join(problems) if problems else 'ok')
         msg.status = [status_msg('gait_planner: stream', level, message, values)]
         self._pub_diagnostics.publish(msg)
         active = self._streamer.position()[0]
@@ -1052,6 +1064,16 @@ def _plan_error_text(exc):
 def _pose_text(pose):
     p = pose.pose.position
     return f'({p.x!r}, {p.y!r}, {p.z!r}, ...)'
+
+
+def _request_text(request):
+    """Return a GetPlan request as the log names it: ``start x = 0 (odom), goal x = 5``."""
+    def one(label, pose):
+        if _is_empty(pose):
+            return f'{label} empty'
+        frame = f' ({pose.header.frame_id})' if pose.header.frame_id else ''
+        return f'{label} x = {pose.pose.position.x:.6g}{frame}'
+    return f"{one('start', request.start)}, {one('goal', request.goal)}"
 
 
 def _jsonable(value):

@@ -189,6 +189,7 @@ class Stats:
             else:
                 last = np.zeros(1, dtype=np.int64)
             out.update({'recent_samples': m,
+                        'recent_late': int(np.count_nonzero(last > LATE_THRESHOLD_NS)) if m else 0,
                         'recent_p50_late_ms': float(np.percentile(last, 50)) * 1e-6,
                         'recent_p99_late_ms': float(np.percentile(last, 99)) * 1e-6,
                         'recent_max_late_ms': float(last.max()) * 1e-6})

@@ -1,0 +1,99 @@
+"""
+The levels of the node's /diagnostics status: what is wrong now, not since start.
+
+Stream problems count over the recent window (``RECENT_WINDOW_S``); the walk streamed is
+judged by its own figures: the exact ZMP against the support (``zmp.tolerance_m``, the
+planner's rule) and the joints against the URDF's limits. No rclpy here: the node turns the
+result into a DiagnosticStatus.
+"""
+
+OK, WARN, ERROR = 0, 1, 2
+#: Seconds of the recent window the stream's levels are taken over.
+RECENT_WINDOW_S = 10.0
+#: WARN when the ZMP leaves the support by more than this share of zmp.tolerance_m.
+ZMP_WARN_SHARE = 0.5
+#: WARN when a joint comes this close to a URDF position limit (rad).
+JOINT_CLEARANCE_WARN_RAD = 0.05
+#: WARN when a joint turns faster than this share of its URDF velocity limit.
+JOINT_SPEED_WARN_RATIO = 0.9
+
+
+def plan_values(plan) -> dict:
+    """Return the diagnostics figures of a walk's feasibility (empty before its check)."""
+    figures = getattr(plan, 'feasibility', None)
+    if figures is None:
+        return {}
+    return {'zmp_outside_support_m': figures.zmp_outside_m,
+            'joint_limit_clearance_rad': figures.joint_clearance_rad,
+            'joint_speed_limit_ratio': figures.joint_speed_ratio}
+
+
+def plan_problems(plan) -> list:
+    """Return (level, text) for each figure of the walk streamed that is not OK."""
+    figures = getattr(plan, 'feasibility', None)
+    if figures is None:
+        return []
+    out = []
+    tolerance = plan.params.zmp.tolerance_m
+    outside_mm = figures.zmp_outside_m * 1e3
+    if figures.zmp_outside_m > tolerance:
+        out.append((ERROR, f'ZMP {outside_mm:.1f} mm outside the support, beyond '
+                           f'zmp.tolerance_m (walk.allow_infeasible): {figures.reason}'))
+    elif figures.zmp_outside_m > ZMP_WARN_SHARE * tolerance:
+        out.append((WARN, f'ZMP {outside_mm:.1f} mm outside the support (zmp.tolerance_m '
+                          f'{tolerance * 1e3:g} mm)'))
+    if figures.joint_clearance_rad < 0.0 or figures.joint_speed_ratio > 1.0:
+        out.append((ERROR, f'joint limits of the URDF broken: {figures.reason}'))
+    elif figures.joint_clearance_rad < JOINT_CLEARANCE_WARN_RAD or \
+            figures.joint_speed_ratio > JOINT_SPEED_WARN_RATIO:
+        out.append((WARN, f'joints near their URDF limits (clearance '
+                          f'{figures.joint_clearance_rad:.3f} rad, speed '
+                          f'{figures.joint_speed_ratio:.0%} of the limit)'))
+    return out
+
+
+class Recent:
+    """
+    Whether a counter grew within the recent window, seen at each status (one thread).
+
+    The node's counters (recording errors, dropped messages, refusals) count since start; a
+    status shows them as problems only while they are recent.
+    """
+
+    def __init__(self):
+        self._count = 0
+        self._grew_at = None
+
+    def grew(self, count: int, now_s: float) -> bool:
+        """Return True when ``count`` grew within RECENT_WINDOW_S before ``now_s``."""
+        if count > self._count:
+            self._count, self._grew_at = count, now_s
+        return self._grew_at is not None and now_s - self._grew_at < RECENT_WINDOW_S
+
+
+def stream_problems(values: dict, realtime_refused: bool, recent: dict) -> list:
+    """
+    Return (level, text) for the stream's problems in the recent window.
+
+    ``recent`` says which of ``recording`` and ``refusal`` happened within the window.
+    """
+    out = []
+    if values['recent_late_samples']:
+        out.append((WARN, f"{values['recent_late_samples']} late samples in the last "
+                          f'{RECENT_WINDOW_S:g} s'))
+    if realtime_refused:
+        out.append((WARN, 'realtime priority refused'))
+    if recent['recording']:
+        out.append((WARN, f"recording problems (dropped {values['recording_dropped']}, "
+                          f"errors {values['recording_errors']}): {values['recording']}"))
+    if values.get('ik_reach_ratio', 0.0) > 1.0:
+        out.append((ERROR, 'legs cannot reach'))
+    if recent['refusal']:
+        out.append((WARN, values['last_refused_request']))
+    return out
+
+
+def summary(state: str, problems: list) -> tuple:
+    """Return (level, message) of the status: the worst level, the problems in order."""
+    level = max((lvl for lvl, _ in problems), default=OK)
+    return level, f'{state}; ' + ('; '.join(text for _, text in problems) if problems else 'ok')
