@@ -1,4 +1,4 @@
-# biped_gait_planner: set-up, run, test, benchmark (SPEC 13).
+# biped_gait_planner: set-up, run, test, benchmark, docs (`make help` lists every target).
 # Everything runs from the project's own .venv, built from PyPI by `make venv`.
 
 SHELL := /bin/bash
@@ -20,15 +20,21 @@ ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_AUTOMATIC_DISCOVERY_RANGE
 LOCAL := env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-.PHONY: help venv run test pytest bench colcon-check figures constraints clean
+.PHONY: help venv run test pytest bench colcon-check figures docs constraints clean
 
 help:
 	@echo 'make venv          create .venv from requirements.txt (PyPI) and install the package'
-	@echo 'make run           start the node gait_planner with config/table1.yaml'
-	@echo 'make test          the whole test suite, then the colcon check'
-	@echo 'make bench         benchmarks (bench/run.py), results in bench/results.json'
+	@echo 'make run           start the node gait_planner with config/table1.yaml (Ctrl-C stops)'
+	@echo 'make test          make pytest, then make colcon-check (fails if either fails)'
+	@echo 'make pytest        the whole pytest suite (PYTEST_ARGS=..., TEST_TIMEOUT=300)'
 	@echo 'make colcon-check  colcon build + colcon test of the package in a temporary workspace'
+	@echo 'make bench         benchmarks (bench/run.py), results in bench/results.json'
+	@echo 'make soak          1 kHz with recording for SOAK_MINUTES (10): RSS, drift, lateness'
 	@echo 'make figures       the paper figures and the walk animation in docs/figures'
+	@echo 'make docs          regenerate the parameter table of docs/node.md'
+	@echo 'make constraints   re-pin constraints.txt from a fresh venv'
+	@echo 'make clean         remove .venv, build, install, log and caches'
+	@echo 'make help          this list'
 
 venv: $(STAMP)
 
@@ -64,6 +70,10 @@ colcon-check: $(STAMP)
 
 figures: $(STAMP)
 	cd $(ROOT) && $(VENV)/bin/biped_gait figures --out docs/figures
+
+# The parameter table of docs/node.md, from PARAMETER_SPECS and NODE_ONLY_SPECS.
+docs: $(STAMP)
+	cd $(ROOT) && $(PY) -m biped_gait_planner.paramdoc docs/node.md
 
 # Re-pin every transitive dependency from a fresh venv (after changing requirements.txt).
 constraints:
