@@ -1,5 +1,5 @@
 # Table I of Thant & Aye, in SI units, as a ROS 2 params file for the node gait_planner.
-# Every other parameter keeps its default (README, "Parameters").
+# Every other parameter keeps its default (docs/node.md, "Parameters").
 gait_planner:
   ros__parameters:
     timing:
