@@ -3,9 +3,9 @@ The parameter table of ``docs/node.md``, generated from the parameter model.
 
 The table is made from :data:`core.params.PARAMETER_SPECS` (every parameter of the core and the
 node) and the node-only :data:`ros.parameters.NODE_ONLY_SPECS`: name, paper symbol, default,
-unit, rule and description. The single-value rules are read from the specs and checked against
-the validator (whether a bound itself is allowed is found by asking
-:meth:`GaitParams.from_mapping`); the cross-parameter rules are :data:`CROSS_RULES`.
+unit, rule and description. The single-value rules are the specs' own (:attr:`ParamSpec.rule`,
+which the validator applies); the cross-parameter rules are :data:`CROSS_RULES`. The node's
+``--help`` prints the same rows.
 
 Regenerate the table in ``docs/node.md`` with ``make docs``, i.e.
 ``.venv/bin/python -m biped_gait_planner.paramdoc docs/node.md``; ``--check`` only compares
@@ -17,8 +17,7 @@ import math
 from pathlib import Path
 import sys
 
-from .core.errors import ParameterError
-from .core.params import GaitParams, PARAMETER_SPECS
+from .core.params import PARAMETER_SPECS
 
 BEGIN = ('<!-- BEGIN parameter table: generated from PARAMETER_SPECS and NODE_ONLY_SPECS by '
          '`make docs`; do not edit by hand -->')
@@ -50,11 +49,11 @@ CROSS_RULES = {
 }
 
 
-def _number(value, short=False):
+def _number(value):
     if isinstance(value, float) and math.isclose(value, math.pi / 2):
         return 'pi/2'
     if isinstance(value, float):
-        return f'{value:g}' if short else repr(value)
+        return repr(value)
     if isinstance(value, int) and value >= 2 ** 20 and value & (value - 1) == 0:
         return f'2^{value.bit_length() - 1}'
     return str(value)
@@ -68,40 +67,9 @@ def _default(value):
     return _number(value)
 
 
-def _rejected(name, value):
-    """Return whether the validator refuses ``name = value`` (all else default)."""
-    try:
-        GaitParams.from_mapping({name: value})
-    except ParameterError as exc:
-        return exc.name == name
-    return False
-
-
-def _range(spec):
-    low, high = spec.low, spec.high
-    if spec.kind not in ('float', 'int') or (low is None and high is None):
-        return ''
-    low_open = low is not None and _rejected(spec.name, low)
-    high_open = high is not None and _rejected(spec.name, high)
-    if high is None:
-        return f"{'>' if low_open else '>='} {_number(low, True)}"
-    if low is None:
-        return f"{'<' if high_open else '<='} {_number(high, True)}"
-    return (f"{'(' if low_open else '['}{_number(low, True)}, {_number(high, True)}"
-            f"{')' if high_open else ']'}")
-
-
 def rule_of(spec) -> str:
     """Return the rule of one core parameter in words (range, choices, cross rules)."""
-    parts = []
-    if spec.choices is not None:
-        parts.append(', '.join(_default(c) for c in spec.choices))
-    elif spec.kind == 'bool':
-        parts.append('true, false')
-    else:
-        parts.append(_range(spec))
-    if spec.kind == 'str' and spec.choices is None:
-        parts.append('not empty')
+    parts = ['true, false' if spec.kind == 'bool' else spec.rule]
     parts.append(CROSS_RULES.get(spec.name, ''))
     if spec.read_only:
         parts.append('read-only')

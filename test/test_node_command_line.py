@@ -10,6 +10,7 @@ import subprocess
 import sys
 
 from biped_gait_planner.core.params import PARAMETER_SPECS
+from biped_gait_planner.paramdoc import parameter_rows
 from biped_gait_planner.ros.parameters import NODE_ONLY_SPECS
 import pytest
 
@@ -25,14 +26,13 @@ def test_help_prints_usage_and_every_parameter_and_starts_nothing(tmp_path, ros_
     out = _run(['--help'], tmp_path, ros_env)
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith('usage: gait_planner')
-    for spec in PARAMETER_SPECS:
-        line = next(x for x in out.stdout.splitlines() if x.split()[:1] == [spec.name])
-        assert repr(spec.default if spec.kind != 'float_list' else list(spec.default)) in line
-        if spec.rule:
-            assert spec.rule in line, line
-    for name in NODE_ONLY_SPECS:
-        assert f'  {name} ' in out.stdout
-    assert 'stream.rate_hz' in out.stdout and 'Hz, >= 1 and <= 1000' in out.stdout
+    rows = parameter_rows()
+    assert [row[0] for row in rows] == [spec.name for spec in PARAMETER_SPECS] + list(
+        NODE_ONLY_SPECS)
+    for name, _, default, unit, rule, _ in rows:
+        line = next(x for x in out.stdout.splitlines() if x.split()[:1] == [name])
+        assert f' {default}' in line and f'; {rule}: ' in line, line
+    assert 'stream.rate_hz' in out.stdout and '100.0 Hz; >= 1 and <= 1000' in out.stdout
     assert list(tmp_path.iterdir()) == [tmp_path / 'ros_log']  # no bag folder: nothing ran
     assert out.stderr == ''
 

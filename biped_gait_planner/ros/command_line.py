@@ -11,7 +11,7 @@ import re
 
 import yaml
 
-from .parameters import parameter_table
+from ..paramdoc import parameter_rows
 
 USAGE = """usage: gait_planner [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] ...]
 
@@ -37,13 +37,12 @@ def wants_help(argv) -> bool:
 
 def help_text() -> str:
     """Return the usage and the parameter table (name, default, unit, rule, description)."""
-    rows = parameter_table()
+    rows = parameter_rows()
     width = max(len(row[0]) for row in rows)
-    lines = [USAGE, 'parameters (name, default, unit, rule: description):']
-    for name, default, unit, rule, description in rows:
+    lines = [USAGE, 'parameters (name, default, unit; rule: description), as in docs/node.md:']
+    for name, _, default, unit, rule, description in rows:
         unit = '' if unit == '-' else f' {unit}'
-        rule = f', {rule}' if rule else ''
-        lines.append(f'  {name:<{width}}  {default!r}{unit}{rule}: {description}')
+        lines.append(f'  {name:<{width}}  {default}{unit}; {rule}: {description}')
     return '\n'.join(lines) + '\n'
 
 

@@ -85,22 +85,6 @@ def node_only_descriptor(name) -> ParameterDescriptor:
                                                              step=1)])
 
 
-def parameter_table() -> list:
-    """
-    Return every parameter as (name, default, unit, rule, description), core ones first.
-
-    ``rule`` is the parameter's own rule (``> 0``, ``one of ...``); rules between parameters
-    are checked when a walk is planned and named in the error.
-    """
-    rows = [(spec.name, spec.default if spec.kind != 'float_list' else list(spec.default),
-             spec.unit, spec.rule, spec.description + ('' if not spec.read_only
-                                                       else ' (read-only)'))
-            for spec in PARAMETER_SPECS]
-    rows += [(name, default, '-', f'integer in [{low}, {high}]', f'{text} (read-only)')
-             for name, (default, low, high, text) in NODE_ONLY_SPECS.items()]
-    return rows
-
-
 def coerce_override(spec, value):
     """Return an override value converted to the spec's ROS type, or raise ParameterError."""
     if spec.kind == 'float' and isinstance(value, int) and not isinstance(value, bool):
