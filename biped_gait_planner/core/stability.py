@@ -155,10 +155,13 @@ def optimize_offsets(params, start_x_m=0.0, goal_x_m=None, start=None) -> Offset
     The margin maximised is the smaller of the single- and double-support margins of the
     ``zmp.model`` over the whole walk (start, steps, stop), as Huang et al. 2001 do; the
     margins returned are that figure. A coarse grid over the open square, then Nelder-Mead
-    from its best point; offsets whose walk cannot be planned count as infinitely bad.
+    from its best point. An infeasible trial walk counts with its margin (as if
+    ``walk.allow_infeasible``); offsets whose walk cannot be planned count as infinitely bad.
     """
     from .walk import plan_walk
-    base = params.with_overrides({'hip.optimize_offsets': False, 'hip.mode': 'offsets'})
+    # every trial is planned, feasible or not: the margin is what tells them apart
+    base = params.with_overrides({'hip.optimize_offsets': False, 'hip.mode': 'offsets',
+                                  'walk.allow_infeasible': True})
     if base.terrain.type == 'level' and goal_x_m is None and start is None:
         base = base.with_overrides({'walk.num_steps': min(base.walk.num_steps, 3)})
     half = 0.5 * base.step.length_m
