@@ -1,25 +1,43 @@
 """The offline tool ``biped_gait`` run as a user runs it: a process, files, exit codes."""
 
+import argparse
 import csv
 import json
+import math
 import os
 from pathlib import Path
+import re
 import subprocess
 import sys
 
-from biped_gait_planner.cli.main import STEP_CHANNELS
+from biped_gait_planner.cli.main import build_parser, STEP_CHANNELS
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, STOP_SETTLE_S
 import numpy as np
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _command(*args):
+    return [sys.executable, '-m', 'biped_gait_planner.cli.main', *args]
+
+
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+
+
 def run(*args, cwd=None):
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, '-m', 'biped_gait_planner.cli.main', *args],
-                          capture_output=True, text=True, env=env, cwd=cwd or ROOT, timeout=300)
+    return subprocess.run(_command(*args), capture_output=True, text=True, env=ENV,
+                          cwd=cwd or ROOT, timeout=300)
+
+
+def _summary(result, path, rows):
+    """Return the one line a successful step or walk prints; check its file and rows."""
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'wrote {path}: {rows} rows, ')
+    return lines[0]
 
 
 def _read(path):
@@ -35,6 +53,7 @@ def test_step_csv_columns_knots_and_rate(tmp_path):
     header, table = _read(out)
     assert header == ['t'] + [c + s for c in STEP_CHANNELS for s in ('', '_vel', '_acc')]
     assert table.shape[0] == 211 and table[-1, 0] == pytest.approx(1.05)
+    assert 'one step of 1.050 s' in _summary(result, out, 211)
     t = table[:, 0]
     for time_s, x in zip((0.0, 0.15, 0.5, 0.9, 1.05), (0.0, 0.043353, 0.24, 0.456647, 0.5)):
         assert table[np.argmin(abs(t - time_s)), 1] == pytest.approx(x, abs=5e-7)
@@ -50,6 +69,23 @@ def test_walk_csv_columns_and_overrides(tmp_path):
     assert header == ['t'] + [c + s for c in channels for s in ('', '_vel', '_acc')] + ['zmp_x']
     assert table[-1, 0] == pytest.approx(3 * 0.9 + 0.15 + STOP_SETTLE_S)
     assert table[-1, header.index('hip_x')] == pytest.approx(0.5)
+    line = _summary(result, out, len(table))
+    assert f'2 steps, {table[-1, 0]:.3f} s, ZMP margin (+ inside) ' in line
+    assert re.search(r'-?\d+\.\d mm single support, -?\d+\.\d mm double support$', line)
+
+
+def test_walk_summary_of_the_knots_contact_has_sink_and_slip(tmp_path):
+    from biped_gait_planner.core.params import GaitParams
+    from biped_gait_planner.core.walk import plan_walk
+    out = tmp_path / 'walk.csv'
+    result = run('walk', '--out', str(out), '-p', 'walk.num_steps:=1', '-p',
+                 'walk.contact:=knots', '--rate', '100')
+    line = _summary(result, out, len(_read(out)[1]))
+    report = plan_walk(GaitParams().with_overrides(
+        {'walk.num_steps': 1, 'walk.contact': 'knots'})).contact_report
+    assert report['max_sink_m'] > 0.0 and report['max_slip_m'] > 0.0
+    assert line.endswith(f'knots contact: sink {1000 * report["max_sink_m"]:.1f} mm, slip '
+                         f'{1000 * report["max_slip_m"]:.1f} mm')
 
 
 @pytest.mark.parametrize('args, words', [
@@ -69,19 +105,59 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
 
 
 def test_optimize_prints_the_json_of_the_spec():
-    result = run('optimize', '--params', 'config/table1.yaml')
+    result = run('optimize', '--params', 'config/table1.yaml', '--json')
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
     assert set(data) == {'liftoff_offset_m', 'touchdown_offset_m', 'margin_m',
                          'initial_margin_m'}
     # the whole-walk margin (double support included) of the URDF's bodies: offsets alone
-    # cannot make it positive (issue 11), they make it no worse
-    assert data['initial_margin_m'] < 0.0
-    assert data['margin_m'] >= data['initial_margin_m']
+    # cannot make it positive (issue 11), they make it better (an infeasible trial walk
+    # counts with its margin, not as unplannable)
+    assert math.isfinite(data['initial_margin_m']) and data['initial_margin_m'] < 0.0
+    assert data['margin_m'] > data['initial_margin_m']
+
+
+def test_optimize_prints_a_params_yaml_that_walk_accepts(tmp_path):
+    params = tmp_path / 'offsets.yaml'
+    result = run('optimize', '--params', 'config/table1.yaml', '--out', str(params))
+    assert result.returncode == 0, result.stderr
+    assert params.read_text() == result.stdout
+    values = yaml.safe_load(result.stdout)['gait_planner']['ros__parameters']
+    assert values['hip.mode'] == 'offsets'
+    x_sd, x_ed = values['hip.liftoff_offset_m'], values['hip.touchdown_offset_m']
+    assert 0.0 < x_sd < 0.125 and 0.0 < x_ed < 0.125 and (x_sd, x_ed) != (0.10, 0.11)
+    comments = dict(re.findall(r'^# (\w+): (-?[\d.]+)', result.stdout, re.M))
+    margin = float(comments['margin_m'])
+    assert float(comments['initial_margin_m']) < margin
+    # the walk of that file is the walk of those offsets, and has the margin reported
+    walks = {}
+    for name, args in (('file', ['--params', str(params)]),
+                       ('given', ['-p', f'hip.liftoff_offset_m:={x_sd!r}', '-p',
+                                  f'hip.touchdown_offset_m:={x_ed!r}', '-p', 'hip.mode:=offsets',
+                                  '-p', 'walk.allow_infeasible:=true'])):
+        out = tmp_path / f'{name}.csv'
+        walk = run('walk', '--out', str(out), '--rate', '200', *args)
+        walks[name] = (_read(out)[1], _summary(walk, out, len(_read(out)[1])))
+    assert np.array_equal(walks['file'][0], walks['given'][0])
+    figures = [float(v) for v in re.findall(r'(-?\d+\.\d) mm \w+ support', walks['file'][1])]
+    assert min(figures) == pytest.approx(1000 * margin, abs=0.5)
 
 
 def test_figures_writes_the_paper_figures_and_the_animation(tmp_path):
-    result = run('figures', '--out', str(tmp_path), '-p', 'walk.num_steps:=1')
+    proc = subprocess.Popen(_command('figures', '--out', str(tmp_path), '-p',
+                                     'walk.num_steps:=1'), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
+    try:
+        # progress: each file is named as soon as it is written, while the rest are made
+        first = proc.stdout.readline().strip()
+        assert Path(first).name == 'fig11a_ankle_x.png' and Path(first).stat().st_size > 0
+        assert proc.poll() is None and not (tmp_path / 'walk_physics.png').exists()
+        rest, stderr = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+        proc.wait()
+    result = subprocess.CompletedProcess(proc.args, proc.returncode, first + '\n' + rest,
+                                         stderr)
     assert result.returncode == 0, result.stderr
     names = {p.name for p in tmp_path.iterdir()}
     assert {'fig11a_ankle_x.png', 'fig11b_ankle_z.png', 'fig11c_ankle_pitch.png',
@@ -92,3 +168,51 @@ def test_figures_writes_the_paper_figures_and_the_animation(tmp_path):
     assert {Path(line).name for line in result.stdout.split()} == names
     assert 'no physics figures' not in result.stderr
     assert all((tmp_path / n).stat().st_size > 10000 for n in names if n.endswith('.png'))
+
+
+def test_simulate_says_when_it_starts_and_what_came_out():
+    result = run('simulate', '-p', 'walk.num_steps:=1')
+    assert result.returncode == 0, result.stderr
+    start = result.stderr.splitlines()[0]
+    assert start.startswith('biped_gait: simulating the walk in MuJoCo (1 step, 2.450 s, ZMP '
+                            'margin (+ inside) ')
+    assert result.stdout.startswith('walked: ')
+
+
+def _damaged_bags(tmp_path):
+    """Return a closed bag whose storage file is cut, and one without metadata.yaml."""
+    from biped_gait_planner.bag.qos import QosSpec
+    from biped_gait_planner.bag.recorder import BagRecorder
+    from rosbags.typesys import get_typestore, Stores
+    types = get_typestore(Stores.ROS2_JAZZY).types
+    rec = BagRecorder(tmp_path / 'bags', custom_data={'note': 'damaged'})
+    rec.add_topic('/a', 'std_msgs/msg/String', QosSpec())
+    for k in range(100):
+        rec.write('/a', 1000 + k, types['std_msgs/msg/String'](f'message {k}'))
+    rec.close()
+    (storage,) = rec.path.glob('*.mcap')
+    data = storage.read_bytes()
+    storage.write_bytes(data[:len(data) // 2])
+    unclosed = tmp_path / 'unclosed'
+    unclosed.mkdir()
+    (unclosed / storage.name).write_bytes(data[:len(data) // 2])
+    return rec.path, unclosed
+
+
+def test_verify_of_a_damaged_bag_says_to_run_recover(tmp_path):
+    for bag in _damaged_bags(tmp_path):
+        result = run('verify', str(bag))
+        assert result.returncode == 2 and 'Traceback' not in result.stderr
+        (line,) = result.stderr.strip().splitlines()
+        assert line.endswith(f'salvage its complete messages with "biped_gait recover {bag}"')
+
+
+def test_every_option_has_help_text():
+    parser = build_parser()
+    (commands,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    assert commands.help
+    helps = {choice.dest: choice.help for choice in commands._choices_actions}
+    assert set(helps) == set(commands.choices) and all(helps.values())
+    for name, sub in commands.choices.items():
+        for action in sub._actions:
+            assert action.help and action.help.strip(), (name, action.dest)

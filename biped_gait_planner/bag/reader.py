@@ -39,6 +39,12 @@ class TopicMeta:
     qos_profiles: tuple = ()
 
 
+def damaged(path, what) -> BagReadError:
+    """Return the BagReadError of a damaged or unclosed bag: what is wrong, and the remedy."""
+    return BagReadError(path, f'{what}; the bag is damaged or was not closed: salvage its '
+                        f'complete messages with "biped_gait recover {path}"')
+
+
 def bag_folder(path) -> Path:
     """Return the bag folder for a bag folder or for a ``.mcap``/``.db3`` file inside one."""
     path = Path(path)
@@ -74,8 +80,7 @@ class BagReader:
             raise BagReadError(self.path, 'not a bag folder (expected a folder with '
                                'metadata.yaml and a .mcap or .db3 file)')
         if not (self.path / 'metadata.yaml').is_file():
-            raise BagReadError(self.path, 'metadata.yaml is missing: the bag was not closed '
-                               '(salvage it with "biped_gait recover")')
+            raise damaged(self.path, 'metadata.yaml is missing')
 
     def open(self):  # noqa: A003 - the reader protocol of rosbags
         """Open the bag."""
@@ -83,7 +88,7 @@ class BagReader:
             reader = Reader(self.path)
             reader.open()
         except Exception as err:  # noqa: B902 - ReaderError, OSError, YAML, struct errors
-            raise BagReadError(self.path, f'cannot read the bag: {err}') from None
+            raise damaged(self.path, f'cannot read the bag ({err})') from None
         self._reader = reader
         self._connections = {}
         for conn in reader.connections:
@@ -180,7 +185,7 @@ class BagReader:
         except BagReadError:
             raise
         except Exception as err:  # noqa: B902
-            raise BagReadError(self.path, f'cannot read a message: {err}') from None
+            raise damaged(self.path, f'cannot read a message ({err})') from None
 
 
 def _types_from_concatenated_msg(text, msgtype, get_types_from_msg):

@@ -26,7 +26,21 @@ from ..core.step import foot_geometry, plan_step  # noqa: E402
 from ..core.walk import plan_walk  # noqa: E402
 
 
-def _step_figures(params: GaitParams, out: Path):
+class _Written(list):
+    """The paths written so far; each one is reported to ``progress`` when it is added."""
+
+    def __init__(self, progress=None):
+        super().__init__()
+        self._progress = progress
+
+    def append(self, path):
+        """Add a path just written and report it."""
+        super().append(path)
+        if self._progress is not None:
+            self._progress(path)
+
+
+def _step_figures(params: GaitParams, out: Path, paths: _Written):
     """Fig. 11 (a-c) and 12 (a-b): method 2 dotted, method 3 solid, knots starred."""
     plans = {m: plan_step(params.with_overrides({'walk.method': m})) for m in (2, 3)}
     t = np.linspace(0.0, plans[3].duration_s, 1051)
@@ -45,7 +59,6 @@ def _step_figures(params: GaitParams, out: Path):
         ('fig12b_hip_z', 4, 'z_h [m]', [0.5 * td, 0.5 * (tc + td), tc + 0.5 * td],
          [hip.min_height_m, hip.max_height_m, hip.min_height_m]),
     ]
-    paths = []
     for name, col, label, kt, kv in figures:
         fig, ax = plt.subplots(figsize=(6, 3.6))
         ax.plot(t, samples[2][:, col, 0], ':', color='tab:blue', label='method 2 (cubic Hermite)')
@@ -62,14 +75,12 @@ def _step_figures(params: GaitParams, out: Path):
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)
-    return paths
 
 
-def _walk_figures(params: GaitParams, out: Path):
+def _walk_figures(params: GaitParams, out: Path, paths: _Written):
     plan = plan_walk(params)
     t = plan.grid(200.0)
     s = plan.sample(t)
-    paths = []
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for ax, col, label in zip(axes, (0, 1, 2), ('x [m]', 'z [m]', 'pitch [rad]')):
         ax.plot(t, s.position[:, col], label=f'left ankle {label.split()[0]}')
@@ -83,8 +94,8 @@ def _walk_figures(params: GaitParams, out: Path):
     axes[0].set_title(f'Walk of {plan.num_steps} steps (method {params.walk.method}, '
                       f'contact {params.walk.contact}, terrain {params.terrain.type})')
     fig.tight_layout()
+    fig.savefig(out / 'walk_channels.png', dpi=110)
     paths.append(out / 'walk_channels.png')
-    fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -96,8 +107,8 @@ def _walk_figures(params: GaitParams, out: Path):
     ax.legend(fontsize=7, ncol=2)
     ax.set_title('Joint angles by inverse kinematics')
     fig.tight_layout()
+    fig.savefig(out / 'walk_joints.png', dpi=110)
     paths.append(out / 'walk_joints.png')
-    fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
 
     (lo_l, hi_l), (lo_r, hi_r) = contact_intervals(plan, s)
@@ -114,11 +125,10 @@ def _walk_figures(params: GaitParams, out: Path):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
+    fig.savefig(out / 'walk_zmp.png', dpi=110)
     paths.append(out / 'walk_zmp.png')
-    fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
     paths.append(_animation(plan, out / 'walk.gif'))
-    return paths
 
 
 def _animation(plan, path: Path, fps: int = 20):
@@ -292,18 +302,25 @@ def _physics_figure(params: GaitParams, what: str, path: Path):
     return path
 
 
-def _physics_figures(params: GaitParams, out: Path):
+def _physics_figures(params: GaitParams, out: Path, paths: _Written):
     """Write the physics figures; without mujoco, or for a robot not the URDF's, warn."""
     try:
-        return [_physics_figure(params.with_overrides(overrides), what, out / f'{name}.png')
-                for name, overrides, what in PHYSICS_FIGURES]
+        for name, overrides, what in PHYSICS_FIGURES:
+            paths.append(_physics_figure(params.with_overrides(overrides), what,
+                                         out / f'{name}.png'))
     except (ImportError, ParameterError) as exc:
         print(f'biped_gait: warning: no physics figures ({exc})', file=sys.stderr)
-        return []
 
 
-def write_figures(params: GaitParams, out_dir) -> list:
-    """Write every figure into ``out_dir`` (created); return the paths."""
+def write_figures(params: GaitParams, out_dir, progress=None) -> list:
+    """
+    Write every figure into ``out_dir`` (created); return the paths.
+
+    ``progress(path)`` is called as soon as each file is written (the figures take a minute).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    return _step_figures(params, out) + _walk_figures(params, out) + _physics_figures(params, out)
+    paths = _Written(progress)
+    for write in (_step_figures, _walk_figures, _physics_figures):
+        write(params, out, paths)
+    return list(paths)

@@ -1,19 +1,22 @@
 """
 The offline tool ``biped_gait`` (SPEC 10): plans, CSV files, figures, bags; no ROS needed.
 
-Bad input is answered with one line on stderr that names the parameter, its value and the
-rule, and exit status 2.
+Results and progress go to stdout, one line each (``simulate``'s progress goes to stderr, so
+that its report stays alone on stdout); warnings and errors to stderr. Bad input is answered
+with one line on stderr that names the parameter, its value and the rule, and exit status 2.
 """
 
 import argparse
 import json
+import math
 import sys
 
 import numpy as np
+import yaml
 
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
-from ..core.params import load_params
+from ..core.params import load_params, NODE_NAME
 from ..core.stability import optimize_offsets
 from ..core.step import plan_step
 from ..core.walk import CARTESIAN_CHANNELS, plan_walk
@@ -37,12 +40,18 @@ def _columns(channels):
     return [name + suffix for name in channels for suffix in ('', '_vel', '_acc')]
 
 
-def _write_csv(path, header, table):
+def _open_out(path):
+    """Open the ``--out`` file for writing, or raise the ParameterError that names it."""
     try:
-        np.savetxt(path, table, delimiter=',', header=','.join(header), comments='',
-                   fmt='%.10g')
+        return open(path, 'w', encoding='utf-8')
     except OSError as exc:
         raise ParameterError('--out', str(path), f'cannot be written ({exc.strerror})') from None
+
+
+def _write_csv(path, header, table):
+    with _open_out(path) as stream:
+        np.savetxt(stream, table, delimiter=',', header=','.join(header), comments='',
+                   fmt='%.10g')
 
 
 def _grid(duration_s, rate_hz):
@@ -56,6 +65,16 @@ def _params(args):
     return load_params(args.params, args.p or ())
 
 
+def _mm(value_m):
+    """Return a length in mm for the summaries (``nan`` when there is none)."""
+    return f'{1000.0 * value_m:.1f} mm'
+
+
+def _wrote(path, table, what):
+    """Print the one-line summary of a CSV written: file, rows, what it holds."""
+    print(f'wrote {path}: {len(table)} rows, {what}', flush=True)
+
+
 def cmd_step(args):
     """Write the paper's single step as CSV."""
     plan = plan_step(_params(args))
@@ -63,6 +82,8 @@ def cmd_step(args):
     values = plan.sample(t)                       # (n, 6, 3)
     table = np.column_stack([t, values.reshape(len(t), -1)])
     _write_csv(args.out, ['t'] + _columns(STEP_CHANNELS), table)
+    _wrote(args.out, table, f"one step of {plan.duration_s:.3f} s (the paper's frame; "
+           'no ZMP: see walk)')
     return 0
 
 
@@ -78,28 +99,91 @@ def walk_table(plan, t):
     return header, np.hstack(parts)
 
 
+def walk_summary(plan) -> str:
+    """
+    Return the walk's figures in words: steps, duration, ZMP margins, knots contact errors.
+
+    The margins are the signed ZMP distances to the support ends (positive inside) in single
+    and double support (``WalkPlan.stability``); with ``walk.contact: knots`` the sole's
+    deepest sink below the ground and the largest toe or heel slip (``contact_report``).
+    """
+    st = plan.stability
+    steps = f'{plan.num_steps} step' + ('' if plan.num_steps == 1 else 's')
+    text = (f'{steps}, {plan.duration_s:.3f} s, ZMP margin (+ inside) '
+            f'{_mm(st.margin_m)} single support, {_mm(st.double_support_margin_m)} double '
+            f'support')
+    if plan.params.walk.contact == 'knots':
+        report = plan.contact_report
+        text += f', knots contact: sink {_mm(report["max_sink_m"])}, slip ' \
+            f'{_mm(report["max_slip_m"])}'
+    return text
+
+
 def cmd_walk(args):
     """Write the whole walk as CSV."""
     plan = plan_walk(_params(args))
     header, table = walk_table(plan, _grid(plan.duration_s, args.rate))
     _write_csv(args.out, header, table)
+    _wrote(args.out, table, walk_summary(plan))
+    if plan.infeasibility is not None:
+        print(f'biped_gait: warning: planned although infeasible (walk.allow_infeasible): '
+              f'{plan.infeasibility}', file=sys.stderr)
     return 0
 
 
+def optimize_yaml(params, result) -> str:
+    """
+    Return the offsets of ``optimize_offsets`` as a params file for the node and ``--params``.
+
+    ``hip.mode: offsets`` makes the walk use them; the margins are comments. When even the
+    best offsets leave the ZMP outside the support by more than ``zmp.tolerance_m``, the file
+    also sets ``walk.allow_infeasible: true`` (and says so), or the walk would be refused.
+    """
+    values = {'hip.liftoff_offset_m': result.liftoff_offset_m,
+              'hip.touchdown_offset_m': result.touchdown_offset_m, 'hip.mode': 'offsets'}
+    lines = [
+        f'# biped_gait optimize: the hip offsets x_sd, x_ed of the best whole-walk ZMP margin '
+        f'({params.zmp.model} model)',
+        f'# margin_m: {result.margin_m:.6f}  (+ inside; the smaller of single and double '
+        f'support)',
+        f'# initial_margin_m: {result.initial_margin_m:.6f}  (with hip.liftoff_offset_m = '
+        f'{params.hip.liftoff_offset_m:g}, hip.touchdown_offset_m = '
+        f'{params.hip.touchdown_offset_m:g})']
+    if result.margin_m < -params.zmp.tolerance_m:
+        values['walk.allow_infeasible'] = True
+        lines.append(f'# the ZMP leaves the support by more than zmp.tolerance_m = '
+                     f'{params.zmp.tolerance_m:g}: walk.allow_infeasible plans it anyway')
+    lines.append('# use: biped_gait walk --params F.yaml, or gait_planner --ros-args '
+                 '--params-file F.yaml (merge it into your params file to keep the others)')
+    document = yaml.safe_dump({NODE_NAME: {'ros__parameters': values}}, sort_keys=False)
+    return '\n'.join(lines) + '\n' + document
+
+
 def cmd_optimize(args):
-    """Print the hip offsets that maximise the stability margin as JSON."""
-    result = optimize_offsets(_params(args))
-    print(json.dumps({'liftoff_offset_m': result.liftoff_offset_m,
-                      'touchdown_offset_m': result.touchdown_offset_m,
-                      'margin_m': result.margin_m, 'initial_margin_m': result.initial_margin_m}))
+    """Print the hip offsets that maximise the stability margin as a params YAML (or JSON)."""
+    params = _params(args)
+    result = optimize_offsets(params)
+    if not math.isfinite(result.margin_m):
+        raise PlanningError('no hip offsets in (0, step.length_m / 2) give a walk that can be '
+                            'planned', name='hip.liftoff_offset_m')
+    if args.json:
+        text = json.dumps({'liftoff_offset_m': result.liftoff_offset_m,
+                           'touchdown_offset_m': result.touchdown_offset_m,
+                           'margin_m': result.margin_m,
+                           'initial_margin_m': result.initial_margin_m}) + '\n'
+    else:
+        text = optimize_yaml(params, result)
+    if args.out:
+        with _open_out(args.out) as stream:
+            stream.write(text)
+    print(text, end='')
     return 0
 
 
 def cmd_figures(args):
     """Write the paper's figures, the walk plots and the animation."""
     from .figures import write_figures
-    for path in write_figures(_params(args), args.out):
-        print(path)
+    write_figures(_params(args), args.out, progress=lambda path: print(path, flush=True))
     return 0
 
 
@@ -136,18 +220,14 @@ def cmd_simulate(args):
     except ImportError as exc:
         raise UsageError(f'simulate needs the mujoco package ({exc})') from None
     plan = plan_walk(_params(args))
-    out = None
-    if args.out:
-        try:
-            out = open(args.out, 'w', encoding='utf-8')
-        except OSError as exc:
-            raise ParameterError('--out', args.out,
-                                 f'cannot be written ({exc.strerror})') from None
+    out = _open_out(args.out) if args.out else None
 
     def progress(done_s, total_s):
         print(f'biped_gait: simulated {done_s:.0f} of {total_s:.1f} s', file=sys.stderr,
               flush=True)
 
+    print(f'biped_gait: simulating the walk in MuJoCo ({walk_summary(plan)})',
+          file=sys.stderr, flush=True)
     try:
         report = simulate(plan, progress=progress)
         if out is not None:
@@ -160,42 +240,65 @@ def cmd_simulate(args):
     return 1 if report.fell else 0
 
 
+BAG_HELP = 'the bag folder (with metadata.yaml), or the .mcap / .db3 file in it'
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """Return the argument parser of ``biped_gait``."""
-    common = _Parser(add_help=False)
-    common.add_argument('--params', metavar='F.yaml', help="the node's params file")
-    common.add_argument('-p', action='append', metavar='name:=value',
-                        help='override a parameter (ROS syntax, repeatable)')
+    """Return the argument parser of ``biped_gait``; every option has a help text."""
+    plan_options = _Parser(add_help=False)
+    plan_options.add_argument('--params', metavar='F.yaml',
+                              help="the node's params file (gait_planner: ros__parameters:)")
+    plan_options.add_argument('-p', action='append', metavar='name:=value',
+                              help='override a parameter (ROS syntax, repeatable)')
+    common = _Parser(add_help=False, parents=[plan_options])
     common.add_argument('--rate', type=float, default=1000.0, metavar='HZ',
                         help='CSV sampling rate (default 1000, at most 100000)')
-    parser = _Parser(prog='biped_gait', description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
+    parser = _Parser(prog='biped_gait', description='The offline tool of biped_gait_planner: '
+                     'plans, CSV files, figures, bags; no ROS needed.')
+    sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser,
+                                metavar='COMMAND', help='what to do (COMMAND -h for its options)')
     for name, func, text in (('step', cmd_step, "the paper's single step as CSV"),
                              ('walk', cmd_walk, 'the whole walk as CSV')):
-        p = sub.add_parser(name, parents=[common], help=text)
-        p.add_argument('--out', required=True, metavar='F.csv')
+        p = sub.add_parser(name, parents=[common], help=f'{text}; prints a one-line summary',
+                           description=f'Write {text}; print one line: file, rows, duration'
+                           + (', ZMP margins (sink and slip with walk.contact knots)'
+                              if name == 'walk' else '') + '.')
+        p.add_argument('--out', required=True, metavar='F.csv', help='the CSV file to write')
         p.set_defaults(func=func)
-    p = sub.add_parser('figures', parents=[common], help="the paper's figures and more")
-    p.add_argument('--out', required=True, metavar='DIR')
+    p = sub.add_parser('figures', parents=[common], help="the paper's figures and more",
+                       description='Write the figures; print the path of each file on stdout '
+                       'as soon as it is written (about a minute in all).')
+    p.add_argument('--out', required=True, metavar='DIR',
+                   help='folder of the PNGs and the GIF (created if needed)')
     p.set_defaults(func=cmd_figures)
-    p = sub.add_parser('optimize', parents=[common], help='hip offsets for the best margin')
+    p = sub.add_parser('optimize', parents=[plan_options], help='hip offsets for the best margin',
+                       description='Print the hip offsets of the best ZMP margin as a params '
+                       'YAML that --params and the node accept (margins as comments).')
+    p.add_argument('--out', default=None, metavar='F.yaml',
+                   help='also write what is printed to this file')
+    p.add_argument('--json', action='store_true',
+                   help='print one JSON object (liftoff_offset_m, touchdown_offset_m, '
+                   'margin_m, initial_margin_m) instead of YAML')
     p.set_defaults(func=cmd_optimize)
-    p = sub.add_parser('verify', help='re-plan a bag and compare its samples')
-    p.add_argument('bag')
+    p = sub.add_parser('verify', help='re-plan a bag and compare its samples',
+                       description='Re-plan the walk stored in a bag and compare every '
+                       'sample (exit 0 equal, 1 different, 2 unreadable: try recover).')
+    p.add_argument('bag', help=BAG_HELP)
     p.set_defaults(func=cmd_verify)
     p = sub.add_parser('replay', help='republish a bag with its timing and QoS')
-    p.add_argument('bag')
+    p.add_argument('bag', help=BAG_HELP)
     p.add_argument('--rate', type=float, default=1.0, help='playback speed factor')
     p.add_argument('--loop', action='store_true', help='replay until interrupted')
     p.set_defaults(func=cmd_replay)
     p = sub.add_parser('recover', help='salvage a bag whose writer was killed')
-    p.add_argument('bag')
-    p.add_argument('--out', default=None, help='folder of the recovered bag')
+    p.add_argument('bag', help='the damaged bag folder (no metadata.yaml, or a cut file)')
+    p.add_argument('--out', default=None, metavar='DIR',
+                   help='folder of the recovered bag (default: BAG_recovered)')
     p.set_defaults(func=cmd_recover)
-    p = sub.add_parser('simulate', help='play the walk on the URDF in MuJoCo (exit 1: fell)')
-    p.add_argument('--params', metavar='F.yaml', help="the node's params file")
-    p.add_argument('-p', action='append', metavar='name:=value',
-                   help='override a parameter (ROS syntax, repeatable)')
+    p = sub.add_parser('simulate', parents=[plan_options],
+                       help='play the walk on the URDF in MuJoCo (exit 1: fell)',
+                       description='Simulate the walk; a start line and progress go to '
+                       'stderr, the report to stdout.')
     p.add_argument('--out', default=None, metavar='F.json', help='write the report as JSON')
     p.set_defaults(func=cmd_simulate)
     return parser
