@@ -216,3 +216,31 @@ def test_every_option_has_help_text():
     for name, sub in commands.choices.items():
         for action in sub._actions:
             assert action.help and action.help.strip(), (name, action.dest)
+
+
+@pytest.mark.parametrize('name', ['terrain.foothold_heights_m', 'terrain.foothold_slopes_rad'])
+def test_rough_terrain_asks_for_the_count_the_walk_needs(tmp_path, name):
+    out = str(tmp_path / 'walk.csv')
+    rough = ['--out', out, '-p', 'terrain.type:=rough', '--rate', '100']
+    result = run('walk', *rough, '-p', f'{name}:=[0.0, 0.01, 0.0]')
+    assert result.returncode == 2
+    (line,) = result.stderr.strip().splitlines()
+    assert f'{name} = [0.0, 0.01, 0.0]: has 3 values, the walk needs 6, one per foothold' in line
+    # exactly that count then plans the walk of 6 steps
+    result = run('walk', *rough, '-p', f'{name}:=[0.0, 0.01, 0.0, 0.0, 0.01, 0.0]')
+    assert '6 steps' in _summary(result, out, len(_read(out)[1]))
+
+
+def test_a_box_at_the_feet_names_the_foothold_and_the_distance(tmp_path):
+    out = str(tmp_path / 'walk.csv')
+    result = run('walk', '--out', out, '-p', 'terrain.type:=obstacles', '-p',
+                 'terrain.obstacles_m:=[0.09, 0.05, 0.03]')
+    assert result.returncode == 2
+    (line,) = result.stderr.strip().splitlines()
+    assert 'foothold 0 (the feet standing) at 0.000 m (the foot from -0.080 to 0.080 m) is ' \
+           '0.010 m from the box at 0.090 m' in line
+    assert 'terrain.clearance_m = 0.02' in line
+    # 0.04 m from the toe (at 0.08 m) is far enough
+    result = run('walk', '--out', out, '-p', 'terrain.type:=obstacles', '-p',
+                 'terrain.obstacles_m:=[0.12, 0.05, 0.03]', '--rate', '100')
+    _summary(result, out, len(_read(out)[1]))

@@ -70,8 +70,9 @@ def test_a_box_too_long_to_step_over_is_refused_naming_it():
 
 
 def test_a_box_at_the_feet_is_refused_naming_it():
-    with pytest.raises(PlanningError, match=r'box 1 \(0\.050-0\.100 m, 0\.050 m high\) is '
-                                            r'within terrain.clearance_m of the feet'):
+    with pytest.raises(PlanningError, match=r'foothold 0 \(the feet standing\) at 0\.000 m .* '
+                                            r'is -0\.030 m from the box at 0\.050 m, box 1 '
+                                            r'\(0\.050-0\.100 m, 0\.050 m high\)'):
         _box_walk(0.05)
 
 

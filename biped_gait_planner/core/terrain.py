@@ -20,18 +20,39 @@ class Ground:
     origin_x_m: float
     step_length_m: float
 
+    def require_footholds(self, last_index, first_index=0):
+        """
+        Check that rough ground gives every foothold a walk lands on its height and slope.
+
+        The walk lands on footholds ``first_index + 1`` to ``last_index`` (1-based; 0 is
+        where the first walk starts). An empty list means level (0) at every foothold.
+
+        Raises
+        ------
+        PlanningError
+            Naming the list, its values and the count the walk needs (``last_index``).
+
+        """
+        if self.terrain.type != 'rough':
+            return
+        steps = last_index - first_index
+        landing = f'{steps} step' + ('' if steps == 1 else 's') + (
+            f' from foothold {first_index}' if first_index else '')
+        for name in ('terrain.foothold_heights_m', 'terrain.foothold_slopes_rad'):
+            values = getattr(self.terrain, name.split('.')[1])
+            if values and len(values) < last_index:
+                raise PlanningError(
+                    f'{name} = {list(values)}: has {len(values)} values, the walk needs '
+                    f'{last_index}, one per foothold it lands on (footholds 1 to {last_index}: '
+                    f'{landing})', name=name, step=max(1, len(values) + 1 - first_index))
+
     def foothold(self, index, x_m):
         """Return (height, slope) of foothold ``index`` (1-based landing) at ``x_m``."""
         kind = self.terrain.type
         if kind == 'rough':
+            self.require_footholds(index, index - 1)
             heights = self.terrain.foothold_heights_m
             slopes = self.terrain.foothold_slopes_rad
-            for name, values in (('terrain.foothold_heights_m', heights),
-                                 ('terrain.foothold_slopes_rad', slopes)):
-                if values and index > len(values):
-                    raise PlanningError(
-                        f'step {index}: {name} has {len(values)} values, the walk needs one '
-                        f'per foothold (at least {index})', name=name, step=index)
             h = heights[index - 1] if heights else 0.0
             q = slopes[index - 1] if slopes else 0.0
             return float(h), float(q)
@@ -95,16 +116,30 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
         return ' and '.join(f'box {k} ({boxes[k - 1][0]:.3f}-{boxes[k - 1][1]:.3f} m, '
                             f'{boxes[k - 1][2]:.3f} m high)' for k in ks)
 
+    def too_near(which, x, ks, rule):
+        """Say how far the foot at ``x`` is from the nearest box of ``ks``, and the rule."""
+        gap, k = min((_foot_gap(x, boxes[k - 1], heel_m, toe_m), k) for k in ks)
+        x0, x1, _ = boxes[k - 1]
+        edge = x0 if x < 0.5 * (x0 + x1) else x1
+        return (f'{which} at {x:.3f} m (the foot from {x - heel_m:.3f} to {x + toe_m:.3f} m) '
+                f'is {gap:.3f} m from the box at {edge:.3f} m, {name([k])}'
+                f'{" (they overlap)" if gap < 0.0 else ""}: {rule}')
+
     goal = goal_x_m
     for lo, hi, ks in zones:
         if lo + CROSSING_SLACK_M < front_x_m < hi - CROSSING_SLACK_M:
-            raise PlanningError(f'step 1: {name(ks)} is within terrain.clearance_m of the feet '
-                                f'standing at {front_x_m:.3f} m', name='terrain.obstacles_m',
-                                step=1)
+            raise PlanningError('step 1: ' + too_near(
+                'foothold 0 (the feet standing)', front_x_m, ks,
+                f'a foot keeps terrain.clearance_m = {clearance_m:g} from a box'),
+                name='terrain.obstacles_m', step=1)
         if lo < goal < hi:
             if goal_fixed:
-                raise PlanningError(f'the walk would end with the feet at {goal:.3f} m, within '
-                                    f'terrain.clearance_m of {name(ks)}; choose another goal',
+                raise PlanningError(f'the walk would end with the feet at {goal:.3f} m: '
+                                    + too_near('the last foothold', goal, ks,
+                                               f'a foothold keeps terrain.clearance_m + '
+                                               f'{CROSSING_SLACK_M:g} m = '
+                                               f'{clearance_m + CROSSING_SLACK_M:g} m from a '
+                                               f'box') + '; choose another goal',
                                     name='terrain.obstacles_m')
             goal = hi
     crossed = [hi for lo, hi, _ in zones if front_x_m < hi and lo < goal]
@@ -131,6 +166,12 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
         return xs
     return xs + _even(anchor, goal, step_m, max_step_m)[:-1] + [goal] if goal > anchor + 1e-12 \
         else xs
+
+
+def _foot_gap(x_m, box, heel_m, toe_m):
+    """Return the distance from the foot (ankle at ``x_m``) to ``box`` (< 0: they overlap)."""
+    x0, x1, _ = box
+    return float(max(x0 - (x_m + toe_m), (x_m - heel_m) - x1))
 
 
 def _too_long(step, what, length_m, max_step_m):

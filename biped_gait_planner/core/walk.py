@@ -888,6 +888,7 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
                                    params.terrain.clearance_m, params.step.max_length_m,
                                    goal_fixed=goal_x_m is not None)
         n = len(landings)
+    ground.require_footholds(first_index + n, first_index)
     for j, x in enumerate(landings, 1):
         h, q = ground.foothold(first_index + j, x)
         footholds.append(Foothold(x, h, q))
