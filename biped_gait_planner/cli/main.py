@@ -223,11 +223,11 @@ def cmd_simulate(args):
     out = _open_out(args.out) if args.out else None
 
     def progress(done_s, total_s):
-        print(f'biped_gait: simulated {done_s:.0f} of {total_s:.1f} s', file=sys.stderr,
-              flush=True)
+        text = (f'simulating the walk in MuJoCo ({walk_summary(plan)}), {total_s:.1f} s with '
+                f'settling and standing' if done_s == 0.0
+                else f'simulated {done_s:.0f} of {total_s:.1f} s')
+        print(f'biped_gait: {text}', file=sys.stderr, flush=True)
 
-    print(f'biped_gait: simulating the walk in MuJoCo ({walk_summary(plan)})',
-          file=sys.stderr, flush=True)
     try:
         report = simulate(plan, progress=progress)
         if out is not None:

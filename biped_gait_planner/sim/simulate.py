@@ -302,7 +302,8 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     settle_s, stand_s : float
         Standing before and after the walk.
     progress : callable, optional
-        Called as ``progress(simulated_s, total_s)`` every ``PROGRESS_INTERVAL_S``.
+        Called as ``progress(simulated_s, total_s)`` every ``PROGRESS_INTERVAL_S``, and
+        with ``simulated_s = 0`` once the model is built, before the first step.
 
     Returns
     -------
@@ -319,6 +320,8 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     m = robot.model
     d = mujoco.MjData(m)
     total_s = settle_s + plan.duration_s + stand_s
+    if progress is not None:
+        progress(0.0, total_s)
     n = int(round(total_s / timestep_s)) + 1
     t_walk = np.arange(n) * timestep_s - settle_s
     s = plan.sample(t_walk)
