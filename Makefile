@@ -24,7 +24,8 @@ LOCAL := env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
 help:
 	@echo 'make venv          create .venv from requirements.txt (PyPI) and install the package'
-	@echo 'make run           start the node gait_planner with config/table1.yaml (Ctrl-C stops)'
+	@echo "make run           start the node gait_planner with config/table1.yaml (Ctrl-C stops;"
+	@echo "                   ARGS='-p name:=value ...' passes parameters)"
 	@echo 'make test          make pytest, then make colcon-check (fails if either fails)'
 	@echo 'make pytest        the whole pytest suite (PYTEST_ARGS=..., TEST_TIMEOUT=300)'
 	@echo 'make colcon-check  colcon build + colcon test of the package in a temporary workspace'
@@ -40,8 +41,12 @@ venv: $(STAMP)
 
 # Rebuilt only when the requirements or the package metadata change.
 $(STAMP): requirements.txt constraints.txt setup.py setup.cfg package.xml
+	@echo '== make venv: building $(VENV) from PyPI (the first time: 3-5 minutes)'
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --disable-pip-version-check -q -r requirements.txt
+	@echo '== installing requirements.txt (pinned by constraints.txt)'
+	$(PY) -m pip install --disable-pip-version-check --progress-bar off -r requirements.txt \
+	  | { grep -v '^Requirement already satisfied' || true; }
+	@echo '== installing biped_gait_planner (editable)'
 	$(PY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
 	@# setup.cfg puts the console scripts in lib/biped_gait_planner (the ament layout that
 	@# `ros2 run` needs); link them into the venv's bin as well, for make run and the tests.
@@ -51,8 +56,13 @@ $(STAMP): requirements.txt constraints.txt setup.py setup.cfg package.xml
 	@test -x $(VENV)/bin/gait_planner && test -x $(VENV)/bin/biped_gait
 	@touch $@
 
+# ARGS: more ROS arguments, e.g. make run ARGS='-p stream.rate_hz:=1000.0'. The log lines
+# carry severity and node name only (RCUTILS_CONSOLE_OUTPUT_FORMAT, unless the caller sets it).
+ARGS ?=
+run: export RCUTILS_CONSOLE_OUTPUT_FORMAT ?= [{severity}] [{name}]: {message}
 run: $(STAMP)
-	cd $(ROOT) && $(VENV)/bin/gait_planner --ros-args --params-file config/table1.yaml
+	@echo '== make run: gait_planner with config/table1.yaml $(ARGS) (Ctrl-C to stop)'
+	cd $(ROOT) && $(VENV)/bin/gait_planner --ros-args --params-file config/table1.yaml $(ARGS)
 
 # Both parts run; the target fails if either failed.
 test: $(STAMP)

@@ -179,6 +179,7 @@ class GaitPlannerNode(Node):
         self._destroyed = False
         self._busy_refusals = 0
         self._last_refusal = ''
+        self._done_walk = None     # the last walk whose end was logged
         self._refusals = 0
         #: Which counters grew within the recent window (the diagnostics timer's own).
         self._recent = {'recording': diagnostics.Recent(), 'refusal': diagnostics.Recent()}
@@ -201,10 +202,13 @@ class GaitPlannerNode(Node):
                 self._plan(0.0, None, self._params, autostart=self._params.stream.autostart)
             except PLAN_ERRORS as exc:
                 self.get_logger().error(f'start-up plan failed: {_plan_error_text(exc)}')
+        bags = (f'recording each walk to {self._record_dir}' if self._params.record.enabled
+                else 'not recording (record.enabled false)')
         self.get_logger().info(
-            f'gait_planner ready: {self._params.stream.rate_hz:g} Hz, frame '
-            f'{self._params.stream.frame_id!r}, realtime {self._streamer.rt_status}, '
-            f'bags in {self._record_dir if self._params.record.enabled else "(off)"}')
+            f'gait_planner ready: streaming at {self._params.stream.rate_hz:g} Hz on '
+            f'{self._pub_setpoints.topic_name} and {self._pub_joints.topic_name} (frame '
+            f'{self._params.stream.frame_id!r}, realtime {self._streamer.rt_status}); {bags}; '
+            'plan with the service ~/plan; Ctrl-C to stop')
 
     def _publisher(self, name, msg_type, depth, transient=False, topic=None):
         """Create a reliable publisher of ``~/name`` and note it for the bags."""
@@ -673,11 +677,14 @@ class GaitPlannerNode(Node):
         self._publish_plan_topics(seg, msgs, seq)
         plan = seg.plan
         if log:
+            st = plan.stability
             self.get_logger().info(
                 f'walk {seg.info["walk"]} ({seg.info["kind"]}): {plan.num_steps} steps, '
-                f'{plan.duration_s:.3f} s from x = {seg.info["start_x_m"]:.4g}, first sample '
-                f'{start_ns} at {seg.rate_hz:g} Hz (plan topics done '
-                f'{time.monotonic() - t0:.3f} s later)')
+                f'{plan.duration_s:.3f} s from x = {seg.info["start_x_m"]:.4g} to '
+                f'{plan.footholds[-1].x_m:.4g} m, ZMP margin {st.margin_m * 1e3:.1f} mm '
+                f'(double support {st.double_support_margin_m * 1e3:.1f} mm), first sample at '
+                f'{_clock_text(start_ns)} (stamp {start_ns}) at {seg.rate_hz:g} Hz (plan topics '
+                f'done {time.monotonic() - t0:.3f} s later)')
 
     @staticmethod
     def _response_path(seg, stamp_ns):
@@ -734,6 +741,7 @@ class GaitPlannerNode(Node):
         path = getattr(rec, 'path', None)
         if path is not None:
             self._bags.append(str(path))
+            self.get_logger().info(f'walk {walk}: recording to {path}')
         self._recording_status = f'recording walk {walk}' + (f' to {path}' if path else '')
 
     def _on_record_error(self, walk, err):
@@ -1003,6 +1011,14 @@ class GaitPlannerNode(Node):
         rec = getattr(active, 'recorder', None) if active is not None else None
         return int(getattr(rec, 'dropped', 0) or 0) if rec is not None else 0
 
+    def _log_walk_done(self, active, state):
+        """Run on the executor (diagnostics timer): say once that a walk reached its end."""
+        walk = active.info['walk']
+        if state == 'standing' and walk != self._done_walk:
+            self._done_walk = walk
+            self.get_logger().info(f'walk {walk} done: standing at x = '
+                                   f'{active.final_row[0][HIP_X]:.3f} m')
+
     def _publish_diagnostics(self):
         """Run on the executor (timer): publish and record the status of the recent window."""
         self._trim_when_idle()
@@ -1016,6 +1032,7 @@ class GaitPlannerNode(Node):
         active = self._streamer.position()[0]
         if active is not None:
             problems += diagnostics.plan_problems(active.plan)
+            self._log_walk_done(active, values['state'])
         level, message = diagnostics.summary(values['state'], problems)
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -1064,6 +1081,12 @@ def _plan_error_text(exc):
 def _pose_text(pose):
     p = pose.pose.position
     return f'({p.x!r}, {p.y!r}, {p.z!r}, ...)'
+
+
+def _clock_text(stamp_ns):
+    """Return a stamp as local clock time, ``17:26:22.302``."""
+    return time.strftime('%H:%M:%S', time.localtime(stamp_ns // 1_000_000_000)) + \
+        f'.{stamp_ns // 1_000_000 % 1000:03d}'
 
 
 def _request_text(request):
