@@ -10,20 +10,65 @@ Usage::
 The node ``gait_planner`` reads ``config/table1.yaml`` from the package share unless
 ``params_file`` names another file. With ``use_robot_state_publisher:=true``,
 robot_state_publisher loads ``urdf/biped_sagittal.urdf`` and takes its joint states from
-``/gait_planner/joint_setpoints`` (its ``joint_states`` topic is remapped there).
+``/gait_planner/joint_setpoints`` (its ``joint_states`` topic is remapped there). An optional
+node whose package is not installed is not started, and the launch says so in one line; when
+gait_planner exits, the whole launch shuts down.
 """
 
 import os
 
-from ament_index_python.packages import get_package_share_directory
+from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
+from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction, Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
 PACKAGE = 'biped_gait_planner'
+#: The optional nodes: launch argument -> (package, executable).
+OPTIONAL = {'use_robot_state_publisher': ('robot_state_publisher', 'robot_state_publisher'),
+            'use_rviz': ('rviz2', 'rviz2')}
+
+
+def _installed(package):
+    """Return True when ``package`` is in the ament index (installed and sourced)."""
+    try:
+        get_package_share_directory(package)
+    except PackageNotFoundError:
+        return False
+    return True
+
+
+def _optional_nodes(context, share):
+    """
+    Return the optional nodes asked for whose packages are installed, else a log line each.
+
+    A node whose package is missing would make launch fail after gait_planner has started
+    (leaving it running, recording, with no parent): it is left out and said so instead.
+    """
+    urdf_file = os.path.join(share, 'urdf', 'biped_sagittal.urdf')
+    rviz_file = os.path.join(share, 'rviz', 'gait.rviz')
+    with open(urdf_file, encoding='utf-8') as stream:
+        robot_description = stream.read()
+    options = {
+        'use_robot_state_publisher': {
+            'parameters': [{'robot_description': ParameterValue(robot_description,
+                                                                value_type=str)}],
+            'remappings': [('joint_states', '/gait_planner/joint_setpoints')]},
+        'use_rviz': {'arguments': ['-d', rviz_file]},
+    }
+    actions = []
+    for argument, (package, executable) in OPTIONAL.items():
+        if context.launch_configurations.get(argument, 'false').lower() not in ('true', '1'):
+            continue
+        if not _installed(package):
+            actions.append(LogInfo(msg=f'{argument}:=true but the package {package} is not '
+                                       f'installed: {executable} is not started '
+                                       f'(install ros-jazzy-{package.replace("_", "-")})'))
+            continue
+        actions.append(Node(package=package, executable=executable, name=executable,
+                            output='screen', **options[argument]))
+    return actions
 
 
 def generate_launch_description():
@@ -33,16 +78,12 @@ def generate_launch_description():
     Returns
     -------
     launch.LaunchDescription
-        The node ``gait_planner`` and, on request, robot_state_publisher and rviz2.
+        The node ``gait_planner`` and, on request, robot_state_publisher and rviz2 (each
+        only when its package is installed). When gait_planner exits, the launch shuts down.
 
     """
     share = get_package_share_directory(PACKAGE)
     params_file = os.path.join(share, 'config', 'table1.yaml')
-    urdf_file = os.path.join(share, 'urdf', 'biped_sagittal.urdf')
-    rviz_file = os.path.join(share, 'rviz', 'gait.rviz')
-    with open(urdf_file, encoding='utf-8') as stream:
-        robot_description = stream.read()
-
     return LaunchDescription([
         DeclareLaunchArgument(
             'params_file', default_value=params_file,
@@ -59,23 +100,7 @@ def generate_launch_description():
             name='gait_planner',
             output='screen',
             parameters=[LaunchConfiguration('params_file')],
+            on_exit=Shutdown(reason='gait_planner exited'),
         ),
-        Node(
-            package='robot_state_publisher',
-            executable='robot_state_publisher',
-            name='robot_state_publisher',
-            output='screen',
-            parameters=[{'robot_description': ParameterValue(robot_description,
-                                                             value_type=str)}],
-            remappings=[('joint_states', '/gait_planner/joint_setpoints')],
-            condition=IfCondition(LaunchConfiguration('use_robot_state_publisher')),
-        ),
-        Node(
-            package='rviz2',
-            executable='rviz2',
-            name='rviz2',
-            output='screen',
-            arguments=['-d', rviz_file],
-            condition=IfCondition(LaunchConfiguration('use_rviz')),
-        ),
+        OpaqueFunction(function=_optional_nodes, args=[share]),
     ])

@@ -54,6 +54,35 @@ class _IfCondition(_Recorded):
         self.predicate = predicate_expression
 
 
+class _OpaqueFunction(_Recorded):
+
+    def __init__(self, *, function, args=None, kwargs=None):
+        super().__init__(function=function, args=args, kwargs=kwargs)
+        self.function, self.args = function, list(args or [])
+
+    def run(self, configurations):
+        """Run the function as launch would, with these launch configurations."""
+        context = types.SimpleNamespace(launch_configurations=dict(configurations))
+        return self.function(context, *self.args)
+
+
+class _LogInfo(_Recorded):
+
+    def __init__(self, *, msg):
+        super().__init__(msg=msg)
+        self.msg = msg
+
+
+class _Shutdown(_Recorded):
+
+    def __init__(self, *, reason='reason not given'):
+        super().__init__(reason=reason)
+
+
+class _PackageNotFoundError(KeyError):
+    pass
+
+
 class _ParameterValue(_Recorded):
 
     def __init__(self, value, *, value_type=None):
@@ -87,12 +116,19 @@ def _module(name, **attrs):
     return module
 
 
+#: Packages the stand-in ament index knows (the others raise PackageNotFoundError).
+INSTALLED = {'biped_gait_planner', 'robot_state_publisher', 'rviz2'}
+
+
 @pytest.fixture
-def description(monkeypatch):
-    """Run the launch file against the stand-ins and return its entities."""
+def launch_file(monkeypatch):
+    """Return (module, installed): the launch file run against the stand-ins."""
+    installed = set(INSTALLED)
     fakes = {
         'launch': _module('launch', LaunchDescription=_LaunchDescription),
-        'launch.actions': _module('launch.actions', DeclareLaunchArgument=_DeclareLaunchArgument),
+        'launch.actions': _module('launch.actions', DeclareLaunchArgument=_DeclareLaunchArgument,
+                                  LogInfo=_LogInfo, OpaqueFunction=_OpaqueFunction,
+                                  Shutdown=_Shutdown),
         'launch.conditions': _module('launch.conditions', IfCondition=_IfCondition),
         'launch.substitutions': _module('launch.substitutions',
                                         LaunchConfiguration=_LaunchConfiguration),
@@ -101,24 +137,41 @@ def description(monkeypatch):
         'launch_ros.parameter_descriptions': _module('launch_ros.parameter_descriptions',
                                                      ParameterValue=_ParameterValue),
     }
-    shares = []
 
     def share_directory(package):
-        shares.append(package)
+        if package not in installed:
+            raise _PackageNotFoundError(package)
         return str(ROOT)  # the source tree has the share layout: config/, urdf/, rviz/
 
     fakes['ament_index_python'] = _module('ament_index_python')
     fakes['ament_index_python.packages'] = _module(
-        'ament_index_python.packages', get_package_share_directory=share_directory)
+        'ament_index_python.packages', get_package_share_directory=share_directory,
+        PackageNotFoundError=_PackageNotFoundError)
     for name, module in fakes.items():
         monkeypatch.setitem(sys.modules, name, module)
     spec = importlib.util.spec_from_file_location('gait_planner_launch', LAUNCH_FILE)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    result = module.generate_launch_description()
+    return module, installed
+
+
+@pytest.fixture
+def description(launch_file):
+    """Return the entities of the launch description."""
+    result = launch_file[0].generate_launch_description()
     assert isinstance(result, _LaunchDescription)
-    assert shares == ['biped_gait_planner']
     return result.entities
+
+
+def _started(entities, **configurations):
+    """Return the nodes launch would start with these launch arguments."""
+    nodes = [e for e in entities if isinstance(e, _Node)]
+    logs = []
+    for e in entities:
+        if isinstance(e, _OpaqueFunction):
+            for action in e.run(configurations):
+                (nodes if isinstance(action, _Node) else logs).append(action)
+    return {n.executable: n for n in nodes}, [log.msg for log in logs]
 
 
 def _nodes(entities):
@@ -154,13 +207,18 @@ def test_starts_the_node_with_table1(description):
     assert Path(argument.default_value).is_file()
 
 
+def test_the_launch_ends_when_gait_planner_exits(description):
+    node = _nodes(description)['gait_planner']
+    assert isinstance(node.kwargs['on_exit'], _Shutdown)
+
+
 def test_robot_state_publisher_is_optional_and_remapped(description):
     arguments = _arguments(description)
     assert arguments['use_robot_state_publisher'].default_value == 'false'
-    rsp = _nodes(description)['robot_state_publisher']
-    assert rsp.package == 'robot_state_publisher'
-    assert isinstance(rsp.condition, _IfCondition)
-    assert rsp.condition.predicate.variable_name == 'use_robot_state_publisher'
+    assert 'robot_state_publisher' not in _started(description)[0]
+    nodes, logs = _started(description, use_robot_state_publisher='true')
+    rsp = nodes['robot_state_publisher']
+    assert rsp.package == 'robot_state_publisher' and not logs
     assert ('joint_states', '/gait_planner/joint_setpoints') in rsp.remappings
     (params,) = rsp.parameters
     value = params['robot_description']
@@ -171,8 +229,23 @@ def test_robot_state_publisher_is_optional_and_remapped(description):
 def test_rviz_is_optional_with_the_package_config(description):
     arguments = _arguments(description)
     assert arguments['use_rviz'].default_value == 'false'
-    rviz = _nodes(description)['rviz2']
-    assert rviz.condition.predicate.variable_name == 'use_rviz'
+    assert 'rviz2' not in _started(description)[0]
+    rviz = _started(description, use_rviz='true')[0]['rviz2']
     index = rviz.arguments.index('-d')
     assert Path(rviz.arguments[index + 1]) == ROOT / 'rviz' / 'gait.rviz'
     assert Path(rviz.arguments[index + 1]).is_file()
+
+
+@pytest.mark.parametrize('missing, argument', [('robot_state_publisher',
+                                                'use_robot_state_publisher'),
+                                               ('rviz2', 'use_rviz')])
+def test_a_missing_optional_package_is_said_and_nothing_else_fails(
+        launch_file, missing, argument):
+    module, installed = launch_file
+    installed.discard(missing)
+    entities = module.generate_launch_description().entities
+    nodes, logs = _started(entities, use_robot_state_publisher='true', use_rviz='true')
+    assert missing not in nodes and 'gait_planner' in nodes  # the rest starts as asked
+    assert len(nodes) == 2
+    (log,) = logs
+    assert f'{argument}:=true but the package {missing} is not installed' in log
