@@ -1,9 +1,10 @@
 """The message conversions of the node: paths built fast serialise like the generated ones."""
 
 import math
+import pathlib
 
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.walk import plan_walk
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
 from biped_gait_planner.ros import convert
 from nav_msgs.msg import Path
 import numpy as np
@@ -50,3 +51,23 @@ def test_direct_slots_check_refuses_a_class_without_them():
         def get_fields_and_field_types(cls):
             return {'x': 'double'}
     assert not convert._direct_slots(Odd)
+
+
+def test_the_pelvis_transform_puts_the_urdf_pelvis_at_the_planned_hip():
+    import yourdfpy
+    plan = plan_walk(GaitParams())
+    s = plan.at_time(1.3)
+    hip = [float(s.position[0][CARTESIAN_CHANNELS.index(c)])
+           for c in ('hip_x', 'hip_z', 'hip_pitch')]
+    tf = convert.pelvis_transform('odom', 1_500_000_123, *hip)
+    assert tf.header.frame_id == 'odom' and tf.child_frame_id == 'pelvis'
+    assert tf.header.stamp.sec == 1 and tf.header.stamp.nanosec == 500_000_123
+    t, q = tf.transform.translation, tf.transform.rotation
+    assert (t.x, t.y, t.z) == (hip[0], 0.0, hip[1])
+    assert math.isclose(convert.quaternion_pitch(q), hip[2], abs_tol=1e-12)
+    assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0)
+    # the URDF's root link is the pelvis the transform names
+    root = pathlib.Path(__file__).resolve().parents[1]
+    urdf = yourdfpy.URDF.load(str(root / 'urdf' / 'biped_sagittal.urdf'),
+                              load_meshes=False)
+    assert urdf.base_link == 'pelvis'

@@ -484,3 +484,15 @@ def test_an_empty_start_plans_from_the_streamed_state_without_disagreeing(runnin
     assert wait_for(lambda: running['log'].read_text().count('disagrees') == before + 1, 5.0)
     time.sleep(0.5)
     assert running['log'].read_text().count('disagrees') == before + 1
+
+
+def test_tf_is_broadcast_with_tf2_msgs_or_said_missing(running):
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError:   # the PyPI wheels have no tf2_msgs: the node says so once
+        assert running['log'].read_text().count('no TF: tf2_msgs is not installed') == 1
+        return
+    box = running['client'].subscribe(TFMessage, '/tf', 10)
+    assert wait_for(lambda: len(box) > 0, 5.0)
+    (tf,) = box[-1].transforms
+    assert tf.header.frame_id == 'odom' and tf.child_frame_id == 'pelvis'

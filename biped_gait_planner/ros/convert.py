@@ -4,7 +4,7 @@ import math
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TransformStamped
 from nav_msgs.msg import Path
 import numpy as np
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -117,6 +117,20 @@ def trajectory_msg(plan, frame_id: str, start_stamp_ns: int) -> JointTrajectory:
         out.append(point)
     msg.points = out
     return msg
+
+
+def pelvis_transform(frame_id: str, stamp_ns: int, hip_x_m: float, hip_z_m: float,
+                     hip_pitch_rad: float) -> TransformStamped:
+    """Return the transform ``frame_id`` -> ``pelvis`` of the URDF: the hip point, pitched."""
+    tf = TransformStamped()
+    tf.header.frame_id = frame_id
+    tf.header.stamp = time_msg(stamp_ns)
+    tf.child_frame_id = 'pelvis'
+    tf.transform.translation.x = float(hip_x_m)
+    tf.transform.translation.z = float(hip_z_m)
+    tf.transform.rotation.y = math.sin(0.5 * hip_pitch_rad)
+    tf.transform.rotation.w = math.cos(0.5 * hip_pitch_rad)
+    return tf
 
 
 def status_msg(name: str, level: int, message: str, values: dict,

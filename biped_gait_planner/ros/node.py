@@ -44,7 +44,7 @@ import yaml
 
 from . import diagnostics
 from .command_line import help_text, init_error_text, params_file_error, wants_help
-from .convert import path_msg, plan_paths, status_msg, trajectory_msg
+from .convert import path_msg, pelvis_transform, plan_paths, status_msg, trajectory_msg
 from .parameters import (declare_all, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_ONLY, node_values,
                          parameter_value, REALTIME_PRIORITY)
 from .replay import qos_profile
@@ -64,6 +64,7 @@ NODE_NAME = 'gait_planner'
 LEAD_S = 0.15
 START_LEAD_S = 0.05
 FIRST_LEAD_S = 0.5
+TF_RATE_HZ = 50.0  # odom -> pelvis, for RViz (the setpoint topics carry every sample)
 SETPOINT_DEPTH = 1000  # one second at 1 kHz: a late burst is not lost by a reliable reader
 GIL_SWITCH_INTERVAL_S = 0.0005
 PLAN_WAIT_S = 0.15
@@ -78,6 +79,7 @@ EXECUTOR_THREADS = 10
 MAX_BACKLOG = 4
 LONG_WALK_STEPS = 100
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
+HIP_POSE = tuple(CARTESIAN_CHANNELS.index(c) for c in ('hip_x', 'hip_z', 'hip_pitch'))
 
 
 class StartupError(RuntimeError):
@@ -196,6 +198,7 @@ class GaitPlannerNode(Node):
         self.create_service(Trigger, '~/start', self._on_start, callback_group=triggers)
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=triggers)
         self.create_timer(1.0, self._publish_diagnostics)
+        self._start_tf()
 
         if self._params.walk.plan_on_startup:
             try:
@@ -1010,6 +1013,31 @@ class GaitPlannerNode(Node):
     def _live_dropped(active):
         rec = getattr(active, 'recorder', None) if active is not None else None
         return int(getattr(rec, 'dropped', 0) or 0) if rec is not None else 0
+
+    def _start_tf(self):
+        """Broadcast odom -> pelvis at TF_RATE_HZ when tf2_msgs is installed, else say so."""
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:
+            self.get_logger().info('no TF: tf2_msgs is not installed (a ROS installation has '
+                                   'it), so odom -> pelvis is not broadcast; RViz RobotModel '
+                                   'needs it, the topics do not')
+            return
+        self._tf_message = TFMessage
+        self._pub_tf = self.create_publisher(TFMessage, '/tf', 10)
+        self.create_timer(1.0 / TF_RATE_HZ, self._publish_tf)
+
+    def _publish_tf(self):
+        """Run on the executor (timer): the pelvis at the sample streamed last."""
+        active, next_k, _, running = self._streamer.position()
+        if active is None or not running:
+            return
+        k = max(next_k - 1, 0)
+        position = active.row(k)[0]
+        msg = self._tf_message()
+        msg.transforms = [pelvis_transform(active.info['frame_id'], active.stamp_ns(k),
+                                           *(position[i] for i in HIP_POSE))]
+        self._pub_tf.publish(msg)
 
     def _log_walk_done(self, active, state):
         """Run on the executor (diagnostics timer): say once that a walk reached its end."""
