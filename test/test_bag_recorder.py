@@ -6,6 +6,7 @@ Every bag is read twice, by rosbags' AnyReader and by the independent ``mcap`` +
 what was written.
 """
 
+import sqlite3
 import tempfile
 import threading
 import time
@@ -199,6 +200,39 @@ def test_mcap_readers_agree(tmp_path):
     custom = yaml.safe_load(meta['rosbag2']['serialized_metadata'])['custom_data']
     assert custom['package_version'] == biped_gait_planner.__version__
     assert yaml.safe_load(custom['summary'])['num_steps'] == 4
+
+
+def stored_ros_distros(path):
+    """Return every ros_distro a closed bag states: metadata.yaml and its storage file's."""
+    document = yaml.safe_load((path / 'metadata.yaml').read_text())
+    found = {'metadata.yaml': document['rosbag2_bagfile_information']['ros_distro']}
+    for mcap_file in path.glob('*.mcap'):
+        with mcap_file.open('rb') as stream:
+            meta = {m.name: m.metadata for m in make_reader(stream).iter_metadata()}
+        found['mcap'] = yaml.safe_load(meta['rosbag2']['serialized_metadata'])['ros_distro']
+    for db3 in path.glob('*.db3'):
+        with sqlite3.connect(db3) as conn:
+            found['schema'] = conn.execute('SELECT ros_distro FROM schema').fetchone()[0]
+            text = conn.execute('SELECT metadata FROM metadata').fetchone()[0]
+        found['sqlite metadata'] = yaml.safe_load(text)['ros_distro']
+    return found
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_ros_distro_is_jazzy_everywhere(tmp_path, storage):
+    rec, info = record_mixed(tmp_path, storage, 20)
+    distros = stored_ros_distros(rec.path)
+    assert len(distros) == (2 if storage == 'mcap' else 3)
+    assert set(distros.values()) == {'jazzy'}, distros
+    assert sorted(p.name for p in rec.path.iterdir()) == sorted(
+        ['metadata.yaml', rec.path.name + ('.mcap' if storage == 'mcap' else '.db3')])
+    with Reader(rec.path) as reader:  # the rewritten metadata.yaml: every field kept
+        assert reader.ros_distro == 'jazzy'
+        assert reader.message_count == info.message_count
+    with BagReader(rec.path) as bag:
+        assert yaml.safe_load(bag.custom_data['summary'])['num_steps'] == 4
+    with AnyReader([rec.path], default_typestore=STORE) as reader:
+        assert sum(1 for _ in reader.messages()) == info.message_count
 
 
 def test_new_folder_every_time_never_overwrites(tmp_path):

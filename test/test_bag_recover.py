@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
+from test_bag_recorder import stored_ros_distros
 from test_bag_signals import start_helper
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -55,6 +56,7 @@ def test_sigkill_then_recover(tmp_path, ros_env, storage):
     assert not result.complete
     out = tmp_path / result.path.rsplit('/', 1)[1]
     assert out.name == bag.name + '_recovered' and (out / 'metadata.yaml').is_file()
+    assert set(stored_ros_distros(out).values()) == {'jazzy'}
     seqs = read_sequences(out)
     assert {t: len(s) for t, s in seqs.items()} == result.message_counts
     assert set(seqs) == {'/gait_planner/setpoints', '/gait_planner/joint_setpoints'}
@@ -149,6 +151,7 @@ def test_recover_closed_sqlite_bag_and_bad_input(tmp_path):
     assert result.storage == 'sqlite3' and result.custom_data['k'] == 'v'
     with BagReader(tmp_path / 'out') as reader:
         assert [m.data for _, _, m in reader.messages()] == [str(i) for i in range(50)]
+    assert set(stored_ros_distros(tmp_path / 'out').values()) == {'jazzy'}
 
     with pytest.raises(BagReadError, match='no such bag'):
         recover_bag(tmp_path / 'missing')

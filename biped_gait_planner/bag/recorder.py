@@ -20,6 +20,13 @@ Custom data written by the recorder itself at ``close``: ``package_version``
 (``biped_gait_planner.__version__``), ``summary`` (YAML of the ``summary`` argument) and
 ``recorder`` (YAML: storage, message counts, dropped messages, error).  The keys that the node
 provides are documented in :mod:`biped_gait_planner.bag.verify`.
+
+The bag's ``ros_distro`` is :data:`ROS_DISTRO` (``jazzy``, the distribution whose message types
+the bag holds), in ``metadata.yaml``, in the metadata record of the MCAP file and in the sqlite3
+``schema`` and ``metadata`` tables. rosbags' Writer always writes ``rosbags`` there and has no
+option for it: the recorder rewrites the metadata text that the Writer hands to its storage,
+and replaces ``metadata.yaml`` atomically after the Writer has written it (a bag killed in
+between is complete, with the Writer's ``ros_distro``).
 """
 
 import atexit
@@ -51,6 +58,8 @@ KEY_SUMMARY = 'summary'
 KEY_RECORDER = 'recorder'
 EARLY_METADATA_NAME = 'biped_gait_planner'
 EARLY_TABLE = 'biped_gait_planner_custom_data'
+#: The ``ros_distro`` of every bag: its message definitions are ROS 2 Jazzy's.
+ROS_DISTRO = 'jazzy'
 _PREFIX_RULE = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$')
 _TOPIC_RULE = re.compile(r'^/[A-Za-z0-9_/~{}]+$')
 _MAX_SERIAL = 9999
@@ -130,6 +139,46 @@ _OPEN_RECORDERS = weakref.WeakSet()
 def _close_at_exit():
     for recorder in list(_OPEN_RECORDERS):
         recorder.close()
+
+
+def _with_ros_distro(metadata_text):
+    """Return the YAML of a ``rosbag2_bagfile_information`` mapping with our ``ros_distro``."""
+    info = yaml.safe_load(metadata_text)
+    info['ros_distro'] = ROS_DISTRO
+    return yaml.safe_dump(info, sort_keys=False, default_flow_style=False).strip()
+
+
+def close_writer(writer, storage_name):
+    """
+    Close a rosbags Writer; the bag's ``ros_distro`` is :data:`ROS_DISTRO` everywhere.
+
+    ``storage_name`` is ``'mcap'`` or ``'sqlite3'``.
+
+    The storage gets the metadata text with it (MCAP metadata record, sqlite3 tables), then
+    ``metadata.yaml`` is replaced atomically (a temporary file renamed over it).
+    """
+    storage = writer.storage
+    close_storage = storage.close
+
+    def close(version, metadata_text):
+        if storage_name == 'sqlite3':
+            storage.cursor.execute('UPDATE schema SET ros_distro = ?', (ROS_DISTRO,))
+        close_storage(version, _with_ros_distro(metadata_text))
+    storage.close = close
+    writer.close()
+    path = Path(writer.metapath)
+    document = yaml.safe_load(path.read_text('utf8'))
+    document['rosbag2_bagfile_information']['ros_distro'] = ROS_DISTRO
+    tmp = path.with_name(f'.{path.name}.tmp')
+    try:
+        with open(tmp, 'w', encoding='utf8') as out:
+            yaml.safe_dump(document, out, sort_keys=False, default_flow_style=False)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
 
 
 class BagRecorder:
@@ -449,7 +498,7 @@ class BagRecorder:
                         writer.set_custom_data(key, value)
                 finally:
                     try:
-                        writer.close()
+                        close_writer(writer, self.storage)
                     except Exception as err:  # noqa: B902 - disk full etc.: keep the reason
                         self._set_error(f'cannot finish the bag: {err}')
                         try:

@@ -36,7 +36,7 @@ import yaml
 
 from .errors import BagReadError, RecordError
 from .reader import bag_folder
-from .recorder import EARLY_METADATA_NAME, EARLY_TABLE
+from .recorder import close_writer, EARLY_METADATA_NAME, EARLY_TABLE
 
 _MAGIC = b'\x89MCAP0\r\n'
 _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA = 0x03, 0x04, 0x05, 0x06, 0x0C
@@ -191,7 +191,7 @@ def recover_bag(path, out=None) -> RecoverResult:
     try:
         early, closing, complete, lost = scan(storage_path, output)
     except BaseException:
-        output.writer.close()
+        close_writer(output.writer, storage)
         raise
     custom = dict(closing)
     custom.update(early)
@@ -201,7 +201,7 @@ def recover_bag(path, out=None) -> RecoverResult:
         for key, value in custom.items():
             output.writer.set_custom_data(str(key), str(value))
     finally:
-        output.writer.close()
+        close_writer(output.writer, storage)
     return RecoverResult(source=str(folder), path=str(out), storage=storage,
                          message_counts=dict(output.counts), complete=complete, lost_bytes=lost,
                          custom_data=custom)
