@@ -6,6 +6,7 @@ Every bag is read twice, by rosbags' AnyReader and by the independent ``mcap`` +
 what was written.
 """
 
+import re
 import sqlite3
 import tempfile
 import threading
@@ -245,12 +246,31 @@ def test_new_folder_every_time_never_overwrites(tmp_path):
     assert all(p.parent == tmp_path.resolve() and p.name.startswith('walk_') for p in taken)
     # A folder that already has the next name is skipped, not reused.
     stamp = time.strftime('%Y%m%dT%H%M%S')
-    blocker = tmp_path / f'walk_{stamp}_0001'
+    blocker = tmp_path / f'walk_{stamp}'
     blocker.mkdir(exist_ok=True)
     (blocker / 'keep.txt').write_text('mine')
     rec = BagRecorder(tmp_path)
     rec.close()
     assert rec.path != blocker and (blocker / 'keep.txt').read_text() == 'mine'
+
+
+def test_folder_names_carry_the_walk_number(tmp_path):
+    walks = (3, 4, 12, 3, 3)
+    names = []
+    for walk in walks:
+        rec = BagRecorder(tmp_path, prefix='gait_planner', walk=walk)
+        rec.close()
+        names.append(rec.path.name)
+    groups = {}
+    for name, walk in zip(names, walks):
+        match = re.fullmatch(r'(gait_planner_\d{8}T\d{6}_walk(\d{4}))(?:_(\d{4}))?', name)
+        assert match and int(match.group(2)) == walk, name
+        groups.setdefault(match.group(1), []).append(int(match.group(3) or 1))
+    assert len(set(names)) == len(walks)
+    # A name taken (the same walk in the same second) gets the next serial: 0002, 0003, ...
+    assert all(serials == list(range(1, len(serials) + 1)) for serials in groups.values())
+    with pytest.raises(RecordError, match='walk = -1: must be an integer >= 0'):
+        BagRecorder(tmp_path, walk=-1)
 
 
 def test_bad_directory_and_arguments_raise_record_error(tmp_path):

@@ -5,8 +5,8 @@ Faults and resource bounds of a recording node (issue 5).
   second into a readable bag and says how many.
 - A full disk (a 256 KiB tmpfs) or the size limit ``record.max_bag_bytes`` mid-walk: recording
   stops with a logged error, /diagnostics reports it, the stream goes on without a gap.
-- ``record.directory`` with ``..`` resolves and bags stay inside it; existing ``walk_*`` folders
-  are never overwritten; ``record.*`` cannot change at run time.
+- ``record.directory`` with ``..`` resolves and bags stay inside it; existing
+  ``gait_planner_*`` folders are never overwritten; ``record.*`` cannot change at run time.
 """
 
 import datetime
@@ -167,7 +167,7 @@ def test_bags_stay_in_their_folder_and_never_overwrite(ros_env, tmp_path):
     existing = []
     for dt in range(0, 40):
         stamp = (now + datetime.timedelta(seconds=dt)).strftime('%Y%m%dT%H%M%S')
-        folder = bags / f'walk_{stamp}_0001'
+        folder = bags / f'gait_planner_{stamp}_walk0001'
         folder.mkdir(exist_ok=True)
         (folder / 'keep.txt').write_text(folder.name)
         existing.append(folder)
@@ -193,9 +193,9 @@ def test_bags_stay_in_their_folder_and_never_overwrite(ros_env, tmp_path):
     new = [p for p in bags.iterdir() if p.is_dir() and p not in existing]
     assert len(new) >= 1
     for p in new:
-        assert p.parent.resolve() == bags.resolve() and re.fullmatch(r'walk_\d{8}T\d{6}_\d{4}',
-                                                                     p.name)
-        assert int(p.name[-4:]) >= 2  # serial 0001 was taken
+        assert p.parent.resolve() == bags.resolve()
+        assert re.fullmatch(r'gait_planner_\d{8}T\d{6}_walk0001_\d{4}', p.name)  # a serial:
+        assert int(p.name[-4:]) >= 2  # the name without one was taken
         with Reader(p) as reader:
             assert sum(c.msgcount for c in reader.connections) > 0
     assert not (tmp_path / 'elsewhere').exists() and not (tmp_path / 'sub' / 'bags').exists()

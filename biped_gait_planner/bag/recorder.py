@@ -188,9 +188,11 @@ class BagRecorder:
     Parameters
     ----------
     directory : str or os.PathLike
-        Folder of the bags; created if missing.  The bag is a new sub-folder
-        ``<prefix>_<YYYYmmddTHHMMSS>_<NNNN>`` (local time, serial number from 0001): an existing
-        bag is never overwritten and the bag never lies outside ``directory``.
+        Folder of the bags; created if missing.  The bag is a new sub-folder named
+        ``<prefix>_<YYYYmmddTHHMMSS>`` (local time), with ``_walk<NNNN>`` after it when ``walk``
+        is given, e.g. ``gait_planner_20250101T120000_walk0003``; a name that is taken gets a
+        serial number ``_0002``, ``_0003``, ... after it.  Names sort by time, then by walk.  An
+        existing bag is never overwritten and the bag never lies outside ``directory``.
     storage : str
         ``'mcap'`` (default) or ``'sqlite3'``.
     custom_data : dict, optional
@@ -199,6 +201,8 @@ class BagRecorder:
         Messages waiting for the writer thread at most; more are dropped and counted.
     prefix : str
         First part of the bag name (letters, digits, ``_.-``).
+    walk : int, optional
+        The walk number the name carries (the node's walks count from 1).
     flush_interval_s : float
         Period of the chunk flush (MCAP) or commit (sqlite3) that makes a killed bag salvageable.
     max_bag_bytes : int, optional
@@ -214,7 +218,8 @@ class BagRecorder:
     """
 
     def __init__(self, directory, storage='mcap', custom_data=None, max_queue=20000,
-                 prefix='walk', flush_interval_s=0.25, max_bag_bytes=None, on_error=None):
+                 prefix='walk', flush_interval_s=0.25, max_bag_bytes=None, on_error=None,
+                 walk=None):
         self.directory = Path(directory)
         if storage not in STORAGES:
             raise RecordError(directory, f'storage = {storage!r}: must be one of '
@@ -222,6 +227,9 @@ class BagRecorder:
         if not isinstance(prefix, str) or not _PREFIX_RULE.match(prefix):
             raise RecordError(directory, f'prefix = {prefix!r}: must be 1-64 letters, digits '
                               'or _.- and start with a letter or digit')
+        if walk is not None and (isinstance(walk, bool) or not isinstance(walk, int)
+                                 or walk < 0):
+            raise RecordError(directory, f'walk = {walk!r}: must be an integer >= 0')
         if not isinstance(max_queue, int) or max_queue < 1:
             raise RecordError(directory, f'max_queue = {max_queue!r}: must be an integer >= 1')
         if not flush_interval_s > 0:
@@ -254,7 +262,7 @@ class BagRecorder:
         self._dropped = 0
         self._bytes = 0
         self._writer = None
-        self.path = self._create(prefix)
+        self.path = self._create(prefix, walk)
         self._open = True
         self._thread = threading.Thread(target=self._run,
                                         name=f'{threadnames.BAG_WRITER} {self.path.name}',
@@ -264,7 +272,7 @@ class BagRecorder:
 
     # --- creation -------------------------------------------------------------------------
 
-    def _create(self, prefix):
+    def _create(self, prefix, walk):
         directory = self.directory
         try:
             directory.mkdir(parents=True, exist_ok=True)
@@ -277,9 +285,10 @@ class BagRecorder:
             raise RecordError(directory, 'the folder is not writable')
         base = directory.resolve()
         stamp = datetime.datetime.now().strftime('%Y%m%dT%H%M%S')
+        name = f'{prefix}_{stamp}' + ('' if walk is None else f'_walk{walk:04d}')
         plugin = StoragePlugin.MCAP if self.storage == 'mcap' else StoragePlugin.SQLITE3
         for serial in range(1, _MAX_SERIAL + 1):
-            path = base / f'{prefix}_{stamp}_{serial:04d}'
+            path = base / (name if serial == 1 else f'{name}_{serial:04d}')
             if path.parent != base:  # pragma: no cover - excluded by the prefix rule
                 raise RecordError(directory, f'bag name {path.name!r} escapes the folder')
             if os.path.lexists(path):
@@ -304,7 +313,7 @@ class BagRecorder:
                 raise RecordError(path, f'cannot write the bag: {err.strerror or err}') \
                     from None
             return path
-        raise RecordError(directory, f'more than {_MAX_SERIAL} bags named {prefix}_{stamp}_*')
+        raise RecordError(directory, f'more than {_MAX_SERIAL} bags named {name}*')
 
     def _share_sqlite_connection(self):
         # rosbags opens the database for the creating thread only; the writer thread uses it

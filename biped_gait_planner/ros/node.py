@@ -708,7 +708,7 @@ class GaitPlannerNode(Node):
         try:
             rec = BagRecorder(self._record_dir, storage=seg.info['params'].record.storage,
                               custom_data=self._custom_data(seg, start_ns),
-                              max_bag_bytes=self._max_bag_bytes,
+                              max_bag_bytes=self._max_bag_bytes, prefix=NODE_NAME, walk=walk,
                               on_error=lambda err: self._on_record_error(walk, err))
             for topic, msgtype, qos in self._topics.values():
                 rec.add_topic(topic, msgtype, qos)
