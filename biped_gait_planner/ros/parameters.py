@@ -24,8 +24,9 @@ NODE_ONLY_SPECS = {
         '1-99 = real-time priority (the other threads of the node then run at SCHED_FIFO 1; '
         'falls back with a warning when refused)'),
     MAX_BAG_BYTES: (
-        0, 0, 2 ** 62, 'largest bag in bytes of serialised messages; when a walk would exceed '
-        'it, recording of that walk stops with an error (streaming goes on); 0 = no limit'),
+        2 ** 30, 0, 2 ** 62, 'largest bag in bytes of serialised messages (default 1 GiB); '
+        'when a walk would exceed it, recording of that walk stops with an error (streaming '
+        'goes on); 0 = no limit'),
     MAX_REQUEST_STEPS: (
         500, 1, MAX_STEPS, 'most steps a ~/plan request may need; larger requests are '
         'rejected at once (the answer stays within a second)'),
