@@ -4,7 +4,7 @@ import math
 
 from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.params import (GaitParams, load_params, PARAMETER_SPECS,
-                                            parse_override, read_params_file)
+                                            parse_override, read_params_file, SPEC_BY_NAME)
 import pytest
 
 TABLE_I = {
@@ -31,6 +31,9 @@ def test_defaults_are_table1_and_spec():
     assert mapping['walk.contact'] == 'pivot' and mapping['walk.num_steps'] == 6
     assert mapping['walk.via_velocities'] == [0.0] * 8
     assert mapping['stream.rate_hz'] == 100.0 and mapping['record.storage'] == 'mcap'
+    assert mapping['record.tail_s'] == 1.0
+    assert GaitParams().with_overrides({'record.tail_s': 0}).record.tail_s == 0.0  # >= 0
+    assert SPEC_BY_NAME['record.tail_s'].unit == 's'
 
 
 def test_yaml_round_trip(tmp_path):
@@ -79,6 +82,8 @@ def test_overrides_use_ros_syntax():
     ('terrain.obstacles_m', [0.1, -0.2, 0.1], 'length > 0'),
     ('stream.rate_hz', 2000.0, '<= 1000'),
     ('record.storage', 'bag', 'one of mcap, sqlite3'),
+    ('record.tail_s', -0.5, 'must be >= 0'),
+    ('record.tail_s', float('inf'), 'finite'),
     ('step.length_m', float('inf'), 'finite'),
     ('step.length_m', 'long', 'number'),
     ('hip.optimize_offsets', 1, 'boolean'),

@@ -169,11 +169,14 @@ class Stream:
 
 @dataclass(frozen=True)
 class Record:
-    """Node recording (not used by the core); read-only at run time."""
+    """Node recording (not used by the core); an update applies from the next walk on."""
 
     enabled: bool = _p(True, 'record every streamed walk to a bag')
     directory: str = _p('bags', 'folder of the bags', read_only=True)
     storage: str = _p('mcap', 'bag storage plugin', choices=STORAGES, read_only=True)
+    tail_s: float = _p(1.0, "a walk's bag closes this long after the walk reaches its final "
+                       'pose; streaming goes on unrecorded until the next walk', unit='s',
+                       low=0.0)
 
 
 @dataclass(frozen=True)
@@ -354,7 +357,7 @@ def validate(params: GaitParams) -> None:
                    'must be one of ' + ', '.join(str(c) for c in spec.choices))
         if spec.kind == 'float' and spec.low is not None:
             strict = spec.name not in ('terrain.stair_height_m', 'terrain.clearance_m',
-                                       'zmp.margin_m', 'zmp.tolerance_m',
+                                       'zmp.margin_m', 'zmp.tolerance_m', 'record.tail_s',
                                        'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad')
             _check(value > spec.low if strict else value >= spec.low, spec.name, value,
                    f"must be {'>' if strict else '>='} {spec.low}")
