@@ -236,6 +236,30 @@ def test_ros_distro_is_jazzy_everywhere(tmp_path, storage):
         assert sum(1 for _ in reader.messages()) == info.message_count
 
 
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_stored_parameters_hold_every_parameter_node_only_ones_included(tmp_path, storage):
+    """The node stores ``params.to_yaml(extra=<node-only values>)``: a ROS params file."""
+    from biped_gait_planner.core.params import GaitParams, PARAMETER_SPECS, read_params_file
+    from biped_gait_planner.ros.parameters import NODE_ONLY
+    params = GaitParams().with_overrides({'record.tail_s': 0.25, 'walk.num_steps': 3})
+    node_only = dict(NODE_ONLY, **{'walk.max_request_steps': 42})
+    rec = BagRecorder(tmp_path, storage=storage, custom_data={
+        'gait_planner.params': params.to_yaml(extra=node_only)})
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState')
+    rec.write(SETPOINTS, 1000, rclpy_joint_state(0))
+    rec.close()
+    with Reader(rec.path) as reader:
+        text = reader.storage.metadata.custom['gait_planner.params']
+    stored = yaml.safe_load(text)['gait_planner']['ros__parameters']
+    assert set(stored) == {spec.name for spec in PARAMETER_SPECS} | set(NODE_ONLY)
+    assert stored['record.tail_s'] == 0.25 and stored['walk.num_steps'] == 3
+    assert stored['record.max_bag_bytes'] == 2 ** 30 == 1073741824  # the default: 1 GiB
+    assert stored['walk.max_request_steps'] == 42 and stored['stream.realtime_priority'] == 0
+    copy = tmp_path / 'params.yaml'
+    copy.write_text(text)
+    assert read_params_file(copy) == stored  # usable as the node's --params-file
+
+
 def test_new_folder_every_time_never_overwrites(tmp_path):
     taken = []
     for _ in range(3):

@@ -107,7 +107,7 @@ def test_a_bag_of_the_first_release_still_verifies(tmp_path):
     plan = plan_walk(params)
     old = dict(plan.request)
     new_names = ('hip.mode', 'walk.allow_infeasible', 'zmp.margin_m', 'zmp.tolerance_m',
-                 'step.max_length_m')
+                 'step.max_length_m', 'record.tail_s')
     old['params'] = {k: v for k, v in plan.request['params'].items() if k not in new_names}
     old_channels = [n.replace('foot_pitch', 'ankle_pitch') for n in CARTESIAN_CHANNELS]
     assert old_channels[2] == 'left_ankle_pitch'
@@ -213,3 +213,15 @@ def test_verify_bag_errors(tmp_path, plan):
     rec.close()
     result = verify_bag(rec.path)
     assert not result.ok and 'no setpoint samples' in result.describe()
+
+
+def test_verify_replans_from_the_core_parameters_and_ignores_the_node_only_ones(tmp_path, plan):
+    """The stored params file holds the node-only parameters too; the request has the model's."""
+    from biped_gait_planner.ros.parameters import NODE_ONLY
+    stored = plan.params.to_yaml(extra=dict(NODE_ONLY, **{'record.max_bag_bytes': 12345}))
+    assert 'record.max_bag_bytes: 12345' in stored
+    bag, total = record_walk(tmp_path, plan, custom={'gait_planner.params': stored})
+    result = verify_bag(bag)
+    assert result.ok, result.describe()
+    assert result.samples_by_topic[SETPOINTS] == total
+    assert set(NODE_ONLY).isdisjoint(plan.request['params'])

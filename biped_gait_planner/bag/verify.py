@@ -11,7 +11,9 @@ key                            value
 ``gait_planner.walk_start_ns`` stamp of the walk's sample 0, integer ns (required)
 ``gait_planner.rate_hz``       stream rate, e.g. ``'1000.0'`` (optional: with it, every
                                stamp must lie on the grid ``start + floor(k * 1e9 / rate)``)
-``gait_planner.params``        resolved parameters, ROS params YAML (for people)
+``gait_planner.params``        every parameter of the walk, the node-only ones
+                               (``record.max_bag_bytes``, ...) included, as a ROS
+                               params file (for people: the request has the model's)
 ``gait_planner.version``       package version (the recorder also writes ``package_version``)
 ``gait_planner.summary``       plan summary, JSON (the recorder writes ``summary`` at close)
 ``gait_planner.walk``          the node's walk number (for people)

@@ -229,10 +229,20 @@ class GaitParams:
         """Return every parameter by dotted name (lists as lists)."""
         return {spec.name: spec.get(self) for spec in PARAMETER_SPECS}
 
-    def to_yaml(self) -> str:
-        """Return the parameters as a ROS params file for the node ``gait_planner``."""
-        return yaml.safe_dump({NODE_NAME: {'ros__parameters': self.to_mapping()}},
-                              sort_keys=False)
+    def to_yaml(self, extra: Mapping[str, Any] = None) -> str:
+        """
+        Return the parameters as a ROS params file for the node ``gait_planner``.
+
+        Parameters
+        ----------
+        extra : mapping, optional
+            Parameters that are not in this model (the node's own, e.g.
+            ``record.max_bag_bytes``), written after the model's.
+
+        """
+        values = self.to_mapping()
+        values.update(extra or {})
+        return yaml.safe_dump({NODE_NAME: {'ros__parameters': values}}, sort_keys=False)
 
 
 @dataclass(frozen=True)

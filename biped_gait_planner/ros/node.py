@@ -121,6 +121,8 @@ class GaitPlannerNode(Node):
         self._realtime_priority = int(self.get_parameter(REALTIME_PRIORITY).value)
         self._max_bag_bytes = int(self.get_parameter(MAX_BAG_BYTES).value) or None
         self._max_request_steps = int(self.get_parameter(MAX_REQUEST_STEPS).value)
+        # Read-only, fixed now: stored in every bag with the others.
+        self._node_only_values = {name: self.get_parameter(name).value for name in NODE_ONLY}
         self._record_dir = os.path.abspath(os.path.expanduser(self._params.record.directory))
         self._check_record_directory()
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
@@ -737,7 +739,7 @@ class GaitPlannerNode(Node):
         plan = seg.plan
         return {
             KEY_VERSION: __version__,
-            KEY_PARAMS: params.to_yaml(),
+            KEY_PARAMS: params.to_yaml(extra=self._node_only_values),
             KEY_REQUEST: yaml.safe_dump(plan.request, sort_keys=False),
             KEY_WALK_START: str(start_ns),
             KEY_RATE: repr(seg.rate_hz),
