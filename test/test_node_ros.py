@@ -5,12 +5,14 @@ One node per module (200 Hz, 2-step walks, bags in a temporary folder); the test
 order and each leaves the node streaming.
 """
 
+import json
 import math
 import pathlib
 import re
 import time
 
 from biped_gait_planner import threadnames
+from biped_gait_planner.bag.reader import BagReader
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -25,6 +27,7 @@ from std_srvs.srv import Trigger
 from test_node_harness import Client, stamp_ns, start_node, stop_node, wait_for
 from test_reliability_harness import param_msg, value_of
 from trajectory_msgs.msg import JointTrajectory
+import yaml
 
 RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
@@ -434,3 +437,64 @@ def test_a_long_walk_asked_for_in_the_last_swing_starts_when_the_robot_stands(ru
     assert stamp_ns(long_walk) >= end_ns   # from the standing pose, after the short walk
     print('\nfallback from the last swing logged:',
           running['log'].read_text().count('no takeover at the last swing') > fallbacks)
+
+
+def test_a_walk_has_one_bag_closed_record_tail_s_after_it_stands(running):
+    """
+    The bag of a walk closes record.tail_s after its final pose; the stream goes on unrecorded.
+
+    Only stamps inside the bag are compared (with the walk's start and duration); the waits are
+    generous conditions.
+    """
+    subs = running['subs']
+    hip_x = CARTESIAN_CHANNELS.index('hip_x')
+    res = _set(running, 'record.tail_s', -1.0)
+    assert not res.successful and res.reason.startswith('record.tail_s = -1.0: '), res.reason
+    assert 'must be >= 0' in res.reason
+    tail_s = 0.4  # not the default: the parameter is what counts
+    assert _set(running, 'record.tail_s', tail_s).successful
+    try:
+        walk = _plan(running, subs['setpoints'][-1].position[hip_x] + 1.0)
+    finally:
+        assert _set(running, 'record.tail_s', 1.0).successful
+    assert len(walk.poses), running['log'].read_text()[-2000:]
+    start_ns = stamp_ns(walk)
+    line = re.compile(rf'walk (\d+) \(\w+\): .* first sample {start_ns} ')
+
+    def walk_number():
+        found = line.search(running['log'].read_text())
+        return found and int(found.group(1))
+    number = wait_for(walk_number, 20.0)
+    assert number, running['log'].read_text()[-3000:]
+    (folder,) = running['bags'].glob(f'gait_planner_*_walk{number:04d}*')
+
+    assert wait_for(lambda: (folder / 'metadata.yaml').exists(), 60.0, step=0.2), \
+        running['log'].read_text()[-3000:]
+    assert wait_for(lambda: f'bag of walk {number} closed (walk done)' in
+                    running['log'].read_text(), 10.0)
+    with BagReader(folder) as bag:
+        custom = bag.custom_data
+    with Reader(folder) as reader:
+        conns = [c for c in reader.connections if c.topic == f'{NODE}/setpoints']
+        stamps = np.array([t for _, t, _ in reader.messages(connections=conns)])
+    assert int(custom['gait_planner.walk_start_ns']) == start_ns
+    duration_ns = int(round(json.loads(custom['gait_planner.summary'])['duration_s'] * 1e9))
+    tail_end = start_ns + duration_ns + int(tail_s * 1e9)
+    # Every sample of the walk and of its tail, on the grid; none later.
+    assert stamps[0] == start_ns and set(np.diff(stamps).tolist()) == {PERIOD_NS}
+    assert tail_end - PERIOD_NS < stamps[-1] <= tail_end
+    # The stored parameters: every one, the node-only ones included (their defaults or -p).
+    stored = yaml.safe_load(custom['gait_planner.params'])['gait_planner']['ros__parameters']
+    assert stored['record.tail_s'] == tail_s
+    assert stored['record.max_bag_bytes'] == 1073741824  # default 1 GiB
+    assert stored['walk.max_request_steps'] == MAX_REQUEST_STEPS
+    assert stored['stream.realtime_priority'] == 0
+
+    # The stream goes on after the bag has closed: the standing pose, with no new bag.
+    folders = sorted(p.name for p in running['bags'].iterdir())
+    assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) > stamps[-1] + 500_000_000, 10.0)
+    later = [m for m in list(subs['setpoints']) if stamp_ns(m) > stamps[-1]]
+    after = np.array([stamp_ns(m) for m in later])
+    assert after[0] == stamps[-1] + PERIOD_NS and set(np.diff(after).tolist()) == {PERIOD_NS}
+    assert all(abs(m.velocity[hip_x]) < 1e-9 for m in later)
+    assert sorted(p.name for p in running['bags'].iterdir()) == folders

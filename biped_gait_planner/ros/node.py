@@ -10,7 +10,9 @@ The node only wires and converts; planning is the core's (:func:`plan_walk`). Th
 - the streamer's prefetch thread computes the segment's samples in chunks, ahead of the stream;
 - the plan finisher, after the ~/plan answer is sent: the paths and trajectory topics, opening
   the bag, the takeover's continuity figures and deferred log lines;
-- a closer thread, which closes the bag of a finished or replaced walk off the stream's path.
+- a closer thread, which closes a walk's bag off the stream's path: ``record.tail_s`` after the
+  walk reaches its final pose (one bag per walk; the standing pose streams on unrecorded), or
+  when the walk is replaced or stopped.
 """
 
 import gc
@@ -55,7 +57,7 @@ from ..bag.verify import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_VE
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
 from ..core.params import GaitParams, MAX_STEPS, SPEC_BY_NAME
-from ..core.timegrid import first_index_at_or_after, grid_offset_ns
+from ..core.timegrid import first_index_at_or_after, grid_offset_ns, last_index_at_or_before
 from ..core.walk import CARTESIAN_CHANNELS, plan_walk
 
 NODE_NAME = 'gait_planner'
@@ -151,6 +153,7 @@ class GaitPlannerNode(Node):
         self._record_errors = 0
         self._dropped = 0
         self._closing = queue.SimpleQueue()
+        self._retire_lock = threading.Lock()
         self._closer = threading.Thread(target=self._close_loop, name=threadnames.CLOSER,
                                         daemon=True)
         self._closer.start()
@@ -296,6 +299,11 @@ class GaitPlannerNode(Node):
         cart = cart_template.pack(stamp_ns, pos, vel)
         joints = joint_template.pack(stamp_ns, jpos, jvel)
         rec = segment.recorder
+        if rec is not None and k > segment.record_last_index:
+            # record.tail_s after the final pose: the closer closes the bag (off this thread);
+            # the stream goes on unrecorded until the next walk.
+            self._retire(segment, 'walk done')
+            rec = None
         # Each message is recorded right after it was published (and only then).
         self._pub_setpoints.publish(cart)
         if rec is not None:
@@ -318,7 +326,9 @@ class GaitPlannerNode(Node):
         self._retire(old, 'replaced by walk %d' % new.info['walk'])
 
     def _retire(self, segment, reason):
-        rec, segment.recorder = segment.recorder, None
+        # The stream (tail or takeover) and ~/stop may retire a walk at once: one closes it.
+        with self._retire_lock:
+            rec, segment.recorder = segment.recorder, None
         if rec is not None:
             self._closing_backlog += 1
             self._closing.put((rec, segment, reason, False))
@@ -359,8 +369,8 @@ class GaitPlannerNode(Node):
         else:
             self._recording_status = f'closed walk {segment.info["walk"]} ({reason})'
         self.get_logger().info(
-            f'bag of walk {segment.info["walk"]} closed ({reason}): '
-            f'{getattr(info, "message_counts", "?")}, dropped {dropped}')
+            f'bag of walk {segment.info["walk"]} closed ({reason}): {getattr(info, "path", "?")}'
+            f' {getattr(info, "message_counts", "?")}, dropped {dropped}')
 
     # ------------------------------------------------------------------ planning
     def _state(self):
@@ -453,6 +463,9 @@ class GaitPlannerNode(Node):
                       head_samples=HEAD_SAMPLES if kind != 'takeover' else 0)
         self._walks += 1
         seg.templates = self._templates_for(params.stream.frame_id)
+        # Recorded up to record.tail_s after the walk stands: its last sample at or before.
+        tail_end_ns = int(round(plan.duration_s * 1e9)) + int(round(params.record.tail_s * 1e9))
+        seg.record_last_index = int(last_index_at_or_before(tail_end_ns, seg.rate))
         seg.info = {'walk': self._walks, 'kind': kind, 'start_x_m': start_x,
                     'goal_x_m': goal_x, 'frame_id': params.stream.frame_id,
                     'record': params.record.enabled, 'params': params,
@@ -562,7 +575,7 @@ class GaitPlannerNode(Node):
         base, k = self._stopped
         base.start_ns = time.time_ns() + int(START_LEAD_S * 1e9) - grid_offset_ns(k, base.rate)
         self._stopped = None
-        self._open_bag(base)
+        self._open_bag(base, k)
         if seg is not None and seg.info['offset_ns'] is not None:
             seg.start_ns = base.start_ns + seg.info['offset_ns']
             self._open_bag(seg)
@@ -693,10 +706,16 @@ class GaitPlannerNode(Node):
             for name, msg in msgs.items():
                 rec.write(self._topics[name][0], now, msg)
 
-    def _open_bag(self, seg):
-        """Give ``seg`` a bag: a stand-in now (it keeps every message), the real one soon."""
+    def _open_bag(self, seg, first_k=0):
+        """
+        Give ``seg`` a bag: a stand-in now (it keeps every message), the real one soon.
+
+        No bag (``seg.recorder`` None) when recording is off, or when the walk streams from
+        sample ``first_k`` on and that is past its ``record.tail_s`` (a stopped walk resumed
+        while it stands).
+        """
         seg.recorder = None
-        if not seg.info['record']:
+        if not seg.info['record'] or first_k > seg.record_last_index:
             return
         slot = _PendingBag()
         seg.recorder = slot

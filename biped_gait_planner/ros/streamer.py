@@ -23,6 +23,7 @@ holds it while planning.
 """
 
 from collections import deque
+import math
 import os
 import queue
 import threading
@@ -79,6 +80,7 @@ class Segment:
         self._lock = threading.Lock()
         self._final_row = None
         self.recorder = None     # the owner's bag recorder of this walk (``write``), or None
+        self.record_last_index = math.inf  # the owner's last sample to record (record.tail_s)
         self.templates = None    # the owner's message templates of this walk's samples
         self.info = {}
         self._head = None
