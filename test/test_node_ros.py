@@ -459,17 +459,16 @@ def test_a_walk_has_one_bag_closed_record_tail_s_after_it_stands(running):
         assert _set(running, 'record.tail_s', 1.0).successful
     assert len(walk.poses), running['log'].read_text()[-2000:]
     start_ns = stamp_ns(walk)
-    line = re.compile(rf'walk (\d+) \(\w+\): .* first sample {start_ns} ')
+    # Its number: the walk streamed once its first sample is (a walk that it replaced before
+    # that walk started may have had the same first stamp).
+    assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) >= start_ns, 20.0)
+    number = int(_diag(running)['walk'])
 
-    def walk_number():
-        found = line.search(running['log'].read_text())
-        return found and int(found.group(1))
-    number = wait_for(walk_number, 20.0)
-    assert number, running['log'].read_text()[-3000:]
-    (folder,) = running['bags'].glob(f'gait_planner_*_walk{number:04d}*')
-
-    assert wait_for(lambda: (folder / 'metadata.yaml').exists(), 60.0, step=0.2), \
-        running['log'].read_text()[-3000:]
+    def closed():
+        return [p for p in running['bags'].glob(f'gait_planner_*_walk{number:04d}*')
+                if (p / 'metadata.yaml').exists()]
+    assert wait_for(closed, 60.0, step=0.2), running['log'].read_text()[-3000:]
+    (folder,) = closed()
     assert wait_for(lambda: f'bag of walk {number} closed (walk done)' in
                     running['log'].read_text(), 10.0)
     with BagReader(folder) as bag:
