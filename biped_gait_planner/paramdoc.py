@@ -17,7 +17,7 @@ import math
 from pathlib import Path
 import sys
 
-from .core.params import PARAMETER_SPECS
+from .core.params import NODE_ONLY_SPECS, PARAMETER_SPECS
 
 BEGIN = ('<!-- BEGIN parameter table: generated from PARAMETER_SPECS and NODE_ONLY_SPECS by '
          '`make docs`; do not edit by hand -->')
@@ -85,7 +85,6 @@ def parameter_rows():
     """Return the table rows: (name, paper, default, unit, rule, description) per parameter."""
     rows = [(s.name, s.symbol, _default(s.default), s.unit, rule_of(s), s.description)
             for s in PARAMETER_SPECS]
-    from .ros.parameters import NODE_ONLY_SPECS
     for name, (default, low, high, description) in NODE_ONLY_SPECS.items():
         rule = f'integer in [{_number(low)}, {_number(high)}]; read-only; node only'
         rows.append((name, '-', _default(default), '-', rule, description))

@@ -6,6 +6,8 @@ Every bag is read twice, by rosbags' AnyReader and by the independent ``mcap`` +
 what was written.
 """
 
+import re
+import sqlite3
 import tempfile
 import threading
 import time
@@ -201,6 +203,64 @@ def test_mcap_readers_agree(tmp_path):
     assert yaml.safe_load(custom['summary'])['num_steps'] == 4
 
 
+def stored_ros_distros(path):
+    """Return every ros_distro a closed bag states: metadata.yaml and its storage file's."""
+    document = yaml.safe_load((path / 'metadata.yaml').read_text())
+    found = {'metadata.yaml': document['rosbag2_bagfile_information']['ros_distro']}
+    for mcap_file in path.glob('*.mcap'):
+        with mcap_file.open('rb') as stream:
+            meta = {m.name: m.metadata for m in make_reader(stream).iter_metadata()}
+        found['mcap'] = yaml.safe_load(meta['rosbag2']['serialized_metadata'])['ros_distro']
+    for db3 in path.glob('*.db3'):
+        with sqlite3.connect(db3) as conn:
+            found['schema'] = conn.execute('SELECT ros_distro FROM schema').fetchone()[0]
+            text = conn.execute('SELECT metadata FROM metadata').fetchone()[0]
+        found['sqlite metadata'] = yaml.safe_load(text)['ros_distro']
+    return found
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_ros_distro_is_jazzy_everywhere(tmp_path, storage):
+    rec, info = record_mixed(tmp_path, storage, 20)
+    distros = stored_ros_distros(rec.path)
+    assert len(distros) == (2 if storage == 'mcap' else 3)
+    assert set(distros.values()) == {'jazzy'}, distros
+    assert sorted(p.name for p in rec.path.iterdir()) == sorted(
+        ['metadata.yaml', rec.path.name + ('.mcap' if storage == 'mcap' else '.db3')])
+    with Reader(rec.path) as reader:  # the rewritten metadata.yaml: every field kept
+        assert reader.ros_distro == 'jazzy'
+        assert reader.message_count == info.message_count
+    with BagReader(rec.path) as bag:
+        assert yaml.safe_load(bag.custom_data['summary'])['num_steps'] == 4
+    with AnyReader([rec.path], default_typestore=STORE) as reader:
+        assert sum(1 for _ in reader.messages()) == info.message_count
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_stored_parameters_hold_every_parameter_node_only_ones_included(tmp_path, storage):
+    """The node stores ``params.to_yaml(extra=<node-only values>)``: a ROS params file."""
+    from biped_gait_planner.core.params import (GaitParams, load_params, NODE_ONLY,
+                                                PARAMETER_SPECS, read_params_file)
+    params = GaitParams().with_overrides({'record.tail_s': 0.25, 'walk.num_steps': 3})
+    node_only = dict(NODE_ONLY, **{'walk.max_request_steps': 42})
+    rec = BagRecorder(tmp_path, storage=storage, custom_data={
+        'gait_planner.params': params.to_yaml(extra=node_only)})
+    rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState')
+    rec.write(SETPOINTS, 1000, rclpy_joint_state(0))
+    rec.close()
+    with Reader(rec.path) as reader:
+        text = reader.storage.metadata.custom['gait_planner.params']
+    stored = yaml.safe_load(text)['gait_planner']['ros__parameters']
+    assert set(stored) == {spec.name for spec in PARAMETER_SPECS} | set(NODE_ONLY)
+    assert stored['record.tail_s'] == 0.25 and stored['walk.num_steps'] == 3
+    assert stored['record.max_bag_bytes'] == 2 ** 30 == 1073741824  # the default: 1 GiB
+    assert stored['walk.max_request_steps'] == 42 and stored['stream.realtime_priority'] == 0
+    copy = tmp_path / 'params.yaml'
+    copy.write_text(text)
+    assert read_params_file(copy) == stored  # usable as the node's --params-file
+    assert load_params(copy) == params       # and as biped_gait's --params (node-only ignored)
+
+
 def test_new_folder_every_time_never_overwrites(tmp_path):
     taken = []
     for _ in range(3):
@@ -211,12 +271,31 @@ def test_new_folder_every_time_never_overwrites(tmp_path):
     assert all(p.parent == tmp_path.resolve() and p.name.startswith('walk_') for p in taken)
     # A folder that already has the next name is skipped, not reused.
     stamp = time.strftime('%Y%m%dT%H%M%S')
-    blocker = tmp_path / f'walk_{stamp}_0001'
+    blocker = tmp_path / f'walk_{stamp}'
     blocker.mkdir(exist_ok=True)
     (blocker / 'keep.txt').write_text('mine')
     rec = BagRecorder(tmp_path)
     rec.close()
     assert rec.path != blocker and (blocker / 'keep.txt').read_text() == 'mine'
+
+
+def test_folder_names_carry_the_walk_number(tmp_path):
+    walks = (3, 4, 12, 3, 3)
+    names = []
+    for walk in walks:
+        rec = BagRecorder(tmp_path, prefix='gait_planner', walk=walk)
+        rec.close()
+        names.append(rec.path.name)
+    groups = {}
+    for name, walk in zip(names, walks):
+        match = re.fullmatch(r'(gait_planner_\d{8}T\d{6}_walk(\d{4}))(?:_(\d{4}))?', name)
+        assert match and int(match.group(2)) == walk, name
+        groups.setdefault(match.group(1), []).append(int(match.group(3) or 1))
+    assert len(set(names)) == len(walks)
+    # A name taken (the same walk in the same second) gets the next serial: 0002, 0003, ...
+    assert all(serials == list(range(1, len(serials) + 1)) for serials in groups.values())
+    with pytest.raises(RecordError, match='walk = -1: must be an integer >= 0'):
+        BagRecorder(tmp_path, walk=-1)
 
 
 def test_bad_directory_and_arguments_raise_record_error(tmp_path):

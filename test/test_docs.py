@@ -166,7 +166,7 @@ def test_parameter_table_is_generated_from_the_code():
 def test_parameter_table_names_every_parameter():
     """Each parameter of the core and of the node is a row, with the rules the validator has."""
     from biped_gait_planner.core.params import PARAMETER_SPECS
-    from biped_gait_planner.ros.parameters import NODE_ONLY_SPECS
+    from biped_gait_planner.core.params import NODE_ONLY_SPECS
     table = parameter_table()
     for name in [s.name for s in PARAMETER_SPECS] + list(NODE_ONLY_SPECS):
         assert f'| `{name}` |' in table, name

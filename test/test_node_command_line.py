@@ -9,9 +9,8 @@ from pathlib import Path
 import subprocess
 import sys
 
-from biped_gait_planner.core.params import PARAMETER_SPECS
+from biped_gait_planner.core.params import NODE_ONLY_SPECS, PARAMETER_SPECS
 from biped_gait_planner.paramdoc import parameter_rows
-from biped_gait_planner.ros.parameters import NODE_ONLY_SPECS
 import pytest
 
 NODE = Path(sys.executable).with_name('gait_planner')

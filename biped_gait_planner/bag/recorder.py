@@ -20,6 +20,13 @@ Custom data written by the recorder itself at ``close``: ``package_version``
 (``biped_gait_planner.__version__``), ``summary`` (YAML of the ``summary`` argument) and
 ``recorder`` (YAML: storage, message counts, dropped messages, error).  The keys that the node
 provides are documented in :mod:`biped_gait_planner.bag.verify`.
+
+The bag's ``ros_distro`` is :data:`ROS_DISTRO` (``jazzy``, the distribution whose message types
+the bag holds), in ``metadata.yaml``, in the metadata record of the MCAP file and in the sqlite3
+``schema`` and ``metadata`` tables. rosbags' Writer always writes ``rosbags`` there and has no
+option for it: the recorder rewrites the metadata text that the Writer hands to its storage,
+and replaces ``metadata.yaml`` atomically after the Writer has written it (a bag killed in
+between is complete, with the Writer's ``ros_distro``).
 """
 
 import atexit
@@ -51,6 +58,8 @@ KEY_SUMMARY = 'summary'
 KEY_RECORDER = 'recorder'
 EARLY_METADATA_NAME = 'biped_gait_planner'
 EARLY_TABLE = 'biped_gait_planner_custom_data'
+#: The ``ros_distro`` of every bag: its message definitions are ROS 2 Jazzy's.
+ROS_DISTRO = 'jazzy'
 _PREFIX_RULE = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$')
 _TOPIC_RULE = re.compile(r'^/[A-Za-z0-9_/~{}]+$')
 _MAX_SERIAL = 9999
@@ -132,6 +141,46 @@ def _close_at_exit():
         recorder.close()
 
 
+def _with_ros_distro(metadata_text):
+    """Return the YAML of a ``rosbag2_bagfile_information`` mapping with our ``ros_distro``."""
+    info = yaml.safe_load(metadata_text)
+    info['ros_distro'] = ROS_DISTRO
+    return yaml.safe_dump(info, sort_keys=False, default_flow_style=False).strip()
+
+
+def close_writer(writer, storage_name):
+    """
+    Close a rosbags Writer; the bag's ``ros_distro`` is :data:`ROS_DISTRO` everywhere.
+
+    ``storage_name`` is ``'mcap'`` or ``'sqlite3'``.
+
+    The storage gets the metadata text with it (MCAP metadata record, sqlite3 tables), then
+    ``metadata.yaml`` is replaced atomically (a temporary file renamed over it).
+    """
+    storage = writer.storage
+    close_storage = storage.close
+
+    def close(version, metadata_text):
+        if storage_name == 'sqlite3':
+            storage.cursor.execute('UPDATE schema SET ros_distro = ?', (ROS_DISTRO,))
+        close_storage(version, _with_ros_distro(metadata_text))
+    storage.close = close
+    writer.close()
+    path = Path(writer.metapath)
+    document = yaml.safe_load(path.read_text('utf8'))
+    document['rosbag2_bagfile_information']['ros_distro'] = ROS_DISTRO
+    tmp = path.with_name(f'.{path.name}.tmp')
+    try:
+        with open(tmp, 'w', encoding='utf8') as out:
+            yaml.safe_dump(document, out, sort_keys=False, default_flow_style=False)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
+
+
 class BagRecorder:
     """
     Record messages to a new bag folder under ``directory``.
@@ -139,9 +188,11 @@ class BagRecorder:
     Parameters
     ----------
     directory : str or os.PathLike
-        Folder of the bags; created if missing.  The bag is a new sub-folder
-        ``<prefix>_<YYYYmmddTHHMMSS>_<NNNN>`` (local time, serial number from 0001): an existing
-        bag is never overwritten and the bag never lies outside ``directory``.
+        Folder of the bags; created if missing.  The bag is a new sub-folder named
+        ``<prefix>_<YYYYmmddTHHMMSS>`` (local time), with ``_walk<NNNN>`` after it when ``walk``
+        is given, e.g. ``gait_planner_20250101T120000_walk0003``; a name that is taken gets a
+        serial number ``_0002``, ``_0003``, ... after it.  Names sort by time, then by walk.  An
+        existing bag is never overwritten and the bag never lies outside ``directory``.
     storage : str
         ``'mcap'`` (default) or ``'sqlite3'``.
     custom_data : dict, optional
@@ -150,6 +201,8 @@ class BagRecorder:
         Messages waiting for the writer thread at most; more are dropped and counted.
     prefix : str
         First part of the bag name (letters, digits, ``_.-``).
+    walk : int, optional
+        The walk number the name carries (the node's walks count from 1).
     flush_interval_s : float
         Period of the chunk flush (MCAP) or commit (sqlite3) that makes a killed bag salvageable.
     max_bag_bytes : int, optional
@@ -165,7 +218,8 @@ class BagRecorder:
     """
 
     def __init__(self, directory, storage='mcap', custom_data=None, max_queue=20000,
-                 prefix='walk', flush_interval_s=0.25, max_bag_bytes=None, on_error=None):
+                 prefix='walk', flush_interval_s=0.25, max_bag_bytes=None, on_error=None,
+                 walk=None):
         self.directory = Path(directory)
         if storage not in STORAGES:
             raise RecordError(directory, f'storage = {storage!r}: must be one of '
@@ -173,6 +227,9 @@ class BagRecorder:
         if not isinstance(prefix, str) or not _PREFIX_RULE.match(prefix):
             raise RecordError(directory, f'prefix = {prefix!r}: must be 1-64 letters, digits '
                               'or _.- and start with a letter or digit')
+        if walk is not None and (isinstance(walk, bool) or not isinstance(walk, int)
+                                 or walk < 0):
+            raise RecordError(directory, f'walk = {walk!r}: must be an integer >= 0')
         if not isinstance(max_queue, int) or max_queue < 1:
             raise RecordError(directory, f'max_queue = {max_queue!r}: must be an integer >= 1')
         if not flush_interval_s > 0:
@@ -205,7 +262,7 @@ class BagRecorder:
         self._dropped = 0
         self._bytes = 0
         self._writer = None
-        self.path = self._create(prefix)
+        self.path = self._create(prefix, walk)
         self._open = True
         self._thread = threading.Thread(target=self._run,
                                         name=f'{threadnames.BAG_WRITER} {self.path.name}',
@@ -215,7 +272,7 @@ class BagRecorder:
 
     # --- creation -------------------------------------------------------------------------
 
-    def _create(self, prefix):
+    def _create(self, prefix, walk):
         directory = self.directory
         try:
             directory.mkdir(parents=True, exist_ok=True)
@@ -228,9 +285,10 @@ class BagRecorder:
             raise RecordError(directory, 'the folder is not writable')
         base = directory.resolve()
         stamp = datetime.datetime.now().strftime('%Y%m%dT%H%M%S')
+        name = f'{prefix}_{stamp}' + ('' if walk is None else f'_walk{walk:04d}')
         plugin = StoragePlugin.MCAP if self.storage == 'mcap' else StoragePlugin.SQLITE3
         for serial in range(1, _MAX_SERIAL + 1):
-            path = base / f'{prefix}_{stamp}_{serial:04d}'
+            path = base / (name if serial == 1 else f'{name}_{serial:04d}')
             if path.parent != base:  # pragma: no cover - excluded by the prefix rule
                 raise RecordError(directory, f'bag name {path.name!r} escapes the folder')
             if os.path.lexists(path):
@@ -255,7 +313,7 @@ class BagRecorder:
                 raise RecordError(path, f'cannot write the bag: {err.strerror or err}') \
                     from None
             return path
-        raise RecordError(directory, f'more than {_MAX_SERIAL} bags named {prefix}_{stamp}_*')
+        raise RecordError(directory, f'more than {_MAX_SERIAL} bags named {name}*')
 
     def _share_sqlite_connection(self):
         # rosbags opens the database for the creating thread only; the writer thread uses it
@@ -449,7 +507,7 @@ class BagRecorder:
                         writer.set_custom_data(key, value)
                 finally:
                     try:
-                        writer.close()
+                        close_writer(writer, self.storage)
                     except Exception as err:  # noqa: B902 - disk full etc.: keep the reason
                         self._set_error(f'cannot finish the bag: {err}')
                         try:

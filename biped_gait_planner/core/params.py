@@ -28,7 +28,29 @@ MAX_STEPS = 10000
 #: Float parameters whose lower bound is allowed (the others must lie strictly above it).
 _LOW_INCLUDED = ('terrain.stair_height_m', 'terrain.clearance_m', 'zmp.margin_m',
                  'zmp.tolerance_m', 'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad',
-                 'stream.rate_hz')
+                 'stream.rate_hz', 'record.tail_s')
+
+
+REALTIME_PRIORITY = 'stream.realtime_priority'
+MAX_BAG_BYTES = 'record.max_bag_bytes'
+MAX_REQUEST_STEPS = 'walk.max_request_steps'
+#: The node's own parameters (not in the walk's model): name -> (default, low, high,
+#: description). All are read-only integers: they bound the node's resources and are fixed at
+#: start-up. A params file may hold them (the node's does); the walk ignores them.
+NODE_ONLY_SPECS = {
+    REALTIME_PRIORITY: (
+        0, 0, 99, 'SCHED_FIFO priority of the streaming thread; 0 = normal scheduling, '
+        '1-99 = real-time priority (the other threads of the node then run at SCHED_FIFO 1; '
+        'falls back with a warning when refused)'),
+    MAX_BAG_BYTES: (
+        2 ** 30, 0, 2 ** 62, 'largest bag in bytes of serialised messages (default 1 GiB); '
+        'when a walk would exceed it, recording of that walk stops with an error (streaming '
+        'goes on); 0 = no limit'),
+    MAX_REQUEST_STEPS: (
+        500, 1, MAX_STEPS, 'most steps a ~/plan request may need; larger requests are '
+        'rejected at once (the answer stays within a second)'),
+}
+NODE_ONLY = {name: spec[0] for name, spec in NODE_ONLY_SPECS.items()}
 
 
 def _p(default, description, symbol='-', unit='-', low=None, high=None, choices=None,
@@ -173,11 +195,14 @@ class Stream:
 
 @dataclass(frozen=True)
 class Record:
-    """Node recording (not used by the core); read-only at run time."""
+    """Node recording (not used by the core); an update applies from the next walk on."""
 
     enabled: bool = _p(True, 'record every streamed walk to a bag')
     directory: str = _p('bags', 'folder of the bags', read_only=True)
     storage: str = _p('mcap', 'bag storage plugin', choices=STORAGES, read_only=True)
+    tail_s: float = _p(1.0, "a walk's bag closes this long after the walk reaches its final "
+                       'pose; streaming goes on unrecorded until the next walk', unit='s',
+                       low=0.0)
 
 
 @dataclass(frozen=True)
@@ -230,10 +255,20 @@ class GaitParams:
         """Return every parameter by dotted name (lists as lists)."""
         return {spec.name: spec.get(self) for spec in PARAMETER_SPECS}
 
-    def to_yaml(self) -> str:
-        """Return the parameters as a ROS params file for the node ``gait_planner``."""
-        return yaml.safe_dump({NODE_NAME: {'ros__parameters': self.to_mapping()}},
-                              sort_keys=False)
+    def to_yaml(self, extra: Mapping[str, Any] = None) -> str:
+        """
+        Return the parameters as a ROS params file for the node ``gait_planner``.
+
+        Parameters
+        ----------
+        extra : mapping, optional
+            Parameters that are not in this model (the node's own, e.g.
+            ``record.max_bag_bytes``), written after the model's.
+
+        """
+        values = self.to_mapping()
+        values.update(extra or {})
+        return yaml.safe_dump({NODE_NAME: {'ros__parameters': values}}, sort_keys=False)
 
 
 @dataclass(frozen=True)
@@ -483,7 +518,13 @@ def _flatten(mapping, prefix=''):
 
 
 def load_params(path=None, overrides=()) -> GaitParams:
-    """Load parameters from an optional params file and ``name:=value`` overrides."""
+    """
+    Load parameters from an optional params file and ``name:=value`` overrides.
+
+    The node's own parameters (:data:`NODE_ONLY_SPECS`) in the file are ignored, so the node's
+    params file, and the one stored in its bags, load as they are.
+    """
     values = read_params_file(path) if path else {}
+    values = {name: value for name, value in values.items() if name not in NODE_ONLY}
     values.update(parse_override(text) for text in overrides)
     return GaitParams.from_mapping(values)

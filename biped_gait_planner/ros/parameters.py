@@ -11,26 +11,8 @@ from rcl_interfaces.msg import (
 from rclpy.parameter import Parameter
 
 from ..core.errors import ParameterError
-from ..core.params import MAX_STEPS, PARAMETER_SPECS, SPEC_BY_NAME
+from ..core.params import NODE_ONLY, NODE_ONLY_SPECS, PARAMETER_SPECS, SPEC_BY_NAME
 
-REALTIME_PRIORITY = 'stream.realtime_priority'
-MAX_BAG_BYTES = 'record.max_bag_bytes'
-MAX_REQUEST_STEPS = 'walk.max_request_steps'
-#: Node-only parameters (not in the core's model): name -> (default, low, high, description).
-#: All are read-only: they bound the node's resources and are fixed at start-up.
-NODE_ONLY_SPECS = {
-    REALTIME_PRIORITY: (
-        0, 0, 99, 'SCHED_FIFO priority of the streaming thread; 0 = normal scheduling, '
-        '1-99 = real-time priority (the other threads of the node then run at SCHED_FIFO 1; '
-        'falls back with a warning when refused)'),
-    MAX_BAG_BYTES: (
-        0, 0, 2 ** 62, 'largest bag in bytes of serialised messages; when a walk would exceed '
-        'it, recording of that walk stops with an error (streaming goes on); 0 = no limit'),
-    MAX_REQUEST_STEPS: (
-        500, 1, MAX_STEPS, 'most steps a ~/plan request may need; larger requests are '
-        'rejected at once (the answer stays within a second)'),
-}
-NODE_ONLY = {name: spec[0] for name, spec in NODE_ONLY_SPECS.items()}
 
 _TYPES = {
     'float': ParameterType.PARAMETER_DOUBLE,
