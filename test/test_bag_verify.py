@@ -18,7 +18,7 @@ from biped_gait_planner.bag.verify import KEY_RATE, KEY_REQUEST, KEY_WALK_START,
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.params import load_params
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
-from biped_gait_planner.ros.streamer import Segment
+from biped_gait_planner.stream.streamer import Segment
 import numpy as np
 import pytest
 import yaml

@@ -3,7 +3,8 @@ The planning core, the offline tool and the bag code work without ROS.
 
 A fresh interpreter with rclpy and every ROS message package made unimportable (a meta path
 finder that refuses them, as on a machine without ROS) imports every module under
-biped_gait_planner/core, cli and bag, plans and samples a walk, and runs ``biped_gait step``
+biped_gait_planner/core, cli, bag and stream (the walk session, streaming and
+recording: the node passes its publishers in), plans and samples a walk, and runs ``biped_gait step``
 and ``biped_gait walk``. An AST check pins what the core may import: numpy, scipy, yaml, the
 standard library and the core itself.
 """
@@ -60,7 +61,7 @@ SCRIPT = textwrap.dedent("""
 
     import biped_gait_planner
     imported = []
-    for sub in ('core', 'cli', 'bag'):
+    for sub in ('core', 'cli', 'bag', 'stream'):
         pkg = importlib.import_module(f'biped_gait_planner.{sub}')
         imported.append(pkg.__name__)
         for info in pkgutil.walk_packages(pkg.__path__, prefix=pkg.__name__ + '.'):
@@ -85,14 +86,15 @@ SCRIPT = textwrap.dedent("""
 """)
 
 
-def test_core_cli_and_bag_run_without_ros(tmp_path):
+def test_core_cli_bag_and_stream_run_without_ros(tmp_path):
     result = subprocess.run(
         [sys.executable, '-c', SCRIPT, ','.join(BLOCKED), str(tmp_path)],
         capture_output=True, text=True, timeout=240, cwd=str(tmp_path))
     assert result.returncode == 0, result.stderr[-4000:]
     report = json.loads(result.stdout.strip().splitlines()[-1])
     expected = {'biped_gait_planner.' + '.'.join(p.relative_to(PACKAGE).with_suffix('').parts)
-                for sub in ('core', 'cli', 'bag') for p in (PACKAGE / sub).glob('*.py')}
+                for sub in ('core', 'cli', 'bag', 'stream')
+                for p in (PACKAGE / sub).glob('*.py')}
     expected = {e[:-len('.__init__')] if e.endswith('.__init__') else e for e in expected}
     assert set(report['imported']) == expected
     assert report['codes'] == [0, 0]

@@ -15,7 +15,7 @@ from biped_gait_planner.core.params import load_params
 from biped_gait_planner.core.timegrid import (first_index_at_or_after, grid_offset_ns,
                                               last_index_at_or_before, rate_fraction)
 from biped_gait_planner.core.walk import plan_walk
-from biped_gait_planner.ros.streamer import Segment, Streamer
+from biped_gait_planner.stream.streamer import Segment, Streamer
 import numpy as np
 import pytest
 
@@ -207,7 +207,7 @@ def test_realtime_priority_applied_when_permitted(plan):
 
 SHIELD_SCRIPT = r"""
 import json, os, threading, time
-from biped_gait_planner.ros.streamer import Streamer
+from biped_gait_planner.stream.streamer import Streamer
 stop = threading.Event()
 helper = threading.Thread(target=stop.wait)
 helper.start()

@@ -49,7 +49,7 @@ from .command_line import help_text, init_error_text, params_file_error, wants_h
 from .convert import path_msg, pelvis_transform, plan_paths, status_msg, trajectory_msg
 from .parameters import declare_all, node_values, parameter_value
 from .replay import qos_profile
-from .streamer import HEAD_SAMPLES, Segment, Streamer
+from ..stream.streamer import HEAD_SAMPLES, Segment, Streamer
 from .. import __version__, threadnames
 from ..bag.convert import JointStateTemplate
 from ..bag.recorder import BagRecorder, QosSpec, RecordError
