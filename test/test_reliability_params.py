@@ -15,7 +15,7 @@ import math
 import os
 import random
 
-from biped_gait_planner.core.errors import ParameterError
+from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.params import GaitParams, PARAMETER_SPECS, SPEC_BY_NAME
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
 from biped_gait_planner.ros.node import RESPONSE_INTERVAL_S
@@ -219,7 +219,13 @@ def _local_plan(params, prev, stamp, goal_x):
 
 
 def _plannable(rng, current, initial):
-    """Return values back at ``initial`` except up to three fuzzed ones (valid together)."""
+    """
+    Return values back at ``initial`` except up to three fuzzed ones, valid together.
+
+    Valid means a walk of the request's length (0.8 m) from rest can be planned with them:
+    fuzzed values that make every walk infeasible (a long double support, a short foot, ...)
+    are dropped first, so most requests are valid ones and the plans compared are many.
+    """
     changed = [n for n in current if current[n] != initial[n] and n != 'stream.autostart']
     keep = rng.sample(changed, min(3, len(changed)))
     while True:
@@ -227,9 +233,9 @@ def _plannable(rng, current, initial):
         candidate.update({n: current[n] for n in keep})
         candidate['stream.autostart'] = True
         try:
-            GaitParams.from_mapping(candidate)
+            plan_walk(GaitParams.from_mapping(candidate), start_x_m=0.0, goal_x_m=0.8)
             return candidate, keep
-        except ParameterError:
+        except (ParameterError, PlanningError):
             keep.pop()
 
 
