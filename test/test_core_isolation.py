@@ -3,9 +3,9 @@ The planning core, the offline tool and the bag code work without ROS.
 
 A fresh interpreter with rclpy and every ROS message package made unimportable (a meta path
 finder that refuses them, as on a machine without ROS) imports every module under
-biped_gait_planner/core, cli, bag and stream (the walk session, streaming and
-recording: the node passes its publishers in), plans and samples a walk, and runs ``biped_gait step``
-and ``biped_gait walk``. An AST check pins what the core may import: numpy, scipy, yaml, the
+biped_gait_planner/core, cli, bag and stream (the walk session, streaming and recording: the
+node passes its publishers in), plans and samples a walk, and runs ``biped_gait step`` and
+``biped_gait walk``. An AST check pins what the core may import: numpy, scipy, yaml, the
 standard library and the core itself.
 """
 

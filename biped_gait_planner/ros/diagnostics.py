@@ -18,6 +18,60 @@ JOINT_CLEARANCE_WARN_RAD = 0.05
 JOINT_SPEED_WARN_RATIO = 0.9
 
 
+def values(streamer, session, recording, params, realtime_priority, counts) -> dict:
+    """
+    Return the node's state as a flat dict: the stream, the walk, recording, refusals.
+
+    ``counts`` holds the node's refusal counters (``plan_refusals``, ``plan_busy_refusals``,
+    ``last_refused_request``); ``params`` the node's current parameters.
+    """
+    active, next_k, _, running = streamer.position()
+    rate = active.rate_hz if active is not None else params.stream.rate_hz
+    stats = streamer.stats.snapshot(recent=int(round(rate * RECENT_WINDOW_S)))
+    if not running or active is None:
+        state = 'idle'
+    elif next_k <= active.last_walk_index:
+        state = 'walking'
+    else:
+        state = 'standing'
+    out = {
+        'state': state,
+        'samples_published': stats['published'], 'late_samples': stats['late'],
+        'skipped_samples': stats['skipped'], 'max_lateness_ms': stats['max_late_ms'],
+        'p50_lateness_ms': stats['p50_late_ms'], 'p99_lateness_ms': stats['p99_late_ms'],
+        'recent_window_s': RECENT_WINDOW_S,
+        'recent_p50_lateness_ms': stats['recent_p50_late_ms'],
+        'recent_p99_lateness_ms': stats['recent_p99_late_ms'],
+        'recent_max_lateness_ms': stats['recent_max_late_ms'],
+        'takeovers': stats['switches'],
+        'rate_hz': rate,
+        'realtime_priority': realtime_priority,
+        'realtime_status': streamer.rt_status,
+        'realtime_policy_fifo': streamer.policy_is_fifo(),
+        'recording': recording.status if params.record.enabled else 'off',
+        'recording_dropped': recording.dropped(active),
+        'recording_errors': recording.errors,
+        'stream_errors': len(streamer.errors),
+        **counts,
+        'recent_late_samples': stats['recent_late'],
+    }
+    if active is not None:
+        plan = active.plan
+        out['walk'] = active.info.walk
+        out['walk_time_s'] = min(active.time_s(next_k), plan.duration_s)
+        out['num_steps'] = plan.num_steps
+        leg = plan.params.leg
+        out['ik_reach_ratio'] = plan.max_reach_m / (leg.thigh_length_m + leg.shank_length_m)
+        stab = getattr(plan, 'stability', None)
+        if stab is not None:
+            out['stability_margin_m'] = stab.margin_m
+            out['double_support_margin_m'] = stab.double_support_margin_m
+        out.update(plan_values(plan))
+    for key, value in session.continuity().items():
+        out[f'continuity_{key}'] = value
+    return out
+
+
 def plan_values(plan) -> dict:
     """Return the diagnostics figures of a walk's feasibility (empty before its check)."""
     figures = getattr(plan, 'feasibility', None)

@@ -11,7 +11,7 @@ from rcl_interfaces.msg import (
 from rclpy.parameter import Parameter
 
 from ..core.errors import ParameterError
-from ..core.params import NODE_ONLY, NODE_ONLY_SPECS, PARAMETER_SPECS, SPEC_BY_NAME
+from ..core.params import GaitParams, NODE_ONLY, NODE_ONLY_SPECS, PARAMETER_SPECS, SPEC_BY_NAME
 
 
 _TYPES = {
@@ -146,3 +146,59 @@ def parameter_value(param):
                        Parameter.Type.BYTE_ARRAY):
         return list(value) if value is not None else []
     return value
+
+
+def coerce_updates(params) -> list:
+    """Pre-set callback: an integer given for a float parameter is that float (as in -p)."""
+    out = []
+    for p in params:
+        spec = SPEC_BY_NAME.get(p.name)
+        if spec is not None and spec.kind == 'float' and p.type_ == Parameter.Type.INTEGER:
+            p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+        elif (spec is not None and spec.kind == 'float_list'
+              and p.type_ == Parameter.Type.INTEGER_ARRAY):
+            p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
+        out.append(p)
+    return out
+
+
+def descriptor_reason(node, parameter, reason) -> str:
+    """Return rclpy's refusal of ``parameter`` (range, read-only) as ``name = value: rule``."""
+    name = parameter.name
+    value = parameter_value(parameter)
+    spec = SPEC_BY_NAME.get(name)
+    if name in NODE_ONLY or (spec is not None and spec.read_only):
+        if 'read-only' in reason or 'read only' in reason:
+            return f'{name} = {value!r}: read-only (fixed when the node starts)'
+    if spec is not None:
+        candidate = node_values(node)
+        candidate[name] = value
+        try:
+            GaitParams.from_mapping(candidate)
+        except ParameterError as exc:
+            if exc.name == name:
+                return str(exc)
+    return f'{name} = {value!r}: {reason}'
+
+
+def checked_update(node, params):
+    """
+    Return (new GaitParams or None, reason, updates) of a parameter update on ``node``.
+
+    The update is validated with every other current value (cross-parameter rules); the
+    reason names the update first when a rule broke on another parameter. (None, '', {})
+    when only node-only parameters change.
+    """
+    updates = {p.name: parameter_value(p) for p in params if p.name not in NODE_ONLY}
+    if not updates:
+        return None, '', {}
+    candidate = node_values(node)
+    candidate.update(updates)
+    try:
+        return GaitParams.from_mapping(candidate), '', updates
+    except ParameterError as exc:
+        reason = str(exc)
+        if exc.name not in updates:
+            changed = ', '.join(f'{k} = {v!r}' for k, v in updates.items())
+            reason = f'{changed}: breaks the rule {reason}'
+        return None, reason, updates

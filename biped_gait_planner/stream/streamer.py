@@ -82,7 +82,7 @@ class Segment:
         self.recorder = None     # the owner's bag recorder of this walk (``write``), or None
         self.record_last_index = math.inf  # the owner's last sample to record (record.tail_s)
         self.templates = None    # the owner's message templates of this walk's samples
-        self.info = {}
+        self.info = None         # the owner's record of this walk (a WalkInfo)
         self._head = None
         if prefetch:
             self.prepare_chunk(0)

@@ -1,0 +1,385 @@
+"""
+The walk session: what is streamed, what waits, and the state a new plan continues from.
+
+A ~/plan request is planned from the streamed state: from rest before the first walk, as a
+takeover at the next step boundary while walking, from the standing pose after a walk (or
+after its last swing, when walking on from there is infeasible), or from where ``~/stop``
+froze it. A plan may wait for ``~/start`` (``stream.autostart`` false) or for its boundary;
+a newer request replaces a walk that has not started. Every method that changes the state runs
+under :attr:`WalkSession.lock` (the services' threads); the streaming thread only calls
+:meth:`WalkSession.on_switch`.
+"""
+
+from dataclasses import dataclass
+import math
+import threading
+import time
+
+import numpy as np
+
+from .streamer import HEAD_SAMPLES, Segment
+from ..bag.convert import JointStateTemplate
+from ..core.errors import ParameterError, PlanningError
+from ..core.legs import JOINT_NAMES
+from ..core.params import GaitParams, MAX_REQUEST_STEPS, MAX_STEPS
+from ..core.timegrid import first_index_at_or_after, grid_offset_ns, last_index_at_or_before
+from ..core.walk import CARTESIAN_CHANNELS, plan_walk
+
+#: A takeover starts at least this long after planning (the prefetch has its samples by then).
+LEAD_S = 0.15
+#: A walk from rest (or resumed) starts this long after it is planned; the first one later.
+START_LEAD_S = 0.05
+FIRST_LEAD_S = 0.5
+HIP_X = CARTESIAN_CHANNELS.index('hip_x')
+
+
+class RequestError(ValueError):
+    """A plan request that cannot be planned (the message names field or rule)."""
+
+
+# Anything the planner raises is a refused request, never the end of the node: the core's own
+# errors name the rule; others (e.g. a singular spline system) are reported with their type.
+PLAN_ERRORS = (RequestError, ParameterError, PlanningError, ArithmeticError, ValueError,
+               np.linalg.LinAlgError, IndexError, KeyError, TypeError)
+
+
+def plan_error_text(exc) -> str:
+    """Return why a plan was refused, as the log and the answers say it."""
+    if isinstance(exc, (RequestError, ParameterError, PlanningError)):
+        return str(exc)
+    return (f'the planner failed ({type(exc).__name__}: {exc}) with these parameters; '
+            'the previous plan is kept')
+
+
+@dataclass
+class WalkInfo:
+    """What the session knows of one planned walk (a Segment's ``info``)."""
+
+    walk: int
+    kind: str                 # fresh, takeover or standing
+    start_x_m: float
+    goal_x_m: float           # None: walk.num_steps steps
+    frame_id: str
+    record: bool
+    params: GaitParams
+    offset_ns: int = None     # its start after the walk it continues (None: from rest)
+    continuity_of: tuple = None   # (old plan, takeover time) until the figures are made
+    continuity: dict = None   # the jumps at its takeover (made by the finisher)
+    discarded: str = None     # why it was never streamed
+
+
+class WalkSession:
+    """
+    The walk state machine of the node.
+
+    Parameters
+    ----------
+    streamer : Streamer
+        The streaming thread.
+    recording : Recording
+        The walks' bags.
+    announce : callable
+        ``announce(segment, log)``: publish the plan topics of a walk that streams (the node's).
+    logger
+        Has ``info``, ``warning`` and ``error``; ``log_later(text)`` logs a warning after the
+        answer (a line costs about 1 ms).
+
+    """
+
+    def __init__(self, streamer, recording, announce, logger, log_later):
+        self.streamer = streamer
+        self.recording = recording
+        self._announce = announce
+        self._logger = logger
+        self._log_later = log_later
+        self.lock = threading.RLock()
+        self._walks = 0
+        self._stopped = None          # (segment, next_k) after ~/stop
+        self._queued = None           # a plan waiting for ~/start (autostart false)
+        self._last_plan_s = 0.0
+        self._switched = None         # the segment of the last takeover
+        self._templates = {}          # frame_id -> (setpoints, joint_setpoints) templates
+
+    # -- the state (any thread) ------------------------------------------------------------
+    def state(self):
+        """Return (base segment, next_k, pending, running): what a new plan continues."""
+        active, next_k, pending, running = self.streamer.position()
+        if not running and self._stopped is not None:
+            return self._stopped[0], self._stopped[1], None, False
+        if not running:
+            return None, 0, None, False
+        return active, next_k, pending, True
+
+    def on_switch(self, old, new) -> None:
+        """Run on the streaming thread at a takeover: the old walk's bag goes to the closer."""
+        self._switched = new
+        self.recording.retire(old, 'replaced by walk %d' % new.info.walk)
+
+    def continuity(self) -> dict:
+        """Return the jumps at the last takeover (empty before one)."""
+        seg = self._switched
+        return {} if seg is None else self.continuity_for(seg)
+
+    def continuity_for(self, seg) -> dict:
+        """Return (and keep) the jumps where ``seg`` takes over; made off the ~/plan answer."""
+        values = seg.info.continuity
+        if values is None:
+            source = seg.info.continuity_of
+            values = {} if source is None else _continuity_of(*source, seg.plan)
+            values['at_stamp_ns'] = seg.start_ns
+            seg.info.continuity = values
+            seg.info.continuity_of = None  # the old plan may be freed
+        return values
+
+    def estimated_steps(self, request_start_x, goal_x, params) -> int:
+        """Return about how many steps a request needs (from the streamed hip x)."""
+        if goal_x is None:
+            return params.walk.num_steps
+        base, next_k, _, _ = self.state()
+        # The walk starts at or ahead of the streamed (or stopped) hip.
+        x = (request_start_x or 0.0) if base is None else float(base.row(next_k)[0][HIP_X])
+        ratio = (goal_x - x) / params.step.length_m
+        return int(min(ratio, 10 * MAX_STEPS)) if math.isfinite(ratio) else 10 * MAX_STEPS
+
+    # -- planning (under the lock) ---------------------------------------------------------
+    def plan(self, request_start_x, goal_x, params, autostart=True, max_steps=None):
+        """
+        Run on a service thread: plan a walk from the streamed state, stream or hold it.
+
+        Returns the new Segment. Raises RequestError, ParameterError or PlanningError and
+        then changes nothing.
+        """
+        with self.lock:
+            for attempt in range(4):
+                base, next_k, pending, running = self.state()
+                # A newer request replaces a walk that has not started. It is planned from
+                # the walk streamed now, while that one stays scheduled: if this plan fails,
+                # nothing has changed; if that one starts meanwhile, None (planned again).
+                seg = self._plan_from(base, next_k, running, request_start_x, goal_x, params,
+                                      autostart, LEAD_S * (2 ** attempt) + 2.0 * self._last_plan_s,
+                                      max_steps, replaces=pending if autostart else None)
+                if seg is not None:
+                    return seg
+            raise PlanningError('the takeover boundary passed while planning (4 attempts)')
+
+    def _plan_from(self, base, next_k, running, request_start_x, goal_x, params, autostart,
+                   lead_s, max_steps, replaces=None):
+        """Plan from ``base`` (None: from rest), then stream, schedule or hold the walk."""
+        t0 = time.monotonic()
+        offset_ns, continuity_of = None, None
+        if base is None:
+            start_x = 0.0 if request_start_x is None else request_start_x
+            goal_x = _check_goal(start_x, goal_x, params, max_steps)
+            plan = plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
+            kind = 'fresh'
+        else:
+            if running:
+                t_ref = base.time_s(next_k) + lead_s
+                t_ref = max(t_ref, (time.time_ns() - base.start_ns) * 1e-9 + lead_s)
+            else:
+                t_ref = base.time_s(next_k)
+            boundary = (base.plan.boundary_state(t_ref)
+                        if t_ref < base.plan.duration_s else None)
+            if boundary is not None:
+                start_x = float(boundary.hip_x[0])
+                kind = 'takeover'
+                self._log_start_mismatch(request_start_x, start_x,
+                                         f'walking (takeover at t = {boundary.time_s:.3f} s)')
+                goal_x = _check_goal(start_x, goal_x, params, max_steps)
+                try:
+                    plan = plan_walk(params, start=boundary, goal_x_m=goal_x)
+                except PlanningError as exc:
+                    if boundary.time_s < base.plan.swing_start_s[-1] - 1e-9:
+                        raise
+                    # The walk's last swing: it is coming to a stop, from which walking on
+                    # may not be feasible; the new walk starts when it stands instead.
+                    self._logger.info(f'no takeover at the last swing (t = '
+                                      f'{boundary.time_s:.3f} s: {exc}); the new walk '
+                                      f'starts from the standing pose')
+                    boundary = None
+                else:
+                    offset_ns = int(round(boundary.time_s * 1e9))
+                    continuity_of = (base.plan, boundary.time_s)
+            if boundary is None:
+                start_x = float(base.final_row[0][HIP_X])
+                kind = 'standing'
+                self._log_start_mismatch(request_start_x, start_x, 'standing')
+                goal_x = _check_goal(start_x, goal_x, params, max_steps)
+                plan = plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
+                if running:
+                    end_offset = max(int(round(base.plan.duration_s * 1e9)),
+                                     time.time_ns() + int(lead_s * 1e9) - base.start_ns)
+                    k0 = first_index_at_or_after(end_offset, base.rate)
+                    offset_ns = grid_offset_ns(k0, base.rate)
+        if plan.infeasibility is not None:
+            # walk.allow_infeasible: planned as asked, but the robot cannot execute it
+            self._logger.warning(f'walk.allow_infeasible: streaming an infeasible walk: '
+                                 f'{plan.infeasibility}')
+        # Only what the stream and the answer need is done here; the other plan messages, the
+        # bag and the continuity figures are made by the finisher thread (see announce).
+        # A takeover starts LEAD_S or more from now: the prefetch thread has its first samples
+        # ready by then. A walk from rest starts sooner: it gets its first samples now.
+        seg = Segment(plan, params.stream.rate_hz, prefetch=False,
+                      head_samples=HEAD_SAMPLES if kind != 'takeover' else 0)
+        self._walks += 1
+        seg.templates = self._templates_for(params.stream.frame_id)
+        # Recorded up to record.tail_s after the walk stands: its last sample at or before.
+        tail_end_ns = int(round(plan.duration_s * 1e9)) + int(round(params.record.tail_s * 1e9))
+        seg.record_last_index = int(last_index_at_or_before(tail_end_ns, seg.rate))
+        seg.info = WalkInfo(walk=self._walks, kind=kind, start_x_m=start_x, goal_x_m=goal_x,
+                            frame_id=params.stream.frame_id, record=params.record.enabled,
+                            params=params, offset_ns=offset_ns, continuity_of=continuity_of)
+        self._last_plan_s = time.monotonic() - t0
+        if not autostart:
+            self._queued = seg
+            self._logger.info(f'walk {self._walks} planned ({kind}, {plan.num_steps} '
+                              'steps); call ~/start to stream it')
+            return seg
+        if base is None or not running:
+            if self._stopped is not None and seg.info.offset_ns is not None:
+                return self._resume(seg)
+            self._play_fresh(seg)
+            return seg
+        seg.start_ns = base.start_ns + seg.info.offset_ns
+        self.recording.open_bag(seg)
+        if not self.streamer.schedule(seg, replaces=replaces):
+            self._discard(seg, 'takeover boundary passed while planning'
+                          if self.streamer.position()[2] is replaces else
+                          'the walk it was to replace started while planning')
+            return None
+        if replaces is not None:
+            self.recording.discard(replaces, 'replaced before it started')
+        self._announce(seg, True)
+        return seg
+
+    def _discard(self, seg, reason):
+        """Drop a walk just planned that will not stream (its number is given again)."""
+        self.recording.discard(seg, reason)
+        self._walks -= 1
+
+    def _log_start_mismatch(self, request_start_x, state_x, state):
+        if request_start_x is not None and abs(request_start_x - state_x) > 1e-3:
+            self._log_later(
+                f'start.pose.position.x = {request_start_x:.6g} disagrees with the streamed '
+                f'state ({state}, hip x = {state_x:.6g}); planning from the streamed state')
+
+    def _templates_for(self, frame_id):
+        """Return the JointState templates of the two setpoint topics in ``frame_id``."""
+        pair = self._templates.get(frame_id)
+        if pair is None:
+            pair = self._templates[frame_id] = (JointStateTemplate(frame_id, CARTESIAN_CHANNELS),
+                                                JointStateTemplate(frame_id, JOINT_NAMES))
+        return pair
+
+    def _play_fresh(self, seg):
+        lead = FIRST_LEAD_S if self.streamer.stats.published == 0 else START_LEAD_S
+        seg.start_ns = time.time_ns() + int(lead * 1e9)
+        self._stopped = None
+        self.recording.open_bag(seg)
+        self.streamer.play(seg, 0)
+        self._announce(seg, True)
+
+    def _resume(self, seg=None):
+        """Resume the stopped walk where it stopped (new time origin, new bag)."""
+        base, k = self._stopped
+        base.start_ns = time.time_ns() + int(START_LEAD_S * 1e9) - grid_offset_ns(k, base.rate)
+        self._stopped = None
+        self.recording.open_bag(base, k)
+        if seg is not None and seg.info.offset_ns is not None:
+            seg.start_ns = base.start_ns + seg.info.offset_ns
+            self.recording.open_bag(seg)
+            self.streamer.play(base, k)
+            self.streamer.schedule(seg)
+            self._announce(seg, True)
+            return seg
+        self.streamer.play(base, k)
+        self._announce(base, False)
+        return base
+
+    # -- ~/start and ~/stop (under the lock) -------------------------------------------------
+    def start(self):
+        """Run on a service thread: stream the held plan, or resume; return (ok, message)."""
+        _, _, _, running = self.streamer.position()
+        queued, self._queued = self._queued, None
+        if queued is not None:
+            if running:
+                try:
+                    seg = self.plan(None, queued.info.goal_x_m, queued.info.params,
+                                    autostart=True)
+                except PLAN_ERRORS as exc:
+                    self._queued = queued  # still held: ~/start again, or a new ~/plan
+                    return False, ('cannot start the planned walk (it stays held): '
+                                   f'{plan_error_text(exc)}')
+                return True, (f'walk {seg.info.walk} takes over at the next step boundary '
+                              f'(stamp {seg.start_ns})')
+            if self._stopped is not None and queued.info.offset_ns is not None:
+                seg = self._resume(queued)
+                return True, (f'resumed the stopped walk; walk {seg.info.walk} takes over '
+                              'at its next step boundary')
+            self._stopped = None
+            self._play_fresh(queued)
+            return True, (f'streaming walk {queued.info.walk} ({queued.plan.num_steps} '
+                          f'steps) from stamp {queued.start_ns}')
+        if running:
+            return True, 'already streaming'
+        if self._stopped is not None:
+            seg = self._resume()
+            return True, (f'resumed walk {seg.info.walk} at sample '
+                          f'{self.streamer.position()[1]}')
+        return False, 'nothing to stream: call ~/plan first'
+
+    def stop(self):
+        """Run on a service thread: freeze the stream and close the bag; (ok, message)."""
+        self._queued = None
+        _, _, _, running = self.streamer.position()
+        active, next_k, pending = self.streamer.stop()
+        if not running or active is None:
+            return True, 'not streaming (nothing to stop)'
+        if pending is not None:
+            self._discard(pending, 'stream stopped before the takeover')
+        self._stopped = (active, next_k)
+        self.recording.retire(active, 'stopped')
+        t = active.time_s(next_k)
+        phase = 'walking' if next_k <= active.last_walk_index else 'standing'
+        return True, (f'stopped walk {active.info.walk} ({phase}) at t = '
+                      f'{min(t, active.plan.duration_s):.3f} s; last stamp '
+                      f'{active.stamp_ns(next_k - 1) if next_k else "-"}; '
+                      f'{self.streamer.stats.published} samples published')
+
+
+def _check_goal(start_x, goal_x, params, max_steps=None):
+    """Return the goal to plan (None: walk.num_steps steps), or raise RequestError."""
+    limit = MAX_STEPS if max_steps is None else min(max_steps, MAX_STEPS)
+    if goal_x is None or abs(goal_x - start_x) <= 1e-9:
+        if params.walk.num_steps > limit:
+            raise RequestError(
+                f'walk.num_steps = {params.walk.num_steps}: a request may need at most '
+                f'{MAX_REQUEST_STEPS} = {limit} steps (planning more would hold the '
+                'answer for seconds)')
+        return None
+    if goal_x < start_x - 1e-9:
+        raise RequestError(f'goal.pose.position.x = {goal_x!r}: is behind the start '
+                           f'x = {start_x:.6g} (walks go forward along +x)')
+    ratio = (goal_x - start_x) / params.step.length_m
+    steps = math.ceil(ratio - 1e-9) if math.isfinite(ratio) else math.inf
+    if steps > limit:
+        which = (f'the maximum {MAX_STEPS}' if steps > MAX_STEPS else
+                 f'{MAX_REQUEST_STEPS} = {limit}, the most a request may need')
+        raise RequestError(f'goal.pose.position.x = {goal_x!r}: needs {steps:g} steps of '
+                           f'step.length_m = {params.step.length_m:g} from x = '
+                           f'{start_x:.6g}, more than {which}')
+    return goal_x
+
+
+def _continuity_of(old_plan, t_s, new_plan):
+    """Return the jumps between ``old_plan`` at ``t_s`` and ``new_plan`` at 0."""
+    a = old_plan.sample(np.array([t_s]))
+    b = new_plan.sample(np.array([0.0]))
+    return {
+        'position_jump': float(np.max(np.abs(a.position - b.position))),
+        'velocity_jump': float(np.max(np.abs(a.velocity - b.velocity))),
+        'acceleration_jump': float(np.max(np.abs(a.acceleration - b.acceleration))),
+        'joint_position_jump': float(np.max(np.abs(a.joint_position - b.joint_position))),
+        'joint_velocity_jump': float(np.max(np.abs(a.joint_velocity - b.joint_velocity))),
+        'takeover_time_s': float(t_s),
+    }
