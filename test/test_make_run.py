@@ -47,5 +47,5 @@ def test_make_run_prints_the_walk_the_bag_and_how_to_stop(tmp_path, ros_env):
     bag = re.search(r'walk 1: recording to (\S+)', text).group(1)
     assert Path(bag).parent == bags and Path(bag).is_dir()
     assert 'walk 1 done: standing at x = 0.250 m' in text
-    # Ctrl-C (SIGINT to the whole group, make included): the node closes the bag and ends
-    assert 'bag of walk 1 closed (node shut down)' in text and 'Traceback' not in text, text
+    # the bag closes (record.tail_s after the walk, or at Ctrl-C: SIGINT to the whole group)
+    assert 'bag of walk 1 closed (' in text and 'Traceback' not in text, text

@@ -14,6 +14,7 @@ read-only parameters never change, the stream never stops and the node never die
 import math
 import os
 import random
+import time
 
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.params import GaitParams, PARAMETER_SPECS, SPEC_BY_NAME
@@ -239,6 +240,11 @@ def _plannable(rng, current, initial):
             keep.pop()
 
 
+def _transient_refusals(log):
+    text = log.read_text()
+    return text.count(' rejected: busy') + text.count('boundary passed while planning')
+
+
 def _check_plan(node, current, state):
     """Plan through ~/plan and compare with the walk re-planned from the model."""
     services = node['services']
@@ -258,8 +264,19 @@ def _check_plan(node, current, state):
     req.start.pose.position.x = -1.0
     req.goal.pose.position.x = goal_x
     req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
-    res, _ = services.call(GetPlan, 'plan', req, timeout=30.0)
-    path = res.plan
+    # An answer `busy` (the previous walks' topics or bags still being written) or `the
+    # takeover boundary passed while planning` (a loaded machine) is retried, as a client
+    # would, for up to 20 s: the request was valid.
+    deadline = time.monotonic() + 20.0
+    while True:
+        retried = _transient_refusals(node['log'])
+        res, _ = services.call(GetPlan, 'plan', req, timeout=30.0)
+        path = res.plan
+        if path.poses or time.monotonic() > deadline \
+                or _transient_refusals(node['log']) == retried:
+            break
+        state['busy'] = state.get('busy', 0) + 1
+        time.sleep(0.3)
     if not path.poses:
         # The node could not plan: then neither can the model, from any base state it may use.
         local, err = _local_plan(params, state['prev'], stamp_ns(path), goal_x) \
@@ -357,6 +374,7 @@ def test_parameter_fuzzing_through_the_services(node):
     _check_stream(cart, state['segments'], node['log'].read_text()[-6000:])
     assert proc.poll() is None
     print('param fuzz', counts, 'plans checked', state['checked'], 'refused', state['refused'],
+          'busy retried', state.get('busy', 0),
           'fuzzed values in checked plans', state['kept'])
 
 

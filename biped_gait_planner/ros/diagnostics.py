@@ -7,7 +7,12 @@ planner's rule) and the joints against the URDF's limits. No rclpy here: the nod
 result into a DiagnosticStatus.
 """
 
+import time
+
+from ..core.walk import CARTESIAN_CHANNELS
+
 OK, WARN, ERROR = 0, 1, 2
+HIP_X = CARTESIAN_CHANNELS.index('hip_x')
 #: Seconds of the recent window the stream's levels are taken over.
 RECENT_WINDOW_S = 10.0
 #: WARN when the ZMP leaves the support by more than this share of zmp.tolerance_m.
@@ -145,6 +150,35 @@ def stream_problems(values: dict, realtime_refused: bool, recent: dict) -> list:
     if recent['refusal']:
         out.append((WARN, values['last_refused_request']))
     return out
+
+
+class Judge:
+    """The status of each diagnostics tick: recent problems, and the end of each walk."""
+
+    def __init__(self):
+        self._recent = {'recording': Recent(), 'refusal': Recent()}
+        self._done_walk = None
+
+    def status(self, values: dict, active, realtime_refused: bool) -> tuple:
+        """
+        Return (level, message, walk done line or None) of the node's ``values``.
+
+        ``active`` is the Segment streamed (or None); the done line is given once per walk,
+        at the first tick that finds it standing.
+        """
+        now = time.monotonic()
+        recent = {'recording': self._recent['recording'].grew(
+                      values['recording_dropped'] + values['recording_errors'], now),
+                  'refusal': self._recent['refusal'].grew(values['plan_refusals'], now)}
+        problems = stream_problems(values, realtime_refused, recent)
+        done = None
+        if active is not None:
+            problems += plan_problems(active.plan)
+            if values['state'] == 'standing' and active.info.walk != self._done_walk:
+                self._done_walk = active.info.walk
+                done = (f'walk {active.info.walk} done: standing at x = '
+                        f'{active.final_row[0][HIP_X]:.3f} m')
+        return (*summary(values['state'], problems), done)
 
 
 def summary(state: str, problems: list) -> tuple:

@@ -11,9 +11,8 @@ each runs:
   one sample per absolute deadline and records the same bytes (non-blocking); at a takeover it
   calls :meth:`WalkSession.on_switch`;
 - the streamer's prefetch thread: a walk's samples in chunks, ahead of the stream;
-- the finisher (:class:`Finisher`), after the ~/plan answer is sent: the paths and trajectory
-  topics (:meth:`GaitPlannerNode._finish_announce`), opening the bags, the continuity figures
-  and deferred log lines;
+- the finisher (:class:`Finisher`), after the ~/plan answer is sent: the plan topics
+  (:class:`PlanTopics`), opening the bags, the continuity figures and deferred log lines;
 - the closer (:class:`Recording`): a walk's bag closes off the stream's path, ``record.tail_s``
   after the walk reaches its final pose, or when it is replaced or stopped;
 - each bag's writer thread (:class:`BagRecorder`).
@@ -22,7 +21,6 @@ each runs:
 import os
 import signal
 import sys
-import tempfile
 import threading
 import time
 
@@ -32,7 +30,6 @@ from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -43,22 +40,22 @@ from trajectory_msgs.msg import JointTrajectory
 
 from . import diagnostics, process
 from .command_line import help_text, init_error_text, params_file_error, wants_help
-from .convert import path_msg, pelvis_transform, plan_paths, status_msg, trajectory_msg
+from .convert import path_msg, status_msg
 from .parameters import (checked_update, coerce_updates, declare_all, descriptor_reason,
-                         node_values, parameter_value)
+                         node_values, UndeclaredParameterError)
+from .plan_topics import PlanTopics
 from .replay import qos_profile
 from .requests import request_text, start_and_goal
+from .tf import start_pelvis_tf
 from ..bag.recorder import QosSpec
 from ..core.errors import ParameterError
-from ..core.params import (GaitParams, MAX_BAG_BYTES, MAX_REQUEST_STEPS, MAX_STEPS, NODE_NAME,
+from ..core.params import (GaitParams, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_NAME,
                            NODE_ONLY, REALTIME_PRIORITY)
-from ..core.walk import CARTESIAN_CHANNELS
 from ..stream.finisher import AnswerGate, Finisher
-from ..stream.recording import Recording
-from ..stream.session import plan_error_text, PLAN_ERRORS, RequestError, WalkSession
+from ..stream.recording import Recording, unwritable
+from ..stream.session import BusyError, plan_error_text, PLAN_ERRORS, WalkSession
 from ..stream.streamer import Streamer
 
-TF_RATE_HZ = 50.0  # odom -> pelvis, for RViz (the setpoint topics carry every sample)
 SETPOINT_DEPTH = 1000  # one second at 1 kHz: a late burst is not lost by a reliable reader
 GIL_SWITCH_INTERVAL_S = 0.0005
 PLAN_WAIT_S = 0.15
@@ -66,30 +63,12 @@ PLAN_WAIT_S = 0.15
 # a Python client spends about 40 us converting each pose it receives.
 RESPONSE_INTERVAL_S = 0.1
 TRIM_INTERVAL_S = 2.0
-# A walk of more than LONG_WALK_STEPS steps waits at most this long for the node to be idle.
-LONG_WALK_WAIT_S = 0.3
 STOP_WAIT_S = 0.8
 EXECUTOR_THREADS = 10
-MAX_BACKLOG = 4
-LONG_WALK_STEPS = 100
-HIP_POSE = tuple(CARTESIAN_CHANNELS.index(c) for c in ('hip_x', 'hip_z', 'hip_pitch'))
 
 
 class StartupError(RuntimeError):
     """The node cannot start (unwritable bag folder, invalid parameters)."""
-
-
-class UndeclaredParameterError(ParameterNotDeclaredException):
-    """An update names a parameter the node does not have; str() is ``name = value: rule``."""
-
-    def __init__(self, parameters):
-        super().__init__([p.name for p in parameters])
-        self.text = '; '.join(f'{p.name} = {parameter_value(p)!r}: not a parameter of '
-                              f'{NODE_NAME} (undeclared)' for p in parameters)
-
-    def __str__(self):
-        """Return the names, values and the rule."""
-        return self.text
 
 
 class GaitPlannerNode(Node):
@@ -107,7 +86,11 @@ class GaitPlannerNode(Node):
         self._realtime_priority = int(self.get_parameter(REALTIME_PRIORITY).value)
         self._max_request_steps = int(self.get_parameter(MAX_REQUEST_STEPS).value)
         record_dir = os.path.abspath(os.path.expanduser(self._params.record.directory))
-        self._check_record_directory(record_dir)
+        problem = unwritable(record_dir) if self._params.record.enabled else None
+        if problem:
+            raise StartupError(f'record.directory = {self._params.record.directory!r}: cannot '
+                               f'be written ({problem}); choose a writable folder or set '
+                               'record.enabled:=false')
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
 
         self._topics = {}  # name -> (topic, type, QosSpec): what is published and recorded
@@ -128,21 +111,20 @@ class GaitPlannerNode(Node):
             {name: self.get_parameter(name).value for name in NODE_ONLY}, NODE_NAME, logger,
             self._finisher)
         self._streamer = Streamer(self._emit, self._realtime_priority,
-                                  on_switch=self._on_switch, logger=logger,
+                                  on_switch=lambda old, new: self._session.on_switch(old, new),
+                                  logger=logger,
                                   prefetch_gate=self._gate.quiet)
-        self._session = WalkSession(self._streamer, self._recording, self._announce, logger,
-                                    lambda text: self._finisher.later(logger.warning, text))
+        self._session = WalkSession(self._streamer, self._recording, self._finisher,
+                                    lambda seg, log: self._plan_topics.announce(seg, log), logger)
+        self._plan_topics = PlanTopics(dict(self._pub_paths, trajectory=self._pub_trajectory),
+                                       self._topics, self._finisher, self._session, logger)
         self._streamer.start()
         self._streamer.shield()  # the other threads cannot hold the GIL while preempted
-        self._publish_lock = threading.Lock()  # the plan topics: the newest walk's last
-        self._announce_seq = 0
         self._destroyed = False
         self._counts_lock = threading.Lock()
         self._busy_refusals = self._refusals = 0
         self._last_refusal = ''
-        self._done_walk = None     # the last walk whose end was logged (diagnostics timer)
-        #: Which counters grew within the recent window (the diagnostics timer's own).
-        self._recent = {'recording': diagnostics.Recent(), 'refusal': diagnostics.Recent()}
+        self._judge = diagnostics.Judge()  # the diagnostics timer's own
         self._last_trim = 0.0
 
         # With the MultiThreadedExecutor of main(), requests wait for a plan in progress at most
@@ -154,7 +136,7 @@ class GaitPlannerNode(Node):
         self.create_service(Trigger, '~/start', self._on_start, callback_group=triggers)
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=triggers)
         self.create_timer(1.0, self._publish_diagnostics)
-        self._start_tf()
+        start_pelvis_tf(self, self._streamer)
 
         if self._params.walk.plan_on_startup:
             try:
@@ -214,19 +196,6 @@ class GaitPlannerNode(Node):
                                    + ', '.join(f'{k} = {v!r}' for k, v in updates.items()))
         return SetParametersResult(successful=True)
 
-    def _check_record_directory(self, record_dir):
-        if not self._params.record.enabled:
-            return
-        try:
-            os.makedirs(record_dir, exist_ok=True)
-            with tempfile.NamedTemporaryFile(dir=record_dir, prefix='.probe'):
-                pass
-        except OSError as exc:
-            raise StartupError(
-                f'record.directory = {self._params.record.directory!r}: cannot be written '
-                f'({exc.strerror or exc}); choose a writable folder or set '
-                'record.enabled:=false') from None
-
     # ------------------------------------------------------------------ streaming
     def _emit(self, segment, k, stamp_ns):
         """Run on the streaming thread: publish and record sample ``k`` of ``segment``."""
@@ -249,58 +218,6 @@ class GaitPlannerNode(Node):
         if rec is not None:
             rec.write(self._topics['joint_setpoints'][0], stamp_ns, joints)
 
-    def _on_switch(self, old, new):
-        """Run on the streaming thread at a takeover."""
-        self._session.on_switch(old, new)
-
-    def _announce(self, seg, log):
-        """
-        Run under the session's lock: publish (and record) a walk's plan topics, later.
-
-        ``~/plan`` answers first; the finisher makes the paths, the trajectory, the bag's
-        copies and the continuity figures (tens of milliseconds for a few steps). Topics of a
-        walk that a newer walk was announced after are recorded but not published: the
-        latched topics always end with the newest plan.
-        """
-        with self._publish_lock:
-            self._announce_seq += 1
-            seq = self._announce_seq
-        self._finisher.submit(self._finish_announce, seg, seg.start_ns, log, seq)
-
-    def _finish_announce(self, seg, start_ns, log, seq):
-        """Run on the finisher thread."""
-        if seg.info.discarded:
-            return
-        t0 = time.monotonic()
-        frame = seg.info.frame_id
-        msgs = plan_paths(seg.plan, frame, start_ns)
-        self._gate.wait()
-        msgs['trajectory'] = trajectory_msg(seg.plan, frame, start_ns)
-        self._gate.wait()
-        self._session.continuity_for(seg)
-        with self._publish_lock:
-            if seq == self._announce_seq:
-                for name, msg in msgs.items():
-                    pub = self._pub_trajectory if name == 'trajectory' else self._pub_paths[name]
-                    try:
-                        pub.publish(msg)
-                    except Exception as exc:  # noqa: B902 - e.g. shutting down: still record
-                        self.get_logger().warning(f'cannot publish {name}: {exc}')
-        rec = seg.recorder
-        if rec is not None:
-            now = time.time_ns()
-            for name, msg in msgs.items():
-                rec.write(self._topics[name][0], now, msg)
-        if log:
-            plan, st = seg.plan, seg.plan.stability
-            self.get_logger().info(
-                f'walk {seg.info.walk} ({seg.info.kind}): {plan.num_steps} steps, '
-                f'{plan.duration_s:.3f} s from x = {seg.info.start_x_m:.4g} to '
-                f'{plan.footholds[-1].x_m:.4g} m, ZMP margin {st.margin_m * 1e3:.1f} mm '
-                f'(double support {st.double_support_margin_m * 1e3:.1f} mm), first sample at '
-                f'{_clock_text(start_ns)} (stamp {start_ns}) at {seg.rate_hz:g} Hz (plan topics '
-                f'done {time.monotonic() - t0:.3f} s later)')
-
     # ------------------------------------------------------------------ services
     def _release_after_send(self, service):
         """
@@ -319,16 +236,6 @@ class GaitPlannerNode(Node):
                 self._gate.ends()
         service.send_response = send_response
 
-    def _wait_idle(self, timeout_s):
-        """Wait up to ``timeout_s`` until no plan, plan topics or bag are being computed."""
-        deadline = time.monotonic() + timeout_s
-        while (self._finisher.backlog or self._recording.closing_backlog
-               or not self._gate.quiet.is_set()):
-            if time.monotonic() >= deadline:
-                return False
-            time.sleep(0.01)
-        return True
-
     def _on_plan(self, request, response):
         """Run on an executor thread: plan from the streamed state, answer the hip path."""
         try:
@@ -345,33 +252,11 @@ class GaitPlannerNode(Node):
         response.plan.header.stamp = self.get_clock().now().to_msg()
         try:
             start_x, goal = start_and_goal(request, params.stream.frame_id)
-            # Bounded work: while the topics and bags of earlier walks are still being made,
-            # a new walk is refused (memory and CPU stay bounded under a flood of requests).
-            backlog, closing = self._finisher.backlog, self._recording.closing_backlog
-            if backlog > MAX_BACKLOG or closing > MAX_BACKLOG:
-                self._count('_busy_refusals')
-                raise RequestError(f'busy: {backlog} plan announcements and {closing} bags are '
-                                   'still being written; the walk streamed stays; try again')
-            # A long walk (hundreds of steps: tenths of a second to plan, seconds for its
-            # trajectory) is only planned when nothing else is being computed.
-            est = session.estimated_steps(start_x, goal, params)
-            if goal is not None and est > self._max_request_steps + 2:  # surely too far
-                limit = min(self._max_request_steps, MAX_STEPS)
-                which = (f'the maximum {MAX_STEPS}' if est > MAX_STEPS + 2 else
-                         f'{MAX_REQUEST_STEPS} = {limit}, the most a request may need')
-                raise RequestError(f'goal.pose.position.x = {goal!r}: needs about {est:g} steps '
-                                   f'of step.length_m = {params.step.length_m:g} from the '
-                                   f'streamed hip x, more than {which}')
-            if est > LONG_WALK_STEPS and not self._wait_idle(LONG_WALK_WAIT_S):
-                self._count('_busy_refusals')
-                raise RequestError(f'busy: a walk of about {est} steps is planned only when no '
-                                   'other plan, plan topics or bag are being computed; the walk '
-                                   'streamed stays; try again')
+            session.admit(start_x, goal, params, self._max_request_steps)
             # Bounded answer: a request waits at most PLAN_WAIT_S for a plan in progress.
             if not session.lock.acquire(timeout=PLAN_WAIT_S):
-                self._count('_busy_refusals')
-                raise RequestError(f'busy: another ~/plan is being computed (waited {PLAN_WAIT_S} '
-                                   's); the walk streamed stays; try again')
+                raise BusyError(f'busy: another ~/plan is being computed (waited {PLAN_WAIT_S} '
+                                's); the walk streamed stays; try again')
             # Ended by send_response (see _release_after_send): the finisher and the prefetch
             # wait until this answer is sent; a quick refusal holds nobody.
             self._gate.begins()
@@ -382,6 +267,8 @@ class GaitPlannerNode(Node):
                 session.lock.release()
         except PLAN_ERRORS as exc:
             refusal = f'~/plan ({request_text(request)}) rejected: {plan_error_text(exc)}'
+            if isinstance(exc, BusyError):
+                self._count('_busy_refusals')
             self._count('_refusals', refusal)
             self.get_logger().warning(refusal)
             return response
@@ -425,20 +312,11 @@ class GaitPlannerNode(Node):
         """Run on the executor (timer): publish and record the status of the recent window."""
         self._trim_when_idle()
         values = self.diagnostics()
-        now = time.monotonic()
-        recent = {'recording': self._recent['recording'].grew(
-                      values['recording_dropped'] + values['recording_errors'], now),
-                  'refusal': self._recent['refusal'].grew(values['plan_refusals'], now)}
-        problems = diagnostics.stream_problems(
-            values, self._realtime_priority > 0 and not self._streamer.rt_applied, recent)
-        active = self._streamer.position()[0]
-        if active is not None:
-            problems += diagnostics.plan_problems(active.plan)
-            if values['state'] == 'standing' and active.info.walk != self._done_walk:
-                self._done_walk = active.info.walk
-                self.get_logger().info(f'walk {active.info.walk} done: standing at x = '
-                                       f'{active.final_row[0][HIP_POSE[0]]:.3f} m')
-        level, message = diagnostics.summary(values['state'], problems)
+        level, message, done = self._judge.status(
+            values, self._streamer.position()[0],
+            self._realtime_priority > 0 and not self._streamer.rt_applied)
+        if done:
+            self.get_logger().info(done)
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status_msg('gait_planner: stream', level, message, values)]
@@ -448,43 +326,11 @@ class GaitPlannerNode(Node):
             rec.write(self._topics['diagnostics'][0], time.time_ns(), msg)
 
     def _trim_when_idle(self):
-        """
-        Return freed memory to the system once the work of a burst of requests is done.
-
-        A flood of plans frees tens of MB of messages and samples that glibc would keep: at
-        most every TRIM_INTERVAL_S, with nothing planned, announced or closed, it is trimmed.
-        """
+        """Return freed memory to the system, at most every TRIM_INTERVAL_S, when idle."""
         now = time.monotonic()
-        if now - self._last_trim < TRIM_INTERVAL_S or self._finisher.backlog \
-                or self._recording.closing_backlog or not self._gate.quiet.is_set():
-            return
-        self._last_trim = now
-        process.trim_heap()
-
-    def _start_tf(self):
-        """Broadcast odom -> pelvis at TF_RATE_HZ when tf2_msgs is installed, else say so."""
-        try:
-            from tf2_msgs.msg import TFMessage
-        except ImportError:
-            self.get_logger().info('no TF: tf2_msgs is not installed (a ROS installation has '
-                                   'it), so odom -> pelvis is not broadcast; RViz RobotModel '
-                                   'needs it, the topics do not')
-            return
-        self._tf_message = TFMessage
-        self._pub_tf = self.create_publisher(TFMessage, '/tf', 10)
-        self.create_timer(1.0 / TF_RATE_HZ, self._publish_tf)
-
-    def _publish_tf(self):
-        """Run on the executor (timer): the pelvis at the sample streamed last."""
-        active, next_k, _, running = self._streamer.position()
-        if active is None or not running:
-            return
-        k = max(next_k - 1, 0)
-        position = active.row(k)[0]
-        msg = self._tf_message()
-        msg.transforms = [pelvis_transform(active.info.frame_id, active.stamp_ns(k),
-                                           *(position[i] for i in HIP_POSE))]
-        self._pub_tf.publish(msg)
+        if now - self._last_trim >= TRIM_INTERVAL_S and self._session.wait_idle(0.0):
+            self._last_trim = now
+            process.trim_heap()
 
     # ------------------------------------------------------------------ shutdown
     def stop_streaming(self):
@@ -500,12 +346,6 @@ class GaitPlannerNode(Node):
             self._finisher.stop()  # open the bags and write the plan topics still queued
             self._recording.stop([(active, 'node shut down'), (pending, 'never started')])
         return super().destroy_node()
-
-
-def _clock_text(stamp_ns):
-    """Return a stamp as local clock time, ``17:26:22.302``."""
-    return time.strftime('%H:%M:%S', time.localtime(stamp_ns // 1_000_000_000)) + \
-        f'.{stamp_ns // 1_000_000 % 1000:03d}'
 
 
 def main(args=None):

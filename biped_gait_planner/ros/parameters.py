@@ -8,10 +8,12 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     ParameterType,
 )
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
 from ..core.errors import ParameterError
-from ..core.params import GaitParams, NODE_ONLY, NODE_ONLY_SPECS, PARAMETER_SPECS, SPEC_BY_NAME
+from ..core.params import (GaitParams, NODE_NAME, NODE_ONLY, NODE_ONLY_SPECS, PARAMETER_SPECS,
+                           SPEC_BY_NAME)
 
 
 _TYPES = {
@@ -202,3 +204,16 @@ def checked_update(node, params):
             changed = ', '.join(f'{k} = {v!r}' for k, v in updates.items())
             reason = f'{changed}: breaks the rule {reason}'
         return None, reason, updates
+
+
+class UndeclaredParameterError(ParameterNotDeclaredException):
+    """An update names a parameter the node does not have; str() is ``name = value: rule``."""
+
+    def __init__(self, parameters):
+        super().__init__([p.name for p in parameters])
+        self.text = '; '.join(f'{p.name} = {parameter_value(p)!r}: not a parameter of '
+                              f'{NODE_NAME} (undeclared)' for p in parameters)
+
+    def __str__(self):
+        """Return the names, values and the rule."""
+        return self.text

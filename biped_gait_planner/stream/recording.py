@@ -11,6 +11,7 @@ import json
 import os
 import queue
 import shutil
+import tempfile
 import threading
 
 import numpy as np
@@ -20,6 +21,17 @@ from .. import __version__, threadnames
 from ..bag.recorder import BagRecorder, RecordError
 from ..bag.verify import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_VERSION, KEY_WALK,
                           KEY_WALK_START)
+
+
+def unwritable(directory):
+    """Return why bags cannot be written in ``directory`` (made if missing), else None."""
+    try:
+        os.makedirs(directory, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=directory, prefix='.probe'):
+            pass
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return None
 
 
 class Recording:

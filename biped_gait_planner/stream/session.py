@@ -33,8 +33,20 @@ FIRST_LEAD_S = 0.5
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
 
 
+#: A new walk is refused while more plan announcements or bags than this are being written.
+MAX_BACKLOG = 4
+#: A walk of more than LONG_WALK_STEPS steps waits at most LONG_WALK_WAIT_S for the node to
+#: be idle (hundreds of steps: tenths of a second to plan, seconds for its trajectory).
+LONG_WALK_STEPS = 100
+LONG_WALK_WAIT_S = 0.3
+
+
 class RequestError(ValueError):
     """A plan request that cannot be planned (the message names field or rule)."""
+
+
+class BusyError(RequestError):
+    """A request refused because the node is busy (try again)."""
 
 
 # Anything the planner raises is a refused request, never the end of the node: the core's own
@@ -78,20 +90,21 @@ class WalkSession:
         The streaming thread.
     recording : Recording
         The walks' bags.
+    finisher : Finisher
+        Runs what follows an answer (a log line costs about 1 ms: they wait too).
     announce : callable
         ``announce(segment, log)``: publish the plan topics of a walk that streams (the node's).
     logger
-        Has ``info``, ``warning`` and ``error``; ``log_later(text)`` logs a warning after the
-        answer (a line costs about 1 ms).
+        Has ``info``, ``warning`` and ``error``.
 
     """
 
-    def __init__(self, streamer, recording, announce, logger, log_later):
+    def __init__(self, streamer, recording, finisher, announce, logger):
         self.streamer = streamer
         self.recording = recording
+        self._finisher = finisher
         self._announce = announce
         self._logger = logger
-        self._log_later = log_later
         self.lock = threading.RLock()
         self._walks = 0
         self._stopped = None          # (segment, next_k) after ~/stop
@@ -140,6 +153,41 @@ class WalkSession:
         x = (request_start_x or 0.0) if base is None else float(base.row(next_k)[0][HIP_X])
         ratio = (goal_x - x) / params.step.length_m
         return int(min(ratio, 10 * MAX_STEPS)) if math.isfinite(ratio) else 10 * MAX_STEPS
+
+    def admit(self, start_x, goal_x, params, max_request_steps) -> None:
+        """
+        Run on a service thread: refuse at once a request that cannot be planned now.
+
+        Raises BusyError while earlier walks' topics and bags are still being written (work
+        and memory stay bounded under a flood), or when a long walk finds the node busy;
+        RequestError when the goal surely needs more than ``max_request_steps`` steps.
+        """
+        backlog, closing = self._finisher.backlog, self.recording.closing_backlog
+        if backlog > MAX_BACKLOG or closing > MAX_BACKLOG:
+            raise BusyError(f'busy: {backlog} plan announcements and {closing} bags are still '
+                            'being written; the walk streamed stays; try again')
+        est = self.estimated_steps(start_x, goal_x, params)
+        if goal_x is not None and est > max_request_steps + 2:  # surely too far
+            limit = min(max_request_steps, MAX_STEPS)
+            which = (f'the maximum {MAX_STEPS}' if est > MAX_STEPS + 2 else
+                     f'{MAX_REQUEST_STEPS} = {limit}, the most a request may need')
+            raise RequestError(f'goal.pose.position.x = {goal_x!r}: needs about {est:g} steps '
+                               f'of step.length_m = {params.step.length_m:g} from the '
+                               f'streamed hip x, more than {which}')
+        if est > LONG_WALK_STEPS and not self.wait_idle(LONG_WALK_WAIT_S):
+            raise BusyError(f'busy: a walk of about {est} steps is planned only when no other '
+                            'plan, plan topics or bag are being computed; the walk streamed '
+                            'stays; try again')
+
+    def wait_idle(self, timeout_s) -> bool:
+        """Wait up to ``timeout_s`` until no plan, plan topics or bag are being computed."""
+        deadline = time.monotonic() + timeout_s
+        while (self._finisher.backlog or self.recording.closing_backlog
+               or not self._finisher.gate.quiet.is_set()):
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.01)
+        return True
 
     # -- planning (under the lock) ---------------------------------------------------------
     def plan(self, request_start_x, goal_x, params, autostart=True, max_steps=None):
@@ -259,9 +307,10 @@ class WalkSession:
 
     def _log_start_mismatch(self, request_start_x, state_x, state):
         if request_start_x is not None and abs(request_start_x - state_x) > 1e-3:
-            self._log_later(
-                f'start.pose.position.x = {request_start_x:.6g} disagrees with the streamed '
-                f'state ({state}, hip x = {state_x:.6g}); planning from the streamed state')
+            self._finisher.later(
+                self._logger.warning, f'start.pose.position.x = {request_start_x:.6g} disagrees '
+                f'with the streamed state ({state}, hip x = {state_x:.6g}); planning from the '
+                'streamed state')
 
     def _templates_for(self, frame_id):
         """Return the JointState templates of the two setpoint topics in ``frame_id``."""

@@ -1,0 +1,79 @@
+"""
+The plan topics of a streamed walk, made and published by the finisher.
+
+``~/hip_path``, ``~/left_ankle_path``, ``~/right_ankle_path`` and ``~/trajectory``.
+
+~/plan answers first; the finisher then makes the messages (tens of milliseconds for a few
+steps), publishes them and records them in the walk's bag. Topics of a walk that a newer walk
+was announced after are recorded but not published: the latched topics end with the newest.
+"""
+
+import threading
+import time
+
+from .convert import plan_paths, trajectory_msg
+
+
+class PlanTopics:
+    """
+    The latched plan publishers, and the announcements of the walks that stream.
+
+    ``publishers`` maps each topic's name (``hip_path``, ..., ``trajectory``) to its
+    publisher; ``topics`` the names to (topic, type, QoS) as recorded; ``logger`` has
+    ``info`` and ``warning``.
+    """
+
+    def __init__(self, publishers, topics, finisher, session, logger):
+        self._publishers = publishers
+        self._topics = topics
+        self._finisher = finisher
+        self._session = session
+        self._logger = logger
+        self._lock = threading.Lock()  # the sequence and the publishing
+        self._seq = 0
+
+    def announce(self, seg, log) -> None:
+        """Run under the session's lock: queue the walk's plan topics for the finisher."""
+        with self._lock:
+            self._seq += 1
+            seq = self._seq
+        self._finisher.submit(self._finish, seg, seg.start_ns, log, seq)
+
+    def _finish(self, seg, start_ns, log, seq):
+        """Run on the finisher thread: make, publish and record the plan topics."""
+        if seg.info.discarded:
+            return
+        t0 = time.monotonic()
+        frame = seg.info.frame_id
+        msgs = plan_paths(seg.plan, frame, start_ns)
+        self._finisher.gate.wait()
+        msgs['trajectory'] = trajectory_msg(seg.plan, frame, start_ns)
+        self._finisher.gate.wait()
+        self._session.continuity_for(seg)
+        with self._lock:
+            if seq == self._seq:
+                for name, msg in msgs.items():
+                    try:
+                        self._publishers[name].publish(msg)
+                    except Exception as exc:  # noqa: B902 - e.g. shutting down: still record
+                        self._logger.warning(f'cannot publish {name}: {exc}')
+        rec = seg.recorder
+        if rec is not None:
+            now = time.time_ns()
+            for name, msg in msgs.items():
+                rec.write(self._topics[name][0], now, msg)
+        if log:
+            plan, st = seg.plan, seg.plan.stability
+            self._logger.info(
+                f'walk {seg.info.walk} ({seg.info.kind}): {plan.num_steps} steps, '
+                f'{plan.duration_s:.3f} s from x = {seg.info.start_x_m:.4g} to '
+                f'{plan.footholds[-1].x_m:.4g} m, ZMP margin {st.margin_m * 1e3:.1f} mm '
+                f'(double support {st.double_support_margin_m * 1e3:.1f} mm), first sample at '
+                f'{_clock_text(start_ns)} (stamp {start_ns}) at {seg.rate_hz:g} Hz (plan topics '
+                f'done {time.monotonic() - t0:.3f} s later)')
+
+
+def _clock_text(stamp_ns):
+    """Return a stamp as local clock time, ``17:26:22.302``."""
+    return time.strftime('%H:%M:%S', time.localtime(stamp_ns // 1_000_000_000)) + \
+        f'.{stamp_ns // 1_000_000 % 1000:03d}'
