@@ -313,7 +313,7 @@ class GaitPlannerNode(Node):
         self._trim_when_idle()
         values = self.diagnostics()
         level, message, done = self._judge.status(
-            values, self._streamer.position()[0],
+            values, self._streamer.position().active,
             self._realtime_priority > 0 and not self._streamer.rt_applied)
         if done:
             self.get_logger().info(done)
@@ -321,7 +321,7 @@ class GaitPlannerNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status_msg('gait_planner: stream', level, message, values)]
         self._pub_diagnostics.publish(msg)
-        rec = getattr(self._streamer.position()[0], 'recorder', None)
+        rec = getattr(self._streamer.position().active, 'recorder', None)
         if rec is not None:
             rec.write(self._topics['diagnostics'][0], time.time_ns(), msg)
 

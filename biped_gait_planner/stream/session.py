@@ -292,7 +292,7 @@ class WalkSession:
         self.recording.open_bag(seg)
         if not self.streamer.schedule(seg, replaces=replaces):
             self._discard(seg, 'takeover boundary passed while planning'
-                          if self.streamer.position()[2] is replaces else
+                          if self.streamer.position().pending is replaces else
                           'the walk it was to replace started while planning')
             return None
         if replaces is not None:
@@ -374,7 +374,7 @@ class WalkSession:
         if self._stopped is not None:
             seg = self._resume()
             return True, (f'resumed walk {seg.info.walk} at sample '
-                          f'{self.streamer.position()[1]}')
+                          f'{self.streamer.position().next_k}')
         return False, 'nothing to stream: call ~/plan first'
 
     def stop(self):

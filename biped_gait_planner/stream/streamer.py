@@ -28,6 +28,7 @@ import os
 import queue
 import threading
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -152,6 +153,15 @@ class Segment:
             self.prepare_chunk(c)
             rows = self._chunks[c]
         return rows[0][i], rows[1][i], rows[2][i], rows[3][i]
+
+
+class Position(NamedTuple):
+    """Where the stream is: the walk streamed, its next sample, the walk waiting to take over."""
+
+    active: 'Segment'   # None before the first walk
+    next_k: int         # the index of the next sample of ``active`` to publish
+    pending: 'Segment'  # the walk scheduled to take over at its boundary, or None
+    running: bool       # False before the first walk and after stop()
 
 
 class Stats:
@@ -297,10 +307,10 @@ class Streamer:
             self._wake.notify_all()
             return result
 
-    def position(self):
-        """Return ``(active, next_k, pending, running)``."""
+    def position(self) -> 'Position':
+        """Return where the stream is: (active, next_k, pending, running)."""
         with self._lock:
-            return self._active, self._next_k, self._pending, self._running
+            return Position(self._active, self._next_k, self._pending, self._running)
 
     def shutdown(self, timeout=2.0) -> None:
         """Stop the threads and wait for them."""
