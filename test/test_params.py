@@ -1,11 +1,16 @@
 """Parameter model: defaults, Table I file, every rule names its parameter."""
 
+import ast
 import math
+from pathlib import Path
 
 from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.params import (GaitParams, load_params, PARAMETER_SPECS,
-                                            parse_override, read_params_file, SPEC_BY_NAME)
+                                            parse_override, read_params_file, SPEC_BY_NAME,
+                                            StepTimes)
 import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / 'biped_gait_planner'
 
 TABLE_I = {
     'timing.double_support_s': 0.15, 'timing.apex_time_s': 0.5, 'timing.step_period_s': 0.9,
@@ -132,3 +137,25 @@ def test_hip_offsets_must_lie_within_half_a_step_where_they_are_used():
         GaitParams().with_overrides({'hip.mode': 'offsets', 'hip.liftoff_offset_m': 0.2})
     # hip.mode zmp does not use them: a step shorter than twice the offsets is accepted
     assert GaitParams().with_overrides({'step.length_m': 0.18}).step.length_m == 0.18
+
+
+def test_step_times_are_made_from_the_timing_once():
+    timing = GaitParams().with_overrides({'timing.double_support_s': 0.2,
+                                          'timing.apex_time_s': 0.55,
+                                          'timing.step_period_s': 1.1}).timing
+    times = StepTimes.of(timing)
+    assert times.knots_s == (0.0, 0.2, 0.55, 1.1, 1.1 + 0.2)
+    assert times.contact_changes_s == (0.0, 0.2, 1.1, 1.1 + 0.2)
+    assert times.single_support_middle_s == 0.5 * (1.1 + 0.2)
+    assert times.start_s(3) == 3 * 1.1
+    assert times.walk_duration_s(4) == 3 * 1.1 + 1.1 + 0.2
+
+
+def test_no_module_but_the_parameter_model_reads_the_raw_timing_fields():
+    # The phase times have one home (StepTimes): the others take them from there.
+    raw = {'double_support_s', 'apex_time_s', 'step_period_s'}
+    readers = sorted(
+        p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob('*.py')
+        if any(isinstance(node, ast.Attribute) and node.attr in raw
+               for node in ast.walk(ast.parse(p.read_text(encoding='utf-8')))))
+    assert readers == ['core/params.py']

@@ -147,10 +147,7 @@ def test_zmp_keeps_the_margin_inside_the_stance_foot_away_from_contact_changes(m
     s = plan.sample(t)
     points = contact_points(plan, t, s.position)
     single = np.isnan(points[0][0]) ^ np.isnan(points[1][0])
-    timing = plan.params.timing
-    events = (plan.swing_start_s[:, None] + np.array([
-        0.0, timing.double_support_s, timing.step_period_s,
-        timing.step_period_s + timing.double_support_s])).ravel()
+    events = (plan.swing_start_s[:, None] + np.array(plan.step_times.contact_changes_s)).ravel()
     away = np.abs(t[:, None] - events[None, :]).min(axis=1) > 0.08
     distance = support(points).distance(s.zmp_x_m)[single & away]
     assert distance.min() >= margin_m - 0.002

@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 
 from ..core.errors import ParameterError  # noqa: E402
 from ..core.legs import JOINT_NAMES, leg_fk  # noqa: E402
-from ..core.params import GaitParams  # noqa: E402
+from ..core.params import GaitParams, StepTimes  # noqa: E402
 from ..core.stability import contact_intervals, contact_points, support  # noqa: E402
 from ..core.step import foot_geometry, plan_step  # noqa: E402
 from ..core.walk import plan_walk  # noqa: E402
@@ -46,17 +46,18 @@ def _step_figures(params: GaitParams, out: Path, paths: _Written):
     t = np.linspace(0.0, plans[3].duration_s, 1051)
     samples = {m: plan.sample(t) for m, plan in plans.items()}
     knots = plans[3].swing.knots
-    hip_t = np.array([0.0, params.timing.double_support_s, params.timing.step_period_s])
+    times = StepTimes.of(params.timing)
+    hip_t = np.array([0.0, times.double_support_end_s, times.period_s])
     d = params.step.length_m
     hip = params.hip
-    td, tc = params.timing.double_support_s, params.timing.step_period_s
+    td, tc = times.double_support_end_s, times.period_s
     figures = [
         ('fig11a_ankle_x', 0, 'x_a [m]', knots.times_s, knots.x_m),
         ('fig11b_ankle_z', 1, 'z_a [m]', knots.times_s, knots.z_m),
         ('fig11c_ankle_pitch', 2, 'theta_a [rad]', knots.pitch_times_s, knots.pitch_rad),
         ('fig12a_hip_x', 3, 'x_h [m]', hip_t,
          [hip.touchdown_offset_m, d - hip.liftoff_offset_m, d + hip.touchdown_offset_m]),
-        ('fig12b_hip_z', 4, 'z_h [m]', [0.5 * td, 0.5 * (tc + td), tc + 0.5 * td],
+        ('fig12b_hip_z', 4, 'z_h [m]', [0.5 * td, times.single_support_middle_s, tc + 0.5 * td],
          [hip.min_height_m, hip.max_height_m, hip.min_height_m]),
     ]
     for name, col, label, kt, kv in figures:

@@ -72,6 +72,93 @@ class Timing:
 
 
 @dataclass(frozen=True)
+class StepTimes:
+    """
+    The phase times of one swing from its start, made from :class:`Timing` (Fig. 4).
+
+    The one home of the phase times: every module takes them from here, none rebuilds them
+    from the timing parameters. Swing ``s`` of a walk starts at ``s T_c``; from its start the
+    foot rolls over its toe (double support) until ``double_support_end_s`` (T_d), passes
+    the apex at ``apex_s`` (T_m), strikes with its heel at ``period_s`` (T_c, when the next
+    swing starts) and is flat again at ``end_s`` (T_c + T_d).
+    """
+
+    double_support_end_s: float
+    apex_s: float
+    period_s: float
+    end_s: float
+
+    @classmethod
+    def of(cls, timing: Timing) -> 'StepTimes':
+        """
+        Return the phase times of ``timing``.
+
+        Parameters
+        ----------
+        timing : Timing
+            The timing parameters (T_d, T_m, T_c).
+
+        Returns
+        -------
+        StepTimes
+            Its phase times.
+
+        """
+        return cls(double_support_end_s=timing.double_support_s, apex_s=timing.apex_time_s,
+                   period_s=timing.step_period_s,
+                   end_s=timing.step_period_s + timing.double_support_s)
+
+    @property
+    def knots_s(self) -> tuple:
+        """Return the swing's knot times: start, lift-off, apex, heel strike, foot flat."""
+        return (0.0, self.double_support_end_s, self.apex_s, self.period_s, self.end_s)
+
+    @property
+    def contact_changes_s(self) -> tuple:
+        """Return the swing's contact changes: start, lift-off, heel strike, foot flat."""
+        return (0.0, self.double_support_end_s, self.period_s, self.end_s)
+
+    @property
+    def single_support_middle_s(self) -> float:
+        """Return the middle of the swing's single support, (T_d + T_c) / 2."""
+        return 0.5 * self.end_s
+
+    def start_s(self, swing):
+        """
+        Return the start time of swing ``swing`` (``s T_c``) in a walk.
+
+        Parameters
+        ----------
+        swing : int or numpy.ndarray
+            The 0-based swing index (or indices).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            The walk time(s) the swing starts at.
+
+        """
+        return swing * self.period_s
+
+    def walk_duration_s(self, num_swings: int) -> float:
+        """
+        Return when the last of ``num_swings`` swings has its foot flat again.
+
+        Parameters
+        ----------
+        num_swings : int
+            How many swings the walk has.
+
+        Returns
+        -------
+        float
+            ``(num_swings - 1) T_c + T_c + T_d`` (the walk's duration before any settling).
+
+        """
+        return self.start_s(num_swings - 1) + self.period_s + self.double_support_end_s
+
+
+@dataclass(frozen=True)
 class Foot:
     """Foot geometry and contact angles (Fig. 2-3)."""
 

@@ -8,6 +8,7 @@ from scipy.optimize import minimize
 from .body import shipped_body
 from .dynamics import body_wrench, multibody_wrench, zmp_on_line
 from .errors import ParameterError, PlanningError
+from .params import StepTimes
 from .step import foot_geometry
 
 
@@ -84,7 +85,7 @@ def contact_points(plan, t_s, position):
     its heel; the phases come from the swing schedule.
     """
     t = t_s
-    timing = plan.params.timing
+    times = StepTimes.of(plan.params.timing)
     g = foot_geometry(plan.params)
     start = plan.request.get('start')
     out = []
@@ -100,10 +101,9 @@ def contact_points(plan, t_s, position):
         tau = np.where(idx >= 0, t - starts[np.maximum(idx, 0)], -1.0) if len(starts) else \
             np.full(len(t), -1.0)
         eps = 1e-9
-        toe_off = (tau >= 0) & (tau <= timing.double_support_s + eps)
-        air = (tau > timing.double_support_s + eps) & (tau < timing.step_period_s - eps)
-        strike = (tau >= timing.step_period_s - eps) & (
-            tau < timing.step_period_s + timing.double_support_s - eps)
+        toe_off = (tau >= 0) & (tau <= times.double_support_end_s + eps)
+        air = (tau > times.double_support_end_s + eps) & (tau < times.period_s - eps)
+        strike = (tau >= times.period_s - eps) & (tau < times.end_s - eps)
         if start is not None and ('left', 'right')[foot] != start['rear_foot']:
             tail = float(start['front_x']['x'][-1])
             strike |= (idx < 0) & (t <= tail)

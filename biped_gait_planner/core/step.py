@@ -14,7 +14,7 @@ from scipy.interpolate import PPoly
 from . import interpolation as ip
 from .errors import PlanningError
 from .foot import FootGeometry, Pivot, rotate
-from .params import GaitParams
+from .params import GaitParams, StepTimes
 
 
 def foot_geometry(params: GaitParams) -> FootGeometry:
@@ -62,7 +62,7 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
     time at which x, linear between toe-off, apex and heel strike, reaches it.
     """
     g = foot_geometry(params)
-    t, f = params.timing, params.foot
+    f = params.foot
     a0 = g.flat_ankle(start.x_m, start.height_m, start.slope_rad)
     toe = g.toe(a0[0], a0[1], start.slope_rad)
     a_b = rotate(a0, toe, f.toe_off_angle_rad)
@@ -80,8 +80,7 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
             f'step {step}: the swing apex height {apex_z_m:.4f} m must be above both contact '
             f'ankle heights ({a_b[1]:.4f} m, {a_f[1]:.4f} m)', name='swing.apex_height_m',
             step=step)
-    times = (0.0, t.double_support_s, t.apex_time_s, t.step_period_s,
-             t.step_period_s + t.double_support_s)
+    times = StepTimes.of(params.timing).knots_s
     xs = [a_b[0], apex_x_m, a_f[0]]
     extra = []
     for x, z in via:
@@ -241,15 +240,15 @@ def periodic_hip(params: GaitParams, step_length_m: float) -> PeriodicHip:
     The offsets ``x_sd``, ``x_ed`` scale with the step length (they are given for D_s).
     Memoised (parameters and step length): re-plans with the same parameters share it.
     """
-    t, hip = params.timing, params.hip
+    t, hip = StepTimes.of(params.timing), params.hip
     scale = step_length_m / params.step.length_m
     x_sd, x_ed = hip.liftoff_offset_m * scale, hip.touchdown_offset_m * scale
     d = step_length_m
-    drift = d / t.step_period_s
-    x_periodic = _periodic([0.0, t.double_support_s, t.step_period_s],
+    drift = d / t.period_s
+    x_periodic = _periodic([0.0, t.double_support_end_s, t.period_s],
                            [x_ed, d - x_sd, d + x_ed], drift, params.walk.method)
-    z_periodic = _periodic([0.5 * t.double_support_s, 0.5 * (t.step_period_s + t.double_support_s),
-                            t.step_period_s + 0.5 * t.double_support_s],
+    z_periodic = _periodic([0.5 * t.double_support_end_s, t.single_support_middle_s,
+                            t.period_s + 0.5 * t.double_support_end_s],
                            [hip.min_height_m, hip.max_height_m, hip.min_height_m], 0.0,
                            params.walk.method)
     return PeriodicHip(x_periodic, z_periodic, drift)

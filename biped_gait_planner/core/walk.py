@@ -21,7 +21,7 @@ from .body import shipped_body
 from .errors import ParameterError, PlanningError
 from .foot import Pivot, pivot_state
 from .legs import JOINT_NAMES, leg_ik_derivatives, reach
-from .params import GaitParams, MAX_STEPS
+from .params import GaitParams, MAX_STEPS, StepTimes
 from .stability import contact_intervals, contact_points, Stability, stability, support, zmp_x
 from .step import (foot_geometry, Foothold, periodic_hip, swing_knots, swing_trajectory)
 from .terrain import Ground, place_footholds
@@ -182,6 +182,8 @@ class WalkPlan:
         self.duration_s = float(duration_s)
         self.num_steps = int(num_steps)
         self.ground = ground
+        #: The phase times of every swing (from its start).
+        self.step_times = StepTimes.of(params.timing)
         self._tracks = tracks
         self._hip = hip
         self._merged = ip.merge([tracks[0].x, tracks[0].z, tracks[0].pitch, tracks[1].x,
@@ -206,9 +208,9 @@ class WalkPlan:
     # -- figures (computed on first use: a plan is ready to stream before them) ----------
     def check_times_s(self) -> np.ndarray:
         """Return the times of the whole-walk checks: every 5 ms and every phase boundary."""
-        t = self.params.timing
+        t = self.step_times
         starts = self.swing_start_s
-        phases = np.concatenate([starts, starts + t.double_support_s, starts + t.step_period_s,
+        phases = np.concatenate([starts, starts + t.double_support_end_s, starts + t.period_s,
                                  [self.duration_s]])
         return np.union1d(np.arange(0.0, self.duration_s, WALK_CHECK_INTERVAL_S), phases)
 
@@ -250,7 +252,7 @@ class WalkPlan:
     @property
     def swing_start_s(self) -> np.ndarray:
         """Return the start time of every swing."""
-        return np.arange(self.num_swings) * self.params.timing.step_period_s
+        return self.step_times.start_s(np.arange(self.num_swings))
 
     @property
     def start_x_m(self) -> float:
@@ -336,11 +338,9 @@ class WalkPlan:
 
     def event_times(self) -> np.ndarray:
         """Return the inner times where a piece of the walk begins or ends (knots, phases)."""
-        t = self.params.timing
         starts = self.swing_start_s
-        times = np.concatenate([starts + dt for dt in (
-            0.0, t.double_support_s, t.apex_time_s, t.step_period_s,
-            t.step_period_s + t.double_support_s)] + [self._merged.x])
+        times = np.concatenate([starts + dt for dt in self.step_times.knots_s]
+                               + [self._merged.x])
         return np.unique(times[(times > 1e-9) & (times < self.duration_s - 1e-9)])
 
     def jumps(self, t_s, eps_s: float = 1e-8) -> dict:
@@ -397,7 +397,7 @@ class WalkPlan:
         t_b = float(times[later[0]])
         rear = self.swing_feet[s]
         front = 1 - rear
-        tail = self.params.timing.double_support_s
+        tail = self.step_times.double_support_end_s
         track = self._tracks[front]
 
         def cut(pp):
@@ -630,6 +630,7 @@ def _plan_swing(params, ground, footholds, s, geometry):
     level = ground.terrain.type == 'level'
     first_error = None
     params_key = _swing_key(params)
+    t0 = StepTimes.of(params.timing).start_s(s)
     for apex_x, apex_z in _apex_candidates(params, start, end, apex_x, apex_z, level):
         key = (params_key,) + tuple(round(v, 12) for v in (
             end.x_m - x0, start.height_m, start.slope_rad, end.height_m, end.slope_rad,
@@ -649,8 +650,8 @@ def _plan_swing(params, ground, footholds, s, geometry):
         if report is not None and level:
             return (swing, x0), report
         try:
-            report = _check_swing(params, ground, footholds, swing, x0,
-                                  s * params.timing.step_period_s, s, params.walk.contact)
+            report = _check_swing(params, ground, footholds, swing, x0, t0, s,
+                                  params.walk.contact)
         except PlanningError as exc:
             first_error = first_error or exc
             continue
@@ -666,8 +667,8 @@ def _plan_swing(params, ground, footholds, s, geometry):
                                 apex_x - x0, apex_z, step=s + 1,
                                 via=[(x - x0, z) for x, z in via])
             swing = swing_trajectory(params, local)
-            report = _check_swing(params, ground, footholds, swing, x0,
-                                  s * params.timing.step_period_s, s, params.walk.contact)
+            report = _check_swing(params, ground, footholds, swing, x0, t0, s,
+                                  params.walk.contact)
         except PlanningError:
             continue
         return (swing, x0), report
@@ -704,7 +705,7 @@ def _corner_candidates(params, ground, start, end, apex_z, geometry):
 def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
     """Assemble both feet over [0, duration] from ``swings`` ((swing, x0_m) each)."""
     g = foot_geometry(params)
-    t_c = params.timing.step_period_s
+    times = StepTimes.of(params.timing)
     tracks = []
     for foot in range(2):
         pieces, pivots = [], []
@@ -721,7 +722,7 @@ def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
         for s, (swing, x0) in enumerate(swings):
             if swing_feet[s] != foot:
                 continue
-            t0 = s * t_c
+            t0 = times.start_s(s)
             if t0 > t:
                 ax, az = g.flat_ankle(hold.x_m, hold.height_m, hold.slope_rad)
                 pieces.append((ip.constant(t, t0, ax), ip.constant(t, t0, az),
@@ -742,7 +743,7 @@ def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
 
 def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
     """Hip x, z, pitch over the walk: start join, periodic steps, end join (SPEC 6)."""
-    t = params.timing
+    t = StepTimes.of(params.timing)
     # The ZMP hip needs a C2 hip z (its acceleration is in the ZMP); its x is replaced.
     zmp = params.hip.mode == 'zmp' and not params.hip.optimize_offsets
     method = 3 if zmp else params.walk.method
@@ -752,12 +753,12 @@ def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
             'walk.method': 3, 'hip.liftoff_offset_m': min(params.hip.liftoff_offset_m, 0.8 * half),
             'hip.touchdown_offset_m': min(params.hip.touchdown_offset_m, 0.8 * half)})
     per = periodic_hip(params, step_length_m)
-    anchor_t, anchor_x = t.step_period_s, footholds[1].x_m
-    t_a = t.step_period_s
+    anchor_t, anchor_x = t.period_s, footholds[1].x_m
+    t_a = t.period_s
     # The last swing keeps the periodic hip through its toe-off, then the hip comes to rest.
-    t_b = (num_swings - 1) * t.step_period_s + t.double_support_s
+    t_b = t.start_s(num_swings - 1) + t.double_support_end_s
     # Terrain: the hip rises with the support foot (zero on level ground).
-    base_t = [0.0] + [s * t.step_period_s + 0.5 * (t.step_period_s + t.double_support_s)
+    base_t = [0.0] + [t.start_s(s) + t.single_support_middle_s
                       for s in range(num_swings)] + [duration_s]
     base_h = [0.5 * (footholds[0].height_m + footholds[1].height_m)] + \
         [footholds[s + 1].height_m for s in range(num_swings)] + [footholds[-1].height_m]
@@ -900,8 +901,7 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
     else:
         rear_foot = FEET.index(start.rear_foot)
         swing_feet = [rear_foot if s % 2 == 0 else 1 - rear_foot for s in range(num_swings)]
-    t = params.timing
-    duration = (num_swings - 1) * t.step_period_s + t.step_period_s + t.double_support_s
+    duration = StepTimes.of(params.timing).walk_duration_s(num_swings)
     if params.hip.mode == 'zmp':
         duration += STOP_SETTLE_S
     swings, sinks, slips = [], [], []

@@ -238,8 +238,7 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     z, ddz = position[:, 7], acceleration[:, 7]
     g_z = ddz + GRAVITY_M_S2
     events = np.union1d(plan.swing_start_s[:, None] + np.array(
-        [0.0, plan.params.timing.double_support_s, plan.params.timing.step_period_s,
-         plan.params.timing.step_period_s + plan.params.timing.double_support_s]), [0.0, duration])
+        plan.step_times.contact_changes_s), [0.0, duration])
     events = np.unique(np.round(events[(events >= 0.0) & (events <= duration)], 9))
     wt, wx = _waypoints(plan, events, float(ends[0]), float(ends[1]))
     ref = np.interp(t, wt, wx)

@@ -23,6 +23,7 @@ from .inverse import base_reaction, inverse_robot, planned_state, zmp_on_support
 from .model import add_ground, add_servos, Robot, robot_spec, terrain_boxes
 from ..core.errors import ParameterError
 from ..core.legs import JOINT_NAMES
+from ..core.params import StepTimes
 from ..core.stability import contact_points, support
 
 #: Servo gains of every joint: stiffness (N m per rad) and damping (N m s per rad), with the
@@ -256,13 +257,13 @@ def _phase_name(plan, t):
         return 'settling before the walk'
     if t > plan.duration_s:
         return 'standing after the walk'
-    timing = plan.params.timing
+    times = StepTimes.of(plan.params.timing)
     s = int(np.searchsorted(plan.swing_start_s, t, side='right')) - 1
     tau = t - plan.swing_start_s[s]
     foot = FEET[plan.swing_feet[s]]
-    if tau <= timing.double_support_s:
+    if tau <= times.double_support_end_s:
         return f'swing {s + 1} of {plan.num_swings}, {foot} toe-off'
-    if tau < timing.step_period_s:
+    if tau < times.period_s:
         return f'swing {s + 1} of {plan.num_swings}, {foot} foot in the air'
     return f'swing {s + 1} of {plan.num_swings}, {foot} heel strike'
 
