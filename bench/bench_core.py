@@ -18,7 +18,7 @@ same run (``core_zmp_vs_offsets_ratio``).
 import time
 
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.walk import plan_walk
+from biped_gait_planner.core.planner import plan_walk
 
 
 def _best(func, repeat):

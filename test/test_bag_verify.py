@@ -17,7 +17,8 @@ from biped_gait_planner.bag.recorder import BagRecorder
 from biped_gait_planner.bag.verify import KEY_RATE, KEY_REQUEST, KEY_WALK_START, verify_bag
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.params import load_params
-from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
+from biped_gait_planner.core.planner import plan_walk
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from biped_gait_planner.ros.streamer import Segment
 import numpy as np
 import pytest

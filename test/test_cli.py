@@ -12,7 +12,8 @@ import sys
 
 from biped_gait_planner.cli.main import build_parser, STEP_CHANNELS
 from biped_gait_planner.core.legs import JOINT_NAMES
-from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, STOP_SETTLE_S
+from biped_gait_planner.core.planner import STOP_SETTLE_S
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 import numpy as np
 import pytest
 import yaml
@@ -76,7 +77,7 @@ def test_walk_csv_columns_and_overrides(tmp_path):
 
 def test_walk_summary_of_the_knots_contact_has_sink_and_slip(tmp_path):
     from biped_gait_planner.core.params import GaitParams
-    from biped_gait_planner.core.walk import plan_walk
+    from biped_gait_planner.core.planner import plan_walk
     out = tmp_path / 'walk.csv'
     result = run('walk', '--out', str(out), '-p', 'walk.num_steps:=1', '-p',
                  'walk.contact:=knots', '--rate', '100')

@@ -4,7 +4,8 @@ import math
 import pathlib
 
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
+from biped_gait_planner.core.planner import plan_walk
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from biped_gait_planner.ros import convert
 from nav_msgs.msg import Path
 import numpy as np

@@ -69,7 +69,7 @@ SCRIPT = textwrap.dedent("""
 
     import numpy as np
     from biped_gait_planner.core.params import GaitParams
-    from biped_gait_planner.core.walk import plan_walk
+    from biped_gait_planner.core.planner import plan_walk
     plan = plan_walk(GaitParams().with_overrides({'walk.num_steps': 2}))
     samples = plan.sample(np.linspace(0.0, plan.duration_s, 1001))
     assert np.isfinite(samples.position).all() and np.isfinite(samples.joint_position).all()

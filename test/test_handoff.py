@@ -11,7 +11,7 @@ from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.handoff import trajectory_points
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.walk import plan_walk
+from biped_gait_planner.core.planner import plan_walk
 import numpy as np
 import pytest
 from scipy.interpolate import BPoly, CubicHermiteSpline

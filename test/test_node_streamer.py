@@ -12,9 +12,9 @@ import threading
 import time
 
 from biped_gait_planner.core.params import load_params
+from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.timegrid import (first_index_at_or_after, grid_offset_ns,
                                               last_index_at_or_before, rate_fraction)
-from biped_gait_planner.core.walk import plan_walk
 from biped_gait_planner.ros.streamer import Segment, Streamer
 import numpy as np
 import pytest

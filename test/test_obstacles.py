@@ -9,8 +9,8 @@ the planner's own report.
 
 from biped_gait_planner.core.errors import PlanningError
 from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.step import foot_geometry
-from biped_gait_planner.core.walk import plan_walk
 import numpy as np
 import pytest
 

@@ -10,8 +10,8 @@ walk on the free planar robot.
 from biped_gait_planner.core.dynamics import Wrench, zmp_on_line
 from biped_gait_planner.core.errors import PlanningError
 from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.stability import contact_points, support
-from biped_gait_planner.core.walk import plan_walk
 from biped_gait_planner.sim.inverse import base_reaction, inverse_robot, planned_state
 import numpy as np
 import pytest

@@ -8,7 +8,7 @@ import re
 
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.params import GaitParams, SPEC_BY_NAME
-from biped_gait_planner.core.walk import plan_walk
+from biped_gait_planner.core.planner import plan_walk
 from hypothesis import example, given, HealthCheck, settings, strategies as st
 import numpy as np
 

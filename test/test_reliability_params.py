@@ -17,7 +17,8 @@ import random
 
 from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.params import GaitParams, PARAMETER_SPECS, SPEC_BY_NAME
-from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
+from biped_gait_planner.core.planner import plan_walk
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from biped_gait_planner.ros.node import RESPONSE_INTERVAL_S
 from nav_msgs.srv import GetPlan
 import numpy as np

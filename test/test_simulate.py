@@ -15,7 +15,7 @@ import json
 from biped_gait_planner.cli.main import main
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.walk import plan_walk
+from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.sim.inverse import (exact_zmp_on_support, inverse_robot, planned_state,
                                             planned_zmp_x, zmp_x_of_motion)
 from biped_gait_planner.sim.model import FOOT_BODIES, terrain_boxes, zmp_x_of_wrench

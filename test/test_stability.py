@@ -4,8 +4,7 @@ from biped_gait_planner.core.body import shipped_body
 from biped_gait_planner.core.dynamics import GRAVITY_M_S2
 from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.stability import optimize_offsets
-from biped_gait_planner.core.walk import plan_walk
+from biped_gait_planner.core.planner import optimize_offsets, plan_walk
 import numpy as np
 import pytest
 

@@ -4,7 +4,8 @@ from pathlib import Path
 
 from biped_gait_planner.core.legs import JOINT_NAMES, leg_fk
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
+from biped_gait_planner.core.planner import plan_walk
+from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 import numpy as np
 import pytest
 import yourdfpy

@@ -5,8 +5,8 @@ import json
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.legs import leg_fk
 from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.planner import plan_from_request, plan_walk, STOP_SETTLE_S
 from biped_gait_planner.core.step import foot_geometry
-from biped_gait_planner.core.walk import plan_from_request, plan_walk, STOP_SETTLE_S
 import numpy as np
 import pytest
 import yaml

@@ -261,7 +261,8 @@ def verify_bag(path) -> VerifyResult:
     """
     from ..core.errors import ParameterError, PlanningError
     from ..core.legs import JOINT_NAMES
-    from ..core.walk import CARTESIAN_CHANNELS, plan_from_request
+    from ..core.planner import plan_from_request
+    from ..core.walk import CARTESIAN_CHANNELS
 
     with BagReader(path) as bag:
         custom = bag.custom_data

@@ -17,9 +17,9 @@ import yaml
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
 from ..core.params import load_params, NODE_NAME
-from ..core.stability import optimize_offsets
+from ..core.planner import optimize_offsets, plan_walk
 from ..core.step import plan_step
-from ..core.walk import CARTESIAN_CHANNELS, plan_walk
+from ..core.walk import CARTESIAN_CHANNELS
 
 STEP_CHANNELS = ('ankle_x', 'ankle_z', 'ankle_pitch', 'hip_x', 'hip_z', 'hip_pitch')
 MAX_RATE_HZ = 100000.0

@@ -124,37 +124,11 @@ class StepTimes:
         return 0.5 * self.end_s
 
     def start_s(self, swing):
-        """
-        Return the start time of swing ``swing`` (``s T_c``) in a walk.
-
-        Parameters
-        ----------
-        swing : int or numpy.ndarray
-            The 0-based swing index (or indices).
-
-        Returns
-        -------
-        float or numpy.ndarray
-            The walk time(s) the swing starts at.
-
-        """
+        """Return the walk time swing ``swing`` (0-based; int or array) starts at: s T_c."""
         return swing * self.period_s
 
     def walk_duration_s(self, num_swings: int) -> float:
-        """
-        Return when the last of ``num_swings`` swings has its foot flat again.
-
-        Parameters
-        ----------
-        num_swings : int
-            How many swings the walk has.
-
-        Returns
-        -------
-        float
-            ``(num_swings - 1) T_c + T_c + T_d`` (the walk's duration before any settling).
-
-        """
+        """Return when the last of ``num_swings`` swings ends: (n - 1) T_c + T_c + T_d."""
         return self.start_s(num_swings - 1) + self.period_s + self.double_support_end_s
 
 

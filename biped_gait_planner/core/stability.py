@@ -1,13 +1,17 @@
-"""ZMP, support interval, stability margins and the hip offsets that maximise them (SPEC 8)."""
+"""
+ZMP, support and stability margins of a walk (SPEC 8, 15).
+
+The contact points of both feet from the swing schedule, the support line through them, the
+ZMP of the ``zmp.model`` on it and the single- and double-support margins. The hip offsets
+that maximise the margins are chosen by the planner (:func:`~.planner.optimize_offsets`).
+"""
 
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from .body import shipped_body
 from .dynamics import body_wrench, multibody_wrench, zmp_on_line
-from .errors import ParameterError, PlanningError
 from .params import StepTimes
 from .step import foot_geometry
 
@@ -21,16 +25,6 @@ class Stability:
     liftoff_offset_m: float
     touchdown_offset_m: float
     initial_margin_m: float = None
-
-
-@dataclass(frozen=True)
-class OffsetResult:
-    """Hip offsets chosen by :func:`optimize_offsets` and the margins before and after."""
-
-    liftoff_offset_m: float
-    touchdown_offset_m: float
-    margin_m: float
-    initial_margin_m: float
 
 
 def zmp_x(params, pos, acc, leg_states, support):
@@ -146,48 +140,3 @@ def stability(plan, samples) -> Stability:
         double_support_margin_m=float(distance[double].min()) if double.any() else float('nan'),
         liftoff_offset_m=hip.liftoff_offset_m * scale,
         touchdown_offset_m=hip.touchdown_offset_m * scale)
-
-
-def optimize_offsets(params, start_x_m=0.0, goal_x_m=None, start=None) -> OffsetResult:
-    """
-    Choose x_sd, x_ed in (0, D_s / 2) that maximise the whole-walk margin (Eq. 5).
-
-    The margin maximised is the smaller of the single- and double-support margins of the
-    ``zmp.model`` over the whole walk (start, steps, stop), as Huang et al. 2001 do; the
-    margins returned are that figure. A coarse grid over the open square, then Nelder-Mead
-    from its best point. An infeasible trial walk counts with its margin (as if
-    ``walk.allow_infeasible``); offsets whose walk cannot be planned count as infinitely bad.
-    """
-    from .walk import plan_walk
-    # every trial is planned, feasible or not: the margin is what tells them apart
-    base = params.with_overrides({'hip.optimize_offsets': False, 'hip.mode': 'offsets',
-                                  'walk.allow_infeasible': True})
-    if base.terrain.type == 'level' and goal_x_m is None and start is None:
-        base = base.with_overrides({'walk.num_steps': min(base.walk.num_steps, 3)})
-    half = 0.5 * base.step.length_m
-
-    def margin(offsets):
-        x_sd, x_ed = offsets
-        if not (0.0 < x_sd < half and 0.0 < x_ed < half):
-            return -np.inf
-        try:
-            trial = base.with_overrides({'hip.liftoff_offset_m': float(x_sd),
-                                         'hip.touchdown_offset_m': float(x_ed)})
-            figures = plan_walk(trial, start_x_m, goal_x_m, start).stability
-            return min(figures.margin_m, figures.double_support_margin_m)
-        except (ParameterError, PlanningError):
-            return -np.inf
-
-    initial = margin((base.hip.liftoff_offset_m, base.hip.touchdown_offset_m))
-    grid = np.linspace(0.1, 0.9, 5) * half
-    candidates = [(margin((a, b)), a, b) for a in grid for b in grid]
-    best = max(candidates)
-    result = minimize(lambda v: -margin(v), x0=[best[1], best[2]], method='Nelder-Mead',
-                      options={'xatol': 1e-4, 'fatol': 1e-6, 'initial_simplex': [
-                          [best[1], best[2]], [best[1] + 0.1 * half, best[2]],
-                          [best[1], best[2] + 0.1 * half]]})
-    x_sd, x_ed = (result.x if -result.fun >= best[0] else (best[1], best[2]))
-    final = max(-result.fun, best[0])
-    if not final > initial:
-        x_sd, x_ed, final = base.hip.liftoff_offset_m, base.hip.touchdown_offset_m, initial
-    return OffsetResult(float(x_sd), float(x_ed), float(final), float(initial))

@@ -59,8 +59,9 @@ from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
 from ..core.params import (GaitParams, MAX_BAG_BYTES, MAX_REQUEST_STEPS, MAX_STEPS, NODE_ONLY,
                            REALTIME_PRIORITY, SPEC_BY_NAME)
+from ..core.planner import plan_walk
 from ..core.timegrid import first_index_at_or_after, grid_offset_ns, last_index_at_or_before
-from ..core.walk import CARTESIAN_CHANNELS, plan_walk
+from ..core.walk import CARTESIAN_CHANNELS
 
 NODE_NAME = 'gait_planner'
 LEAD_S = 0.15

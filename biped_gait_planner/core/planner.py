@@ -1,0 +1,441 @@
+"""
+Walks of N steps (SPEC 6-7): the planner that assembles, checks and returns a WalkPlan.
+
+A walk of N steps advances the hip by N step lengths D. It has N + 1 swings: the first (right
+foot) and the last bring a foot from beside the other to one step ahead (half steps, D), the
+others are full steps (2 D). Swing s starts at s T_c; the walk lasts N T_c + T_c + T_d. The hip
+is at rest at both ends, follows the periodic hip from the end of the first swing's single
+support to the start of the last swing, and joins these with C2 (method 3) or C1 pieces.
+
+Here: :func:`plan_walk` and :func:`plan_from_request`; the assembly (step count, footholds,
+swings of :mod:`.swings`, feet tracks, hip, the ZMP hip of :mod:`.zmp_hip`, the short-walk
+retry); the reach check; the feasibility check (:class:`Feasibility`); and the hip offsets
+that maximise the stability margin (:func:`optimize_offsets`, Eq. 5).
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from scipy.interpolate import PPoly
+from scipy.optimize import minimize
+
+from . import interpolation as ip
+from .body import shipped_body
+from .errors import ParameterError, PlanningError
+from .legs import JOINT_NAMES, reach
+from .params import GaitParams, MAX_STEPS, StepTimes
+from .stability import contact_points, support
+from .step import foot_geometry, Foothold, periodic_hip
+from .swings import plan_swing
+from .terrain import Ground, place_footholds
+from .walk import BoundaryState, FEET, FootTrack, WalkPlan
+from .zmp_hip import fit_hip_x
+
+#: What a request of the first release (no hip.mode) was planned with.
+FIRST_RELEASE_PARAMS = {'hip.mode': 'offsets', 'walk.allow_infeasible': True}
+#: hip.mode zmp: the hip comes to rest this long after the last foot is flat (it decelerates
+#: with the ZMP inside the feet side by side).
+STOP_SETTLE_S = 0.5
+#: The feasibility check's samples are kept for the figures up to this many (20 s of walk):
+#: a 500-step walk's would hold 30 MB for as long as the plan lives.
+KEEP_CHECK_SAMPLES = 4000
+# A walk to a goal of at most this many steps whose plan is infeasible is planned again with
+# up to EXTRA_STEPS more (shorter) steps: a short walk's equal steps can be as long as the feet
+# (heel + toe), which leaves no double support to carry the stop.
+RETRY_MAX_STEPS = 8
+EXTRA_STEPS = 2
+
+
+def _steps_for(distance_m, step_length_m):
+    n = int(math.ceil(distance_m / step_length_m - 1e-9))
+    return max(n, 0)
+
+
+def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
+    """Assemble both feet over [0, duration] from ``swings`` ((swing, x0_m) each)."""
+    g = foot_geometry(params)
+    times = StepTimes.of(params.timing)
+    tracks = []
+    for foot in range(2):
+        pieces, pivots = [], []
+        t = 0.0
+        if start is not None and FEET[foot] != start.rear_foot:
+            tail = start.front_tail_s
+            pieces.append((start.front_x, start.front_z, start.front_pitch))
+            if start.front_pivot is not None:
+                pivots.append(FootTrack.pivot_row(0.0, tail, start.front_pivot))
+            t = tail
+            hold = start.front
+        else:
+            hold = footholds[0] if foot == swing_feet[0] else footholds[1]
+        for s, (swing, x0) in enumerate(swings):
+            if swing_feet[s] != foot:
+                continue
+            t0 = times.start_s(s)
+            if t0 > t:
+                ax, az = g.flat_ankle(hold.x_m, hold.height_m, hold.slope_rad)
+                pieces.append((ip.constant(t, t0, ax), ip.constant(t, t0, az),
+                               ip.constant(t, t0, hold.slope_rad)))
+            pieces.append((ip.shifted(swing.x, t0, x0), ip.shifted(swing.z, t0),
+                           ip.shifted(swing.pitch, t0)))
+            for a, b, pivot in swing.pivots:
+                pivots.append(FootTrack.pivot_row(t0 + a, t0 + b, pivot, x0))
+            t = t0 + swing.knots.times_s[-1]
+            hold = footholds[min(s + 2, len(footholds) - 1)]
+        if duration_s > t + 1e-12:
+            ax, az = g.flat_ankle(hold.x_m, hold.height_m, hold.slope_rad)
+            pieces.append((ip.constant(t, duration_s, ax), ip.constant(t, duration_s, az),
+                           ip.constant(t, duration_s, hold.slope_rad)))
+        tracks.append(FootTrack.from_pieces(pieces, pivots))
+    return tracks
+
+
+def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
+    """Hip x, z, pitch over the walk: start join, periodic steps, end join (SPEC 6)."""
+    t = StepTimes.of(params.timing)
+    # The ZMP hip needs a C2 hip z (its acceleration is in the ZMP); its x is replaced.
+    zmp = params.hip.mode == 'zmp' and not params.hip.optimize_offsets
+    method = 3 if zmp else params.walk.method
+    if zmp:   # only the hip z is used; offsets inside (0, D/2) keep the periodic x defined
+        half = 0.5 * params.step.length_m
+        params = params.with_overrides({
+            'walk.method': 3, 'hip.liftoff_offset_m': min(params.hip.liftoff_offset_m, 0.8 * half),
+            'hip.touchdown_offset_m': min(params.hip.touchdown_offset_m, 0.8 * half)})
+    per = periodic_hip(params, step_length_m)
+    anchor_t, anchor_x = t.period_s, footholds[1].x_m
+    t_a = t.period_s
+    # The last swing keeps the periodic hip through its toe-off, then the hip comes to rest.
+    t_b = t.start_s(num_swings - 1) + t.double_support_end_s
+    # Terrain: the hip rises with the support foot (zero on level ground).
+    base_t = [0.0] + [t.start_s(s) + t.single_support_middle_s
+                      for s in range(num_swings)] + [duration_s]
+    base_h = [0.5 * (footholds[0].height_m + footholds[1].height_m)] + \
+        [footholds[s + 1].height_m for s in range(num_swings)] + [footholds[-1].height_m]
+    if any(base_h):
+        baseline = ip.interpolate(base_t, base_h, 3 if method == 3 else 2, 'rest')
+    else:
+        baseline = ip.constant(0.0, duration_s, 0.0)
+    z_rest = params.hip.min_height_m
+    x_end = (footholds[-1].x_m, 0.0, 0.0)
+    z_end = (z_rest, 0.0, 0.0)
+    b0 = [float(baseline(0.0, n)) for n in range(3)]
+    x0, z0 = hip_start
+    z0 = tuple(z0[n] - b0[n] for n in range(3))
+    if num_swings >= 2:
+        xa, za = per.state(t_a, anchor_t, anchor_x)
+        xb, zb = per.state(t_b, anchor_t, anchor_x)
+        x_pieces = [ip.join(0.0, x0, t_a, xa, method)]
+        z_pieces = [ip.join(0.0, z0, t_a, za, method)]
+        if t_b > t_a:
+            x_pieces.append(per.x(t_a, t_b, anchor_t, anchor_x))
+            z_pieces.append(per.z(t_a, t_b, anchor_t))
+        x_pieces.append(ip.join(t_b, xb, duration_s, x_end, method))
+        z_pieces.append(ip.join(t_b, zb, duration_s, z_end, method))
+        hip_x, hip_z = ip.concatenate(x_pieces), ip.concatenate(z_pieces)
+    else:
+        hip_x = ip.join(0.0, x0, duration_s, x_end, method)
+        hip_z = ip.join(0.0, z0, duration_s, z_end, method)
+    hip_z = ip.merge([hip_z, baseline])
+    hip_z = PPoly.construct_fast(hip_z.c.sum(axis=-1), hip_z.x, extrapolate=False)
+    return hip_x, hip_z, ip.constant(0.0, duration_s, 0.0)
+
+
+def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None,
+              start: BoundaryState = None) -> WalkPlan:
+    """
+    Plan a walk that ends standing at rest with the hip at ``goal_x_m``.
+
+    Parameters
+    ----------
+    params : GaitParams
+        Validated parameters.
+    start_x_m : float
+        Where the robot stands (hip and both feet) before the walk; ignored with ``start``.
+    goal_x_m : float, optional
+        Final hip x. ``None``: ``walk.num_steps`` steps of ``step.length_m``. Otherwise the
+        smallest step count that keeps every step <= ``step.length_m``; when that walk (of at
+        most RETRY_MAX_STEPS steps) is infeasible, up to EXTRA_STEPS more, shorter, steps are
+        tried, and the first error is raised if none is feasible.
+    start : BoundaryState, optional
+        Take over a running walk at this step boundary (its time is the new walk's t = 0).
+
+    Raises
+    ------
+    ParameterError
+        When the legs cannot reach a planned pose or the request breaks a rule.
+    PlanningError
+        When the terrain or the foot geometry makes a step impossible (names the step).
+
+    """
+    if not all(math.isfinite(v) for v in (start_x_m, 0.0 if goal_x_m is None else goal_x_m)):
+        raise ParameterError('goal_x_m' if goal_x_m is not None and not math.isfinite(
+            goal_x_m) else 'start_x_m', goal_x_m, 'must be a finite number')
+    request = {'params': params.to_mapping(), 'start_x_m': float(start_x_m),
+               'goal_x_m': None if goal_x_m is None else float(goal_x_m),
+               'start': None if start is None else start.to_mapping()}
+    chosen = params
+    initial_margin = None
+    if params.hip.optimize_offsets or params.hip.mode == 'optimized':
+        result = optimize_offsets(params, start_x_m=start_x_m, goal_x_m=goal_x_m, start=start)
+        chosen = params.with_overrides({'hip.liftoff_offset_m': result.liftoff_offset_m,
+                                        'hip.touchdown_offset_m': result.touchdown_offset_m})
+        initial_margin = result.initial_margin_m
+    count = (params.walk.num_steps if goal_x_m is None
+             else _step_count(params, goal_x_m, start_x_m if start is None else None, start))
+    first_error = None
+    retry = goal_x_m is not None and 0 < count <= RETRY_MAX_STEPS
+    for extra in range(EXTRA_STEPS + 1 if retry else 1):
+        try:
+            return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin,
+                          count + extra if count else 0)
+        except PlanningError as exc:
+            first_error = first_error or exc
+    raise first_error
+
+
+def _step_count(params, goal_x_m, rest_x_m, start) -> int:
+    """Return the smallest step count to ``goal_x_m`` with steps <= ``step.length_m``."""
+    length = params.step.length_m
+    front_x = rest_x_m if start is None else start.front.x_m
+    distance = goal_x_m - front_x
+    n = _steps_for(distance, length)
+    if n > MAX_STEPS:
+        raise ParameterError('walk.num_steps', n, f'the walk of {distance:.3f} m would need '
+                             f'{n} steps of at most step.length_m = {length:g} m; at most '
+                             f'{MAX_STEPS}')
+    if start is None and n == 0:
+        raise ParameterError('goal_x_m', goal_x_m, f'must lie ahead of the start x '
+                             f'({front_x:g}) for a walk from rest')
+    return n
+
+
+def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
+           num_steps) -> WalkPlan:
+    """Assemble and check the walk of ``num_steps`` steps to ``goal_x_m`` (None: default)."""
+    length = params.step.length_m
+    geometry = foot_geometry(params)
+    if start is None:
+        origin = float(start_x_m)
+        front_x = origin
+        ground = Ground(params.terrain, origin, length)
+        h0, q0 = (ground.foothold(0, origin) if params.terrain.type != 'rough' else (0.0, 0.0))
+        rear = front = Foothold(origin, h0, q0)
+        first_index = 0
+        hip_start = ((origin, 0.0, 0.0), (params.hip.min_height_m + h0, 0.0, 0.0))
+    else:
+        origin = start.origin_x_m
+        rear, front = start.rear, start.front
+        front_x = front.x_m
+        ground = Ground(params.terrain, origin, length)
+        first_index = start.front_index
+        hip_start = (start.hip_x, start.hip_z)
+    n = num_steps
+    step = length if goal_x_m is None or n == 0 else (goal_x_m - front_x) / n
+    footholds = [rear, front]
+    landings = [front_x + j * step for j in range(1, n + 1)]
+    if len(ground.boxes()):
+        landings = place_footholds(front_x, front_x + n * step, length, ground.boxes(),
+                                   geometry.heel_length_m, geometry.toe_length_m,
+                                   params.terrain.clearance_m, params.step.max_length_m,
+                                   goal_fixed=goal_x_m is not None)
+        n = len(landings)
+    ground.require_footholds(first_index + n, first_index)
+    for j, x in enumerate(landings, 1):
+        h, q = ground.foothold(first_index + j, x)
+        footholds.append(Foothold(x, h, q))
+    num_swings = n + 1
+    if start is None:
+        swing_feet = [1 if s % 2 == 0 else 0 for s in range(num_swings)]
+    else:
+        rear_foot = FEET.index(start.rear_foot)
+        swing_feet = [rear_foot if s % 2 == 0 else 1 - rear_foot for s in range(num_swings)]
+    duration = StepTimes.of(params.timing).walk_duration_s(num_swings)
+    if params.hip.mode == 'zmp':
+        duration += STOP_SETTLE_S
+    swings, sinks, slips = [], [], []
+    for s in range(num_swings):
+        swing, (sink, slip) = plan_swing(params, ground, footholds, s, geometry)
+        swings.append(swing)
+        sinks.append(sink)
+        slips.append(slip)
+    tracks = _feet_tracks(params, footholds, swings, swing_feet, duration, start)
+    hip = _hip(params, footholds, num_swings, step, duration, hip_start)
+    report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
+    plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
+                    tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
+                    check_report=report, initial_margin_m=initial_margin_m)
+    if params.hip.mode == 'zmp' and not params.hip.optimize_offsets:
+        hip_x = fit_hip_x(plan, hip_start[0], footholds[-1].x_m, shipped_body(),
+                          params.zmp.model == 'multibody')
+        plan = plan.with_hip_x(hip_x)
+    t_check = plan.check_times_s()
+    plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
+    samples = plan.sample(t_check)
+    if len(t_check) <= KEEP_CHECK_SAMPLES:   # for the figures (dropped once they are made)
+        plan._check_samples = samples
+    plan.feasibility = _feasibility(plan, samples)
+    plan.infeasibility = plan.feasibility.reason
+    if plan.infeasibility is not None and not params.walk.allow_infeasible:
+        raise PlanningError(plan.infeasibility + ' (walk.allow_infeasible:=true plans it anyway)')
+    return plan
+
+
+def _step_at(plan, t_s) -> int:
+    """Return the 1-based swing running at ``t_s``."""
+    return max(1, int(np.searchsorted(plan.swing_start_s, t_s, side='right')))
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """
+    How far a walk is from what the robot can execute (SPEC 15), on the check grid.
+
+    ``zmp_outside_m`` is the largest distance of the exact ZMP outside the support (<= 0:
+    inside everywhere); ``joint_clearance_rad`` the smallest distance of a joint to its URDF
+    position limits (< 0: beyond one); ``joint_speed_ratio`` the largest joint speed over its
+    URDF velocity limit. ``reason`` says why the walk cannot be executed (None: it can).
+    """
+
+    zmp_outside_m: float
+    joint_clearance_rad: float
+    joint_speed_ratio: float
+    reason: str = None
+
+
+def _feasibility(plan, samples) -> Feasibility:
+    """Return the feasibility figures of the walk and the first rule it breaks."""
+    t = samples.t_s
+    points = contact_points(plan, t, samples.position)
+    sup = support(points)
+    behind = sup.rear_x_m - samples.zmp_x_m
+    ahead = samples.zmp_x_m - sup.front_x_m
+    outside = np.maximum(behind, ahead)
+    i = int(np.argmax(outside))
+    reasons = []
+    if outside[i] > plan.params.zmp.tolerance_m:
+        double = not (np.isnan(points[0][0][i]) or np.isnan(points[1][0][i]))
+        where = 'behind the rear end' if behind[i] >= ahead[i] else 'ahead of the front end'
+        reasons.append(f'step {_step_at(plan, t[i])}: ZMP {outside[i] * 1e3:.0f} mm {where} of '
+                       f"the {'double' if double else 'single'} support [{sup.rear_x_m[i]:.3f}, "
+                       f'{sup.front_x_m[i]:.3f}] m at t = {t[i]:.3f} s (zmp.tolerance_m = '
+                       f'{plan.params.zmp.tolerance_m:g})')
+    limits = {limit.name: limit for limit in shipped_body().joint_limits}
+    clearance, speed_ratio = math.inf, 0.0
+    for j, name in enumerate(JOINT_NAMES):
+        limit = limits.get(name)
+        if limit is None:
+            continue
+        q, dq = samples.joint_position[:, j], samples.joint_velocity[:, j]
+        low, high = q - limit.lower_rad, limit.upper_rad - q
+        k = int(np.argmin(np.minimum(low, high)))
+        clearance = min(clearance, float(min(low[k], high[k])))
+        if min(low[k], high[k]) < 0.0:
+            reasons.append(f'step {_step_at(plan, t[k])}: {name} {q[k]:.3f} rad at t = '
+                           f'{t[k]:.3f} s is outside its URDF limits [{limit.lower_rad:g}, '
+                           f'{limit.upper_rad:g}] rad')
+        k = int(np.argmax(np.abs(dq)))
+        speed_ratio = max(speed_ratio, float(abs(dq[k]) / limit.velocity_rad_s))
+        if abs(dq[k]) > limit.velocity_rad_s:
+            reasons.append(f'step {_step_at(plan, t[k])}: {name} turns at {abs(dq[k]):.1f} '
+                           f'rad/s at t = {t[k]:.3f} s, above its URDF limit '
+                           f'{limit.velocity_rad_s:g} rad/s')
+    return Feasibility(float(outside[i]), clearance, speed_ratio,
+                       reasons[0] if reasons else None)
+
+
+def _check_reach(plan, t, pos):
+    """Raise ParameterError when a leg cannot reach a pose; return the longest distance."""
+    leg = plan.params.leg
+    farthest_m = 0.0
+    legs_m = leg.thigh_length_m + leg.shank_length_m
+    shortest_m = abs(leg.thigh_length_m - leg.shank_length_m)
+    for foot, name in enumerate(FEET):
+        r = reach(pos[:, 6], pos[:, 7], pos[:, 3 * foot], pos[:, 3 * foot + 1])
+        i = int(np.argmax(r))
+        if r[i] >= legs_m - 1e-6 or not np.isfinite(r).all():
+            step = int(np.searchsorted(plan.swing_start_s, t[i], side='right'))
+            raise ParameterError(
+                'leg.thigh_length_m', leg.thigh_length_m,
+                f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
+                f'{r[i]:.4f} m at t = {t[i]:.3f} s (step {step}) needs thigh + shank > '
+                f'{r[i]:.4f} m (now {legs_m:.4f} m)')
+        j = int(np.argmin(r))
+        if r[j] <= shortest_m + 1e-6:
+            raise ParameterError(
+                'leg.shank_length_m', leg.shank_length_m,
+                f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
+                f'{r[j]:.4f} m at t = {t[j]:.3f} s is below |thigh - shank|')
+        farthest_m = max(farthest_m, float(r[i]))
+    return farthest_m
+
+
+def plan_from_request(request: dict) -> WalkPlan:
+    """
+    Re-plan the walk described by ``WalkPlan.request`` (as stored in bags).
+
+    A request of the first release (its parameters have no ``hip.mode``) is planned as that
+    release did: with the paper's offsets hip and without the feasibility check.
+    """
+    values = dict(request['params'])
+    if 'hip.mode' not in values:
+        values.update(FIRST_RELEASE_PARAMS)
+    params = GaitParams.from_mapping(values)
+    start = request.get('start')
+    return plan_walk(params, start_x_m=float(request.get('start_x_m', 0.0)),
+                     goal_x_m=request.get('goal_x_m'),
+                     start=None if start is None else BoundaryState.from_mapping(start))
+
+
+@dataclass(frozen=True)
+class OffsetResult:
+    """Hip offsets chosen by :func:`optimize_offsets` and the margins before and after."""
+
+    liftoff_offset_m: float
+    touchdown_offset_m: float
+    margin_m: float
+    initial_margin_m: float
+
+
+def optimize_offsets(params, start_x_m=0.0, goal_x_m=None, start=None) -> OffsetResult:
+    """
+    Choose x_sd, x_ed in (0, D_s / 2) that maximise the whole-walk margin (Eq. 5).
+
+    The margin maximised is the smaller of the single- and double-support margins of the
+    ``zmp.model`` over the whole walk (start, steps, stop), as Huang et al. 2001 do; the
+    margins returned are that figure. A coarse grid over the open square, then Nelder-Mead
+    from its best point. An infeasible trial walk counts with its margin (as if
+    ``walk.allow_infeasible``); offsets whose walk cannot be planned count as infinitely bad.
+    """
+    # every trial is planned, feasible or not: the margin is what tells them apart
+    base = params.with_overrides({'hip.optimize_offsets': False, 'hip.mode': 'offsets',
+                                  'walk.allow_infeasible': True})
+    if base.terrain.type == 'level' and goal_x_m is None and start is None:
+        base = base.with_overrides({'walk.num_steps': min(base.walk.num_steps, 3)})
+    half = 0.5 * base.step.length_m
+
+    def margin(offsets):
+        x_sd, x_ed = offsets
+        if not (0.0 < x_sd < half and 0.0 < x_ed < half):
+            return -np.inf
+        try:
+            trial = base.with_overrides({'hip.liftoff_offset_m': float(x_sd),
+                                         'hip.touchdown_offset_m': float(x_ed)})
+            figures = plan_walk(trial, start_x_m, goal_x_m, start).stability
+            return min(figures.margin_m, figures.double_support_margin_m)
+        except (ParameterError, PlanningError):
+            return -np.inf
+
+    initial = margin((base.hip.liftoff_offset_m, base.hip.touchdown_offset_m))
+    grid = np.linspace(0.1, 0.9, 5) * half
+    candidates = [(margin((a, b)), a, b) for a in grid for b in grid]
+    best = max(candidates)
+    result = minimize(lambda v: -margin(v), x0=[best[1], best[2]], method='Nelder-Mead',
+                      options={'xatol': 1e-4, 'fatol': 1e-6, 'initial_simplex': [
+                          [best[1], best[2]], [best[1] + 0.1 * half, best[2]],
+                          [best[1], best[2] + 0.1 * half]]})
+    x_sd, x_ed = (result.x if -result.fun >= best[0] else (best[1], best[2]))
+    final = max(-result.fun, best[0])
+    if not final > initial:
+        x_sd, x_ed, final = base.hip.liftoff_offset_m, base.hip.touchdown_offset_m, initial
+    return OffsetResult(float(x_sd), float(x_ed), float(final), float(initial))
