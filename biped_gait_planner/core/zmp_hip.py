@@ -22,8 +22,10 @@ from scipy import sparse
 from scipy.interpolate import BSpline, PPoly
 from scipy.sparse.linalg import splu
 
-from .dynamics import GRAVITY_M_S2
+from .dynamics import body_wrench, GRAVITY_M_S2, multibody_wrench
 from .errors import PlanningError
+from .stability import contact_points, support
+from .walk import leg_states
 
 #: Spacing of the hip spline's knots.
 KNOT_INTERVAL_S = 0.025
@@ -133,7 +135,6 @@ def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m):
     path moves ``zmp.margin_m`` in from the support's ends within MARGIN_RAMP_S of the events,
     where the support is wide enough.
     """
-    from .stability import contact_points, support
     eps = 1e-6
     t = np.asarray(event_times_s)
     before, after = (support(contact_points(plan, tt, plan.positions(tt)))
@@ -184,8 +185,6 @@ def _legs_reaction(params, t, cartesian, hip_x, body, moving):
     ``hip_x`` replaces their hip x column (the feet and the hip z do not change). ``moving``
     is the (mass, cx, cz) the fit moves with the hip; None when a leg cannot reach a pose.
     """
-    from .dynamics import body_wrench, multibody_wrench
-    from .walk import leg_states
     pos, vel, acc = (a.copy() for a in cartesian)
     for order, a in enumerate((pos, vel, acc)):
         a[:, 6] = hip_x(t, order)
@@ -217,7 +216,6 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
         Fit the exact ZMP of every body (else one mass at the hip).
 
     """
-    from .stability import contact_points, support
     duration = plan.duration_s
     # Midway between grid points: never on a contact event, where C1 walks jump.
     t = np.concatenate([[0.0], np.arange(0.5 * FIT_INTERVAL_S, duration, FIT_INTERVAL_S),
