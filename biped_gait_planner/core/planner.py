@@ -376,6 +376,18 @@ def plan_from_request(request: dict) -> WalkPlan:
 
     A request of the first release (its parameters have no ``hip.mode``) is planned as that
     release did: with the paper's offsets hip and without the feasibility check.
+
+    Parameters
+    ----------
+    request : dict
+        ``params`` (a flat mapping of the parameters), ``start_x_m``, ``goal_x_m`` and
+        ``start`` (a :meth:`BoundaryState.to_mapping`, or None).
+
+    Returns
+    -------
+    WalkPlan
+        The same walk as the one that stored the request, sample for sample.
+
     """
     values = dict(request['params'])
     if 'hip.mode' not in values:
@@ -406,6 +418,21 @@ def optimize_offsets(params, start_x_m=0.0, goal_x_m=None, start=None) -> Offset
     margins returned are that figure. A coarse grid over the open square, then Nelder-Mead
     from its best point. An infeasible trial walk counts with its margin (as if
     ``walk.allow_infeasible``); offsets whose walk cannot be planned count as infinitely bad.
+
+    Parameters
+    ----------
+    params : GaitParams
+        Validated parameters; their offsets are the starting point.
+    start_x_m, goal_x_m, start
+        The walk, as for :func:`plan_walk` (a level walk of the default step count is tried
+        with at most 3 steps).
+
+    Returns
+    -------
+    OffsetResult
+        The offsets chosen (the given ones when nothing beats them) and the margins of the
+        given and of the chosen offsets.
+
     """
     # every trial is planned, feasible or not: the margin is what tells them apart
     base = params.with_overrides({'hip.optimize_offsets': False, 'hip.mode': 'offsets',

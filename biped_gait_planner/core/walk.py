@@ -460,7 +460,22 @@ class WalkPlan:
 
 # -- helpers -----------------------------------------------------------------------------
 def leg_states(params, pos, vel, acc):
-    """Return the :class:`LegState` of the left and right leg for Cartesian samples."""
+    """
+    Return the :class:`~.legs.LegState` of the left and right leg for Cartesian samples.
+
+    Parameters
+    ----------
+    params : GaitParams
+        The parameters (the leg lengths).
+    pos, vel, acc : numpy.ndarray
+        (n, 9) positions, velocities and accelerations in :data:`CARTESIAN_CHANNELS` order.
+
+    Returns
+    -------
+    list of LegState
+        The left and the right leg: hip, knee and ankle angles with two derivatives.
+
+    """
     leg = params.leg
     return [leg_ik_derivatives(
         (pos[:, 6], vel[:, 6], acc[:, 6]), (pos[:, 7], vel[:, 7], acc[:, 7]),
