@@ -22,8 +22,8 @@ from ..bag.convert import JointStateTemplate
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
 from ..core.params import GaitParams, MAX_REQUEST_STEPS, MAX_STEPS
-from ..core.timegrid import first_index_at_or_after, grid_offset_ns, last_index_at_or_before
 from ..core.planner import plan_walk
+from ..core.timegrid import first_index_at_or_after, grid_offset_ns, last_index_at_or_before
 from ..core.walk import CARTESIAN_CHANNELS
 
 #: A takeover starts at least this long after planning (the prefetch has its samples by then).
