@@ -6,6 +6,7 @@ Every bag is read twice, by rosbags' AnyReader and by the independent ``mcap`` +
 what was written.
 """
 
+import json
 import re
 import sqlite3
 import tempfile
@@ -15,6 +16,7 @@ import time
 import biped_gait_planner
 from biped_gait_planner.bag.convert import JointStateTemplate
 from biped_gait_planner.bag.errors import BagError, RecordError
+from biped_gait_planner.bag.keys import KEY_RECORDER, KEY_SUMMARY, KEY_VERSION, LEGACY_KEYS
 from biped_gait_planner.bag.qos import QosSpec
 from biped_gait_planner.bag.reader import BagReader
 from biped_gait_planner.bag.recorder import BagRecorder
@@ -165,11 +167,13 @@ def test_round_trip_with_rosbags(tmp_path, storage):
         custom = bag.custom_data
         assert bag.storage == storage
         assert bag.topics[HIP_PATH].qos == LATCHED
-    assert custom['package_version'] == biped_gait_planner.__version__
-    assert yaml.safe_load(custom['summary']) == {'duration_s': 4.5, 'num_steps': 4}
+    # One version and one summary (JSON); none under the old recorder's keys.
+    assert custom[KEY_VERSION] == biped_gait_planner.__version__
+    assert json.loads(custom[KEY_SUMMARY]) == {'duration_s': 4.5, 'num_steps': 4}
+    assert not set(LEGACY_KEYS.values()) & set(custom)
     assert yaml.safe_load(custom['params']) == {'step': {'length_m': 0.25}}
     assert yaml.safe_load(custom['plan_request']) == {'goal_x_m': 1.0}
-    assert yaml.safe_load(custom['recorder'])['dropped'] == 0
+    assert yaml.safe_load(custom[KEY_RECORDER])['dropped'] == 0
 
 
 def test_mcap_readers_agree(tmp_path):
@@ -199,8 +203,8 @@ def test_mcap_readers_agree(tmp_path):
         assert diag.status[0].message == 'late samples'
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     custom = yaml.safe_load(meta['rosbag2']['serialized_metadata'])['custom_data']
-    assert custom['package_version'] == biped_gait_planner.__version__
-    assert yaml.safe_load(custom['summary'])['num_steps'] == 4
+    assert custom[KEY_VERSION] == biped_gait_planner.__version__
+    assert json.loads(custom[KEY_SUMMARY])['num_steps'] == 4
 
 
 def stored_ros_distros(path):
@@ -231,7 +235,7 @@ def test_ros_distro_is_jazzy_everywhere(tmp_path, storage):
         assert reader.ros_distro == 'jazzy'
         assert reader.message_count == info.message_count
     with BagReader(rec.path) as bag:
-        assert yaml.safe_load(bag.custom_data['summary'])['num_steps'] == 4
+        assert json.loads(bag.custom_data[KEY_SUMMARY])['num_steps'] == 4
     with AnyReader([rec.path], default_typestore=STORE) as reader:
         assert sum(1 for _ in reader.messages()) == info.message_count
 

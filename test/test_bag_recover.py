@@ -5,12 +5,16 @@ The recorder closes an MCAP chunk (or commits sqlite3) every 0.25 s, so every me
 one second before the kill must be in the recovered bag, in order and without gaps.
 """
 
+import json
 from pathlib import Path
 import shutil
 import signal
 import time
 
+import biped_gait_planner
 from biped_gait_planner.bag.errors import BagError, BagReadError, RecordError
+from biped_gait_planner.bag.keys import (KEY_RECOVERED_FROM, KEY_RECOVERED_MESSAGES, KEY_SUMMARY,
+                                         KEY_VERSION)
 from biped_gait_planner.bag.qos import QosSpec
 from biped_gait_planner.bag.reader import BagReader
 from biped_gait_planner.bag.recorder import BagRecorder
@@ -68,9 +72,10 @@ def test_sigkill_then_recover(tmp_path, ros_env, storage):
         assert len(ks) > 500
     custom = result.custom_data
     assert custom['helper'] == 'bag_record_helper' and custom['rate_hz'] == '1000.0'
-    assert custom['recovered_messages'] == str(result.recovered)
+    assert custom[KEY_RECOVERED_MESSAGES] == str(result.recovered)
+    assert custom[KEY_VERSION] == biped_gait_planner.__version__  # written at the start
     with BagReader(out) as reader:
-        assert reader.custom_data['recovered_from'] == str(bag)
+        assert reader.custom_data[KEY_RECOVERED_FROM] == str(bag)
         assert reader.topics['/gait_planner/setpoints'].qos == QosSpec('reliable', 'volatile', 10)
     if storage == 'mcap':
         (mcap_file,) = out.glob('*.mcap')
@@ -140,15 +145,18 @@ def test_recover_any_truncation_gives_a_prefix(tmp_path):
 
 
 def test_recover_closed_sqlite_bag_and_bad_input(tmp_path):
-    rec = BagRecorder(tmp_path / 'src', storage='sqlite3', custom_data={'k': 'v'})
+    rec = BagRecorder(tmp_path / 'src', storage='sqlite3',
+                      custom_data={'k': 'v', KEY_SUMMARY: '{"ended": null}'})
     rec.add_topic('/s', 'std_msgs/msg/String', QosSpec())
     text = STORE.types['std_msgs/msg/String']
     for i in range(50):
         rec.write('/s', i, text(str(i)))
-    rec.close()
+    rec.close(summary={'ended': 'done'})
     result = recover_bag(rec.path, tmp_path / 'out')
     assert result.complete and result.message_counts == {'/s': 50}
     assert result.storage == 'sqlite3' and result.custom_data['k'] == 'v'
+    # The closing metadata's summary replaces the one given at the start.
+    assert json.loads(result.custom_data[KEY_SUMMARY]) == {'ended': 'done'}
     with BagReader(tmp_path / 'out') as reader:
         assert [m.data for _, _, m in reader.messages()] == [str(i) for i in range(50)]
     assert set(stored_ros_distros(tmp_path / 'out').values()) == {'jazzy'}

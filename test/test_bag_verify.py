@@ -10,11 +10,15 @@ changed in a copy and verify must name exactly that sample.
 import json
 from pathlib import Path
 
+from biped_gait_planner.bag import recorder as recorder_module
 from biped_gait_planner.bag.convert import JointStateTemplate
 from biped_gait_planner.bag.errors import BagReadError
+from biped_gait_planner.bag.keys import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY,
+                                         KEY_VERSION, KEY_WALK_START, LEGACY_KEYS)
 from biped_gait_planner.bag.qos import QosSpec
+from biped_gait_planner.bag.reader import BagReader
 from biped_gait_planner.bag.recorder import BagRecorder
-from biped_gait_planner.bag.verify import KEY_RATE, KEY_REQUEST, KEY_WALK_START, verify_bag
+from biped_gait_planner.bag.verify import verify_bag
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.params import load_params
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS, plan_walk
@@ -61,8 +65,7 @@ def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=
     """Record the walk as the node does; ``alter(topic, k, stamp, pos, vel)`` may change one."""
     seg = Segment(plan, rate_hz, start_ns=START_NS)
     data = {
-        'gait_planner.version': '0.1.0',
-        'gait_planner.params': plan.params.to_yaml(),
+        KEY_PARAMS: plan.params.to_yaml(),
         KEY_REQUEST: yaml.safe_dump(plan.request, sort_keys=False),
         KEY_WALK_START: str(START_NS),
         KEY_RATE: repr(float(rate_hz)),
@@ -121,6 +124,39 @@ def test_a_bag_of_the_first_release_still_verifies(tmp_path):
     bag2, _ = record_walk(tmp_path / 'other', plan, channels=['x'] + old_channels[1:],
                           custom={KEY_REQUEST: yaml.safe_dump(old, sort_keys=False)})
     assert not verify_bag(bag2).ok
+
+
+@pytest.mark.parametrize('keys', ['both', 'legacy only'])
+def test_bags_with_the_old_version_and_summary_keys_still_verify(tmp_path, plan, monkeypatch,
+                                                                 keys):
+    """
+    Bags of the recorder before ``bag/keys.py``: its own ``package_version`` and ``summary``.
+
+    ``both``: the node's ``gait_planner.version`` and ``gait_planner.summary`` too (two versions
+    and two summaries, as every bag had); ``legacy only``: none of the node's.
+    """
+    for name, legacy in LEGACY_KEYS.items():
+        constant = {KEY_VERSION: 'KEY_VERSION', KEY_SUMMARY: 'KEY_SUMMARY'}[name]
+        monkeypatch.setattr(recorder_module, constant, legacy)
+    custom = {KEY_VERSION: '0.2.0', KEY_SUMMARY: json.dumps(plan.summary)} \
+        if keys == 'both' else {}
+    bag, total = record_walk(tmp_path, plan, custom=custom)
+    with BagReader(bag) as reader:
+        stored = reader.custom_data
+    assert set(LEGACY_KEYS.values()) <= set(stored)
+    assert (KEY_VERSION in stored) == (KEY_SUMMARY in stored) == (keys == 'both')
+    result = verify_bag(bag)
+    assert result.ok, result.describe()
+    assert result.samples_by_topic == {SETPOINTS: total, JOINTS: total, TRAJECTORY: 50}
+
+
+def test_a_bag_has_one_version_and_one_summary(tmp_path, plan):
+    bag, _ = record_walk(tmp_path, plan)
+    with BagReader(bag) as reader:
+        stored = reader.custom_data
+    assert not set(LEGACY_KEYS.values()) & set(stored)
+    assert json.loads(stored[KEY_SUMMARY]) == plan.summary
+    assert KEY_VERSION in stored
 
 
 def test_verify_passes_an_honest_bag(tmp_path, plan):
@@ -220,7 +256,7 @@ def test_verify_replans_from_the_core_parameters_and_ignores_the_node_only_ones(
     from biped_gait_planner.core.params import NODE_ONLY
     stored = plan.params.to_yaml(extra=dict(NODE_ONLY, **{'record.max_bag_bytes': 12345}))
     assert 'record.max_bag_bytes: 12345' in stored
-    bag, total = record_walk(tmp_path, plan, custom={'gait_planner.params': stored})
+    bag, total = record_walk(tmp_path, plan, custom={KEY_PARAMS: stored})
     result = verify_bag(bag)
     assert result.ok, result.describe()
     assert result.samples_by_topic[SETPOINTS] == total

@@ -16,10 +16,10 @@ construction is written at once (an MCAP metadata record named ``biped_gait_plan
 section, or the table ``biped_gait_planner_custom_data`` in the sqlite3 file), so that a salvaged
 bag keeps it too.
 
-Custom data written by the recorder itself at ``close``: ``package_version``
-(``biped_gait_planner.__version__``), ``summary`` (YAML of the ``summary`` argument) and
-``recorder`` (YAML: storage, message counts, dropped messages, error).  The keys that the node
-provides are documented in :mod:`biped_gait_planner.bag.verify`.
+Custom data written by the recorder itself (the keys of :mod:`biped_gait_planner.bag.keys`):
+``gait_planner.version`` (``biped_gait_planner.__version__``, with the early custom data) and, at
+``close``, ``gait_planner.summary`` (JSON of the ``summary`` argument, replacing the one given at
+construction) and ``recorder`` (YAML: storage, message counts, dropped messages, error).
 
 The bag's ``ros_distro`` is :data:`ROS_DISTRO` (``jazzy``, the distribution whose message types
 the bag holds), in ``metadata.yaml``, in the metadata record of the MCAP file and in the sqlite3
@@ -34,6 +34,7 @@ import collections
 from dataclasses import dataclass, field
 import datetime
 import io
+import json
 import os
 from pathlib import Path
 import re
@@ -49,13 +50,11 @@ import yaml
 
 from .convert import MessageConverter
 from .errors import RecordError
+from .keys import KEY_RECORDER, KEY_SUMMARY, KEY_VERSION
 from .qos import QosSpec
 from .. import __version__, threadnames
+from ..core.params import STORAGES
 
-STORAGES = ('mcap', 'sqlite3')
-KEY_VERSION = 'package_version'
-KEY_SUMMARY = 'summary'
-KEY_RECORDER = 'recorder'
 EARLY_METADATA_NAME = 'biped_gait_planner'
 EARLY_TABLE = 'biped_gait_planner_custom_data'
 #: The ``ros_distro`` of every bag: its message definitions are ROS 2 Jazzy's.
@@ -130,6 +129,11 @@ def _custom_value(key, value):
     if isinstance(value, str):
         return value
     return yaml.safe_dump(value, sort_keys=False)
+
+
+def _summary_text(summary) -> str:
+    """Return the ``gait_planner.summary`` text of a summary: JSON (a string as it is)."""
+    return summary if isinstance(summary, str) else json.dumps(summary)
 
 
 _OPEN_RECORDERS = weakref.WeakSet()
@@ -240,6 +244,7 @@ class BagRecorder:
             self._custom_data = {k: _custom_value(k, v) for k, v in (custom_data or {}).items()}
         except ValueError as err:
             raise RecordError(directory, str(err)) from None
+        self._custom_data[KEY_VERSION] = __version__
         self.storage = storage
         self.max_queue = max_queue
         self.flush_interval_s = float(flush_interval_s)
@@ -460,7 +465,7 @@ class BagRecorder:
         Parameters
         ----------
         summary : dict, optional
-            Stored as YAML under ``custom_data['summary']``.
+            Stored as JSON under ``custom_data['gait_planner.summary']`` (a string as it is).
 
         """
         with self._close_lock:
@@ -491,9 +496,8 @@ class BagRecorder:
             self._queue.clear()
         with self._close_lock:
             custom = dict(self._custom_data)
-            custom[KEY_VERSION] = __version__
             if summary is not None:
-                custom[KEY_SUMMARY] = _custom_value(KEY_SUMMARY, summary)
+                custom[KEY_SUMMARY] = _summary_text(summary)
             with self._writer_lock:
                 writer, self._writer = self._writer, None
                 custom[KEY_RECORDER] = yaml.safe_dump({

@@ -14,7 +14,8 @@ message into a new, closed bag:
 
 The custom data are those written at the start of recording by
 :class:`~biped_gait_planner.bag.recorder.BagRecorder` (and those of the closing metadata if the
-bag was closed after all), plus ``recovered_from`` (the source bag) and ``recovered_messages``.
+bag was closed after all: those replace the early ones), plus ``recovered_from`` (the source
+bag) and ``recovered_messages`` (keys of :mod:`biped_gait_planner.bag.keys`).
 """
 
 from dataclasses import dataclass, field
@@ -35,6 +36,7 @@ from rosbags.typesys import get_types_from_idl, get_types_from_msg, get_typestor
 import yaml
 
 from .errors import BagReadError, RecordError
+from .keys import KEY_RECOVERED_FROM, KEY_RECOVERED_MESSAGES
 from .reader import bag_folder
 from .recorder import close_writer, EARLY_METADATA_NAME, EARLY_TABLE
 
@@ -193,10 +195,10 @@ def recover_bag(path, out=None) -> RecoverResult:
     except BaseException:
         close_writer(output.writer, storage)
         raise
-    custom = dict(closing)
-    custom.update(early)
-    custom['recovered_from'] = str(folder)
-    custom['recovered_messages'] = str(sum(output.counts.values()))
+    custom = dict(early)
+    custom.update(closing)  # written later: the summary given at close replaces the early one
+    custom[KEY_RECOVERED_FROM] = str(folder)
+    custom[KEY_RECOVERED_MESSAGES] = str(sum(output.counts.values()))
     try:
         for key, value in custom.items():
             output.writer.set_custom_data(str(key), str(value))

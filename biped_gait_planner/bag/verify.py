@@ -1,23 +1,12 @@
 """
 Verify a recorded walk: re-plan it from the bag's custom data and compare every sample.
 
-Custom data that the node writes (``BagRecorder(custom_data=...)``), all strings:
-
-=============================  =======================================================
-key                            value
-=============================  =======================================================
-``gait_planner.request``       YAML of ``plan.request``; ``plan_from_request``
-                               re-plans the identical walk from it (required)
-``gait_planner.walk_start_ns`` stamp of the walk's sample 0, integer ns (required)
-``gait_planner.rate_hz``       stream rate, e.g. ``'1000.0'`` (optional: with it, every
-                               stamp must lie on the grid ``start + floor(k * 1e9 / rate)``)
-``gait_planner.params``        every parameter of the walk, the node-only ones
-                               (``record.max_bag_bytes``, ...) included, as a ROS
-                               params file (for people: the request has the model's)
-``gait_planner.version``       package version (the recorder also writes ``package_version``)
-``gait_planner.summary``       plan summary, JSON (the recorder writes ``summary`` at close)
-``gait_planner.walk``          the node's walk number (for people)
-=============================  =======================================================
+It needs two of the custom data that the node writes (the keys of
+:mod:`biped_gait_planner.bag.keys`): ``gait_planner.request`` (YAML of ``plan.request``, which
+``plan_from_request`` re-plans the identical walk from) and ``gait_planner.walk_start_ns`` (the
+stamp of sample 0); with ``gait_planner.rate_hz`` every stamp must also lie on the grid
+``start + floor(k * 1e9 / rate)``.  The version and the summary are not needed: bags that carry
+them twice (the old recorder's keys too) or only under the old keys verify alike.
 
 What is compared, for every message (``t = (header.stamp - walk_start) * 1e-9``):
 
@@ -43,16 +32,10 @@ import numpy as np
 import yaml
 
 from .errors import BagReadError
+from .keys import KEY_RATE, KEY_REQUEST, KEY_WALK_START
 from .reader import BagReader
 from ..core.timegrid import grid_offset_ns, last_index_at_or_before, rate_fraction
 
-KEY_REQUEST = 'gait_planner.request'
-KEY_WALK_START = 'gait_planner.walk_start_ns'
-KEY_RATE = 'gait_planner.rate_hz'
-KEY_PARAMS = 'gait_planner.params'
-KEY_VERSION = 'gait_planner.version'
-KEY_SUMMARY = 'gait_planner.summary'
-KEY_WALK = 'gait_planner.walk'
 TOLERANCE = 1e-9
 TIME_QUANTUM_S = 1e-9
 _BLOCK = 20000

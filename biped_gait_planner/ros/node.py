@@ -50,19 +50,17 @@ from .convert import path_msg, pelvis_transform, plan_paths, status_msg, traject
 from .parameters import declare_all, node_values, parameter_value
 from .replay import qos_profile
 from .streamer import HEAD_SAMPLES, Segment, Streamer
-from .. import __version__, threadnames
+from .. import threadnames
 from ..bag.convert import JointStateTemplate
+from ..bag.keys import KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_WALK, KEY_WALK_START
 from ..bag.recorder import BagRecorder, QosSpec, RecordError
-from ..bag.verify import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_VERSION, KEY_WALK,
-                          KEY_WALK_START)
 from ..core.errors import ParameterError, PlanningError
 from ..core.legs import JOINT_NAMES
-from ..core.params import (GaitParams, MAX_BAG_BYTES, MAX_REQUEST_STEPS, MAX_STEPS, NODE_ONLY,
-                           REALTIME_PRIORITY, SPEC_BY_NAME)
+from ..core.params import (GaitParams, MAX_BAG_BYTES, MAX_REQUEST_STEPS, MAX_STEPS, NODE_NAME,
+                           NODE_ONLY, REALTIME_PRIORITY, SPEC_BY_NAME)
 from ..core.timegrid import first_index_at_or_after, grid_offset_ns, last_index_at_or_before
 from ..core.walk import CARTESIAN_CHANNELS, plan_walk
 
-NODE_NAME = 'gait_planner'
 LEAD_S = 0.15
 START_LEAD_S = 0.05
 FIRST_LEAD_S = 0.5
@@ -778,7 +776,6 @@ class GaitPlannerNode(Node):
         params = seg.info['params']
         plan = seg.plan
         return {
-            KEY_VERSION: __version__,
             KEY_PARAMS: params.to_yaml(extra=self._node_only_values),
             KEY_REQUEST: yaml.safe_dump(plan.request, sort_keys=False),
             KEY_WALK_START: str(start_ns),
