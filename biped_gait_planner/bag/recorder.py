@@ -21,30 +21,24 @@ Custom data written by the recorder itself (the keys of :mod:`biped_gait_planner
 ``close``, ``gait_planner.summary`` (JSON of the ``summary`` argument, replacing the one given at
 construction) and ``recorder`` (YAML: storage, message counts, dropped messages, error).
 
-The bag's ``ros_distro`` is :data:`ROS_DISTRO` (``jazzy``, the distribution whose message types
-the bag holds), in ``metadata.yaml``, in the metadata record of the MCAP file and in the sqlite3
-``schema`` and ``metadata`` tables. rosbags' Writer always writes ``rosbags`` there and has no
-option for it: the recorder rewrites the metadata text that the Writer hands to its storage,
-and replaces ``metadata.yaml`` atomically after the Writer has written it (a bag killed in
-between is complete, with the Writer's ``ros_distro``).
+The bag's ``ros_distro`` is :data:`~biped_gait_planner.bag.storage.ROS_DISTRO` (``jazzy``);
+what the recorder does inside rosbags' storage plugins (that rewrite, the early custom data, the
+periodic flush) is in :mod:`biped_gait_planner.bag.storage`.
 """
 
 import atexit
 import collections
 from dataclasses import dataclass, field
 import datetime
-import io
 import json
 import os
 from pathlib import Path
 import re
-import sqlite3
 import threading
 import time
 import weakref
 
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
-from rosbags.rosbag2.storage_mcap import write_record, write_string, write_uint32
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
@@ -52,13 +46,13 @@ from .convert import MessageConverter
 from .errors import RecordError
 from .keys import KEY_RECORDER, KEY_SUMMARY, KEY_VERSION
 from .qos import QosSpec
+from .storage import (close_writer, flush_storage, ROS_DISTRO, share_sqlite_connection,
+                      write_early_custom_data)
 from .. import __version__, threadnames
 from ..core.params import STORAGES
 
-EARLY_METADATA_NAME = 'biped_gait_planner'
-EARLY_TABLE = 'biped_gait_planner_custom_data'
-#: The ``ros_distro`` of every bag: its message definitions are ROS 2 Jazzy's.
-ROS_DISTRO = 'jazzy'
+__all__ = ['BagInfo', 'BagRecorder', 'close_writer', 'normalize_msgtype', 'QosSpec',
+           'RecordError', 'ROS_DISTRO', 'STORAGES']
 _PREFIX_RULE = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$')
 _TOPIC_RULE = re.compile(r'^/[A-Za-z0-9_/~{}]+$')
 _MAX_SERIAL = 9999
@@ -143,46 +137,6 @@ _OPEN_RECORDERS = weakref.WeakSet()
 def _close_at_exit():
     for recorder in list(_OPEN_RECORDERS):
         recorder.close()
-
-
-def _with_ros_distro(metadata_text):
-    """Return the YAML of a ``rosbag2_bagfile_information`` mapping with our ``ros_distro``."""
-    info = yaml.safe_load(metadata_text)
-    info['ros_distro'] = ROS_DISTRO
-    return yaml.safe_dump(info, sort_keys=False, default_flow_style=False).strip()
-
-
-def close_writer(writer, storage_name):
-    """
-    Close a rosbags Writer; the bag's ``ros_distro`` is :data:`ROS_DISTRO` everywhere.
-
-    ``storage_name`` is ``'mcap'`` or ``'sqlite3'``.
-
-    The storage gets the metadata text with it (MCAP metadata record, sqlite3 tables), then
-    ``metadata.yaml`` is replaced atomically (a temporary file renamed over it).
-    """
-    storage = writer.storage
-    close_storage = storage.close
-
-    def close(version, metadata_text):
-        if storage_name == 'sqlite3':
-            storage.cursor.execute('UPDATE schema SET ros_distro = ?', (ROS_DISTRO,))
-        close_storage(version, _with_ros_distro(metadata_text))
-    storage.close = close
-    writer.close()
-    path = Path(writer.metapath)
-    document = yaml.safe_load(path.read_text('utf8'))
-    document['rosbag2_bagfile_information']['ros_distro'] = ROS_DISTRO
-    tmp = path.with_name(f'.{path.name}.tmp')
-    try:
-        with open(tmp, 'w', encoding='utf8') as out:
-            yaml.safe_dump(document, out, sort_keys=False, default_flow_style=False)
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.lexists(tmp):
-            os.unlink(tmp)
 
 
 class BagRecorder:
@@ -311,43 +265,15 @@ class BagRecorder:
             self._writer = writer
             try:
                 if self.storage == 'sqlite3':
-                    self._share_sqlite_connection()
-                self._write_early_custom_data()
+                    # The writer thread uses the database too (always under _writer_lock).
+                    share_sqlite_connection(writer.storage)
+                write_early_custom_data(writer.storage, self.storage, self._custom_data)
             except OSError as err:
                 self._abort()
                 raise RecordError(path, f'cannot write the bag: {err.strerror or err}') \
                     from None
             return path
         raise RecordError(directory, f'more than {_MAX_SERIAL} bags named {name}*')
-
-    def _share_sqlite_connection(self):
-        # rosbags opens the database for the creating thread only; the writer thread uses it
-        # too (always under _writer_lock), so reopen it without the same-thread check.
-        storage = self._writer.storage
-        storage.conn.commit()
-        storage.conn.close()
-        storage.conn = sqlite3.connect(f'file:{storage.path}', uri=True, check_same_thread=False)
-        storage.cursor = storage.conn.cursor()
-
-    def _write_early_custom_data(self):
-        storage = self._writer.storage
-        if self.storage == 'mcap':
-            rec = io.BytesIO()
-            write_string(rec, EARLY_METADATA_NAME)
-            sub = io.BytesIO()
-            for key, value in self._custom_data.items():
-                write_string(sub, key)
-                write_string(sub, value)
-            write_uint32(rec, sub.tell())
-            rec.write(sub.getbuffer())
-            write_record(storage.bio, 0x0C, rec)
-            storage.bio.flush()
-        else:
-            storage.cursor.execute(f'CREATE TABLE IF NOT EXISTS {EARLY_TABLE}'
-                                   '(key TEXT PRIMARY KEY, value TEXT NOT NULL)')
-            storage.cursor.executemany(f'INSERT OR REPLACE INTO {EARLY_TABLE} VALUES(?, ?)',
-                                       list(self._custom_data.items()))
-            storage.conn.commit()
 
     # --- public API -----------------------------------------------------------------------
 
@@ -613,14 +539,8 @@ class BagRecorder:
             writer = self._writer
             if writer is None or writer.storage is None or self._error is not None:
                 return
-            storage = writer.storage
             try:
-                if self.storage == 'mcap':
-                    if storage.chunk.msgs:
-                        storage.close_chunk()
-                    storage.bio.flush()
-                else:
-                    storage.conn.commit()
+                flush_storage(writer.storage, self.storage)
             except Exception as err:  # noqa: B902
                 reason = err.strerror if isinstance(err, OSError) and err.strerror else err
         if reason is not None:

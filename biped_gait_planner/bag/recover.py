@@ -38,7 +38,7 @@ import yaml
 from .errors import BagReadError, RecordError
 from .keys import KEY_RECOVERED_FROM, KEY_RECOVERED_MESSAGES
 from .reader import bag_folder
-from .recorder import close_writer, EARLY_METADATA_NAME, EARLY_TABLE
+from .storage import close_writer, EARLY_METADATA_NAME, EARLY_TABLE
 
 _MAGIC = b'\x89MCAP0\r\n'
 _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA = 0x03, 0x04, 0x05, 0x06, 0x0C
