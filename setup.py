@@ -9,7 +9,7 @@ package_name = 'biped_gait_planner'
 setup(
     name=package_name,
     version='0.2.0',
-    packages=find_packages(exclude=['test', 'test.*', 'bench']),
+    packages=find_packages(exclude=['test', 'test.*', 'bench', 'harness', 'harness.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

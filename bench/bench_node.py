@@ -32,7 +32,6 @@ import time
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'bench'))
 
@@ -111,7 +110,7 @@ def _streaming_node(rate, rt=0):
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
-    from test_node_harness import Client, start_node, wait_for
+    from harness.node import Client, start_node, wait_for
     with tempfile.TemporaryDirectory() as tmp:
         env = _env(tmp)
         settings = {'stream.rate_hz': float(rate), 'walk.num_steps': 40,
@@ -133,13 +132,13 @@ def _streaming_node(rate, rt=0):
 
 
 def _node_run(rate, rt=0, load=False, window_s=WINDOW_S):
-    from test_node_harness import stamp_ns, wait_for
+    from harness.node import stamp_ns, wait_for
     out = {}
     hog = None
     with _streaming_node(rate, rt=rt) as (proc, client, cart, diags, _):
         try:
             if load:
-                from test_reliability_harness import Hog
+                from harness.reliability import Hog
                 hog = Hog(window_s + 6, processes=2)
                 time.sleep(0.5)
             base_diag = _diag_values(diags, wait_for)
@@ -180,7 +179,7 @@ def _diag_values(box, wait_for):
 def _plan_latency(client):
     """Time ~/plan as a user's node does: one persistent client, one request at a time."""
     from nav_msgs.srv import GetPlan
-    from test_reliability_harness import Services
+    from harness.reliability import Services
     services = Services(client)
     out = {}
     for steps, calls in ((10, 20), (100, 6)):
@@ -200,7 +199,7 @@ def _plan_latency(client):
 def _timer_run(rate, load=False):
     with tempfile.TemporaryDirectory() as tmp:
         env = _env(tmp)
-        from test_reliability_harness import Hog
+        from harness.reliability import Hog
         hog = Hog(WINDOW_S + 6, processes=2) if load else None
         try:
             res = subprocess.run([sys.executable, '-c', TIMER_SCRIPT, str(rate), str(WINDOW_S)],
@@ -260,8 +259,8 @@ def _recording_cost():
     bag writer threads' CPU (by their OS thread name) over the rest of the node's.
     """
     from nav_msgs.srv import GetPlan
-    from test_node_harness import wait_for
-    from test_reliability_harness import Services
+    from harness.node import wait_for
+    from harness.reliability import Services
     from biped_gait_planner.threadnames import BAG_WRITER
     cpu, writer, dropped, late, worst, counts = [], [], [], [], [], []
     with _streaming_node(RECORD_RATE_HZ) as (proc, client, cart, diags, tmp):

@@ -4,12 +4,12 @@ Benchmark figures of issue 5 (reliability): service and parameter fuzzing agains
 ``run()`` returns a flat dict (units in the key names), in about 40 s. One node process
 (200 Hz, recording, isolated ROS domain, temporary folders):
 
-- ``service_fuzz_*``: 8 clients send the hostile mix of ``test/test_reliability_services.py``
+- ``service_fuzz_*``: 8 clients send the hostile mix of ``harness/service_fuzz.py``
   at once; answer time p50/p99/max, busy refusals, node RSS growth, samples skipped;
 - ``plan_service_10_steps_recording_200hz_*``: ``~/plan`` of 10-step walks one at a time from
   a persistent client after the fuzzing, with the node recording at 200 Hz (bench_node's
   ``plan_service_10_steps_*`` is the same call at 100 Hz without recording);
-- ``param_fuzz_*``: the seeded update mix of ``test/test_reliability_params.py`` through
+- ``param_fuzz_*``: the seeded update mix of ``harness/param_fuzz.py`` through
   SetParameters: updates per second, answer p50, and mismatches with the model (0 expected).
 
 Run: ``.venv/bin/python bench/bench_reliability.py`` (prints JSON).
@@ -26,7 +26,6 @@ import time
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'bench'))
 NODE = '/gait_planner'
@@ -39,8 +38,8 @@ def _env(tmp):
 
 
 def _service_fuzz(client, services, cart, proc, log, out):
-    from test_reliability_harness import rss_mb, stamp_gaps
-    from test_reliability_services import request_worker
+    from harness.reliability import rss_mb, stamp_gaps
+    from harness.service_fuzz import request_worker
     warm = []
     threads = [threading.Thread(target=request_worker,
                                 args=(services[i], 900 + i, 20, warm,
@@ -99,8 +98,8 @@ def _sequential_plans(services, cart, out):
 def _param_fuzz(services, out, updates=400):
     from biped_gait_planner.core.params import PARAMETER_SPECS
     from rcl_interfaces.srv import GetParameters, SetParameters
-    from test_reliability_harness import param_msg, value_of
-    from test_reliability_params import predict_update, random_update
+    from harness.reliability import param_msg, value_of
+    from harness.param_fuzz import predict_update, random_update
     names = [s.name for s in PARAMETER_SPECS]
     res, _ = services.call(GetParameters, 'get_parameters', GetParameters.Request(names=names))
     current = {n: value_of(v) for n, v in zip(names, res.values)}
@@ -128,7 +127,7 @@ def _param_fuzz(services, out, updates=400):
 def run() -> dict:
     """Run every measurement and return the flat results dict."""
     from sensor_msgs.msg import JointState
-    from test_reliability_harness import Client, Services, start_node, wait_for
+    from harness.reliability import Client, Services, start_node, wait_for
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         env = _env(tmp)

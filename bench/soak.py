@@ -23,7 +23,6 @@ import time
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'bench'))
 NODE = '/gait_planner'
@@ -67,7 +66,7 @@ def soak(minutes, report_s=10.0, out=sys.stdout):
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.srv import GetPlan
     from sensor_msgs.msg import JointState
-    from test_reliability_harness import Client, rss_mb, Services, start_node, wait_for
+    from harness.reliability import Client, rss_mb, Services, start_node, wait_for
 
     with tempfile.TemporaryDirectory() as tmp:
         env = _env(tmp)

@@ -1,6 +1,11 @@
 """
 Shared pytest fixtures and session set-up of the biped_gait_planner tests.
 
+Helpers: ``test/support/`` (on ``sys.path``: ``import bag_helpers``) holds what only the tests
+use (helper processes, bag checks); the top-level ``harness`` package (the work tree is put on
+``sys.path`` after the installed packages) holds the node-process helpers that the benchmarks
+use too.
+
 Every test process talks DDS on this machine only: the session forces
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, picks a random ``ROS_DOMAIN_ID`` and
 sends ROS logs to a temporary folder, so a test run never meets a node that
@@ -21,10 +26,19 @@ ros_isolation
 """
 
 import os
+from pathlib import Path
 import random
+import sys
 import tempfile
 
 import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SUPPORT = ROOT / 'test' / 'support'
+if str(SUPPORT) not in sys.path:
+    sys.path.insert(0, str(SUPPORT))
+if str(ROOT) not in sys.path:
+    sys.path.append(str(ROOT))  # for harness/; an installed biped_gait_planner comes first
 
 DISCOVERY_RANGE = 'LOCALHOST'
 _DOMAIN_RANGE = (1, 100)

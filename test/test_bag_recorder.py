@@ -8,11 +8,11 @@ what was written.
 
 import json
 import re
-import sqlite3
 import tempfile
 import threading
 import time
 
+from bag_helpers import stored_ros_distros
 import biped_gait_planner
 from biped_gait_planner.bag.convert import JointStateTemplate
 from biped_gait_planner.bag.errors import BagError, RecordError
@@ -205,22 +205,6 @@ def test_mcap_readers_agree(tmp_path):
     custom = yaml.safe_load(meta['rosbag2']['serialized_metadata'])['custom_data']
     assert custom[KEY_VERSION] == biped_gait_planner.__version__
     assert json.loads(custom[KEY_SUMMARY])['num_steps'] == 4
-
-
-def stored_ros_distros(path):
-    """Return every ros_distro a closed bag states: metadata.yaml and its storage file's."""
-    document = yaml.safe_load((path / 'metadata.yaml').read_text())
-    found = {'metadata.yaml': document['rosbag2_bagfile_information']['ros_distro']}
-    for mcap_file in path.glob('*.mcap'):
-        with mcap_file.open('rb') as stream:
-            meta = {m.name: m.metadata for m in make_reader(stream).iter_metadata()}
-        found['mcap'] = yaml.safe_load(meta['rosbag2']['serialized_metadata'])['ros_distro']
-    for db3 in path.glob('*.db3'):
-        with sqlite3.connect(db3) as conn:
-            found['schema'] = conn.execute('SELECT ros_distro FROM schema').fetchone()[0]
-            text = conn.execute('SELECT metadata FROM metadata').fetchone()[0]
-        found['sqlite metadata'] = yaml.safe_load(text)['ros_distro']
-    return found
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])

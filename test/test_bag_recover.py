@@ -11,6 +11,7 @@ import shutil
 import signal
 import time
 
+from bag_helpers import start_helper, stored_ros_distros
 import biped_gait_planner
 from biped_gait_planner.bag.errors import BagError, BagReadError, RecordError
 from biped_gait_planner.bag.keys import (KEY_RECOVERED_FROM, KEY_RECOVERED_MESSAGES, KEY_SUMMARY,
@@ -25,8 +26,6 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
-from test_bag_recorder import stored_ros_distros
-from test_bag_signals import start_helper
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 

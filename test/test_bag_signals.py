@@ -1,39 +1,22 @@
 """
 Signals: a recorder process stopped by SIGINT or SIGTERM leaves a closed, complete bag.
 
-The helper process (``bag_record_helper.py``) records two JointState topics at 1 kHz each and
-closes its recorder from its signal path; the bag must hold exactly the messages that ``write``
-accepted, readable by rosbags and by the mcap readers.
+The helper process (``support/bag_record_helper.py``) records two JointState topics at 1 kHz
+each and closes its recorder from its signal path; the bag must hold exactly the messages that
+``write`` accepted, readable by rosbags and by the mcap readers.
 """
 
 import json
-from pathlib import Path
 import signal
-import subprocess
-import sys
 import time
 
+from bag_helpers import start_helper
 from mcap.reader import make_reader
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
-HELPER = Path(__file__).with_name('bag_record_helper.py')
-ROOT = Path(__file__).resolve().parents[1]
 STORE = get_typestore(Stores.ROS2_JAZZY)
-
-
-def start_helper(directory, env, *args):
-    """Start the recorder helper and return (process, bag path) once it records."""
-    env = dict(env)
-    env['PYTHONPATH'] = str(ROOT) + (':' + env['PYTHONPATH'] if env.get('PYTHONPATH') else '')
-    proc = subprocess.Popen([sys.executable, str(HELPER), str(directory), *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    line = proc.stdout.readline()
-    if not line.startswith('READY '):
-        proc.kill()
-        raise AssertionError(f'helper did not start: {line!r} {proc.stderr.read()}')
-    return proc, Path(line.split(' ', 1)[1].strip())
 
 
 def count_mcap(bag):

@@ -12,7 +12,7 @@ import signal
 import subprocess
 import threading
 
-from test_node_harness import wait_for
+from harness.node import wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 

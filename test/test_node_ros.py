@@ -16,6 +16,8 @@ from biped_gait_planner.bag.reader import BagReader
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from harness.node import Client, stamp_ns, start_node, stop_node, wait_for
+from harness.reliability import param_msg, value_of
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
@@ -24,8 +26,6 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from test_node_harness import Client, stamp_ns, start_node, stop_node, wait_for
-from test_reliability_harness import param_msg, value_of
 from trajectory_msgs.msg import JointTrajectory
 import yaml
 

@@ -3,11 +3,11 @@
 import signal
 import time
 
+from harness.node import Client, stamp_ns, start_node, wait_for
 from nav_msgs.srv import GetPlan
 import pytest
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import JointState
-from test_node_harness import Client, stamp_ns, start_node, wait_for
 
 NODE = '/gait_planner'
 

@@ -19,14 +19,14 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from harness.reliability import (Client, NODE, param_msg, Services, stamp_gaps, stamp_ns,
+                                 start_node, wait_for)
 import pytest
 from rcl_interfaces.srv import SetParameters
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
-from test_reliability_harness import (Client, NODE, param_msg, Services, stamp_gaps, stamp_ns,
-                                      start_node, wait_for)
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,12 +12,12 @@ import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from harness.reliability import (Client, Hog, NODE, stamp_gaps, stamp_ns, start_node,
+                                 wait_for)
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
-from test_reliability_harness import (Client, Hog, NODE, stamp_gaps, stamp_ns, start_node,
-                                      wait_for)
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 RATE_HZ = 1000.0

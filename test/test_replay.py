@@ -20,7 +20,7 @@ import pytest
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from rosbags.typesys import get_typestore, Stores
 
-HELPER = Path(__file__).with_name('replay_subscriber_helper.py')
+HELPER = Path(__file__).parent / 'support' / 'replay_subscriber_helper.py'
 ROOT = Path(__file__).resolve().parents[1]
 STORE = get_typestore(Stores.ROS2_JAZZY)
 SETPOINTS = '/gait_planner/setpoints'

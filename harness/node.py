@@ -1,7 +1,7 @@
 """
-Start the gait_planner node as its own process and talk to it with rclpy (test helper).
+Start the gait_planner node as its own process and talk to it with rclpy.
 
-Holds no tests: imported by the other ``test_node_*.py`` modules.
+Used by the node and reliability tests and by ``bench/bench_node.py``.
 """
 
 import os

@@ -1,8 +1,8 @@
 """
-Helpers of the reliability tests (issue 5): node processes, fast service calls, stream checks.
+Reliability helpers (issue 5): node processes, fast service calls, stream checks.
 
-Holds no tests: imported by the ``test_reliability_*.py`` modules and by
-``bench/bench_reliability.py`` and ``bench/soak.py``.
+Used by the ``test_reliability_*.py`` modules, ``bench/bench_reliability.py``,
+``bench/bench_node.py`` and ``bench/soak.py``.
 """
 
 import os
@@ -15,7 +15,8 @@ import time
 import numpy as np
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from test_node_harness import Client, stamp_ns, start_node, stop_node, wait_for
+
+from .node import Client, stamp_ns, start_node, stop_node, wait_for
 
 NODE = '/gait_planner'
 __all__ = ['Client', 'Hog', 'NODE', 'param_msg', 'Services', 'rss_mb', 'stamp_ns', 'start_node',
