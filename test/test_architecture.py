@@ -10,14 +10,12 @@ one). The graph must have no cycle, and no file more than MAX_LINES lines.
 import ast
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / 'biped_gait_planner'
 MAX_LINES = 600
-#: Files still over MAX_LINES, each being split by its own change (issue 12): remove a file
-#: from here when it is split; the list only shrinks, and a file under the limit fails below.
-LONG_FILES_ALLOWED = {'bag/recorder.py'}
+#: Files allowed over MAX_LINES (none since issue 12); the list only shrinks: a file under the
+#: limit fails below.
+LONG_FILES_ALLOWED = set()
 #: The node only wires: its own budget.
 NODE_MAX_LINES = 400
 #: The floors, lowest first: a module may import its own floor and those below it, never one
@@ -142,11 +140,11 @@ def test_no_file_of_the_package_is_longer_than_the_limit():
     assert set(over) <= LONG_FILES_ALLOWED, f'over {MAX_LINES} lines: {over}'
 
 
-@pytest.mark.parametrize('name', sorted(LONG_FILES_ALLOWED))
-def test_the_long_files_allowed_are_still_long(name):
-    # A file split below the limit leaves the allow-list: take it out.
+def test_the_long_files_allowed_are_still_long():
+    # A file split below the limit leaves the allow-list (empty since issue 12): take it out.
     counts = _line_counts()
-    assert counts.get(name, 0) > MAX_LINES, f'{name} is no longer over {MAX_LINES} lines'
+    short = [name for name in LONG_FILES_ALLOWED if counts.get(name, 0) <= MAX_LINES]
+    assert not short, f'no longer over {MAX_LINES} lines: {short}'
 
 
 def _floor(module):

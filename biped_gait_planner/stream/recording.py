@@ -17,10 +17,9 @@ import threading
 import numpy as np
 import yaml
 
-from .. import __version__, threadnames
+from .. import threadnames
+from ..bag.keys import KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_WALK, KEY_WALK_START
 from ..bag.recorder import BagRecorder, RecordError
-from ..bag.verify import (KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_VERSION, KEY_WALK,
-                          KEY_WALK_START)
 
 
 def unwritable(directory):
@@ -170,7 +169,6 @@ class Recording:
         """Return the bag's custom data: the request that re-plans it, every parameter, ..."""
         plan = seg.plan
         return {
-            KEY_VERSION: __version__,
             KEY_PARAMS: seg.info.params.to_yaml(extra=self._node_values),
             KEY_REQUEST: yaml.safe_dump(plan.request, sort_keys=False),
             KEY_WALK_START: str(start_ns),
