@@ -7,9 +7,9 @@ GIL, so the finisher (and the streamer's prefetch) first wait until no answer is
 computed or sent: :class:`AnswerGate`.
 """
 
-import queue
 import threading
 
+from .worker import Worker
 from .. import threadnames
 
 
@@ -62,49 +62,27 @@ class Finisher:
 
     def __init__(self, gate: AnswerGate, logger):
         self.gate = gate
-        self._logger = logger
-        self._queue = queue.SimpleQueue()
-        self._lock = threading.Lock()
-        self._backlog = 0
-        self._thread = threading.Thread(target=self._loop, name=threadnames.FINISHER,
-                                        daemon=True)
-        self._thread.start()
+        self._worker = Worker(threadnames.FINISHER, self._run, logger, 'plan finisher')
 
     @property
     def backlog(self) -> int:
         """Return how many submitted items are queued or running (any thread)."""
-        with self._lock:
-            return self._backlog
+        return self._worker.backlog
 
     def submit(self, func, *args) -> None:
         """Run on any thread: queue ``func(*args)``, counted in :attr:`backlog`."""
-        with self._lock:
-            self._backlog += 1
-        self._queue.put((func, args, True))
+        self._worker.put((func, args))
 
     def later(self, func, *args) -> None:
         """Run on any thread: queue ``func(*args)`` (e.g. a log line), not counted."""
-        self._queue.put((func, args, False))
+        self._worker.put((func, args), counted=False)
 
     def stop(self, timeout_s: float = 30.0) -> None:
         """Run on the shutting-down thread: finish what is queued, then end the thread."""
-        self._queue.put(None)
-        self._thread.join(timeout_s)
+        self._worker.stop(timeout_s)
 
-    def _loop(self):
-        """Run on the finisher thread."""
-        threadnames.name_os_thread()
-        while True:
-            item = self._queue.get()
-            if item is None:
-                return
-            func, args, counted = item
-            self.gate.wait()
-            try:
-                func(*args)
-            except Exception as exc:  # noqa: B902 - report and go on
-                self._logger.error(f'plan finisher: {exc!r}')
-            finally:
-                if counted:
-                    with self._lock:
-                        self._backlog -= 1
+    def _run(self, item):
+        """Run on the finisher thread: one item, once no answer is in progress."""
+        func, args = item
+        self.gate.wait()
+        func(*args)

@@ -9,7 +9,6 @@ the closer thread closes it, so neither the stream nor a service waits for the d
 
 import json
 import os
-import queue
 import shutil
 import tempfile
 import threading
@@ -17,6 +16,7 @@ import threading
 import numpy as np
 import yaml
 
+from .worker import Worker
 from .. import threadnames
 from ..bag.keys import KEY_PARAMS, KEY_RATE, KEY_REQUEST, KEY_SUMMARY, KEY_WALK, KEY_WALK_START
 from ..bag.recorder import BagRecorder, RecordError
@@ -71,12 +71,8 @@ class Recording:
         self._dropped = 0
         self._status = 'idle'
         self._bags = []
-        self._closing_backlog = 0
         self._retire_lock = threading.Lock()
-        self._closing = queue.SimpleQueue()
-        self._closer = threading.Thread(target=self._close_loop, name=threadnames.CLOSER,
-                                        daemon=True)
-        self._closer.start()
+        self._closer = Worker(threadnames.CLOSER, self._close_item, logger, 'bag closer')
 
     # -- figures (any thread) --------------------------------------------------------------
     @property
@@ -100,8 +96,7 @@ class Recording:
     @property
     def closing_backlog(self) -> int:
         """Return how many bags wait for the closer."""
-        with self._lock:
-            return self._closing_backlog
+        return self._closer.backlog
 
     def dropped(self, active=None) -> int:
         """Return the messages dropped by closed bags and by ``active``'s bag."""
@@ -204,37 +199,23 @@ class Recording:
         self._queue_close(rec, seg, reason, True)
 
     def _queue_close(self, rec, seg, reason, remove):
-        with self._lock:
-            self._closing_backlog += 1
-        self._closing.put((rec, seg, reason, remove))
+        self._closer.put((rec, seg, reason, remove))
 
     def stop(self, segments) -> None:
         """Run on the shutting-down thread: end the closer, then close ``segments``' bags."""
-        self._closing.put(None)
-        self._closer.join(10.0)
+        self._closer.stop(10.0)
         for seg, reason in segments:
             if seg is not None and seg.recorder is not None:
                 rec, seg.recorder = seg.recorder, None
                 self._close(rec, seg, reason)
 
-    def _close_loop(self):
-        """Run on the closer thread."""
-        threadnames.name_os_thread()
-        while True:
-            item = self._closing.get()
-            if item is None:
-                return
-            rec, segment, reason, remove = item
-            try:
-                if remove:
-                    close_and_remove(rec, reason)
-                else:
-                    self._close(rec, segment, reason)
-            except Exception as exc:  # noqa: B902 - report and go on
-                self._logger.error(f'bag closer: {exc!r}')
-            finally:
-                with self._lock:
-                    self._closing_backlog -= 1
+    def _close_item(self, item):
+        """Run on the closer thread: close a bag (and remove it when discarded)."""
+        rec, segment, reason, remove = item
+        if remove:
+            close_and_remove(rec, reason)
+        else:
+            self._close(rec, segment, reason)
 
     def _close(self, rec, segment, reason):
         """Run on the closer thread (or at shutdown): close a walk's bag with its summary."""
