@@ -20,13 +20,14 @@ ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_AUTOMATIC_DISCOVERY_RANGE
 LOCAL := env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-.PHONY: help venv run test pytest bench colcon-check figures docs constraints clean
+.PHONY: help venv run test test-loaded pytest bench colcon-check figures docs constraints clean
 
 help:
 	@echo 'make venv          create .venv from requirements.txt (PyPI) and install the package'
 	@echo "make run           start the node gait_planner with config/table1.yaml (Ctrl-C stops;"
 	@echo "                   ARGS='-p name:=value ...' passes parameters)"
 	@echo 'make test          make pytest, then make colcon-check (fails if either fails)'
+	@echo 'make test-loaded   make test with two CPU hogs running (a busy machine)'
 	@echo 'make pytest        the whole pytest suite (PYTEST_ARGS=..., TEST_TIMEOUT=300)'
 	@echo 'make colcon-check  colcon build + colcon test of the package in a temporary workspace'
 	@echo 'make bench         benchmarks (bench/run.py), results in bench/results.json'
@@ -68,6 +69,12 @@ run: $(STAMP)
 test: $(STAMP)
 	@rc=0; $(MAKE) --no-print-directory pytest || rc=1; \
 	  $(MAKE) --no-print-directory colcon-check || rc=1; exit $$rc
+
+# The suite must stay green on a busy machine: make test with both cores kept busy.
+test-loaded: $(STAMP)
+	@echo '== make test-loaded: make test with two CPU hogs running'
+	@hogs=''; for i in 1 2; do (while :; do :; done) & hogs="$$hogs $$!"; done; \
+	  trap 'kill $$hogs 2>/dev/null' EXIT; $(MAKE) --no-print-directory test
 
 pytest: $(STAMP)
 	cd $(ROOT) && $(LOCAL) $(PY) -m pytest test -q --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)

@@ -7,15 +7,17 @@ use (helper processes, bag checks); the top-level ``harness`` package (the work 
 use too.
 
 Every test process talks DDS on this machine only: the session forces
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, picks a random ``ROS_DOMAIN_ID`` and
-sends ROS logs to a temporary folder, so a test run never meets a node that
-``make run`` (or another test run) has started.
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, claims a ``ROS_DOMAIN_ID`` and sends ROS logs
+to a temporary folder, so a test run never meets a node that ``make run`` (domain 0) or
+another test run has started. A domain is claimed with an exclusive lock on
+``<tmp>/biped_gait_ros_domains/<id>.lock`` (1..100, tried in random order) and held until
+the fixture (or the session) ends: two runs on one machine never share one.
 
 Fixtures
 --------
 ros_env
     A fresh environment ``dict`` for a subprocess that starts ROS nodes: a copy of
-    ``os.environ`` with its own random ``ROS_DOMAIN_ID`` (1..100),
+    ``os.environ`` with a ``ROS_DOMAIN_ID`` of its own (claimed, 1..100),
     ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and ``ROS_LOG_DIR`` in the test's
     ``tmp_path``. Pass it as ``subprocess.Popen(..., env=ros_env)``.
 ros_env_module
@@ -25,6 +27,7 @@ ros_isolation
     tests that call ``rclpy.init()`` in-process; returns the dict.
 """
 
+import fcntl
 import os
 from pathlib import Path
 import random
@@ -43,9 +46,33 @@ if str(ROOT) not in sys.path:
 DISCOVERY_RANGE = 'LOCALHOST'
 _DOMAIN_RANGE = (1, 100)
 _random = random.SystemRandom()
+DOMAIN_LOCKS = Path(tempfile.gettempdir()) / 'biped_gait_ros_domains'
+_session_domain = []   # the session's claim, held for the process's life
 
 
-def make_ros_env(log_dir, domain_id=None, base=None):
+def claim_domain():
+    """
+    Return (domain_id, lock): a ROS domain that no other test process here holds.
+
+    The lock is an open file with an exclusive ``flock``; closing it (or the process's end)
+    releases the domain.
+    """
+    DOMAIN_LOCKS.mkdir(exist_ok=True)
+    ids = list(range(_DOMAIN_RANGE[0], _DOMAIN_RANGE[1] + 1))
+    _random.shuffle(ids)
+    for domain_id in ids:
+        lock = open(DOMAIN_LOCKS / f'{domain_id}.lock', 'w')
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.close()
+            continue
+        return domain_id, lock
+    raise RuntimeError(f'every ROS domain {_DOMAIN_RANGE[0]}-{_DOMAIN_RANGE[1]} is held by '
+                       f'another test process (locks in {DOMAIN_LOCKS})')
+
+
+def make_ros_env(log_dir, domain_id, base=None):
     """
     Build an isolated ROS environment dictionary.
 
@@ -53,8 +80,8 @@ def make_ros_env(log_dir, domain_id=None, base=None):
     ----------
     log_dir : str or os.PathLike
         Folder for ``ROS_LOG_DIR`` (created if missing).
-    domain_id : int, optional
-        ``ROS_DOMAIN_ID``; random in 1..100 if not given.
+    domain_id : int
+        ``ROS_DOMAIN_ID`` (one claimed with :func:`claim_domain`).
     base : dict, optional
         Environment to start from; ``os.environ`` if not given.
 
@@ -65,8 +92,6 @@ def make_ros_env(log_dir, domain_id=None, base=None):
 
     """
     env = dict(os.environ if base is None else base)
-    if domain_id is None:
-        domain_id = _random.randint(*_DOMAIN_RANGE)
     os.makedirs(log_dir, exist_ok=True)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = DISCOVERY_RANGE
@@ -86,7 +111,9 @@ def pytest_configure(config):
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = DISCOVERY_RANGE
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     os.environ.pop('ROS_STATIC_PEERS', None)
-    os.environ['ROS_DOMAIN_ID'] = str(_random.randint(*_DOMAIN_RANGE))
+    domain_id, lock = claim_domain()
+    _session_domain.append(lock)
+    os.environ['ROS_DOMAIN_ID'] = str(domain_id)
     if not os.environ.get('ROS_LOG_DIR'):
         os.environ['ROS_LOG_DIR'] = tempfile.mkdtemp(prefix='biped_gait_ros_log_')
 
@@ -94,13 +121,21 @@ def pytest_configure(config):
 @pytest.fixture
 def ros_env(tmp_path):
     """Return an isolated environment dict for a subprocess that starts ROS nodes."""
-    return make_ros_env(tmp_path / 'ros_log')
+    domain_id, lock = claim_domain()
+    try:
+        yield make_ros_env(tmp_path / 'ros_log', domain_id)
+    finally:
+        lock.close()
 
 
 @pytest.fixture(scope='module')
 def ros_env_module(tmp_path_factory):
     """Return an isolated environment dict shared by the tests of one module."""
-    return make_ros_env(tmp_path_factory.mktemp('ros_log'))
+    domain_id, lock = claim_domain()
+    try:
+        yield make_ros_env(tmp_path_factory.mktemp('ros_log'), domain_id)
+    finally:
+        lock.close()
 
 
 @pytest.fixture
