@@ -404,23 +404,22 @@ def test_size_limit(tmp_path):
         assert bag.message_count == info.message_counts[SETPOINTS]
 
 
-def test_throughput_keeps_up_with_two_kilohertz(tmp_path):
-    """The writer converts and writes 9-channel rclpy JointStates well above 2000/s."""
+def test_a_burst_of_4000_messages_is_written_whole(tmp_path):
+    """
+    Two seconds of a 2 kHz stream queued at once are all written and read back.
+
+    The speed is the bench's (``bench/bench_bag.py``: record_*_throughput_msgs_per_s).
+    """
     names = [f'ch{i}' for i in range(9)]
     msgs = [rclpy_joint_state(k, names) for k in range(4000)]
     rec = BagRecorder(tmp_path, max_queue=10000)
     rec.add_topic(SETPOINTS, 'sensor_msgs/msg/JointState', QosSpec())
-    start = time.perf_counter()
     for k, msg in enumerate(msgs):
         rec.write(SETPOINTS, k, msg)
-    enqueued = time.perf_counter()
     info = rec.close()
-    elapsed = time.perf_counter() - start
-    rate = len(msgs) / elapsed
-    print(f'recorder: {rate:.0f} messages/s, write() {1e6 * (enqueued - start) / len(msgs):.2f} '
-          'us per call')
     assert info.dropped == 0 and info.message_counts[SETPOINTS] == 4000
-    assert rate > 4000
+    with BagReader(rec.path) as bag:
+        assert bag.message_count == 4000
 
 
 def _joint_state_values(n):
