@@ -114,8 +114,7 @@ def soak(minutes, report_s=10.0, out=sys.stdout):
                                                                 'nan')),
                            'max_late_ms': float(diag.get('max_lateness_ms', 'nan')),
                            'recording_dropped': int(diag.get('recording_dropped', 0)),
-                           'recording_errors': int(diag.get('recording_errors', 0)),
-                           'node_skipped': int(diag.get('skipped_samples', 0))}
+                           'recording_errors': int(diag.get('recording_errors', 0))}
                     rows.append(row)
                     print(json.dumps(row), file=out, flush=True)
                     next_report += report_s

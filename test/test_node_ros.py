@@ -145,7 +145,6 @@ def test_streams_on_the_grid_with_paths_and_trajectory(running):
     assert left.poses[0].pose.position.y > 0  # left foot at +hip_width/2
     diag = _diag(running)
     assert diag['state'] in ('walking', 'standing')
-    assert diag['skipped_samples'] == '0'
     assert float(diag['ik_reach_ratio']) <= 1.0
     assert 'stability_margin_m' in diag and 'realtime_status' in diag
 

@@ -42,7 +42,7 @@ def values(streamer, session, recording, params, realtime_priority, counts) -> d
     out = {
         'state': state,
         'samples_published': stats['published'], 'late_samples': stats['late'],
-        'skipped_samples': stats['skipped'], 'max_lateness_ms': stats['max_late_ms'],
+        'max_lateness_ms': stats['max_late_ms'],
         'p50_lateness_ms': stats['p50_late_ms'], 'p99_lateness_ms': stats['p99_late_ms'],
         'recent_window_s': RECENT_WINDOW_S,
         'recent_p50_lateness_ms': stats['recent_p50_late_ms'],

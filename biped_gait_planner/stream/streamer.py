@@ -171,7 +171,6 @@ class Stats:
         self.published = 0
         self.late = 0
         self.max_late_ns = 0
-        self.skipped = 0
         self.lateness = np.zeros(LATENESS_WINDOW, dtype=np.int64)
         self.switches = 0
 
@@ -186,7 +185,7 @@ class Stats:
         n = min(published, LATENESS_WINDOW)
         window = self.lateness[:n] if n else np.zeros(1, dtype=np.int64)
         out = {
-            'published': published, 'late': self.late, 'skipped': self.skipped,
+            'published': published, 'late': self.late,
             'max_late_ms': self.max_late_ns * 1e-6,
             'p50_late_ms': float(np.percentile(window, 50)) * 1e-6,
             'p99_late_ms': float(np.percentile(window, 99)) * 1e-6,
