@@ -59,10 +59,11 @@ class Client:
     """An rclpy node in the test process, spun by a background thread."""
 
     def __init__(self, env, name='test_client'):
-        for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOG_DIR'):
+        for key in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOG_DIR'):
             os.environ[key] = env[key]
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        # The domain is the context's own: the process environment keeps the session's.
+        rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']))
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

@@ -47,7 +47,12 @@ DISCOVERY_RANGE = 'LOCALHOST'
 _DOMAIN_RANGE = (1, 100)
 _random = random.SystemRandom()
 DOMAIN_LOCKS = Path(tempfile.gettempdir()) / 'biped_gait_ros_domains'
-_session_domain = []   # the session's claim, held for the process's life
+_session_domain = []   # the session's claim (domain_id, lock), held for the process's life
+
+
+def session_domain() -> int:
+    """Return the ROS domain this test process claimed at the start of the session."""
+    return _session_domain[0][0]
 
 
 def claim_domain():
@@ -112,7 +117,7 @@ def pytest_configure(config):
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     os.environ.pop('ROS_STATIC_PEERS', None)
     domain_id, lock = claim_domain()
-    _session_domain.append(lock)
+    _session_domain.append((domain_id, lock))
     os.environ['ROS_DOMAIN_ID'] = str(domain_id)
     if not os.environ.get('ROS_LOG_DIR'):
         os.environ['ROS_LOG_DIR'] = tempfile.mkdtemp(prefix='biped_gait_ros_log_')

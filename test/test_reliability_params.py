@@ -33,7 +33,7 @@ from sensor_msgs.msg import JointState
 #: Fixed in CI (reproducible); ``BIPED_FUZZ_SEED=N make pytest`` explores other sequences.
 SEED = int(os.environ.get('BIPED_FUZZ_SEED', '20260505'))
 UPDATES = 1100
-PLAN_EVERY = 45
+PLAN_EVERY = 30
 RATE_HZ = 200.0
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
 
@@ -84,7 +84,8 @@ def _plannable(rng, current, initial):
     """
     Return values back at ``initial`` except up to three fuzzed ones, valid together.
 
-    Valid means a walk of the request's length (0.8 m) from rest can be planned with them:
+    Valid means a walk of the request's length (0.8 m) from rest, and one taking over a walk
+    of the initial values at a step boundary, can be planned with them:
     fuzzed values that make every walk infeasible (a long double support, a short foot, ...)
     are dropped first, so most requests are valid ones and the plans compared are many.
     """
@@ -95,7 +96,15 @@ def _plannable(rng, current, initial):
         candidate.update({n: current[n] for n in keep})
         candidate['stream.autostart'] = True
         try:
-            plan_walk(GaitParams.from_mapping(candidate), start_x_m=0.0, goal_x_m=0.8)
+            params = GaitParams.from_mapping(candidate)
+            plan_walk(params, start_x_m=0.0, goal_x_m=0.8)
+            # ... and taking over, at a step boundary, a walk of the node's initial parameters
+            # (the node continues the streamed walk: e.g. hip.mode offsets taking over a zmp
+            # walk leaves the double support by 70 mm)
+            base = plan_walk(GaitParams.from_mapping(dict(initial, **{
+                'stream.autostart': True})), start_x_m=0.0, goal_x_m=2.0)
+            state = base.boundary_state(base.swing_start_s[min(2, len(base.swing_start_s) - 1)])
+            plan_walk(params, start=state, goal_x_m=float(state.hip_x[0]) + 0.8)
             return candidate, keep
         except (ParameterError, PlanningError):
             keep.pop()
@@ -231,12 +240,17 @@ def test_parameter_fuzzing_through_the_services(node):
             else final[name] == value, name
     assert counts['updates'] >= 1000 and counts['accepted'] > 300 and counts['rejected'] > 300
     assert counts['batched'] > 50 and counts['atomic'] > 50 and counts['read_only'] > 20
-    assert state['checked'] >= 15 and state['kept'] >= 20, state
+    refusals = [ln[ln.index('~/plan'):][:300] for ln in node['log'].read_text().splitlines()
+                if '~/plan (' in ln and ' rejected: ' in ln]
+    assert state['checked'] >= 15 and state['kept'] >= 20, (state['checked'], state['kept'],
+                                                            refusals[-12:])
+    # Every refusal is one the planner names (a feasibility or parameter rule), none a crash.
+    assert not [r for r in refusals if 'the planner failed (' in r], refusals
     _check_stream(cart, state['segments'], node['log'].read_text()[-6000:])
     assert proc.poll() is None
     print('param fuzz', counts, 'plans checked', state['checked'], 'refused', state['refused'],
           'busy retried', state.get('busy', 0),
-          'fuzzed values in checked plans', state['kept'])
+          'fuzzed values in checked plans', state['kept'], 'refusals', refusals)
 
 
 def _check_result(result, ok, reason, decider, names, what):

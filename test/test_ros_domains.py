@@ -5,11 +5,10 @@ Two runs of the suite on one machine once met in the same domain (random ids in 
 each domain is held with a lock file for as long as its fixture lives.
 """
 
-import os
 import subprocess
 import sys
 
-from conftest import claim_domain, DOMAIN_LOCKS
+from conftest import claim_domain, DOMAIN_LOCKS, session_domain
 
 PROBE = """
 import fcntl, sys
@@ -42,6 +41,6 @@ def test_a_claimed_domain_is_held_from_other_processes_until_released():
 
 
 def test_the_session_and_the_fixtures_hold_their_domains(ros_env):
-    assert _probe(int(os.environ['ROS_DOMAIN_ID'])) == 'held'     # the session's
+    assert _probe(session_domain()) == 'held'                     # the session's
     assert _probe(int(ros_env['ROS_DOMAIN_ID'])) == 'held'        # this test's
-    assert ros_env['ROS_DOMAIN_ID'] != os.environ['ROS_DOMAIN_ID']
+    assert int(ros_env['ROS_DOMAIN_ID']) != session_domain()
