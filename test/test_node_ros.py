@@ -459,10 +459,15 @@ def test_diagnostics_judge_the_recent_window_and_name_the_last_refusal(running):
     assert float(values['joint_limit_clearance_rad']) > 0.0
     refusals = int(values['plan_refusals'])
     assert len(_plan(running, math.nan).poses) == 0
-    assert wait_for(lambda: status() is not None and 'rejected' in status().message, 5.0)
-    assert status().level >= DiagnosticStatus.WARN
-    values = {kv.key: kv.value for kv in status().values}
-    assert int(values['plan_refusals']) == refusals + 1
+
+    def after_refusal():   # the first status that counts this refusal (an earlier test's
+        st = status()      # refusal may still be in the 10 s window before it)
+        values = {kv.key: kv.value for kv in st.values} if st is not None else {}
+        return st if int(values.get('plan_refusals', -1)) == refusals + 1 else None
+    assert wait_for(lambda: after_refusal() is not None, 5.0)
+    refused = after_refusal()
+    assert refused.level >= DiagnosticStatus.WARN and 'goal x = nan' in refused.message
+    values = {kv.key: kv.value for kv in refused.values}
     assert values['last_refused_request'].startswith('~/plan (start x = 0 (odom), goal x = nan')
     # Ten seconds later the refusal is history: named in the values, not a problem any more.
     assert wait_for(lambda: 'rejected' not in status().message, 30.0), status().message
