@@ -102,6 +102,9 @@ class GaitPlannerNode(Node):
         self._pub_trajectory = publisher('trajectory', JointTrajectory, 1, transient=True)
         self._pub_diagnostics = publisher('diagnostics', DiagnosticArray, 10,
                                           topic='/diagnostics')
+        # Read by the streaming thread for every sample: looked up once here.
+        self._setpoints_topic = self._pub_setpoints.topic_name
+        self._joints_topic = self._pub_joints.topic_name
 
         logger = self.get_logger()
         self._gate = AnswerGate()
@@ -213,10 +216,10 @@ class GaitPlannerNode(Node):
         # Each message is recorded right after it was published (and only then).
         self._pub_setpoints.publish(cart)
         if rec is not None:
-            rec.write(self._topics['setpoints'][0], stamp_ns, cart)
+            rec.write(self._setpoints_topic, stamp_ns, cart)
         self._pub_joints.publish(joints)
         if rec is not None:
-            rec.write(self._topics['joint_setpoints'][0], stamp_ns, joints)
+            rec.write(self._joints_topic, stamp_ns, joints)
 
     # ------------------------------------------------------------------ services
     def _release_after_send(self, service):

@@ -70,7 +70,6 @@ class Recording:
         self._errors = 0
         self._dropped = 0
         self._status = 'idle'
-        self._bags = []
         self._retire_lock = threading.Lock()
         self._closer = Worker(threadnames.CLOSER, self._close_item, logger, 'bag closer')
 
@@ -86,12 +85,6 @@ class Recording:
         """Return how many bags failed to open, close or record to the end."""
         with self._lock:
             return self._errors
-
-    @property
-    def bags(self) -> list:
-        """Return the folders of the bags written (not discarded)."""
-        with self._lock:
-            return list(self._bags)
 
     @property
     def closing_backlog(self) -> int:
@@ -134,7 +127,7 @@ class Recording:
         walk = seg.info.walk
         try:
             rec = BagRecorder(self.directory, storage=seg.info.params.record.storage,
-                              custom_data=self.custom_data(seg, start_ns),
+                              custom_data=self._custom_data(seg, start_ns),
                               max_bag_bytes=self._max_bag_bytes, prefix=self._prefix, walk=walk,
                               on_error=lambda err: self._on_record_error(walk, err))
             for topic, msgtype, qos in self._topics.values():
@@ -149,8 +142,6 @@ class Recording:
             return
         path = getattr(rec, 'path', None)
         with self._lock:
-            if path is not None:
-                self._bags.append(str(path))
             self._status = f'recording walk {walk}' + (f' to {path}' if path else '')
         if path is not None:
             self._logger.info(f'walk {walk}: recording to {path}')
@@ -160,7 +151,7 @@ class Recording:
         self._count_error(f'error: walk {walk}: {err}')
         self._logger.error(f'recording of walk {walk} stopped: {err}; streaming goes on')
 
-    def custom_data(self, seg, start_ns) -> dict:
+    def _custom_data(self, seg, start_ns) -> dict:
         """Return the bag's custom data: the request that re-plans it, every parameter, ..."""
         plan = seg.plan
         return {
@@ -191,10 +182,6 @@ class Recording:
             rec = rec.cancel()  # None: never opened, and now it will not be
         if rec is None:
             return
-        path = str(getattr(rec, 'path', ''))
-        with self._lock:
-            if path in self._bags:
-                self._bags.remove(path)
         # Closing costs tens of milliseconds (metadata YAML): off the service's thread.
         self._queue_close(rec, seg, reason, True)
 
