@@ -22,6 +22,10 @@ class ParameterError(ValueError):
         self.rule = rule
         super().__init__(f'{name} = {value!r}: {rule}')
 
+    def __reduce__(self):
+        """Return how to rebuild the error (it crosses to and from a planning process)."""
+        return type(self), (self.name, self.value, self.rule)
+
 
 class PlanningError(RuntimeError):
     """
@@ -37,3 +41,7 @@ class PlanningError(RuntimeError):
         self.step = step
         self.time_s = time_s
         super().__init__(message)
+
+    def __reduce__(self):
+        """Return how to rebuild the error (it crosses to and from a planning process)."""
+        return type(self), (self.args[0], self.name, self.step, self.time_s)

@@ -217,6 +217,17 @@ class WalkPlan:
         self._summary: dict = None
         self._lazy_lock = threading.Lock()
 
+    def __getstate__(self):
+        """Return the plan's state to pickle (a plan crosses from a planning process)."""
+        state = self.__dict__.copy()
+        del state['_lazy_lock']
+        return state
+
+    def __setstate__(self, state):
+        """Restore a pickled plan."""
+        self.__dict__.update(state)
+        self._lazy_lock = threading.Lock()
+
     # -- figures (computed on first use: a plan is ready to stream before them) ----------
     def check_times_s(self) -> np.ndarray:
         """Return the times of the whole-walk checks: every 5 ms and every phase boundary."""

@@ -20,7 +20,7 @@ import functools
 import numpy as np
 from scipy import sparse
 from scipy.interpolate import BSpline, PPoly
-from scipy.sparse.linalg import splu
+from scipy.linalg import cho_solve_banded, cholesky_banded
 
 from .dynamics import body_wrench, GRAVITY_M_S2, multibody_wrench
 from .errors import PlanningError
@@ -99,13 +99,48 @@ def _knots(plan):
 @functools.lru_cache(maxsize=BASIS_CACHE_SIZE)
 def _bases(knots_bytes, t_bytes):
     """
-    Return the CSC design matrices of x and its 2nd and 3rd derivative at the fit times.
+    Return the design rows of x and of its first three derivatives at the fit times, banded.
 
-    Cached (read only): walks of the same timing and step count share their knots and fit
-    times, so a re-plan (a new goal of the same length, a takeover) builds them once.
+    A cubic B-spline has at most four basis functions non-zero at a time: row i of each
+    design matrix is ``values[i]`` (4,) in the columns ``first[i]`` to ``first[i] + 3``.
+    Returns (first (n,), four (n, 4) arrays: orders 0 to 3). Cached (read only): walks of
+    the same timing and step count share their knots and fit times, so a re-plan (a new goal
+    of the same length, a takeover) builds them once.
     """
     knots, t = np.frombuffer(knots_bytes), np.frombuffer(t_bytes)
-    return tuple(_basis(knots, 3, t, order).tocsc() for order in (0, 2, 3))
+    n = len(knots) - 4
+    first = np.clip(np.searchsorted(knots, t, side='right') - 4, 0, n - 4)
+    bands = []
+    for order in range(4):
+        matrix = _basis(knots, 3, t, order).tocoo()
+        column = matrix.col - first[matrix.row]
+        if column.size and (column.min() < 0 or column.max() > 3):
+            raise PlanningError('the ZMP hip fit: the spline basis is not banded (hip.mode zmp)')
+        values = np.zeros((len(t), 4))
+        np.add.at(values, (matrix.row, column), matrix.data)
+        bands.append(values)
+    return first, tuple(bands)
+
+
+def _times(rows, first, coefficients):
+    """Return ``design @ coefficients`` for banded design rows."""
+    return sum(rows[:, k] * coefficients[first + k] for k in range(4))
+
+
+def _transposed_times(rows, first, values, n):
+    """Return ``design.T @ values`` (n,) for banded design rows."""
+    return sum(np.bincount(first + k, weights=rows[:, k] * values, minlength=n)
+               for k in range(4))
+
+
+def _normal_band(rows, first, n):
+    """Return ``design.T @ design`` in the upper banded form of scipy.linalg, (4, n)."""
+    band = np.zeros((4, n))
+    for p in range(4):
+        for q in range(p, 4):
+            band[3 - (q - p)] += np.bincount(first + q, weights=rows[:, p] * rows[:, q],
+                                             minlength=n)
+    return band
 
 
 def _end_coefficients(knots, start, end_x_m):
@@ -177,17 +212,18 @@ def _moving_mass(body):
     return mass, mx / mass, mz / mass
 
 
-def _legs_reaction(params, t, cartesian, hip_x, body, moving):
+def _legs_reaction(params, cartesian, hip_x, body, moving):
     """
     Return the legs' part of the ground reaction (force x, z, moment) not in ``moving``.
 
-    ``cartesian`` is (position, velocity, acceleration) of the walk at ``t``; the PPoly
-    ``hip_x`` replaces their hip x column (the feet and the hip z do not change). ``moving``
-    is the (mass, cx, cz) the fit moves with the hip; None when a leg cannot reach a pose.
+    ``cartesian`` is (position, velocity, acceleration) of the walk at the fit times;
+    ``hip_x`` (position, velocity, acceleration arrays) replaces their hip x column (the feet
+    and the hip z do not change). ``moving`` is the (mass, cx, cz) the fit moves with the
+    hip. Returns None when a leg cannot reach a pose.
     """
     pos, vel, acc = (a.copy() for a in cartesian)
-    for order, a in enumerate((pos, vel, acc)):
-        a[:, 6] = hip_x(t, order)
+    for values, a in zip(hip_x, (pos, vel, acc)):
+        a[:, 6] = values
     hip = ((pos[:, 6], pos[:, 7]), (acc[:, 6], acc[:, 7]))
     whole = multibody_wrench(body, hip, (pos[:, 8], 0.0, acc[:, 8]),
                              leg_states(params, pos, vel, acc))
@@ -222,7 +258,7 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
                         [duration]])
     knots = _knots(plan)
     build = _bases if len(t) <= BASIS_CACHE_MAX_SAMPLES else _bases.__wrapped__
-    b0, b2, b3 = build(knots.tobytes(), t.tobytes())
+    first, (b0, b1, b2, b3) = build(knots.tobytes(), t.tobytes())
     fixed = _end_coefficients(knots, hip_start, end_x_m)
     n = len(knots) - 4
     free = slice(3, n - 3)
@@ -247,29 +283,37 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     near = np.abs(t[:, None] - events[None, :]).min(axis=1) if len(t) * len(events) < 4e6 \
         else np.abs(t - events[np.clip(np.searchsorted(events, t), 0, len(events) - 1)])
     weight = np.where(near < EVENT_WINDOW_S, EVENT_WEIGHT, 1.0)
-    a = (sparse.diags(weight) @ (b0 - sparse.diags(height / g_z) @ b2)).tocsc()
-    jerk = b3.tocsc()
-    af, jf = a[:, free], jerk[:, free]
-    solve = splu((af.T @ af + JERK_WEIGHT * (jf.T @ jf)).tocsc()).solve
-    offset = a @ fixed
-    jerk_offset = JERK_WEIGHT * (jf.T @ (jerk @ fixed))
+    # Least squares |a c - b|^2 + JERK_WEIGHT |jerk c|^2 over the free coefficients: the
+    # normal equations are banded (bandwidth 3) and positive definite (Cholesky).
+    a = weight[:, None] * (b0 - (height / g_z)[:, None] * b2)
+    normal = (_normal_band(a, first, n) + JERK_WEIGHT * _normal_band(b3, first, n))[:, free]
+    for d in range(1, 4):
+        normal[3 - d, :d] = 0.0  # above the free block
+    try:
+        factor = cholesky_banded(normal)
+    except np.linalg.LinAlgError:
+        raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)') from None
+    offset = _times(a, first, fixed)
+    jerk_offset = JERK_WEIGHT * _transposed_times(b3, first, _times(b3, first, fixed), n)
     legs = (0.0, 0.0, 0.0)
-    hip_x = None
+    coefficients = fixed
     for iteration in range(ITERATIONS if multibody else 1):
         if iteration:
-            legs = _legs_reaction(plan.params, t, (position, velocity, acceleration), hip_x,
-                                  body, (mass, cx, cz))
+            hip = tuple(_times(rows, first, coefficients) for rows in (b0, b1, b2))
+            legs = _legs_reaction(plan.params, (position, velocity, acceleration), hip, body,
+                                  (mass, cx, cz))
             if legs is None:
                 break  # a leg cannot reach: the planner's reach check names it
         legs_fx, legs_fz, legs_m = legs
         b = weight * (ref + (legs_m - (line_c + ref * slope) * legs_fx + ref * legs_fz)
                       / (mass * g_z) - cx)
+        rhs = _transposed_times(a, first, b - offset, n) - jerk_offset
         coefficients = fixed.copy()
-        coefficients[free] = solve(af.T @ (b - offset) - jerk_offset)
+        coefficients[free] = cho_solve_banded((factor, False), rhs[free])
         if not np.isfinite(coefficients).all():
             raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)')
-        hip_x = PPoly.from_spline(BSpline(knots, coefficients, 3, extrapolate=False))
-        keep = np.diff(hip_x.x) > 0.0
-        hip_x = PPoly.construct_fast(hip_x.c[:, keep], np.append(hip_x.x[:-1][keep], duration),
-                                     extrapolate=False)
+    hip_x = PPoly.from_spline(BSpline(knots, coefficients, 3, extrapolate=False))
+    keep = np.diff(hip_x.x) > 0.0
+    hip_x = PPoly.construct_fast(hip_x.c[:, keep], np.append(hip_x.x[:-1][keep], duration),
+                                 extrapolate=False)
     return hip_x

@@ -11,6 +11,8 @@ each runs:
   one sample per absolute deadline and records the same bytes (non-blocking); at a takeover it
   calls :meth:`WalkSession.on_switch`;
 - the streamer's prefetch thread: a walk's samples in chunks, ahead of the stream;
+- the planning worker (:class:`PlanWorker`): a process of its own that plans the walks, so
+  that planning does not share the stream's GIL;
 - the finisher (:class:`Finisher`), after the ~/plan answer is sent: the plan topics
   (:class:`PlanTopics`), opening the bags, the continuity figures and deferred log lines;
 - the closer (:class:`Recording`): a walk's bag closes off the stream's path, ``record.tail_s``
@@ -52,6 +54,7 @@ from ..core.errors import ParameterError
 from ..core.params import (GaitParams, MAX_BAG_BYTES, MAX_REQUEST_STEPS, NODE_NAME,
                            NODE_ONLY, REALTIME_PRIORITY)
 from ..stream.finisher import AnswerGate, Finisher
+from ..stream.planning import PlanWorker
 from ..stream.recording import Recording, unwritable
 from ..stream.session import BusyError, plan_error_text, PLAN_ERRORS, WalkSession
 from ..stream.streamer import Streamer
@@ -117,8 +120,10 @@ class GaitPlannerNode(Node):
                                   on_switch=lambda old, new: self._session.on_switch(old, new),
                                   logger=logger,
                                   prefetch_gate=self._gate.quiet)
+        self._planner = PlanWorker(logger)
         self._session = WalkSession(self._streamer, self._recording, self._finisher,
-                                    lambda seg, log: self._plan_topics.announce(seg, log), logger)
+                                    lambda seg, log: self._plan_topics.announce(seg, log), logger,
+                                    planner=self._planner.plan)
         self._plan_topics = PlanTopics(dict(self._pub_paths, trajectory=self._pub_trajectory),
                                        self._topics, self._finisher, self._session, logger)
         self._streamer.start()
@@ -308,6 +313,9 @@ class GaitPlannerNode(Node):
             counts = {'plan_busy_refusals': self._busy_refusals,
                       'plan_refusals': self._refusals,
                       'last_refused_request': self._last_refusal}
+        planner = self._planner
+        counts.update(plan_worker_ready=planner.ready, plans_in_worker=planner.worker_plans,
+                      plans_in_node=planner.local_plans, plan_worker_restarts=planner.restarts)
         return diagnostics.values(self._streamer, self._session, self._recording, self._params,
                                   self._realtime_priority, counts)
 
@@ -348,6 +356,7 @@ class GaitPlannerNode(Node):
             self._streamer.shutdown()
             self._finisher.stop()  # open the bags and write the plan topics still queued
             self._recording.stop([(active, 'node shut down'), (pending, 'never started')])
+            self._planner.close()
         return super().destroy_node()
 
 

@@ -97,11 +97,15 @@ class WalkSession:
         ``announce(segment, log)``: publish the plan topics of a walk that streams (the node's).
     logger
         Has ``info``, ``warning`` and ``error``.
+    planner : callable, optional
+        ``planner(params, **request)`` plans a walk as :func:`plan_walk` does (default: that
+        function; the node passes :meth:`~.planning.PlanWorker.plan`).
 
     """
 
-    def __init__(self, streamer, recording, finisher, announce, logger):
+    def __init__(self, streamer, recording, finisher, announce, logger, planner=None):
         self.streamer = streamer
+        self._plan_walk = planner or plan_walk
         self.recording = recording
         self._finisher = finisher
         self._announce = announce
@@ -219,7 +223,7 @@ class WalkSession:
         if base is None:
             start_x = 0.0 if request_start_x is None else request_start_x
             goal_x = _check_goal(start_x, goal_x, params, max_steps)
-            plan = plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
+            plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
             kind = 'fresh'
         else:
             if running:
@@ -236,7 +240,7 @@ class WalkSession:
                                          f'walking (takeover at t = {boundary.time_s:.3f} s)')
                 goal_x = _check_goal(start_x, goal_x, params, max_steps)
                 try:
-                    plan = plan_walk(params, start=boundary, goal_x_m=goal_x)
+                    plan = self._plan_walk(params, start=boundary, goal_x_m=goal_x)
                 except PlanningError as exc:
                     if boundary.time_s < base.plan.swing_start_s[-1] - 1e-9:
                         raise
@@ -254,7 +258,7 @@ class WalkSession:
                 kind = 'standing'
                 self._log_start_mismatch(request_start_x, start_x, 'standing')
                 goal_x = _check_goal(start_x, goal_x, params, max_steps)
-                plan = plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
+                plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
                 if running:
                     end_offset = max(int(round(base.plan.duration_s * 1e9)),
                                      time.time_ns() + int(lead_s * 1e9) - base.start_ns)

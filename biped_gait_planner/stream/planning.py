@@ -1,0 +1,142 @@
+"""
+Planning in a worker process, off the streaming process's GIL.
+
+A walk is planned by :func:`~..core.planner.plan_walk`: about 15 ms of numpy and scipy for 10
+steps on an idle core. Inside the node it shares one interpreter lock with the 1 kHz stream,
+the bag writer and the prefetch, and took about 160 ms there. :class:`PlanWorker` plans in a
+process of its own, started with the node (``spawn``: nothing of the node's threads or DDS
+state is inherited), and falls back to planning in the calling process while that process is
+starting or after it died (it is started again). Plans and the core's errors cross by pickle;
+the results are the same as planning in the calling process, bit for bit.
+"""
+
+from concurrent.futures import BrokenExecutor, ProcessPoolExecutor
+import ctypes
+import multiprocessing
+import signal
+import threading
+
+from ..core.params import GaitParams
+from ..core.planner import plan_walk
+
+#: Linux prctl option: the signal a process gets when its parent dies.
+_PR_SET_PDEATHSIG = 1
+
+
+def _init_worker() -> None:
+    """
+    Prepare the worker process (it runs in the worker).
+
+    Ctrl-C in a terminal reaches the whole process group: the node stops its worker itself.
+    The worker ends with the node even when the node is killed (Linux: PR_SET_PDEATHSIG).
+    A first plan warms the core's caches (spline bases, swings).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):  # not Linux: the pool's pipes still end it
+        pass
+    plan_walk(GaitParams())
+
+
+def _ready() -> bool:
+    """Return True (in the worker, once :func:`_init_worker` has run)."""
+    return True
+
+
+class PlanWorker:
+    """
+    Plan walks in one worker process; in the calling thread while it is not ready.
+
+    Parameters
+    ----------
+    logger : object, optional
+        Has ``info`` and ``warning``: the worker's start and restarts are logged.
+    enabled : bool
+        False: always plan in the calling process (no worker is started).
+
+    """
+
+    def __init__(self, logger=None, enabled=True):
+        self._logger = logger
+        self._enabled = enabled
+        self._lock = threading.Lock()
+        self._pool = None
+        self._ready = threading.Event()
+        self.restarts = 0
+        self.local_plans = 0
+        self.worker_plans = 0
+        if enabled:
+            self._start()
+
+    def _start(self) -> None:
+        """Start the worker process; :attr:`ready` is set once it has planned its first walk."""
+        self._ready.clear()
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
+                                   initializer=_init_worker)
+        self._pool = pool
+        probe = pool.submit(_ready)
+        probe.add_done_callback(lambda f: self._on_probe(pool, f))
+
+    def _on_probe(self, pool, future) -> None:
+        """Run on the pool's thread: the worker answered its first call (or died)."""
+        if future.cancelled() or future.exception() is not None:
+            return
+        if pool is self._pool:
+            self._ready.set()
+            if self._logger is not None:
+                self._logger.info('planning in a worker process (off the GIL of the stream)')
+
+    @property
+    def ready(self) -> bool:
+        """Return True when plans go to the worker process."""
+        return self._ready.is_set()
+
+    @property
+    def pid(self):
+        """Return the worker process's id (None before it started or after :meth:`close`)."""
+        pool = self._pool
+        processes = getattr(pool, '_processes', None) or {}
+        return next(iter(processes), None)
+
+    def wait_ready(self, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` for the worker process; return whether it is ready."""
+        return self._ready.wait(timeout_s)
+
+    def plan(self, params, **request):
+        """
+        Plan a walk: :func:`plan_walk` ``(params, **request)``, in the worker when ready.
+
+        Raises what :func:`plan_walk` raises. A worker that died is started again and this
+        walk is planned in the calling process.
+        """
+        pool = self._pool if self._ready.is_set() else None
+        if pool is not None:
+            try:
+                plan = pool.submit(plan_walk, params, **request).result()
+            except BrokenExecutor:
+                self._restart(pool)
+            else:
+                self.worker_plans += 1
+                return plan
+        self.local_plans += 1
+        return plan_walk(params, **request)
+
+    def _restart(self, broken) -> None:
+        with self._lock:
+            if broken is not self._pool:
+                return
+            self.restarts += 1
+            if self._logger is not None:
+                self._logger.warning('the planning worker process died; starting another '
+                                     '(planning in the node meanwhile)')
+            broken.shutdown(wait=False, cancel_futures=True)
+            self._start()
+
+    def close(self) -> None:
+        """Stop the worker process (plans from now on are made in the calling process)."""
+        with self._lock:
+            pool, self._pool = self._pool, None
+            self._ready.clear()
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
