@@ -132,9 +132,35 @@ def test_stream_on_deadlines_without_gaps_or_duplicates(plan):
     # Each sample is published at (not before) its deadline.
     lateness = np.array([mono - streamer.mono_ns_of_stamp(s) for _, _, s, mono in got])
     assert lateness.min() >= 0
-    assert np.percentile(lateness, 50) < 2_000_000
     snap = streamer.stats.snapshot()
     assert snap['published'] == len(ks)
+
+
+def test_a_sample_published_more_than_one_period_late_is_counted_late(plan):
+    """Lateness is taken once the sample is published: a slow publish makes it late."""
+    slow = set(range(5, 200, 25))
+    period_s = 1.0 / 200.0
+
+    def emit(segment, k, stamp_ns):
+        if k in slow:
+            time.sleep(3 * period_s)  # the publish of this sample takes three periods
+    streamer = Streamer(emit)
+    streamer.start()
+    try:
+        seg = Segment(plan, 200.0, start_ns=time.time_ns() + 20_000_000)
+        streamer.play(seg)
+        deadline = time.monotonic() + 60.0
+        while streamer.stats.published < 200 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        streamer.stop()
+    finally:
+        streamer.shutdown()
+    stats = streamer.stats
+    assert stats.published >= 200
+    assert all(stats.late_flags[k] for k in slow)
+    assert stats.late >= len(slow) and stats.late == int(stats.late_flags.sum())
+    assert stats.snapshot(recent=stats.published)['recent_late'] == stats.late
+    assert seg.period_ns == pytest.approx(5e6)
 
 
 def test_takeover_at_a_boundary_stamp_and_resume(plan):

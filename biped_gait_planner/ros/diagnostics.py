@@ -138,8 +138,8 @@ def stream_problems(values: dict, realtime_refused: bool, recent: dict) -> list:
     """
     out = []
     if values['recent_late_samples']:
-        out.append((WARN, f"{values['recent_late_samples']} late samples in the last "
-                          f'{RECENT_WINDOW_S:g} s'))
+        out.append((WARN, f"{values['recent_late_samples']} samples published more than one "
+                          f'period late in the last {RECENT_WINDOW_S:g} s'))
     if realtime_refused:
         out.append((WARN, 'realtime priority refused'))
     if recent['recording']:

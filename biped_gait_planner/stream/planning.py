@@ -39,6 +39,18 @@ def _init_worker() -> None:
     plan_walk(GaitParams())
 
 
+def _plan_with_figures(params, **request):
+    """
+    Plan a walk and compute its figures (it runs in the worker).
+
+    The figures (stability, summary) are made from the feasibility check's samples, which
+    then need not cross to the node: a third of the bytes to unpickle there.
+    """
+    plan = plan_walk(params, **request)
+    plan.summary  # noqa: B018 - computed here, in the worker
+    return plan
+
+
 def _ready() -> bool:
     """Return True (in the worker, once :func:`_init_worker` has run)."""
     return True
@@ -113,7 +125,7 @@ class PlanWorker:
         pool = self._pool if self._ready.is_set() else None
         if pool is not None:
             try:
-                plan = pool.submit(plan_walk, params, **request).result()
+                plan = pool.submit(_plan_with_figures, params, **request).result()
             except BrokenExecutor:
                 self._restart(pool)
             else:

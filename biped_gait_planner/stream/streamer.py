@@ -37,7 +37,6 @@ from ..core.timegrid import grid_offset_ns, last_index_at_or_before, rate_fracti
 
 CHUNK_SAMPLES = 4096
 HEAD_SAMPLES = 256
-LATE_THRESHOLD_NS = 500_000
 LATENESS_WINDOW = 1 << 16
 MAX_SLEEP_NS = 100_000_000
 #: SCHED_FIFO priority of the process's other threads when the stream runs SCHED_FIFO.
@@ -72,6 +71,9 @@ class Segment:
         self.plan = plan
         self.rate_hz = float(rate_hz)
         self.rate = rate_fraction(rate_hz)
+        #: One sample period (ns): a sample published later than this after its deadline is
+        #: late.
+        self.period_ns = 1e9 / self.rate
         self.start_ns = start_ns
         duration_ns = int(round(plan.duration_s * 1e9))
         # Last sample index inside the walk; later samples repeat the final pose.
@@ -172,6 +174,9 @@ class Stats:
         self.late = 0
         self.max_late_ns = 0
         self.lateness = np.zeros(LATENESS_WINDOW, dtype=np.int64)
+        #: Whether each of the recent samples was late (published more than one period after
+        #: its deadline, at its walk's rate).
+        self.late_flags = np.zeros(LATENESS_WINDOW, dtype=bool)
         self.switches = 0
 
     def snapshot(self, recent: int = 0) -> dict:
@@ -200,7 +205,7 @@ class Stats:
             else:
                 last = np.zeros(1, dtype=np.int64)
             out.update({'recent_samples': m,
-                        'recent_late': int(np.count_nonzero(last > LATE_THRESHOLD_NS)) if m else 0,
+                        'recent_late': int(np.count_nonzero(self.late_flags[idx])) if m else 0,
                         'recent_p50_late_ms': float(np.percentile(last, 50)) * 1e-6,
                         'recent_p99_late_ms': float(np.percentile(last, 99)) * 1e-6,
                         'recent_max_late_ms': float(last.max()) * 1e-6})
@@ -437,16 +442,20 @@ class Streamer:
                         self._errors.append(repr(exc))
             if k % CHUNK_SAMPLES == 0:
                 self._prefetch_queue.put((segment, k // CHUNK_SAMPLES + 1))
-            late = mono() - deadline
             try:
                 self._emit(segment, k, stamp)
             except Exception as exc:  # noqa: B902 - the stream must survive a bad publish
                 self._errors.append(repr(exc))
+            # Lateness once the sample is published (and handed to the bag): what a
+            # subscriber can see, not when the thread woke.
+            late = mono() - deadline
             if late < 0:
                 late = 0
-            stats.lateness[stats.published % LATENESS_WINDOW] = late
+            slot = stats.published % LATENESS_WINDOW
+            stats.lateness[slot] = late
+            stats.late_flags[slot] = is_late = late > segment.period_ns
             stats.published += 1
-            if late > LATE_THRESHOLD_NS:
+            if is_late:
                 stats.late += 1
             if late > stats.max_late_ns:
                 stats.max_late_ns = late
