@@ -11,8 +11,7 @@ each runs:
   one sample per absolute deadline and records the same bytes (non-blocking); at a takeover it
   calls :meth:`WalkSession.on_switch`;
 - the streamer's prefetch thread: a walk's samples in chunks, ahead of the stream;
-- the planning worker (:class:`PlanWorker`): a process of its own that plans the walks, so
-  that planning does not share the stream's GIL;
+- the planning worker (:class:`PlanWorker`): a process that plans, off the stream's GIL;
 - the finisher (:class:`Finisher`), after the ~/plan answer is sent: the plan topics
   (:class:`PlanTopics`), opening the bags, the continuity figures and deferred log lines;
 - the closer (:class:`Recording`): a walk's bag closes off the stream's path, ``record.tail_s``
@@ -130,8 +129,7 @@ class GaitPlannerNode(Node):
         self._streamer.shield()  # the other threads cannot hold the GIL while preempted
         self._destroyed = False
         self._counts_lock = threading.Lock()
-        self._busy_refusals = self._refusals = 0
-        self._last_refusal = ''
+        self._busy_refusals, self._refusals, self._last_refusal = 0, 0, ''
         self._judge = diagnostics.Judge()  # the diagnostics timer's own
         self._last_trim = 0.0
 
@@ -310,12 +308,8 @@ class GaitPlannerNode(Node):
     def diagnostics(self) -> dict:
         """Return the node's state as a flat dict (also published on /diagnostics)."""
         with self._counts_lock:
-            counts = {'plan_busy_refusals': self._busy_refusals,
-                      'plan_refusals': self._refusals,
-                      'last_refused_request': self._last_refusal}
-        planner = self._planner
-        counts.update(plan_worker_ready=planner.ready, plans_in_worker=planner.worker_plans,
-                      plans_in_node=planner.local_plans, plan_worker_restarts=planner.restarts)
+            counts = dict(self._planner.figures(), plan_busy_refusals=self._busy_refusals,
+                          plan_refusals=self._refusals, last_refused_request=self._last_refusal)
         return diagnostics.values(self._streamer, self._session, self._recording, self._params,
                                   self._realtime_priority, counts)
 

@@ -145,6 +145,11 @@ class PlanWorker:
             broken.shutdown(wait=False, cancel_futures=True)
             self._start()
 
+    def figures(self) -> dict:
+        """Return the worker's figures for /diagnostics."""
+        return {'plan_worker_ready': self.ready, 'plans_in_worker': self.worker_plans,
+                'plans_in_node': self.local_plans, 'plan_worker_restarts': self.restarts}
+
     def close(self) -> None:
         """Stop the worker process (plans from now on are made in the calling process)."""
         with self._lock:
