@@ -263,6 +263,19 @@ def test_takeover_mid_walk_has_no_jump(running):
         assert ddv[i - 2:i].max() <= 3.0 * neighbourhood + 1e-6
 
 
+def test_walks_are_planned_in_the_worker_process_once_it_is_ready(running):
+    assert wait_for(lambda: _diag(running).get('plan_worker_ready') == 'True', 90.0)
+    before = _diag(running)
+    with running['client'].lock:
+        hip_x = running['subs']['setpoints'][-1].position[6]
+    assert len(_plan(running, hip_x + 1.0).poses)
+    assert wait_for(lambda: int(_diag(running)['plans_in_worker'])
+                    > int(before['plans_in_worker']), 10.0)
+    after = _diag(running)
+    assert int(after['plans_in_node']) == int(before['plans_in_node'])
+    assert after['plan_worker_restarts'] == '0'
+
+
 def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
     """
     A request that fails while a newer walk waits for its step boundary changes nothing.
