@@ -36,10 +36,11 @@ HIP_X = CARTESIAN_CHANNELS.index('hip_x')
 
 #: A new walk is refused while more plan announcements or bags than this are being written.
 MAX_BACKLOG = 4
-#: A walk of more than LONG_WALK_STEPS steps waits at most LONG_WALK_WAIT_S for the node to
-#: be idle (hundreds of steps: tenths of a second to plan, seconds for its trajectory).
+#: A walk of more than LONG_WALK_STEPS steps is planned only when the node is idle (hundreds
+#: of steps: tenths of a second to plan, seconds for its trajectory).
 LONG_WALK_STEPS = 100
-LONG_WALK_WAIT_S = 0.3
+#: While the node is busy, one request at a time waits this long before it is refused.
+ADMIT_WAIT_S = 2.0
 
 
 class RequestError(ValueError):
@@ -115,6 +116,8 @@ class WalkSession:
         self._stopped = None          # (segment, next_k) after ~/stop
         self._queued = None           # a plan waiting for ~/start (autostart false)
         self._last_plan_s = 0.0
+        self._admit_lock = threading.Lock()
+        self._admit_waiting = False   # a request waits in admit() for the node to be free
         self._switched = None         # the segment of the last takeover
         self._templates = {}          # frame_id -> (setpoints, joint_setpoints) templates
 
@@ -163,14 +166,12 @@ class WalkSession:
         """
         Run on a service thread: refuse at once a request that cannot be planned now.
 
-        Raises BusyError while earlier walks' topics and bags are still being written (work
-        and memory stay bounded under a flood), or when a long walk finds the node busy;
-        RequestError when the goal surely needs more than ``max_request_steps`` steps.
+        While earlier walks' topics and bags are still being written (or, for a long walk,
+        while anything is being computed), one request at a time waits up to ADMIT_WAIT_S
+        for them: a client that asks for one plan after another is never refused. Others
+        meanwhile get BusyError (work and memory stay bounded under a flood). RequestError
+        when the goal surely needs more than ``max_request_steps`` steps.
         """
-        backlog, closing = self._finisher.backlog, self.recording.closing_backlog
-        if backlog > MAX_BACKLOG or closing > MAX_BACKLOG:
-            raise BusyError(f'busy: {backlog} plan announcements and {closing} bags are still '
-                            'being written; the walk streamed stays; try again')
         est = self.estimated_steps(start_x, goal_x, params)
         if goal_x is not None and est > max_request_steps + 2:  # surely too far
             limit = min(max_request_steps, MAX_STEPS)
@@ -179,10 +180,40 @@ class WalkSession:
             raise RequestError(f'goal.pose.position.x = {goal_x!r}: needs about {est:g} steps '
                                f'of step.length_m = {params.step.length_m:g} from the '
                                f'streamed hip x, more than {which}')
-        if est > LONG_WALK_STEPS and not self.wait_idle(LONG_WALK_WAIT_S):
-            raise BusyError(f'busy: a walk of about {est} steps is planned only when no other '
-                            'plan, plan topics or bag are being computed; the walk streamed '
-                            'stays; try again')
+        long_walk = est > LONG_WALK_STEPS
+        if self._admissible(long_walk):
+            return
+        with self._admit_lock:
+            waiting = self._admit_waiting
+            if not waiting:
+                self._admit_waiting = True
+        if waiting:
+            raise self._busy(long_walk, est, 'another request is waiting')
+        try:
+            deadline = time.monotonic() + ADMIT_WAIT_S
+            while not self._admissible(long_walk):
+                if time.monotonic() >= deadline:
+                    raise self._busy(long_walk, est, f'waited {ADMIT_WAIT_S:g} s')
+                time.sleep(0.005)
+        finally:
+            with self._admit_lock:
+                self._admit_waiting = False
+
+    def _admissible(self, long_walk) -> bool:
+        """Return whether a request may be planned now (a long walk: nothing is computed)."""
+        if long_walk:
+            return self.wait_idle(0.0)
+        return (self._finisher.backlog <= MAX_BACKLOG
+                and self.recording.closing_backlog <= MAX_BACKLOG)
+
+    def _busy(self, long_walk, est, why) -> BusyError:
+        if long_walk:
+            return BusyError(f'busy: a walk of about {est} steps is planned only when no other '
+                             f'plan, plan topics or bag are being computed ({why}); the walk '
+                             'streamed stays; try again')
+        return BusyError(f'busy: {self._finisher.backlog} plan announcements and '
+                         f'{self.recording.closing_backlog} bags are still being written '
+                         f'({why}); the walk streamed stays; try again')
 
     def wait_idle(self, timeout_s) -> bool:
         """Wait up to ``timeout_s`` until no plan, plan topics or bag are being computed."""
