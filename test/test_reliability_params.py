@@ -17,6 +17,7 @@ import random
 import time
 
 from biped_gait_planner.core.errors import ParameterError, PlanningError
+from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.params import GaitParams, PARAMETER_SPECS
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
@@ -49,11 +50,13 @@ def node(ros_env_module, tmp_path_factory):
     client = Client(ros_env_module, 'param_fuzz_client')
     services = Services(client)
     cart = client.subscribe(JointState, f'{NODE}/setpoints', 5000)
+    joints = client.subscribe(JointState, f'{NODE}/joint_setpoints', 5000)
     ok = wait_for(lambda: client.node.count_publishers(f'{NODE}/setpoints') > 0, 30.0)
     if not ok:
         proc.kill()
         pytest.fail('node did not start: ' + log.read_text()[-3000:])
-    yield {'proc': proc, 'client': client, 'services': services, 'cart': cart, 'log': log}
+    yield {'proc': proc, 'client': client, 'services': services, 'cart': cart, 'joints': joints,
+           'log': log}
     stop_node(proc, client)
 
 
@@ -246,7 +249,7 @@ def test_parameter_fuzzing_through_the_services(node):
                                                             refusals[-12:])
     # Every refusal is one the planner names (a feasibility or parameter rule), none a crash.
     assert not [r for r in refusals if 'the planner failed (' in r], refusals
-    _check_stream(cart, state['segments'], node['log'].read_text()[-6000:])
+    _check_stream(cart, node['joints'], state['segments'], node['log'].read_text()[-6000:])
     assert proc.poll() is None
     print('param fuzz', counts, 'plans checked', state['checked'], 'refused', state['refused'],
           'busy retried', state.get('busy', 0),
@@ -270,14 +273,26 @@ def _check_result(result, ok, reason, decider, names, what):
         assert 'read-only' in result.reason, result.reason
 
 
-def _check_stream(cart, segments, log_tail=''):
-    """Every sample arrived, on its walk's grid, and equals the re-planned walk."""
+def _differ(got, expect):
+    """Return where a streamed value is off the plan: beyond 1e-9 (1 + |planned|)."""
+    return np.abs(got - expect) > 1e-9 * (1.0 + np.abs(expect))
+
+
+def _check_stream(cart, joints, segments, log_tail=''):
+    """
+    Every sample arrived, on its walk's grid, and equals the re-planned walk.
+
+    Compared at the received stamps: the Cartesian positions and velocities of
+    ``~/setpoints`` and the joint positions and velocities of ``~/joint_setpoints`` (the
+    streamed JointStates carry no effort: no accelerations are streamed).
+    """
     assert wait_for(lambda: len(cart) > 0, 5.0)
     msgs = list(cart)
+    by_stamp = {stamp_ns(m): m for m in list(joints)}
     stamps = np.array([stamp_ns(m) for m in msgs], dtype=np.int64)
     assert np.all(np.diff(stamps) > 0), 'a sample was sent twice or out of order'
     starts = [s for s, _, _ in segments]
-    checked = 0
+    checked = compared = 0
     for i, (start, plan, rate) in enumerate(segments):
         end = starts[i + 1] if i + 1 < len(starts) else stamps[-1] + 1
         sel = np.flatnonzero((stamps >= start) & (stamps < end))
@@ -289,19 +304,43 @@ def _check_stream(cart, segments, log_tail=''):
         assert np.all(np.abs(d - 1e9 / rate) <= 1.0), f'gap in walk {i} at {rate} Hz'
         pick = sel[np.linspace(0, len(sel) - 1, min(len(sel), 25)).astype(int)]
         t = (stamps[pick] - start) * 1e-9
-        expect = plan.sample(np.minimum(t, plan.duration_s)).position
+        planned = plan.sample(t)  # clamped: standing after the walk, zero velocity
+        expect = planned.position
         got = np.array([msgs[j].position for j in pick])
-        bad = np.abs(got - expect) > 1e-9
+        where = (f'walk {i} of {len(segments)} (first stamp {start}, {rate:g} Hz, '
+                 f'{plan.num_steps} steps, {plan.duration_s:.4f} s, {len(sel)} samples '
+                 f'streamed)')
+        bad = _differ(got, expect)
+        channels = sorted({CARTESIAN_CHANNELS[c] for c in np.flatnonzero(bad.any(axis=0))})
         assert not bad.any(), (
-            f'walk {i} of {len(segments)} (first stamp {start}, {rate:g} Hz, '
-            f'{plan.num_steps} steps, {plan.duration_s:.4f} s, {len(sel)} samples streamed): '
-            f'sample(s) at t = {sorted(set(np.round(t[np.any(bad, axis=1)], 6)))} s differ '
-            f'in {sorted({CARTESIAN_CHANNELS[c] for c in np.flatnonzero(bad.any(axis=0))})} '
+            f'{where}: sample(s) at t = {sorted(set(np.round(t[np.any(bad, axis=1)], 6)))} s '
+            f'differ in {channels} '
             f'by up to {np.abs(got - expect).max():.3g}; got {got[np.any(bad, axis=1)]!r}, '
             f'planned {expect[np.any(bad, axis=1)]!r}; the node log ends:\n{log_tail}')
+        joint_msgs = [by_stamp.get(int(stamps[j])) for j in pick]
+        missing = [int(stamps[j]) for j, m in zip(pick, joint_msgs) if m is None]
+        assert not missing, f'{where}: no ~/joint_setpoints at the stamps {missing}'
+        for topic, field, got, expect, names in (
+                ('setpoints', 'velocity', [msgs[j].velocity for j in pick], planned.velocity,
+                 CARTESIAN_CHANNELS),
+                ('joint_setpoints', 'position', [m.position for m in joint_msgs],
+                 planned.joint_position, JOINT_NAMES),
+                ('joint_setpoints', 'velocity', [m.velocity for m in joint_msgs],
+                 planned.joint_velocity, JOINT_NAMES)):
+            got = np.array(got)
+            assert got.shape == expect.shape, (where, topic, field, got.shape)
+            bad = _differ(got, expect)
+            if bad.any():
+                r, c = np.argwhere(bad)[0]
+                pytest.fail(
+                    f'{where}: ~/{topic} {field} of {names[c]} at t = {t[r]:.6f} s is '
+                    f'{got[r, c]!r}, the plan {expect[r, c]!r} ({int(bad.sum())} values off, '
+                    f'up to {np.abs(got - expect).max():.3g})')
+            compared += got.size
         checked += 1
     # Every walk that streamed was compared (the newest may not have started yet).
     assert checked >= len(segments) - 1, (checked, len(segments))
+    assert compared >= checked * 2 * (9 + 6 + 6), (compared, checked)
     # Between walks: the takeover sample follows the last old one by at most one period.
     for i in range(1, len(starts)):
         j = int(np.searchsorted(stamps, starts[i]))
