@@ -67,6 +67,36 @@ def _ground_under(plan_ground, footholds, x):
     return h - np.tan(q) * (x - fx[near])
 
 
+def _step_corner_depth(plan_ground, footholds, sx, sz):
+    """
+    Return, per sample, how far a rough ground's step corner stands above the sole (<= 0: none).
+
+    The rough ground steps from one foothold's plane to the next halfway between them (as in
+    :func:`_ground_under`); the higher side's corner there must not lie above the sole, the
+    straight line from heel (column 0) to toe (column -1), nor above the heel's or toe's path
+    where it crosses the corner between two samples (interpolated linearly; the samples alone
+    miss a toe that rises past the corner within one interval).
+    """
+    depth = np.full(len(sx), -np.inf)
+    if plan_ground.terrain.type != 'rough':
+        return depth
+    fx = np.unique([f.x_m for f in footholds])
+    heel_x, toe_x = sx[:, 0], sx[:, -1]
+    for xb in 0.5 * (fx[1:] + fx[:-1]):
+        side = np.array([xb - 1e-9, xb + 1e-9])
+        top = float(_ground_under(plan_ground, footholds, side).max())
+        over = (heel_x <= xb) & (xb <= toe_x) & (toe_x > heel_x)
+        w = (xb - heel_x[over]) / (toe_x[over] - heel_x[over])
+        line = sz[over, 0] + w * (sz[over, -1] - sz[over, 0])
+        depth[over] = np.maximum(depth[over], top - line)
+        for col in (0, -1):
+            x, z = sx[:, col], sz[:, col]
+            i = np.flatnonzero((x[:-1] - xb) * (x[1:] - xb) < 0.0)
+            w = (xb - x[i]) / (x[i + 1] - x[i])
+            depth[i] = np.maximum(depth[i], top - (z[i] + w * (z[i + 1] - z[i])))
+    return depth
+
+
 def _obstacle_edges(ground):
     """
     Return (x0, x1, top) of everything a sole keeps terrain.clearance_m from in the air.
@@ -101,13 +131,20 @@ def _check_swing(params, ground, footholds, swing, x0_m, t0, s, contact):
                       g.toe_length_m])
     sx, sz = g.sole_point(x[:, None], z[:, None], p[:, None], along[None, :])
     depth = _ground_under(ground, footholds, sx) - sz
-    sink = float(max(depth.max(), 0.0))
+    corner = _step_corner_depth(ground, footholds, sx, sz)
+    sink = float(max(depth.max(), corner.max(), 0.0))
     worst = np.unravel_index(np.argmax(depth), depth.shape)
     if contact == 'pivot' and depth[worst] > GROUND_TOLERANCE_M:
         name = ('heel', 'rear sole', 'mid sole', 'front sole', 'toe')[worst[1]]
         raise PlanningError(
             f'step {s + 1}: the {name} passes {1000 * depth[worst]:.1f} mm below the ground at '
             f't = {t0 + t[worst[0]]:.3f} s', step=s + 1, time_s=t0 + t[worst[0]])
+    i = int(np.argmax(corner))
+    if contact == 'pivot' and corner[i] > GROUND_TOLERANCE_M:
+        raise PlanningError(
+            f'step {s + 1}: the sole passes {1000 * corner[i]:.1f} mm below the edge of the '
+            f'ground between two footholds at t = {t0 + t[i]:.3f} s', step=s + 1,
+            time_s=t0 + t[i])
     c = params.terrain.clearance_m
     for k, (x0, x1, h) in enumerate(_obstacle_edges(ground), 1):
         # Euclidean distance of every sole point to the box [x0, x1] x [ground, h]
