@@ -1,7 +1,9 @@
 """
 Property tests over the parameter space.
 
-Accepted parameter sets plan finite, continuous walks; rejected ones name their parameter.
+Accepted parameter sets plan finite, continuous walks; rejected ones name their parameter. The
+strategy draws mostly valid parameters, and at least half of the draws must reach the checks of
+a planned walk (counted; a property that returned early on every refusal proved little).
 """
 
 import re
@@ -21,31 +23,84 @@ FLOATS = {
     'hip.min_height_m': (0.55, 0.63), 'hip.max_height_m': (0.58, 0.66),
 }
 
-overrides = st.fixed_dictionaries(
-    {name: st.floats(lo, hi, allow_nan=False) for name, (lo, hi) in FLOATS.items()},
-    optional={'walk.method': st.sampled_from([1, 2, 3]),
-              'walk.contact': st.sampled_from(['pivot', 'knots']),
-              'walk.num_steps': st.integers(1, 4),
-              'zmp.model': st.sampled_from(['point', 'multibody'])})
+#: Hypothesis draws edge values often: every float at random in its FLOATS range reaches the
+#: checks in about 10 % of draws (the rest fail a rule between parameters or the leg reach).
+wide = st.fixed_dictionaries(
+    {name: st.floats(lo, hi, allow_nan=False) for name, (lo, hi) in FLOATS.items()})
+OPTIONAL = {'walk.method': st.sampled_from([1, 2, 3]),
+            'walk.contact': st.sampled_from(['pivot', 'knots']),
+            'walk.num_steps': st.integers(1, 4),
+            'zmp.model': st.sampled_from(['point', 'multibody'])}
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(overrides)
+@st.composite
+def valid(draw):
+    """
+    Draw parameters that satisfy the rules between them, mostly plannable.
+
+    The ranges of FLOATS (double support, period, apex time and hip offsets narrower), drawn
+    in the order of the rules: the apex time 0.15 s past the double support and before the
+    period, the apex x a share of the step's ankle travel, the apex height above the contact
+    ankle heights, the hip heights ordered and low enough for the legs to reach. About 85 % of
+    these draws plan (the others: ZMP or joint limits).
+    """
+    f = draw
+    # Shorter double supports and periods are mostly refused (the ZMP leaves the feet).
+    ds = f(st.floats(0.12, 0.25))
+    period = f(st.floats(max(0.9, ds + 0.5), 1.4))
+    length = f(st.floats(0.15, 0.32))
+    hip_min = f(st.floats(0.55, 0.6))
+    return {
+        'timing.double_support_s': ds, 'timing.step_period_s': period,
+        'timing.apex_time_s': f(st.floats(ds + 0.15, min(0.8, period - 0.15))),
+        'foot.toe_off_angle_rad': f(st.floats(0.0, 0.7)),
+        'foot.heel_strike_angle_rad': f(st.floats(0.0, 0.7)),
+        'step.length_m': length,
+        'swing.apex_x_m': f(st.floats(0.35, 0.65)) * 2.0 * length,
+        'swing.apex_height_m': f(st.floats(0.11, 0.2)),
+        'hip.liftoff_offset_m': f(st.floats(0.02, 0.1)),
+        'hip.touchdown_offset_m': f(st.floats(0.02, 0.1)),
+        'hip.min_height_m': hip_min,
+        'hip.max_height_m': f(st.floats(hip_min, min(0.61, hip_min + 0.03))),
+    }
+
+
+@st.composite
+def overrides(draw):
+    """Mostly valid parameters (one draw in ten from the wide ranges), some optional ones."""
+    values = draw(wide if draw(st.integers(0, 9)) == 0 else valid())
+    for name, strategy in OPTIONAL.items():
+        if draw(st.booleans()):
+            values[name] = draw(strategy)
+    return values
+
+
+#: Outcomes of the draws of the property below (counted per run of the test).
+OUTCOMES = {}
+#: At least this share of the draws must reach the sampling checks (not refused).
+MIN_CHECKED_SHARE = 0.5
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(overrides())
 @example({'foot.toe_off_angle_rad': 0.0, 'timing.double_support_s': 0.0625,
           'hip.liftoff_offset_m': 0.0625, 'hip.touchdown_offset_m': 0.0625})
 @example({})  # Table I: reaches the sampling checks below
-def test_accepted_parameters_plan_finite_continuous_walks(values):
+def _accepted_parameters_plan_finite_continuous_walks(values):
+    OUTCOMES['draws'] = OUTCOMES.get('draws', 0) + 1
     try:
         params = GaitParams().with_overrides(values)
     except ParameterError as exc:
         assert exc.name in SPEC_BY_NAME
         assert str(exc).startswith(exc.name + ' = ')
+        OUTCOMES['rejected'] = OUTCOMES.get('rejected', 0) + 1
         return
     try:
         plan = plan_walk(params)
     except (ParameterError, PlanningError) as exc:
         # The refusal names a parameter or the step that fails.
         assert exc.name in SPEC_BY_NAME or re.search(r'\bstep \d+', str(exc)), str(exc)
+        OUTCOMES['refused'] = OUTCOMES.get('refused', 0) + 1
         return
     t = plan.grid(200.0)
     s = plan.sample(t)
@@ -62,6 +117,16 @@ def test_accepted_parameters_plan_finite_continuous_walks(values):
     for name in names:
         assert narrow[name] < 0.2 * wide[name] + 1e-6, name
     np.testing.assert_allclose(s.velocity[[0, -1]], 0.0, atol=1e-9)
+    OUTCOMES['checked'] = OUTCOMES.get('checked', 0) + 1
+
+
+def test_accepted_parameters_plan_finite_continuous_walks():
+    """Run the property; at least MIN_CHECKED_SHARE of its draws reach the checks."""
+    OUTCOMES.clear()
+    _accepted_parameters_plan_finite_continuous_walks()
+    draws, checked = OUTCOMES.get('draws', 0), OUTCOMES.get('checked', 0)
+    print(f'\nproperty draws: {OUTCOMES}')
+    assert draws >= 80 and checked >= MIN_CHECKED_SHARE * draws, OUTCOMES
 
 
 @settings(max_examples=80, deadline=None)
