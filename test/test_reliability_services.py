@@ -16,7 +16,7 @@ import time
 
 from harness.reliability import (Client, NODE, rss_mb, Services, stamp_gaps, stamp_ns,
                                  start_node, stop_node, wait_for)
-from harness.service_fuzz import HIP_X, pose as _pose, request_worker
+from harness.service_fuzz import attribute, HIP_X, pose as _pose, request_worker
 from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
@@ -33,10 +33,12 @@ REQUESTS = 1040
 # times): no request may stall the node. A 460-step ZMP-hip plan takes ~0.4 s idle and up to
 # ~1 s with 8 clients on 2 cores.
 MAX_ANSWER_S = 5.0
-# Resident growth over 1040 requests, measured after the same ordinary walk and an idle heap
-# trim: usually under 10 MB, at worst 24 MB seen (allocator pages still held); a leak of the
-# answers, plans or bags (tens of kB each) would grow by the request count.
-MAX_GROWTH_MB = 32.0
+# Resident growth per request over the second of two floods of 520 requests, each measured
+# after the same ordinary walk and an idle heap trim (the first flood grows the heap to its
+# working size; a leak of the answers, plans or bags, tens of kB each, grows with every one).
+MAX_SLOPE_KB_PER_REQUEST = 5.0
+#: Of the valid requests under the flood, at least this share is planned.
+MIN_PLANNED_SHARE = 0.8
 
 
 @pytest.fixture(scope='module')
@@ -63,77 +65,83 @@ def _settle(services):
     time.sleep(2.5)  # its plan topics and bag are written; the heap is trimmed when idle
 
 
+def _flood(services, seed, per_client, cart):
+    """Send ``per_client`` hostile requests from each client at once; return (results, wall)."""
+    results, stop = [], threading.Event()
+    threads = [threading.Thread(target=request_worker,
+                                args=(services[i], seed + i, per_client, results, stop, cart))
+               for i in range(len(services))]
+    t0 = time.monotonic()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not stop.is_set(), [r for r in results if r[1] is None]
+    return results, time.monotonic() - t0
+
+
+def _idle_rss_mb(proc, services):
+    """Plan the same ordinary walk, let the node trim its heap when idle; return RSS (MB)."""
+    _settle(services)
+    samples = []
+    for _ in range(12):
+        samples.append(rss_mb(proc.pid))
+        time.sleep(0.25)
+    return min(samples)  # after the idle trim (malloc_trim), not a passing allocation
+
+
 def test_hostile_requests_from_8_clients(node):
     proc, client, cart = node['proc'], node['client'], node['cart']
     services = [Services(client) for _ in range(CLIENTS)]
     # Warm-up with the same mix (caches, thread stacks, first bags), then the baseline memory.
-    warm = []
-    warmers = [threading.Thread(target=request_worker,
-                                args=(services[i], SEED + 50 + i, 60, warm,
-                                      threading.Event(), cart))
-               for i in range(CLIENTS)]
-    for t in warmers:
-        t.start()
-    for t in warmers:
-        t.join()
-    _settle(services[0])
-    rss0 = rss_mb(proc.pid)
+    sent = _flood(services, SEED + 50, 60, cart)[0]  # every request, for attribute
+    rss0 = _idle_rss_mb(proc, services[0])
     n0 = len(cart)
-    busy0 = node['log'].read_text().count(' rejected: busy')
-    results, stop = [], threading.Event()
-    per_client = REQUESTS // CLIENTS
-    threads = [threading.Thread(target=request_worker,
-                                args=(services[i], SEED + 1 + i, per_client,
-                                      results, stop, cart))
-               for i in range(CLIENTS)]
-    t0 = time.monotonic()
-    for t in threads:
-        t.start()
-    peak = rss0
-    while any(t.is_alive() for t in threads):
-        peak = max(peak, rss_mb(proc.pid))
-        time.sleep(0.2)
-    for t in threads:
-        t.join()
-    wall = time.monotonic() - t0
-    busy = node['log'].read_text().count(' rejected: busy') - busy0  # of the flood
-    # The same ordinary walk as before the baseline (what the node keeps for the walk it streams
-    # and latches depends on that walk), then the idle node gives the memory it freed back to
-    # the system (malloc_trim): the resident size returns near its baseline.
-    _settle(services[0])
-    end = time.monotonic() + 10.0
-    rss1 = rss_mb(proc.pid)
-    while rss1 - rss0 >= MAX_GROWTH_MB and time.monotonic() < end:
-        time.sleep(0.5)
-        rss1 = rss_mb(proc.pid)
+    per_client = REQUESTS // CLIENTS // 2
+    floods, rss, tally, unexplained, wall = [], [rss0], {}, [], 0.0
+    for f in range(2):
+        # Two floods of the same size: the growth over the second, per request, is the leak.
+        offset = len(node['log'].read_text())
+        results, seconds = _flood(services, SEED + 1 + 100 * f, per_client, cart)
+        wall += seconds
+        sent += results
+        t, u = attribute(results, node['log'].read_text()[offset:], sent)
+        for key, n in t.items():
+            tally[key] = tally.get(key, 0) + n
+        unexplained += u
+        floods.append(results)
+        rss.append(_idle_rss_mb(proc, services[0]))
+    results = floods[0] + floods[1]
+    slope_kb = (rss[2] - rss[1]) * 1024.0 / len(floods[1])
     assert proc.poll() is None, 'the node died: ' + node['log'].read_text()[-3000:]
-    assert not stop.is_set(), [r for r in results if r[1] is None]
-    assert len(results) == per_client * CLIENTS >= 1000
+    assert len(results) == 2 * per_client * CLIENTS >= 1000
     times = np.array([r[2] for r in results])
     by_kind = {}
-    for kind, planned, seconds, expect in results:
-        by_kind.setdefault(kind, []).append((planned, seconds, expect))
-    summary = {k: (len(v), round(max(s for _, s, _ in v) * 1e3, 1)) for k, v in by_kind.items()}
-    print(f'\nservice fuzz: {len(results)} requests in {wall:.1f} s, max answer '
-          f'{times.max() * 1e3:.1f} ms, p99 {np.percentile(times, 99) * 1e3:.1f} ms, '
-          f'p50 {np.percentile(times, 50) * 1e3:.1f} ms; RSS {rss0:.1f} -> {rss1:.1f} MB '
-          f'(peak {peak:.1f}); by kind (count, max ms): {summary}; busy refusals {busy}')
-    assert times.max() < MAX_ANSWER_S, summary
-    assert rss1 - rss0 < MAX_GROWTH_MB  # after the run (the peak is printed)
+    for r in results:
+        by_kind.setdefault(r[0], []).append(r)
+    summary = {k: (len(v), round(max(r[2] for r in v) * 1e3, 1)) for k, v in by_kind.items()}
+    valid = sum(1 for r in results if r[3] is True)
+    planned = tally.get('planned', 0)
+    report = (f'service fuzz: {len(results)} requests in {wall:.1f} s, max answer '
+              f'{times.max() * 1e3:.1f} ms, p99 {np.percentile(times, 99) * 1e3:.1f} ms, p50 '
+              f'{np.percentile(times, 50) * 1e3:.1f} ms; RSS {rss[0]:.1f} -> {rss[1]:.1f} -> '
+              f'{rss[2]:.1f} MB (second flood {slope_kb:.2f} kB per request); by kind (count, '
+              f'max ms): {summary}; valid requests {valid}: {tally}; unexplained refusals '
+              f'{len(unexplained)}: {unexplained[:10]}')
+    print('\n' + report)
+    assert times.max() < MAX_ANSWER_S, report
+    # No leak per request: the second flood, after the first grew the heap to its working
+    # size, leaves the idle node's resident size where the first left it.
+    assert slope_kb < MAX_SLOPE_KB_PER_REQUEST, report
     log = node['log'].read_text()
-    unplanned = 0
-    for kind, items in by_kind.items():
-        for planned, _, expect in items:
-            if expect is False:
-                assert not planned, kind  # refused: an empty path
-            elif kind in ('walk', 'start == goal', 'empty request', 'tolerance', 'long walk'):
-                unplanned += not planned
-    # A valid request is planned unless it came while another plan was being computed for
-    # longer than the node waits (then it is refused at once as busy, and says so).
-    assert unplanned <= busy, (unplanned, busy)
-    valid = sum(len(v) for k, v in by_kind.items()
-                if k in ('walk', 'start == goal', 'empty request', 'tolerance', 'long walk'))
-    assert valid - unplanned >= 20  # it keeps planning under the flood
+    for r in results:
+        if r[3] is False:
+            assert not r[1], (r[0], r[6])  # refused: an empty path
+    # Each refused valid request has a reason the node logged, legitimate for it; and most
+    # valid requests are planned under the flood.
+    assert not unexplained, report
+    assert planned + sum(n for k, n in tally.items() if k != 'planned') == valid, report
+    assert planned >= MIN_PLANNED_SHARE * valid, report
     assert len(by_kind) >= 10
     # The stream went on: every sample on the 200 Hz grid, none twice.
     window = list(cart[n0:])
