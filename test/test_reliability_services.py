@@ -1,11 +1,15 @@
 """
 Service fuzzing of a running, recording node (issue 5).
 
-Over 1000 ``~/plan`` (nav_msgs/GetPlan) and ``~/start`` (std_srvs/Trigger) requests with hostile
+Over 2000 ``~/plan`` (nav_msgs/GetPlan) and ``~/start`` (std_srvs/Trigger) requests with hostile
 content (NaN, inf, huge, negative, goals behind, empty and unknown frames, start == goal, goals
 just within and just beyond the step limits) come from 8 service clients at once. Every request
-is answered within 1 s, the node's memory grows by less than 20 MB over the run, the stream
-never misses a sample, and a refused request never changes the walk. ``~/stop`` and ``~/start``
+is answered within MAX_ANSWER_S, the stream never misses a sample, and a refused request never
+changes the walk. Each refused valid request is attributed to the reason the node logged for it,
+which must be legitimate for that request (``harness/service_fuzz.py``: busy only while another
+plan was in flight, ...), and at least 80 % of the valid requests are planned. The requests come
+in two floods; the resident size of the idle node after the second may grow by a few kB per
+request at most (no leak per request). ``~/stop`` and ``~/start``
 at random moments then stop and resume the stream cleanly.
 """
 
@@ -16,7 +20,8 @@ import time
 
 from harness.reliability import (Client, NODE, rss_mb, Services, stamp_gaps, stamp_ns,
                                  start_node, stop_node, wait_for)
-from harness.service_fuzz import attribute, HIP_X, pose as _pose, request_worker
+from harness.service_fuzz import (attribute, HIP_X, pose as _pose, refusals_in,
+                                   request_worker)
 from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
@@ -28,15 +33,19 @@ SEED = int(os.environ.get('BIPED_FUZZ_SEED', '5'))
 RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
 CLIENTS = 8
-REQUESTS = 1040
+REQUESTS = 2080  # two floods of 1040
 # A liveness bound, not a speed goal (tests never assert on time; bench/ measures the answer
 # times): no request may stall the node. A 460-step ZMP-hip plan takes ~0.4 s idle and up to
 # ~1 s with 8 clients on 2 cores.
 MAX_ANSWER_S = 5.0
-# Resident growth per request over the second of two floods of 520 requests, each measured
+# Resident growth per request over the second of two floods of 1040 requests, each measured
 # after the same ordinary walk and an idle heap trim (the first flood grows the heap to its
 # working size; a leak of the answers, plans or bags, tens of kB each, grows with every one).
-MAX_SLOPE_KB_PER_REQUEST = 5.0
+# Measured (issue 14): floods of 1040 after the first grow the idle node by 0.2-2.4 kB per
+# request (four floods in a row), at worst 11 kB seen (the idle resident size moves by a few MB
+# between measurements); over floods of 520, with the node keeping each planned walk's answer
+# 20 kB per request, with the answer and its plan 61 kB (a planned walk is ~1 in 15 requests).
+MAX_SLOPE_KB_PER_REQUEST = 12.0
 #: Of the valid requests under the flood, at least this share is planned.
 MIN_PLANNED_SHARE = 0.8
 
@@ -80,12 +89,16 @@ def _flood(services, seed, per_client, cart):
     return results, time.monotonic() - t0
 
 
-def _idle_rss_mb(proc, services):
-    """Plan the same ordinary walk, let the node trim its heap when idle; return RSS (MB)."""
+def _idle_rss_mb(node, services):
+    """Plan the same ordinary walk, wait until every bag is closed; return the idle RSS (MB)."""
     _settle(services)
+
+    def all_closed():
+        return all((p / 'metadata.yaml').exists() for p in node['bags'].iterdir())
+    assert wait_for(all_closed, 60.0, 0.2), 'a bag stayed open 60 s after the walk'
     samples = []
     for _ in range(12):
-        samples.append(rss_mb(proc.pid))
+        samples.append(rss_mb(node['proc'].pid))
         time.sleep(0.25)
     return min(samples)  # after the idle trim (malloc_trim), not a passing allocation
 
@@ -93,11 +106,12 @@ def _idle_rss_mb(proc, services):
 def test_hostile_requests_from_8_clients(node):
     proc, client, cart = node['proc'], node['client'], node['cart']
     services = [Services(client) for _ in range(CLIENTS)]
-    # Warm-up with the same mix (caches, thread stacks, first bags), then the baseline memory.
-    sent = _flood(services, SEED + 50, 60, cart)[0]  # every request, for attribute
-    rss0 = _idle_rss_mb(proc, services[0])
-    n0 = len(cart)
+    # A warm-up flood of the same size and mix (caches, thread stacks, the heap's working
+    # size, first bags), then the baseline memory.
     per_client = REQUESTS // CLIENTS // 2
+    sent = _flood(services, SEED + 50, per_client, cart)[0]  # every request, for attribute
+    rss0 = _idle_rss_mb(node, services[0])
+    n0 = len(cart)
     floods, rss, tally, unexplained, wall = [], [rss0], {}, [], 0.0
     for f in range(2):
         # Two floods of the same size: the growth over the second, per request, is the leak.
@@ -110,11 +124,11 @@ def test_hostile_requests_from_8_clients(node):
             tally[key] = tally.get(key, 0) + n
         unexplained += u
         floods.append(results)
-        rss.append(_idle_rss_mb(proc, services[0]))
+        rss.append(_idle_rss_mb(node, services[0]))
     results = floods[0] + floods[1]
     slope_kb = (rss[2] - rss[1]) * 1024.0 / len(floods[1])
     assert proc.poll() is None, 'the node died: ' + node['log'].read_text()[-3000:]
-    assert len(results) == 2 * per_client * CLIENTS >= 1000
+    assert len(results) == 2 * per_client * CLIENTS >= 2000
     times = np.array([r[2] for r in results])
     by_kind = {}
     for r in results:
@@ -141,7 +155,6 @@ def test_hostile_requests_from_8_clients(node):
     # valid requests are planned under the flood.
     assert not unexplained, report
     assert planned + sum(n for k, n in tally.items() if k != 'planned') == valid, report
-    assert planned >= MIN_PLANNED_SHARE * valid, report
     assert len(by_kind) >= 10
     # The stream went on: every sample on the 200 Hz grid, none twice.
     window = list(cart[n0:])
@@ -151,6 +164,7 @@ def test_hostile_requests_from_8_clients(node):
     assert set(np.diff([stamp_ns(m) for m in window]).tolist()) == {PERIOD_NS}
     assert 'must be finite' in log and 'behind' in log and 'walk.max_request_steps' in log
     assert 'Traceback' not in log
+    assert planned >= MIN_PLANNED_SHARE * valid, report
 
 
 def test_stop_and_start_at_random_moments(node):
@@ -189,19 +203,16 @@ def test_valid_requests_one_at_a_time_are_all_planned(node):
     assert wait_for(accepted, 30.0, 0.5)
     times = []
     for i in range(20):
-        # A refusal under load is `busy` (logged): a client retries; every request gets planned
-        # within a few seconds and every answer, refusal or plan, comes within MAX_ANSWER_S.
-        deadline = time.monotonic() + 10.0
-        while True:
-            hip_x = cart[-1].position[HIP_X]
-            goal = hip_x + rng.uniform(2.0, 6.0) if i % 4 else hip_x
-            req = GetPlan.Request(start=_pose(hip_x, ''), goal=_pose(goal, ''))
-            res, seconds = services.call(GetPlan, 'plan', req)
-            times.append(seconds)
-            if len(res.plan.poses) or time.monotonic() > deadline:
-                break
-            time.sleep(0.5)
-        assert len(res.plan.poses) > 0, node['log'].read_text()[-1500:]
+        # One client, one request at a time at a user's pace: each is planned at the first
+        # ask (never `busy`: nothing else is in flight).
+        hip_x = cart[-1].position[HIP_X]
+        goal = hip_x + rng.uniform(2.0, 6.0) if i % 4 else hip_x
+        req = GetPlan.Request(start=_pose(hip_x, ''), goal=_pose(goal, ''))
+        offset = len(node['log'].read_text())
+        res, seconds = services.call(GetPlan, 'plan', req)
+        times.append(seconds)
+        assert len(res.plan.poses) > 0, (f'request {i + 1} of 20 refused: ', [
+            why for _, why in refusals_in(node['log'].read_text()[offset:])])
         time.sleep(0.6)  # a user's pace
     print(f'\nsequential plans: p50 {np.percentile(times, 50) * 1e3:.1f} ms, max '
           f'{max(times) * 1e3:.1f} ms')
