@@ -162,7 +162,7 @@ def refusals_in(log_text):
 
 
 def _holds_lock(result):
-    """True if the request held the node's session (planned, or refused after planning)."""
+    """Return True if the request held the node's session (planned, or a ~/start done)."""
     kind, planned = result[0], result[1]
     if planned:
         return True
@@ -176,8 +176,9 @@ def legitimate(result, reason, results, window_s=20.0, backlog=4):
     Busy because another plan was in flight: another request that held the session overlapped
     this one in time. Busy for the backlog: more than ``backlog`` other walks were planned in the
     ``window_s`` before the answer (their plan topics and bags are written after them). Busy as
-    a long walk: one of LONG_KINDS, with another walk planned in that window or in flight. A passed takeover boundary: another request was in flight
-    (the node was loaded). Nothing else (no rule, no crash) is legitimate for a valid request.
+    a long walk: one of LONG_KINDS, with another walk planned in that window or in flight. A
+    passed takeover boundary: another request was in flight (the node was loaded). Nothing
+    else (no rule, no crash) is legitimate for a valid request.
     """
     sent, answered = result[4], result[5]
     others = [o for o in results if o is not result]

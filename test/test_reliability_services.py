@@ -21,7 +21,7 @@ import time
 from harness.reliability import (Client, NODE, rss_mb, Services, stamp_gaps, stamp_ns,
                                  start_node, stop_node, wait_for)
 from harness.service_fuzz import (attribute, HIP_X, pose as _pose, refusals_in,
-                                   request_worker)
+                                  request_worker)
 from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
@@ -41,10 +41,13 @@ MAX_ANSWER_S = 5.0
 # Resident growth per request over the second of two floods of 1040 requests, each measured
 # after the same ordinary walk and an idle heap trim (the first flood grows the heap to its
 # working size; a leak of the answers, plans or bags, tens of kB each, grows with every one).
-# Measured (issue 14): floods of 1040 after the first grow the idle node by 0.2-2.4 kB per
-# request (four floods in a row), at worst 11 kB seen (the idle resident size moves by a few MB
-# between measurements); over floods of 520, with the node keeping each planned walk's answer
-# 20 kB per request, with the answer and its plan 61 kB (a planned walk is ~1 in 15 requests).
+# Measured (issue 14): floods of 1040 after the first grow the idle node by 0.2-7.3 kB per
+# request (seven floods in four runs), once 11 kB (the idle resident size moves by a few MB
+# between measurements). A node keeping each planned walk's plan and answer grows by ~1 MB per
+# planned walk (61 kB per request over floods of 520): caught. Keeping only the answered path
+# (~150 kB per planned walk) gave 7.4 kB per request with ~50 walks planned per flood: not
+# told from the noise while most requests are refused busy; once 80 % of the valid requests
+# are planned (~350 a flood) the same leak is ~50 kB per request.
 MAX_SLOPE_KB_PER_REQUEST = 12.0
 #: Of the valid requests under the flood, at least this share is planned.
 MIN_PLANNED_SHARE = 0.8
