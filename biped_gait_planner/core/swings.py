@@ -82,7 +82,9 @@ def _step_corner_depth(plan_ground, footholds, sx, sz):
         return depth
     fx = np.unique([f.x_m for f in footholds])
     heel_x, toe_x = sx[:, 0], sx[:, -1]
-    for xb in 0.5 * (fx[1:] + fx[:-1]):
+    edges = 0.5 * (fx[1:] + fx[:-1])
+    # Only the edges the swinging sole passes over (a long walk has hundreds).
+    for xb in edges[(edges >= sx.min()) & (edges <= sx.max())]:
         side = np.array([xb - 1e-9, xb + 1e-9])
         top = float(_ground_under(plan_ground, footholds, side).max())
         over = (heel_x <= xb) & (xb <= toe_x) & (toe_x > heel_x)
