@@ -1,94 +1,122 @@
 """
-Core benchmark: plan and sample walks at 1 kHz, against raw scipy evaluation of the splines.
+Core benchmark: plan and sample walks at 1 kHz, against scipy evaluating the same splines.
 
-Figures (``run()``): ``core_plan_sample_10_steps_ms`` (plan + sample a 10-step walk at 1 kHz,
-joints and ZMP included), ``core_plan_10_steps_ms``, ``core_plan_1000_steps_ms``,
+Every figure is the median of ``n`` runs (``<key>_n`` beside it), hot or cold apart:
+
+- hot: the core's caches hold what earlier runs of the same parameters put there (a node that
+  re-plans with unchanged parameters);
+- cold (``*_cold_*``): every cache of ``biped_gait_planner.core`` is emptied before each run
+  (each ``functools.lru_cache`` and the swing cache), as in the first plan of a fresh process
+  (imports done) or after a parameter change.
+
+Figures: ``core_plan_sample_10_steps_ms`` (plan + sample a 10-step walk at 1 kHz, joints and
+ZMP included: the goal), ``core_plan_10_steps_ms``, ``core_plan_1000_steps_ms``,
 ``core_1000_vs_10_steps_ratio`` (planning cost), ``core_sampling_vs_scipy_ratio`` (sampling the
-nine Cartesian channels with position, velocity and acceleration, against evaluating the same
-scipy PPolys one by one: the baseline measured in the same run),
-``core_sampling_with_joints_vs_scipy_ratio`` (full samples: IK and ZMP as well).
-Best of several repetitions; goals from issue 2 in ``goals``.
-
-``core_plan_sample_10_steps_zmp_median_ms`` (issue 11): the same in the default
-``hip.mode: zmp`` (the hip fitted to the ZMP reference, the feasibility check), median of 21
-runs, against ``core_plan_sample_10_steps_offsets_median_ms``, the paper's offsets hip, in the
-same run (``core_zmp_vs_offsets_ratio``).
+nine Cartesian channels of a 100-step walk at 1 kHz, position, velocity and acceleration,
+against scipy evaluating the very merged PPoly the product evaluates and its two derivatives:
+the baseline measured in the same run), ``core_sampling_with_joints_vs_scipy_ratio`` (full
+samples: IK and ZMP as well),
+``core_plan_sample_10_steps_offsets_ms`` (the paper's offsets hip, against the default
+``hip.mode: zmp``: ``core_zmp_vs_offsets_ratio``). Goals in ``goals``.
 """
 
+import functools
+import sys
 import time
 
+import biped_gait_planner.core as core_package
+from biped_gait_planner.core import swings
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.planner import plan_walk
 
-
-def _best(func, repeat):
-    best = float('inf')
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        func()
-        best = min(best, time.perf_counter() - t0)
-    return best
+RUNS = 21
+RUNS_1000_STEPS = 21
 
 
-def _median(func, repeat):
+def _median_ms(func, runs, before=None):
+    """Return (median ms, n) of ``func()`` over ``runs`` runs; ``before()`` runs untimed."""
     times = []
-    for _ in range(repeat):
+    for _ in range(runs):
+        if before is not None:
+            before()
         t0 = time.perf_counter()
         func()
         times.append(time.perf_counter() - t0)
-    return sorted(times)[len(times) // 2]
+    return 1e3 * sorted(times)[len(times) // 2], len(times)
 
 
-def _raw_scipy(plan, t):
-    """Evaluate each channel's own scipy PPoly (position, velocity, acceleration)."""
-    channels = []
-    for track in plan._tracks:
-        channels += [track.x, track.z, track.pitch]
-    channels += list(plan._hip)
-    derivatives = [(pp, pp.derivative(1), pp.derivative(2)) for pp in channels]
+def core_caches():
+    """Return the ``cache_clear`` of every lru_cache in the loaded core modules."""
+    clears = []
+    prefix = core_package.__name__ + '.'
+    for name, module in sorted(sys.modules.items()):
+        if not name.startswith(prefix) or module is None:
+            continue
+        for value in vars(module).values():
+            if isinstance(value, functools._lru_cache_wrapper) and value.__module__ == name:
+                clears.append(value.cache_clear)
+    return clears
+
+
+def clear_core_caches():
+    """Empty every cache of the core: its lru_caches and the swing cache."""
+    for clear in core_caches():
+        clear()
+    with swings.SWINGS._lock:
+        swings.SWINGS._items.clear()
+
+
+def _scipy_same_ppoly(plan, t):
+    """Evaluate the plan's own merged PPoly and its derivatives with scipy (no clamping)."""
+    merged, d1, d2 = plan._merged, plan._d1, plan._d2
 
     def evaluate():
-        return [[d(t) for d in triple] for triple in derivatives]
+        return merged(t), d1(t), d2(t)
     return evaluate
 
 
-def run(repeat: int = 7) -> dict:
+def run(runs: int = RUNS, runs_1000: int = RUNS_1000_STEPS) -> dict:
     """Run the core benchmark and return its figures."""
     p10 = GaitParams().with_overrides({'walk.num_steps': 10})
     p1000 = GaitParams().with_overrides({'walk.num_steps': 1000})
-    plan10 = plan_walk(p10)
-    grid10 = plan10.grid(1000.0)
-    plan_sample_10 = _best(lambda: plan_walk(p10).sample(plan10.grid(1000.0)), repeat)
-    plan_10 = _best(lambda: plan_walk(p10), repeat)
-    plan_1000 = _best(lambda: plan_walk(p1000), 3)
-    plan1000 = plan_walk(p1000)
-    grid1000 = plan1000.grid(1000.0)
-    cart = _best(lambda: plan1000.sample_cartesian(grid1000), 3)
-    full = _best(lambda: plan1000.sample(grid1000), 3)
-    raw = _best(_raw_scipy(plan1000, grid1000), 3)
     offsets = p10.with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True})
-    zmp_median = _median(lambda: plan_walk(p10).sample(plan10.grid(1000.0)), 21)
-    offsets_median = _median(lambda: plan_walk(offsets).sample(plan10.grid(1000.0)), 21)
-    return {
-        'core_plan_sample_10_steps_zmp_median_ms': 1e3 * zmp_median,
-        'core_plan_sample_10_steps_offsets_median_ms': 1e3 * offsets_median,
-        'core_zmp_vs_offsets_ratio': zmp_median / offsets_median,
-        'core_plan_sample_10_steps_ms': 1e3 * plan_sample_10,
-        'core_plan_10_steps_ms': 1e3 * plan_10,
-        'core_plan_1000_steps_ms': 1e3 * plan_1000,
-        'core_1000_vs_10_steps_ratio': plan_1000 / plan_10,
-        'core_sample_1000_steps_1khz_ms': 1e3 * full,
-        'core_sample_cartesian_1000_steps_1khz_ms': 1e3 * cart,
-        'core_raw_scipy_1000_steps_1khz_ms': 1e3 * raw,
-        'core_sampling_vs_scipy_ratio': cart / raw,
-        'core_sampling_with_joints_vs_scipy_ratio': full / raw,
+    grid10 = plan_walk(p10).grid(1000.0)
+    out = {}
+
+    def put(key, func, n, cold=True):
+        out[f'{key}_ms'], out[f'{key}_n'] = _median_ms(func, n)
+        if cold:
+            out[f'{key}_cold_ms'], out[f'{key}_cold_n'] = _median_ms(func, n, clear_core_caches)
+
+    put('core_plan_sample_10_steps', lambda: plan_walk(p10).sample(grid10), runs)
+    put('core_plan_10_steps', lambda: plan_walk(p10), runs)
+    put('core_plan_1000_steps', lambda: plan_walk(p1000), runs_1000, cold=False)
+    put('core_plan_sample_10_steps_offsets', lambda: plan_walk(offsets).sample(grid10), runs,
+        cold=False)
+    plan100 = plan_walk(p10.with_overrides({'walk.num_steps': 100}))
+    grid100 = plan100.grid(1000.0)
+    put('core_sample_cartesian_100_steps_1khz', lambda: plan100.sample_cartesian(grid100),
+        runs, cold=False)
+    put('core_sample_100_steps_1khz', lambda: plan100.sample(grid100), runs, cold=False)
+    put('core_scipy_same_ppoly_100_steps_1khz', _scipy_same_ppoly(plan100, grid100), runs,
+        cold=False)
+    out.update({
+        'core_1000_vs_10_steps_ratio': out['core_plan_1000_steps_ms']
+        / out['core_plan_10_steps_ms'],
+        'core_sampling_vs_scipy_ratio': out['core_sample_cartesian_100_steps_1khz_ms']
+        / out['core_scipy_same_ppoly_100_steps_1khz_ms'],
+        'core_sampling_with_joints_vs_scipy_ratio': out['core_sample_100_steps_1khz_ms']
+        / out['core_scipy_same_ppoly_100_steps_1khz_ms'],
+        'core_zmp_vs_offsets_ratio': out['core_plan_sample_10_steps_ms']
+        / out['core_plan_sample_10_steps_offsets_ms'],
         'core_samples_10_steps': int(len(grid10)),
-        'core_samples_1000_steps': int(len(grid1000)),
+        'core_samples_100_steps': int(len(grid100)),
+        'core_caches_cleared': len(core_caches()) + 1,
         'goals': {'core_plan_sample_10_steps_ms': '<= 20',
-                  'core_plan_sample_10_steps_zmp_median_ms': '<= 20',
-                  'core_sampling_vs_scipy_ratio':
-                  '<= 1.5', 'core_1000_vs_10_steps_ratio': '<= 120'},
-    }
+                  'core_sampling_vs_scipy_ratio': '<= 1.5',
+                  'core_1000_vs_10_steps_ratio': '<= 120'},
+    })
+    return out
 
 
 if __name__ == '__main__':

@@ -1,23 +1,30 @@
 """
-Benchmark of the gait_planner node's stream, plan service and recording (issues 3 and 6).
+Benchmark of the gait_planner node's stream and recording, measured where users are (issue 14).
 
 ``run()`` returns a flat dict (units in the key names). Each measurement starts its own node
-process (isolated ROS domain, LOCALHOST discovery, temporary log and bag folders):
+process (isolated ROS domain, LOCALHOST discovery, temporary log and bag folders) and measures
+it from another process, ``bench/probe.py`` (the venv's python, one persistent
+``SingleThreadedExecutor``):
 
-- stream at 100, 500, 1000 Hz: achieved rate and skipped samples from a subscriber in this
-  process (stamps on the grid), lateness p50/p99/max from the node's own counters
-  (publish time minus deadline, on /diagnostics);
-- a plain rclpy timer at the same rates in another process: callbacks against the timer's own
-  grid (its phase estimated from the callbacks), missed ticks apart, the widest gap;
-- 1 kHz with both cores busy (a CPU hog this bench starts and stops), with and without
-  ``stream.realtime_priority``, and the timer under the same load;
-- ``~/plan`` latency p50/p99 for 10- and 100-step walks, from this process through one
-  persistent client (as a user's node calls it; 0.3 s between requests);
+- ``stream_<rate>hz_*`` at 100, 500, 1000 Hz: a raw subscriber records each sample's receive
+  time (system clock, the clock of the stamps) and reads only its header stamp:
+  ``lag = receive time - stamp``; ``on_time_ratio`` = samples received within 1 ms of their
+  stamp / samples due in the window (the stamps of the walk's grid in it, so a lost sample
+  counts against it); ``never_received``; ``p50/p99/max_lag_ms``; ``due`` (the n);
+- ``stream_1000hz_loaded_*``: the same with both cores busy (a CPU hog per core, started and
+  stopped here), ``stream_1000hz_loaded_rt_*`` with ``stream.realtime_priority`` 50 and the
+  subscriber SCHED_FIFO 49 (a user's controller under load would be real-time as well);
+- ``node_stream_*``: the node's own view, from /diagnostics (lateness of its publish calls
+  against their deadlines, before the middleware: not what a subscriber sees);
+- ``rclpy_timer_<rate>hz_*`` (idle, loaded, loaded with SCHED_FIFO): the baseline, a plain
+  rclpy timer on a persistent executor, measured the same way (its callbacks against the slots
+  of its own grid; the slots rcl skipped are never received);
 - recording at 1 kHz: CPU of one node process in alternating 7.5 s windows without and with
   recording (``record.enabled`` applies to the next plan), each once the new walk's plan
   topics and bag are written (steady state); the median of the on/off ratios, and drops.
 
-Run: ``.venv/bin/python bench/bench_node.py`` (prints JSON).
+The ``~/plan`` latency is ``bench_plan.py``'s. Run: ``.venv/bin/python bench/bench_node.py``
+(prints JSON).
 """
 
 import contextlib
@@ -35,9 +42,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'bench'))
 
-WINDOW_S = 3.0
+PROBE = ROOT / 'bench' / 'probe.py'
+RATES_HZ = (100, 500, 1000)
+WINDOW_S = 5.0
 # Loaded runs: long enough for the node's last-10-s lateness figures to cover the load only.
 LOADED_WINDOW_S = 10.5
+RT_PRIORITY = 50
+#: The subscriber's (and the timer's) SCHED_FIFO priority in the real-time runs.
+PROBE_RT_PRIORITY = 49
 #: Recording cost: on-windows (between off-windows), their length and the wait before each.
 RECORD_PAIRS = 5
 RECORD_RATE_HZ = 1000.0
@@ -45,36 +57,16 @@ RECORD_RATE_HZ = 1000.0
 RECORD_WINDOW_S = 7.5
 RECORD_SETTLE_S = 3.0
 NODE = '/gait_planner'
-
-TIMER_SCRIPT = r"""
-import json, sys, time
-import rclpy
-rate = float(sys.argv[1]); duration = float(sys.argv[2])
-rclpy.init()
-node = rclpy.create_node('bench_timer')
-times = []
-node.create_timer(1.0 / rate, lambda: times.append(time.monotonic_ns()))
-end = time.monotonic() + duration + 0.5
-while time.monotonic() < end:
-    rclpy.spin_once(node, timeout_sec=0.01)
-import numpy as np
-t = np.array([x for x in times if x >= times[0] + 500_000_000], dtype=float)
-t -= t[0]
-period = 1e9 / rate
-# The timer's grid: its callbacks cluster at one phase of the period, which starts after the
-# widest gap between their phases (the first callback may itself be late: a grid through it
-# would put on-time callbacks a whole period late). Each callback is measured against the
-# latest slot at or before it (rcl skips the slots it missed); empty slots are counted apart.
-phase = np.sort(np.mod(t, period))
-gaps = np.diff(np.concatenate([phase, [phase[0] + period]]))
-start = phase[(int(np.argmax(gaps)) + 1) % len(phase)]
-slot = np.floor((t - start) / period + 1e-9)
-late = t - (start + slot * period)
-slots = int(slot[-1] - slot[0]) + 1
-print(json.dumps({'count': len(t), 'slots': slots, 'missed': slots - len(np.unique(slot)),
-                  'span_s': t[-1] / 1e9, 'late_ns': late.tolist(),
-                  'max_gap_ns': float(np.diff(t).max())}))
-"""
+#: Figures of the subscriber and of the timer, and those of the node's own view.
+PROBE_KEYS = ('on_time_ratio', 'never_received', 'p50_lag_ms', 'p99_lag_ms', 'max_lag_ms',
+              'due', 'duplicates', 'off_grid')
+NODE_KEYS = ('p50_late_ms', 'p99_late_ms', 'max_late_ms', 'late_samples')
+GOALS = {
+    'stream_1000hz_on_time_ratio': '>= 0.999',
+    'stream_1000hz_loaded_rt_on_time_ratio': '>= 0.999',
+    'stream_1000hz_loaded_rt_p99_lag_ms': '<= 0.5',
+    'record_1000hz_cpu_overhead_ratio': '<= 0.20',
+}
 
 
 def _env(tmp):
@@ -101,12 +93,14 @@ def _task_cpu_s(pid, comm):
 
 
 @contextlib.contextmanager
-def _streaming_node(rate, rt=0):
+def _streaming_node(rate, rt=0, subscribe=False):
     """
     Start a node streaming at ``rate`` (40-step walks, not recording) and a client of it.
 
-    Yields ``(proc, client, cart, diags, tmp)``: the process, the client node, the received
-    setpoints and /diagnostics (lists that grow), and the run's temporary folder.
+    Yields ``(proc, client, cart, diags, env, tmp)``: the process, the client node, the
+    setpoints received in this process (only with ``subscribe``: a 1 kHz subscriber here costs
+    a core's share that the probe runs would miss), /diagnostics (lists that grow), the
+    environment of the run's processes and its temporary folder.
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
@@ -119,129 +113,118 @@ def _streaming_node(rate, rt=0):
         proc = start_node(env, settings, Path(tmp) / 'node.log')
         client = Client(env, 'bench_client')
         try:
-            cart = client.subscribe(JointState, f'{NODE}/setpoints', 2000)
+            cart = client.subscribe(JointState, f'{NODE}/setpoints', 2000) if subscribe else []
             diags = client.subscribe(DiagnosticArray, '/diagnostics', 100)
-            if not wait_for(lambda: len(cart) > rate, 30.0):
+            streaming = (lambda: len(cart) > rate) if subscribe else (
+                lambda: diags and int(_values(diags[-1]).get('samples_published', 0)) > 0)
+            if not wait_for(streaming, 30.0):
                 raise RuntimeError('node did not stream: '
                                    + (Path(tmp) / 'node.log').read_text()[-2000:])
-            yield proc, client, cart, diags, tmp
+            yield proc, client, cart, diags, env, tmp
         finally:
             client.close()
             proc.terminate()
             proc.wait(20)
 
 
-def _node_run(rate, rt=0, load=False, window_s=WINDOW_S):
-    from harness.node import stamp_ns, wait_for
-    out = {}
-    hog = None
-    with _streaming_node(rate, rt=rt) as (proc, client, cart, diags, _):
-        try:
-            if load:
-                from harness.reliability import Hog
-                hog = Hog(window_s + 6, processes=2)
-                time.sleep(0.5)
-            base_diag = _diag_values(diags, wait_for)
-            n0 = len(cart)
-            t0 = time.monotonic()
-            time.sleep(window_s)
-            t1 = time.monotonic()
-            window = list(cart[n0:])
-            diag = _diag_values(diags, wait_for)
-        finally:
-            if hog is not None:
-                hog.stop()
-    stamps = np.array([stamp_ns(m) for m in window], dtype=np.int64)
-    d = np.diff(stamps)
-    period = int(round(1e9 / rate))
-    span_s = (stamps[-1] - stamps[0]) * 1e-9
-    out['achieved_ratio'] = (len(stamps) - 1) / (span_s * rate)
-    out['received_ratio'] = len(stamps) / ((t1 - t0) * rate)
-    out['skipped'] = int(np.sum(np.maximum(d // period - 1, 0)))
-    out['duplicates'] = int(np.sum(d <= 0))
-    # The node's lateness figures: over its last 10 s when the window is that long (the loaded
-    # runs: load only), else since it started.
-    recent = 'recent_' if window_s >= float(diag['recent_window_s']) else ''
-    out['p50_late_ms'] = float(diag[f'{recent}p50_lateness_ms'])
-    out['p99_late_ms'] = float(diag[f'{recent}p99_lateness_ms'])
-    out['max_late_ms'] = float(diag[f'{recent}max_lateness_ms'])
-    out['late_samples'] = int(diag['late_samples']) - int(base_diag['late_samples'])
-    out['rt_fifo'] = diag['realtime_policy_fifo'] == 'True'
-    return out
+def _values(msg):
+    return {kv.key: kv.value for kv in msg.status[0].values}
 
 
 def _diag_values(box, wait_for):
     n = len(box)
     wait_for(lambda: len(box) > n, 3.0)
-    return {kv.key: kv.value for kv in box[-1].status[0].values}
+    return _values(box[-1])
 
 
-def _plan_latency(client):
-    """Time ~/plan as a user's node does: one persistent client, one request at a time."""
-    from nav_msgs.srv import GetPlan
-    from harness.reliability import Services
-    services = Services(client)
-    out = {}
-    for steps, calls in ((10, 20), (100, 6)):
-        services.set_parameter('walk.num_steps', steps)
-        times = []
-        for _ in range(calls):
-            req = GetPlan.Request()  # start == goal: walk.num_steps steps from the state
-            res, seconds = services.call(GetPlan, 'plan', req, timeout=60.0)
-            times.append(seconds)
-            assert len(res.plan.poses) > 0
-            time.sleep(0.3)  # a user's pace: the node's plan topics are done by then
-        out[f'plan_service_{steps}_steps_p50_ms'] = float(np.percentile(times, 50) * 1e3)
-        out[f'plan_service_{steps}_steps_p99_ms'] = float(np.percentile(times, 99) * 1e3)
+def _probe(env, args, fifo=0, timeout=90.0):
+    """Run ``bench/probe.py`` (another process) and return its JSON."""
+    cmd = [sys.executable, str(PROBE)] + (['--fifo', str(fifo)] if fifo else []) + list(args)
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
+    if res.returncode != 0:
+        raise RuntimeError(f'{" ".join(cmd)} failed ({res.returncode}): {res.stderr[-2000:]}')
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def _figures(data, rate):
+    from benchlib import grid_figures
+    out = grid_figures(data['planned_ns'], data['at_ns'], int(round(1e9 / rate)),
+                       data['t0_ns'], data['t1_ns'])
+    out['fifo'] = data['fifo']
     return out
 
 
-def _timer_run(rate, load=False):
+@contextlib.contextmanager
+def _hogged(load):
+    """Keep every core busy (one CPU hog per core) while the block runs, when ``load``."""
+    from harness.reliability import Hog
+    hog = Hog(120.0, processes=os.cpu_count() or 2) if load else None
+    try:
+        if hog is not None:
+            time.sleep(0.5)
+        yield
+    finally:
+        if hog is not None:
+            hog.stop()
+
+
+def _node_run(rate, rt=0, load=False, window_s=WINDOW_S):
+    """Stream at ``rate``; return the subscriber's figures and the node's own (``node_``)."""
+    from harness.node import wait_for
+    with _streaming_node(rate, rt=rt) as (_, _, _, diags, env, _):
+        with _hogged(load):
+            data = _probe(env, ['stream', f'{NODE}/setpoints', str(rate), str(window_s)],
+                          fifo=PROBE_RT_PRIORITY if rt else 0)
+            base = _values(diags[-1])
+            diag = _diag_values(diags, wait_for)
+    out = _figures(data, rate)
+    # The node's lateness figures: over its last 10 s when the window is that long (the loaded
+    # runs: load only), else since it started.
+    recent = 'recent_' if window_s >= float(diag['recent_window_s']) else ''
+    out['node_p50_late_ms'] = float(diag[f'{recent}p50_lateness_ms'])
+    out['node_p99_late_ms'] = float(diag[f'{recent}p99_lateness_ms'])
+    out['node_max_late_ms'] = float(diag[f'{recent}max_lateness_ms'])
+    out['node_late_samples'] = int(diag['late_samples']) - int(base['late_samples'])
+    out['node_rt_fifo'] = diag['realtime_policy_fifo'] == 'True'
+    return out
+
+
+def _timer_run(rate, load=False, fifo=0, window_s=WINDOW_S):
+    """Run the rclpy timer baseline at ``rate`` in its own process; return its figures."""
     with tempfile.TemporaryDirectory() as tmp:
         env = _env(tmp)
-        from harness.reliability import Hog
-        hog = Hog(WINDOW_S + 6, processes=2) if load else None
-        try:
-            res = subprocess.run([sys.executable, '-c', TIMER_SCRIPT, str(rate), str(WINDOW_S)],
-                                 env=env, capture_output=True, text=True, timeout=60)
-        finally:
-            if hog is not None:
-                hog.stop()
-    data = json.loads(res.stdout.strip().splitlines()[-1])
-    late = np.array(data['late_ns']) * 1e-6
-    return {'achieved_ratio': (data['count'] - 1) / (data['span_s'] * rate) if data['span_s']
-            else 0.0,
-            'missed_ticks': data['missed'],
-            'p50_late_ms': float(np.percentile(late, 50)),
-            'p99_late_ms': float(np.percentile(late, 99)),
-            'max_late_ms': float(late.max()),  # below one period: later is a missed tick
-            'max_gap_ms': data['max_gap_ns'] * 1e-6}
+        with _hogged(load):
+            data = _probe(env, ['timer', str(rate), str(window_s)], fifo=fifo)
+    return _figures(data, rate)
+
+
+def _put(results, prefix, figures):
+    for key in PROBE_KEYS:
+        results[f'{prefix}_{key}'] = figures[key]
+    for key in NODE_KEYS:
+        if f'node_{key}' in figures:
+            results[f'node_{prefix}_{key}'] = figures[f'node_{key}']
 
 
 def run() -> dict:
     """Run every measurement and return the flat results dict."""
     results = {}
-    for rate in (100, 500, 1000):
-        r = _node_run(rate)
-        for key in ('achieved_ratio', 'skipped', 'duplicates', 'p50_late_ms', 'p99_late_ms',
-                    'max_late_ms', 'received_ratio'):
-            results[f'stream_{rate}hz_{key}'] = r[key]
-        t = _timer_run(rate)
-        for key, value in t.items():
-            results[f'rclpy_timer_{rate}hz_{key}'] = value
-    for rt, tag in ((0, 'loaded'), (50, 'loaded_rt')):
+    for rate in RATES_HZ:
+        _put(results, f'stream_{rate}hz', _node_run(rate))
+        _put(results, f'rclpy_timer_{rate}hz', _timer_run(rate))
+    for rt, tag in ((0, 'loaded'), (RT_PRIORITY, 'loaded_rt')):
         r = _node_run(1000, load=True, rt=rt, window_s=LOADED_WINDOW_S)
-        for key in ('achieved_ratio', 'skipped', 'p50_late_ms', 'p99_late_ms', 'max_late_ms',
-                    'late_samples'):
-            results[f'stream_1000hz_{tag}_{key}'] = r[key]
+        _put(results, f'stream_1000hz_{tag}', r)
         if rt:
-            results['stream_1000hz_loaded_rt_fifo_applied'] = r['rt_fifo']
-    t = _timer_run(1000, load=True)
-    for key, value in t.items():
-        results[f'rclpy_timer_1000hz_loaded_{key}'] = value
-    with _streaming_node(100) as (_, client, _, _, _):
-        results.update(_plan_latency(client))
+            results['stream_1000hz_loaded_rt_fifo_applied'] = r['node_rt_fifo']
+            results['stream_1000hz_loaded_rt_subscriber_fifo'] = r['fifo']
+    _put(results, 'rclpy_timer_1000hz_loaded', _timer_run(1000, load=True,
+                                                          window_s=LOADED_WINDOW_S))
+    t = _timer_run(1000, load=True, fifo=PROBE_RT_PRIORITY, window_s=LOADED_WINDOW_S)
+    _put(results, 'rclpy_timer_1000hz_loaded_rt', t)
+    results['rclpy_timer_1000hz_loaded_rt_fifo_applied'] = t['fifo']
     results.update(_recording_cost())
+    results['goals'] = dict(GOALS)
     return results
 
 
@@ -263,7 +246,8 @@ def _recording_cost():
     from harness.reliability import Services
     from biped_gait_planner.threadnames import BAG_WRITER
     cpu, writer, dropped, late, worst, counts = [], [], [], [], [], []
-    with _streaming_node(RECORD_RATE_HZ) as (proc, client, cart, diags, tmp):
+    node = _streaming_node(RECORD_RATE_HZ, subscribe=True)
+    with node as (proc, client, cart, diags, _, tmp):
         services = Services(client)
         time.sleep(RECORD_SETTLE_S)
         for window in range(2 * RECORD_PAIRS + 1):
@@ -299,6 +283,7 @@ def _recording_cost():
         'record_1000hz_cpu_ratio_on': float(np.mean(on)),
         'record_1000hz_cpu_overhead_ratio': float(np.median(ratios)),
         'record_1000hz_cpu_overhead_ratio_runs': [round(r, 4) for r in ratios],
+        'record_1000hz_cpu_overhead_ratio_n': len(ratios),
         'record_1000hz_writer_cpu_ratio': float(np.median(writers)),
         'record_1000hz_writer_cpu_ratio_runs': [round(r, 4) for r in writers],
         # Two setpoint topics at the stream rate.

@@ -80,19 +80,41 @@ def _service_fuzz(client, services, cart, proc, log, out):
     })
 
 
-def _sequential_plans(services, cart, out):
+def _refusals_since(log, offset):
+    """Return the ``~/plan ... rejected: reason`` lines of the node log after ``offset``."""
+    text = log.read_text()[offset:]
+    return [line.split(' rejected: ', 1)[1] for line in text.splitlines()
+            if '~/plan (' in line and ' rejected: ' in line]
+
+
+def _sequential_plans(services, log, out, calls=15):
+    """
+    ``~/plan`` of 10-step walks one at a time (each answered before the next is sent).
+
+    A refusal does not stop the bench: it is counted with the node's reason (its log line),
+    ``plan_service_10_steps_recording_200hz_refused`` (0 expected: a sequential client must
+    never be refused).
+    """
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.srv import GetPlan
     services.set_parameter('walk.num_steps', 10)
-    times = []
-    for _ in range(15):
+    times, reasons = [], []
+    for _ in range(calls):
+        offset = len(log.read_text())
         req = GetPlan.Request(start=PoseStamped(), goal=PoseStamped())  # num_steps steps
         res, seconds = services.call(GetPlan, 'plan', req)
-        assert res.plan.poses, 'a 10-step plan was refused'
-        times.append(seconds * 1e3)
+        if res.plan.poses:
+            times.append(seconds * 1e3)
+        else:
+            time.sleep(0.2)  # the node logs the refusal after answering
+            reasons += _refusals_since(log, offset) or ['(no log line)']
         time.sleep(0.3)
-    out['plan_service_10_steps_recording_200hz_p50_ms'] = float(np.percentile(times, 50))
-    out['plan_service_10_steps_recording_200hz_p99_ms'] = float(np.percentile(times, 99))
+    key = 'plan_service_10_steps_recording_200hz'
+    out[f'{key}_n'] = len(times)
+    out[f'{key}_p50_ms'] = float(np.percentile(times, 50)) if times else None
+    out[f'{key}_p99_ms'] = float(np.percentile(times, 99)) if times else None
+    out[f'{key}_refused'] = len(reasons)
+    out[f'{key}_refusals'] = reasons
 
 
 def _param_fuzz(services, out, updates=400):
@@ -141,7 +163,7 @@ def run() -> dict:
                 raise RuntimeError('node did not stream: ' + log.read_text()[-2000:])
             services = [Services(client) for _ in range(CLIENTS)]
             _service_fuzz(client, services, cart, proc, log, out)
-            _sequential_plans(services[0], cart, out)
+            _sequential_plans(services[0], log, out)
             _param_fuzz(services[0], out)
         finally:
             client.close()
