@@ -31,6 +31,7 @@ help:
 	@echo 'make pytest        the whole pytest suite (PYTEST_ARGS=..., TEST_TIMEOUT=300)'
 	@echo 'make colcon-check  colcon build + colcon test of the package in a temporary workspace'
 	@echo 'make bench         benchmarks (bench/run.py), results in bench/results.json'
+	@echo '                   (BENCH_ONLY=plan,node runs those modules, the others carried over)'
 	@echo 'make soak          1 kHz with recording for SOAK_MINUTES (10): RSS, drift, lateness'
 	@echo 'make figures       the paper figures and the walk animation in docs/figures'
 	@echo 'make docs          regenerate the parameter table of docs/node.md'
@@ -80,7 +81,7 @@ pytest: $(STAMP)
 	cd $(ROOT) && $(LOCAL) $(PY) -m pytest test -q --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
 
 bench: $(STAMP)
-	cd $(ROOT) && $(LOCAL) $(PY) bench/run.py
+	cd $(ROOT) && $(LOCAL) $(PY) bench/run.py $(if $(BENCH_ONLY),--only $(BENCH_ONLY))
 
 colcon-check: $(STAMP)
 	cd $(ROOT) && $(LOCAL) VENV=$(VENV) TEST_TIMEOUT=$(TEST_TIMEOUT) .ci/colcon-check

@@ -65,6 +65,7 @@ class Walk:
     """Where the last planned walk is: its hip path and first stamp (from the answer)."""
 
     def __init__(self, response):
+        """Read the walk of a ``~/plan`` answer (a nav_msgs/GetPlan response)."""
         poses = response.plan.poses
         self.x = np.array([p.pose.position.x for p in poses])
         self.t = np.arange(len(self.x)) * PATH_INTERVAL_S

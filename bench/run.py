@@ -10,6 +10,11 @@ previous file's results as ``previous`` and a ``comparison`` of every number pre
 module's keys in one flat mapping (stable names such as ``core_plan_sample_10_steps_ms``).
 DDS stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) on a random ROS_DOMAIN_ID.
 
+Two entries of ``run()``'s dict are not figures: ``goals`` (``{key: '<= 20'}``) and
+``headline`` (a list of keys). The file opens with ``headline`` (``{key: value}``, the same keys
+first in ``figures``) and ``goals`` (``{key: {goal, value, met}}``, ``met`` None when the figure
+is missing or not a number), so one run can be quoted as a whole.
+
 Usage: ``bench/run.py [--only core,node] [--out bench/results.json]``. With ``--only`` the
 modules not run keep their previous figures (named in ``carried_over``). The exit status is 1
 when a module failed (its error is recorded), else 0.
@@ -78,9 +83,52 @@ def discover(only=None):
     return found
 
 
+GOAL_OPERATORS = {'<=': lambda a, b: a <= b, '>=': lambda a, b: a >= b,
+                  '<': lambda a, b: a < b, '>': lambda a, b: a > b, '==': lambda a, b: a == b}
+
+
+def goal_met(goal, value):
+    """
+    Return whether ``value`` meets ``goal`` (``'<= 20'``, ``'>= 0.999'``, ``'== 0'``).
+
+    None when ``value`` is missing or not a number; ValueError for a goal of another form.
+    """
+    parts = str(goal).split()
+    if len(parts) != 2 or parts[0] not in GOAL_OPERATORS:
+        raise ValueError(f'goal {goal!r}: must be "<op> <number>" with op one of '
+                         f'{sorted(GOAL_OPERATORS)}')
+    bound = float(parts[1])
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+            value):
+        return None
+    return bool(GOAL_OPERATORS[parts[0]](value, bound))
+
+
+def split_specs(values):
+    """Take ``goals`` and ``headline`` out of a module's ``run()`` dict; return them."""
+    goals = values.pop('goals', None) or {}
+    headline = values.pop('headline', None) or []
+    if not isinstance(goals, dict) or not isinstance(headline, (list, tuple)):
+        raise TypeError('run(): goals must be a dict {key: "<= 20"}, headline a list of keys')
+    for goal in goals.values():
+        goal_met(goal, 0.0)  # its form is checked now, not when the file is read
+    return {'goals': dict(goals), 'headline': list(headline)}
+
+
+def goals_block(specs, figures):
+    """Return ``{key: {goal, value, met}}`` of every module's goals against ``figures``."""
+    out = {}
+    for module, spec in specs.items():
+        for key, goal in spec.get('goals', {}).items():
+            value = figures.get(key, figures.get(f'{module}.{key}'))
+            out[key] = {'goal': goal, 'value': value, 'met': goal_met(goal, value)}
+    return out
+
+
 def run_module(name, path):
-    """Import one bench module, call its ``run()`` and return (figures, error or None)."""
+    """Import one bench module, call its ``run()``; return (figures, error or None, specs)."""
     start = time.perf_counter()
+    specs = {'goals': {}, 'headline': []}
     try:
         spec = importlib.util.spec_from_file_location(f'bench_{name}', path)
         module = importlib.util.module_from_spec(spec)
@@ -89,12 +137,13 @@ def run_module(name, path):
         values = module.run()
         if not isinstance(values, dict):
             raise TypeError(f'bench_{name}.run() returned {type(values).__name__}, not dict')
+        specs = split_specs(values)
         figures = flatten(values)
         error = None
     except Exception:  # noqa: B902 - one failing module must not lose the others' figures
         figures, error = {}, traceback.format_exc()
     figures['bench_wall_s'] = round(time.perf_counter() - start, 3)
-    return figures, error
+    return figures, error, specs
 
 
 def compare(current, previous):
@@ -160,10 +209,10 @@ def main(argv=None):
             previous_doc = json.loads(out_path.read_text(encoding='utf-8'))
         except ValueError:
             previous_doc = {}
-    results, errors = {}, {}
+    results, errors, specs = {}, {}, {}
     for name, path in modules.items():
         print(f'[bench] {name} ({path.name}) ...', file=sys.stderr, flush=True)
-        figures, error = run_module(name, path)
+        figures, error, specs[name] = run_module(name, path)
         results[name] = figures
         if error:
             errors[name] = error
@@ -176,7 +225,14 @@ def main(argv=None):
     # ``--only``: the other modules keep their last figures (listed in ``carried_over``).
     carried = {name: figures for name, figures in previous['results'].items()
                if name not in results}
+    specs = {**{name: spec for name, spec in previous_doc.get('specs', {}).items()
+                if name in carried}, **specs}
+    figures = merged_figures({**carried, **results})
+    headline = [key for name in sorted(specs) for key in specs[name]['headline']]
+    figures = {**{key: figures[key] for key in headline if key in figures}, **figures}
     doc = {
+        'headline': {key: figures.get(key) for key in headline},
+        'goals': goals_block(specs, figures),
         'timestamp': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
         'git_commit': git_commit(),
         'host': {'python': platform.python_version(), 'machine': platform.machine(),
@@ -185,8 +241,9 @@ def main(argv=None):
                                                'ROS_DOMAIN_ID')},
         'modules': sorted(modules),
         'carried_over': sorted(carried),
-        'figures': merged_figures({**carried, **results}),
+        'figures': figures,
         'results': {**carried, **results},
+        'specs': specs,
         'errors': errors,
         'previous': previous,
         'comparison': compare(results, previous['results']),

@@ -71,3 +71,91 @@ def test_merges_modules_keeps_previous_and_compares(tmp_path):
     assert doc3['comparison']['fast']['plan_ms']['ratio'] == round(5.0 / 7.0, 4)
     missing = _run(bench, 5.0, '--only', 'nope')
     assert missing.returncode != 0 and 'nope' in missing.stderr
+
+
+GOALS = """
+import os
+
+
+def run():
+    return {'p50_ms': float(os.environ['FAKE_PLAN_MS']), 'refused': 0, 'label': 'x',
+            'goals': {'p50_ms': '<= 5', 'refused': '== 0', 'label': '== 1',
+                      'missing_ms': '<= 1'},
+            'headline': ['p50_ms', 'refused']}
+"""
+BAD_GOAL = """
+def run():
+    return {'x_ms': 1.0, 'goals': {'x_ms': 'about 5'}}
+"""
+
+
+def test_headline_first_and_goals_judged_against_one_run(tmp_path):
+    bench = tmp_path / 'bench'
+    bench.mkdir()
+    shutil.copy(ROOT / 'bench' / 'run.py', bench / 'run.py')
+    (bench / 'bench_fast.py').write_text(FAST)
+    (bench / 'bench_plan.py').write_text(GOALS)
+
+    first = _run(bench, 4.0)
+    assert first.returncode == 0, first.stderr
+    doc = json.loads(first.stdout)
+    assert list(doc)[:2] == ['headline', 'goals']
+    assert doc['headline'] == {'p50_ms': 4.0, 'refused': 0}
+    assert list(doc['figures'])[:2] == ['p50_ms', 'refused']
+    assert doc['goals'] == {
+        'p50_ms': {'goal': '<= 5', 'value': 4.0, 'met': True},
+        'refused': {'goal': '== 0', 'value': 0, 'met': True},
+        'label': {'goal': '== 1', 'value': 'x', 'met': None},  # not a number
+        'missing_ms': {'goal': '<= 1', 'value': None, 'met': None},
+    }
+    # goals and headline are not figures
+    assert not any(key.startswith(('goals', 'headline')) for key in doc['results']['plan'])
+
+    second = _run(bench, 6.0)
+    assert json.loads(second.stdout)['goals']['p50_ms'] == {'goal': '<= 5', 'value': 6.0,
+                                                            'met': False}
+    # --only: a module not run keeps its headline and goals, judged on its last figures.
+    only = json.loads(_run(bench, 1.0, '--only', 'fast').stdout)
+    assert only['carried_over'] == ['plan']
+    assert only['headline'] == {'p50_ms': 6.0, 'refused': 0}
+    assert only['goals']['p50_ms']['met'] is False
+
+    (bench / 'bench_plan.py').write_text(BAD_GOAL)
+    bad = _run(bench, 1.0)
+    assert bad.returncode == 1
+    assert "goal 'about 5'" in json.loads(bad.stdout)['errors']['plan']
+
+
+def _benchlib():
+    sys.path.insert(0, str(ROOT / 'bench'))
+    try:
+        import benchlib
+    finally:
+        sys.path.remove(str(ROOT / 'bench'))
+    return benchlib
+
+
+def test_grid_figures_count_lost_and_late_samples_against_the_due_grid():
+    period = 1_000_000
+    phase = 123_456
+    t0 = 10_000 * period  # the window: grid points 10000 .. 10099 (100 due)
+    t1 = t0 + 100 * period
+    lag = dict.fromkeys(range(-5, 105), 300_000)
+    lag[10] = 2_500_000      # late: received, not on time
+    lag[11] = 1_000_000      # exactly 1 ms: on time
+    lost = {20, 21, 99}
+    rows = [(t0 + phase + k * period, lag[k]) for k in range(-5, 105) if k not in lost]
+    rows.append((t0 + phase + 30 * period, 5_000_000))   # a duplicate, received later
+    rows.append((t0 + phase + 40 * period + 7, 0))       # off the grid
+    planned = [p for p, _ in rows]
+    at = [p + d for p, d in rows]
+    out = _benchlib().grid_figures(planned, at, period, t0 + phase, t1 + phase)
+    assert out['due'] == 100
+    assert out['received'] == 97 and out['never_received'] == 3
+    assert out['on_time_ratio'] == 96 / 100
+    assert out['duplicates'] == 1 and out['off_grid'] == 1
+    assert out['p50_lag_ms'] == 0.3 and out['max_lag_ms'] == 2.5
+    # A window shifted by half a period: the due points are still 100, counted from the grid.
+    half = _benchlib().grid_figures(planned, at, period, t0 + phase - period // 2,
+                                    t1 + phase - period // 2)
+    assert half['due'] == 100 and half['never_received'] == 3
