@@ -37,9 +37,9 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'bench'))
 
 NODE = '/gait_planner'
-REQUESTS = 120
-IDLE_REQUESTS = 40
-REST_EVERY = 5
+REQUESTS = 110
+IDLE_REQUESTS = 30
+REST_EVERY = 6
 PARAM_EVERY = 3
 DISTANCES_M = (0.5, 3.0)
 GAP_S = (0.2, 0.6)

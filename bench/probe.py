@@ -26,7 +26,7 @@ import struct
 import sys
 import time
 
-WARMUP_S = 1.0
+WARMUP_S = 2.0
 GRACE_S = 0.5
 START_TIMEOUT_S = 30.0
 
