@@ -9,8 +9,9 @@ event, a planned time and the time it happened (``time.time_ns()``):
 
 - ``stream TOPIC RATE WINDOW_S``: a raw subscription (no deserialisation: the header stamp is
   read from the CDR bytes); the events are the samples, planned time = their header stamp,
-  time = when the callback received them. The window starts 1 s after the first sample and is
-  followed by 0.5 s in which late samples of the window still count.
+  time = when the callback received them. The window starts 2 s after the first sample (past
+  the node's start-up) and is followed by 0.5 s in which late samples of the window still
+  count.
 - ``timer RATE WINDOW_S``: an rclpy timer (the baseline); planned time = the slot it served
   (the timer's next call time before the call, read in the previous callback), time = when
   its callback ran. Slots that rcl skipped (it serves the latest slot due) never run.
