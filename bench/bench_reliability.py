@@ -165,6 +165,7 @@ def run() -> dict:
             _service_fuzz(client, services, cart, proc, log, out)
             _sequential_plans(services[0], log, out)
             _param_fuzz(services[0], out)
+            out['goals'] = {'plan_service_10_steps_recording_200hz_refused': '== 0'}
         finally:
             client.close()
             proc.terminate()
