@@ -175,16 +175,16 @@ def _node_run(rate, rt=0, load=False, window_s=WINDOW_S):
         with _hogged(load):
             data = _probe(env, ['stream', f'{NODE}/setpoints', str(rate), str(window_s)],
                           fifo=PROBE_RT_PRIORITY if rt else 0)
-            base = _values(diags[-1])
             diag = _diag_values(diags, wait_for)
     out = _figures(data, rate)
-    # The node's lateness figures: over its last 10 s when the window is that long (the loaded
-    # runs: load only), else since it started.
-    recent = 'recent_' if window_s >= float(diag['recent_window_s']) else ''
-    out['node_p50_late_ms'] = float(diag[f'{recent}p50_lateness_ms'])
-    out['node_p99_late_ms'] = float(diag[f'{recent}p99_lateness_ms'])
-    out['node_max_late_ms'] = float(diag[f'{recent}max_lateness_ms'])
-    out['node_late_samples'] = int(diag['late_samples']) - int(base['late_samples'])
+    # The node's own lateness figures, over its last 10 s (/diagnostics' recent window): the
+    # loaded runs' window is that long (load only); the idle runs' 10 s are mostly the probe's
+    # run (its start-up, 2 s warm-up, window and grace).
+    out['node_p50_late_ms'] = float(diag['recent_p50_lateness_ms'])
+    out['node_p99_late_ms'] = float(diag['recent_p99_lateness_ms'])
+    out['node_max_late_ms'] = float(diag['recent_max_lateness_ms'])
+    # Samples the node published more than a period late, over the same 10 s.
+    out['node_late_samples'] = int(diag['recent_late_samples'])
     out['node_rt_fifo'] = diag['realtime_policy_fifo'] == 'True'
     return out
 
