@@ -16,7 +16,8 @@ one at a time, each answered before the next is sent, to a node that streams and
 requests, the same by kind (``takeover_``, ``rest_``, ``after_param_``), ``refused`` (answers
 without a plan, and requests not answered within 60 s) and ``refusals`` (the node's reasons,
 from its log, with their counts), ``refused_busy`` (a sequential client must never be refused
-as busy). ``plan_service_idle_*`` is the same mix, shorter, against a node streaming at 100 Hz
+as busy) and ``slowest`` (the five slowest answers: kind, distance, after a parameter change).
+``plan_service_idle_*`` is the same mix, shorter, against a node streaming at 100 Hz
 without recording, for comparison. The keys are the headline of ``bench/run.py``'s results.
 
 Run: ``.venv/bin/python bench/bench_plan.py`` (prints JSON).
@@ -103,8 +104,9 @@ def request_mix(services, log, count, seed):
     """
     Send ``count`` sequential ``~/plan`` requests of the mix; return one dict per request.
 
-    Each dict has ``kind`` (rest or takeover), ``distance_m``, ``after_param``, ``ms`` (None
-    when refused or not answered) and ``reason`` (the node's, when refused).
+    Each dict has ``i`` (its index), ``kind`` (rest or takeover), ``distance_m``,
+    ``after_param``, ``ms`` (None when refused or not answered) and ``reason`` (the node's,
+    when refused).
     """
     from nav_msgs.srv import GetPlan
     rng = random.Random(seed)
@@ -125,7 +127,7 @@ def request_mix(services, log, count, seed):
                     else rng.uniform(*DISTANCES_M))
         x = 0.0 if walk is None else walk.hip_x_now()
         offset = len(log.read_text())
-        row = {'kind': 'rest' if rest else 'takeover', 'distance_m': distance,
+        row = {'i': i, 'kind': 'rest' if rest else 'takeover', 'distance_m': distance,
                'after_param': after_param, 'ms': None, 'reason': None}
         try:
             res, seconds = services.call(GetPlan, 'plan', _request(x + distance),
@@ -160,6 +162,11 @@ def figures(rows, prefix):
     put('_takeover_', [r['ms'] for r in rows if r['kind'] == 'takeover'])
     put('_rest_', [r['ms'] for r in rows if r['kind'] == 'rest'])
     put('_after_param_', [r['ms'] for r in rows if r['after_param']])
+    # The tail, to read where it comes from: the five slowest answers and what they were.
+    slowest = sorted((r for r in rows if r['ms'] is not None), key=lambda r: -r['ms'])[:5]
+    out[f'{prefix}_slowest'] = [
+        f"{r['ms']:.1f} ms: request {r['i']}, {r['kind']}, {r['distance_m']:.2f} m"
+        + (', after a parameter change' if r['after_param'] else '') for r in slowest]
     refused = [r['reason'] for r in rows if r['ms'] is None]
     out[f'{prefix}_requests'] = len(rows)
     out[f'{prefix}_refused'] = len(refused)

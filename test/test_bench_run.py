@@ -159,3 +159,29 @@ def test_grid_figures_count_lost_and_late_samples_against_the_due_grid():
     half = _benchlib().grid_figures(planned, at, period, t0 + phase - period // 2,
                                     t1 + phase - period // 2)
     assert half['due'] == 100 and half['never_received'] == 3
+
+
+def test_plan_figures_count_refusals_by_reason_and_busy_apart():
+    sys.path.insert(0, str(ROOT / 'bench'))
+    try:
+        import bench_plan
+    finally:
+        sys.path.remove(str(ROOT / 'bench'))
+    rows = [{'i': i, 'kind': 'rest' if i % 3 == 0 else 'takeover', 'distance_m': 1.0,
+             'after_param': i == 4, 'ms': float(10 + i), 'reason': None} for i in range(9)]
+    rows += [{'i': 9, 'kind': 'takeover', 'distance_m': 2.0, 'after_param': False, 'ms': None,
+              'reason': 'busy: another request is waiting'},
+             {'i': 10, 'kind': 'rest', 'distance_m': 0.5, 'after_param': False, 'ms': None,
+              'reason': 'step 2: too short'},
+             {'i': 11, 'kind': 'rest', 'distance_m': 0.5, 'after_param': False, 'ms': None,
+              'reason': 'step 2: too short'}]
+    out = bench_plan.figures(rows, 'x')
+    assert out['x_requests'] == 12 and out['x_n'] == 9
+    assert out['x_p50_ms'] == 14.0 and out['x_max_ms'] == 18.0
+    assert out['x_rest_n'] == 3 and out['x_rest_p50_ms'] == 13.0   # requests 0, 3, 6
+    assert out['x_after_param_n'] == 1 and out['x_after_param_p50_ms'] == 14.0
+    assert out['x_refused'] == 3 and out['x_refused_busy'] == 1
+    assert out['x_refusals'] == ['2 x step 2: too short',
+                                 '1 x busy: another request is waiting']
+    assert out['x_slowest'][0].startswith('18.0 ms: request 8, takeover')
+    assert len(out['x_slowest']) == 5
