@@ -7,7 +7,8 @@ Every figure is the median of ``n`` runs (``<key>_n`` beside it), hot or cold ap
   re-plans with unchanged parameters);
 - cold (``*_cold_*``): every cache of ``biped_gait_planner.core`` is emptied before each run
   (each ``functools.lru_cache`` and the swing cache), as in the first plan of a fresh process
-  (imports done) or after a parameter change.
+  (imports done) or after a parameter change; hot and cold runs alternate, so that both see
+  the same load of a shared machine.
 
 Figures: ``core_plan_sample_10_steps_ms`` (plan + sample a 10-step walk at 1 kHz, joints and
 ZMP included: the goal), ``core_plan_10_steps_ms``, ``core_plan_1000_steps_ms``,
@@ -43,6 +44,25 @@ def _median_ms(func, runs, before=None):
         func()
         times.append(time.perf_counter() - t0)
     return 1e3 * sorted(times)[len(times) // 2], len(times)
+
+
+def _paired_ms(func, runs):
+    """
+    Return ((hot median ms, n), (cold median ms, n)) of ``func()``, hot and cold in turn.
+
+    Each cold run follows a hot one (caches emptied first, untimed) and fills the caches again
+    for the next hot run: on a shared machine both see the same load.
+    """
+    hot, cold = [], []
+    func()  # the caches hold this function's entries before the first hot run
+    for _ in range(runs):
+        for times, before in ((hot, None), (cold, clear_core_caches)):
+            if before is not None:
+                before()
+            t0 = time.perf_counter()
+            func()
+            times.append(time.perf_counter() - t0)
+    return tuple((1e3 * sorted(t)[len(t) // 2], len(t)) for t in (hot, cold))
 
 
 def core_caches():
@@ -84,9 +104,12 @@ def run(runs: int = RUNS, runs_1000: int = RUNS_1000_STEPS) -> dict:
     out = {}
 
     def put(key, func, n, cold=True):
-        out[f'{key}_ms'], out[f'{key}_n'] = _median_ms(func, n)
-        if cold:
-            out[f'{key}_cold_ms'], out[f'{key}_cold_n'] = _median_ms(func, n, clear_core_caches)
+        if not cold:
+            out[f'{key}_ms'], out[f'{key}_n'] = _median_ms(func, n)
+            return
+        hot, cold = _paired_ms(func, n)
+        out[f'{key}_ms'], out[f'{key}_n'] = hot
+        out[f'{key}_cold_ms'], out[f'{key}_cold_n'] = cold
 
     put('core_plan_sample_10_steps', lambda: plan_walk(p10).sample(grid10), runs)
     put('core_plan_10_steps', lambda: plan_walk(p10), runs)
