@@ -82,7 +82,7 @@ def _request(rng, hip_x):
 #: The kinds the node must plan (``expect`` True).
 VALID_KINDS = ('walk', 'start == goal', 'empty request', 'tolerance', 'long walk')
 #: The valid kinds whose goal lies 40 m or more ahead: over the node's 100 steps
-#: (LONG_WALK_STEPS of stream/session.py), planned only when the node is idle.
+#: (LONG_WALK_STEPS of stream/session.py), planned only when little else is queued.
 LONG_KINDS = ('long walk', 'tolerance')
 
 
@@ -106,9 +106,9 @@ def request_worker(services, seed, count, results, stop, cart):
         text = '~/start' if trigger else request_text(req)
         sent = time.monotonic()
         try:
-            res, seconds = services.call(*srv, req, timeout=10.0)
+            res, seconds = services.call(*srv, req, timeout=30.0)
         except TimeoutError as exc:
-            results.append((kind, None, 10.0, str(exc), sent, time.monotonic(), text, ''))
+            results.append((kind, None, 30.0, str(exc), sent, time.monotonic(), text, ''))
             stop.set()
             return
         answered = time.monotonic()
@@ -223,9 +223,10 @@ def attribute(results, log_text, context=None):
         tally['planned'] = tally.get('planned', 0) + len(group) - len(refused)
         if not refused:
             continue
-        # Lines of this text that a refused invalid request of the same text accounts for are
-        # not there (the valid kinds' texts are their own); so one line per refused request.
-        pool = list(reasons[-len(refused):]) if len(reasons) >= len(refused) else list(reasons)
+        # All the lines of this text: an invalid request of the same text (a non-finite pose
+        # prints as its finite part) is refused for its rule, never legitimate for a valid one,
+        # and invalid requests are refused before the busy checks.
+        pool = list(reasons)
         for r in refused:
             fit = next((w for w in pool if legitimate(r, w, context)), None)
             if fit is None:

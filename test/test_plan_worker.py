@@ -65,7 +65,7 @@ def test_plans_in_the_worker_equal_plans_in_the_process(worker):
     taken = worker.plan(params, start=boundary, goal_x_m=4.0)
     _same(taken, plan_walk(params, start=boundary, goal_x_m=4.0))
     assert worker.worker_plans == before + 2
-    assert worker.pid is not None and worker.pid != os.getpid()
+    assert worker.pids and os.getpid() not in worker.pids
 
 
 def test_errors_cross_with_their_fields(worker):
@@ -87,7 +87,7 @@ def test_a_killed_worker_is_replaced_and_no_plan_is_lost():
     w = PlanWorker(log)
     try:
         assert w.wait_ready(READY_S)
-        pid = w.pid
+        pid = w.pids[0]
         os.kill(pid, signal.SIGKILL)
         deadline = time.monotonic() + 30.0
         while _alive(pid) and time.monotonic() < deadline:
@@ -98,37 +98,47 @@ def test_a_killed_worker_is_replaced_and_no_plan_is_lost():
         assert w.restarts == 1 and w.local_plans >= 1
         assert any(kind == 'warning' and 'died' in text for kind, text in log.lines)
         assert w.wait_ready(READY_S)
-        assert w.pid not in (None, pid)
+        assert w.pids and pid not in w.pids
         w.plan(GaitParams(), goal_x_m=1.0)
         assert w.worker_plans >= 1
     finally:
         w.close()
-    assert w.pid is None and not w.ready
+    assert not w.pids and not w.ready
 
 
 def test_close_ends_the_worker_and_later_plans_are_made_here():
     w = PlanWorker()
     assert w.wait_ready(READY_S)
-    pid = w.pid
+    pids = w.pids
     w.close()
-    assert not _alive(pid)
+    assert pids and not any(_alive(pid) for pid in pids)
     w.plan(GaitParams(), goal_x_m=1.0)
     assert w.local_plans == 1
 
 
+def test_run_computes_in_a_worker_what_the_process_would(worker):
+    from biped_gait_planner.core.handoff import trajectory_points
+    plan = plan_walk(GaitParams())
+    there, here = worker.run(trajectory_points, plan), trajectory_points(plan)
+    np.testing.assert_array_equal(there.positions, here.positions)
+    np.testing.assert_array_equal(there.times_s, here.times_s)
+    assert len(worker.pids) == 2
+
+
 def test_disabled_starts_no_process():
     w = PlanWorker(enabled=False)
-    assert w.pid is None and not w.wait_ready(0.0)
+    assert not w.pids and not w.wait_ready(0.0)
     w.plan(GaitParams(), goal_x_m=1.0)
     assert w.local_plans == 1 and w.worker_plans == 0
 
 
 SCRIPT = r"""
-import os, sys
+import os, sys, time
 from biped_gait_planner.stream.planning import PlanWorker
 w = PlanWorker()
 assert w.wait_ready(120.0)
-print(w.pid, flush=True)
+time.sleep(3.0)  # both workers started
+print(*w.pids, flush=True)
 os._exit(0)  # no close(): as if the node were killed
 """
 
@@ -136,11 +146,12 @@ os._exit(0)  # no close(): as if the node were killed
 def test_the_worker_ends_with_a_killed_parent():
     out = subprocess.run([sys.executable, '-c', SCRIPT], capture_output=True, text=True,
                          timeout=180, check=True).stdout
-    pid = int(out.split()[-1])
+    pids = [int(word) for word in out.split()]
+    assert pids
     deadline = time.monotonic() + 30.0
-    while _alive(pid) and time.monotonic() < deadline:
+    while any(_alive(pid) for pid in pids) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not _alive(pid)
+    assert not any(_alive(pid) for pid in pids)
 
 
 def test_the_core_errors_pickle_with_every_field():

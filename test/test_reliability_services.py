@@ -36,8 +36,9 @@ CLIENTS = 8
 REQUESTS = 2080  # two floods of 1040
 # A liveness bound, not a speed goal (tests never assert on time; bench/ measures the answer
 # times): no request may stall the node. A 460-step ZMP-hip plan takes ~0.4 s idle and up to
-# ~1 s with 8 clients on 2 cores.
-MAX_ANSWER_S = 5.0
+# ~2 s with 8 clients on a loaded 2-core machine, and a request may wait up to 2 s for the
+# backlog and 3 s for the plans in progress before it is refused busy.
+MAX_ANSWER_S = 15.0
 # Resident growth per request over the second of two floods of 1040 requests, each measured
 # after the same ordinary walk and an idle heap trim (the first flood grows the heap to its
 # working size; a leak of the answers, plans or bags, tens of kB each, grows with every one).

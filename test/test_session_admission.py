@@ -38,35 +38,39 @@ def test_a_lone_request_waits_for_the_backlog_and_is_admitted():
     assert busy.backlog == 0
 
 
-def test_while_one_waits_the_others_are_busy_and_a_lone_wait_ends():
+def test_waiters_beyond_the_limit_are_busy_and_a_wait_ends():
     session, busy = _session(session_module.MAX_BACKLOG + 1)
     errors = []
 
-    def first():
+    def waiter():
         try:
             session.admit(0.0, 1.0, GaitParams(), 50)
         except BusyError as exc:
             errors.append(str(exc))
-    waiter = threading.Thread(target=first)
-    waiter.start()
+    waiters = [threading.Thread(target=waiter) for _ in range(session_module.MAX_PLAN_WAITERS)]
+    for thread in waiters:
+        thread.start()
     deadline = time.monotonic() + 30.0
-    while not session._admit_waiting and time.monotonic() < deadline:
+    while session._admit_waiters._value and time.monotonic() < deadline:
         time.sleep(0.001)
-    with pytest.raises(BusyError, match='another request is waiting'):
+    with pytest.raises(BusyError, match=f'{session_module.MAX_PLAN_WAITERS} requests wait'):
         session.admit(0.0, 1.0, GaitParams(), 50)
-    waiter.join(60.0)
-    # Nobody lowered the backlog: the lone waiter is refused after ADMIT_WAIT_S, saying so.
-    assert len(errors) == 1 and f'waited {session_module.ADMIT_WAIT_S:g} s' in errors[0]
-    assert not session._admit_waiting
+    for thread in waiters:
+        thread.join(60.0)
+    # Nobody lowered the backlog: each waiter is refused after ADMIT_WAIT_S, saying so.
+    assert len(errors) == len(waiters)
+    assert all(f'waited {session_module.ADMIT_WAIT_S:g} s' in e for e in errors)
+    assert session._admit_waiters._value == session_module.MAX_PLAN_WAITERS
 
 
-def test_a_long_walk_waits_for_the_node_to_be_idle():
-    session, busy = _session(0)
-    busy.quiet.clear()  # an answer is being sent
-    threading.Timer(0.3, busy.quiet.set).start()
-    session.admit(0.0, None, GaitParams().with_overrides(
-        {'walk.num_steps': session_module.LONG_WALK_STEPS + 5}), 10_000)
-    assert busy.quiet.is_set()
+def test_a_long_walk_waits_until_little_else_is_queued():
+    session, busy = _session(session_module.LONG_WALK_BACKLOG + 1)
+    long_walk = GaitParams().with_overrides(
+        {'walk.num_steps': session_module.LONG_WALK_STEPS + 5})
+    session.admit(0.0, None, GaitParams(), 10_000)  # a short walk goes at once
+    threading.Timer(0.3, setattr, (busy, 'backlog', session_module.LONG_WALK_BACKLOG)).start()
+    session.admit(0.0, None, long_walk, 10_000)
+    assert busy.backlog == session_module.LONG_WALK_BACKLOG
 
 
 def test_a_goal_too_far_is_refused_for_its_reason_even_when_busy():

@@ -94,14 +94,15 @@ def plan_paths(plan, frame_id: str, stamp_ns: int) -> dict:
     return out
 
 
-def trajectory_msg(plan, frame_id: str, start_stamp_ns: int) -> JointTrajectory:
+def trajectory_msg(plan, frame_id: str, start_stamp_ns: int, points=None) -> JointTrajectory:
     """
     Return the six-joint JointTrajectory of a plan, stamped at its first sample.
 
     The points are the core's ros2_control hand-off (:func:`trajectory_points`): cubic Hermite
     interpolation between them stays within 1e-3 rad of the plan, quintic within 1e-4 rad.
+    ``points``: those of :func:`trajectory_points` if already computed (in a worker process).
     """
-    points = trajectory_points(plan)
+    points = trajectory_points(plan) if points is None else points
     msg = JointTrajectory()
     msg.header.frame_id = frame_id
     msg.header.stamp = time_msg(start_stamp_ns)

@@ -60,13 +60,13 @@ from ..stream.streamer import Streamer
 
 SETPOINT_DEPTH = 1000  # one second at 1 kHz: a late burst is not lost by a reliable reader
 GIL_SWITCH_INTERVAL_S = 0.0005
-PLAN_WAIT_S = 0.15
+PLAN_WAIT_S = 3.0
 # The ~/plan answer has one hip pose per this much walk time (~/hip_path: one per 0.05 s):
 # a Python client spends about 40 us converting each pose it receives.
 RESPONSE_INTERVAL_S = 0.1
 TRIM_INTERVAL_S = 2.0
 STOP_WAIT_S = 0.8
-EXECUTOR_THREADS = 10
+EXECUTOR_THREADS = 16
 
 
 class StartupError(RuntimeError):
@@ -119,12 +119,13 @@ class GaitPlannerNode(Node):
                                   on_switch=lambda old, new: self._session.on_switch(old, new),
                                   logger=logger,
                                   prefetch_gate=self._gate.quiet)
-        self._planner = PlanWorker(logger)
+        self._planner = PlanWorker(logger, waiting=self._gate.opened)
         self._session = WalkSession(self._streamer, self._recording, self._finisher,
                                     lambda seg, log: self._plan_topics.announce(seg, log), logger,
                                     planner=self._planner.plan)
         self._plan_topics = PlanTopics(dict(self._pub_paths, trajectory=self._pub_trajectory),
-                                       self._topics, self._finisher, self._session, logger)
+                                       self._topics, self._finisher, self._session, logger,
+                                       compute=self._planner.run)
         self._streamer.start()
         self._streamer.shield()  # the other threads cannot hold the GIL while preempted
         self._destroyed = False
@@ -260,17 +261,12 @@ class GaitPlannerNode(Node):
             start_x, goal = start_and_goal(request, params.stream.frame_id)
             session.admit(start_x, goal, params, self._max_request_steps)
             # Bounded answer: a request waits at most PLAN_WAIT_S for a plan in progress.
-            if not session.lock.acquire(timeout=PLAN_WAIT_S):
-                raise BusyError(f'busy: another ~/plan is being computed (waited {PLAN_WAIT_S} '
-                                's); the walk streamed stays; try again')
-            # Ended by send_response (see _release_after_send): the finisher and the prefetch
-            # wait until this answer is sent; a quick refusal holds nobody.
-            self._gate.begins()
-            try:
+            with session.turn(PLAN_WAIT_S):
+                # Ended by send_response (see _release_after_send): the finisher and the
+                # prefetch wait until this answer is sent; a quick refusal holds nobody.
+                self._gate.begins()
                 seg = session.plan(start_x, goal, params, autostart=params.stream.autostart,
                                    max_steps=self._max_request_steps)
-            finally:
-                session.lock.release()
         except PLAN_ERRORS as exc:
             refusal = f'~/plan ({request_text(request)}) rejected: {plan_error_text(exc)}'
             if isinstance(exc, BusyError):

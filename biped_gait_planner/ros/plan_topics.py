@@ -12,6 +12,7 @@ import threading
 import time
 
 from .convert import plan_paths, trajectory_msg
+from ..core.handoff import trajectory_points
 
 
 class PlanTopics:
@@ -20,11 +21,13 @@ class PlanTopics:
 
     ``publishers`` maps each topic's name (``hip_path``, ..., ``trajectory``) to its
     publisher; ``topics`` the names to (topic, type, QoS) as recorded; ``logger`` has
-    ``info`` and ``warning``.
+    ``info`` and ``warning``; ``compute(func, *args)`` runs the core's trajectory points (the
+    node's :meth:`~..stream.planning.PlanWorker.run`: in a worker process, off the GIL).
     """
 
-    def __init__(self, publishers, topics, finisher, session, logger):
+    def __init__(self, publishers, topics, finisher, session, logger, compute=None):
         self._publishers = publishers
+        self._compute = compute or (lambda func, *args: func(*args))
         self._topics = topics
         self._finisher = finisher
         self._session = session
@@ -43,11 +46,13 @@ class PlanTopics:
         """Run on the finisher thread: make, publish and record the plan topics."""
         if seg.info.discarded:
             return
+        self._finisher.gate.wait()
         t0 = time.monotonic()
         frame = seg.info.frame_id
         msgs = plan_paths(seg.plan, frame, start_ns)
         self._finisher.gate.wait()
-        msgs['trajectory'] = trajectory_msg(seg.plan, frame, start_ns)
+        points = self._compute(trajectory_points, seg.plan)
+        msgs['trajectory'] = trajectory_msg(seg.plan, frame, start_ns, points)
         self._finisher.gate.wait()
         self._session.continuity_for(seg)
         with self._lock:

@@ -7,6 +7,7 @@ GIL, so the finisher (and the streamer's prefetch) first wait until no answer is
 computed or sent: :class:`AnswerGate`.
 """
 
+import contextlib
 import threading
 
 from .worker import Worker
@@ -47,7 +48,24 @@ class AnswerGate:
             if not self._answering:
                 self.quiet.set()
 
-    def wait(self, limit_s: float = 1.0) -> None:
+    @contextlib.contextmanager
+    def opened(self):
+        """
+        Open the gate for the calling answer while it waits for another process (a context).
+
+        The answer holds no GIL while the worker process plans: the finisher and the prefetch
+        may run meanwhile. Does nothing on a thread that does not hold the gate.
+        """
+        holding = getattr(self._local, 'holding', False)
+        if holding:
+            self.ends()
+        try:
+            yield
+        finally:
+            if holding:
+                self.begins()
+
+    def wait(self, limit_s: float = 0.25) -> None:
         """Let an answer in progress go first, at most ``limit_s``."""
         self.quiet.wait(limit_s)
 
@@ -70,19 +88,26 @@ class Finisher:
         return self._worker.backlog
 
     def submit(self, func, *args) -> None:
-        """Run on any thread: queue ``func(*args)``, counted in :attr:`backlog`."""
-        self._worker.put((func, args))
+        """
+        Run on any thread: queue ``func(*args)``, counted in :attr:`backlog`.
+
+        ``func`` calls ``gate.wait()`` itself before its heavy part, after it has checked
+        whether it still has anything to do: under a flood of requests, the work of walks
+        replaced before they started is dropped at once, not after the answers in progress.
+        """
+        self._worker.put((func, args, False))
 
     def later(self, func, *args) -> None:
         """Run on any thread: queue ``func(*args)`` (e.g. a log line), not counted."""
-        self._worker.put((func, args), counted=False)
+        self._worker.put((func, args, True), counted=False)
 
     def stop(self, timeout_s: float = 30.0) -> None:
         """Run on the shutting-down thread: finish what is queued, then end the thread."""
         self._worker.stop(timeout_s)
 
     def _run(self, item):
-        """Run on the finisher thread: one item, once no answer is in progress."""
-        func, args = item
-        self.gate.wait()
+        """Run on the finisher thread: one item (a log line once no answer is in progress)."""
+        func, args, wait = item
+        if wait:
+            self.gate.wait()
         func(*args)

@@ -11,6 +11,7 @@ the results are the same as planning in the calling process, bit for bit.
 """
 
 from concurrent.futures import BrokenExecutor, ProcessPoolExecutor
+import contextlib
 import ctypes
 import multiprocessing
 import signal
@@ -21,6 +22,9 @@ from ..core.planner import plan_walk
 
 #: Linux prctl option: the signal a process gets when its parent dies.
 _PR_SET_PDEATHSIG = 1
+#: Worker processes: plans, and the finisher's one job at a time (:meth:`PlanWorker.run`),
+#: so a plan never waits behind a long walk's trajectory points.
+WORKERS = 2
 
 
 def _init_worker() -> None:
@@ -66,12 +70,16 @@ class PlanWorker:
         Has ``info`` and ``warning``: the worker's start and restarts are logged.
     enabled : bool
         False: always plan in the calling process (no worker is started).
+    waiting : callable, optional
+        Returns a context manager entered while the calling thread waits for the worker
+        (the node's :meth:`~.finisher.AnswerGate.opened`: other threads may use the GIL).
 
     """
 
-    def __init__(self, logger=None, enabled=True):
+    def __init__(self, logger=None, enabled=True, waiting=None):
         self._logger = logger
         self._enabled = enabled
+        self._waiting = waiting or contextlib.nullcontext
         self._lock = threading.Lock()
         self._pool = None
         self._ready = threading.Event()
@@ -84,17 +92,19 @@ class PlanWorker:
     def _start(self) -> None:
         """Start the worker process; :attr:`ready` is set once it has planned its first walk."""
         self._ready.clear()
-        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
+        pool = ProcessPoolExecutor(max_workers=WORKERS,
+                                   mp_context=multiprocessing.get_context('spawn'),
                                    initializer=_init_worker)
         self._pool = pool
-        probe = pool.submit(_ready)
-        probe.add_done_callback(lambda f: self._on_probe(pool, f))
+        # One call each: the pool starts its processes on demand, all of them now.
+        for _ in range(WORKERS):
+            pool.submit(_ready).add_done_callback(lambda f: self._on_probe(pool, f))
 
     def _on_probe(self, pool, future) -> None:
         """Run on the pool's thread: the worker answered its first call (or died)."""
         if future.cancelled() or future.exception() is not None:
             return
-        if pool is self._pool:
+        if pool is self._pool and not self._ready.is_set():
             self._ready.set()
             if self._logger is not None:
                 self._logger.info('planning in a worker process (off the GIL of the stream)')
@@ -105,11 +115,9 @@ class PlanWorker:
         return self._ready.is_set()
 
     @property
-    def pid(self):
-        """Return the worker process's id (None before it started or after :meth:`close`)."""
-        pool = self._pool
-        processes = getattr(pool, '_processes', None) or {}
-        return next(iter(processes), None)
+    def pids(self) -> list:
+        """Return the worker processes' ids (none before they started or after close)."""
+        return sorted(getattr(self._pool, '_processes', None) or {})
 
     def wait_ready(self, timeout_s: float) -> bool:
         """Wait up to ``timeout_s`` for the worker process; return whether it is ready."""
@@ -122,17 +130,33 @@ class PlanWorker:
         Raises what :func:`plan_walk` raises. A worker that died is started again and this
         walk is planned in the calling process.
         """
+        plan, remote = self._call(_plan_with_figures, params, **request)
+        if remote:
+            self.worker_plans += 1
+        else:
+            self.local_plans += 1
+        return plan
+
+    def run(self, func, *args):
+        """
+        Return ``func(*args)``, computed in a worker process when ready (here otherwise).
+
+        For the core's heavy work after an answer (a long walk's trajectory points): the
+        calling thread waits without the GIL. ``func`` and its arguments must pickle.
+        """
+        return self._call(func, *args)[0]
+
+    def _call(self, func, *args, **kwargs):
+        """Return (``func(*args, **kwargs)``, whether a worker computed it)."""
         pool = self._pool if self._ready.is_set() else None
         if pool is not None:
             try:
-                plan = pool.submit(_plan_with_figures, params, **request).result()
+                future = pool.submit(func, *args, **kwargs)
+                with self._waiting():
+                    return future.result(), True
             except BrokenExecutor:
                 self._restart(pool)
-            else:
-                self.worker_plans += 1
-                return plan
-        self.local_plans += 1
-        return plan_walk(params, **request)
+        return func(*args, **kwargs), False
 
     def _restart(self, broken) -> None:
         with self._lock:

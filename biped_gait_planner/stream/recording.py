@@ -124,6 +124,7 @@ class Recording:
         if slot.cancelled or seg.info.discarded:
             slot.cancel()
             return
+        self._finisher.gate.wait()
         walk = seg.info.walk
         try:
             rec = BagRecorder(self.directory, storage=seg.info.params.record.storage,

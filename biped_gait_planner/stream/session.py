@@ -10,6 +10,7 @@ under :attr:`WalkSession.lock` (the services' threads); the streaming thread onl
 :meth:`WalkSession.on_switch`.
 """
 
+import contextlib
 from dataclasses import dataclass
 import math
 import threading
@@ -34,12 +35,18 @@ FIRST_LEAD_S = 0.5
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
 
 
-#: A new walk is refused while more plan announcements or bags than this are being written.
-MAX_BACKLOG = 4
-#: A walk of more than LONG_WALK_STEPS steps is planned only when the node is idle (hundreds
-#: of steps: tenths of a second to plan, seconds for its trajectory).
+#: A new walk is refused while more plan announcements and bag openings (two per walk), or
+#: more bags to close, than this are waiting (the memory of up to 8 walks).
+MAX_BACKLOG = 16
+#: A walk of more than LONG_WALK_STEPS steps is planned only when at most LONG_WALK_BACKLOG
+#: announcements and bags are waiting (hundreds of steps: tenths of a second to plan in the
+#: worker, a second for its trajectory message).
 LONG_WALK_STEPS = 100
-#: While the node is busy, one request at a time waits this long before it is refused.
+LONG_WALK_BACKLOG = 2
+#: Requests waiting for the backlog, or for a plan in progress, beyond this many are refused
+#: busy at once (the executor's other threads stay free for ~/stop and the parameters).
+MAX_PLAN_WAITERS = 10
+#: While the node is busy, up to MAX_PLAN_WAITERS requests wait this long before refusal.
 ADMIT_WAIT_S = 2.0
 
 
@@ -116,8 +123,9 @@ class WalkSession:
         self._stopped = None          # (segment, next_k) after ~/stop
         self._queued = None           # a plan waiting for ~/start (autostart false)
         self._last_plan_s = 0.0
-        self._admit_lock = threading.Lock()
-        self._admit_waiting = False   # a request waits in admit() for the node to be free
+        # Requests that wait in admit() for the backlog, and for a plan in progress.
+        self._admit_waiters = threading.BoundedSemaphore(MAX_PLAN_WAITERS)
+        self._waiters = threading.BoundedSemaphore(MAX_PLAN_WAITERS)
         self._switched = None         # the segment of the last takeover
         self._templates = {}          # frame_id -> (setpoints, joint_setpoints) templates
 
@@ -166,11 +174,12 @@ class WalkSession:
         """
         Run on a service thread: refuse at once a request that cannot be planned now.
 
-        While earlier walks' topics and bags are still being written (or, for a long walk,
-        while anything is being computed), one request at a time waits up to ADMIT_WAIT_S
-        for them: a client that asks for one plan after another is never refused. Others
-        meanwhile get BusyError (work and memory stay bounded under a flood). RequestError
-        when the goal surely needs more than ``max_request_steps`` steps.
+        While more of earlier walks' topics and bags than MAX_BACKLOG (LONG_WALK_BACKLOG for a
+        long walk) are still being written, up to MAX_PLAN_WAITERS requests wait up to
+        ADMIT_WAIT_S for them: a client that asks for one plan after another is never refused,
+        and a flood is slowed down rather than refused. Beyond that, BusyError (work and memory
+        stay bounded). RequestError when the goal surely needs more than
+        ``max_request_steps`` steps.
         """
         est = self.estimated_steps(start_x, goal_x, params)
         if goal_x is not None and est > max_request_steps + 2:  # surely too far
@@ -183,12 +192,8 @@ class WalkSession:
         long_walk = est > LONG_WALK_STEPS
         if self._admissible(long_walk):
             return
-        with self._admit_lock:
-            waiting = self._admit_waiting
-            if not waiting:
-                self._admit_waiting = True
-        if waiting:
-            raise self._busy(long_walk, est, 'another request is waiting')
+        if not self._admit_waiters.acquire(blocking=False):
+            raise self._busy(long_walk, est, f'{MAX_PLAN_WAITERS} requests wait already')
         try:
             deadline = time.monotonic() + ADMIT_WAIT_S
             while not self._admissible(long_walk):
@@ -196,24 +201,44 @@ class WalkSession:
                     raise self._busy(long_walk, est, f'waited {ADMIT_WAIT_S:g} s')
                 time.sleep(0.005)
         finally:
-            with self._admit_lock:
-                self._admit_waiting = False
+            self._admit_waiters.release()
 
     def _admissible(self, long_walk) -> bool:
-        """Return whether a request may be planned now (a long walk: nothing is computed)."""
-        if long_walk:
-            return self.wait_idle(0.0)
-        return (self._finisher.backlog <= MAX_BACKLOG
-                and self.recording.closing_backlog <= MAX_BACKLOG)
+        """Return whether a request may be planned now (a long walk: little else queued)."""
+        limit = LONG_WALK_BACKLOG if long_walk else MAX_BACKLOG
+        return self._finisher.backlog <= limit and self.recording.closing_backlog <= limit
 
     def _busy(self, long_walk, est, why) -> BusyError:
         if long_walk:
-            return BusyError(f'busy: a walk of about {est} steps is planned only when no other '
-                             f'plan, plan topics or bag are being computed ({why}); the walk '
-                             'streamed stays; try again')
+            return BusyError(f'busy: a walk of about {est} steps is planned only when at most '
+                             f'{LONG_WALK_BACKLOG} plan announcements and bags are being '
+                             f'written ({why}); the walk streamed stays; try again')
         return BusyError(f'busy: {self._finisher.backlog} plan announcements and '
                          f'{self.recording.closing_backlog} bags are still being written '
                          f'({why}); the walk streamed stays; try again')
+
+    @contextlib.contextmanager
+    def turn(self, wait_s):
+        """
+        Run on a service thread: hold the session's lock for one plan (a context).
+
+        A request waits at most ``wait_s`` for a plan in progress, and at most
+        MAX_PLAN_WAITERS wait at a time (the executor's other threads stay free for ~/stop,
+        ~/start and the parameter services); otherwise BusyError.
+        """
+        if not self._waiters.acquire(blocking=False):
+            raise BusyError(f'busy: another ~/plan is being computed and {MAX_PLAN_WAITERS} '
+                            'requests wait for it; the walk streamed stays; try again')
+        try:
+            if not self.lock.acquire(timeout=wait_s):
+                raise BusyError(f'busy: another ~/plan is being computed (waited {wait_s:g} '
+                                's); the walk streamed stays; try again')
+        finally:
+            self._waiters.release()
+        try:
+            yield
+        finally:
+            self.lock.release()
 
     def wait_idle(self, timeout_s) -> bool:
         """Wait up to ``timeout_s`` until no plan, plan topics or bag are being computed."""
