@@ -41,6 +41,18 @@ def test_defaults_are_table1_and_spec():
     assert SPEC_BY_NAME['record.tail_s'].unit == 's'
 
 
+def test_lateral_parameters_default_to_the_sagittal_walk_and_issue_15():
+    params = GaitParams()
+    assert params.walk.lateral is False
+    assert (params.foot.width_m, params.leg.hip_width_m, params.zmp.margin_y_m) == (
+        0.08, 0.12, 0.01)
+    assert GaitParams().with_overrides({'zmp.margin_y_m': 0}).zmp.margin_y_m == 0.0  # >= 0
+    # the lateral margin must leave room on the sole, but only where it is used
+    assert GaitParams().with_overrides({'zmp.margin_y_m': 0.05}).zmp.margin_y_m == 0.05
+    with pytest.raises(ParameterError, match=r'zmp.margin_y_m = 0.05.*foot.width_m / 2 \(0.04'):
+        GaitParams().with_overrides({'zmp.margin_y_m': 0.05, 'walk.lateral': True})
+
+
 def test_yaml_round_trip(tmp_path):
     params = GaitParams().with_overrides({'walk.method': 2,
                                           'terrain.obstacles_m': [0.4, 0.02, 0.02]})
@@ -93,6 +105,10 @@ def test_overrides_use_ros_syntax():
     ('step.length_m', 'long', 'number'),
     ('hip.optimize_offsets', 1, 'boolean'),
     ('no.such_parameter', 1.0, 'unknown parameter'),
+    ('walk.lateral', 'yes', 'boolean'),
+    ('foot.width_m', 0.0, 'must be > 0'),
+    ('leg.hip_width_m', -0.12, 'must be > 0'),
+    ('zmp.margin_y_m', -0.01, 'must be >= 0'),
 ])
 def test_every_rule_names_parameter_value_and_rule(name, value, words):
     with pytest.raises(ParameterError) as info:

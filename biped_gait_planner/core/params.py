@@ -28,8 +28,7 @@ MAX_STEPS = 10000
 #: Float parameters whose lower bound is allowed (the others must lie strictly above it).
 _LOW_INCLUDED = ('terrain.stair_height_m', 'terrain.clearance_m', 'zmp.margin_m',
                  'zmp.tolerance_m', 'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad',
-                 'stream.rate_hz', 'record.tail_s')
-
+                 'stream.rate_hz', 'record.tail_s', 'zmp.margin_y_m')
 
 REALTIME_PRIORITY = 'stream.realtime_priority'
 MAX_BAG_BYTES = 'record.max_bag_bytes'
@@ -142,6 +141,8 @@ class Foot:
     toe_off_angle_rad: float = _p(0.5, 'foot angle at toe-off', 'q_b', 'rad', 0.0, math.pi / 2)
     heel_strike_angle_rad: float = _p(0.5, 'foot angle at heel strike', 'q_f', 'rad', 0.0,
                                       math.pi / 2)
+    width_m: float = _p(0.08, 'sole width (y); walk.lateral: the lateral support', unit='m',
+                        low=0.0)
 
 
 @dataclass(frozen=True)
@@ -187,7 +188,8 @@ class Leg:
 
     thigh_length_m: float = _p(0.30, 'hip to knee', unit='m', low=0.0)
     shank_length_m: float = _p(0.30, 'knee to ankle', unit='m', low=0.0)
-    hip_width_m: float = _p(0.12, 'distance between the hips (display only)', unit='m', low=0.0)
+    hip_width_m: float = _p(0.12, 'distance between the hip joints; the feet stand at y = '
+                            '+-hip_width_m / 2', unit='m', low=0.0)
 
 
 @dataclass(frozen=True)
@@ -206,6 +208,8 @@ class Walk:
     allow_infeasible: bool = _p(False, 'plan a walk the robot cannot execute (ZMP outside the '
                                 'support, a joint limit exceeded) with a warning instead of '
                                 'refusing it')
+    lateral: bool = _p(False, 'plan in 3D: the hip sways (hip_y) to keep the lateral ZMP over '
+                       'the feet, ten joints (hip and ankle roll); false: the sagittal walk')
 
 
 @dataclass(frozen=True)
@@ -218,6 +222,8 @@ class Zmp:
                          'ends where the support allows', unit='m', low=0.0)
     tolerance_m: float = _p(0.005, 'a plan whose ZMP leaves the support by more is infeasible',
                             unit='m', low=0.0)
+    margin_y_m: float = _p(0.01, 'walk.lateral: the lateral ZMP reference keeps this far inside '
+                           "the stance sole's side edges", unit='m', low=0.0)
 
 
 @dataclass(frozen=True)
@@ -512,6 +518,9 @@ def validate(params: GaitParams) -> None:
     vias = params.walk.via_velocities
     _check(len(vias) == 8, 'walk.via_velocities', list(vias), 'must have 8 values')
     _validate_terrain(params.terrain)
+    w, margin_y = params.foot.width_m, params.zmp.margin_y_m
+    _check(not params.walk.lateral or 2.0 * margin_y < w, 'zmp.margin_y_m', margin_y,
+           f'must be < foot.width_m / 2 ({0.5 * w:g}) with walk.lateral')
     if params.zmp.model == 'multibody':
         from .body import shipped_body
         shipped_body().check_params(params)
