@@ -2,7 +2,9 @@
 
 from pathlib import Path
 
+from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
 from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.planner import plan_walk
 import numpy as np
 import pytest
 import yourdfpy
@@ -118,3 +120,51 @@ def test_roll_joints_turn_about_x_at_the_hip_and_the_ankle(robot):
     robot.update_cfg({'left_hip_roll': 0.2, 'left_ankle_roll': -0.2})
     np.testing.assert_allclose(robot.get_transform('left_foot', 'pelvis')[:3, :3], np.eye(3),
                                atol=1e-12)  # the sole is flat again
+
+
+@pytest.fixture(scope='module')
+def walk3d():
+    """Return the default walk in 3D."""
+    return plan_walk(GaitParams().with_overrides({'walk.lateral': True}))
+
+
+def test_fk_of_the_ten_joints_is_the_planned_ankle_position(robot, walk3d):
+    t = np.linspace(0.0, walk3d.duration_s, 151)
+    s = walk3d.sample(t)
+    col = {name: i for i, name in enumerate(walk3d.channels)}
+    limits = {j.name: (j.limit.lower, j.limit.upper) for j in robot.robot.joints
+              if j.type == 'revolute'}
+    worst = 0.0
+    for k in range(len(t)):
+        q = dict(zip(JOINT_NAMES_3D, s.joint_position[k]))
+        for name, value in q.items():
+            assert limits[name][0] <= value <= limits[name][1], (name, value, t[k])
+        robot.update_cfg(q)
+        hip = s.position[k, [col['hip_x'], col['hip_y'], col['hip_z']]]
+        for side in SIDES:
+            foot = robot.get_transform(f'{side}_foot', 'pelvis')
+            planned = s.position[k, [col[f'{side}_ankle_{axis}'] for axis in 'xyz']]
+            worst = max(worst, float(np.abs(hip + foot[:3, 3] - planned).max()))
+            # the sole's lateral axis stays horizontal and its pitch is the planned one
+            assert abs(foot[2, 1]) < 1e-12
+            pitch = -np.arcsin(foot[2, 0])
+            assert pitch == pytest.approx(s.position[k, col[f'{side}_foot_pitch']], abs=1e-12)
+    assert worst < 1e-9
+
+
+def test_joint_rates_are_the_derivatives_of_the_angles(walk3d):
+    t = np.linspace(0.05, walk3d.duration_s - 0.05, 400)
+    h = 1e-6
+    s, before, after = (walk3d.sample(t + dt) for dt in (0.0, -h, h))
+    rate = (after.joint_position - before.joint_position) / (2.0 * h)
+    acc = (after.joint_velocity - before.joint_velocity) / (2.0 * h)
+    scale = 1.0 + np.abs(s.joint_velocity).max()
+    assert np.abs(rate - s.joint_velocity).max() < 1e-5 * scale
+    assert np.abs(acc - s.joint_acceleration).max() < 1e-3 * (1.0 + np.abs(
+        s.joint_acceleration).max())
+    assert np.ptp(s.joint_position[:, JOINT_NAMES_3D.index('left_hip_roll')]) > 0.1
+    flat = s.position[:, walk3d.channels.index('left_foot_pitch')] == 0.0
+    assert flat.sum() > 100
+    # a flat foot: the ankle roll undoes the hip roll
+    np.testing.assert_allclose(s.joint_position[flat, 0], -s.joint_position[flat, 4],
+                               atol=1e-12)

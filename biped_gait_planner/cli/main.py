@@ -15,11 +15,9 @@ import numpy as np
 import yaml
 
 from ..core.errors import ParameterError, PlanningError
-from ..core.legs import JOINT_NAMES
 from ..core.params import load_params, NODE_NAME
 from ..core.planner import optimize_offsets, plan_walk
 from ..core.step import plan_step
-from ..core.walk import CARTESIAN_CHANNELS
 
 STEP_CHANNELS = ('ankle_x', 'ankle_z', 'ankle_pitch', 'hip_x', 'hip_z', 'hip_pitch')
 MAX_RATE_HZ = 100000.0
@@ -95,7 +93,10 @@ def walk_table(plan, t):
                           (s.joint_position, s.joint_velocity, s.joint_acceleration)):
         parts.append(np.stack([pos, vel, acc], axis=-1).reshape(len(t), -1))
     parts.append(s.zmp_x_m[:, None])
-    header = ['t'] + _columns(CARTESIAN_CHANNELS) + _columns(JOINT_NAMES) + ['zmp_x']
+    header = ['t'] + _columns(plan.channels) + _columns(plan.joint_names) + ['zmp_x']
+    if s.zmp_y_m is not None:  # a 3D walk (walk.lateral)
+        parts.append(s.zmp_y_m[:, None])
+        header.append('zmp_y')
     return header, np.hstack(parts)
 
 

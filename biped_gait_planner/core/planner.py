@@ -22,15 +22,17 @@ from scipy.optimize import minimize
 
 from . import interpolation as ip
 from .body import shipped_body
+from .body3d import shipped_robot_3d
 from .errors import ParameterError, PlanningError
-from .legs import JOINT_NAMES, reach
+from .lateral import lateral_support, LateralTracks, lead_in, LEAD_IN_S
+from .legs import reach
 from .params import GaitParams, MAX_STEPS, StepTimes
 from .stability import contact_points, support
 from .step import foot_geometry, Foothold, periodic_hip
 from .swings import plan_swing
 from .terrain import Ground, place_footholds
 from .walk import BoundaryState, FEET, FootTrack, WalkPlan
-from .zmp_hip import fit_hip_x
+from .zmp_hip import fit_hip
 
 #: What a request of the first release (no hip.mode) was planned with.
 FIRST_RELEASE_PARAMS = {'hip.mode': 'offsets', 'walk.allow_infeasible': True}
@@ -261,13 +263,22 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
         slips.append(slip)
     tracks = _feet_tracks(params, footholds, swings, swing_feet, duration, start)
     hip = _hip(params, footholds, num_swings, step, duration, hip_start)
+    lateral = None
+    if params.walk.lateral:
+        lead = LEAD_IN_S if start is None else 0.0
+        if lead:
+            tracks, hip = lead_in(tracks, hip, lead)
+            duration += lead
+        lateral = LateralTracks.at_rest(params, duration, lead)
     report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
-                    check_report=report, initial_margin_m=initial_margin_m)
-    if params.hip.mode == 'zmp' and not params.hip.optimize_offsets:
-        hip_x = fit_hip_x(plan, hip_start[0], footholds[-1].x_m, shipped_body(),
-                          params.zmp.model == 'multibody')
+                    check_report=report, initial_margin_m=initial_margin_m, lateral=lateral)
+    if params.walk.lateral:
+        plan = _lateral(plan, start, hip_start, footholds)
+    elif params.hip.mode == 'zmp' and not params.hip.optimize_offsets:
+        hip_x, = fit_hip(plan, hip_start[0], footholds[-1].x_m, shipped_body(),
+                         params.zmp.model == 'multibody')
         plan = plan.with_hip_x(hip_x)
     t_check = plan.check_times_s()
     plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
@@ -279,6 +290,22 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
     if plan.infeasibility is not None and not params.walk.allow_infeasible:
         raise PlanningError(plan.infeasibility + ' (walk.allow_infeasible:=true plans it anyway)')
     return plan
+
+
+def _lateral(plan, start, hip_start, footholds):
+    """Return the 3D walk of a planned sagittal one: its hip x and y fitted together."""
+    params = plan.params
+    if params.hip.mode != 'zmp' or params.hip.optimize_offsets:
+        raise ParameterError('walk.lateral', True, f'needs hip.mode zmp (the hip y is fitted '
+                             f'with the hip x); hip.mode is {params.hip.mode}')
+    y0 = (0.0, 0.0, 0.0) if start is None or start.hip_y is None else start.hip_y
+    rest = plan.lateral
+    end_y = 0.5 * sum(rest.feet_y_m)  # centred between the feet
+    guess = ip.join(0.0, y0, plan.duration_s, (end_y, 0.0, 0.0), 3)
+    plan = plan.with_lateral(rest.with_hip_y(guess))
+    hip_x, hip_y = fit_hip(plan, hip_start[0], footholds[-1].x_m, shipped_body(),
+                           params.zmp.model == 'multibody', lateral=(y0, end_y))
+    return plan.with_hip_x(hip_x).with_lateral(rest.with_hip_y(hip_y))
 
 
 def _step_at(plan, t_s) -> int:
@@ -301,6 +328,8 @@ class Feasibility:
     joint_clearance_rad: float
     joint_speed_ratio: float
     reason: str = None
+    #: A 3D walk's largest distance of the ZMP y outside the lateral support (None: sagittal).
+    zmp_outside_y_m: float = None
 
 
 def _feasibility(plan, samples) -> Feasibility:
@@ -320,9 +349,14 @@ def _feasibility(plan, samples) -> Feasibility:
                        f"the {'double' if double else 'single'} support [{sup.rear_x_m[i]:.3f}, "
                        f'{sup.front_x_m[i]:.3f}] m at t = {t[i]:.3f} s (zmp.tolerance_m = '
                        f'{plan.params.zmp.tolerance_m:g})')
-    limits = {limit.name: limit for limit in shipped_body().joint_limits}
+    outside_y = None
+    if plan.lateral is not None:
+        outside_y, reason = _lateral_feasibility(plan, samples, points)
+        reasons += [reason] if reason else []
+    limits = {limit.name: limit for limit in (
+        shipped_body() if plan.lateral is None else shipped_robot_3d()).joint_limits}
     clearance, speed_ratio = math.inf, 0.0
-    for j, name in enumerate(JOINT_NAMES):
+    for j, name in enumerate(plan.joint_names):
         limit = limits.get(name)
         if limit is None:
             continue
@@ -341,7 +375,22 @@ def _feasibility(plan, samples) -> Feasibility:
                            f'rad/s at t = {t[k]:.3f} s, above its URDF limit '
                            f'{limit.velocity_rad_s:g} rad/s')
     return Feasibility(float(outside[i]), clearance, speed_ratio,
-                       reasons[0] if reasons else None)
+                       reasons[0] if reasons else None, outside_y)
+
+
+def _lateral_feasibility(plan, samples, points):
+    """Return a 3D walk's largest ZMP y outside the lateral support, and why if too far."""
+    t, tolerance = samples.t_s, plan.params.zmp.tolerance_m
+    lo, hi, (left, right) = lateral_support(plan, points, samples.position, plan.channels)
+    beside = np.maximum(lo - samples.zmp_y_m, samples.zmp_y_m - hi)
+    i = int(np.argmax(beside))
+    if beside[i] <= tolerance:
+        return float(beside[i]), None
+    side = 'right of' if samples.zmp_y_m[i] < lo[i] else 'left of'
+    return float(beside[i]), (
+        f'step {_step_at(plan, t[i])}: lateral ZMP {beside[i] * 1e3:.0f} mm {side} the '
+        f"{'double' if left[i] and right[i] else 'single'} support [{lo[i]:.3f}, "
+        f'{hi[i]:.3f}] m (y) at t = {t[i]:.3f} s (zmp.tolerance_m = {tolerance:g})')
 
 
 def _check_reach(plan, t, pos):
@@ -352,6 +401,9 @@ def _check_reach(plan, t, pos):
     shortest_m = abs(leg.thigh_length_m - leg.shank_length_m)
     for foot, name in enumerate(FEET):
         r = reach(pos[:, 6], pos[:, 7], pos[:, 3 * foot], pos[:, 3 * foot + 1])
+        if plan.lateral is not None:  # from the hip joint, hip_width / 2 beside the hip
+            side = 0.5 * leg.hip_width_m * (1.0 if foot == 0 else -1.0)
+            r = np.hypot(r, pos[:, 9 + foot] - pos[:, 11] - side)
         i = int(np.argmax(r))
         if r[i] >= legs_m - 1e-6 or not np.isfinite(r).all():
             step = int(np.searchsorted(plan.swing_start_s, t[i], side='right'))

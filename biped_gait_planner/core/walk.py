@@ -17,7 +17,9 @@ from scipy.interpolate import PPoly
 
 from . import interpolation as ip
 from .foot import Pivot, pivot_state
+from .lateral import channels_3d, lateral_margins, lateral_samples
 from .legs import JOINT_NAMES, leg_ik_derivatives
+from .legs3d import JOINT_NAMES_3D
 from .params import GaitParams, StepTimes
 from .stability import contact_intervals, contact_points, Stability, stability, support, zmp_x
 from .step import Foothold
@@ -64,6 +66,7 @@ class BoundaryState:
     front_pivot: Pivot = None
     origin_x_m: float = 0.0
     front_index: int = 0
+    hip_y: tuple = None
 
     @property
     def front_tail_s(self) -> float:
@@ -86,7 +89,7 @@ class BoundaryState:
             'front_pivot': None if p is None else floats(
                 [p.center_x_m, p.center_z_m, p.ankle_ref_x_m, p.ankle_ref_z_m, p.pitch_ref_rad]),
             'origin_x_m': float(self.origin_x_m), 'front_index': int(self.front_index),
-        }
+        } | ({} if self.hip_y is None else {'hip_y': floats(self.hip_y)})
 
     @classmethod
     def from_mapping(cls, m) -> 'BoundaryState':
@@ -98,12 +101,18 @@ class BoundaryState:
                    front_pitch=_pp_from_mapping(m['front_pitch']),
                    front_pivot=None if m['front_pivot'] is None else Pivot(
                        *map(float, m['front_pivot'])),
-                   origin_x_m=float(m['origin_x_m']), front_index=int(m['front_index']))
+                   origin_x_m=float(m['origin_x_m']), front_index=int(m['front_index']),
+                   hip_y=None if m.get('hip_y') is None else tuple(map(float, m['hip_y'])))
 
 
 @dataclass(frozen=True)
 class Samples:
-    """Sampled walk: rows are times, columns channels (CARTESIAN_CHANNELS, JOINT_NAMES)."""
+    """
+    Sampled walk: rows are times, columns the plan's ``channels`` and ``joint_names``.
+
+    A sagittal walk's are CARTESIAN_CHANNELS and JOINT_NAMES; a 3D walk's (``walk.lateral``)
+    the twelve of :func:`~.lateral.channels_3d` and JOINT_NAMES_3D, and ``zmp_y_m``.
+    """
 
     t_s: np.ndarray
     position: np.ndarray
@@ -113,6 +122,7 @@ class Samples:
     joint_velocity: np.ndarray
     joint_acceleration: np.ndarray
     zmp_x_m: np.ndarray
+    zmp_y_m: np.ndarray = None
 
 
 @dataclass(frozen=True)
@@ -186,7 +196,7 @@ class WalkPlan:
     """
 
     def __init__(self, *, params, request, footholds, swing_feet, tracks, hip, duration_s,
-                 num_steps, ground, check_report, initial_margin_m=None):
+                 num_steps, ground, check_report, initial_margin_m=None, lateral=None):
         self.params: GaitParams = params
         self.request: dict = request
         self.footholds = tuple(footholds)
@@ -202,6 +212,11 @@ class WalkPlan:
                                  tracks[1].z, tracks[1].pitch, hip[0], hip[1], hip[2]])
         self._d1 = self._merged.derivative(1)
         self._d2 = self._merged.derivative(2)
+        #: The lateral tracks of a 3D walk (a :class:`~.lateral.LateralTracks`; None: sagittal).
+        self.lateral = lateral
+        if lateral is not None:
+            y = lateral.merged(self.duration_s)
+            self._lateral_pp = (y, y.derivative(1), y.derivative(2))
         self.contact_report = check_report
         #: The longest hip-ankle distance of either leg on the check grid (set by the planner's
         #: reach check, which refuses a walk that reaches thigh + shank).
@@ -266,6 +281,16 @@ class WalkPlan:
             self._figures()
         return self._summary
 
+    @property
+    def channels(self) -> tuple:
+        """Return the Cartesian channels of the samples' columns (12 in 3D, else 9)."""
+        return CARTESIAN_CHANNELS if self.lateral is None else channels_3d(CARTESIAN_CHANNELS)
+
+    @property
+    def joint_names(self) -> tuple:
+        """Return the joints of the samples' joint columns (JOINT_NAMES_3D in 3D)."""
+        return JOINT_NAMES if self.lateral is None else JOINT_NAMES_3D
+
     # -- timing -------------------------------------------------------------------------
     @property
     def num_swings(self) -> int:
@@ -275,7 +300,8 @@ class WalkPlan:
     @property
     def swing_start_s(self) -> np.ndarray:
         """Return the start time of every swing."""
-        return self.step_times.start_s(np.arange(self.num_swings))
+        starts = self.step_times.start_s(np.arange(self.num_swings))
+        return starts if self.lateral is None else starts + self.lateral.lead_s
 
     @property
     def start_x_m(self) -> float:
@@ -297,6 +323,9 @@ class WalkPlan:
         t_in = np.atleast_1d(np.asarray(t_s, dtype=float))
         t = np.clip(t_in, 0.0, self.duration_s)
         pos, vel, acc = self._pivoting(t, (self._merged(t), self._d1(t), self._d2(t)))
+        if self.lateral is not None:
+            pos, vel, acc = (np.hstack([a, pp(t)]) for a, pp in zip((pos, vel, acc),
+                                                                    self._lateral_pp))
         after = t_in > self.duration_s
         vel[after] = 0.0
         acc[after] = 0.0
@@ -309,7 +338,8 @@ class WalkPlan:
         The position part of :meth:`sample_cartesian`, at a third of its cost.
         """
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
-        return self._pivoting(t, (self._merged(t),))[0]
+        pos = self._pivoting(t, (self._merged(t),))[0]
+        return pos if self.lateral is None else np.hstack([pos, self._lateral_pp[0](t)])
 
     def _pivoting(self, t, values):
         """
@@ -339,6 +369,9 @@ class WalkPlan:
         """Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration])."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         pos, vel, acc = self.sample_cartesian(t)
+        if self.lateral is not None:
+            points = contact_points(self, t, pos)
+            return lateral_samples(self, t, pos, vel, acc, points, support(points), Samples)
         states = leg_states(self.params, pos, vel, acc)
         joints = [np.empty((len(t), 6)) for _ in range(3)]
         for foot, state in enumerate(states):
@@ -398,10 +431,12 @@ class WalkPlan:
         t = np.linspace(0.0, self.duration_s, max(n, 2))
         pos = self.positions(t)
         half = 0.5 * self.params.leg.hip_width_m
+        lateral = dict(zip(('left_ankle', 'right_ankle', 'hip'), (9, 10, 11)))
         out = {}
         for name, col, side in PATHS:
             if names is None or name in names:
-                xyz = np.column_stack([pos[:, col], np.full(len(t), side * half), pos[:, col + 1]])
+                y = np.full(len(t), side * half) if self.lateral is None else pos[:, lateral[name]]
+                xyz = np.column_stack([pos[:, col], y, pos[:, col + 1]])
                 out[name] = (t, xyz, pos[:, col + 2])
         return out
 
@@ -435,11 +470,12 @@ class WalkPlan:
         state = self.sample_cartesian(np.array([t_b]))
         hip_x = tuple(float(v[0, 6]) for v in state)
         hip_z = tuple(float(v[0, 7]) for v in state)
+        hip_y = None if self.lateral is None else tuple(float(v[0, 11]) for v in state)
         return BoundaryState(
             time_s=t_b, rear_foot=FEET[rear], rear=self.footholds[s], front=self.footholds[s + 1],
             hip_x=hip_x, hip_z=hip_z, front_x=cut(track.x), front_z=cut(track.z),
             front_pitch=cut(track.pitch), front_pivot=pivot, origin_x_m=self.ground.origin_x_m,
-            front_index=self._foothold_index(s + 1))
+            front_index=self._foothold_index(s + 1), hip_y=hip_y)
 
     def with_hip_x(self, hip_x: PPoly) -> 'WalkPlan':
         """
@@ -461,7 +497,15 @@ class WalkPlan:
                         hip=(hip_x, self._hip[1], self._hip[2]), duration_s=self.duration_s,
                         num_steps=self.num_steps, ground=self.ground,
                         check_report=self.contact_report,
-                        initial_margin_m=self._initial_margin_m)
+                        initial_margin_m=self._initial_margin_m, lateral=self.lateral)
+
+    def with_lateral(self, lateral) -> 'WalkPlan':
+        """Return this walk with other lateral tracks (None: the sagittal walk)."""
+        return WalkPlan(params=self.params, request=self.request, footholds=self.footholds,
+                        swing_feet=self.swing_feet, tracks=self._tracks, hip=self._hip,
+                        duration_s=self.duration_s, num_steps=self.num_steps,
+                        ground=self.ground, check_report=self.contact_report,
+                        initial_margin_m=self._initial_margin_m, lateral=lateral)
 
     def _foothold_index(self, j):
         start = self.request.get('start')
@@ -508,9 +552,11 @@ def _summary(plan, s) -> dict:
         'max_sink_m': plan.contact_report['max_sink_m'],
         'max_slip_m': plan.contact_report['max_slip_m'],
     }
-    for i, name in enumerate(CARTESIAN_CHANNELS):
+    if plan.lateral is not None:
+        summary.update(lateral_margins(plan, s))
+    for i, name in enumerate(plan.channels):
         summary[f'max_abs_{name}_vel'] = float(np.abs(s.velocity[:, i]).max())
         summary[f'max_abs_{name}_acc'] = float(np.abs(s.acceleration[:, i]).max())
-    for i, name in enumerate(JOINT_NAMES):
+    for i, name in enumerate(plan.joint_names):
         summary[f'max_abs_{name}_vel'] = float(np.abs(s.joint_velocity[:, i]).max())
     return summary

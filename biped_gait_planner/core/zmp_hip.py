@@ -13,6 +13,12 @@ the position, velocity and acceleration are fixed at both ends (the streamed sta
 takeover or rest at the start, rest over the feet at the end). The legs' share of the ground
 reaction depends on the hip through the inverse kinematics; it is taken from the previous
 solution and the fit repeated (the two-stage idea of Kajita et al. 2003), a few times.
+
+A 3D walk (``walk.lateral``, issue 15) fits its hip y by the same least squares, at the same
+times and with the same design matrix: the lateral ZMP on the support plane is linear in the
+hip y as the ZMP x is in the hip x, and its reference passes the lateral supports' shared
+points (:func:`~.lateral.lateral_support`, ``zmp.margin_y_m`` inside their side edges). Both
+fits take the legs' 3D reaction (:func:`~.lateral.legs_reaction_3d`) from the fit before.
 """
 
 import functools
@@ -24,6 +30,7 @@ from scipy.linalg import cho_solve_banded, cholesky_banded
 
 from .dynamics import body_wrench, GRAVITY_M_S2, multibody_wrench
 from .errors import PlanningError
+from .lateral import lateral_support, legs_reaction_3d
 from .stability import contact_points, support
 from .walk import leg_states
 
@@ -160,9 +167,27 @@ def _end_coefficients(knots, start, end_x_m):
     return coefficients
 
 
-def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m):
+def _x_extent(plan, t_s):
+    """Return the support's (rear, front) x at ``t_s``."""
+    sup = support(contact_points(plan, t_s, plan.positions(t_s)))
+    return sup.rear_x_m, sup.front_x_m
+
+
+def _y_extent(plan, t_s):
+    """Return the lateral support's (lo, hi) y at ``t_s`` (a 3D walk)."""
+    pos = plan.positions(t_s)
+    lo, hi, _ = lateral_support(plan, contact_points(plan, t_s, pos), pos, plan.channels)
+    return lo, hi
+
+
+def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m, extent=_x_extent,
+               margin=None, pinned=()):
     """
     Return (times, x) of the ZMP reference through the support.
+
+    ``extent`` gives the support's (low, high) ends at given times: in x (default) or, for
+    the lateral reference, in y; ``margin`` is ``zmp.margin_m`` unless given; ``pinned``
+    (time, value) pairs fix the reference at those events.
 
     At each contact event the point the supports before and after share (the middle of a
     shared interval); the ZMP at the start and at the end is fixed by the hip's state there
@@ -172,21 +197,23 @@ def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m):
     """
     eps = 1e-6
     t = np.asarray(event_times_s)
-    before, after = (support(contact_points(plan, tt, plan.positions(tt)))
+    before, after = (extent(plan, tt)
                      for tt in (np.maximum(t - eps, 0.0), np.minimum(t + eps, plan.duration_s)))
-    lo = np.maximum(before.rear_x_m, after.rear_x_m)
-    hi = np.minimum(before.front_x_m, after.front_x_m)
+    lo = np.maximum(before[0], after[0])
+    hi = np.minimum(before[1], after[1])
     x = 0.5 * (lo + hi)
     x[0], x[-1] = start_zmp_x_m, end_zmp_x_m
-    margin = plan.params.zmp.margin_m
+    for t_pin, value in pinned:
+        x[np.argmin(np.abs(t - t_pin))] = value
+    margin = plan.params.zmp.margin_m if margin is None else margin
     if margin <= 0.0 or len(t) < 2:
         return t, x
     ramp = np.minimum(MARGIN_RAMP_S, np.diff(t) / 3.0)
     inner_t = np.concatenate([t[:-1] + ramp, t[1:] - ramp])
     middle = 0.5 * (t[:-1] + t[1:])
-    phase = support(contact_points(plan, middle, plan.positions(middle)))
-    lo_p = np.tile(phase.rear_x_m + margin, 2)
-    hi_p = np.tile(phase.front_x_m - margin, 2)
+    phase = extent(plan, middle)
+    lo_p = np.tile(phase[0] + margin, 2)
+    hi_p = np.tile(phase[1] - margin, 2)
     inner_x = np.interp(inner_t, t, x)
     inside = np.where(lo_p <= hi_p, np.clip(inner_x, lo_p, np.maximum(lo_p, hi_p)),
                       0.5 * (lo_p + hi_p))
@@ -238,6 +265,23 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
     """
     Return the hip x (PPoly on [0, duration]) whose ZMP follows the support reference.
 
+    The sagittal walk's fit: :func:`fit_hip` without the lateral one.
+    """
+    return fit_hip(plan, hip_start, end_x_m, body, multibody)[0]
+
+
+def _spline(knots, coefficients, duration):
+    """Return the cubic B-spline of ``coefficients`` as a PPoly without empty pieces."""
+    pp = PPoly.from_spline(BSpline(knots, coefficients, 3, extrapolate=False))
+    keep = np.diff(pp.x) > 0.0
+    return PPoly.construct_fast(pp.c[:, keep], np.append(pp.x[:-1][keep], duration),
+                                extrapolate=False)
+
+
+def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
+    """
+    Return the hip x and, for a 3D walk, y (PPolys) whose ZMP follows the support reference.
+
     Parameters
     ----------
     plan : WalkPlan
@@ -250,6 +294,14 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
         The rigid bodies (used when ``multibody``).
     multibody : bool
         Fit the exact ZMP of every body (else one mass at the hip).
+    lateral : tuple, optional
+        A 3D walk's ((y, y', y'') of the hip at t = 0, the hip y at rest at the end): fit the
+        hip y too, with the 3D bodies (``plan`` is a 3D walk, its hip y the first guess).
+
+    Returns
+    -------
+    list of PPoly
+        [hip x] or [hip x, hip y].
 
     """
     duration = plan.duration_s
@@ -293,27 +345,50 @@ def fit_hip_x(plan, hip_start, end_x_m, body, multibody):
         factor = cholesky_banded(normal)
     except np.linalg.LinAlgError:
         raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)') from None
-    offset = _times(a, first, fixed)
-    jerk_offset = JERK_WEIGHT * _transposed_times(b3, first, _times(b3, first, fixed), n)
+
+    def solve(fixed_c, b):
+        rhs = _transposed_times(a, first, b - _times(a, first, fixed_c), n) - JERK_WEIGHT * \
+            _transposed_times(b3, first, _times(b3, first, fixed_c), n)
+        out = fixed_c.copy()
+        out[free] = cho_solve_banded((factor, False), rhs[free])
+        if not np.isfinite(out).all():
+            raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)')
+        return out
+
+    if lateral is not None:
+        fixed_y = _end_coefficients(knots, lateral[0], lateral[1])
+        zmp_y = plan.sample(np.array([0.0, duration])).zmp_y_m
+        # After a lead-in the first swing starts as in a running walk: the ZMP on its foot.
+        lead = plan.lateral.lead_s
+        pinned = [(lead, plan.lateral.feet_y_m[plan.swing_feet[0]])] if lead > 0.0 else []
+        ref_y = np.interp(t, *_waypoints(plan, events, float(zmp_y[0]), float(zmp_y[1]),
+                                         _y_extent, plan.params.zmp.margin_y_m, pinned))
+        plane = line_c + ref * slope
+        legs_y = (0.0, 0.0, 0.0)
+        coefficients_y = fixed_y
     legs = (0.0, 0.0, 0.0)
     coefficients = fixed
     for iteration in range(ITERATIONS if multibody else 1):
         if iteration:
             hip = tuple(_times(rows, first, coefficients) for rows in (b0, b1, b2))
-            legs = _legs_reaction(plan.params, (position, velocity, acceleration), hip, body,
-                                  (mass, cx, cz))
+            if lateral is None:
+                legs = _legs_reaction(plan.params, (position, velocity, acceleration), hip,
+                                      body, (mass, cx, cz))
+            else:
+                hip_y = tuple(_times(rows, first, coefficients_y) for rows in (b0, b1, b2))
+                legs = legs_reaction_3d(plan, (position, velocity, acceleration), (hip, hip_y),
+                                        (mass, cx, cz))
+                if legs is not None:  # (F_x, F_y, F_z, M_x, M_y)
+                    legs, legs_y = (legs[0], legs[2], legs[4]), (legs[1], legs[2], legs[3])
             if legs is None:
                 break  # a leg cannot reach: the planner's reach check names it
         legs_fx, legs_fz, legs_m = legs
         b = weight * (ref + (legs_m - (line_c + ref * slope) * legs_fx + ref * legs_fz)
                       / (mass * g_z) - cx)
-        rhs = _transposed_times(a, first, b - offset, n) - jerk_offset
-        coefficients = fixed.copy()
-        coefficients[free] = cho_solve_banded((factor, False), rhs[free])
-        if not np.isfinite(coefficients).all():
-            raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)')
-    hip_x = PPoly.from_spline(BSpline(knots, coefficients, 3, extrapolate=False))
-    keep = np.diff(hip_x.x) > 0.0
-    hip_x = PPoly.construct_fast(hip_x.c[:, keep], np.append(hip_x.x[:-1][keep], duration),
-                                 extrapolate=False)
-    return hip_x
+        coefficients = solve(fixed, b)
+        if lateral is not None:
+            legs_fy, legs_fz, legs_mx = legs_y
+            coefficients_y = solve(fixed_y, weight * (
+                ref_y + (ref_y * legs_fz - legs_mx - plane * legs_fy) / (mass * g_z)))
+    out = [_spline(knots, coefficients, duration)]
+    return out if lateral is None else out + [_spline(knots, coefficients_y, duration)]

@@ -8,6 +8,11 @@ of the three unactuated base joints can only come from the ground, so they are i
 force x, force z and the moment about +y through the pelvis origin. The ZMP on a horizontal
 plane z = h is the point of it about which that reaction has no moment; on the plan's support
 line (the sole, the tread, rear toe to front heel) it is :func:`exact_zmp_on_support`.
+
+A 3D walk (``walk.lateral``) is played on ``urdf/biped.urdf`` on a free base: the six base
+forces are the ground's whole reaction, force and moment, and :func:`exact_zmp_xy` its ZMP
+(x on the support line, y there), as :func:`~biped_gait_planner.core.lateral.zmp_xy` of the
+plan's own model.
 """
 
 import functools
@@ -15,8 +20,10 @@ import functools
 import mujoco
 import numpy as np
 
-from .model import Robot, robot_spec, zmp_x_of_wrench
-from ..core.dynamics import Wrench, zmp_on_line
+from .model import FREE_BASE, Robot, robot_spec, robot_spec_3d, zmp_x_of_wrench
+from ..core.body3d import Wrench3D
+from ..core.dynamics import GRAVITY_M_S2, Wrench, zmp_on_line
+from ..core.lateral import zmp_xy
 from ..core.stability import contact_points, support
 
 #: Contacts, joint limits and actuators are off: the bodies' dynamics and gravity are left.
@@ -141,3 +148,73 @@ def exact_zmp_on_support(plan, t_s) -> np.ndarray:
     reaction = base_reaction(robot, *planned_state(robot, samples))
     return zmp_on_support(sup, slice(None), samples.position[:, 6], samples.position[:, 7],
                           reaction)
+
+
+@functools.lru_cache(maxsize=1)
+def inverse_model_3d() -> mujoco.MjModel:
+    """Return the 3D robot on its free base, constraints disabled, the core's gravity."""
+    model = robot_spec_3d().compile()
+    model.opt.disableflags |= INVERSE_DISABLE_FLAGS
+    model.opt.gravity[:] = (0.0, 0.0, -GRAVITY_M_S2)
+    return model
+
+
+def planned_state_3d(model: mujoco.MjModel, plan, samples):
+    """
+    Return qpos, qvel, qacc of a 3D plan's ``samples`` on the free-base model.
+
+    The base is at (hip_x, hip_y, hip_z), pitched by hip_pitch (quaternion about +y; its
+    rates about the pelvis's y axis); the joints are the plan's ``joint_names``.
+    """
+    n = len(samples.t_s)
+    col = {name: i for i, name in enumerate(plan.channels)}
+    xyz = [col['hip_x'], col['hip_y'], col['hip_z']]
+    pitch = col['hip_pitch']
+    qpos, qvel, qacc = np.zeros((n, model.nq)), np.zeros((n, model.nv)), np.zeros((n, model.nv))
+    base = model.joint(FREE_BASE)
+    q0, v0 = int(base.qposadr[0]), int(base.dofadr[0])
+    qpos[:, q0:q0 + 3] = samples.position[:, xyz]
+    half = 0.5 * samples.position[:, pitch]
+    qpos[:, q0 + 3], qpos[:, q0 + 5] = np.cos(half), np.sin(half)
+    for out, values in ((qvel, samples.velocity), (qacc, samples.acceleration)):
+        out[:, v0:v0 + 3] = values[:, xyz]
+        out[:, v0 + 4] = values[:, pitch]
+    for j, name in enumerate(plan.joint_names):
+        joint = model.joint(name)
+        qpos[:, joint.qposadr[0]] = samples.joint_position[:, j]
+        qvel[:, joint.dofadr[0]] = samples.joint_velocity[:, j]
+        qacc[:, joint.dofadr[0]] = samples.joint_acceleration[:, j]
+    return qpos, qvel, qacc
+
+
+def reaction_3d(model: mujoco.MjModel, qpos, qvel, qacc) -> Wrench3D:
+    """
+    Return the ground reaction a free-base motion needs, about the world origin.
+
+    ``mj_inverse``'s base forces are the force (world frame) and the moment about the pelvis
+    origin in the pelvis frame; the moment is turned to the world and moved to the origin.
+    """
+    data = mujoco.MjData(model)
+    base = model.joint(FREE_BASE)
+    q0, v0 = int(base.qposadr[0]), int(base.dofadr[0])
+    force, moment = np.empty((len(qpos), 3)), np.empty((len(qpos), 3))
+    rotation = np.empty(9)
+    for k in range(len(qpos)):
+        data.qpos[:], data.qvel[:], data.qacc[:] = qpos[k], qvel[k], qacc[k]
+        mujoco.mj_inverse(model, data)
+        force[k] = data.qfrc_inverse[v0:v0 + 3]
+        mujoco.mju_quat2Mat(rotation, qpos[k, q0 + 3:q0 + 7])
+        moment[k] = rotation.reshape(3, 3) @ data.qfrc_inverse[v0 + 3:v0 + 6]
+    return Wrench3D(force, moment + np.cross(qpos[:, q0:q0 + 3], force))
+
+
+def exact_zmp_xy(plan, t_s):
+    """
+    Return the exact ZMP (x, y) of a 3D plan at ``t_s``: x on its support line, y there.
+
+    MuJoCo's inverse dynamics of ``urdf/biped.urdf`` for the planned motion.
+    """
+    model = inverse_model_3d()
+    samples = plan.sample(np.atleast_1d(np.asarray(t_s, dtype=float)))
+    sup = support(contact_points(plan, samples.t_s, samples.position))
+    return zmp_xy(reaction_3d(model, *planned_state_3d(model, plan, samples)), sup)

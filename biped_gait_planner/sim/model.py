@@ -20,6 +20,13 @@ from ..core.errors import ParameterError
 from ..core.legs import JOINT_NAMES
 
 URDF_NAME = 'biped_sagittal.urdf'
+#: The 3D robot (walk.lateral) on a free base: joint ``base`` (qpos x, y, z, quaternion).
+URDF_3D_NAME = 'biped.urdf'
+FREE_BASE = 'base'
+#: Smallest mass and inertia of a body: the URDF's massless roll housings (between two
+#: joints) must have some in MuJoCo; 1e-9 kg changes no reaction measurably.
+BOUND_MASS_KG = 1e-9
+BOUND_INERTIA_KG_M2 = 1e-12
 #: The planar floating base: slide x, slide z, hinge y (unactuated), in qpos / qvel order.
 BASE_JOINTS = ('base_x', 'base_z', 'base_pitch')
 FOOT_BODIES = ('left_foot', 'right_foot')
@@ -48,9 +55,11 @@ PROFILE_TOLERANCE_M = 1e-10
 DIMENSION_TOLERANCE_M = 1e-6
 
 
-def urdf_path() -> Path:
+def urdf_path(name: str = URDF_NAME) -> Path:
     """
-    Return the path of ``biped_sagittal.urdf``: the source tree's, else the installed share.
+    Return the path of a shipped URDF: the source tree's, else the installed share.
+
+    ``name`` is ``biped_sagittal.urdf`` (default) or ``biped.urdf``.
 
     Raises
     ------
@@ -59,14 +68,14 @@ def urdf_path() -> Path:
 
     """
     here = Path(__file__).resolve()
-    candidates = [here.parents[2] / 'urdf' / URDF_NAME,
-                  Path(sys.prefix) / 'share' / 'biped_gait_planner' / 'urdf' / URDF_NAME]
-    candidates += [parent / 'share' / 'biped_gait_planner' / 'urdf' / URDF_NAME
+    candidates = [here.parents[2] / 'urdf' / name,
+                  Path(sys.prefix) / 'share' / 'biped_gait_planner' / 'urdf' / name]
+    candidates += [parent / 'share' / 'biped_gait_planner' / 'urdf' / name
                    for parent in here.parents]
     for path in candidates:
         if path.is_file():
             return path
-    raise FileNotFoundError(f'{URDF_NAME} not found (looked in {candidates[0].parent} and '
+    raise FileNotFoundError(f'{name} not found (looked in {candidates[0].parent} and '
                             f'the share folders)')
 
 
@@ -253,6 +262,29 @@ def robot_spec(path=None) -> mujoco.MjSpec:
                                               mujoco.mjtJoint.mjJNT_HINGE),
                                 ((1, 0, 0), (0, 0, 1), (0, 1, 0))):
         pelvis.add_joint(name=name, type=kind, axis=list(axis))
+    _collision_bits(spec)
+    return spec
+
+
+def robot_spec_3d(path=None) -> mujoco.MjSpec:
+    """
+    Return the 3D URDF (``biped.urdf``) as a spec on a free base, with the collision bits set.
+
+    The free joint ``base`` puts the pelvis origin (the hip point) at ``qpos[0:3]`` with the
+    orientation quaternion ``qpos[3:7]``; its rates are ``qvel[0:3]`` (world) and
+    ``qvel[3:6]`` (angular, in the pelvis frame).
+    """
+    spec = mujoco.MjSpec.from_file(str(path or urdf_path(URDF_3D_NAME)))
+    spec.compiler.fusestatic = False
+    spec.compiler.boundmass = BOUND_MASS_KG
+    spec.compiler.boundinertia = BOUND_INERTIA_KG_M2
+    spec.body('pelvis').add_freejoint(name=FREE_BASE)
+    _collision_bits(spec)
+    return spec
+
+
+def _collision_bits(spec: mujoco.MjSpec) -> None:
+    """Give every geom the ground friction and softness; feet and bodies their bits."""
     feet = {spec.body(name).name for name in FOOT_BODIES}
     for body in spec.bodies:
         for geom in body.geoms:
@@ -260,7 +292,6 @@ def robot_spec(path=None) -> mujoco.MjSpec:
             geom.solref = list(CONTACT_SOLREF)
             geom.contype = FOOT_BIT if body.name in feet else BODY_BIT
             geom.conaffinity = GROUND_BIT
-    return spec
 
 
 def add_ground(spec: mujoco.MjSpec, boxes=(), floor_z_m: float = 0.0) -> None:

@@ -1,0 +1,205 @@
+"""
+The lateral half of a 3D walk (issue 15, ``walk.lateral``): channels, joints, ZMP and support.
+
+A 3D walk has three more Cartesian channels after the nine sagittal ones
+(:data:`LATERAL_CHANNELS`: the feet's y, constant at +-hip_width / 2 on level ground, and the
+hip's y, fitted by :mod:`.zmp_hip` to a lateral ZMP reference), ten joints
+(:data:`~.legs3d.JOINT_NAMES_3D`, by the IK of :mod:`.legs3d`) and the exact ZMP (x and y)
+of ``urdf/biped.urdf``'s rigid bodies (:mod:`.body3d`). The lateral support at a time is the
+y extent of the soles in contact (each ``foot.width_m`` wide about its centre line).
+"""
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from . import interpolation as ip
+from .body3d import frames, point_wrench, robot_wrench, shipped_robot_3d, Wrench3D
+from .jet import Jet
+from .legs3d import FEET, joint_arrays, KINDS, legs_3d
+from .stability import contact_points
+
+#: The lateral channels, in the columns after the nine sagittal ones (9, 10, 11).
+LATERAL_CHANNELS = ('left_ankle_y', 'right_ankle_y', 'hip_y')
+#: A 3D walk from rest stands this long on both feet before the first swing: the hip sways
+#: over the first stance foot (the lateral ZMP first moves to the swing foot), as the hip of
+#: a running walk does in every double support. Without it the ZMP would have to cross from
+#: the centre to the stance foot in the first toe-off (T_d) with the hip at rest.
+LEAD_IN_S = 0.6
+
+
+def channels_3d(sagittal) -> tuple:
+    """Return the twelve Cartesian channels of a 3D walk: the sagittal ones, then y."""
+    return tuple(sagittal) + LATERAL_CHANNELS
+
+
+@dataclass(frozen=True)
+class LateralTracks:
+    """
+    The feet's y (constants) and the hip's y (PPoly on [0, duration]) of a 3D walk.
+
+    ``lead_s``: how long the walk stands before its first swing (:data:`LEAD_IN_S` from
+    rest, 0 at a takeover).
+    """
+
+    feet_y_m: tuple
+    hip_y: PPoly
+    lead_s: float = 0.0
+
+    @classmethod
+    def at_rest(cls, params, duration_s, lead_s=0.0) -> 'LateralTracks':
+        """Return the feet at +-hip_width / 2 and the hip centred between them."""
+        half = 0.5 * params.leg.hip_width_m
+        return cls((half, -half), ip.constant(0.0, duration_s, 0.0), float(lead_s))
+
+    def merged(self, duration_s) -> PPoly:
+        """Return one PPoly of the three lateral channels (left, right, hip)."""
+        return ip.merge([ip.constant(0.0, duration_s, self.feet_y_m[0]),
+                         ip.constant(0.0, duration_s, self.feet_y_m[1]), self.hip_y])
+
+    def with_hip_y(self, hip_y: PPoly) -> 'LateralTracks':
+        """Return these feet with another hip y."""
+        return LateralTracks(self.feet_y_m, hip_y, self.lead_s)
+
+
+def lead_in(tracks, hip, lead_s):
+    """
+    Return feet tracks and hip (x, z, pitch) delayed by ``lead_s``, standing still before.
+
+    ``tracks`` are :class:`~.walk.FootTrack` s starting at rest (as a walk from rest does);
+    their pivot intervals move with them.
+    """
+    def delayed(pp):
+        return ip.concatenate([ip.constant(0.0, lead_s, float(pp(pp.x[0]))),
+                               ip.shifted(pp, lead_s)])
+
+    moved = []
+    for track in tracks:
+        pivots = track.pivots.copy()
+        pivots[:, :2] += lead_s
+        moved.append(replace(track, x=delayed(track.x), z=delayed(track.z),
+                             pitch=delayed(track.pitch), pivots=pivots))
+    return moved, tuple(delayed(pp) for pp in hip)
+
+
+def columns_of(channels) -> dict:
+    """Return channel name -> column."""
+    return {name: i for i, name in enumerate(channels)}
+
+
+def leg_joints(params, channels, pos, vel, acc):
+    """Return the two legs' joints (:class:`~.legs3d.Leg3D`) of 3D Cartesian samples."""
+    return legs_3d(params, pos, vel, acc, columns_of(channels))
+
+
+def wrench_3d(params, channels, pos, vel, acc, legs) -> Wrench3D:
+    """
+    Return the ground reaction of the ``zmp.model``: the URDF's bodies or one hip mass.
+
+    ``legs`` are the two :class:`~.legs3d.Leg3D` of the samples.
+    """
+    col = columns_of(channels)
+    hip = [col[f'hip_{axis}'] for axis in 'xyz']
+    if params.zmp.model == 'point':
+        return point_wrench(1.0, pos[:, hip], acc[:, hip])
+    base = tuple(Jet(pos[:, i], vel[:, i], acc[:, i]) for i in hip)
+    p = col['hip_pitch']
+    joints = {f'{side}_{kind}': q for side, leg in zip(FEET, legs)
+              for kind, q in zip(KINDS, leg.joints())}
+    robot = shipped_robot_3d()
+    return robot_wrench(robot, frames(robot, base, Jet(pos[:, p], vel[:, p], acc[:, p]),
+                                      joints))
+
+
+def lateral_support(plan, points, pos, channels):
+    """
+    Return the lateral support (lo_y, hi_y) at each sample and whether each foot touches.
+
+    ``points`` are :func:`~.stability.contact_points` of the samples; a foot in contact
+    supports from its centre line - foot.width_m / 2 to + foot.width_m / 2.
+    """
+    half = 0.5 * plan.params.foot.width_m
+    col = columns_of(channels)
+    lo = np.full(len(pos), np.inf)
+    hi = np.full(len(pos), -np.inf)
+    touching = []
+    for foot, side in enumerate(FEET):
+        down = ~np.isnan(points[foot][0])
+        y = pos[:, col[f'{side}_ankle_y']]
+        lo = np.where(down, np.minimum(lo, y - half), lo)
+        hi = np.where(down, np.maximum(hi, y + half), hi)
+        touching.append(down)
+    return lo, hi, touching
+
+
+def zmp_xy(wrench: Wrench3D, sup):
+    """
+    Return the ZMP (x, y): x on the support line of ``sup``, y at that point's height.
+
+    The x is the point of the line (rear to front contact) where the reaction has no moment
+    about y, as the sagittal walk's; y is the lateral ZMP on the horizontal plane there.
+    """
+    f, m = wrench.force_n, wrench.moment_nm
+    line_c = sup.rear_z_m - sup.slope * sup.rear_x_m
+    with np.errstate(divide='ignore', invalid='ignore'):
+        x = (m[:, 1] - line_c * f[:, 0]) / (sup.slope * f[:, 0] - f[:, 2])
+        height = line_c + sup.slope * x
+        return x, (height * f[:, 1] + m[:, 0]) / f[:, 2]
+
+
+def lateral_samples(plan, t, pos, vel, acc, points, sup, samples_type):
+    """
+    Return the :class:`~.walk.Samples` of a 3D walk (ten joints, ZMP x and y).
+
+    ``pos``, ``vel``, ``acc`` hold the plan's twelve Cartesian channels at ``t``; ``points``
+    and ``sup`` the contact points and support there.
+    """
+    channels = plan.channels
+    legs = leg_joints(plan.params, channels, pos, vel, acc)
+    joints = joint_arrays(legs)
+    zmp_x, zmp_y = zmp_xy(wrench_3d(plan.params, channels, pos, vel, acc, legs), sup)
+    return samples_type(t_s=t, position=pos, velocity=vel, acceleration=acc,
+                        joint_position=joints[0], joint_velocity=joints[1],
+                        joint_acceleration=joints[2], zmp_x_m=zmp_x, zmp_y_m=zmp_y)
+
+
+def legs_reaction_3d(plan, cartesian, hips, moving):
+    """
+    Return the legs' part of the 3D ground reaction not in ``moving``, with the fit's hip.
+
+    ``cartesian`` is (position, velocity, acceleration) of the walk's twelve channels at the
+    fit times; ``hips`` the hip x and the hip y, each (position, velocity, acceleration)
+    arrays, to put into their columns; ``moving`` the (mass, cx, cz) that the fit moves with
+    the hip. Returns (F_x, F_y, F_z, M_x, M_y) about the world origin, or None where a leg
+    cannot reach a pose.
+    """
+    col = columns_of(plan.channels)
+    pos, vel, acc = (a.copy() for a in cartesian)
+    for order, a in enumerate((pos, vel, acc)):
+        a[:, col['hip_x']] = hips[0][order]
+        a[:, col['hip_y']] = hips[1][order]
+    legs = leg_joints(plan.params, plan.channels, pos, vel, acc)
+    whole = wrench_3d(plan.params, plan.channels, pos, vel, acc, legs)
+    mass, cx, cz = moving
+    hip = pos[:, [col['hip_x'], col['hip_y'], col['hip_z']]] + np.array([cx, 0.0, cz])
+    own = point_wrench(mass, hip, acc[:, [col['hip_x'], col['hip_y'], col['hip_z']]])
+    f, m = whole.force_n - own.force_n, whole.moment_nm - own.moment_nm
+    out = (f[:, 0], f[:, 1], f[:, 2], m[:, 0], m[:, 1])
+    return out if all(np.isfinite(v).all() for v in out) else None
+
+
+def lateral_margins(plan, samples) -> dict:
+    """
+    Return the lateral ZMP margins of a 3D walk (negative: outside).
+
+    The smallest distance of the ZMP y inside the lateral support, over single and over
+    double support.
+    """
+    points = contact_points(plan, samples.t_s, samples.position)
+    lo, hi, (left, right) = lateral_support(plan, points, samples.position, plan.channels)
+    inside = np.minimum(samples.zmp_y_m - lo, hi - samples.zmp_y_m)
+    single, double = left ^ right, left & right
+    return {'lateral_margin_m': float(inside[single].min()) if single.any() else float('nan'),
+            'double_support_lateral_margin_m':
+                float(inside[double].min()) if double.any() else float('nan')}
