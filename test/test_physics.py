@@ -53,7 +53,8 @@ class Takeover:
         late = t >= self.at_s
         fields = {name: np.where(late[:, None] if getattr(a, name).ndim == 2 else late,
                                  getattr(b, name), getattr(a, name))
-                  for name in a.__dataclass_fields__ if name != 't_s'}
+                  for name in a.__dataclass_fields__
+                  if name != 't_s' and getattr(a, name) is not None}
         return type(a)(t_s=t, **fields)
 
 

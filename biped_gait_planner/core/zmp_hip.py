@@ -221,6 +221,20 @@ def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m, extent=_x_extent
     return np.concatenate([t, inner_t])[order], np.concatenate([x, inside])[order]
 
 
+def _lead_pin(plan):
+    """
+    Return the ZMP x pinned at the end of a 3D walk's lead-in: the first swing foot's toe.
+
+    After the lead-in the first swing starts as in a running walk, with the ZMP on the foot
+    that rolls over its toe (its toe edge is all of that foot's support). None pinned else.
+    """
+    lead = 0.0 if plan.lateral is None else plan.lateral.lead_s
+    if lead <= 0.0:
+        return []
+    t = np.array([lead + 1e-6])
+    return [(lead, float(contact_points(plan, t, plan.positions(t))[plan.swing_feet[0]][0][0]))]
+
+
 def _moving_mass(body):
     """
     Return the mass that moves with the hip and its centre (x, z) relative to the hip.
@@ -326,7 +340,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
     events = np.union1d(plan.swing_start_s[:, None] + np.array(
         plan.step_times.contact_changes_s), [0.0, duration])
     events = np.unique(np.round(events[(events >= 0.0) & (events <= duration)], 9))
-    wt, wx = _waypoints(plan, events, float(ends[0]), float(ends[1]))
+    wt, wx = _waypoints(plan, events, float(ends[0]), float(ends[1]), pinned=_lead_pin(plan))
     ref = np.interp(t, wt, wx)
 
     mass, cx, cz = _moving_mass(body) if multibody else (1.0, 0.0, 0.0)
