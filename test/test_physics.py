@@ -36,6 +36,7 @@ class Takeover:
     def __init__(self, old, new, at_s):
         self.old, self.new, self.at_s = old, new, at_s
         self.params, self.request = new.params, old.request
+        self.channels, self.joint_names = new.channels, new.joint_names
         self.duration_s = at_s + new.duration_s
         self.footholds = old.footholds[:2] + new.footholds[2:]
         self.ground = new.ground

@@ -229,8 +229,13 @@ def cmd_simulate(args):
                 else f'simulated {done_s:.0f} of {total_s:.1f} s')
         print(f'biped_gait: {text}', file=sys.stderr, flush=True)
 
+    if plan.lateral is not None:  # a 3D walk: the free-standing 3D robot
+        from ..sim.simulate3d import simulate_3d
+        run = simulate_3d
+    else:
+        run = simulate
     try:
-        report = simulate(plan, progress=progress)
+        report = run(plan, progress=progress)
         if out is not None:
             json.dump(report.to_mapping(), out, indent=2)
             out.write('\n')

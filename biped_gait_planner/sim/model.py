@@ -315,21 +315,22 @@ def add_ground(spec: mujoco.MjSpec, boxes=(), floor_z_m: float = 0.0) -> None:
 
 
 def add_servos(spec: mujoco.MjSpec, kp_nm_per_rad: float, kv_nm_s_per_rad: float,
-               armature_kg_m2: float = ARMATURE_KG_M2) -> None:
+               armature_kg_m2: float = ARMATURE_KG_M2, joints=JOINT_NAMES) -> None:
     """
     Add two actuators per joint: ``<joint>_position`` (gain kp) and ``<joint>_velocity`` (kv).
 
     With ctrl = (planned positions, planned velocities) their sum is the servo torque
     ``kp (q_plan - q) + kv (v_plan - v)``, limited by the URDF effort of the joint. Each
-    joint gets the servo's rotor inertia ``armature_kg_m2``.
+    joint gets the servo's rotor inertia ``armature_kg_m2``. ``joints``: the six sagittal
+    joints, or the 3D robot's ten.
     """
-    for name in JOINT_NAMES:
+    for name in joints:
         spec.joint(name).armature = armature_kg_m2
-    for name in JOINT_NAMES:
+    for name in joints:
         act = spec.add_actuator(name=name + '_position', target=name,
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=kp_nm_per_rad, kv=0.0)
-    for name in JOINT_NAMES:
+    for name in joints:
         act = spec.add_actuator(name=name + '_velocity', target=name,
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_velocity(kv=kv_nm_s_per_rad)

@@ -1,0 +1,84 @@
+"""
+``biped_gait simulate`` of 3D walks (issue 15): a free-standing robot that does not fall.
+
+The default walk, stairs of 4 x 4 cm and a takeover mid-walk are played on ``urdf/biped.urdf``
+on a free base with ten position servos: none falls, the pelvis stays within 30 mm of the
+planned hip in x and y, and no foot in contact rolls or pitches more than 0.05 rad beyond
+the plan. The same robot with the sagittal walk's hip (no sway) falls sideways.
+"""
+
+import contextlib
+import io
+import json
+
+from biped_gait_planner.cli.main import main
+from biped_gait_planner.core import interpolation as ip
+from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
+from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.planner import plan_walk
+from biped_gait_planner.sim.simulate3d import SimReport3D, simulate_3d
+import pytest
+from test_physics import Takeover
+
+LATERAL = {'walk.lateral': True}
+STAIRS = {'terrain.type': 'stairs', 'terrain.stair_height_m': 0.04, 'terrain.num_stairs': 4}
+BASE_ERROR_M = 0.030
+FOOT_ROTATION_RAD = 0.05
+
+
+def _walked(report, name):
+    print(f'[simulate3d] {name}: {report.describe()}')
+    assert not report.fell, f'{name}: {report.fall_reason} at {report.fall_time_s} s'
+    assert report.simulated_until_s >= report.walk_duration_s
+    assert report.base_x_error_m <= BASE_ERROR_M, name
+    assert report.base_y_error_m <= BASE_ERROR_M, name
+    assert report.max_foot_roll_rad <= FOOT_ROTATION_RAD, name
+    assert report.max_foot_pitch_rad <= FOOT_ROTATION_RAD, name
+    assert report.base_roll_error_rad < 0.05 and report.max_slip_m < 0.01, name
+
+
+@pytest.fixture(scope='module')
+def default_run(tmp_path_factory):
+    """Run ``biped_gait simulate`` on the default 3D walk; return status, stdout, JSON."""
+    out = tmp_path_factory.mktemp('sim3d') / 'report.json'
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        status = main(['simulate', '--out', str(out), '-p', 'walk.lateral:=true'])
+    return status, stdout.getvalue(), json.loads(out.read_text())
+
+
+def test_the_default_3d_walk_walks_free_standing(default_run):
+    status, stdout, report = default_run
+    assert status == 0 and stdout.startswith('walked in 3D')
+    assert set(report) == set(SimReport3D.__dataclass_fields__)
+    assert set(report['peak_torque_nm']) == set(JOINT_NAMES_3D)
+    assert report['peak_torque_nm']['left_hip_roll'] > 1.0  # the roll joints carry the sway
+    _walked(SimReport3D(**report), 'default')
+    assert report['cop_rms_error_y_m'] < 0.04   # the lateral CoP follows the planned ZMP
+
+
+def test_stairs_of_4_by_4_cm_in_3d():
+    _walked(simulate_3d(plan_walk(GaitParams().with_overrides(LATERAL | STAIRS))), 'stairs')
+
+
+def test_a_takeover_mid_walk_in_3d():
+    old = plan_walk(GaitParams().with_overrides(LATERAL))
+    state = old.boundary_state(2.5)
+    new = plan_walk(old.params.with_overrides({'step.length_m': 0.23}),
+                    goal_x_m=old.goal_x_m + 0.5, start=state)
+    _walked(simulate_3d(Takeover(old, new, state.time_s)), 'takeover')
+
+
+def test_without_the_sway_the_robot_falls_sideways():
+    plan = plan_walk(GaitParams().with_overrides(LATERAL))
+    still = plan.with_lateral(plan.lateral.with_hip_y(ip.constant(0.0, plan.duration_s, 0.0)))
+    report = simulate_3d(still)
+    assert report.fell and 'rolled' in report.fall_reason
+    assert report.fall_time_s < plan.swing_start_s[2]   # within the first steps
+
+
+def test_a_sole_width_other_than_the_urdfs_is_refused(capsys):
+    assert main(['simulate', '-p', 'walk.lateral:=true', '-p', 'walk.num_steps:=1',
+                 '-p', 'foot.width_m:=0.1']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'foot.width_m' in err[0] and 'URDF' in err[0]
