@@ -9,6 +9,7 @@ planned by the code of the sagittal walk alone.
 
 import csv
 from dataclasses import replace
+import pickle
 
 from biped_gait_planner.cli.main import main
 from biped_gait_planner.core import lateral as lateral_module
@@ -159,3 +160,14 @@ def test_walk_csv_has_the_lateral_columns_beside_the_sagittal_ones(tmp_path):
     column = {name: i for i, name in enumerate(header)}
     assert np.ptp(table[:, column['hip_y']]) > 0.05
     assert np.all(table[:, column['left_ankle_y']] == 0.06)
+
+
+def test_a_3d_plan_crosses_processes_as_it_is(walk3d):
+    # the node plans in a worker process and sends the plan with its figures made
+    walk3d.summary
+    again = pickle.loads(pickle.dumps(walk3d))
+    t = walk3d.grid(100.0)
+    a, b = walk3d.sample(t), again.sample(t)
+    for name in FIELDS + ('zmp_y_m',):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert again.summary == walk3d.summary and again.lateral.lead_s == LEAD_IN_S
