@@ -12,7 +12,7 @@ from dataclasses import replace
 import pickle
 
 from biped_gait_planner.cli.main import main
-from biped_gait_planner.core import lateral as lateral_module
+from biped_gait_planner.core import lateral as lateral_module, zmp_hip
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.lateral import LATERAL_CHANNELS, lateral_support, LEAD_IN_S
 from biped_gait_planner.core.legs import JOINT_NAMES
@@ -171,3 +171,15 @@ def test_a_3d_plan_crosses_processes_as_it_is(walk3d):
     for name in FIELDS + ('zmp_y_m',):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     assert again.summary == walk3d.summary and again.lateral.lead_s == LEAD_IN_S
+
+
+def test_the_planner_checks_the_support_polygon(walk3d, monkeypatch):
+    # the default walk is inside it (the exact check of test_physics3d finds the same)
+    assert walk3d.feasibility.zmp_outside_polygon_m < walk3d.params.zmp.tolerance_m
+    # without the ZMP pinned on the first swing foot's toe at the end of the lead-in, the
+    # lateral reference is met (y inside the feet) but (x, y) leaves the polygon of the flat
+    # left sole and the right toe edge: refused, by name
+    monkeypatch.setattr(zmp_hip, '_lead_pin', lambda plan: [])
+    with pytest.raises(PlanningError, match=r'step 1: ZMP \(.*\) m \d+ mm outside the double '
+                                            r'support polygon at t = 0\.6\d* s'):
+        plan_walk(GaitParams().with_overrides(LATERAL))

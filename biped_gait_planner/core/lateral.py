@@ -203,3 +203,43 @@ def lateral_margins(plan, samples) -> dict:
     return {'lateral_margin_m': float(inside[single].min()) if single.any() else float('nan'),
             'double_support_lateral_margin_m':
                 float(inside[double].min()) if double.any() else float('nan')}
+
+
+def polygon_outside(plan, points, pos, zmp_x, zmp_y):
+    """
+    Return how far the ZMP (x, y) lies outside the support polygon (<= 0: inside).
+
+    The polygon is the convex hull of the sole corners in contact: each foot's contact
+    points on its centre line (:func:`~.stability.contact_points`: heel and toe of a flat
+    foot, the toe or the heel alone when it rolls) ``foot.width_m / 2`` to either side. The
+    distance is the largest over the hull's edges of the ZMP's distance beyond the edge's
+    line (the Euclidean distance where the nearest point is on an edge, a little less near a
+    corner).
+    """
+    half = 0.5 * plan.params.foot.width_m
+    col = columns_of(plan.channels)
+    corners = []
+    for foot, side in enumerate(FEET):
+        lo_x, _, hi_x, _ = points[foot]
+        y = pos[:, col[f'{side}_ankle_y']]
+        corners += [np.column_stack([x, y + dy]) for x in (lo_x, hi_x) for dy in (-half, half)]
+    p = np.stack(corners, axis=1)                       # (n, 8, 2), NaN where in the air
+    z = np.column_stack([zmp_x, zmp_y])[:, None, :]
+    outside = np.full(len(pos), -np.inf)
+    count = p.shape[1]
+    for i in range(count):
+        for j in range(i + 1, count):
+            d = p[:, j] - p[:, i]
+            length = np.hypot(d[:, 0], d[:, 1])
+            with np.errstate(invalid='ignore', divide='ignore'):
+                normal = np.column_stack([d[:, 1], -d[:, 0]]) / length[:, None]
+                side = np.einsum('nkc,nc->nk', p - p[:, i:i + 1], normal)
+                ahead = np.nanmax(np.where(np.isnan(side), -np.inf, side), axis=1)
+                behind = np.nanmin(np.where(np.isnan(side), np.inf, side), axis=1)
+                beyond = np.einsum('nkc,nc->nk', z - p[:, i:i + 1], normal)[:, 0]
+            valid = length > 1e-9
+            edge_out = valid & (ahead <= 1e-9)      # every corner behind: the normal points out
+            edge_in = valid & (behind >= -1e-9)     # every corner ahead: it points in
+            outside = np.where(edge_out, np.maximum(outside, beyond), outside)
+            outside = np.where(edge_in, np.maximum(outside, -beyond), outside)
+    return outside

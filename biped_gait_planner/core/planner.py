@@ -24,7 +24,7 @@ from . import interpolation as ip
 from .body import shipped_body
 from .body3d import shipped_robot_3d
 from .errors import ParameterError, PlanningError
-from .lateral import lateral_support, LateralTracks, lead_in, LEAD_IN_S
+from .lateral import lateral_support, LateralTracks, lead_in, LEAD_IN_S, polygon_outside
 from .legs import reach
 from .params import GaitParams, MAX_STEPS, StepTimes
 from .stability import contact_points, support
@@ -328,8 +328,10 @@ class Feasibility:
     joint_clearance_rad: float
     joint_speed_ratio: float
     reason: str = None
-    #: A 3D walk's largest distance of the ZMP y outside the lateral support (None: sagittal).
+    #: A 3D walk's largest distance of the ZMP y outside the lateral support, and of the ZMP
+    #: (x, y) outside the support polygon (None: sagittal).
     zmp_outside_y_m: float = None
+    zmp_outside_polygon_m: float = None
 
 
 def _feasibility(plan, samples) -> Feasibility:
@@ -349,9 +351,9 @@ def _feasibility(plan, samples) -> Feasibility:
                        f"the {'double' if double else 'single'} support [{sup.rear_x_m[i]:.3f}, "
                        f'{sup.front_x_m[i]:.3f}] m at t = {t[i]:.3f} s (zmp.tolerance_m = '
                        f'{plan.params.zmp.tolerance_m:g})')
-    outside_y = None
+    outside_y = polygon = None
     if plan.lateral is not None:
-        outside_y, reason = _lateral_feasibility(plan, samples, points)
+        outside_y, polygon, reason = _lateral_feasibility(plan, samples, points)
         reasons += [reason] if reason else []
     limits = {limit.name: limit for limit in (
         shipped_body() if plan.lateral is None else shipped_robot_3d()).joint_limits}
@@ -375,22 +377,35 @@ def _feasibility(plan, samples) -> Feasibility:
                            f'rad/s at t = {t[k]:.3f} s, above its URDF limit '
                            f'{limit.velocity_rad_s:g} rad/s')
     return Feasibility(float(outside[i]), clearance, speed_ratio,
-                       reasons[0] if reasons else None, outside_y)
+                       reasons[0] if reasons else None, outside_y, polygon)
 
 
 def _lateral_feasibility(plan, samples, points):
-    """Return a 3D walk's largest ZMP y outside the lateral support, and why if too far."""
+    """
+    Return a 3D walk's largest ZMP outside the lateral support, the polygon, and why.
+
+    The ZMP y's distance beyond the lateral support's y extent, the ZMP (x, y)'s beyond the
+    support polygon, and why the walk is infeasible (None: it is not).
+    """
     t, tolerance = samples.t_s, plan.params.zmp.tolerance_m
     lo, hi, (left, right) = lateral_support(plan, points, samples.position, plan.channels)
     beside = np.maximum(lo - samples.zmp_y_m, samples.zmp_y_m - hi)
-    i = int(np.argmax(beside))
-    if beside[i] <= tolerance:
-        return float(beside[i]), None
-    side = 'right of' if samples.zmp_y_m[i] < lo[i] else 'left of'
-    return float(beside[i]), (
-        f'step {_step_at(plan, t[i])}: lateral ZMP {beside[i] * 1e3:.0f} mm {side} the '
-        f"{'double' if left[i] and right[i] else 'single'} support [{lo[i]:.3f}, "
-        f'{hi[i]:.3f}] m (y) at t = {t[i]:.3f} s (zmp.tolerance_m = {tolerance:g})')
+    polygon = polygon_outside(plan, points, samples.position, samples.zmp_x_m, samples.zmp_y_m)
+    i, k = int(np.argmax(beside)), int(np.argmax(polygon))
+    figures = (float(beside[i]), float(polygon[k]))
+    if beside[i] > tolerance:
+        side = 'right of' if samples.zmp_y_m[i] < lo[i] else 'left of'
+        return figures + (
+            f'step {_step_at(plan, t[i])}: lateral ZMP {beside[i] * 1e3:.0f} mm {side} the '
+            f"{'double' if left[i] and right[i] else 'single'} support [{lo[i]:.3f}, "
+            f'{hi[i]:.3f}] m (y) at t = {t[i]:.3f} s (zmp.tolerance_m = {tolerance:g})',)
+    if polygon[k] > tolerance:
+        return figures + (
+            f'step {_step_at(plan, t[k])}: ZMP ({samples.zmp_x_m[k]:.3f}, '
+            f'{samples.zmp_y_m[k]:.3f}) m {polygon[k] * 1e3:.0f} mm outside the '
+            f"{'double' if left[k] and right[k] else 'single'} support polygon at t = "
+            f'{t[k]:.3f} s (zmp.tolerance_m = {tolerance:g})',)
+    return figures + (None,)
 
 
 def _check_reach(plan, t, pos):
