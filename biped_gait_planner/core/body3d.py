@@ -186,10 +186,17 @@ class Wrench3D:
                     (height_m * f[:, 1] + m[:, 0]) / f[:, 2])
 
 
+def cross(a, b) -> np.ndarray:
+    """Return the cross products of rows (n, 3) (numpy's ``cross`` costs 30 us a call)."""
+    ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
+    bx, by, bz = b[:, 0], b[:, 1], b[:, 2]
+    return np.column_stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
+
+
 def point_wrench(mass_kg, position, acceleration) -> Wrench3D:
     """Return the reaction of point masses: ``m (a + g)`` and its moment (arrays (n, 3))."""
     f = mass_kg * (acceleration + np.array([0.0, 0.0, GRAVITY_M_S2]))
-    return Wrench3D(f, np.cross(position, f))
+    return Wrench3D(f, cross(position, f))
 
 
 def robot_wrench(robot: Robot3D, link_frames) -> Wrench3D:
@@ -204,7 +211,7 @@ def robot_wrench(robot: Robot3D, link_frames) -> Wrench3D:
         dw = np.swapaxes(dr, 1, 2) @ dr + rt @ ddr
         omega = np.stack([w[:, 2, 1], w[:, 0, 2], w[:, 1, 0]], axis=1)
         domega = np.stack([dw[:, 2, 1], dw[:, 0, 2], dw[:, 1, 0]], axis=1)
-        spin = domega @ inertia.T + np.cross(omega, omega @ inertia.T)
+        spin = domega @ inertia.T + cross(omega, omega @ inertia.T)
         force = force + point.force_n
         moment = moment + point.moment_nm + np.einsum('nij,nj->ni', r, spin)
     return Wrench3D(force, moment)
