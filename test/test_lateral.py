@@ -183,3 +183,16 @@ def test_the_planner_checks_the_support_polygon(walk3d, monkeypatch):
     with pytest.raises(PlanningError, match=r'step 1: ZMP \(.*\) m \d+ mm outside the double '
                                             r'support polygon at t = 0\.6\d* s'):
         plan_walk(GaitParams().with_overrides(LATERAL))
+
+
+def test_the_lead_in_keeps_each_instant_one_time():
+    # method 2's hip acceleration jumps with the feet's at the knots: after the lead-in's
+    # shift a knot summed in two orders must still be one time, or the jump of one falls
+    # 4e-16 s before the other's and the ZMP flies off the support there
+    plan = plan_walk(GaitParams().with_overrides(LATERAL | {'walk.method': 2}))
+    assert plan.infeasibility is None
+    breaks = plan._merged.x
+    assert np.all(np.diff(breaks) > 1e-9)
+    for start in plan.swing_start_s:
+        assert start in breaks
+    assert plan.duration_s == breaks[-1]

@@ -27,6 +27,8 @@ LATERAL_CHANNELS = ('left_ankle_y', 'right_ankle_y', 'hip_y')
 #: a running walk does in every double support. Without it the ZMP would have to cross from
 #: the centre to the stance foot in the first toe-off (T_d) with the hip at rest.
 LEAD_IN_S = 0.6
+#: Times after a lead-in are rounded to this many decimals (see :func:`lead_in`).
+TIME_DIGITS = 12
 
 
 def channels_3d(sagittal) -> tuple:
@@ -68,16 +70,24 @@ def lead_in(tracks, hip, lead_s):
     Return feet tracks and hip (x, z, pitch) delayed by ``lead_s``, standing still before.
 
     ``tracks`` are :class:`~.walk.FootTrack` s starting at rest (as a walk from rest does);
-    their pivot intervals move with them.
+    their pivot intervals move with them. The delayed times are rounded to
+    :data:`TIME_DIGITS`: one instant summed in two orders (a swing start plus a knot, or a
+    knot plus the lead) would otherwise be two times 4e-16 s apart, and a hip knot on one
+    with a foot's on the other makes a sliver between them where the hip's acceleration has
+    jumped and the foot's not.
     """
     def delayed(pp):
-        return ip.concatenate([ip.constant(0.0, lead_s, float(pp(pp.x[0]))),
-                               ip.shifted(pp, lead_s)])
+        pp = ip.concatenate([ip.constant(0.0, lead_s, float(pp(pp.x[0]))),
+                             ip.shifted(pp, lead_s)])
+        x = np.round(pp.x, TIME_DIGITS)
+        keep = np.diff(x) > 0.0   # pieces that rounding leaves empty go
+        return PPoly.construct_fast(pp.c[:, keep], np.append(x[:-1][keep], x[-1]),
+                                    extrapolate=False)
 
     moved = []
     for track in tracks:
         pivots = track.pivots.copy()
-        pivots[:, :2] += lead_s
+        pivots[:, :2] = np.round(pivots[:, :2] + lead_s, TIME_DIGITS)
         moved.append(replace(track, x=delayed(track.x), z=delayed(track.z),
                              pitch=delayed(track.pitch), pivots=pivots))
     return moved, tuple(delayed(pp) for pp in hip)

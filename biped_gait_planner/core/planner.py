@@ -24,7 +24,8 @@ from . import interpolation as ip
 from .body import shipped_body
 from .body3d import shipped_robot_3d
 from .errors import ParameterError, PlanningError
-from .lateral import lateral_support, LateralTracks, lead_in, LEAD_IN_S, polygon_outside
+from .lateral import (lateral_support, LateralTracks, lead_in, LEAD_IN_S, polygon_outside,
+                      TIME_DIGITS)
 from .legs import reach
 from .params import GaitParams, MAX_STEPS, StepTimes
 from .stability import contact_points, support
@@ -268,7 +269,7 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
         lead = LEAD_IN_S if start is None else 0.0
         if lead:
             tracks, hip = lead_in(tracks, hip, lead)
-            duration += lead
+            duration = round(duration + lead, TIME_DIGITS)   # as the delayed tracks' end
         lateral = LateralTracks.at_rest(params, duration, lead)
     report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,

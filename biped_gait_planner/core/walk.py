@@ -17,7 +17,7 @@ from scipy.interpolate import PPoly
 
 from . import interpolation as ip
 from .foot import Pivot, pivot_state
-from .lateral import channels_3d, lateral_margins, lateral_samples
+from .lateral import channels_3d, lateral_margins, lateral_samples, TIME_DIGITS
 from .legs import JOINT_NAMES, leg_ik_derivatives
 from .legs3d import JOINT_NAMES_3D
 from .params import GaitParams, StepTimes
@@ -301,7 +301,9 @@ class WalkPlan:
     def swing_start_s(self) -> np.ndarray:
         """Return the start time of every swing."""
         starts = self.step_times.start_s(np.arange(self.num_swings))
-        return starts if self.lateral is None else starts + self.lateral.lead_s
+        if self.lateral is None or not self.lateral.lead_s:
+            return starts
+        return np.round(starts + self.lateral.lead_s, TIME_DIGITS)  # as the delayed tracks
 
     @property
     def start_x_m(self) -> float:
@@ -397,6 +399,8 @@ class WalkPlan:
         starts = self.swing_start_s
         times = np.concatenate([starts + dt for dt in self.step_times.knots_s]
                                + [self._merged.x])
+        if self.lateral is not None and self.lateral.lead_s:
+            times = np.round(times, TIME_DIGITS)   # the delayed tracks' times
         return np.unique(times[(times > 1e-9) & (times < self.duration_s - 1e-9)])
 
     def jumps(self, t_s, eps_s: float = 1e-8) -> dict:
