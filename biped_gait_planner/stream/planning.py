@@ -14,7 +14,9 @@ from concurrent.futures import BrokenExecutor, ProcessPoolExecutor
 import contextlib
 import ctypes
 import multiprocessing
+import os
 import signal
+import sys
 import threading
 
 from ..core.params import GaitParams
@@ -27,20 +29,42 @@ _PR_SET_PDEATHSIG = 1
 WORKERS = 2
 
 
-def _init_worker() -> None:
+def _init_worker(parent_pid) -> None:
     """
     Prepare the worker process (it runs in the worker).
 
     Ctrl-C in a terminal reaches the whole process group: the node stops its worker itself.
-    The worker ends with the node even when the node is killed (Linux: PR_SET_PDEATHSIG).
-    A first plan warms the core's caches (spline bases, swings).
+    The worker ends with the node even when the node is killed (Linux: PR_SET_PDEATHSIG; if
+    the node died before that was set, at once). A first plan warms the core's caches.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-    except (OSError, AttributeError):  # not Linux: the pool's pipes still end it
+    except (OSError, AttributeError):  # not Linux
         pass
+    if os.getppid() != parent_pid:
+        os._exit(0)  # orphaned while starting: the pool's queue would never end it
     plan_walk(GaitParams())
+
+
+@contextlib.contextmanager
+def _without_main_script():
+    """
+    Start processes without the main script (a context, on the starting thread).
+
+    ``spawn`` runs the parent's ``__main__`` again in each child: for ``gait_planner`` that
+    imports rclpy and the node, a second or more, for nothing the worker needs.
+    """
+    main = sys.modules.get('__main__')
+    saved = {key: main.__dict__[key] for key in ('__file__', '__spec__')
+             if main is not None and key in main.__dict__}
+    for key in saved:
+        setattr(main, key, None) if key == '__spec__' else delattr(main, key)
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            setattr(main, key, value)
 
 
 def _plan_with_figures(params, **request):
@@ -94,11 +118,12 @@ class PlanWorker:
         self._ready.clear()
         pool = ProcessPoolExecutor(max_workers=WORKERS,
                                    mp_context=multiprocessing.get_context('spawn'),
-                                   initializer=_init_worker)
+                                   initializer=_init_worker, initargs=(os.getpid(),))
         self._pool = pool
         # One call each: the pool starts its processes on demand, all of them now.
-        for _ in range(WORKERS):
-            pool.submit(_ready).add_done_callback(lambda f: self._on_probe(pool, f))
+        with _without_main_script():
+            for _ in range(WORKERS):
+                pool.submit(_ready).add_done_callback(lambda f: self._on_probe(pool, f))
 
     def _on_probe(self, pool, future) -> None:
         """Run on the pool's thread: the worker answered its first call (or died)."""
