@@ -4,7 +4,7 @@ Figures: the paper's Fig. 11 and 12, plots of a whole walk, and an animated stic
 ``walk_physics.png`` and ``walk_physics_offsets.png`` put the planned ZMP, the exact ZMP of
 MuJoCo inverse dynamics and the simulated centre of pressure against the support over time,
 for the walk and for the paper's hip offsets (``biped_gait_planner.sim``, imported only there,
-so that the rest needs no mujoco).
+so that the rest needs no mujoco). The figures of a 3D walk are :mod:`.figures3d`'s.
 """
 
 from pathlib import Path
@@ -24,6 +24,7 @@ from ..core.params import GaitParams, StepTimes  # noqa: E402
 from ..core.planner import plan_walk  # noqa: E402
 from ..core.stability import contact_intervals, contact_points, support  # noqa: E402
 from ..core.step import foot_geometry, plan_step  # noqa: E402
+from .figures3d import write_figures_3d  # noqa: E402
 
 
 class _Written(list):
@@ -318,10 +319,16 @@ def write_figures(params: GaitParams, out_dir, progress=None) -> list:
     Write every figure into ``out_dir`` (created); return the paths.
 
     ``progress(path)`` is called as soon as each file is written (the figures take a minute).
+    The paper's figures, the walk plots and the physics figures are of the sagittal walk
+    (``walk.lateral`` off), the 3D figures (:mod:`.figures3d`) of the walk in 3D, whatever
+    ``walk.lateral`` says.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = _Written(progress)
-    for write in (_step_figures, _walk_figures, _physics_figures):
-        write(params, out, paths)
+    sagittal = params.with_overrides({'walk.lateral': False})
+    for write in (_step_figures, _walk_figures):
+        write(sagittal, out, paths)
+    write_figures_3d(params, out, paths)
+    _physics_figures(sagittal, out, paths)
     return list(paths)
