@@ -81,9 +81,9 @@ def polygon_instants(plan) -> list:
     """Return the (kind, t_s) of the top view's support polygons (kind: single or double)."""
     times = plan.step_times
     td, tc = times.double_support_end_s, times.period_s
+    phases = (('double', 0.5 * td), ('single', 0.5 * (td + tc)))
     return [(kind, float(plan.swing_start_s[s] + dt)) for s in POLYGON_SWINGS
-            if s < plan.num_swings for kind, dt in (('double', 0.5 * td),
-                                                     ('single', 0.5 * (td + tc)))]
+            if s < plan.num_swings for kind, dt in phases]
 
 
 def _stair_edges(ax, plan, x_lo, x_hi):
@@ -130,7 +130,7 @@ def top_view(plan, what: str):
     ax.set_title(f'{what[0].upper()}{what[1:]} in 3D, top view: {plan.num_steps} steps, '
                  f'{len(prints)} footprints; lateral ZMP margin '
                  f'{1000 * summary["lateral_margin_m"]:.1f} mm (single support); dots: ZMP '
-                 f'at the polygons\' instants', fontsize=9)
+                 f"at the polygons' instants", fontsize=9)
     ax.grid(True, alpha=0.3)
     y = [p[3] for p in prints]
     ax.set_ylim(min(y) - w, max(y) + 1.8 * w)    # room for the legend above the feet
@@ -149,9 +149,9 @@ def hip_y_figure(plan, what: str):
     single = left ^ right
     fig, ax = plt.subplots(figsize=(9, 4))
     ax.fill_between(t, lo, hi, where=single, color='tab:green', alpha=0.3, lw=0,
-                    label='single support: the stance foot\'s y extent')
+                    label="single support: the stance foot's y extent")
     ax.fill_between(t, lo, hi, where=left & right, color='tab:orange', alpha=0.2, lw=0,
-                    label='double support: both feet\'s y extent')
+                    label="double support: both feet's y extent")
     ax.plot(t, s.zmp_y_m, 'k-', lw=1.2, label=f'ZMP y ({plan.params.zmp.model} model)')
     ax.plot(t, s.position[:, col['hip_y']], '--', color='tab:purple', lw=1.2, label='hip y')
     ax.set_xlabel('t [s]')
