@@ -33,7 +33,7 @@ help:
 	@echo 'make bench         benchmarks (bench/run.py), results in bench/results.json'
 	@echo '                   (BENCH_ONLY=plan,node runs those modules, the others carried over)'
 	@echo 'make soak          1 kHz with recording for SOAK_MINUTES (10): RSS, drift, lateness'
-	@echo 'make figures       the paper figures and the walk animation in docs/figures'
+	@echo 'make figures       the paper figures, the walk animation and the 3D walk in docs/figures'
 	@echo 'make docs          regenerate the parameter table of docs/node.md'
 	@echo 'make constraints   re-pin constraints.txt from a fresh venv'
 	@echo 'make clean         remove .venv, build, install, log and caches'

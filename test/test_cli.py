@@ -144,6 +144,13 @@ def test_optimize_prints_a_params_yaml_that_walk_accepts(tmp_path):
     assert min(figures) == pytest.approx(1000 * margin, abs=0.5)
 
 
+def _png_size(path):
+    """Return (width, height) of a PNG file from its IHDR chunk."""
+    data = path.read_bytes()
+    assert data[:8] == b'\x89PNG\r\n\x1a\n'
+    return int.from_bytes(data[16:20], 'big'), int.from_bytes(data[20:24], 'big')
+
+
 def test_figures_writes_the_paper_figures_and_the_animation(tmp_path):
     proc = subprocess.Popen(_command('figures', '--out', str(tmp_path), '-p',
                                      'walk.num_steps:=1'), stdout=subprocess.PIPE,
@@ -163,8 +170,16 @@ def test_figures_writes_the_paper_figures_and_the_animation(tmp_path):
     names = {p.name for p in tmp_path.iterdir()}
     assert {'fig11a_ankle_x.png', 'fig11b_ankle_z.png', 'fig11c_ankle_pitch.png',
             'fig12a_hip_x.png', 'fig12b_hip_z.png', 'walk_channels.png', 'walk_joints.png',
-            'walk_zmp.png', 'walk.gif', 'walk_physics.png', 'walk_physics_offsets.png'} <= names
+            'walk_zmp.png', 'walk.gif', 'walk_physics.png', 'walk_physics_offsets.png',
+            'walk3d_top.png', 'walk3d_hip_y.png', 'walk3d_front.gif', 'walk3d_stairs_top.png',
+            'walk3d_stairs_hip_y.png'} <= names
     assert (tmp_path / 'walk.gif').read_bytes()[:3] == b'GIF'
+    assert (tmp_path / 'walk3d_front.gif').read_bytes()[:3] == b'GIF'
+    # the sagittal figures stay sagittal, the 3D ones are of the walk in 3D
+    assert 'no 3D figures' not in result.stderr
+    for name, size in (('walk3d_top.png', (1320, 363)), ('walk3d_hip_y.png', (990, 440)),
+                       ('walk3d_stairs_top.png', (1320, 363))):
+        assert _png_size(tmp_path / name) == size
     # every file written is printed, the physics ones too (no mujoco warning)
     assert {Path(line).name for line in result.stdout.split()} == names
     assert 'no physics figures' not in result.stderr
