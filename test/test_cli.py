@@ -152,8 +152,10 @@ def _png_size(path):
 
 
 def test_figures_writes_the_paper_figures_and_the_animation(tmp_path):
+    # walk.lateral on: the paper's and the physics figures stay sagittal, the 3D ones are 3D
     proc = subprocess.Popen(_command('figures', '--out', str(tmp_path), '-p',
-                                     'walk.num_steps:=1'), stdout=subprocess.PIPE,
+                                     'walk.num_steps:=1', '-p', 'walk.lateral:=true'),
+                            stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
     try:
         # progress: each file is named as soon as it is written, while the rest are made
@@ -175,7 +177,6 @@ def test_figures_writes_the_paper_figures_and_the_animation(tmp_path):
             'walk3d_stairs_hip_y.png'} <= names
     assert (tmp_path / 'walk.gif').read_bytes()[:3] == b'GIF'
     assert (tmp_path / 'walk3d_front.gif').read_bytes()[:3] == b'GIF'
-    # the sagittal figures stay sagittal, the 3D ones are of the walk in 3D
     assert 'no 3D figures' not in result.stderr
     for name, size in (('walk3d_top.png', (1320, 363)), ('walk3d_hip_y.png', (990, 440)),
                        ('walk3d_stairs_top.png', (1320, 363))):
