@@ -291,7 +291,9 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
     assert len(first.poses)
     a_start = stamp_ns(first)
     assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) >= a_start, 10.0)
-    period_ns = int(round(_get(running, 'timing.step_period_s') * 1e9))
+    period_s = _get(running, 'timing.step_period_s')
+    period_ns = int(round(period_s * 1e9))
+    step_m = _get(running, 'step.length_m')
     tries, ahead_s = [], 0.25
     for _ in range(8):
         # Boundaries of A (and of the P walks planned from it): every step period from its
@@ -299,7 +301,11 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
         b = a_start + int(math.ceil((time.time_ns() + (ahead_s + 0.05) * 1e9 - a_start)
                                     / period_ns)) * period_ns
         time.sleep(max(0.0, (b - time.time_ns()) * 1e-9 - ahead_s))
-        walk_p = _plan(running, subs['setpoints'][-1].position[hip_x] + 3.0)
+        # 3 m past the hip at the boundary: the last sample received may be old on a busy
+        # machine, and the hip walks on by a step length per step period meanwhile.
+        last = subs['setpoints'][-1]
+        behind_s = max(0.0, (b - stamp_ns(last)) * 1e-9)
+        walk_p = _plan(running, last.position[hip_x] + 3.0 + behind_s * step_m / period_s)
         assert len(walk_p.poses), running['log'].read_text()[-2000:]
         s_p = stamp_ns(walk_p)
         assert (s_p - a_start) % period_ns == 0  # P takes over at a boundary of A
