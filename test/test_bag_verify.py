@@ -20,6 +20,7 @@ from biped_gait_planner.bag.reader import BagReader
 from biped_gait_planner.bag.recorder import BagRecorder
 from biped_gait_planner.bag.verify import verify_bag
 from biped_gait_planner.core.legs import JOINT_NAMES
+from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
 from biped_gait_planner.core.params import load_params
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
@@ -33,6 +34,8 @@ SETPOINTS = '/gait_planner/setpoints'
 JOINTS = '/gait_planner/joint_setpoints'
 TRAJECTORY = '/gait_planner/trajectory'
 START_NS = 1_800_000_000_123_456_789
+#: The parameters of the 3D walk (issue 15), which older requests do not have.
+LATERAL_NAMES = ('walk.lateral', 'foot.width_m', 'zmp.margin_y_m')
 
 
 @pytest.fixture(scope='module')
@@ -42,12 +45,20 @@ def plan():
     return plan_walk(params)
 
 
+@pytest.fixture(scope='module')
+def plan3d():
+    """Return the same walk in 3D (walk.lateral: twelve channels, ten joints)."""
+    params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides(
+        {'walk.num_steps': 2, 'walk.lateral': True})
+    return plan_walk(params)
+
+
 def trajectory(plan, start_ns, count=50):
     """Return an rclpy JointTrajectory of the plan (time_from_start rounded to 1 ns)."""
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
     msg = JointTrajectory()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(start_ns, 10**9)
-    msg.joint_names = list(JOINT_NAMES)
+    msg.joint_names = list(plan.joint_names)
     times = np.linspace(0.0, plan.duration_s, count) + 1e-4 / 3  # not on a ns grid
     s = plan.sample(times)
     for i, t in enumerate(times):
@@ -62,7 +73,7 @@ def trajectory(plan, start_ns, count=50):
 
 
 def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=None,
-                channels=CARTESIAN_CHANNELS):
+                channels=None):
     """Record the walk as the node does; ``alter(topic, k, stamp, pos, vel)`` may change one."""
     seg = Segment(plan, rate_hz, start_ns=START_NS)
     data = {
@@ -78,8 +89,8 @@ def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=
     rec.add_topic(TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory',
                   QosSpec('reliable', 'transient_local', 1))
     rec.write(TRAJECTORY, START_NS, trajectory(plan, START_NS))
-    cart = JointStateTemplate('odom', channels)
-    joints = JointStateTemplate('odom', JOINT_NAMES)
+    cart = JointStateTemplate('odom', plan.channels if channels is None else channels)
+    joints = JointStateTemplate('odom', plan.joint_names)
     total = seg.num_walk_samples + int(extra_s * rate_hz)
     for c in range(seg.num_chunks):
         seg.prepare_chunk(c)
@@ -111,7 +122,7 @@ def test_a_bag_of_the_first_release_still_verifies(tmp_path):
     plan = plan_walk(params)
     old = dict(plan.request)
     new_names = ('hip.mode', 'walk.allow_infeasible', 'zmp.margin_m', 'zmp.tolerance_m',
-                 'step.max_length_m', 'record.tail_s')
+                 'step.max_length_m', 'record.tail_s') + LATERAL_NAMES
     old['params'] = {k: v for k, v in plan.request['params'].items() if k not in new_names}
     old_channels = [n.replace('foot_pitch', 'ankle_pitch') for n in CARTESIAN_CHANNELS]
     assert old_channels[2] == 'left_ankle_pitch'
@@ -262,3 +273,72 @@ def test_verify_replans_from_the_core_parameters_and_ignores_the_node_only_ones(
     assert result.ok, result.describe()
     assert result.samples_by_topic[SETPOINTS] == total
     assert set(NODE_ONLY).isdisjoint(plan.request['params'])
+
+
+def test_verify_passes_an_honest_3d_bag(tmp_path, plan3d):
+    bag, total = record_walk(tmp_path, plan3d)
+    with BagReader(bag) as reader:
+        names = {}
+        for topic, _, msg in reader.messages(topics={SETPOINTS, JOINTS}):
+            names.setdefault(topic, tuple(msg.name))
+    assert names[SETPOINTS] == CARTESIAN_CHANNELS + ('left_ankle_y', 'right_ankle_y', 'hip_y')
+    assert names[JOINTS] == JOINT_NAMES_3D
+    result = verify_bag(bag)
+    assert result.ok, result.describe()
+    assert result.samples_by_topic == {SETPOINTS: total, JOINTS: total, TRAJECTORY: 50}
+    assert result.values_compared == total * 2 * (12 + 10) + 50 * 2 * 10
+    assert result.largest_by_topic[SETPOINTS] < 1e-14
+    assert result.largest_by_topic[JOINTS] < 1e-14
+
+
+@pytest.mark.parametrize('topic, k, channel, which', [
+    (SETPOINTS, 400, 'hip_y', 'position'),
+    (SETPOINTS, 90, 'right_ankle_y', 'velocity'),
+    (JOINTS, 200, 'left_hip_roll', 'velocity'),
+    (JOINTS, 350, 'right_ankle_roll', 'position'),
+])
+def test_verify_names_the_changed_sample_of_a_3d_bag(tmp_path, plan3d, topic, k, channel,
+                                                     which):
+    col = (plan3d.channels if topic == SETPOINTS else plan3d.joint_names).index(channel)
+
+    def alter(t, i, stamp, pos, vel):
+        if t == topic and i == k:
+            (pos if which == 'position' else vel)[col] += 1e-6
+        return stamp
+
+    result = verify_bag(record_walk(tmp_path, plan3d, alter=alter)[0])
+    assert not result.ok and result.differing_values == 1
+    diff = result.first_difference
+    assert (diff.topic, diff.index, diff.channel, diff.field) == (topic, k, channel, which)
+    assert diff.deviation == pytest.approx(1e-6, rel=1e-6)
+
+
+def test_a_3d_bag_does_not_verify_as_the_sagittal_walk_nor_back(tmp_path, plan, plan3d):
+    """The request says which walk: its channels and joints are compared by name."""
+    for name, recorded, claimed in (('3d', plan3d, plan), ('sagittal', plan, plan3d)):
+        bag, _ = record_walk(tmp_path / name, recorded, custom={
+            KEY_REQUEST: yaml.safe_dump(claimed.request, sort_keys=False)})
+        result = verify_bag(bag)
+        assert not result.ok
+        assert result.first_difference.channel == 'name', result.describe()
+
+
+def test_a_bag_recorded_before_the_3d_walk_replans_sagittal(tmp_path, plan, monkeypatch):
+    """Its request has no walk.lateral: planned sagittal, whatever the default is now."""
+    from biped_gait_planner.core import planner
+    old = dict(plan.request)
+    old['params'] = {k: v for k, v in plan.request['params'].items()
+                     if k not in LATERAL_NAMES}
+    seen = []
+    replan = planner.plan_from_request
+
+    def recording_replan(request):
+        seen.append(request['params'].get('walk.lateral'))
+        return replan(request)
+    monkeypatch.setattr(planner, 'plan_from_request', recording_replan)
+    bag, total = record_walk(tmp_path, plan,
+                             custom={KEY_REQUEST: yaml.safe_dump(old, sort_keys=False)})
+    result = verify_bag(bag)
+    assert result.ok, result.describe()
+    assert seen == [False]
+    assert result.samples_by_topic[SETPOINTS] == total

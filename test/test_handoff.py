@@ -10,6 +10,7 @@ with scipy (CubicHermiteSpline; BPoly.from_derivatives) from the points and comp
 from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.handoff import trajectory_points
 from biped_gait_planner.core.legs import JOINT_NAMES
+from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.planner import plan_walk
 import numpy as np
@@ -24,6 +25,7 @@ CASES = {
     'method1': {'walk.method': 1},
     'method3_knots_contact': {'walk.contact': 'knots'},
     'method3_long_steps': {'walk.num_steps': 10, 'step.length_m': 0.3, 'swing.apex_x_m': 0.28},
+    'lateral_3d': {'walk.lateral': True},   # ten joints: hip and ankle roll too
 }
 
 
@@ -41,7 +43,7 @@ def _errors(points, plan, t):
                                np.stack([points.positions[:, j], points.velocities[:, j],
                                          points.accelerations[:, j]], axis=1),
                                orders=5)(t)
-        for j in range(len(JOINT_NAMES))])
+        for j in range(q.shape[1])])
     return np.abs(cubic - q).max(), np.abs(quintic - q).max()
 
 
@@ -87,8 +89,9 @@ def test_points_are_samples_of_the_plan(planned):
     np.testing.assert_array_equal(points.positions, s.joint_position)
     np.testing.assert_array_equal(points.velocities, s.joint_velocity)
     np.testing.assert_array_equal(points.accelerations, s.joint_acceleration)
-    assert points.joint_names == JOINT_NAMES
-    assert points.positions.shape == (len(t), len(JOINT_NAMES))
+    names = JOINT_NAMES_3D if plan.params.walk.lateral else JOINT_NAMES
+    assert points.joint_names == names == plan.joint_names
+    assert points.positions.shape == (len(t), len(names))
     assert not points.positions.flags.writeable
 
 

@@ -10,14 +10,19 @@ them twice (the old recorder's keys too) or only under the old keys verify alike
 
 What is compared, for every message (``t = (header.stamp - walk_start) * 1e-9``):
 
-- topics named ``.../setpoints`` (sensor_msgs/JointState): ``name`` must equal
-  ``CARTESIAN_CHANNELS``; ``position`` and ``velocity`` against ``plan.sample(t).position`` and
-  ``.velocity``;
-- topics named ``.../joint_setpoints``: ``name`` = ``JOINT_NAMES``; ``position`` and
-  ``velocity`` against ``.joint_position`` and ``.joint_velocity``;
+- topics named ``.../setpoints`` (sensor_msgs/JointState): ``name`` must equal the re-planned
+  walk's ``plan.channels`` (the nine sagittal channels, or twelve with the lateral ``..._y``
+  of a 3D walk, ``walk.lateral``); ``position`` and ``velocity`` against
+  ``plan.sample(t).position`` and ``.velocity``;
+- topics named ``.../joint_setpoints``: ``name`` = ``plan.joint_names`` (six joints, or the ten
+  of a 3D walk); ``position`` and ``velocity`` against ``.joint_position`` and
+  ``.joint_velocity``;
 - topics named ``.../trajectory`` (trajectory_msgs/JointTrajectory): ``header.stamp`` = walk
-  start, ``joint_names`` = ``JOINT_NAMES``, and each point's positions and velocities at its
-  ``time_from_start``.
+  start, ``joint_names`` = ``plan.joint_names``, and each point's positions and velocities at
+  its ``time_from_start``.
+
+A stored request without ``walk.lateral`` (a bag recorded before the 3D walk) is re-planned
+sagittal, as it was recorded, whatever the parameter's default now is.
 
 Tolerance: a value passes when ``|recorded - expected| <= 1e-9 * (1 + |expected|)`` (SI units,
 so 1 nm / 1 nrad / 1 nm/s for values near zero, a relative 1e-9 for large ones).  The stream
@@ -39,6 +44,8 @@ from ..core.timegrid import grid_offset_ns, last_index_at_or_before, rate_fracti
 TOLERANCE = 1e-9
 TIME_QUANTUM_S = 1e-9
 _BLOCK = 20000
+#: What a stored request of a release before the 3D walk was planned with.
+BEFORE_LATERAL_PARAMS = {'walk.lateral': False}
 
 
 @dataclass(frozen=True)
@@ -159,6 +166,9 @@ def _load_request(text, path):
         raise BagReadError(path, f'custom_data {KEY_REQUEST!r} is not YAML: {err}') from None
     if not isinstance(request, dict):
         raise BagReadError(path, f'custom_data {KEY_REQUEST!r} is not a mapping')
+    params = request.get('params')
+    if isinstance(params, dict) and 'walk.lateral' not in params:
+        request = dict(request, params=dict(BEFORE_LATERAL_PARAMS, **params))
     return request
 
 
@@ -243,9 +253,7 @@ def verify_bag(path) -> VerifyResult:
 
     """
     from ..core.errors import ParameterError, PlanningError
-    from ..core.legs import JOINT_NAMES
     from ..core.planner import plan_from_request
-    from ..core.walk import CARTESIAN_CHANNELS
 
     with BagReader(path) as bag:
         custom = bag.custom_data
@@ -271,6 +279,7 @@ def verify_bag(path) -> VerifyResult:
             plan = plan_from_request(request)
         except (ParameterError, PlanningError, KeyError, TypeError, ValueError) as err:
             raise BagReadError(folder, f'cannot re-plan the stored request: {err}') from None
+        channels, joint_names = tuple(plan.channels), tuple(plan.joint_names)
 
         streams = {}
         trajectories = []
@@ -278,9 +287,9 @@ def verify_bag(path) -> VerifyResult:
         for name, meta in bag.topics.items():
             base = name.rsplit('/', 1)[-1]
             if base == 'setpoints' and meta.msgtype == 'sensor_msgs/msg/JointState':
-                streams[name] = ('cartesian', CARTESIAN_CHANNELS)
+                streams[name] = ('cartesian', channels)
             elif base == 'joint_setpoints' and meta.msgtype == 'sensor_msgs/msg/JointState':
-                streams[name] = ('joint', JOINT_NAMES)
+                streams[name] = ('joint', joint_names)
             elif base == 'trajectory' and meta.msgtype == 'trajectory_msgs/msg/JointTrajectory':
                 trajectories.append(name)
         for i, name in enumerate(sorted(streams, key=lambda n: streams[n][0]) + trajectories):
@@ -300,7 +309,7 @@ def verify_bag(path) -> VerifyResult:
             checker.flush()
 
     for topic, msgs in traj_msgs.items():
-        _compare_trajectories(cmp, order[topic], topic, msgs, plan, start_ns, JOINT_NAMES)
+        _compare_trajectories(cmp, order[topic], topic, msgs, plan, start_ns, joint_names)
 
     samples = sum(cmp.samples.values())
     reason = None

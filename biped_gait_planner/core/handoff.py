@@ -21,7 +21,6 @@ import math
 import numpy as np
 
 from .errors import ParameterError
-from .legs import JOINT_NAMES
 
 # Check-grid samples processed at once (bounds memory on very long walks).
 _CHUNK = 16384
@@ -39,9 +38,10 @@ class TrajectoryPoints:
     times_s : numpy.ndarray
         (m,) point times from the walk start, strictly increasing, first 0, last the duration.
     positions, velocities, accelerations : numpy.ndarray
-        (m, 6) joint values in ``joint_names`` order (rad, rad/s, rad/s^2).
+        (m, j) joint values in ``joint_names`` order (rad, rad/s, rad/s^2).
     joint_names : tuple
-        The six joint names (:data:`JOINT_NAMES`).
+        The plan's joints (``plan.joint_names``): the six of a sagittal walk, the ten of a 3D
+        one (``walk.lateral``).
     cubic_error_rad, quintic_error_rad : float
         Largest joint error of cubic Hermite (positions and velocities) and quintic
         (positions, velocities, accelerations) interpolation over the check grid.
@@ -237,6 +237,6 @@ def trajectory_points(plan, tolerance_rad=1e-4, quintic=True, cubic_tolerance_ra
     for x in arrays:
         x.setflags(write=False)
     return TrajectoryPoints(times_s=arrays[0], positions=arrays[1], velocities=arrays[2],
-                            accelerations=arrays[3], joint_names=tuple(JOINT_NAMES),
+                            accelerations=arrays[3], joint_names=tuple(plan.joint_names),
                             cubic_error_rad=worst_cubic, quintic_error_rad=worst_quintic,
                             check_rate_hz=float(check_rate_hz))

@@ -96,7 +96,9 @@ def plan_paths(plan, frame_id: str, stamp_ns: int) -> dict:
 
 def trajectory_msg(plan, frame_id: str, start_stamp_ns: int) -> JointTrajectory:
     """
-    Return the six-joint JointTrajectory of a plan, stamped at its first sample.
+    Return the JointTrajectory of a plan's joints, stamped at its first sample.
+
+    The joints are ``plan.joint_names``: six for a sagittal walk, ten for a 3D one.
 
     The points are the core's ros2_control hand-off (:func:`trajectory_points`): cubic Hermite
     interpolation between them stays within 1e-3 rad of the plan, quintic within 1e-4 rad.
@@ -120,13 +122,18 @@ def trajectory_msg(plan, frame_id: str, start_stamp_ns: int) -> JointTrajectory:
 
 
 def pelvis_transform(frame_id: str, stamp_ns: int, hip_x_m: float, hip_z_m: float,
-                     hip_pitch_rad: float) -> TransformStamped:
-    """Return the transform ``frame_id`` -> ``pelvis`` of the URDF: the hip point, pitched."""
+                     hip_pitch_rad: float, hip_y_m: float = 0.0) -> TransformStamped:
+    """
+    Return the transform ``frame_id`` -> ``pelvis`` of the URDF: the hip point, pitched.
+
+    ``hip_y_m`` is a 3D walk's hip sway (0 for a sagittal walk).
+    """
     tf = TransformStamped()
     tf.header.frame_id = frame_id
     tf.header.stamp = time_msg(stamp_ns)
     tf.child_frame_id = 'pelvis'
     tf.transform.translation.x = float(hip_x_m)
+    tf.transform.translation.y = float(hip_y_m)
     tf.transform.translation.z = float(hip_z_m)
     tf.transform.rotation.y = math.sin(0.5 * hip_pitch_rad)
     tf.transform.rotation.w = math.cos(0.5 * hip_pitch_rad)

@@ -12,6 +12,12 @@ TF_RATE_HZ = 50.0
 HIP_POSE = tuple(CARTESIAN_CHANNELS.index(c) for c in ('hip_x', 'hip_z', 'hip_pitch'))
 
 
+def hip_y_column(plan):
+    """Return the column of ``hip_y`` in a plan's samples (None: a sagittal walk)."""
+    channels = tuple(plan.channels)
+    return channels.index('hip_y') if 'hip_y' in channels else None
+
+
 def start_pelvis_tf(node, streamer) -> bool:
     """Broadcast odom -> pelvis on ``/tf`` at TF_RATE_HZ from ``node``; False without tf2_msgs."""
     try:
@@ -30,9 +36,11 @@ def start_pelvis_tf(node, streamer) -> bool:
             return
         k = max(next_k - 1, 0)
         position = active.row(k)[0]
+        y = hip_y_column(active.plan)
         msg = TFMessage()
         msg.transforms = [pelvis_transform(active.info.frame_id, active.stamp_ns(k),
-                                           *(position[i] for i in HIP_POSE))]
+                                           *(position[i] for i in HIP_POSE),
+                                           hip_y_m=0.0 if y is None else position[y])]
         publisher.publish(msg)
     node.create_timer(1.0 / TF_RATE_HZ, publish)
     return True

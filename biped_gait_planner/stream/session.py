@@ -20,7 +20,6 @@ import numpy as np
 from .streamer import HEAD_SAMPLES, Segment
 from ..bag.convert import JointStateTemplate
 from ..core.errors import ParameterError, PlanningError
-from ..core.legs import JOINT_NAMES
 from ..core.params import GaitParams, MAX_REQUEST_STEPS, MAX_STEPS
 from ..core.planner import plan_walk
 from ..core.timegrid import first_index_at_or_after, grid_offset_ns, last_index_at_or_before
@@ -116,7 +115,8 @@ class WalkSession:
         self._queued = None           # a plan waiting for ~/start (autostart false)
         self._last_plan_s = 0.0
         self._switched = None         # the segment of the last takeover
-        self._templates = {}          # frame_id -> (setpoints, joint_setpoints) templates
+        # (frame_id, channels, joints) -> (setpoints, joint_setpoints) templates
+        self._templates = {}
 
     # -- the state (any thread) ------------------------------------------------------------
     def state(self):
@@ -233,6 +233,17 @@ class WalkSession:
                 t_ref = base.time_s(next_k)
             boundary = (base.plan.boundary_state(t_ref)
                         if t_ref < base.plan.duration_s else None)
+            across = _lateral_change(base.plan, params)
+            if boundary is not None and across:
+                if not running:
+                    raise RequestError(
+                        f'{across}: the walk stopped at t = {t_ref:.3f} s cannot be taken over '
+                        'by a walk of the other kind (its channels and joints differ); call '
+                        '~/start to finish it, or set walk.lateral back')
+                self._finisher.later(
+                    self._logger.info, f'{across}: no takeover across the change (the '
+                    'channels and joints differ); the new walk starts from the standing pose')
+                boundary = None
             if boundary is not None:
                 start_x = float(boundary.hip_x[0])
                 kind = 'takeover'
@@ -275,7 +286,7 @@ class WalkSession:
         seg = Segment(plan, params.stream.rate_hz, prefetch=False,
                       head_samples=HEAD_SAMPLES if kind != 'takeover' else 0)
         self._walks += 1
-        seg.templates = self._templates_for(params.stream.frame_id)
+        seg.templates = self._templates_for(params.stream.frame_id, plan)
         # Recorded up to record.tail_s after the walk stands: its last sample at or before.
         tail_end_ns = int(round(plan.duration_s * 1e9)) + int(round(params.record.tail_s * 1e9))
         seg.record_last_index = int(last_index_at_or_before(tail_end_ns, seg.rate))
@@ -317,12 +328,18 @@ class WalkSession:
                 f'with the streamed state ({state}, hip x = {state_x:.6g}); planning from the '
                 'streamed state')
 
-    def _templates_for(self, frame_id):
-        """Return the JointState templates of the two setpoint topics in ``frame_id``."""
-        pair = self._templates.get(frame_id)
+    def _templates_for(self, frame_id, plan):
+        """
+        Return the JointState templates of the two setpoint topics of ``plan`` in ``frame_id``.
+
+        The names are the plan's: nine channels and six joints for a sagittal walk, twelve
+        and ten for a 3D one (``walk.lateral``).
+        """
+        key = (frame_id, tuple(plan.channels), tuple(plan.joint_names))
+        pair = self._templates.get(key)
         if pair is None:
-            pair = self._templates[frame_id] = (JointStateTemplate(frame_id, CARTESIAN_CHANNELS),
-                                                JointStateTemplate(frame_id, JOINT_NAMES))
+            pair = self._templates[key] = (JointStateTemplate(frame_id, key[1]),
+                                           JointStateTemplate(frame_id, key[2]))
         return pair
 
     def _play_fresh(self, seg):
@@ -423,6 +440,15 @@ def _check_goal(start_x, goal_x, params, max_steps=None):
                            f'step.length_m = {params.step.length_m:g} from x = '
                            f'{start_x:.6g}, more than {which}')
     return goal_x
+
+
+def _lateral_change(plan, params):
+    """Return how walk.lateral differs between a streamed plan and the next one, or None."""
+    was = getattr(plan, 'lateral', None) is not None
+    if was == params.walk.lateral:
+        return None
+    return (f'walk.lateral = {str(params.walk.lateral).lower()}: the walk streamed was planned '
+            f'with walk.lateral = {str(was).lower()}')
 
 
 def _continuity_of(old_plan, t_s, new_plan):
