@@ -240,8 +240,9 @@ class WalkSession:
                         f'{across}: the walk stopped at t = {t_ref:.3f} s cannot be taken over '
                         'by a walk of the other kind (its channels and joints differ); call '
                         '~/start to finish it, or set walk.lateral back')
+                # (a warning: rclpy refuses two severities from the finisher's one call site)
                 self._finisher.later(
-                    self._logger.info, f'{across}: no takeover across the change (the '
+                    self._logger.warning, f'{across}: no takeover across the change (the '
                     'channels and joints differ); the new walk starts from the standing pose')
                 boundary = None
             if boundary is not None:
