@@ -9,10 +9,14 @@ Usage::
 
 The node ``gait_planner`` reads ``config/table1.yaml`` from the package share unless
 ``params_file`` names another file. With ``use_robot_state_publisher:=true``,
-robot_state_publisher loads ``urdf/biped_sagittal.urdf`` and takes its joint states from
-``/gait_planner/joint_setpoints`` (its ``joint_states`` topic is remapped there). An optional
-node whose package is not installed is not started, and the launch says so in one line; when
-gait_planner exits, the whole launch shuts down.
+robot_state_publisher loads the robot of the walk the node plans: ``urdf/biped.urdf`` (ten
+joints, hip and ankle roll) when ``walk.lateral`` is true in ``params_file`` (or, not set there,
+by the parameter's default), else ``urdf/biped_sagittal.urdf`` (six joints); it takes its joint
+states from ``/gait_planner/joint_setpoints`` (its ``joint_states`` topic is remapped there).
+Changing ``walk.lateral`` while the node runs does not change robot_state_publisher's model:
+launch again with a params file that sets it. An optional node whose package is not
+installed is not started, and the launch says so in one line; when gait_planner exits, the
+whole launch shuts down.
 """
 
 import os
@@ -23,11 +27,53 @@ from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction, Shutd
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
+import yaml
 
 PACKAGE = 'biped_gait_planner'
 #: The optional nodes: launch argument -> (package, executable).
 OPTIONAL = {'use_robot_state_publisher': ('robot_state_publisher', 'robot_state_publisher'),
             'use_rviz': ('rviz2', 'rviz2')}
+#: The robot of each kind of walk (walk.lateral true: 3D; false: sagittal).
+URDF_FILES = {True: 'biped.urdf', False: 'biped_sagittal.urdf'}
+#: The sections of a params file that apply to the node, the node's own last (it wins).
+NODE_SECTIONS = ('/**', '**', '/gait_planner', 'gait_planner')
+
+
+def _flat(mapping, prefix=''):
+    """Return a nested parameter mapping with dotted names (``walk: {lateral: x}``)."""
+    out = {}
+    for key, value in mapping.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            out.update(_flat(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+def walk_lateral(params_file):
+    """
+    Return the node's ``walk.lateral``: from ``params_file``, else the parameter's default.
+
+    A file that cannot be read counts as not setting it (the node reports the file itself).
+    """
+    try:
+        with open(params_file, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except (OSError, yaml.YAMLError):
+        data = None
+    value = None
+    for section in NODE_SECTIONS:
+        params = (data or {}).get(section) if isinstance(data, dict) else None
+        params = params.get('ros__parameters') if isinstance(params, dict) else None
+        if isinstance(params, dict):
+            value = _flat(params).get('walk.lateral', value)
+    if isinstance(value, str):
+        value = {'true': True, 'false': False}.get(value.strip().lower())
+    if isinstance(value, bool):
+        return value
+    from biped_gait_planner.core.params import GaitParams
+    return GaitParams().walk.lateral
 
 
 def _installed(package):
@@ -46,7 +92,9 @@ def _optional_nodes(context, share):
     A node whose package is missing would make launch fail after gait_planner has started
     (leaving it running, recording, with no parent): it is left out and said so instead.
     """
-    urdf_file = os.path.join(share, 'urdf', 'biped_sagittal.urdf')
+    params_file = context.launch_configurations.get(
+        'params_file', os.path.join(share, 'config', 'table1.yaml'))
+    urdf_file = os.path.join(share, 'urdf', URDF_FILES[walk_lateral(params_file)])
     rviz_file = os.path.join(share, 'rviz', 'gait.rviz')
     with open(urdf_file, encoding='utf-8') as stream:
         robot_description = stream.read()
@@ -90,7 +138,9 @@ def generate_launch_description():
             description='ROS parameters file of the node gait_planner'),
         DeclareLaunchArgument(
             'use_robot_state_publisher', default_value='false',
-            description='Also start robot_state_publisher with urdf/biped_sagittal.urdf'),
+            description='Also start robot_state_publisher with the robot of the walk: '
+                        'urdf/biped.urdf when walk.lateral is true, else '
+                        'urdf/biped_sagittal.urdf'),
         DeclareLaunchArgument(
             'use_rviz', default_value='false',
             description='Also start rviz2 with rviz/gait.rviz'),

@@ -1,9 +1,19 @@
-"""The RViz config and the Foxglove layout show the node's topics with the right fields."""
+"""
+The RViz config and the Foxglove layouts show the node's topics with the right fields.
+
+``config/foxglove_layout.json`` is the 3D walk's (``walk.lateral``: twelve channels, ten
+joints, the robot of ``urdf/biped.urdf``), ``config/foxglove_layout_sagittal.json`` the
+sagittal walk's (nine channels, six joints).
+"""
 
 import json
+import math
 from pathlib import Path
+import re
 
+from biped_gait_planner.core.lateral import channels_3d
 from biped_gait_planner.core.legs import JOINT_NAMES
+from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 import pytest
 import yaml
@@ -21,10 +31,27 @@ def rviz():
     return yaml.safe_load((ROOT / 'rviz' / 'gait.rviz').read_text(encoding='utf-8'))
 
 
+#: Each layout: (file, the walk's channels, its joints, its URDF).
+LAYOUTS = {
+    '3d': ('foxglove_layout.json', channels_3d(CARTESIAN_CHANNELS), JOINT_NAMES_3D,
+           'biped.urdf'),
+    'sagittal': ('foxglove_layout_sagittal.json', CARTESIAN_CHANNELS, JOINT_NAMES,
+                 'biped_sagittal.urdf'),
+}
+
+
+@pytest.fixture(scope='module', params=sorted(LAYOUTS))
+def layout(request):
+    """Return (parsed layout, channels, joints, URDF file name) of one Foxglove layout."""
+    name, channels, joints, urdf = LAYOUTS[request.param]
+    text = (ROOT / 'config' / name).read_text(encoding='utf-8')
+    return json.loads(text), channels, joints, urdf
+
+
 @pytest.fixture(scope='module')
-def foxglove():
-    """Return the parsed config/foxglove_layout.json."""
-    return json.loads((ROOT / 'config' / 'foxglove_layout.json').read_text(encoding='utf-8'))
+def foxglove(layout):
+    """Return the parsed layout."""
+    return layout[0]
 
 
 def test_rviz_fixed_frame_robot_model_and_paths(rviz):
@@ -36,6 +63,11 @@ def test_rviz_fixed_frame_robot_model_and_paths(rviz):
     (model,) = displays['rviz_default_plugins/RobotModel']
     assert model['Description Source'] == 'Topic'
     assert model['Description Topic']['Value'] == '/robot_description'
+    # The model is the one robot_state_publisher publishes (the launch picks the URDF of
+    # walk.lateral); seen from an angle, the 3D walk's sway in y shows.
+    view = manager['Views']['Current']
+    assert view['Class'] == 'rviz_default_plugins/Orbit'
+    assert abs(math.sin(view['Yaw'])) < 0.95 and view['Pitch'] > 0.2
     paths = displays['rviz_default_plugins/Path']
     assert {p['Topic']['Value'] for p in paths} == PATH_TOPICS
     for path in paths:
@@ -58,7 +90,12 @@ def test_foxglove_layout_panels_and_topics(foxglove):
     assert scene['followTf'] == 'odom'
     assert set(scene['topics']) == PATH_TOPICS
     assert panels['DiagnosticSummary!diag']['topicToRender'] == '/diagnostics'
-    used = set(scene['topics']) | {'/diagnostics'}
+    # The robot: the URDF robot_state_publisher publishes, moved by the joint setpoints.
+    (robot,) = [layer for layer in scene['layers'].values()
+                if layer['layerId'] == 'foxglove.Urdf']
+    assert robot['sourceType'] == 'topic' and robot['topic'] == '/robot_description'
+    assert robot['jointStatesTopic'] == '/gait_planner/joint_setpoints' and robot['visible']
+    used = set(scene['topics']) | {'/diagnostics', robot['jointStatesTopic']}
     for panel_id, panel in panels.items():
         if panel_id.startswith('Plot!'):
             used |= {p['value'].split('.')[0] for p in panel['paths']}
@@ -67,9 +104,10 @@ def test_foxglove_layout_panels_and_topics(foxglove):
     assert used == NODE_TOPICS
 
 
-def test_foxglove_plot_indices_name_the_channels(foxglove):
-    names = {'/gait_planner/setpoints': CARTESIAN_CHANNELS,
-             '/gait_planner/joint_setpoints': JOINT_NAMES}
+def test_foxglove_plot_indices_name_the_channels(layout):
+    foxglove, channels, joints, urdf = layout
+    names = {'/gait_planner/setpoints': channels, '/gait_planner/joint_setpoints': joints}
+    plotted = {topic: set() for topic in names}
     count = 0
     for panel_id, panel in foxglove['configById'].items():
         if not panel_id.startswith('Plot!'):
@@ -81,5 +119,13 @@ def test_foxglove_plot_indices_name_the_channels(foxglove):
             assert names[topic][index] == path['label'], path
             # Samples are stamped with their planned time: plot against it.
             assert path['timestampMethod'] == 'headerStamp'
+            if field.startswith('position'):
+                plotted[topic].add(path['label'])
             count += 1
-    assert count >= len(JOINT_NAMES) + len(CARTESIAN_CHANNELS)
+    assert count >= len(joints) + len(channels)
+    # Every joint and every position channel of the walk is plotted (the y ones in 3D).
+    assert plotted['/gait_planner/joint_setpoints'] == set(joints)
+    assert plotted['/gait_planner/setpoints'] == set(channels)
+    # ... and they are the revolute joints of the robot the layout shows.
+    text = (ROOT / 'urdf' / urdf).read_text(encoding='utf-8')
+    assert set(re.findall(r'<joint name="(\w+)" type="revolute"', text)) == set(joints)

@@ -4,15 +4,20 @@ Check launch/gait_planner.launch.py without the launch packages (not installable
 The file must compile, follow the Jazzy launch API (checked by running it against recording
 stand-ins for launch and launch_ros that accept only the real signatures), start the node
 gait_planner with config/table1.yaml from the package share, and start robot_state_publisher
-only on request, with the URDF and joint_states remapped to /gait_planner/joint_setpoints.
+only on request, with the URDF of the walk (urdf/biped.urdf when walk.lateral is true) and
+joint_states remapped to /gait_planner/joint_setpoints.
 """
 
 import ast
 import importlib.util
 from pathlib import Path
+import re
 import sys
 import types
 
+from biped_gait_planner.core.legs import JOINT_NAMES
+from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
+from biped_gait_planner.core.params import GaitParams
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -222,8 +227,48 @@ def test_robot_state_publisher_is_optional_and_remapped(description):
     assert ('joint_states', '/gait_planner/joint_setpoints') in rsp.remappings
     (params,) = rsp.parameters
     value = params['robot_description']
-    urdf = (ROOT / 'urdf' / 'biped_sagittal.urdf').read_text(encoding='utf-8')
+    # table1.yaml does not set walk.lateral: the robot of the parameter's default walk
+    name = 'biped.urdf' if GaitParams().walk.lateral else 'biped_sagittal.urdf'
+    urdf = (ROOT / 'urdf' / name).read_text(encoding='utf-8')
     assert value.value == urdf and value.value_type is str
+
+
+def _params_file(path, text):
+    path.write_text(text, encoding='utf-8')
+    return str(path)
+
+
+@pytest.mark.parametrize('text, lateral', [
+    ('gait_planner:\n  ros__parameters:\n    walk:\n      lateral: true\n', True),
+    ('gait_planner:\n  ros__parameters:\n    walk.lateral: false\n', False),
+    ('/**:\n  ros__parameters:\n    walk.lateral: true\n', True),
+    ('/**:\n  ros__parameters:\n    walk.lateral: true\n'
+     'gait_planner:\n  ros__parameters:\n    walk.lateral: false\n', False),
+    ("/gait_planner:\n  ros__parameters:\n    walk.lateral: 'true'\n", True),
+])
+def test_robot_state_publisher_loads_the_robot_of_walk_lateral(description, tmp_path, text,
+                                                               lateral):
+    """walk.lateral true: urdf/biped.urdf with the ten joints the node streams; else sagittal."""
+    params_file = _params_file(tmp_path / 'params.yaml', text)
+    rsp = _started(description, use_robot_state_publisher='true',
+                   params_file=params_file)[0]['robot_state_publisher']
+    urdf = rsp.parameters[0]['robot_description'].value
+    name = 'biped.urdf' if lateral else 'biped_sagittal.urdf'
+    assert urdf == (ROOT / 'urdf' / name).read_text(encoding='utf-8')
+    joints = set(re.findall(r'<joint name="(\w+)" type="revolute"', urdf))
+    assert joints == set(JOINT_NAMES_3D if lateral else JOINT_NAMES)
+
+
+def test_a_params_file_without_walk_lateral_or_unreadable_gives_the_default_robot(
+        description, tmp_path):
+    default = 'biped.urdf' if GaitParams().walk.lateral else 'biped_sagittal.urdf'
+    for params_file in (_params_file(tmp_path / 'other.yaml', 'other_node:\n  x: 1\n'),
+                        _params_file(tmp_path / 'bad.yaml', ': : [\n'),
+                        str(tmp_path / 'missing.yaml')):
+        rsp = _started(description, use_robot_state_publisher='true',
+                       params_file=params_file)[0]['robot_state_publisher']
+        urdf = rsp.parameters[0]['robot_description'].value
+        assert urdf == (ROOT / 'urdf' / default).read_text(encoding='utf-8'), params_file
 
 
 def test_rviz_is_optional_with_the_package_config(description):

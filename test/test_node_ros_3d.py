@@ -190,6 +190,8 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
     assert float(diag['continuity_acceleration_jump']) < 1e-6  # C2
     assert float(diag['continuity_joint_position_jump']) < 1e-9
     assert float(diag['continuity_joint_velocity_jump']) < 1e-9
+    # the lateral ZMP figure of the walk streamed is reported, inside zmp.tolerance_m
+    assert 0.0 <= float(diag['zmp_outside_support_y_m']) <= 0.005
     for box, first_index, width in ((subs['setpoints'], n, 12), (subs['joints'], m, 10)):
         with running['client'].lock:
             msgs = list(box[first_index:])

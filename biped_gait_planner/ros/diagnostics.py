@@ -82,9 +82,13 @@ def plan_values(plan) -> dict:
     figures = getattr(plan, 'feasibility', None)
     if figures is None:
         return {}
-    return {'zmp_outside_support_m': figures.zmp_outside_m,
-            'joint_limit_clearance_rad': figures.joint_clearance_rad,
-            'joint_speed_limit_ratio': figures.joint_speed_ratio}
+    out = {'zmp_outside_support_m': figures.zmp_outside_m,
+           'joint_limit_clearance_rad': figures.joint_clearance_rad,
+           'joint_speed_limit_ratio': figures.joint_speed_ratio}
+    outside_y = getattr(figures, 'zmp_outside_y_m', None)
+    if outside_y is not None:  # a 3D walk (walk.lateral): the ZMP y against the soles' width
+        out['zmp_outside_support_y_m'] = outside_y
+    return out
 
 
 def plan_problems(plan) -> list:
@@ -101,6 +105,13 @@ def plan_problems(plan) -> list:
     elif figures.zmp_outside_m > ZMP_WARN_SHARE * tolerance:
         out.append((WARN, f'ZMP {outside_mm:.1f} mm outside the support (zmp.tolerance_m '
                           f'{tolerance * 1e3:g} mm)'))
+    outside_y = getattr(figures, 'zmp_outside_y_m', None)
+    if outside_y is not None and outside_y > tolerance:
+        out.append((ERROR, f'lateral ZMP {outside_y * 1e3:.1f} mm outside the support (y), '
+                           f'beyond zmp.tolerance_m (walk.allow_infeasible): {figures.reason}'))
+    elif outside_y is not None and outside_y > ZMP_WARN_SHARE * tolerance:
+        out.append((WARN, f'lateral ZMP {outside_y * 1e3:.1f} mm outside the support (y) '
+                          f'(zmp.tolerance_m {tolerance * 1e3:g} mm)'))
     if figures.joint_clearance_rad < 0.0 or figures.joint_speed_ratio > 1.0:
         out.append((ERROR, f'joint limits of the URDF broken: {figures.reason}'))
     elif figures.joint_clearance_rad < JOINT_CLEARANCE_WARN_RAD or \
