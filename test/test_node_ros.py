@@ -40,7 +40,9 @@ INFEASIBLE_ERROR = '(zmp.tolerance_m = 0)'
 def running(ros_env_module, tmp_path_factory):
     bags = tmp_path_factory.mktemp('bags')
     log = tmp_path_factory.mktemp('node_log') / 'node.log'
-    proc = start_node(ros_env_module, {'stream.rate_hz': RATE_HZ, 'walk.num_steps': 2,
+    # The sagittal walk, whatever walk.lateral's default (test_node_ros_3d.py has the 3D one)
+    proc = start_node(ros_env_module, {'walk.lateral': False,
+                                       'stream.rate_hz': RATE_HZ, 'walk.num_steps': 2,
                                        'walk.max_request_steps': MAX_REQUEST_STEPS,
                                        'record.directory': str(bags)}, log)
     client = Client(ros_env_module)

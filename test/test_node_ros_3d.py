@@ -112,6 +112,29 @@ def _hip_x(running):
         return running['subs']['setpoints'][-1].position[HIP_X]
 
 
+def _bag_of_walk(running, start_ns, timeout_s=60.0):
+    """Return the closed bag of the walk whose first sample is ``start_ns`` (waits for it)."""
+    def find():
+        for bag in _closed_bags(running):
+            with BagReader(bag) as reader:
+                if int(reader.custom_data['gait_planner.walk_start_ns']) == start_ns:
+                    return bag
+        return None
+    bag = wait_for(find, timeout_s, step=0.2)
+    assert bag, running['log'].read_text()[-3000:]
+    return bag
+
+
+def _bag_streams(bag):
+    """Return {topic: (stamps, positions, velocities, names)} of a bag's two setpoint topics."""
+    rows = {f'{NODE}/setpoints': [], f'{NODE}/joint_setpoints': []}
+    with BagReader(bag) as reader:
+        for topic, _, msg in reader.messages(topics=set(rows)):
+            rows[topic].append(msg)
+    return {topic: _arrays(msgs) + ({tuple(m.name) for m in msgs},)
+            for topic, msgs in rows.items()}
+
+
 def test_streams_twelve_channels_and_ten_joints_at_1khz_as_the_core_plans(running,
                                                                           startup_plan):
     subs = running['subs']
@@ -126,15 +149,23 @@ def test_streams_twelve_channels_and_ten_joints_at_1khz_as_the_core_plans(runnin
         assert all(tuple(m.name) == names for m in msgs)
         assert all(len(m.effort) == 0 for m in msgs)
         stamps, pos, vel = _arrays(msgs)
-        # Every sample of the walk (from the first received) on the 1 kHz grid of its start
+        # What a subscriber receives is on the 1 kHz grid of the walk's start (a Python
+        # subscriber on a loaded machine may miss some: the bag below holds every one).
         assert len(msgs) > 0.5 * startup_plan.duration_s * RATE_HZ
-        assert set(np.diff(stamps).tolist()) == {PERIOD_NS}
-        assert (stamps[0] - start) % PERIOD_NS == 0 and stamps[-1] > end
+        assert np.all(np.diff(stamps) > 0) and np.all((stamps - start) % PERIOD_NS == 0)
         s = startup_plan.sample((stamps - start) * 1e-9)
         np.testing.assert_allclose(pos, getattr(s, key[0]), rtol=0, atol=EXACT)
         np.testing.assert_allclose(vel, getattr(s, key[1]), rtol=0, atol=EXACT)
+    # The walk's bag: every sample of the walk and its tail on the grid, none skipped or twice.
+    streams = _bag_streams(_bag_of_walk(running, start))
+    for topic, names in ((f'{NODE}/setpoints', CHANNELS_3D),
+                         (f'{NODE}/joint_setpoints', JOINT_NAMES_3D)):
+        stamps, pos, vel, recorded_names = streams[topic]
+        assert recorded_names == {names}
+        assert stamps[0] == start and set(np.diff(stamps).tolist()) == {PERIOD_NS}
+        assert stamps[-1] >= end and pos.shape[1] == len(names)
     # The hip sways over the stance foot: y is a channel that moves, not a constant.
-    _, pos, _ = _arrays([m for m in list(subs['setpoints']) if start <= stamp_ns(m) <= end])
+    _, pos, _, _ = streams[f'{NODE}/setpoints']
     assert np.ptp(pos[:, HIP_Y]) > 0.02
     half = 0.5 * startup_plan.params.leg.hip_width_m
     np.testing.assert_allclose(pos[:, CHANNELS_3D.index('left_ankle_y')], half, atol=1e-12)
@@ -176,7 +207,7 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
     assert len(first.poses), running['log'].read_text()[-2000:]
     assert wait_for(lambda: _diag(running)['state'] == 'walking', 10.0)
     time.sleep(1.5)   # past the lead-in: the hip sways
-    n, m = len(subs['setpoints']), len(subs['joints'])
+    n = len(subs['setpoints'])
     takeovers = int(_diag(running)['takeovers'])
     second = _plan(running, _hip_x(running) + 1.2)
     assert len(second.poses), running['log'].read_text()[-2000:]
@@ -190,12 +221,17 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
     assert float(diag['continuity_acceleration_jump']) < 1e-6  # C2
     assert float(diag['continuity_joint_position_jump']) < 1e-9
     assert float(diag['continuity_joint_velocity_jump']) < 1e-9
-    # the lateral ZMP figure of the walk streamed is reported, inside zmp.tolerance_m
-    assert 0.0 <= float(diag['zmp_outside_support_y_m']) <= 0.005
-    for box, first_index, width in ((subs['setpoints'], n, 12), (subs['joints'], m, 10)):
-        with running['client'].lock:
-            msgs = list(box[first_index:])
-        stamps, pos, vel = _arrays(msgs)
+    # the lateral ZMP figure of the walk streamed is reported (negative: inside by that much)
+    assert float(diag['zmp_outside_support_y_m']) <= 0.005
+    # What was streamed across the switch, sample for sample: the old walk's bag up to the
+    # boundary, the new walk's from it (the subscriber received the same values).
+    old, new = (_bag_streams(_bag_of_walk(running, stamp_ns(x))) for x in (first, second))
+    for topic, width in ((f'{NODE}/setpoints', 12), (f'{NODE}/joint_setpoints', 10)):
+        before, after = old[topic], new[topic]
+        keep = before[0] < at
+        stamps = np.concatenate([before[0][keep], after[0]])
+        pos = np.vstack([before[1][keep], after[1]])
+        vel = np.vstack([before[2][keep], after[2]])
         assert pos.shape[1] == width and set(np.diff(stamps).tolist()) == {PERIOD_NS}
         i = int(np.searchsorted(stamps, at))
         assert stamps[i] == at and 50 < i < len(stamps) - 50
@@ -206,6 +242,13 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
         dv = np.abs(np.diff(vel, axis=0))
         near = np.maximum(dv[i - 20:i - 2].max(axis=0), dv[i:i + 18].max(axis=0))
         assert np.all(dv[i - 1] <= 1.5 * near + 1e-9)
+        box = subs['setpoints'] if width == 12 else subs['joints']
+        with running['client'].lock:
+            received = {stamp_ns(m): tuple(m.position) for m in box
+                        if at - 50 * PERIOD_NS <= stamp_ns(m) <= at + 50 * PERIOD_NS}
+        assert received
+        rows = {int(t): tuple(p) for t, p in zip(stamps, pos)}
+        assert all(rows[t] == p for t, p in received.items())
     # The y channels move through the switch (the sway goes on).
     _, pos, _ = _arrays(list(subs['setpoints'][n:]))
     assert np.ptp(pos[:, HIP_Y]) > 0.01
