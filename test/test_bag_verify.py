@@ -40,8 +40,9 @@ LATERAL_NAMES = ('walk.lateral', 'foot.width_m', 'zmp.margin_y_m')
 
 @pytest.fixture(scope='module')
 def plan():
-    """Return a 2-step walk with the Table I parameters."""
-    params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides({'walk.num_steps': 2})
+    """Return a 2-step sagittal walk with the Table I parameters."""
+    params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides(
+        {'walk.num_steps': 2, 'walk.lateral': False})
     return plan_walk(params)
 
 
@@ -118,7 +119,7 @@ def test_a_bag_of_the_first_release_still_verifies(tmp_path):
     """Its foot pitch was ``<side>_ankle_pitch``; it knew no hip.mode (the offsets hip)."""
     params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides({
         'walk.num_steps': 2, 'hip.mode': 'offsets', 'walk.allow_infeasible': True,
-        'zmp.model': 'point'})
+        'zmp.model': 'point', 'walk.lateral': False})
     plan = plan_walk(params)
     old = dict(plan.request)
     new_names = ('hip.mode', 'walk.allow_infeasible', 'zmp.margin_m', 'zmp.tolerance_m',

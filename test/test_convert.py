@@ -78,7 +78,8 @@ def test_the_pelvis_transform_of_a_3d_walk_carries_the_hip_sway():
     import yourdfpy
     from biped_gait_planner.ros.tf import HIP_POSE, hip_y_column
     plan = plan_walk(GaitParams().with_overrides({'walk.lateral': True, 'walk.num_steps': 2}))
-    sagittal = plan_walk(GaitParams().with_overrides({'walk.num_steps': 2}))
+    sagittal = plan_walk(GaitParams().with_overrides({'walk.num_steps': 2,
+                                                      'walk.lateral': False}))
     column = hip_y_column(plan)
     assert column == plan.channels.index('hip_y') and hip_y_column(sagittal) is None
     row = plan.at_time(1.3).position[0]

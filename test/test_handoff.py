@@ -50,7 +50,9 @@ def _errors(points, plan, t):
 @pytest.fixture(scope='module', params=sorted(CASES))
 def planned(request):
     """Return (case name, plan, trajectory points) for one walk."""
-    plan = plan_walk(GaitParams().with_overrides(CASES[request.param]))
+    # The sagittal cases stay sagittal whatever walk.lateral's default; lateral_3d is 3D.
+    plan = plan_walk(GaitParams().with_overrides(dict({'walk.lateral': False},
+                                                      **CASES[request.param])))
     return request.param, plan, trajectory_points(plan)
 
 
