@@ -20,13 +20,14 @@ from biped_gait_planner.core.params import load_params
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from diagnostic_msgs.msg import DiagnosticArray
-from harness.node import Client, stamp_ns, start_node, stop_node, TABLE1, wait_for
+from harness.node import Client, qos, stamp_ns, start_node, stop_node, TABLE1, wait_for
 from harness.reliability import param_msg
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
 from rcl_interfaces.srv import SetParameters
+from rclpy.serialization import deserialize_message
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -44,6 +45,42 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXACT = 1e-9
 
 
+class RawBox(list):
+    """
+    The serialised JointStates of a 1 kHz topic, received raw and read as messages.
+
+    A Python subscriber that deserialises 2000 messages a second falls seconds behind on a
+    loaded machine; the raw callback only appends the bytes.
+    """
+
+    def __init__(self, lock):
+        super().__init__()
+        self.lock = lock
+
+    def __getitem__(self, index):
+        """Return message ``index`` (a slice: a list of them)."""
+        item = list.__getitem__(self, index)
+        if isinstance(index, slice):
+            return [deserialize_message(raw, JointState) for raw in item]
+        return deserialize_message(item, JointState)
+
+    def messages(self, first=0):
+        """Return the messages from ``first`` on (copied under the lock, then read)."""
+        with self.lock:
+            raw = list.__getitem__(self, slice(first, None))
+        return [deserialize_message(item, JointState) for item in raw]
+
+
+def _subscribe_raw(client, topic):
+    box = RawBox(client.lock)
+
+    def cb(raw):
+        with client.lock:
+            box.append(raw)
+    client.node.create_subscription(JointState, topic, cb, qos(1000), raw=True)
+    return box
+
+
 @pytest.fixture(scope='module')
 def running(ros_env_module, tmp_path_factory):
     bags = tmp_path_factory.mktemp('bags')
@@ -52,8 +89,8 @@ def running(ros_env_module, tmp_path_factory):
                                                     'record.directory': str(bags)}), log)
     client = Client(ros_env_module)
     subs = {
-        'setpoints': client.subscribe(JointState, f'{NODE}/setpoints'),
-        'joints': client.subscribe(JointState, f'{NODE}/joint_setpoints'),
+        'setpoints': _subscribe_raw(client, f'{NODE}/setpoints'),
+        'joints': _subscribe_raw(client, f'{NODE}/joint_setpoints'),
         'hip_path': client.subscribe(Path, f'{NODE}/hip_path', 10, transient=True),
         'left_path': client.subscribe(Path, f'{NODE}/left_ankle_path', 10, transient=True),
         'right_path': client.subscribe(Path, f'{NODE}/right_ankle_path', 10, transient=True),
@@ -108,8 +145,7 @@ def _arrays(msgs):
 
 
 def _hip_x(running):
-    with running['client'].lock:
-        return running['subs']['setpoints'][-1].position[HIP_X]
+    return running['subs']['setpoints'][-1].position[HIP_X]
 
 
 def _bag_of_walk(running, start_ns, timeout_s=60.0):
@@ -144,14 +180,14 @@ def test_streams_twelve_channels_and_ten_joints_at_1khz_as_the_core_plans(runnin
     for box, names, key in ((subs['setpoints'], CHANNELS_3D, ('position', 'velocity')),
                             (subs['joints'], JOINT_NAMES_3D,
                              ('joint_position', 'joint_velocity'))):
-        with running['client'].lock:
-            msgs = [m for m in box if start <= stamp_ns(m) <= end + 200 * PERIOD_NS]
+        msgs = [m for m in box.messages() if start <= stamp_ns(m) <= end + 200 * PERIOD_NS]
         assert all(tuple(m.name) == names for m in msgs)
         assert all(len(m.effort) == 0 for m in msgs)
         stamps, pos, vel = _arrays(msgs)
-        # What a subscriber receives is on the 1 kHz grid of the walk's start (a Python
-        # subscriber on a loaded machine may miss some: the bag below holds every one).
-        assert len(msgs) > 0.5 * startup_plan.duration_s * RATE_HZ
+        # What a subscriber receives is on the 1 kHz grid of the walk's start (it may join
+        # late or, a Python subscriber on a loaded machine, miss some: the bag below holds
+        # every one).
+        assert len(msgs) >= 500
         assert np.all(np.diff(stamps) > 0) and np.all((stamps - start) % PERIOD_NS == 0)
         s = startup_plan.sample((stamps - start) * 1e-9)
         np.testing.assert_allclose(pos, getattr(s, key[0]), rtol=0, atol=EXACT)
@@ -211,6 +247,8 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
     takeovers = int(_diag(running)['takeovers'])
     second = _plan(running, _hip_x(running) + 1.2)
     assert len(second.poses), running['log'].read_text()[-2000:]
+    # the ~/plan answer is the 3D hip path: it sways in y
+    assert max(abs(p.pose.position.y) for p in second.poses) > 0.005
     at = stamp_ns(second)
     assert wait_for(lambda: int(_diag(running)['takeovers']) > takeovers, 10.0)
     assert wait_for(lambda: stamp_ns(subs['joints'][-1]) > at + 300 * PERIOD_NS, 10.0)
@@ -243,14 +281,13 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
         near = np.maximum(dv[i - 20:i - 2].max(axis=0), dv[i:i + 18].max(axis=0))
         assert np.all(dv[i - 1] <= 1.5 * near + 1e-9)
         box = subs['setpoints'] if width == 12 else subs['joints']
-        with running['client'].lock:
-            received = {stamp_ns(m): tuple(m.position) for m in box
-                        if at - 50 * PERIOD_NS <= stamp_ns(m) <= at + 50 * PERIOD_NS}
+        received = {stamp_ns(m): tuple(m.position) for m in box.messages()
+                    if at - 50 * PERIOD_NS <= stamp_ns(m) <= at + 50 * PERIOD_NS}
         assert received
         rows = {int(t): tuple(p) for t, p in zip(stamps, pos)}
         assert all(rows[t] == p for t, p in received.items())
     # The y channels move through the switch (the sway goes on).
-    _, pos, _ = _arrays(list(subs['setpoints'][n:]))
+    _, pos, _ = _arrays(subs['setpoints'].messages(n))
     assert np.ptp(pos[:, HIP_Y]) > 0.01
 
 
@@ -354,9 +391,9 @@ def test_turning_walk_lateral_off_starts_the_next_walk_from_the_standing_pose(ru
         assert wait_for(lambda: 'no takeover across the change' in running['log'].read_text(),
                         5.0)
         assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) > at + 100 * PERIOD_NS, 20.0)
-        with running['client'].lock:
-            msgs = [m for m in subs['setpoints'] if stamp_ns(m) >= at - 100 * PERIOD_NS]
-            joints = [m for m in subs['joints'] if stamp_ns(m) >= at]
+        msgs = [m for m in subs['setpoints'].messages()
+                if stamp_ns(m) >= at - 100 * PERIOD_NS]
+        joints = [m for m in subs['joints'].messages() if stamp_ns(m) >= at]
         before = [m for m in msgs if stamp_ns(m) < at]
         after = [m for m in msgs if stamp_ns(m) >= at]
         assert all(tuple(m.name) == CHANNELS_3D for m in before)
