@@ -9,9 +9,10 @@ planned by the code of the sagittal walk alone.
 
 import csv
 from dataclasses import replace
+import pickle
 
 from biped_gait_planner.cli.main import main
-from biped_gait_planner.core import lateral as lateral_module
+from biped_gait_planner.core import lateral as lateral_module, zmp_hip
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.lateral import LATERAL_CHANNELS, lateral_support, LEAD_IN_S
 from biped_gait_planner.core.legs import JOINT_NAMES
@@ -159,3 +160,39 @@ def test_walk_csv_has_the_lateral_columns_beside_the_sagittal_ones(tmp_path):
     column = {name: i for i, name in enumerate(header)}
     assert np.ptp(table[:, column['hip_y']]) > 0.05
     assert np.all(table[:, column['left_ankle_y']] == 0.06)
+
+
+def test_a_3d_plan_crosses_processes_as_it_is(walk3d):
+    # the node plans in a worker process and sends the plan with its figures made
+    walk3d.summary
+    again = pickle.loads(pickle.dumps(walk3d))
+    t = walk3d.grid(100.0)
+    a, b = walk3d.sample(t), again.sample(t)
+    for name in FIELDS + ('zmp_y_m',):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert again.summary == walk3d.summary and again.lateral.lead_s == LEAD_IN_S
+
+
+def test_the_planner_checks_the_support_polygon(walk3d, monkeypatch):
+    # the default walk is inside it (the exact check of test_physics3d finds the same)
+    assert walk3d.feasibility.zmp_outside_polygon_m < walk3d.params.zmp.tolerance_m
+    # without the ZMP pinned on the first swing foot's toe at the end of the lead-in, the
+    # lateral reference is met (y inside the feet) but (x, y) leaves the polygon of the flat
+    # left sole and the right toe edge: refused, by name
+    monkeypatch.setattr(zmp_hip, '_lead_pin', lambda plan: [])
+    with pytest.raises(PlanningError, match=r'step 1: ZMP \(.*\) m \d+ mm outside the double '
+                                            r'support polygon at t = 0\.6\d* s'):
+        plan_walk(GaitParams().with_overrides(LATERAL))
+
+
+def test_the_lead_in_keeps_each_instant_one_time():
+    # method 2's hip acceleration jumps with the feet's at the knots: after the lead-in's
+    # shift a knot summed in two orders must still be one time, or the jump of one falls
+    # 4e-16 s before the other's and the ZMP flies off the support there
+    plan = plan_walk(GaitParams().with_overrides(LATERAL | {'walk.method': 2}))
+    assert plan.infeasibility is None
+    breaks = plan._merged.x
+    assert np.all(np.diff(breaks) > 1e-9)
+    for start in plan.swing_start_s:
+        assert start in breaks
+    assert plan.duration_s == breaks[-1]

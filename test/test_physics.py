@@ -36,6 +36,7 @@ class Takeover:
     def __init__(self, old, new, at_s):
         self.old, self.new, self.at_s = old, new, at_s
         self.params, self.request = new.params, old.request
+        self.channels, self.joint_names = new.channels, new.joint_names
         self.duration_s = at_s + new.duration_s
         self.footholds = old.footholds[:2] + new.footholds[2:]
         self.ground = new.ground
@@ -53,7 +54,8 @@ class Takeover:
         late = t >= self.at_s
         fields = {name: np.where(late[:, None] if getattr(a, name).ndim == 2 else late,
                                  getattr(b, name), getattr(a, name))
-                  for name in a.__dataclass_fields__ if name != 't_s'}
+                  for name in a.__dataclass_fields__
+                  if name != 't_s' and getattr(a, name) is not None}
         return type(a)(t_s=t, **fields)
 
 
