@@ -28,8 +28,9 @@ from sensor_msgs.msg import JointState
 
 NODE = '/gait_planner'
 RATE_HZ = 200.0
+# The sagittal walk whatever walk.lateral's default (test_node_ros_3d.py verifies 3D bags).
 OVERRIDES = {'stream.rate_hz': RATE_HZ, 'walk.num_steps': 2, 'walk.plan_on_startup': False,
-             'record.tail_s': 0.3}
+             'record.tail_s': 0.3, 'walk.lateral': False}
 START_X_M, GOAL_X_M = 0.0, 0.9
 SETPOINTS = f'{NODE}/setpoints'
 JOINTS = f'{NODE}/joint_setpoints'
@@ -156,7 +157,7 @@ def test_an_untouched_copy_verifies_and_a_tampered_copy_fails_naming_the_sample(
 
 def test_received_samples_equal_the_walk_replanned_with_the_core(walk):
     """Cartesian and joint positions and velocities, at every received stamp of the walk."""
-    params = load_params(TABLE1).with_overrides({'walk.num_steps': 2,
+    params = load_params(TABLE1).with_overrides({'walk.num_steps': 2, 'walk.lateral': False,
                                                  'stream.rate_hz': RATE_HZ})
     plan = plan_walk(params, start_x_m=START_X_M, goal_x_m=GOAL_X_M)
     start_ns = walk['start_ns']
