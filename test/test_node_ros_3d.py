@@ -39,6 +39,8 @@ PERIOD_NS = 1_000_000
 NODE = '/gait_planner'
 CHANNELS_3D = CARTESIAN_CHANNELS + ('left_ankle_y', 'right_ankle_y', 'hip_y')
 HIP_X, HIP_Y = CHANNELS_3D.index('hip_x'), CHANNELS_3D.index('hip_y')
+_TABLE1 = load_params(TABLE1)
+_SPEED_M_S = _TABLE1.step.length_m / _TABLE1.timing.step_period_s
 CORE = {'walk.lateral': True, 'walk.num_steps': 2}
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: A value received equals the core's within this (the same code on the same float times).
@@ -145,7 +147,15 @@ def _arrays(msgs):
 
 
 def _hip_x(running):
-    return running['subs']['setpoints'][-1].position[HIP_X]
+    """
+    Return about where the hip is now: at most ahead of the last sample received.
+
+    A Python subscriber of two 1 kHz topics can be seconds behind on a busy machine: the last
+    sample is moved on by its age at the walk's top speed (a step length per step period).
+    """
+    last = running['subs']['setpoints'][-1]
+    age_s = max(0.0, (time.time_ns() - stamp_ns(last)) * 1e-9)
+    return last.position[HIP_X] + age_s * _SPEED_M_S
 
 
 def _bag_of_walk(running, start_ns, timeout_s=60.0):
