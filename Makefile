@@ -78,7 +78,7 @@ test-loaded: $(STAMP)
 	  trap 'kill $$hogs 2>/dev/null' EXIT; $(MAKE) --no-print-directory test
 
 pytest: $(STAMP)
-	cd $(ROOT) && $(LOCAL) $(PY) -m pytest test -q --timeout=$(TEST_TIMEOUT) $(PYTEST_ARGS)
+	cd $(ROOT) && $(LOCAL) $(PY) -m pytest test -q --timeout=$(TEST_TIMEOUT) --durations=15 $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	cd $(ROOT) && $(LOCAL) $(PY) bench/run.py $(if $(BENCH_ONLY),--only $(BENCH_ONLY))

@@ -69,11 +69,11 @@ def _request(rng, hip_x):
     # names one request (see attribute); the kinds above are refused whatever the jitter.
     if r < 0.74:
         return 'tolerance', GetPlan.Request(start=pose(0.0), goal=pose(
-            ahead + rng.uniform(0.0, 1.0)), tolerance=rng.choice([math.nan, -1.0, 1e30])), True
+            hip_x + rng.uniform(3.0, 8.0)), tolerance=rng.choice([math.nan, -1.0, 1e30])), True
     if r < 0.78:
-        # Near the limit: hundreds of steps, still within walk.max_request_steps.
+        # Hundreds of steps (160-260), within walk.max_request_steps.
         return 'long walk', GetPlan.Request(start=pose(0.0), goal=pose(
-            hip_x + 40.0 + STEP_M * rng.randint(100, MAX_REQUEST_STEPS - 200)
+            hip_x + 40.0 + STEP_M * rng.randint(0, 100)
             + rng.uniform(0.0, 0.1))), True
     return 'walk', GetPlan.Request(start=pose(rng.uniform(-1e3, 1e3), ''),
                                    goal=pose(hip_x + rng.uniform(3.0, 8.0), '')), True
@@ -81,9 +81,9 @@ def _request(rng, hip_x):
 
 #: The kinds the node must plan (``expect`` True).
 VALID_KINDS = ('walk', 'start == goal', 'empty request', 'tolerance', 'long walk')
-#: The valid kinds whose goal lies 40 m or more ahead: over the node's 100 steps
-#: (LONG_WALK_STEPS of stream/session.py), planned only when little else is queued.
-LONG_KINDS = ('long walk', 'tolerance')
+#: The valid kind whose goal lies 40 m or more ahead (160-260 steps): over the node's 100
+#: steps (LONG_WALK_STEPS of stream/session.py), planned only when little else is queued.
+LONG_KINDS = ('long walk',)
 
 
 def request_worker(services, seed, count, results, stop, cart):

@@ -42,14 +42,11 @@ MAX_ANSWER_S = 15.0
 # Resident growth per request over the second of two floods of 1040 requests, each measured
 # after the same ordinary walk and an idle heap trim (the first flood grows the heap to its
 # working size; a leak of the answers, plans or bags, tens of kB each, grows with every one).
-# Measured (issue 14): floods of 1040 after the first grow the idle node by 0.2-7.3 kB per
-# request (seven floods in four runs), once 11 kB (the idle resident size moves by a few MB
-# between measurements). A node keeping each planned walk's plan and answer grows by ~1 MB per
-# planned walk (61 kB per request over floods of 520): caught. Keeping only the answered path
-# (~150 kB per planned walk) gave 7.4 kB per request with ~50 walks planned per flood: not
-# told from the noise while most requests are refused busy; once 80 % of the valid requests
-# are planned (~350 a flood) the same leak is ~50 kB per request.
-MAX_SLOPE_KB_PER_REQUEST = 12.0
+# Measured (issue 14): -8.6 to +11 kB per request (the idle resident size moves by a few MB
+# between measurements). Now that about 95 % of the valid requests are planned (~400 a
+# flood), a node keeping each planned walk's plan and answer (~1 MB) would grow by ~380 kB per
+# request, one keeping only the answered path (~150 kB) by ~55 kB: both caught.
+MAX_SLOPE_KB_PER_REQUEST = 30.0
 #: Of the valid requests under the flood, at least this share is planned.
 MIN_PLANNED_SHARE = 0.8
 
