@@ -123,12 +123,13 @@ def _diag(running, timeout=3.0):
 
 
 def _plan(running, goal_x):
+    """Ask ``~/plan`` for ``goal_x`` (a callable: asked again at each retry)."""
     req = GetPlan.Request()
     req.start.header.frame_id = req.goal.header.frame_id = 'odom'
-    req.goal.pose.position.x = goal_x
     req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
     deadline = time.monotonic() + 10.0   # a busy refusal is retried, as a client would
     while True:
+        req.goal.pose.position.x = float(goal_x() if callable(goal_x) else goal_x)
         plan = running['client'].call(GetPlan, f'{NODE}/plan', req).plan
         if plan.poses or time.monotonic() > deadline:
             return plan
@@ -255,7 +256,9 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
     time.sleep(1.5)   # past the lead-in: the hip sways
     n = len(subs['setpoints'])
     takeovers = int(_diag(running)['takeovers'])
-    second = _plan(running, _hip_x(running) + 1.2)
+    # 2.5 m: a 3D takeover of a step or two can leave no room in the double support for the
+    # stop (refused on the exact ZMP); the goal follows the robot while a retry is needed.
+    second = _plan(running, lambda: _hip_x(running) + 2.5)
     assert len(second.poses), running['log'].read_text()[-2000:]
     # the ~/plan answer is the 3D hip path: it sways in y
     assert max(abs(p.pose.position.y) for p in second.poses) > 0.005
