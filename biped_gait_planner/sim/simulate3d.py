@@ -28,9 +28,9 @@ import numpy as np
 from .inverse import planned_state_3d
 from .model import add_ground, add_servos, FOOT_BODIES, GROUND_FRICTION, robot_spec_3d, \
     terrain_boxes
-from .simulate import (FALL_AIRBORNE_S, FALL_DROP_M, FALL_PITCH_RAD, KP_NM_PER_RAD,
-                       KV_NM_S_PER_RAD, MAX_TIMESTEP_S, MIN_LOAD_FRACTION, SETTLE_S, STAND_S,
-                       TIMESTEP_S)
+from .simulate import (_finite, FALL_AIRBORNE_S, FALL_DROP_M, FALL_PITCH_RAD, FEET,
+                       KP_NM_PER_RAD, KV_NM_S_PER_RAD, MAX_TIMESTEP_S, MIN_LOAD_FRACTION,
+                       SETTLE_S, STAND_S, TIMESTEP_S)
 from ..core.body3d import Wrench3D
 from ..core.errors import ParameterError
 from ..core.lateral import zmp_xy
@@ -41,14 +41,6 @@ FALL_ROLL_RAD = 0.5
 #: Torsional friction of the soles (m; MuJoCo's torque limit per unit normal force): chosen
 #: on the test walks (see above), about the mean distance of a 16 x 8 cm sole from its centre.
 SOLE_TORSION_M = 0.06
-FEET = ('left', 'right')
-
-
-def _finite(value):
-    if value is None:
-        return None
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 def _roll_pitch(xmat):
