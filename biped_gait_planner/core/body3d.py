@@ -3,13 +3,14 @@ The rigid bodies of the 3D robot (``urdf/biped.urdf``) and the ground reaction o
 
 The URDF is read with the standard library (the core keeps to numpy and scipy): every link's
 mass, centre of mass and inertia tensor, every joint's parent, child, origin and axis. The
-forward kinematics walks the tree from the pelvis with positions, velocities and
-accelerations (rotations R with R' and R''), and the reaction the ground must supply is
+forward kinematics walks the tree from the pelvis as the Newton-Euler recursion does: each
+link's origin with its velocity and acceleration, its rotation R, and its angular velocity w
+and acceleration w' in the world. The reaction the ground must supply is
 
-    F = sum m_i (a_i + g e_z),   M_O = sum c_i x m_i (a_i + g e_z) + sum R_i (I_i w_i' +
-    w_i x I_i w_i),
+    F = sum m_i (a_i + g e_z),   M_O = sum c_i x m_i (a_i + g e_z) + sum R_i (I_i b_i' +
+    b_i x I_i b_i),
 
-with the body rates from R^T R' and their derivative R'^T R' + R^T R''. Its ZMP on the
+with the body rates b = R^T w and b' = R^T w'. Its ZMP on the
 plane z = h is x = (h F_x - M_y) / F_z, y = (h F_y + M_x) / F_z. A test proves it equal to
 MuJoCo's inverse dynamics of the same URDF.
 """
@@ -128,17 +129,69 @@ def _skew(u):
     return np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
 
 
-def _rotation(axis, q):
-    """Return E(q), E'(q), E''(q) (n, 3, 3) of the rotation by ``q`` about ``axis``."""
-    k = _skew(axis)
-    k2 = k @ k
-    s, c = np.sin(q)[:, None, None], np.cos(q)[:, None, None]
-    return (np.eye(3) + s * k + (1.0 - c) * k2, c * k + s * k2, -s * k + c * k2)
+# Inside this module vectors are (3, n) and rotations (3, 3, n): a sample's components are
+# rows, so the products below are a few whole-row operations.
+
+def _apply(r, u) -> np.ndarray:
+    """Return ``R u`` (3, n) of rotations (3, 3, n) and one vector (3,) or vectors (3, n)."""
+    u = np.asarray(u)
+    return np.einsum('ijn,j->in' if u.ndim == 1 else 'ijn,jn->in', r, u)
+
+
+def _apply_transposed(r, u) -> np.ndarray:
+    """Return ``R^T u`` (3, n) of rotations (3, 3, n) and vectors (3, n)."""
+    return np.einsum('jin,jn->in', r, u)
+
+
+def _cross(a, b) -> np.ndarray:
+    """Return the cross products of columns (3, n)."""
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def _rotate(r, axis, q) -> np.ndarray:
+    """Return ``R E(q)``, E the rotation by ``q`` (n,) about the unit ``axis``."""
+    s, c = np.sin(q), np.cos(q)
+    k = np.flatnonzero(axis)
+    if len(k) == 1:   # a coordinate axis +-e_k: E mixes the two other columns only
+        k = int(k[0])
+        s = s * axis[k]
+        i, j = (k + 1) % 3, (k + 2) % 3
+        out = np.empty(np.shape(r))
+        out[:, k] = r[:, k]
+        out[:, i] = c * r[:, i] + s * r[:, j]
+        out[:, j] = c * r[:, j] - s * r[:, i]
+        return out
+    k = _skew(axis)   # Rodrigues: E = 1 + sin q K + (1 - cos q) K^2
+    rk = np.einsum('ijn,jk->ikn', r, k)
+    return r + s * rk + (1.0 - c) * np.einsum('ijn,jk->ikn', rk, k)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A link frame's motion (world): origin p, p', p'' and w, w' (3, n); rotation (3, 3, n)."""
+
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    r: np.ndarray
+    w: np.ndarray
+    dw: np.ndarray
+
+    def point(self, offset) -> tuple:
+        """Return the position and acceleration (3, n) of the link's point at ``offset``."""
+        arm = _apply(self.r, offset)
+        return (self.p + arm,
+                self.a + _cross(self.dw, arm) + _cross(self.w, _cross(self.w, arm)))
 
 
 def frames(robot: Robot3D, base, base_pitch, joints) -> dict:
     """
-    Return every link's frame: name -> (p, p', p'' (n, 3); R, R', R'' (n, 3, 3)).
+    Return every link's :class:`Frame`, name -> frame (the Newton-Euler forward recursion).
+
+    A child turning by q about its joint's axis u (world: R_parent u) has
+    w = w_parent + q' u and w' = w'_parent + q'' u + q' w_parent x u; its origin moves with
+    the parent's point at the joint's origin.
 
     Parameters
     ----------
@@ -152,22 +205,24 @@ def frames(robot: Robot3D, base, base_pitch, joints) -> dict:
         Joint name -> Jet of its angle.
 
     """
-    p = tuple(np.column_stack([getattr(c, part) for c in base]) for part in ('v', 'd', 'dd'))
-    e, e1, e2 = _rotation(np.array([0.0, 1.0, 0.0]), base_pitch.v)
-    q1, q2 = base_pitch.d[:, None, None], base_pitch.dd[:, None, None]
-    out = {'pelvis': p + (e, e1 * q1, e2 * q1 * q1 + e1 * q2)}
+    y = np.array([0.0, 1.0, 0.0])[:, None]
+    p = tuple(np.stack([getattr(c, part) for c in base]) for part in ('v', 'd', 'dd'))
+    n = p[0].shape[1]
+    r = _rotate(np.broadcast_to(np.eye(3)[:, :, None], (3, 3, n)), y[:, 0], base_pitch.v)
+    out = {'pelvis': Frame(*p, r, base_pitch.d * y, base_pitch.dd * y)}
     for joint in robot.joints:
-        (x, dx, ddx, r, dr, ddr) = out[joint.parent]
-        o = joint.origin_m
-        p = (x + r @ o, dx + dr @ o, ddx + ddr @ o)
+        parent = out[joint.parent]
+        arm = _apply(parent.r, joint.origin_m)
+        w_arm = _cross(parent.w, arm)
+        p = (parent.p + arm, parent.v + w_arm,
+             parent.a + _cross(parent.dw, arm) + _cross(parent.w, w_arm))
         if joint.axis is None:
-            out[joint.child] = p + (r, dr, ddr)
+            out[joint.child] = Frame(*p, parent.r, parent.w, parent.dw)
             continue
         q = joints[joint.name]
-        e, e1, e2 = _rotation(joint.axis, q.v)
-        q1, q2 = q.d[:, None, None], q.dd[:, None, None]
-        de, dde = e1 * q1, e2 * q1 * q1 + e1 * q2
-        out[joint.child] = p + (r @ e, dr @ e + r @ de, ddr @ e + 2.0 * dr @ de + r @ dde)
+        u = _apply(parent.r, joint.axis)
+        out[joint.child] = Frame(*p, _rotate(parent.r, joint.axis, q.v), parent.w + q.d * u,
+                                 parent.dw + q.dd * u + q.d * _cross(parent.w, u))
     return out
 
 
@@ -188,9 +243,7 @@ class Wrench3D:
 
 def cross(a, b) -> np.ndarray:
     """Return the cross products of rows (n, 3) (numpy's ``cross`` costs 30 us a call)."""
-    ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
-    bx, by, bz = b[:, 0], b[:, 1], b[:, 2]
-    return np.column_stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
+    return _cross(a.T, b.T).T
 
 
 def point_wrench(mass_kg, position, acceleration) -> Wrench3D:
@@ -201,17 +254,15 @@ def point_wrench(mass_kg, position, acceleration) -> Wrench3D:
 
 def robot_wrench(robot: Robot3D, link_frames) -> Wrench3D:
     """Return the ground reaction the whole robot needs in the motion of ``link_frames``."""
+    g = np.array([0.0, 0.0, GRAVITY_M_S2])[:, None]
     force = moment = 0.0
     for name, (mass, com, inertia) in robot.links.items():
-        x, dx, ddx, r, dr, ddr = link_frames[name]
-        c, ddc = x + r @ com, ddx + ddr @ com
-        point = point_wrench(mass, c, ddc)
-        rt = np.swapaxes(r, 1, 2)
-        w = rt @ dr
-        dw = np.swapaxes(dr, 1, 2) @ dr + rt @ ddr
-        omega = np.stack([w[:, 2, 1], w[:, 0, 2], w[:, 1, 0]], axis=1)
-        domega = np.stack([dw[:, 2, 1], dw[:, 0, 2], dw[:, 1, 0]], axis=1)
-        spin = domega @ inertia.T + cross(omega, omega @ inertia.T)
-        force = force + point.force_n
-        moment = moment + point.moment_nm + np.einsum('nij,nj->ni', r, spin)
-    return Wrench3D(force, moment)
+        frame = link_frames[name]
+        c, ddc = frame.point(com)
+        f = mass * (ddc + g)
+        # I b' + b x I b in the body frame (b = R^T w), turned back to the world.
+        w = _apply_transposed(frame.r, frame.w)
+        spin = inertia @ _apply_transposed(frame.r, frame.dw) + _cross(w, inertia @ w)
+        force = force + f
+        moment = moment + _cross(c, f) + _apply(frame.r, spin)
+    return Wrench3D(force.T, moment.T)

@@ -234,22 +234,30 @@ def polygon_outside(plan, points, pos, zmp_x, zmp_y):
         y = pos[:, col[f'{side}_ankle_y']]
         corners += [np.column_stack([x, y + dy]) for x in (lo_x, hi_x) for dy in (-half, half)]
     p = np.stack(corners, axis=1)                       # (n, 8, 2), NaN where in the air
-    z = np.column_stack([zmp_x, zmp_y])[:, None, :]
+    z = np.column_stack([zmp_x, zmp_y])
     outside = np.full(len(pos), -np.inf)
-    count = p.shape[1]
-    for i in range(count):
-        for j in range(i + 1, count):
-            d = p[:, j] - p[:, i]
-            length = np.hypot(d[:, 0], d[:, 1])
-            with np.errstate(invalid='ignore', divide='ignore'):
-                normal = np.column_stack([d[:, 1], -d[:, 0]]) / length[:, None]
-                side = np.einsum('nkc,nc->nk', p - p[:, i:i + 1], normal)
-                ahead = np.nanmax(np.where(np.isnan(side), -np.inf, side), axis=1)
-                behind = np.nanmin(np.where(np.isnan(side), np.inf, side), axis=1)
-                beyond = np.einsum('nkc,nc->nk', z - p[:, i:i + 1], normal)[:, 0]
-            valid = length > 1e-9
-            edge_out = valid & (ahead <= 1e-9)      # every corner behind: the normal points out
-            edge_in = valid & (behind >= -1e-9)     # every corner ahead: it points in
-            outside = np.where(edge_out, np.maximum(outside, beyond), outside)
-            outside = np.where(edge_in, np.maximum(outside, -beyond), outside)
+    down = [~np.isnan(points[foot][0]) for foot in range(len(FEET))]
+    # Each set of feet in contact on its own: a foot in the air brings no corners.
+    for rows, columns in ((down[0] & down[1], slice(0, 8)), (down[0] & ~down[1], slice(0, 4)),
+                          (~down[0] & down[1], slice(4, 8))):
+        if rows.any():
+            outside[rows] = _hull_outside(p[rows, columns], z[rows])
     return outside
+
+
+def _hull_outside(p, z):
+    """Return how far each point ``z`` (n, 2) lies beyond the hull of its ``p`` (n, k, 2)."""
+    first, second = np.triu_indices(p.shape[1], 1)      # every pair of corners: an edge
+    d = p[:, second] - p[:, first]
+    length = np.hypot(d[..., 0], d[..., 1])
+    with np.errstate(invalid='ignore', divide='ignore'):
+        nx, ny = d[..., 1] / length, -d[..., 0] / length   # (n, edges)
+        offset = nx * p[:, first, 0] + ny * p[:, first, 1]
+        side = (nx[..., None] * p[:, None, :, 0] + ny[..., None] * p[:, None, :, 1]
+                - offset[..., None])                    # (n, edges, corners)
+        beyond = nx * z[:, :1] + ny * z[:, 1:] - offset
+    ahead, behind = side.max(axis=2), side.min(axis=2)
+    valid = length > 1e-9
+    edge_out = valid & (ahead <= 1e-9)      # every corner behind: the normal points out
+    edge_in = valid & (behind >= -1e-9)     # every corner ahead: it points in
+    return np.where(edge_out, beyond, np.where(edge_in, -beyond, -np.inf)).max(axis=1)
