@@ -4,8 +4,8 @@ Benchmark of the bag area: recorder throughput, CPU cost of recording at 1 kHz, 
 ``run()`` returns flat figures with their units in the names (the ``bench/run.py`` convention).
 Messages are sensor_msgs/JointState CDR bytes packed by
 :class:`~biped_gait_planner.bag.convert.JointStateTemplate`, as the node packs, publishes and
-records them: nine Cartesian channels on ``setpoints``, six joints on ``joint_setpoints``
-(position and velocity).
+records them for the default walk (3D, ``walk.lateral``): twelve Cartesian channels on
+``setpoints``, ten joints on ``joint_setpoints`` (position and velocity).
 
 Run: ``.venv/bin/python bench/bench_bag.py`` (prints JSON) or ``bench/run.py --only bag``.
 """
@@ -21,13 +21,14 @@ from biped_gait_planner.bag.convert import JointStateTemplate
 from biped_gait_planner.bag.qos import QosSpec
 from biped_gait_planner.bag.recorder import BagRecorder
 from biped_gait_planner.bag.recover import recover_bag
-from biped_gait_planner.core.legs import JOINT_NAMES
+from biped_gait_planner.core.lateral import channels_3d
+from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
 from biped_gait_planner.core.params import STORAGES
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 import numpy as np
 
 _TOPICS = ('/gait_planner/setpoints', '/gait_planner/joint_setpoints')
-_CHANNELS = (CARTESIAN_CHANNELS, JOINT_NAMES)
+_CHANNELS = (channels_3d(CARTESIAN_CHANNELS), JOINT_NAMES_3D)
 
 
 def _factory():

@@ -10,15 +10,17 @@ Every figure is the median of ``n`` runs (``<key>_n`` beside it), hot or cold ap
   (imports done) or after a parameter change; hot and cold runs alternate, so that both see
   the same load of a shared machine.
 
-Figures: ``core_plan_sample_10_steps_ms`` (plan + sample a 10-step walk at 1 kHz, joints and
-ZMP included: the goal), ``core_plan_10_steps_ms``, ``core_plan_1000_steps_ms``,
-``core_1000_vs_10_steps_ratio`` (planning cost), ``core_sampling_vs_scipy_ratio`` (sampling the
+Figures: ``core_plan_sample_10_steps_ms`` (plan + sample the default 10-step walk, the 3D
+one, at 1 kHz, joints and ZMP included: the goal), ``core_plan_10_steps_ms``, the same of the
+sagittal walk (``walk.lateral: false``) as ``*_sagittal_*``; of the sagittal walk:
+``core_plan_1000_steps_ms`` and ``core_1000_vs_10_steps_ratio`` (planning cost; a 3D plan of
+1000 steps takes ~5 s), ``core_sampling_vs_scipy_ratio`` (sampling the
 nine Cartesian channels of a 100-step walk at 1 kHz, position, velocity and acceleration,
 against scipy evaluating the very merged PPoly the product evaluates and its two derivatives:
 the baseline measured in the same run), ``core_sampling_with_joints_vs_scipy_ratio`` (full
 samples: IK and ZMP as well),
-``core_plan_sample_10_steps_offsets_ms`` (the paper's offsets hip, against the default
-``hip.mode: zmp``: ``core_zmp_vs_offsets_ratio``). Goals in ``goals``.
+``core_plan_sample_10_steps_offsets_ms`` (the paper's offsets hip, against ``hip.mode: zmp``
+in the sagittal walk: ``core_zmp_vs_offsets_ratio``). Goals in ``goals``.
 """
 
 import functools
@@ -98,9 +100,11 @@ def _scipy_same_ppoly(plan, t):
 def run(runs: int = RUNS, runs_1000: int = RUNS_1000_STEPS) -> dict:
     """Run the core benchmark and return its figures."""
     p10 = GaitParams().with_overrides({'walk.num_steps': 10})
-    p1000 = GaitParams().with_overrides({'walk.num_steps': 1000})
-    offsets = p10.with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True})
+    s10 = p10.with_overrides({'walk.lateral': False})
+    p1000 = s10.with_overrides({'walk.num_steps': 1000})
+    offsets = s10.with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True})
     grid10 = plan_walk(p10).grid(1000.0)
+    grid10s = plan_walk(s10).grid(1000.0)
     out = {}
 
     def put(key, func, n, cold=True):
@@ -113,10 +117,12 @@ def run(runs: int = RUNS, runs_1000: int = RUNS_1000_STEPS) -> dict:
 
     put('core_plan_sample_10_steps', lambda: plan_walk(p10).sample(grid10), runs)
     put('core_plan_10_steps', lambda: plan_walk(p10), runs)
+    put('core_plan_sample_10_steps_sagittal', lambda: plan_walk(s10).sample(grid10s), runs)
+    put('core_plan_10_steps_sagittal', lambda: plan_walk(s10), runs)
     put('core_plan_1000_steps', lambda: plan_walk(p1000), runs_1000, cold=False)
-    put('core_plan_sample_10_steps_offsets', lambda: plan_walk(offsets).sample(grid10), runs,
+    put('core_plan_sample_10_steps_offsets', lambda: plan_walk(offsets).sample(grid10s), runs,
         cold=False)
-    plan100 = plan_walk(p10.with_overrides({'walk.num_steps': 100}))
+    plan100 = plan_walk(s10.with_overrides({'walk.num_steps': 100}))
     grid100 = plan100.grid(1000.0)
     put('core_sample_cartesian_100_steps_1khz', lambda: plan100.sample_cartesian(grid100),
         runs, cold=False)
@@ -125,12 +131,12 @@ def run(runs: int = RUNS, runs_1000: int = RUNS_1000_STEPS) -> dict:
         cold=False)
     out.update({
         'core_1000_vs_10_steps_ratio': out['core_plan_1000_steps_ms']
-        / out['core_plan_10_steps_ms'],
+        / out['core_plan_10_steps_sagittal_ms'],
         'core_sampling_vs_scipy_ratio': out['core_sample_cartesian_100_steps_1khz_ms']
         / out['core_scipy_same_ppoly_100_steps_1khz_ms'],
         'core_sampling_with_joints_vs_scipy_ratio': out['core_sample_100_steps_1khz_ms']
         / out['core_scipy_same_ppoly_100_steps_1khz_ms'],
-        'core_zmp_vs_offsets_ratio': out['core_plan_sample_10_steps_ms']
+        'core_zmp_vs_offsets_ratio': out['core_plan_sample_10_steps_sagittal_ms']
         / out['core_plan_sample_10_steps_offsets_ms'],
         'core_samples_10_steps': int(len(grid10)),
         'core_samples_100_steps': int(len(grid100)),

@@ -18,7 +18,10 @@ without a plan, and requests not answered within 60 s) and ``refusals`` (the nod
 from its log, with their counts), ``refused_busy`` (a sequential client must never be refused
 as busy) and ``slowest`` (the five slowest answers: kind, distance, after a parameter change).
 ``plan_service_idle_*`` is the same mix, shorter, against a node streaming at 100 Hz
-without recording, for comparison. The keys are the headline of ``bench/run.py``'s results.
+without recording, for comparison. The node plans its default walk, the 3D one;
+``plan_service_sagittal_1khz_recording_*`` is the headline's setting with
+``walk.lateral: false`` (the sagittal walk, a third of the planning work). The headline
+keys lead ``bench/run.py``'s results.
 
 Run: ``.venv/bin/python bench/bench_plan.py`` (prints JSON).
 """
@@ -40,6 +43,7 @@ sys.path.insert(0, str(ROOT / 'bench'))
 NODE = '/gait_planner'
 REQUESTS = 110
 IDLE_REQUESTS = 30
+SAGITTAL_REQUESTS = 60
 REST_EVERY = 6
 PARAM_EVERY = 3
 DISTANCES_M = (0.5, 3.0)
@@ -209,6 +213,9 @@ def run() -> dict:
                   'plan_service_1khz_recording', seed=14)
     out.update(measure({'stream.rate_hz': 100.0, 'record.enabled': 'false'}, IDLE_REQUESTS,
                        'plan_service_idle', seed=15))
+    out.update(measure({'stream.rate_hz': 1000.0, 'record.enabled': 'true',
+                        'walk.lateral': 'false'}, SAGITTAL_REQUESTS,
+                       'plan_service_sagittal_1khz_recording', seed=16))
     out['goals'] = dict(GOALS)
     out['headline'] = list(HEADLINE)
     return out

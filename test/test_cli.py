@@ -63,7 +63,7 @@ def test_step_csv_columns_knots_and_rate(tmp_path):
 def test_walk_csv_columns_and_overrides(tmp_path):
     out = tmp_path / 'walk.csv'
     result = run('walk', '--out', str(out), '-p', 'walk.num_steps:=2', '-p', 'walk.method:=2',
-                 '--rate', '100')
+                 '-p', 'walk.lateral:=false', '--rate', '100')   # 3D: test_lateral.py
     assert result.returncode == 0, result.stderr
     header, table = _read(out)
     channels = list(CARTESIAN_CHANNELS) + list(JOINT_NAMES)
@@ -124,7 +124,7 @@ def test_optimize_prints_a_params_yaml_that_walk_accepts(tmp_path):
     assert result.returncode == 0, result.stderr
     assert params.read_text() == result.stdout
     values = yaml.safe_load(result.stdout)['gait_planner']['ros__parameters']
-    assert values['hip.mode'] == 'offsets'
+    assert values['hip.mode'] == 'offsets' and values['walk.lateral'] is False  # sagittal
     x_sd, x_ed = values['hip.liftoff_offset_m'], values['hip.touchdown_offset_m']
     assert 0.0 < x_sd < 0.125 and 0.0 < x_ed < 0.125 and (x_sd, x_ed) != (0.10, 0.11)
     comments = dict(re.findall(r'^# (\w+): (-?[\d.]+)', result.stdout, re.M))
@@ -135,7 +135,8 @@ def test_optimize_prints_a_params_yaml_that_walk_accepts(tmp_path):
     for name, args in (('file', ['--params', str(params)]),
                        ('given', ['-p', f'hip.liftoff_offset_m:={x_sd!r}', '-p',
                                   f'hip.touchdown_offset_m:={x_ed!r}', '-p', 'hip.mode:=offsets',
-                                  '-p', 'walk.allow_infeasible:=true'])):
+                                  '-p', 'walk.allow_infeasible:=true', '-p',
+                                  'walk.lateral:=false'])):
         out = tmp_path / f'{name}.csv'
         walk = run('walk', '--out', str(out), '--rate', '200', *args)
         walks[name] = (_read(out)[1], _summary(walk, out, len(_read(out)[1])))
@@ -191,9 +192,10 @@ def test_simulate_says_when_it_starts_and_what_came_out():
     result = run('simulate', '-p', 'walk.num_steps:=1')
     assert result.returncode == 0, result.stderr
     start = result.stderr.splitlines()[0]
-    assert start.startswith('biped_gait: simulating the walk in MuJoCo (1 step, 2.450 s, ZMP '
+    # the default walk is the 3D one: 0.6 s of lateral lead-in before the first step
+    assert start.startswith('biped_gait: simulating the walk in MuJoCo (1 step, 3.050 s, ZMP '
                             'margin (+ inside) ')
-    assert result.stdout.startswith('walked: ')
+    assert result.stdout.startswith('walked in 3D: ')
 
 
 def _damaged_bags(tmp_path):

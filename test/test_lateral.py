@@ -13,7 +13,7 @@ import pickle
 
 from biped_gait_planner.cli.main import main
 from biped_gait_planner.core import lateral as lateral_module, zmp_hip
-from biped_gait_planner.core.errors import ParameterError, PlanningError
+from biped_gait_planner.core.errors import PlanningError
 from biped_gait_planner.core.lateral import LATERAL_CHANNELS, lateral_support, LEAD_IN_S
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
@@ -35,21 +35,29 @@ def walk3d():
     return plan_walk(GaitParams().with_overrides(LATERAL))
 
 
-def test_lateral_false_is_the_sagittal_walk_sample_for_sample(monkeypatch):
+def test_the_default_walk_is_the_3d_walk():
     default = plan_walk(GaitParams())
+    assert default.lateral is not None and default.channels[-3:] == LATERAL_CHANNELS
+    assert default.joint_names == JOINT_NAMES_3D
+    assert default.sample(np.array([1.0])).zmp_y_m is not None
+
+
+def test_lateral_false_is_the_sagittal_walk_sample_for_sample(monkeypatch):
+    sagittal = GaitParams().with_overrides({'walk.lateral': False})
+    reference = plan_walk(sagittal)
     # the sagittal walk never enters the lateral code: it would fail if it did
     for name in ('lateral_samples', 'lateral_support', 'legs_reaction_3d', 'lead_in'):
         monkeypatch.setattr(lateral_module, name, None)
-    explicit = plan_walk(GaitParams().with_overrides({'walk.lateral': False}))
-    t = default.grid(1000.0)
-    a, b = default.sample(t), explicit.sample(t)
+    explicit = plan_walk(sagittal)
+    t = reference.grid(1000.0)
+    a, b = reference.sample(t), explicit.sample(t)
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     assert a.zmp_y_m is None and b.zmp_y_m is None
     assert explicit.lateral is None
     assert explicit.channels == CARTESIAN_CHANNELS and explicit.joint_names == JOINT_NAMES
     assert b.position.shape == (len(t), 9) and b.joint_position.shape == (len(t), 6)
-    assert default.summary == explicit.summary
+    assert reference.summary == explicit.summary
     assert 'lateral_margin_m' not in explicit.summary
     assert 'hip_y' not in explicit.boundary_state(2.0).to_mapping()
 
@@ -122,12 +130,6 @@ def test_a_walk_whose_lateral_zmp_leaves_the_feet_is_refused_by_name(walk3d):
     assert 'lateral ZMP' in anyway.infeasibility
     assert anyway.feasibility.zmp_outside_y_m > 0.005
     assert anyway.summary['lateral_margin_m'] < -0.005
-
-
-def test_lateral_needs_the_zmp_hip():
-    with pytest.raises(ParameterError, match=r'walk.lateral = True.*hip.mode zmp'):
-        plan_walk(GaitParams().with_overrides(LATERAL | {'hip.mode': 'offsets',
-                                                         'walk.allow_infeasible': True}))
 
 
 def test_takeover_continues_the_sway(walk3d):

@@ -42,7 +42,7 @@ def test_make_run_prints_the_walk_the_bag_and_how_to_stop(tmp_path, ros_env):
     assert 'streaming at 100 Hz on /gait_planner/setpoints' in ready
     assert f'recording each walk to {bags}' in ready and 'Ctrl-C to stop' in ready
     walk = next(ln for ln in lines if 'walk 1 (fresh)' in ln)
-    assert re.search(r'1 steps, 2\.450 s from x = 0 to 0\.25 m, ZMP margin -?\d+\.\d mm', walk)
+    assert re.search(r'1 steps, 3\.050 s from x = 0 to 0\.25 m, ZMP margin -?\d+\.\d mm', walk)
     assert re.search(r'first sample at \d\d:\d\d:\d\d\.\d{3}', walk), walk
     bag = re.search(r'walk 1: recording to (\S+)', text).group(1)
     assert Path(bag).parent == bags and Path(bag).is_dir()

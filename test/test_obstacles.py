@@ -14,11 +14,14 @@ from biped_gait_planner.core.step import foot_geometry
 import numpy as np
 import pytest
 
+#: These tests are of the sagittal walk (walk.lateral false) and its planar robot.
+SAGITTAL = GaitParams().with_overrides({'walk.lateral': False})
+
 CLEARANCE_M = 0.02
 
 
 def _box_walk(x0_m, height_m=0.05, length_m=0.05, **extra):
-    return plan_walk(GaitParams().with_overrides(dict(
+    return plan_walk(SAGITTAL.with_overrides(dict(
         {'terrain.type': 'obstacles', 'terrain.obstacles_m': [x0_m, length_m, height_m]},
         **extra)))
 
@@ -77,14 +80,14 @@ def test_a_box_at_the_feet_is_refused_naming_it():
 
 
 def test_a_goal_on_a_box_is_refused_when_the_hip_must_reach_it():
-    params = GaitParams().with_overrides({'terrain.type': 'obstacles',
-                                          'terrain.obstacles_m': [1.0, 0.05, 0.05]})
+    params = SAGITTAL.with_overrides({'terrain.type': 'obstacles',
+                                      'terrain.obstacles_m': [1.0, 0.05, 0.05]})
     with pytest.raises(PlanningError, match='choose another goal'):
         plan_walk(params, goal_x_m=1.02)
 
 
 def test_every_sole_point_keeps_the_clearance_from_every_riser():
-    plan = plan_walk(GaitParams().with_overrides({
+    plan = plan_walk(SAGITTAL.with_overrides({
         'terrain.type': 'stairs', 'terrain.stair_height_m': 0.04, 'terrain.num_stairs': 4}))
     risers = [((i - 0.5) * 0.25, i * 0.04) for i in range(1, 5)]
     for sx, sz in _sole_points(plan):

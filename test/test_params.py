@@ -41,16 +41,27 @@ def test_defaults_are_table1_and_spec():
     assert SPEC_BY_NAME['record.tail_s'].unit == 's'
 
 
-def test_lateral_parameters_default_to_the_sagittal_walk_and_issue_15():
+def test_lateral_parameters_default_to_the_3d_walk_of_issue_15():
     params = GaitParams()
-    assert params.walk.lateral is False
+    assert params.walk.lateral is True
     assert (params.foot.width_m, params.leg.hip_width_m, params.zmp.margin_y_m) == (
         0.08, 0.12, 0.01)
     assert GaitParams().with_overrides({'zmp.margin_y_m': 0}).zmp.margin_y_m == 0.0  # >= 0
     # the lateral margin must leave room on the sole, but only where it is used
-    assert GaitParams().with_overrides({'zmp.margin_y_m': 0.05}).zmp.margin_y_m == 0.05
+    assert GaitParams().with_overrides({'zmp.margin_y_m': 0.03}).zmp.margin_y_m == 0.03
     with pytest.raises(ParameterError, match=r'zmp.margin_y_m = 0.05.*foot.width_m / 2 \(0.04'):
         GaitParams().with_overrides({'zmp.margin_y_m': 0.05, 'walk.lateral': True})
+    assert GaitParams().with_overrides({'zmp.margin_y_m': 0.05, 'walk.lateral': False})
+
+
+@pytest.mark.parametrize('name, value', [('hip.mode', 'offsets'), ('hip.mode', 'optimized'),
+                                         ('hip.optimize_offsets', True)])
+def test_the_papers_hip_offsets_are_of_the_sagittal_walk(name, value):
+    # the 3D walk's hip x and y follow the ZMP; the offsets need walk.lateral false
+    with pytest.raises(ParameterError, match=rf'{name} = .*must be .* with walk.lateral.*'
+                                             r'walk.lateral:=false'):
+        GaitParams().with_overrides({name: value})
+    assert GaitParams().with_overrides({name: value, 'walk.lateral': False})
 
 
 def test_yaml_round_trip(tmp_path):

@@ -16,6 +16,9 @@ from biped_gait_planner.sim.inverse import base_reaction, inverse_robot, planned
 import numpy as np
 import pytest
 
+#: These tests are of the sagittal walk (walk.lateral false) and its planar robot.
+SAGITTAL = GaitParams().with_overrides({'walk.lateral': False})
+
 TOLERANCE_M = 0.005
 
 CASES = {
@@ -60,9 +63,9 @@ class Takeover:
 
 
 def _takeover():
-    old = plan_walk(GaitParams())
+    old = plan_walk(SAGITTAL)
     state = old.boundary_state(2.0)
-    changed = GaitParams().with_overrides({'step.length_m': 0.23})
+    changed = SAGITTAL.with_overrides({'step.length_m': 0.23})
     return old, plan_walk(changed, goal_x_m=old.goal_x_m + 0.5, start=state), state.time_s
 
 
@@ -84,7 +87,7 @@ def _exact_zmp_outside(plan):
 
 @pytest.mark.parametrize('case', sorted(CASES))
 def test_exact_zmp_stays_in_the_support_at_1khz(case):
-    plan = plan_walk(GaitParams().with_overrides(CASES[case]))
+    plan = plan_walk(SAGITTAL.with_overrides(CASES[case]))
     assert plan.infeasibility is None
     outside_m, disagreement_m = _exact_zmp_outside(plan)
     assert outside_m <= TOLERANCE_M, f'{case}: {outside_m * 1e3:.2f} mm outside'
@@ -102,7 +105,7 @@ def test_exact_zmp_of_a_takeover_stays_in_the_support():
 
 
 def test_paper_offsets_are_refused_on_the_exact_model_and_planned_when_allowed():
-    offsets = GaitParams().with_overrides({'hip.mode': 'offsets'})
+    offsets = SAGITTAL.with_overrides({'hip.mode': 'offsets'})
     with pytest.raises(PlanningError) as info:
         plan_walk(offsets)
     text = str(info.value)
@@ -111,13 +114,13 @@ def test_paper_offsets_are_refused_on_the_exact_model_and_planned_when_allowed()
     plan = plan_walk(offsets.with_overrides({'walk.allow_infeasible': True}))
     assert plan.infeasibility is not None and plan.summary['feasible'] is False
     assert _exact_zmp_outside(plan)[0] > 0.05   # the 50-100 mm
-    assert plan_walk(GaitParams()).summary['feasible'] is True
+    assert plan_walk(SAGITTAL).summary['feasible'] is True
 
 
 def test_joint_limits_of_the_urdf_refuse_a_plan():
     # a very short double support: the ZMP leaves the support by metres; with the ZMP check
     # relaxed, the joints still turn faster than the URDF's 20 rad/s
-    fast = GaitParams().with_overrides({'timing.double_support_s': 0.03})
+    fast = SAGITTAL.with_overrides({'timing.double_support_s': 0.03})
     with pytest.raises(PlanningError, match=r'^step \d+: ZMP \d+ mm (behind|ahead of)'):
         plan_walk(fast)
     with pytest.raises(PlanningError, match=r'^step \d+: \w+_pitch turns at [\d.]+ rad/s .* '
@@ -128,7 +131,7 @@ def test_joint_limits_of_the_urdf_refuse_a_plan():
 def _walks(case):
     if case == 'takeover':
         return Takeover(*_takeover())
-    return plan_walk(GaitParams().with_overrides(CASES[case]))
+    return plan_walk(SAGITTAL.with_overrides(CASES[case]))
 
 
 @pytest.mark.parametrize('case', sorted(CASES) + ['takeover'])
@@ -144,7 +147,7 @@ def test_mujoco_walks_it_without_falling(case):
 
 @pytest.mark.parametrize('margin_m', [0.0, 0.02, 0.03])
 def test_zmp_keeps_the_margin_inside_the_stance_foot_away_from_contact_changes(margin_m):
-    plan = plan_walk(GaitParams().with_overrides({'zmp.margin_m': margin_m}))
+    plan = plan_walk(SAGITTAL.with_overrides({'zmp.margin_m': margin_m}))
     t = plan.grid(1000.0)
     s = plan.sample(t)
     points = contact_points(plan, t, s.position)
@@ -159,7 +162,7 @@ def test_zmp_keeps_the_margin_inside_the_stance_foot_away_from_contact_changes(m
 
 def test_mujoco_shows_the_papers_offsets_walk_falls():
     from biped_gait_planner.sim.simulate import simulate
-    offsets = GaitParams().with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True})
+    offsets = SAGITTAL.with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True})
     report = simulate(plan_walk(offsets))
     assert report.fell and report.fall_time_s < 6.45, report.describe()
 
@@ -170,7 +173,7 @@ def test_a_short_walk_takes_more_steps_when_its_equal_steps_leave_no_double_supp
         goal_m, smallest_feasible):
     # Steps about as long as the feet (heel + toe = 0.16 m) leave a double support of a few mm
     # to carry the stop: the smallest count (2 steps) is infeasible, one more step is not.
-    params = GaitParams()
+    params = SAGITTAL
     smallest = plan_walk(params.with_overrides({'walk.allow_infeasible': True}),
                          goal_x_m=goal_m)
     assert smallest.num_steps == 2 and (smallest.infeasibility is None) == smallest_feasible
@@ -181,14 +184,14 @@ def test_a_short_walk_takes_more_steps_when_its_equal_steps_leave_no_double_supp
 
 
 def test_a_short_takeover_goal_takes_more_steps():
-    old = plan_walk(GaitParams(), goal_x_m=6.0)
+    old = plan_walk(SAGITTAL, goal_x_m=6.0)
     state = old.boundary_state(old.swing_start_s[3])
     goal_m = state.front.x_m + 0.32  # two equal steps of 0.16 m: infeasible
-    plan = plan_walk(GaitParams(), goal_x_m=goal_m, start=state)
+    plan = plan_walk(SAGITTAL, goal_x_m=goal_m, start=state)
     assert plan.num_steps == 3 and plan.infeasibility is None
     assert _exact_zmp_outside(plan)[0] <= TOLERANCE_M
 
 
 def test_a_walk_that_no_step_count_makes_feasible_names_the_first_error():
     with pytest.raises(PlanningError, match='step 2: ZMP .* double support'):
-        plan_walk(GaitParams(), goal_x_m=0.15)
+        plan_walk(SAGITTAL, goal_x_m=0.15)

@@ -11,6 +11,11 @@ plan was in flight, ...), and at least 80 % of the valid requests are planned. T
 in two floods; the resident size of the idle node after the second may grow by a few kB per
 request at most (no leak per request). ``~/stop`` and ``~/start``
 at random moments then stop and resume the stream cleanly.
+
+The node plans the sagittal walk (``walk.lateral: false``): what is tested is how it admits,
+answers and forgets requests, which the kind of walk does not change, and a 3D plan costs
+2-3 times as much (the floods would take 5 minutes). The 3D walk's requests are tested in
+``test_node_ros_3d.py``.
 """
 
 import os
@@ -56,7 +61,8 @@ def node(ros_env_module, tmp_path_factory):
     bags = tmp_path_factory.mktemp('bags')
     log = tmp_path_factory.mktemp('node_log') / 'node.log'
     proc = start_node(ros_env_module, {'stream.rate_hz': RATE_HZ, 'walk.num_steps': 2,
-                                       'record.directory': str(bags)}, log)
+                                       'walk.lateral': False, 'record.directory': str(bags)},
+                      log)
     client = Client(ros_env_module, 'service_fuzz_client')
     cart = client.subscribe(JointState, f'{NODE}/setpoints', 5000)
     if not wait_for(lambda: len(cart) > 20, 30.0):

@@ -25,14 +25,18 @@ import mujoco
 import numpy as np
 import pytest
 
+#: These tests are of the sagittal walk (walk.lateral false) and its planar robot.
+SAGITTAL = GaitParams().with_overrides({'walk.lateral': False})
+
 #: A one-step walk of 5 cm with flat feet: the robot stands nearly still.
-STAND_STILL = ['walk.num_steps:=1', 'step.length_m:=0.05', 'swing.apex_x_m:=0.05',
-               'foot.toe_off_angle_rad:=0.0', 'foot.heel_strike_angle_rad:=0.0',
-               'hip.liftoff_offset_m:=0.02', 'hip.touchdown_offset_m:=0.02']
+STAND_STILL = ['walk.lateral:=false', 'walk.num_steps:=1', 'step.length_m:=0.05',
+               'swing.apex_x_m:=0.05', 'foot.toe_off_angle_rad:=0.0',
+               'foot.heel_strike_angle_rad:=0.0', 'hip.liftoff_offset_m:=0.02',
+               'hip.touchdown_offset_m:=0.02']
 #: The paper's hip offsets made tiny: the hip lags far behind the feet and the ZMP leaves the
 #: support by far (planned only because walk.allow_infeasible says so).
-UNWALKABLE = ['walk.num_steps:=1', 'walk.allow_infeasible:=true', 'hip.mode:=offsets',
-              'hip.liftoff_offset_m:=0.01', 'hip.touchdown_offset_m:=0.01']
+UNWALKABLE = ['walk.lateral:=false', 'walk.num_steps:=1', 'walk.allow_infeasible:=true',
+              'hip.mode:=offsets', 'hip.liftoff_offset_m:=0.01', 'hip.touchdown_offset_m:=0.01']
 #: Some poses: (base x, base z, base pitch) and the joints of JOINT_NAMES.
 POSES = [((0.0, 0.62, 0.0), (0.3, 0.5, -0.8, -0.2, 0.4, -0.2)),
          ((0.4, 0.55, 0.1), (-0.5, 1.2, 0.3, 0.6, 0.2, -0.9)),
@@ -115,7 +119,7 @@ def test_zmp_of_the_pelvis_accelerated_with_the_legs_fixed(robot, acc):
 
 def test_exact_zmp_of_a_plan_matches_finite_differences(robot):
     """The plan's joint and base rates, as qvel and qacc, are those of its positions."""
-    plan = plan_walk(GaitParams().with_overrides({'walk.num_steps': 1}))
+    plan = plan_walk(SAGITTAL.with_overrides({'walk.num_steps': 1}))
     g = -robot.model.opt.gravity[2]
     dt = 1e-4
     for t in (0.3, 0.95, 1.4):
@@ -131,7 +135,7 @@ def test_exact_zmp_of_a_plan_matches_finite_differences(robot):
 
 def test_cop_of_the_base_reaction_is_that_of_the_contact_forces():
     """Standing on both feet, the base joints' constraint force gives the contacts' CoP."""
-    plan = plan_walk(GaitParams().with_overrides({'walk.num_steps': 1}))
+    plan = plan_walk(SAGITTAL.with_overrides({'walk.num_steps': 1}))
     sim = build_simulation(plan)
     m = sim.model
     d = mujoco.MjData(m)
@@ -155,7 +159,7 @@ def test_cop_of_the_base_reaction_is_that_of_the_contact_forces():
 
 
 def test_only_the_soles_collide_and_other_bodies_are_seen_on_the_ground():
-    plan = plan_walk(GaitParams().with_overrides({'walk.num_steps': 1}))
+    plan = plan_walk(SAGITTAL.with_overrides({'walk.num_steps': 1}))
     sim = build_simulation(plan)
     m = sim.model
     feet = {m.body(name).id for name in FOOT_BODIES}
@@ -179,7 +183,7 @@ def test_only_the_soles_collide_and_other_bodies_are_seen_on_the_ground():
 
 
 def test_terrain_boxes_follow_the_planner_ground():
-    stairs = plan_walk(GaitParams().with_overrides(
+    stairs = plan_walk(SAGITTAL.with_overrides(
         {'terrain.type': 'stairs', 'walk.num_steps': 4, 'terrain.num_stairs': 3}))
     boxes, floor = terrain_boxes(stairs)
     length = stairs.params.step.length_m
@@ -190,13 +194,13 @@ def test_terrain_boxes_follow_the_planner_ground():
         assert box.top_m == pytest.approx(i * rise)
         mid = 0.5 * (box.x_lo_m + box.x_hi_m)
         assert stairs.ground.height(np.array([mid]))[0] == pytest.approx(box.top_m)
-    obstacles = plan_walk(GaitParams().with_overrides(
+    obstacles = plan_walk(SAGITTAL.with_overrides(
         {'terrain.type': 'obstacles', 'terrain.obstacles_m': [0.36, 0.03, 0.02],
          'walk.num_steps': 3}))
     boxes, _ = terrain_boxes(obstacles)
     assert [(b.x_lo_m, b.x_hi_m, b.top_m) for b in boxes] == \
         [tuple(row) for row in obstacles.ground.boxes()]
-    rough = plan_walk(GaitParams().with_overrides(
+    rough = plan_walk(SAGITTAL.with_overrides(
         {'terrain.type': 'rough', 'walk.num_steps': 3,
          'terrain.foothold_heights_m': [0.01, -0.01, 0.0],
          'terrain.foothold_slopes_rad': [0.05, 0.0, 0.0]}))
@@ -267,7 +271,7 @@ def test_an_unwalkable_plan_falls(tmp_path, capsys):
 
 
 def test_exact_zmp_on_the_support_line_is_that_on_the_floor_on_level_ground():
-    plan = plan_walk(GaitParams().with_overrides({'walk.num_steps': 1}))
+    plan = plan_walk(SAGITTAL.with_overrides({'walk.num_steps': 1}))
     t = np.linspace(0.0, plan.duration_s, 97)
     exact = exact_zmp_on_support(plan, t)
     assert np.allclose(exact, planned_zmp_x(plan, t), atol=1e-9)
@@ -275,7 +279,7 @@ def test_exact_zmp_on_the_support_line_is_that_on_the_floor_on_level_ground():
 
 
 def test_the_trace_of_a_fall_every_5_ms_up_to_the_fall():
-    plan = plan_walk(GaitParams().with_overrides({   # UNWALKABLE
+    plan = plan_walk(SAGITTAL.with_overrides({   # UNWALKABLE
         'walk.num_steps': 1, 'walk.allow_infeasible': True, 'hip.mode': 'offsets',
         'hip.liftoff_offset_m': 0.01, 'hip.touchdown_offset_m': 0.01}))
     report, trace = simulate_with_trace(plan)

@@ -8,10 +8,13 @@ from biped_gait_planner.core.planner import optimize_offsets, plan_walk
 import numpy as np
 import pytest
 
+#: These tests are of the sagittal walk (walk.lateral false) and its planar robot.
+SAGITTAL = GaitParams().with_overrides({'walk.lateral': False})
+
 
 #: The paper's walk: Table I's hip offsets, the point-mass ZMP (SPEC 8).
-PAPER = GaitParams().with_overrides({'hip.mode': 'offsets', 'zmp.model': 'point',
-                                     'walk.allow_infeasible': True})
+PAPER = SAGITTAL.with_overrides({'hip.mode': 'offsets', 'zmp.model': 'point',
+                                 'walk.allow_infeasible': True})
 
 
 @pytest.fixture(scope='module')
@@ -32,11 +35,11 @@ def test_multibody_model_is_the_urdf_and_mass_parameters_must_equal_it():
     assert [link.mass_kg for link in body.links] == [10.0, 2.0, 1.5, 0.5]
     assert body.total_mass_kg == pytest.approx(18.0)
     with pytest.raises(ParameterError) as info:
-        GaitParams().with_overrides({'mass.thigh_kg': 2.5})
+        SAGITTAL.with_overrides({'mass.thigh_kg': 2.5})
     assert info.value.name == 'mass.thigh_kg'
     assert 'must equal the thigh mass of the URDF (2' in str(info.value)
     # the point model describes no bodies: any mass is accepted there
-    GaitParams().with_overrides({'zmp.model': 'point', 'mass.thigh_kg': 2.5})
+    SAGITTAL.with_overrides({'zmp.model': 'point', 'mass.thigh_kg': 2.5})
 
 
 def test_multibody_zmp_differs_from_the_point_model_by_the_legs():

@@ -10,6 +10,9 @@ import numpy as np
 import pytest
 import yourdfpy
 
+#: These tests are of the sagittal walk (walk.lateral false) and its planar robot.
+SAGITTAL = GaitParams().with_overrides({'walk.lateral': False})
+
 URDF_PATH = Path(__file__).resolve().parents[1] / 'urdf' / 'biped_sagittal.urdf'
 SIDES = ('left', 'right')
 
@@ -26,7 +29,7 @@ def robot():
 @pytest.fixture(scope='module')
 def defaults():
     """Return the default parameters (the leg dimensions the URDF must match)."""
-    return GaitParams()
+    return SAGITTAL
 
 
 def _pitch_of(rotation):

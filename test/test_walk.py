@@ -11,16 +11,19 @@ import numpy as np
 import pytest
 import yaml
 
+#: These tests are of the sagittal walk (walk.lateral false) and its planar robot.
+SAGITTAL = GaitParams().with_overrides({'walk.lateral': False})
+
 EPS = 1e-7
 
 
 def _params(**overrides):
-    return GaitParams().with_overrides({k.replace('__', '.'): v for k, v in overrides.items()})
+    return SAGITTAL.with_overrides({k.replace('__', '.'): v for k, v in overrides.items()})
 
 
 @pytest.fixture(scope='module')
 def table1_walk():
-    return plan_walk(GaitParams())
+    return plan_walk(SAGITTAL)
 
 
 def test_walk_starts_and_ends_standing_at_rest(table1_walk):
@@ -73,8 +76,8 @@ def test_continuity_of_the_whole_walk(overrides, c2):
 
 
 def test_hip_is_periodic_in_the_steady_steps():
-    plan = plan_walk(GaitParams().with_overrides({'hip.mode': 'offsets',
-                                                  'walk.allow_infeasible': True}))
+    plan = plan_walk(SAGITTAL.with_overrides({'hip.mode': 'offsets',
+                                              'walk.allow_infeasible': True}))
     t = np.linspace(1.0, 1.9, 91)
     a, b = plan.sample(t), plan.sample(t + 0.9)
     np.testing.assert_allclose(b.position[:, 6] - a.position[:, 6], 0.25, atol=1e-9)
@@ -85,15 +88,15 @@ def test_hip_is_periodic_in_the_steady_steps():
 
 
 def test_goal_gives_smallest_step_count_with_short_enough_steps():
-    plan = plan_walk(GaitParams(), start_x_m=1.0, goal_x_m=2.1)
+    plan = plan_walk(SAGITTAL, start_x_m=1.0, goal_x_m=2.1)
     assert plan.num_steps == 5                              # 1.1 m / 0.25 m -> 5 steps of 0.22
     assert plan.start_x_m == pytest.approx(1.0) and plan.goal_x_m == pytest.approx(2.1)
     steps = np.diff([f.x_m for f in plan.footholds[1:]])
     np.testing.assert_allclose(steps, 0.22)
     with pytest.raises(ParameterError, match='goal_x_m'):
-        plan_walk(GaitParams(), start_x_m=1.0, goal_x_m=0.5)
+        plan_walk(SAGITTAL, start_x_m=1.0, goal_x_m=0.5)
     with pytest.raises(ParameterError, match='walk.num_steps'):
-        plan_walk(GaitParams(), goal_x_m=3000.0)
+        plan_walk(SAGITTAL, goal_x_m=3000.0)
 
 
 @pytest.mark.parametrize('method', [2, 3])
@@ -123,7 +126,7 @@ def test_request_round_trip_replans_the_identical_walk():
     again = plan_from_request(json.loads(json.dumps(rough.request)))
     t = rough.grid(250.0)
     np.testing.assert_array_equal(again.sample(t).position, rough.sample(t).position)
-    takeover = plan_walk(GaitParams(), goal_x_m=2.0, start=plan_walk(GaitParams())
+    takeover = plan_walk(SAGITTAL, goal_x_m=2.0, start=plan_walk(SAGITTAL)
                          .boundary_state(1.0))
     # As JSON, and as bags store it: YAML (safe_dump takes plain Python values only).
     for text, load in ((json.dumps, json.loads), (yaml.safe_dump, yaml.safe_load)):
@@ -215,7 +218,7 @@ def test_rough_terrain_footholds_and_missing_values():
 
 
 def test_obstacle_raises_the_apex_and_bad_obstacles_fail_naming_the_step():
-    level = plan_walk(GaitParams()).sample(np.linspace(0, 3, 601)).position[:, 1].max()
+    level = plan_walk(SAGITTAL).sample(np.linspace(0, 3, 601)).position[:, 1].max()
     box = plan_walk(_params(**TERRAINS['obstacles'])).sample(
         np.linspace(0, 3, 601)).position[:, 1].max()
     assert box > level
@@ -229,7 +232,7 @@ def test_obstacle_raises_the_apex_and_bad_obstacles_fail_naming_the_step():
 
 def test_too_short_steps_fail_naming_the_step():
     with pytest.raises(PlanningError, match='step 1: the swing apex x'):
-        plan_walk(GaitParams(), goal_x_m=0.05)
+        plan_walk(SAGITTAL, goal_x_m=0.05)
 
 
 def test_positions_and_paths_are_the_sampled_positions():

@@ -136,12 +136,14 @@ def optimize_yaml(params, result) -> str:
     """
     Return the offsets of ``optimize_offsets`` as a params file for the node and ``--params``.
 
-    ``hip.mode: offsets`` makes the walk use them; the margins are comments. When even the
+    ``hip.mode: offsets`` makes the walk use them, in the sagittal walk (``walk.lateral:
+    false``: the 3D walk's hip follows the ZMP); the margins are comments. When even the
     best offsets leave the ZMP outside the support by more than ``zmp.tolerance_m``, the file
     also sets ``walk.allow_infeasible: true`` (and says so), or the walk would be refused.
     """
     values = {'hip.liftoff_offset_m': result.liftoff_offset_m,
-              'hip.touchdown_offset_m': result.touchdown_offset_m, 'hip.mode': 'offsets'}
+              'hip.touchdown_offset_m': result.touchdown_offset_m, 'hip.mode': 'offsets',
+              'walk.lateral': False}
     lines = [
         f'# biped_gait optimize: the hip offsets x_sd, x_ed of the best whole-walk ZMP margin '
         f'({params.zmp.model} model)',
@@ -162,7 +164,8 @@ def optimize_yaml(params, result) -> str:
 
 def cmd_optimize(args):
     """Print the hip offsets that maximise the stability margin as a params YAML (or JSON)."""
-    params = _params(args)
+    # The offsets are the paper's sagittal hip: the walk optimized is the sagittal one.
+    params = load_params(args.params, ['walk.lateral:=false', *(args.p or ())])
     result = optimize_offsets(params)
     if not math.isfinite(result.margin_m):
         raise PlanningError('no hip offsets in (0, step.length_m / 2) give a walk that can be '
@@ -278,7 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help='folder of the PNGs and the GIF (created if needed)')
     p.set_defaults(func=cmd_figures)
     p = sub.add_parser('optimize', parents=[plan_options], help='hip offsets for the best margin',
-                       description='Print the hip offsets of the best ZMP margin as a params '
+                       description='Print the hip offsets of the best ZMP margin of the '
+                       "sagittal walk (the paper's x_sd, x_ed; walk.lateral false) as a params "
                        'YAML that --params and the node accept (margins as comments).')
     p.add_argument('--out', default=None, metavar='F.yaml',
                    help='also write what is printed to this file')

@@ -208,7 +208,7 @@ class Walk:
     allow_infeasible: bool = _p(False, 'plan a walk the robot cannot execute (ZMP outside the '
                                 'support, a joint limit exceeded) with a warning instead of '
                                 'refusing it')
-    lateral: bool = _p(False, 'plan in 3D: the hip sways (hip_y) to keep the lateral ZMP over '
+    lateral: bool = _p(True, 'plan in 3D: the hip sways (hip_y) to keep the lateral ZMP over '
                        'the feet, ten joints (hip and ankle roll); false: the sagittal walk')
 
 
@@ -518,6 +518,13 @@ def validate(params: GaitParams) -> None:
     vias = params.walk.via_velocities
     _check(len(vias) == 8, 'walk.via_velocities', list(vias), 'must have 8 values')
     _validate_terrain(params.terrain)
+    if params.walk.lateral:   # the 3D walk fits the hip x with the hip y to the ZMP
+        _check(hip.mode == 'zmp', 'hip.mode', hip.mode, 'must be zmp with walk.lateral (the '
+               "3D walk's hip x and y follow the ZMP); walk.lateral:=false plans the paper's "
+               'hip offsets in the sagittal walk')
+        _check(not hip.optimize_offsets, 'hip.optimize_offsets', True, 'must be false with '
+               "walk.lateral (the 3D walk's hip x and y follow the ZMP); walk.lateral:=false "
+               'optimizes the sagittal walk')
     w, margin_y = params.foot.width_m, params.zmp.margin_y_m
     _check(not params.walk.lateral or 2.0 * margin_y < w, 'zmp.margin_y_m', margin_y,
            f'must be < foot.width_m / 2 ({0.5 * w:g}) with walk.lateral')

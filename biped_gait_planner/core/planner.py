@@ -296,9 +296,6 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
 def _lateral(plan, start, hip_start, footholds):
     """Return the 3D walk of a planned sagittal one: its hip x and y fitted together."""
     params = plan.params
-    if params.hip.mode != 'zmp' or params.hip.optimize_offsets:
-        raise ParameterError('walk.lateral', True, f'needs hip.mode zmp (the hip y is fitted '
-                             f'with the hip x); hip.mode is {params.hip.mode}')
     y0 = (0.0, 0.0, 0.0) if start is None or start.hip_y is None else start.hip_y
     rest = plan.lateral
     end_y = 0.5 * sum(rest.feet_y_m)  # centred between the feet
@@ -504,7 +501,7 @@ def optimize_offsets(params, start_x_m=0.0, goal_x_m=None, start=None) -> Offset
     """
     # every trial is planned, feasible or not: the margin is what tells them apart
     base = params.with_overrides({'hip.optimize_offsets': False, 'hip.mode': 'offsets',
-                                  'walk.allow_infeasible': True})
+                                  'walk.allow_infeasible': True, 'walk.lateral': False})
     if base.terrain.type == 'level' and goal_x_m is None and start is None:
         base = base.with_overrides({'walk.num_steps': min(base.walk.num_steps, 3)})
     half = 0.5 * base.step.length_m

@@ -218,30 +218,35 @@ class Robot:
             out.append(float(m.jnt_actfrcrange[j, 1]) if m.jnt_actfrclimited[j] else np.inf)
         return np.array(out)
 
-    def check_dimensions(self, params) -> None:
-        """
-        Raise ParameterError when the legs or feet of ``params`` are not the URDF's.
 
-        The simulated robot is the URDF; a plan for other dimensions cannot be played on it.
-        """
-        m = self.model
-        thigh = -m.body('left_shank').pos[2]
-        shank = -m.body('left_foot').pos[2]
-        geom = int(np.flatnonzero(m.geom_bodyid == m.body('left_foot').id)[0])
-        half = m.geom_size[geom]
-        centre = m.geom_pos[geom]
-        ankle = -(centre[2] - half[2])
-        heel = -(centre[0] - half[0])
-        toe = centre[0] + half[0]
-        for name, urdf, value in (
-                ('leg.thigh_length_m', thigh, params.leg.thigh_length_m),
-                ('leg.shank_length_m', shank, params.leg.shank_length_m),
-                ('foot.ankle_height_m', ankle, params.foot.ankle_height_m),
-                ('foot.heel_length_m', heel, params.foot.heel_length_m),
-                ('foot.toe_length_m', toe, params.foot.toe_length_m)):
-            if abs(urdf - value) > DIMENSION_TOLERANCE_M:
-                raise ParameterError(name, value, f"must be the URDF's {urdf:g} m to simulate "
-                                                  'the plan on it')
+def check_dimensions(model: mujoco.MjModel, params) -> None:
+    """
+    Raise ParameterError when the legs or feet of ``params`` are not those of ``model``.
+
+    The simulated robot is the URDF (sagittal or 3D); a plan for other dimensions cannot be
+    played on it. The lengths are taken in the straight-legged pose (every joint at 0); the
+    sole's width counts for a 3D walk only.
+    """
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    z = {name: data.xpos[model.body(name).id][2]
+         for name in ('left_thigh', 'left_shank', 'left_foot')}
+    geom = int(np.flatnonzero(model.geom_bodyid == model.body('left_foot').id)[0])
+    half = model.geom_size[geom]
+    centre = model.geom_pos[geom]
+    checks = [('leg.thigh_length_m', z['left_thigh'] - z['left_shank'],
+               params.leg.thigh_length_m),
+              ('leg.shank_length_m', z['left_shank'] - z['left_foot'],
+               params.leg.shank_length_m),
+              ('foot.ankle_height_m', -(centre[2] - half[2]), params.foot.ankle_height_m),
+              ('foot.heel_length_m', -(centre[0] - half[0]), params.foot.heel_length_m),
+              ('foot.toe_length_m', centre[0] + half[0], params.foot.toe_length_m)]
+    if params.walk.lateral:
+        checks.append(('foot.width_m', 2.0 * half[1], params.foot.width_m))
+    for name, urdf, value in checks:
+        if abs(urdf - value) > DIMENSION_TOLERANCE_M:
+            raise ParameterError(name, value, f"must be the URDF's {urdf:g} m to simulate "
+                                              'the plan on it')
 
 
 def robot_spec(path=None) -> mujoco.MjSpec:

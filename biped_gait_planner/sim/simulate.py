@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from .inverse import base_reaction, inverse_robot, planned_state, zmp_on_support
-from .model import add_ground, add_servos, Robot, robot_spec, terrain_boxes
+from .model import add_ground, add_servos, check_dimensions, Robot, robot_spec, terrain_boxes
 from ..core.errors import ParameterError
 from ..core.legs import JOINT_NAMES
 from ..core.params import StepTimes
@@ -247,7 +247,7 @@ def build_simulation(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_
     spec.option.timestep = timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     robot = Robot.of(spec.compile())
-    robot.check_dimensions(plan.params)
+    check_dimensions(robot.model, plan.params)
     return robot
 
 

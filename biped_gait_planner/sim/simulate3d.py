@@ -26,8 +26,8 @@ import mujoco
 import numpy as np
 
 from .inverse import planned_state_3d
-from .model import add_ground, add_servos, FOOT_BODIES, GROUND_FRICTION, robot_spec_3d, \
-    terrain_boxes
+from .model import (add_ground, add_servos, check_dimensions, FOOT_BODIES, GROUND_FRICTION,
+                    robot_spec_3d, terrain_boxes)
 from .simulate import (_finite, FALL_AIRBORNE_S, FALL_DROP_M, FALL_PITCH_RAD, FEET,
                        KP_NM_PER_RAD, KV_NM_S_PER_RAD, MAX_TIMESTEP_S, MIN_LOAD_FRACTION,
                        SETTLE_S, STAND_S, TIMESTEP_S)
@@ -133,11 +133,7 @@ def build_simulation_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     spec.option.timestep = timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     model = spec.compile()
-    geom = int(np.flatnonzero(model.geom_bodyid == model.body('left_foot').id)[0])
-    width = 2.0 * model.geom_size[geom][1]
-    if abs(width - plan.params.foot.width_m) > 1e-6:
-        raise ParameterError('foot.width_m', plan.params.foot.width_m,
-                             f"must be the URDF's {width:g} m to simulate the plan on it")
+    check_dimensions(model, plan.params)
     return model
 
 
