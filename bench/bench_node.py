@@ -11,6 +11,8 @@ it from another process, ``bench/probe.py`` (the venv's python, one persistent
   ``lag = receive time - stamp``; ``on_time_ratio`` = samples received within 1 ms of their
   stamp / samples due in the window (the stamps of the walk's grid in it, so a lost sample
   counts against it); ``never_received``; ``p50/p99/max_lag_ms``; ``due`` (the n);
+- ``stream_1000hz_sagittal_*``: the same at 1 kHz of the sagittal walk (``walk.lateral:
+  false``, 9 channels and 6 joints against the default 3D walk's 12 and 10);
 - ``stream_1000hz_loaded_*``: the same with both cores busy (a CPU hog per core, started and
   stopped here), ``stream_1000hz_loaded_rt_*`` with ``stream.realtime_priority`` 50 and the
   subscriber SCHED_FIFO 49 (a user's controller under load would be real-time as well);
@@ -93,9 +95,11 @@ def _task_cpu_s(pid, comm):
 
 
 @contextlib.contextmanager
-def _streaming_node(rate, rt=0, subscribe=False):
+def _streaming_node(rate, rt=0, subscribe=False, extra=None):
     """
     Start a node streaming at ``rate`` (40-step walks, not recording) and a client of it.
+
+    ``extra``: more parameters of the node (e.g. ``walk.lateral: false``).
 
     Yields ``(proc, client, cart, diags, env, tmp)``: the process, the client node, the
     setpoints received in this process (only with ``subscribe``: a 1 kHz subscriber here costs
@@ -109,7 +113,7 @@ def _streaming_node(rate, rt=0, subscribe=False):
         env = _env(tmp)
         settings = {'stream.rate_hz': float(rate), 'walk.num_steps': 40,
                     'record.enabled': 'false', 'record.directory': str(Path(tmp) / 'bags'),
-                    'stream.realtime_priority': rt}
+                    'stream.realtime_priority': rt, **(extra or {})}
         proc = start_node(env, settings, Path(tmp) / 'node.log')
         client = Client(env, 'bench_client')
         try:
@@ -168,10 +172,10 @@ def _hogged(load):
             hog.stop()
 
 
-def _node_run(rate, rt=0, load=False, window_s=WINDOW_S):
+def _node_run(rate, rt=0, load=False, window_s=WINDOW_S, extra=None):
     """Stream at ``rate``; return the subscriber's figures and the node's own (``node_``)."""
     from harness.node import wait_for
-    with _streaming_node(rate, rt=rt) as (_, _, _, diags, env, _):
+    with _streaming_node(rate, rt=rt, extra=extra) as (_, _, _, diags, env, _):
         with _hogged(load):
             data = _probe(env, ['stream', f'{NODE}/setpoints', str(rate), str(window_s)],
                           fifo=PROBE_RT_PRIORITY if rt else 0)
@@ -212,6 +216,8 @@ def run() -> dict:
     for rate in RATES_HZ:
         _put(results, f'stream_{rate}hz', _node_run(rate))
         _put(results, f'rclpy_timer_{rate}hz', _timer_run(rate))
+    # The default walk is the 3D one (12 channels); the sagittal walk's 9, for comparison.
+    _put(results, 'stream_1000hz_sagittal', _node_run(1000, extra={'walk.lateral': 'false'}))
     for rt, tag in ((0, 'loaded'), (RT_PRIORITY, 'loaded_rt')):
         r = _node_run(1000, load=True, rt=rt, window_s=LOADED_WINDOW_S)
         _put(results, f'stream_1000hz_{tag}', r)

@@ -150,7 +150,7 @@ def test_write_figures_3d_plans_in_3d_whatever_walk_lateral_says(tmp_path, capsy
     walks = (('w3d', {}, 'the walk'), ('w3d_bad', {'hip.mode': 'offsets'}, 'the offsets'))
     write_figures_3d(sagittal, tmp_path, paths, walks=walks, fps=2.0)
     assert [Path(p).name for p in paths] == ['w3d_top.png', 'w3d_hip_y.png', 'w3d_front.gif']
-    assert 'no 3D figures of the offsets (walk.lateral' in capsys.readouterr().err
+    assert 'no 3D figures of the offsets (hip.mode' in capsys.readouterr().err
     with Image.open(tmp_path / 'w3d_top.png') as top, \
             Image.open(tmp_path / 'w3d_hip_y.png') as hip:
         assert top.size == (1320, 363) and hip.size == (990, 440)

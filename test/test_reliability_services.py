@@ -61,7 +61,7 @@ def node(ros_env_module, tmp_path_factory):
     bags = tmp_path_factory.mktemp('bags')
     log = tmp_path_factory.mktemp('node_log') / 'node.log'
     proc = start_node(ros_env_module, {'stream.rate_hz': RATE_HZ, 'walk.num_steps': 2,
-                                       'walk.lateral': False, 'record.directory': str(bags)},
+                                       'walk.lateral': 'false', 'record.directory': str(bags)},
                       log)
     client = Client(ros_env_module, 'service_fuzz_client')
     cart = client.subscribe(JointState, f'{NODE}/setpoints', 5000)

@@ -424,14 +424,9 @@ class ParamSpec:
 
 
 def _kind(default):
-    if isinstance(default, bool):
-        return 'bool'
-    if isinstance(default, int):
-        return 'int'
-    if isinstance(default, float):
-        return 'float'
-    if isinstance(default, str):
-        return 'str'
+    for kind, of_type in (('bool', bool), ('int', int), ('float', float), ('str', str)):
+        if isinstance(default, of_type):   # bool before int: a bool is an int
+            return kind
     return 'float_list'
 
 
@@ -518,13 +513,11 @@ def validate(params: GaitParams) -> None:
     vias = params.walk.via_velocities
     _check(len(vias) == 8, 'walk.via_velocities', list(vias), 'must have 8 values')
     _validate_terrain(params.terrain)
-    if params.walk.lateral:   # the 3D walk fits the hip x with the hip y to the ZMP
-        _check(hip.mode == 'zmp', 'hip.mode', hip.mode, 'must be zmp with walk.lateral (the '
-               "3D walk's hip x and y follow the ZMP); walk.lateral:=false plans the paper's "
-               'hip offsets in the sagittal walk')
-        _check(not hip.optimize_offsets, 'hip.optimize_offsets', True, 'must be false with '
-               "walk.lateral (the 3D walk's hip x and y follow the ZMP); walk.lateral:=false "
-               'optimizes the sagittal walk')
+    offsets = ('hip.mode', hip.mode, 'zmp') if hip.mode != 'zmp' else (
+        'hip.optimize_offsets', hip.optimize_offsets, 'false')
+    _check(not params.walk.lateral or offsets[1] in ('zmp', False), *offsets[:2],
+           f"must be {offsets[2]} with walk.lateral (the 3D walk's hip x and y follow the ZMP); "
+           "walk.lateral:=false plans the paper's hip offsets in the sagittal walk")
     w, margin_y = params.foot.width_m, params.zmp.margin_y_m
     _check(not params.walk.lateral or 2.0 * margin_y < w, 'zmp.margin_y_m', margin_y,
            f'must be < foot.width_m / 2 ({0.5 * w:g}) with walk.lateral')
