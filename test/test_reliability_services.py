@@ -54,6 +54,7 @@ MAX_ANSWER_S = 15.0
 MAX_SLOPE_KB_PER_REQUEST = 30.0
 #: Of the valid requests under the flood, at least this share is planned.
 MIN_PLANNED_SHARE = 0.8
+FLOOD_TIMEOUT_S = 900
 
 
 @pytest.fixture(scope='module')
@@ -110,13 +111,16 @@ def _idle_rss_mb(node, services):
     return min(samples)  # after the idle trim (malloc_trim), not a passing allocation
 
 
+# A liveness guard, not a speed goal: the three floods take 2.5-5 minutes idle (this 2-core
+# machine's speed varies from day to day by 2x) and up to twice that under make test-loaded.
+@pytest.mark.timeout(FLOOD_TIMEOUT_S)
 def test_hostile_requests_from_8_clients(node):
     proc, client, cart = node['proc'], node['client'], node['cart']
     services = [Services(client) for _ in range(CLIENTS)]
-    # A warm-up flood of the same size and mix (caches, thread stacks, the heap's working
-    # size, first bags), then the baseline memory.
+    # A warm-up flood of half the size and the same mix (caches, thread stacks, the heap's
+    # working size, first bags), then the baseline memory.
     per_client = REQUESTS // CLIENTS // 2
-    sent = _flood(services, SEED + 50, per_client, cart)[0]  # every request, for attribute
+    sent = _flood(services, SEED + 50, per_client // 2, cart)[0]  # every request, for attribute
     rss0 = _idle_rss_mb(node, services[0])
     n0 = len(cart)
     floods, rss, tally, unexplained, wall = [], [rss0], {}, [], 0.0
