@@ -12,6 +12,9 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.biped_gait_planner.stamp
 # Seconds one test may take before pytest-timeout fails it.
 TEST_TIMEOUT ?= 300
+# pytest-xdist workers (one per core here); each test file runs whole in one worker, so a
+# file's node fixture is started once. PYTEST_WORKERS=0 runs the suite in one process.
+PYTEST_WORKERS ?= 2
 PYTEST_ARGS ?=
 
 # DDS stays on this machine unless the caller opens it (e.g. ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
@@ -78,7 +81,8 @@ test-loaded: $(STAMP)
 	  trap 'kill $$hogs 2>/dev/null' EXIT; $(MAKE) --no-print-directory test
 
 pytest: $(STAMP)
-	cd $(ROOT) && $(LOCAL) $(PY) -m pytest test -q --timeout=$(TEST_TIMEOUT) --durations=15 $(PYTEST_ARGS)
+	cd $(ROOT) && $(LOCAL) $(PY) -m pytest test -q --timeout=$(TEST_TIMEOUT) --durations=15 \
+	  -n $(PYTEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	cd $(ROOT) && $(LOCAL) $(PY) bench/run.py $(if $(BENCH_ONLY),--only $(BENCH_ONLY))

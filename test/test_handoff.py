@@ -56,16 +56,16 @@ def planned(request):
     return request.param, plan, trajectory_points(plan)
 
 
-def test_cubic_and_quintic_reproduce_the_plan_at_1khz(planned, record_property, capsys):
+def test_cubic_and_quintic_reproduce_the_plan_at_1khz(planned, record_property):
     name, plan, points = planned
     t = _grid_1khz(plan.duration_s)
     cubic, quintic = _errors(points, plan, t)
     record_property('points', len(points))
-    record_property('cubic_error_rad', cubic)
-    record_property('quintic_error_rad', quintic)
-    with capsys.disabled():
-        print(f'\n[handoff] {name}: {len(points)} points for {plan.duration_s:.2f} s '
-              f'({len(t)} samples at 1 kHz), cubic {cubic:.2e} rad, quintic {quintic:.2e} rad')
+    record_property('cubic_error_rad', float(cubic))
+    record_property('quintic_error_rad', float(quintic))
+    # shown with pytest -rP (the suite runs in pytest-xdist workers: no direct output)
+    print(f'[handoff] {name}: {len(points)} points for {plan.duration_s:.2f} s '
+          f'({len(t)} samples at 1 kHz), cubic {cubic:.2e} rad, quintic {quintic:.2e} rad')
     assert cubic <= CUBIC_BOUND_RAD
     assert quintic <= QUINTIC_BOUND_RAD
     # The reported errors are the ones measured here.

@@ -111,21 +111,18 @@ def _idle_rss_mb(node, services):
     return min(samples)  # after the idle trim (malloc_trim), not a passing allocation
 
 
-# A liveness guard, not a speed goal: the three floods take 2.5-5 minutes idle (this 2-core
+# A liveness guard, not a speed goal: the two floods take 1.5-3 minutes idle (this 2-core
 # machine's speed varies from day to day by 2x) and up to twice that under make test-loaded.
 @pytest.mark.timeout(FLOOD_TIMEOUT_S)
 def test_hostile_requests_from_8_clients(node):
     proc, client, cart = node['proc'], node['client'], node['cart']
     services = [Services(client) for _ in range(CLIENTS)]
-    # A warm-up flood of half the size and the same mix (caches, thread stacks, the heap's
-    # working size, first bags), then the baseline memory.
     per_client = REQUESTS // CLIENTS // 2
-    sent = _flood(services, SEED + 50, per_client // 2, cart)[0]  # every request, for attribute
-    rss0 = _idle_rss_mb(node, services[0])
     n0 = len(cart)
-    floods, rss, tally, unexplained, wall = [], [rss0], {}, [], 0.0
+    sent, floods, rss, tally, unexplained, wall = [], [], [], {}, [], 0.0
     for f in range(2):
-        # Two floods of the same size: the growth over the second, per request, is the leak.
+        # Two floods of the same size: the first grows the heap to its working size (caches,
+        # thread stacks, first bags); the growth over the second, per request, is the leak.
         offset = len(node['log'].read_text())
         results, seconds = _flood(services, SEED + 1 + 100 * f, per_client, cart)
         wall += seconds
@@ -137,7 +134,7 @@ def test_hostile_requests_from_8_clients(node):
         floods.append(results)
         rss.append(_idle_rss_mb(node, services[0]))
     results = floods[0] + floods[1]
-    slope_kb = (rss[2] - rss[1]) * 1024.0 / len(floods[1])
+    slope_kb = (rss[1] - rss[0]) * 1024.0 / len(floods[1])
     assert proc.poll() is None, 'the node died: ' + node['log'].read_text()[-3000:]
     assert len(results) == 2 * per_client * CLIENTS >= 2000
     times = np.array([r[2] for r in results])
@@ -149,8 +146,8 @@ def test_hostile_requests_from_8_clients(node):
     planned = tally.get('planned', 0)
     report = (f'service fuzz: {len(results)} requests in {wall:.1f} s, max answer '
               f'{times.max() * 1e3:.1f} ms, p99 {np.percentile(times, 99) * 1e3:.1f} ms, p50 '
-              f'{np.percentile(times, 50) * 1e3:.1f} ms; RSS {rss[0]:.1f} -> {rss[1]:.1f} -> '
-              f'{rss[2]:.1f} MB (second flood {slope_kb:.2f} kB per request); by kind (count, '
+              f'{np.percentile(times, 50) * 1e3:.1f} ms; RSS {rss[0]:.1f} -> {rss[1]:.1f} MB '
+              f'(second flood {slope_kb:.2f} kB per request); by kind (count, '
               f'max ms): {summary}; valid requests {valid}: {tally}; unexplained refusals '
               f'{len(unexplained)}: {unexplained[:10]}')
     print('\n' + report)
