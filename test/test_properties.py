@@ -86,6 +86,13 @@ MIN_CHECKED_SHARE = 0.5
 @example({'foot.toe_off_angle_rad': 0.0, 'timing.double_support_s': 0.0625,
           'hip.liftoff_offset_m': 0.0625, 'hip.touchdown_offset_m': 0.0625})
 @example({})  # Table I: reaches the sampling checks below
+# A swing foot pitched past 90 degrees (knots contact): a 3D leg cannot keep that sole level
+# sideways; the plan was accepted with NaN ankle angles, and is refused naming the step.
+@example({'timing.double_support_s': 0.125, 'timing.step_period_s': 1.0,
+          'foot.toe_off_angle_rad': 0.0, 'foot.heel_strike_angle_rad': 0.625,
+          'swing.apex_x_m': 0.25, 'swing.apex_height_m': 0.125, 'hip.liftoff_offset_m': 0.0625,
+          'hip.touchdown_offset_m': 0.0625, 'hip.min_height_m': 0.5625,
+          'hip.max_height_m': 0.5625, 'walk.contact': 'knots'})
 def _accepted_parameters_plan_finite_continuous_walks(values):
     OUTCOMES['draws'] = OUTCOMES.get('draws', 0) + 1
     try:

@@ -43,7 +43,10 @@ def test_1khz_under_full_cpu_load(ros_env, tmp_path):
         load_end_ns = time.time_ns()
         hog.stop()
         hog = None
-        time.sleep(1.0)
+        # The subscriber catches up (on a busy machine it can lag seconds behind the stream)
+        # before the node stops: what it had not received then is never delivered.
+        now_ns = time.time_ns()
+        assert wait_for(lambda: cart and stamp_ns(cart[-1]) >= now_ns, 60.0)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(30) == 0
         time.sleep(0.5)
@@ -67,10 +70,11 @@ def test_1khz_under_full_cpu_load(ros_env, tmp_path):
     d = np.diff(recorded)
     assert np.all(d == PERIOD_NS), f'{int(np.sum(d != PERIOD_NS))} gaps in the bag'
     # The subscriber saw every sample published under load, none twice; and, from the first
-    # it saw (discovery takes seconds on a busy machine: the stream starts before), every one.
+    # it saw (discovery takes seconds on a busy machine: the stream starts before) to the last
+    # (the node stops with samples in flight), every one.
     assert len(window) >= 0.95 * RATE_HZ * LOAD_S
     assert stamp_gaps(window, PERIOD_NS) == (0, 0)
-    assert seen == recorded[recorded >= seen[0]].tolist()
+    assert seen == recorded[(recorded >= seen[0]) & (recorded <= seen[-1])].tolist()
     # Lateness is reported under load, over the whole run and over the last 10 s.
     values = [{kv.key: kv.value for kv in m.status[0].values} for m in loaded_diags]
     assert len(values) >= 1

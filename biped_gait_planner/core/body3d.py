@@ -130,17 +130,21 @@ def _skew(u):
 
 
 # Inside this module vectors are (3, n) and rotations (3, 3, n): a sample's components are
-# rows, so the products below are a few whole-row operations.
+# rows, so the products below are a few whole-row operations. They are written out element
+# by element: a matrix product (BLAS) may round differently from one process to another, and
+# a plan must be the same in the node and in its planning processes, bit for bit.
 
 def _apply(r, u) -> np.ndarray:
-    """Return ``R u`` (3, n) of rotations (3, 3, n) and one vector (3,) or vectors (3, n)."""
+    """Return ``R u`` (3, n) of matrices (3, 3, n) or (3, 3) and a vector (3,) or (3, n)."""
     u = np.asarray(u)
-    return np.einsum('ijn,j->in' if u.ndim == 1 else 'ijn,jn->in', r, u)
+    u = u[:, None] if u.ndim == 1 else u
+    r = r[:, :, None] if r.ndim == 2 else r
+    return r[:, 0] * u[0] + r[:, 1] * u[1] + r[:, 2] * u[2]
 
 
 def _apply_transposed(r, u) -> np.ndarray:
     """Return ``R^T u`` (3, n) of rotations (3, 3, n) and vectors (3, n)."""
-    return np.einsum('jin,jn->in', r, u)
+    return r[0] * u[0] + r[1] * u[1] + r[2] * u[2]
 
 
 def _cross(a, b) -> np.ndarray:
@@ -162,9 +166,9 @@ def _rotate(r, axis, q) -> np.ndarray:
         out[:, i] = c * r[:, i] + s * r[:, j]
         out[:, j] = c * r[:, j] - s * r[:, i]
         return out
-    k = _skew(axis)   # Rodrigues: E = 1 + sin q K + (1 - cos q) K^2
-    rk = np.einsum('ijn,jk->ikn', r, k)
-    return r + s * rk + (1.0 - c) * np.einsum('ijn,jk->ikn', rk, k)
+    e = np.eye(3)[:, :, None] + s * _skew(axis)[:, :, None] + (1.0 - c) * (
+        _skew(axis) @ _skew(axis))[:, :, None]   # Rodrigues: E = 1 + sin q K + (1 - cos q) K^2
+    return np.stack([_apply(r, e[:, j]) for j in range(3)], axis=1)
 
 
 @dataclass(frozen=True)
@@ -262,7 +266,8 @@ def robot_wrench(robot: Robot3D, link_frames) -> Wrench3D:
         f = mass * (ddc + g)
         # I b' + b x I b in the body frame (b = R^T w), turned back to the world.
         w = _apply_transposed(frame.r, frame.w)
-        spin = inertia @ _apply_transposed(frame.r, frame.dw) + _cross(w, inertia @ w)
+        spin = _apply(inertia, _apply_transposed(frame.r, frame.dw)) + _cross(
+            w, _apply(inertia, w))
         force = force + f
         moment = moment + _cross(c, f) + _apply(frame.r, spin)
     return Wrench3D(force.T, moment.T)
