@@ -2,6 +2,9 @@
 
 from pathlib import Path
 
+from biped_gait_planner.core.body3d import frames, read_urdf_3d
+from biped_gait_planner.core.errors import ParameterError
+from biped_gait_planner.core.jet import Jet
 from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.planner import plan_walk
@@ -168,3 +171,65 @@ def test_joint_rates_are_the_derivatives_of_the_angles(walk3d):
     # a flat foot: the ankle roll undoes the hip roll
     np.testing.assert_allclose(s.joint_position[flat, 0], -s.joint_position[flat, 4],
                                atol=1e-12)
+
+
+def test_oblique_and_unnormalised_axes_turn_the_links_as_yourdfpy_does(tmp_path):
+    # the shipped joints turn about coordinate axes (the fast path of body3d._rotate); a
+    # tilted hip roll takes the Rodrigues path, and "0 2 0" must be read as the unit +y
+    text = (ROOT / 'biped.urdf').read_text()
+    roll = text.index('<joint name="left_hip_roll"')
+    knee = text.index('<joint name="left_knee_pitch"')
+    for at, axis in sorted([(roll, '0.8 0.36 0.48'), (knee, '0 2 0')], reverse=True):
+        end = text.index('/>', text.index('<axis', at))
+        text = text[:text.index('<axis', at)] + f'<axis xyz="{axis}"' + text[end:]
+    path = tmp_path / 'oblique.urdf'
+    path.write_text(text)
+    tree = read_urdf_3d(path)
+    axes = {j.name: j.axis for j in tree.joint_limits}
+    np.testing.assert_allclose(axes['left_hip_roll'], [0.8, 0.36, 0.48], atol=1e-15)
+    np.testing.assert_array_equal(axes['left_knee_pitch'], [0.0, 1.0, 0.0])
+    model = yourdfpy.URDF.load(str(path), build_scene_graph=True, load_meshes=False,
+                               build_collision_scene_graph=False)
+    t = np.linspace(0.0, 1.0, 41)
+    h = 1e-6
+    names = list(axes)
+
+    def motion(time):
+        angles = {n: 0.3 * np.sin(2.0 * time + i) for i, n in enumerate(names)}
+        joints = {n: Jet.of((0.3 * np.sin(2.0 * time + i), 0.6 * np.cos(2.0 * time + i),
+                             -1.2 * np.sin(2.0 * time + i))) for i, n in enumerate(names)}
+        base = tuple(Jet.of((c * time ** 2, 2.0 * c * time, 2.0 * c + 0 * time))
+                     for c in (0.1, -0.05, 0.02))
+        pitch = Jet.of((0.2 * np.sin(time), 0.2 * np.cos(time), -0.2 * np.sin(time)))
+        return frames(tree, base, pitch, joints), angles
+
+    now, angles = motion(t)
+    before, after = motion(t - h)[0], motion(t + h)[0]
+    for k in range(0, len(t), 10):
+        model.update_cfg({n: float(q[k]) for n, q in angles.items()})
+        pelvis = now['pelvis']
+        for link in ('left_hip', 'left_shank', 'left_foot', 'right_foot'):
+            local = model.get_transform(link, 'pelvis')
+            world_r = pelvis.r[:, :, k] @ local[:3, :3]
+            world_p = pelvis.p[:, k] + pelvis.r[:, :, k] @ local[:3, 3]
+            np.testing.assert_allclose(now[link].r[:, :, k], world_r, atol=1e-12)
+            np.testing.assert_allclose(now[link].p[:, k], world_p, atol=1e-12)
+    # the recursion's rates are the derivatives of its poses: [w]x = R' R^T, v = p', a = v'
+    for link in ('left_hip', 'left_shank', 'left_foot'):
+        a, b, c = before[link], now[link], after[link]
+        spin = np.einsum('ijn,kjn->ikn', (c.r - a.r) / (2.0 * h), b.r)
+        np.testing.assert_allclose([spin[2, 1], spin[0, 2], spin[1, 0]], b.w, atol=1e-7)
+        np.testing.assert_allclose((c.w - a.w) / (2.0 * h), b.dw, atol=1e-6)
+        np.testing.assert_allclose((c.p - a.p) / (2.0 * h), b.v, atol=1e-7)
+        np.testing.assert_allclose((c.v - a.v) / (2.0 * h), b.a, atol=1e-6)
+
+
+@pytest.mark.parametrize('axis', ['0 0 0', 'nan 0 1'])
+def test_a_zero_or_nan_joint_axis_is_refused_by_name(tmp_path, axis):
+    text = (ROOT / 'biped.urdf').read_text()
+    at = text.index('<axis', text.index('<joint name="left_hip_roll"'))
+    text = text[:at] + f'<axis xyz="{axis}"' + text[text.index('/>', at):]
+    path = tmp_path / 'bad.urdf'
+    path.write_text(text)
+    with pytest.raises(ParameterError, match='left_hip_roll has the axis'):
+        read_urdf_3d(path)

@@ -69,9 +69,21 @@ def _floats(text, count=3):
     return np.array(values)
 
 
+def _unit_axis(joint):
+    """Return a moving joint's axis, made unit length as URDF asks (``1 0 0`` if absent)."""
+    element = joint.find('axis')
+    axis = _floats('1 0 0' if element is None else element.get('xyz'))
+    length = float(np.linalg.norm(axis))
+    if not length > 0.0 or not np.isfinite(length):
+        name = joint.get('name')
+        raise ValueError(f'joint {name} has the axis {axis.tolist()} (must be a finite '
+                         'non-zero vector)')
+    return axis / length
+
+
 def read_urdf_3d(path) -> Robot3D:
     """
-    Read a URDF tree rooted at ``pelvis`` (joint origins without rotation).
+    Read a URDF tree rooted at ``pelvis`` (joint origins without rotation, axes made unit).
 
     Raises
     ------
@@ -100,7 +112,7 @@ def read_urdf_3d(path) -> Robot3D:
             if origin is not None and np.any(_floats(origin.get('rpy'))):
                 raise ValueError(f"joint {j.get('name')} has a rotated origin")
             limit = j.find('limit')
-            axis = None if j.get('type') == 'fixed' else _floats(j.find('axis').get('xyz'))
+            axis = None if j.get('type') == 'fixed' else _unit_axis(j)
             joint = Joint3D(j.get('name'), j.find('parent').get('link'),
                             j.find('child').get('link'),
                             _floats(None if origin is None else origin.get('xyz')), axis,
@@ -166,8 +178,8 @@ def _rotate(r, axis, q) -> np.ndarray:
         out[:, i] = c * r[:, i] + s * r[:, j]
         out[:, j] = c * r[:, j] - s * r[:, i]
         return out
-    e = np.eye(3)[:, :, None] + s * _skew(axis)[:, :, None] + (1.0 - c) * (
-        _skew(axis) @ _skew(axis))[:, :, None]   # Rodrigues: E = 1 + sin q K + (1 - cos q) K^2
+    skew = _skew(axis)   # Rodrigues: E = 1 + sin q K + (1 - cos q) K^2
+    e = np.eye(3)[:, :, None] + s * skew[:, :, None] + (1.0 - c) * (skew @ skew)[:, :, None]
     return np.stack([_apply(r, e[:, j]) for j in range(3)], axis=1)
 
 
