@@ -47,23 +47,15 @@ def _alive(pid):
         return f.read().split(')')[-1].split()[0] != 'Z'
 
 
-#: Plans in the worker and in this process agree to this. They were bit-equal in every run,
-#: but one: under make test-loaded with pytest-xdist, the 3D walk's hip_y differed by 2.6e-14 m
-#: (the same figure in two runs; not reproduced by warming this process's caches first).
-#: The cause is open; verify compares re-planned bags with a tolerance far above it.
-AGREE_M = 1e-12
-
-
 def _same(a, b):
     t = a.grid(1000.0)
     sa, sb = a.sample(t), b.sample(t)
     for name in ('position', 'velocity', 'acceleration', 'joint_position', 'zmp_x_m'):
-        np.testing.assert_allclose(getattr(sa, name), getattr(sb, name), rtol=0, atol=AGREE_M)
+        # bit for bit: a plan depends on its request only, not on what the process planned
+        # before it (under pytest-xdist this process has planned other tests' walks)
+        np.testing.assert_array_equal(getattr(sa, name), getattr(sb, name))
     assert a.infeasibility == b.infeasibility
-    assert a.summary.keys() == b.summary.keys()
-    for key, value in a.summary.items():
-        other = b.summary[key]
-        assert value == other or abs(value - other) <= AGREE_M, key
+    assert a.summary == b.summary
 
 
 def test_plans_in_the_worker_equal_plans_in_the_process(worker):

@@ -2,6 +2,7 @@
 
 import json
 
+from biped_gait_planner.core import swings
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.legs import leg_fk
 from biped_gait_planner.core.params import GaitParams
@@ -133,6 +134,22 @@ def test_request_round_trip_replans_the_identical_walk():
         again = plan_from_request(load(text(takeover.request)))
         np.testing.assert_array_equal(again.sample(t).joint_position,
                                       takeover.sample(t).joint_position)
+
+
+@pytest.mark.parametrize('lateral', [False, True])
+def test_a_plan_does_not_depend_on_what_was_planned_before(lateral):
+    # the swing cache's keys round to 12 digits: walks from other starts fill it with swings
+    # 1e-16 m apart from this walk's; re-planned after them, the walk must be the same bit for
+    # bit (it was 2.6e-14 m off, 8.7e-12 m sagittal, when its swings came from their entries)
+    params = GaitParams().with_overrides({'walk.lateral': lateral})
+    t = np.linspace(0.0, 5.0, 1001)
+    swings.SWINGS.clear()
+    alone = plan_walk(params, start_x_m=0.5, goal_x_m=2.5).sample(t).position
+    for start in (0.1, 0.3, 0.6, 1.3):
+        swings.SWINGS.clear()
+        plan_walk(params, start_x_m=start, goal_x_m=start + 1.0)
+        after = plan_walk(params, start_x_m=0.5, goal_x_m=2.5).sample(t).position
+        np.testing.assert_array_equal(after, alone, err_msg=f'after a walk from {start} m')
 
 
 def test_ik_then_fk_returns_the_planned_poses(table1_walk):

@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import PlanningError
 from .params import StepTimes
-from .step import foot_geometry, swing_knots, swing_trajectory
+from .step import foot_geometry, Foothold, swing_knots, swing_trajectory
 
 #: The swing check, sampled every CHECK_INTERVAL_S, asks this much more than
 #: terrain.clearance_m, so that the sole keeps the clearance between the samples too.
@@ -29,6 +29,8 @@ CHECK_INTERVAL_S = 0.002
 GROUND_TOLERANCE_M = 1e-6
 #: How many distinct swings (parameters and shape) are kept between plans.
 SWING_CACHE_SIZE = 256
+#: The digits (m, rad) a cached swing's footholds and apex are rounded to, relative to its start.
+SWING_KEY_DIGITS = 12
 
 
 def _apex(params, ground, k_start, k_support, k_end, s, geometry):
@@ -209,6 +211,11 @@ class _SwingCache:
                 self._items.move_to_end(key)
             return item
 
+    def clear(self) -> None:
+        """Forget every swing."""
+        with self._lock:
+            self._items.clear()
+
     def put(self, key, swing, report) -> None:
         """Keep ``swing`` (and its level-ground clearance ``report``, or None)."""
         with self._lock:
@@ -278,15 +285,19 @@ def plan_swing(params, ground, footholds, s, geometry):
     params_key = _swing_key(params)
     t0 = StepTimes.of(params.timing).start_s(s)
     for apex_x, apex_z in _apex_candidates(params, start, end, apex_x, apex_z, level):
-        key = (params_key,) + tuple(round(v, 12) for v in (
+        # The swing is built from its key's rounded numbers, so it is a function of its key:
+        # a plan never depends on which near-equal swing (1e-16 apart) filled the cache first.
+        shape = tuple(round(v, SWING_KEY_DIGITS) for v in (
             end.x_m - x0, start.height_m, start.slope_rad, end.height_m, end.slope_rad,
             apex_x - x0, apex_z))
+        key = (params_key,) + shape
         cached = SWINGS.get(key)
         if cached is None:
+            length, height0, slope0, height1, slope1, local_apex_x, local_apex_z = shape
             try:
-                local = swing_knots(params, replace(start, x_m=0.0),
-                                    replace(end, x_m=end.x_m - x0), apex_x - x0, apex_z,
-                                    step=s + 1)
+                local = swing_knots(params, Foothold(0.0, height0, slope0),
+                                    Foothold(length, height1, slope1), local_apex_x,
+                                    local_apex_z, step=s + 1)
             except PlanningError as exc:
                 first_error = first_error or exc
                 continue
