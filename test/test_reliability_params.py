@@ -83,34 +83,80 @@ def _local_plan(params, prev, stamp, goal_x):
         return None, exc
 
 
-def _plannable(rng, current, initial):
+def _takeover_stamps(prev):
+    """
+    Return the stamps at which the node may start a walk that continues ``prev``.
+
+    They are its step boundaries but the last swing's (a takeover there that cannot be planned
+    lets the walk stand first), and one after it stands. Of the boundaries in stride, which
+    differ little (the walk's steps are alike), the first and the last two are taken.
+    """
+    plan, start_ns, _ = prev
+    times = list(plan.boundary_times_s()[:-1])
+    times = times[:3] + times[max(3, len(times) - 2):] + [plan.duration_s + 1.0]
+    return [start_ns + int(round(t * 1e9)) for t in times]
+
+
+def _next_goal(state):
+    """
+    Return a goal 0.8 m ahead of the hip streamed now, and 0.2 m or more past the last one.
+
+    The walks stay short, wherever the stream is when the request comes (a goal moved on by a
+    fixed distance per request would leave the walk behind it, and a walk of 60 steps).
+    """
+    if state['prev'] is None:
+        return state['goal_x'] + 0.8
+    plan, start_ns, _ = state['prev']
+    t = min(max((time.time_ns() - start_ns) * 1e-9, 0.0), plan.duration_s)
+    hip_x = float(plan.sample(np.array([t])).position[0, HIP_X])
+    return round(max(state['goal_x'] + 0.2, hip_x + 0.8), 3)
+
+
+def _plannable(rng, current, initial, prev, goal_x):
     """
     Return values back at ``initial`` except up to three fuzzed ones, valid together.
 
-    Valid means a walk of the request's length (0.8 m) from rest, and one taking over a walk
-    of the initial values at a step boundary, can be planned with them:
-    fuzzed values that make every walk infeasible (a long double support, a short foot, ...)
-    are dropped first, so most requests are valid ones and the plans compared are many.
+    Valid means the node can plan the request to ``goal_x`` with them wherever it continues
+    ``prev``, the walk it streams (None: it stands at x = -1): at each step boundary the
+    node may take over at, and after that walk stands. Fuzzed values that make the walk
+    infeasible there (a long double support, a short foot, offsets of another hip.mode taking
+    over a walk in stride, ...) are dropped first, so most requests are valid ones and the
+    plans compared are many; when none is left the request is sent anyway (its refusal must
+    then be one the model gives too).
     """
     changed = [n for n in current if current[n] != initial[n] and n != 'stream.autostart']
     keep = rng.sample(changed, min(3, len(changed)))
+    stamps = [0] if prev is None else _takeover_stamps(prev)
     while True:
         candidate = dict(initial)
         candidate.update({n: current[n] for n in keep})
         candidate['stream.autostart'] = True
         try:
             params = GaitParams.from_mapping(candidate)
-            plan_walk(params, start_x_m=0.0, goal_x_m=0.8)
-            # ... and taking over, at a step boundary, a walk of the node's initial parameters
-            # (the node continues the streamed walk: e.g. hip.mode offsets taking over a zmp
-            # walk leaves the double support by 70 mm)
-            base = plan_walk(GaitParams.from_mapping(dict(initial, **{
-                'stream.autostart': True})), start_x_m=0.0, goal_x_m=2.0)
-            state = base.boundary_state(base.swing_start_s[min(2, len(base.swing_start_s) - 1)])
-            plan_walk(params, start=state, goal_x_m=float(state.hip_x[0]) + 0.8)
+            for stamp in stamps:
+                _, err = _local_plan(params, prev, stamp, goal_x)
+                if err is not None:
+                    raise err
             return candidate, keep
         except (ParameterError, PlanningError):
+            if not keep:
+                return candidate, keep
             keep.pop()
+
+
+def _model_refusals(params, prev, sent_ns, goal_x):
+    """Return the reasons the model refuses the request for, from each state the node may use."""
+    reasons, base = set(), prev
+    while base is not None and len(reasons) < 50:
+        plan, start_ns, older = base
+        times = list(plan.boundary_times_s()) + [plan.duration_s + 1.0]
+        for stamp in (start_ns + int(round(t * 1e9)) for t in times):
+            if stamp >= sent_ns:
+                _, err = _local_plan(params, base, stamp, goal_x)
+                if err is not None:
+                    reasons.add(str(err))
+        base = older
+    return reasons
 
 
 def _transient_refusals(log):
@@ -121,7 +167,8 @@ def _transient_refusals(log):
 def _check_plan(node, current, state):
     """Plan through ~/plan and compare with the walk re-planned from the model."""
     services = node['services']
-    target, keep = _plannable(state['rng'], current, state['initial'])
+    goal_x = _next_goal(state)
+    target, keep = _plannable(state['rng'], current, state['initial'], state['prev'], goal_x)
     kinds = {s.name: ROS_KIND[s.kind] for s in PARAMETER_SPECS}
     msgs = [param_msg(n, v, kinds[n]) for n, v in target.items() if current[n] != v]
     if msgs:
@@ -132,7 +179,6 @@ def _check_plan(node, current, state):
     current.update(target)
     state['kept'] += len(keep)
     params = GaitParams.from_mapping(current)
-    goal_x = state['goal_x'] + 0.8
     req = GetPlan.Request()
     req.start.pose.position.x = -1.0
     req.goal.pose.position.x = goal_x
@@ -141,6 +187,7 @@ def _check_plan(node, current, state):
     # takeover boundary passed while planning` (a loaded machine) is retried, as a client
     # would, for up to 20 s: the request was valid.
     deadline = time.monotonic() + 20.0
+    sent_ns = time.time_ns()
     while True:
         retried = _transient_refusals(node['log'])
         res, _ = services.call(GetPlan, 'plan', req, timeout=30.0)
@@ -151,11 +198,20 @@ def _check_plan(node, current, state):
         state['busy'] = state.get('busy', 0) + 1
         time.sleep(0.3)
     if not path.poses:
-        # The node could not plan: then neither can the model, from any base state it may use.
-        local, err = _local_plan(params, state['prev'], stamp_ns(path), goal_x) \
-            if state['prev'] is None else (None, 'unknown base')
-        if state['prev'] is None:
-            assert local is None, 'the node refused a walk that the model plans'
+        # The node could not plan: its reason must be one the model gives too, planning the
+        # request from a state the node may have continued (from x = -1 before any walk).
+        refusals = [ln[ln.index(' rejected: ') + 11:] for ln in node['log'].read_text()
+                    .splitlines() if '~/plan (' in ln and ' rejected: ' in ln]
+        assert refusals, 'an empty path, and no refusal logged'
+        if 'takeover boundary passed' in refusals[-1] or refusals[-1].startswith('busy'):
+            state['transient'] = state.get('transient', 0) + 1
+        elif state['prev'] is None:
+            _, err = _local_plan(params, None, 0, goal_x)
+            assert err is not None, 'the node refused a walk that the model plans'
+            assert str(err) == refusals[-1], (str(err), refusals[-1])
+        else:
+            model = _model_refusals(params, state['prev'], sent_ns, goal_x)
+            assert refusals[-1] in model, (refusals[-1], model)
         state['refused'] += 1
         return
     stamp = stamp_ns(path)
@@ -245,14 +301,17 @@ def test_parameter_fuzzing_through_the_services(node):
     assert counts['batched'] > 50 and counts['atomic'] > 50 and counts['read_only'] > 20
     refusals = [ln[ln.index('~/plan'):][:300] for ln in node['log'].read_text().splitlines()
                 if '~/plan (' in ln and ' rejected: ' in ln]
-    assert state['checked'] >= 15 and state['kept'] >= 20, (state['checked'], state['kept'],
-                                                            refusals[-12:])
+    # The values sent are valid wherever the node continues its walk: >= 80% are planned (the
+    # others are refusals the model gives too, for a walk it did not expect the node to continue).
+    requests = state['checked'] + state['refused']
+    assert state['checked'] >= 15 and state['checked'] >= 0.8 * requests \
+        and state['kept'] >= 20, (state['checked'], requests, state['kept'], refusals[-12:])
     # Every refusal is one the planner names (a feasibility or parameter rule), none a crash.
     assert not [r for r in refusals if 'the planner failed (' in r], refusals
     _check_stream(cart, node['joints'], state['segments'], node['log'].read_text()[-6000:])
     assert proc.poll() is None
     print('param fuzz', counts, 'plans checked', state['checked'], 'refused', state['refused'],
-          'busy retried', state.get('busy', 0),
+          'busy retried', state.get('busy', 0), 'transient', state.get('transient', 0),
           'fuzzed values in checked plans', state['kept'], 'refusals', refusals)
 
 
