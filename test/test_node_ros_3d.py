@@ -398,7 +398,8 @@ def test_turning_walk_lateral_off_starts_the_next_walk_from_the_standing_pose(ru
                     10.0)
     assert _set(running, 'walk.lateral', False).successful
     try:
-        sagittal = _plan(running, _hip_x(running) + 4.0)  # beyond the 3D walk's goal
+        goal_x = _hip_x(running) + 4.0  # beyond the 3D walk's goal
+        sagittal = _plan(running, goal_x)
         assert len(sagittal.poses), running['log'].read_text()[-2000:]
         at = stamp_ns(sagittal)
         assert wait_for(lambda: 'no takeover across the change' in running['log'].read_text(),
@@ -417,7 +418,17 @@ def test_turning_walk_lateral_off_starts_the_next_walk_from_the_standing_pose(ru
         last = before[-1]
         assert max(abs(v) for v in last.velocity) < 1e-5 and abs(last.position[HIP_Y]) < 1e-6
         np.testing.assert_allclose(after[0].position, last.position[:9], rtol=0, atol=1e-6)
-        assert max(abs(v) for v in after[0].velocity) < 1e-9
+        # ... at rest: what is received is the sagittal walk planned here from standing at the
+        # 3D walk's end (a loaded machine may lose a sample of a 1 kHz topic, the first too:
+        # each one received is compared at its own time).
+        params = load_params(TABLE1).with_overrides(dict(CORE, **{'walk.lateral': False}))
+        local = plan_walk(params, start_x_m=last.position[HIP_X], goal_x_m=goal_x)
+        want = local.sample(np.array([(stamp_ns(m) - at) * 1e-9 for m in after]))
+        assert np.abs(local.sample(np.array([0.0])).velocity).max() < 1e-9
+        np.testing.assert_allclose([m.position for m in after], want.position, rtol=0,
+                                   atol=1e-6)
+        np.testing.assert_allclose([m.velocity for m in after], want.velocity, rtol=0,
+                                   atol=1e-5)
     finally:
         assert _set(running, 'walk.lateral', True).successful
 
