@@ -83,6 +83,12 @@ def _local_plan(params, prev, stamp, goal_x):
         return None, exc
 
 
+def _stamps(prev, times):
+    """Return the stamps of walks continuing ``prev`` at ``times``, and one after it stands."""
+    plan, start_ns, _ = prev
+    return [start_ns + int(round(t * 1e9)) for t in list(times) + [plan.duration_s + 1.0]]
+
+
 def _takeover_stamps(prev):
     """
     Return the stamps at which the node may start a walk that continues ``prev``.
@@ -91,10 +97,8 @@ def _takeover_stamps(prev):
     lets the walk stand first), and one after it stands. Of the boundaries in stride, which
     differ little (the walk's steps are alike), the first and the last two are taken.
     """
-    plan, start_ns, _ = prev
-    times = list(plan.boundary_times_s()[:-1])
-    times = times[:3] + times[max(3, len(times) - 2):] + [plan.duration_s + 1.0]
-    return [start_ns + int(round(t * 1e9)) for t in times]
+    times = list(prev[0].boundary_times_s()[:-1])
+    return _stamps(prev, times[:3] + times[max(3, len(times) - 2):])
 
 
 def _next_goal(state):
@@ -108,7 +112,7 @@ def _next_goal(state):
         return state['goal_x'] + 0.8
     plan, start_ns, _ = state['prev']
     t = min(max((time.time_ns() - start_ns) * 1e-9, 0.0), plan.duration_s)
-    hip_x = float(plan.sample(np.array([t])).position[0, HIP_X])
+    hip_x = float(plan.sample_cartesian(np.array([t]))[0][0, HIP_X])
     return round(max(state['goal_x'] + 0.2, hip_x + 0.8), 3)
 
 
@@ -145,18 +149,29 @@ def _plannable(rng, current, initial, prev, goal_x):
 
 
 def _model_refusals(params, prev, sent_ns, goal_x):
-    """Return the reasons the model refuses the request for, from each state the node may use."""
+    """
+    Return the reasons the model refuses the request for, from each state the node may use.
+
+    That is every boundary after ``sent_ns`` of the walk streamed and of the (up to 3) walks
+    before it that it may have replaced, and standing after each, as ``_check_plan`` looks.
+    """
     reasons, base = set(), prev
-    while base is not None and len(reasons) < 50:
-        plan, start_ns, older = base
-        times = list(plan.boundary_times_s()) + [plan.duration_s + 1.0]
-        for stamp in (start_ns + int(round(t * 1e9)) for t in times):
+    for _ in range(4):
+        if base is None:
+            break
+        for stamp in _stamps(base, base[0].boundary_times_s()):
             if stamp >= sent_ns:
                 _, err = _local_plan(params, base, stamp, goal_x)
                 if err is not None:
                     reasons.add(str(err))
-        base = older
+        base = base[2]
     return reasons
+
+
+def _refusals(log):
+    """Return the reasons of the ~/plan refusals the node has logged."""
+    return [ln[ln.index(' rejected: ') + 11:] for ln in log.read_text().splitlines()
+            if '~/plan (' in ln and ' rejected: ' in ln]
 
 
 def _transient_refusals(log):
@@ -190,6 +205,7 @@ def _check_plan(node, current, state):
     sent_ns = time.time_ns()
     while True:
         retried = _transient_refusals(node['log'])
+        logged = len(_refusals(node['log']))
         res, _ = services.call(GetPlan, 'plan', req, timeout=30.0)
         path = res.plan
         if path.poses or time.monotonic() > deadline \
@@ -200,18 +216,18 @@ def _check_plan(node, current, state):
     if not path.poses:
         # The node could not plan: its reason must be one the model gives too, planning the
         # request from a state the node may have continued (from x = -1 before any walk).
-        refusals = [ln[ln.index(' rejected: ') + 11:] for ln in node['log'].read_text()
-                    .splitlines() if '~/plan (' in ln and ' rejected: ' in ln]
-        assert refusals, 'an empty path, and no refusal logged'
-        if 'takeover boundary passed' in refusals[-1] or refusals[-1].startswith('busy'):
+        assert wait_for(lambda: len(_refusals(node['log'])) > logged, 10.0), \
+            'an empty path, and no refusal logged'
+        reason = _refusals(node['log'])[logged]   # this request's
+        if 'takeover boundary passed' in reason or reason.startswith('busy'):
             state['transient'] = state.get('transient', 0) + 1
         elif state['prev'] is None:
             _, err = _local_plan(params, None, 0, goal_x)
             assert err is not None, 'the node refused a walk that the model plans'
-            assert str(err) == refusals[-1], (str(err), refusals[-1])
+            assert str(err) == reason, (str(err), reason)
         else:
             model = _model_refusals(params, state['prev'], sent_ns, goal_x)
-            assert refusals[-1] in model, (refusals[-1], model)
+            assert reason in model, (reason, model)
         state['refused'] += 1
         return
     stamp = stamp_ns(path)
@@ -299,8 +315,7 @@ def test_parameter_fuzzing_through_the_services(node):
             else final[name] == value, name
     assert counts['updates'] >= 1000 and counts['accepted'] > 300 and counts['rejected'] > 300
     assert counts['batched'] > 50 and counts['atomic'] > 50 and counts['read_only'] > 20
-    refusals = [ln[ln.index('~/plan'):][:300] for ln in node['log'].read_text().splitlines()
-                if '~/plan (' in ln and ' rejected: ' in ln]
+    refusals = _refusals(node['log'])
     # The values sent are valid wherever the node continues its walk: >= 80% are planned (the
     # others are refusals the model gives too, for a walk it did not expect the node to continue).
     requests = state['checked'] + state['refused']
