@@ -197,6 +197,31 @@ def test_parameter_updates_rejected_with_reasons_and_accepted(running):
     assert _set(running, 'step.length_m', 0.25).successful
 
 
+def _warnings(running):
+    return [ln for ln in running['log'].read_text().splitlines()
+            if 'parameter update rejected: ' in ln]
+
+
+@pytest.mark.parametrize('name, value, says', [
+    ('stream.rate_hz', 5000.0, 'stream.rate_hz = 5000.0'),           # the descriptor's range
+    ('hip.liftoff_offset_m', -0.1, 'must be > 0'),                    # a rule of the core
+    ('timing.apex_time_s', 0.1, 'timing.double_support_s'),           # cross-parameter
+    ('record.directory', '/tmp/elsewhere', 'read-only'),              # read-only
+    ('walk.method', 'two', 'walk.method'),                            # the wrong type
+    ('walk.no_such_parameter', 1.0, 'not a parameter of gait_planner'),  # undeclared
+])
+def test_every_refused_parameter_change_is_one_warn_line_in_the_log(running, name, value, says):
+    """The caller gets the reason, and the node's log says the same in one WARN line."""
+    before = _warnings(running)
+    res = _set(running, name, value)
+    assert not res.successful and name in res.reason
+    assert wait_for(lambda: len(_warnings(running)) > len(before), 5.0), res.reason
+    time.sleep(0.3)  # a second line, were there one, would be written by now
+    (line,) = _warnings(running)[len(before):]
+    assert '[WARN]' in line and name in line and repr(value) in line and says in line, line
+    assert line.endswith(res.reason), (line, res.reason)
+
+
 def test_bad_requests_get_an_empty_path_and_the_stream_goes_on(running):
     subs = running['subs']
     planned_before = running['log'].read_text().count(' steps, ')  # 'walk N (...): S steps, '
@@ -220,6 +245,28 @@ def test_bad_requests_get_an_empty_path_and_the_stream_goes_on(running):
     assert log.count(' steps, ') == planned_before  # no new walk: the previous plan is kept
     assert 'goal.pose = (nan' in log and 'must be finite' in log and 'behind' in log
     assert 'more than the maximum 10000' in log and "must be stream.frame_id ('odom')" in log
+
+
+@pytest.mark.parametrize('field, set_field, says', [
+    ('goal.pose.position.y', lambda r: setattr(r.goal.pose.position, 'y', 1.0),
+     'goal.pose.position.y = 1.0: must be 0'),
+    ('goal.pose.orientation', lambda r: (setattr(r.goal.pose.orientation, 'z', math.sin(0.5)),
+                                         setattr(r.goal.pose.orientation, 'w', math.cos(0.5))),
+     'goal.pose.orientation = (0.0, 0.0, 0.479'),
+    ('start.pose.position.y', lambda r: setattr(r.start.pose.position, 'y', -0.2),
+     'start.pose.position.y = -0.2: must be 0'),
+])
+def test_a_goal_off_the_x_axis_or_turned_is_refused_naming_the_field(running, field, set_field,
+                                                                     says):
+    """Until walking in the plane, y and the heading are refused, not silently dropped."""
+    req = GetPlan.Request()
+    req.start.header.frame_id = req.goal.header.frame_id = 'odom'
+    req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
+    req.goal.pose.position.x = 3.5
+    set_field(req)
+    n = running['log'].read_text().count(says)
+    assert len(running['client'].call(GetPlan, f'{NODE}/plan', req).plan.poses) == 0
+    assert wait_for(lambda: running['log'].read_text().count(says) > n, 5.0), field
 
 
 def test_takeover_mid_walk_has_no_jump(running):

@@ -184,6 +184,23 @@ class GaitPlannerNode(Node):
             raise UndeclaredParameterError(names)
         return super()._check_undeclared_parameters(parameter_list)
 
+    def _set_parameters_atomically(self, parameter_list):
+        """
+        Set parameters as rclpy does; log every refused change as one WARN line.
+
+        rclpy refuses a value outside its descriptor (range, type, read-only) or an undeclared
+        name before ``_on_set_parameters`` runs, so the WARN is written here, where every
+        refusal of an update passes: single or cross-parameter, ``name = value: rule``.
+        """
+        try:
+            result = super()._set_parameters_atomically(parameter_list)
+        except UndeclaredParameterError as exc:
+            self.get_logger().warning(f'parameter update rejected: {exc}')
+            raise
+        if not result.successful:
+            self.get_logger().warning(f'parameter update rejected: {result.reason}')
+        return result
+
     def _apply_descriptor(self, parameter, descriptor=None, check_read_only=True):
         """Check a value against its descriptor; a refusal says ``name = value: rule``."""
         result = super()._apply_descriptor(parameter, descriptor, check_read_only)
@@ -195,7 +212,6 @@ class GaitPlannerNode(Node):
         """Run on an executor thread: validate an update as a whole; apply it to next plans."""
         new, reason, updates = checked_update(self, params)
         if new is None and reason:
-            self.get_logger().warning(f'parameter update rejected: {reason}')
             return SetParametersResult(successful=False, reason=reason)
         if new is not None:
             self._params = new  # read once per request: no lock (a plan may hold it for long)

@@ -2,12 +2,20 @@
 The ~/plan request as the node reads it: which start, which goal, and how the log names it.
 
 An empty start (no frame, position zero) means "from where the robot is"; a start or goal
-in another frame than ``stream.frame_id``, or not finite, is refused naming the field.
+in another frame than ``stream.frame_id``, or not finite, is refused naming the field. The walk
+runs along +x: until walking in the plane comes (SPEC 16), a start or goal off the x axis
+(``position.y``) or turned (an orientation other than the identity) is refused naming the
+field, rather than walked to its x alone. ``position.z`` is not read: the terrain sets the
+height.
 """
 
 import math
 
 from ..stream.session import RequestError
+
+#: How far off the x axis (m), and how far from the identity rotation (quaternion x, y, z), a
+#: pose may be and still be read as on the axis, facing +x (float noise of a caller's maths).
+AXIS_TOLERANCE = 1e-9
 
 
 def _finite(pose_stamped) -> bool:
@@ -19,6 +27,18 @@ def is_empty(pose_stamped) -> bool:
     """Return True for a pose left as constructed: no frame, position zero (any rotation)."""
     p = pose_stamped.pose.position
     return pose_stamped.header.frame_id == '' and not any((p.x, p.y, p.z))
+
+
+def _check_on_axis(label: str, pose_stamped) -> None:
+    """Refuse a pose off the x axis or turned, naming the field (the walk runs along +x)."""
+    p, o = pose_stamped.pose.position, pose_stamped.pose.orientation
+    if abs(p.y) > AXIS_TOLERANCE:
+        raise RequestError(f'{label}.pose.position.y = {p.y!r}: must be 0 (the walk runs '
+                           'along x; goals off the x axis are not walked to yet)')
+    if max(abs(o.x), abs(o.y), abs(o.z)) > AXIS_TOLERANCE:
+        raise RequestError(f'{label}.pose.orientation = ({o.x!r}, {o.y!r}, {o.z!r}, {o.w!r}): '
+                           'must be the identity rotation (x = y = z = 0; the walk faces +x, '
+                           'headings are not walked to yet)')
 
 
 def start_and_goal(request, frame_id):
@@ -36,6 +56,7 @@ def start_and_goal(request, frame_id):
             p = pose.pose.position
             raise RequestError(f'{label}.pose = ({p.x!r}, {p.y!r}, {p.z!r}, ...): must be '
                                'finite (no NaN or inf)')
+        _check_on_axis(label, pose)
     start_x = None if is_empty(request.start) else float(request.start.pose.position.x)
     goal_x = float(request.goal.pose.position.x)
     both_empty = start_x is None and is_empty(request.goal)
