@@ -4,11 +4,16 @@ Tests of verify_bag on bags of real planned walks, written the way the node writ
 The bag is recorded with BagRecorder from the node's own sample source (the streamer's
 ``Segment``: vectorised ``plan.sample`` on the exact stamp grid), as JointState CDR bytes packed
 by ``JointStateTemplate`` with the node's custom data keys; then one value (or one stamp) is
-changed in a copy and verify must name exactly that sample.
+changed in a copy and verify must name exactly that sample. ``biped_gait verify BAG...`` is run
+as a process on several such bags (one good and one tampered, or what is no bag at all).
 """
 
+import dataclasses
 import json
+import os
 from pathlib import Path
+import subprocess
+import sys
 
 from biped_gait_planner.bag import recorder as recorder_module
 from biped_gait_planner.bag.convert import JointStateTemplate
@@ -19,6 +24,7 @@ from biped_gait_planner.bag.qos import QosSpec
 from biped_gait_planner.bag.reader import BagReader
 from biped_gait_planner.bag.recorder import BagRecorder
 from biped_gait_planner.bag.verify import verify_bag
+from biped_gait_planner.bag.verify_many import BagVerdict, verify_bags, VerifyReport
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
 from biped_gait_planner.core.params import load_params
@@ -343,3 +349,147 @@ def test_a_bag_recorded_before_the_3d_walk_replans_sagittal(tmp_path, plan, monk
     assert result.ok, result.describe()
     assert seen == [False]
     assert result.samples_by_topic[SETPOINTS] == total
+
+
+def _verify_cli(*args):
+    """Run ``biped_gait verify`` as a process, as a user does."""
+    return subprocess.run([sys.executable, '-m', 'biped_gait_planner.cli.main', 'verify',
+                           *map(str, args)], capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT)
+
+
+TAMPERED = (SETPOINTS, 300, 'hip_z')
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory, plan, plan3d):
+    """Return two honest bags, sagittal and 3D, and one with a position changed by 1 um."""
+    root = tmp_path_factory.mktemp('bags')
+    col = CARTESIAN_CHANNELS.index(TAMPERED[2])
+
+    def alter(topic, k, stamp, pos, vel):
+        if (topic, k) == TAMPERED[:2]:
+            pos[col] += 1e-6
+        return stamp
+    return {'good': record_walk(root / 'good', plan)[0],
+            'good3d': record_walk(root / 'good3d', plan3d)[0],
+            'tampered': record_walk(root / 'tampered', plan, alter=alter)[0]}
+
+
+def test_verify_of_two_good_bags_prints_two_pass_lines(bags):
+    res = _verify_cli(bags['good'], bags['good3d'])
+    assert (res.returncode, res.stderr) == (0, ''), res
+    assert res.stdout.splitlines() == [verify_bag(bags['good']).describe(),
+                                       verify_bag(bags['good3d']).describe()]
+    assert res.stdout.startswith(f'PASS {bags["good"]}: ')
+
+
+def test_verify_fails_the_tampered_bag_and_still_verifies_the_good_one(bags):
+    res = _verify_cli(bags['tampered'], bags['good'])
+    assert (res.returncode, res.stderr) == (1, ''), res
+    fail, passed = res.stdout.splitlines()
+    assert fail == verify_bag(bags['tampered']).describe()
+    assert fail.startswith(f'FAIL {bags["tampered"]}: 1 of ')
+    assert f'{SETPOINTS} sample 300 ' in fail and 'hip_z position' in fail
+    assert passed == verify_bag(bags['good']).describe()
+    assert passed.startswith(f'PASS {bags["good"]}: ')
+
+
+def test_verify_names_each_path_that_is_no_bag_and_verifies_the_rest(bags, tmp_path):
+    missing, plain, empty = tmp_path / 'missing', tmp_path / 'notes.txt', tmp_path / 'empty'
+    plain.write_text('not a bag\n')
+    empty.mkdir()
+    res = _verify_cli(missing, plain, empty, bags['good'])
+    assert (res.returncode, res.stderr) == (1, ''), res
+    lines = res.stdout.splitlines()
+    assert lines[:2] == [f'FAIL {missing}: no such bag',
+                         f'FAIL {plain}: not a bag folder (expected a folder with '
+                         'metadata.yaml and a .mcap or .db3 file)']
+    assert lines[2].startswith(f'FAIL {empty}: metadata.yaml is missing')
+    assert lines[2].endswith(f'"biped_gait recover {empty}"')
+    assert lines[3].startswith(f'PASS {bags["good"]}: ') and len(lines) == 4
+    # A bag of something that is no walk: its custom data lack the plan.
+    rec = BagRecorder(tmp_path / 'plain', custom_data={'x': 'y'})
+    rec.close()
+    res = _verify_cli(rec.path)
+    assert res.returncode == 1 and res.stdout.startswith(
+        f"FAIL {rec.path}: custom_data has no 'gait_planner.request'"), res
+
+
+def test_verify_json_summary_per_bag_and_totals(bags, tmp_path):
+    out, missing = tmp_path / 'summary.json', tmp_path / 'missing'
+    res = _verify_cli(bags['good'], bags['tampered'], missing, '--json', out)
+    assert res.returncode == 1, res
+    summary = json.loads(out.read_text())
+    assert len(res.stdout.splitlines()) == 3
+    assert [b['line'] for b in summary['bags']] == res.stdout.splitlines()
+    good, tampered = verify_bag(bags['good']), verify_bag(bags['tampered'])
+    assert summary['passed'] is False
+    assert summary['totals'] == {
+        'bags': 3, 'passed': 1, 'failed': 2, 'errors': 1,
+        'samples': good.samples_compared + tampered.samples_compared,
+        'values': good.values_compared + tampered.values_compared, 'differing_values': 1,
+        'largest_deviation': tampered.largest_deviation}
+    first, second, third = summary['bags']
+    assert set(first) == set(second) == set(third) == {
+        'bag', 'path', 'passed', 'line', 'error', 'reason', 'samples', 'values',
+        'differing_values', 'largest_deviation', 'largest', 'first_difference',
+        'samples_by_topic', 'largest_by_topic'}
+    assert first['bag'] == first['path'] == str(bags['good'])
+    assert (first['passed'], first['error'], first['reason']) == (True, None, None)
+    assert first['samples'] == good.samples_compared and first['values'] == good.values_compared
+    assert first['largest_deviation'] == good.largest_deviation
+    assert first['largest']['topic'] == good.largest.topic == TRAJECTORY
+    assert first['first_difference'] is None
+    assert first['samples_by_topic'] == good.samples_by_topic
+    assert second['passed'] is False and second['differing_values'] == 1
+    diff = second['first_difference']
+    assert (diff['topic'], diff['index'], diff['channel'], diff['field']) == \
+        TAMPERED + ('position',)
+    assert diff['deviation'] == pytest.approx(1e-6, rel=1e-6)
+    assert diff['recorded'] - diff['expected'] == pytest.approx(1e-6, rel=1e-6)
+    assert third == {'bag': str(missing), 'path': str(missing), 'passed': False,
+                     'line': f'FAIL {missing}: no such bag', 'error': 'no such bag',
+                     'reason': None, 'samples': 0, 'values': 0, 'differing_values': 0,
+                     'largest_deviation': None, 'largest': None, 'first_difference': None,
+                     'samples_by_topic': {}, 'largest_by_topic': {}}
+    # --json - prints the same summary alone on stdout (strict JSON: no NaN or Infinity)
+    res = _verify_cli(bags['good'], bags['tampered'], missing, '--json', '-')
+    assert res.returncode == 1 and res.stderr == ''
+    assert json.loads(res.stdout, parse_constant=pytest.fail) == summary
+
+
+def test_verify_json_of_a_structural_difference_is_strict_json(tmp_path, plan, plan3d):
+    """A name that differs has an infinite deviation: null in the summary, not Infinity."""
+    bag, _ = record_walk(tmp_path, plan3d, custom={
+        KEY_REQUEST: yaml.safe_dump(plan.request, sort_keys=False)})
+    res = _verify_cli(bag, '--json', '-')
+    assert res.returncode == 1, res
+    (entry,) = json.loads(res.stdout, parse_constant=pytest.fail)['bags']
+    assert entry['first_difference']['channel'] == 'name'
+    assert entry['first_difference']['deviation'] is None
+    assert entry['first_difference']['expected'] == list(plan.channels)
+
+
+def test_verify_bags_returns_frozen_verdicts_in_order(bags, tmp_path):
+    seen = []
+    paths = [bags['tampered'], tmp_path / 'missing', bags['good']]
+    report = verify_bags(paths, progress=seen.append)
+    assert isinstance(report, VerifyReport) and not report.ok
+    assert list(report.verdicts) == seen and all(isinstance(v, BagVerdict) for v in seen)
+    assert [v.ok for v in seen] == [False, False, True]
+    assert [v.bag for v in seen] == [str(p) for p in paths]
+    assert seen[0].result.first_difference.index == 300 and seen[1].result is None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        seen[2].error = 'changed'
+    assert verify_bags([bags['good'], bags['good3d']]).ok and not verify_bags([]).ok
+
+
+def test_verify_usage_errors_exit_2():
+    res = _verify_cli()
+    assert res.returncode == 2 and res.stdout == ''
+    (line,) = res.stderr.splitlines()
+    assert 'verify' in line and 'BAG' in line
+    res = _verify_cli('x', '--json', '/no/such/folder/summary.json')
+    assert res.returncode == 2 and res.stdout == ''
+    assert "--json = '/no/such/folder/summary.json': cannot be written" in res.stderr

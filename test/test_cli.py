@@ -219,10 +219,14 @@ def _damaged_bags(tmp_path):
 
 
 def test_verify_of_a_damaged_bag_says_to_run_recover(tmp_path):
-    for bag in _damaged_bags(tmp_path):
-        result = run('verify', str(bag))
-        assert result.returncode == 2 and 'Traceback' not in result.stderr
-        (line,) = result.stderr.strip().splitlines()
+    """Each damaged bag is a FAIL line (exit 1) that names the recover command for it."""
+    bags = _damaged_bags(tmp_path)
+    result = run('verify', *map(str, bags))
+    assert result.returncode == 1 and result.stderr == '', result
+    lines = result.stdout.splitlines()
+    assert len(lines) == len(bags)
+    for line, bag in zip(lines, bags):
+        assert line.startswith(f'FAIL {bag}: ')
         assert line.endswith(f'salvage its complete messages with "biped_gait recover {bag}"')
 
 

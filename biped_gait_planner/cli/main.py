@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import sys
+from typing import TextIO
 
 import numpy as np
 import yaml
@@ -38,12 +39,12 @@ def _columns(channels):
     return [name + suffix for name in channels for suffix in ('', '_vel', '_acc')]
 
 
-def _open_out(path):
-    """Open the ``--out`` file for writing, or raise the ParameterError that names it."""
+def _open_out(path: str, option: str = '--out') -> TextIO:
+    """Open the file of ``option`` for writing, or raise the ParameterError that names it."""
     try:
         return open(path, 'w', encoding='utf-8')
     except OSError as exc:
-        raise ParameterError('--out', str(path), f'cannot be written ({exc.strerror})') from None
+        raise ParameterError(option, str(path), f'cannot be written ({exc.strerror})') from None
 
 
 def _write_csv(path, header, table):
@@ -191,12 +192,28 @@ def cmd_figures(args):
     return 0
 
 
-def cmd_verify(args):
-    """Re-plan a bag's walk and compare every recorded sample."""
-    from ..bag.verify import verify_bag
-    result = verify_bag(args.bag)
-    print(result.describe())
-    return 0 if result.ok else 1
+def cmd_verify(args: argparse.Namespace) -> int:
+    """
+    Re-plan each bag's walk and compare every recorded sample; exit 1 if a bag fails.
+
+    One PASS or FAIL line per bag on stdout, as soon as the bag is done (a bag that cannot be
+    read is a FAIL line with the reason); ``--json FILE`` also writes the summary of
+    ``VerifyReport.to_mapping``, ``--json -`` prints it instead of the lines.
+    """
+    from ..bag.verify_many import verify_bags
+    to_stdout = args.json == '-'
+    out = _open_out(args.json, '--json') if args.json and not to_stdout else None
+    try:
+        report = verify_bags(args.bags, progress=None if to_stdout else
+                             lambda verdict: print(verdict.describe(), flush=True))
+        if args.json:
+            stream = sys.stdout if to_stdout else out
+            json.dump(report.to_mapping(), stream, indent=2, allow_nan=False)
+            stream.write('\n')
+    finally:
+        if out is not None:
+            out.close()
+    return 0 if report.ok else 1
 
 
 def cmd_recover(args):
@@ -290,10 +307,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help='print one JSON object (liftoff_offset_m, touchdown_offset_m, '
                    'margin_m, initial_margin_m) instead of YAML')
     p.set_defaults(func=cmd_optimize)
-    p = sub.add_parser('verify', help='re-plan a bag and compare its samples',
-                       description='Re-plan the walk stored in a bag and compare every '
-                       'sample (exit 0 equal, 1 different, 2 unreadable: try recover).')
-    p.add_argument('bag', help=BAG_HELP)
+    p = sub.add_parser('verify', help='re-plan bags and compare their samples',
+                       description='Re-plan the walk stored in each bag and compare every '
+                       'sample; one PASS or FAIL line per bag (exit 0 all pass, 1 a bag '
+                       'differs or cannot be read: its line says why, e.g. try recover).')
+    p.add_argument('bags', nargs='+', metavar='BAG', help=BAG_HELP + ' (one or more)')
+    p.add_argument('--json', default=None, metavar='FILE',
+                   help='also write a JSON summary (per bag and totals) to FILE; '
+                   '"-" prints it on stdout instead of the lines')
     p.set_defaults(func=cmd_verify)
     p = sub.add_parser('replay', help='republish a bag with its timing and QoS')
     p.add_argument('bag', help=BAG_HELP)
