@@ -123,6 +123,48 @@ def wait_for(predicate, timeout, step=0.02):
     return value
 
 
+def caught_up(client, first, second, timeout=30.0):
+    """
+    Copy two streams that ``client`` receives, the second caught up with the first.
+
+    The node publishes each sample on ``~/setpoints`` and then on ``~/joint_setpoints`` with
+    the same stamp, and this process takes them from two readers in turns. Copies of both
+    made at one moment may hold a sample of the first whose twin is still on its way (with two
+    CPU hogs the last ``~/setpoints`` sample was copied while its joint sample was not yet
+    received, 1 run in 6): the first is copied, then the second once it has reached the
+    first's last stamp (each stream arrives in order, reliable).
+
+    Parameters
+    ----------
+    client : Client
+        The client whose :meth:`Client.subscribe` lists ``first`` and ``second`` are.
+    first, second : list
+        Received messages with a header, in stamp order (``second`` published after ``first``).
+    timeout : float
+        How long to wait (s) for ``second`` to reach the last stamp of ``first``.
+
+    Returns
+    -------
+    tuple of list
+        Copies of ``first`` and ``second``.
+
+    Raises
+    ------
+    TimeoutError
+        If ``second`` does not reach the last stamp copied of ``first`` in time.
+
+    """
+    with client.lock:
+        head = list(first)
+    if head:
+        last = stamp_ns(head[-1])
+        if not wait_for(lambda: bool(second) and stamp_ns(second[-1]) >= last, timeout):
+            got = stamp_ns(second[-1]) if second else None
+            raise TimeoutError(f'the second stream stopped at stamp {got}, before {last}')
+    with client.lock:
+        return head, list(second)
+
+
 def stop_node(proc, client, timeout_s=20.0):
     """Close the test's client, then SIGTERM the node (SIGKILL if it does not exit)."""
     client.close()

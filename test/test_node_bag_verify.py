@@ -4,9 +4,10 @@ Node -> bag -> ``biped_gait verify``, end to end (issue 14).
 The node runs as its own process and records; this process plans one walk over ``~/plan``,
 receives its ``~/setpoints`` and ``~/joint_setpoints``, waits until the walk's bag is closed
 and runs ``biped_gait verify`` on it as a subprocess: exit 0. The received samples equal a walk
-re-planned here with the core (positions and velocities, Cartesian and joint). A copy of the bag
-with one recorded velocity changed (the messages rewritten, every other byte and the custom data
-as recorded) must fail verify with exit 1 naming the topic, the sample and the channel.
+re-planned here with the core (positions and velocities, Cartesian and joint), and every sample
+the bag holds was received on both topics (none lost). A copy of the bag with one recorded
+velocity changed (the messages rewritten, every other byte and the custom data as recorded)
+must fail verify with exit 1 naming the topic, the sample and the channel.
 """
 
 import dataclasses
@@ -20,7 +21,8 @@ from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.params import load_params
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
-from harness.node import Client, stamp_ns, start_node, stop_node, TABLE1, wait_for
+from harness.node import (caught_up, Client, stamp_ns, start_node, stop_node, TABLE1,
+                          wait_for)
 from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
@@ -80,13 +82,27 @@ def walk(ros_env_module, tmp_path_factory):
         assert wait_for(lambda: closed() and 'closed (walk done)' in log.read_text(), 120.0,
                         step=0.2), log.read_text()[-3000:]
         (folder,) = closed()
-        # The samples of the walk and after it, received in this process.
-        assert wait_for(lambda: stamp_ns(cart[-1]) > start_ns + 3_000_000_000
-                        and stamp_ns(joints[-1]) > start_ns + 3_000_000_000, 30.0)
-        yield {'bag': folder, 'start_ns': start_ns, 'cart': list(cart),
-               'joints': list(joints), 'log': log}
+        recorded = _recorded_stamps(folder)
+        # The samples of the walk and after it, received in this process: past 3 s and past
+        # the last recorded sample, on both topics.
+        until = max([start_ns + 3_000_000_000] + [max(s) for s in recorded.values()])
+        assert wait_for(lambda: stamp_ns(cart[-1]) > until and stamp_ns(joints[-1]) > until,
+                        30.0), (len(cart), len(joints))
+        # Each ~/setpoints sample copied has its ~/joint_setpoints twin (published after it).
+        cart_got, joints_got = caught_up(client, cart, joints)
+        yield {'bag': folder, 'start_ns': start_ns, 'cart': cart_got, 'joints': joints_got,
+               'recorded': recorded, 'log': log}
     finally:
         stop_node(proc, client)
+
+
+def _recorded_stamps(bag: Path) -> dict:
+    """Return the stamps (ns) of the samples recorded in ``bag``, per streamed topic."""
+    stamps = {SETPOINTS: [], JOINTS: []}
+    with BagReader(bag) as reader:
+        for topic, _, msg in reader.messages(topics=set(stamps)):
+            stamps[topic].append(stamp_ns(msg))
+    return stamps
 
 
 def test_verify_passes_the_bag_the_node_recorded(walk):
@@ -161,6 +177,15 @@ def test_received_samples_equal_the_walk_replanned_with_the_core(walk):
                                                  'stream.rate_hz': RATE_HZ})
     plan = plan_walk(params, start_x_m=START_X_M, goal_x_m=GOAL_X_M)
     start_ns = walk['start_ns']
+    # No sample lost: every one the node recorded (the bag: what it published, both topics
+    # alike) was received here.
+    recorded = walk['recorded']
+    assert recorded[SETPOINTS][0] == start_ns and recorded[SETPOINTS] == recorded[JOINTS], \
+        {topic: (len(s), s[:2], s[-2:]) for topic, s in recorded.items()}
+    for topic, msgs in ((SETPOINTS, walk['cart']), (JOINTS, walk['joints'])):
+        lost = sorted(set(recorded[topic]) - {stamp_ns(m) for m in msgs})
+        assert not lost, (f'{topic}: {len(lost)} of the {len(recorded[topic])} recorded '
+                          f'samples not received (first {lost[:3]})')
     joints = {stamp_ns(m): m for m in walk['joints']}
     msgs = [m for m in walk['cart'] if stamp_ns(m) >= start_ns]
     stamps = np.array([stamp_ns(m) for m in msgs], dtype=np.int64)
