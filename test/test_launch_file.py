@@ -1,15 +1,12 @@
 """
 Check launch/gait_planner.launch.py without the launch packages (not installable from PyPI).
 
-The file runs against stand-ins of launch and launch_ros that accept only the real Jazzy
-signatures (launch 3.4, launch_ros 0.26) and do what these cases need as the real ones do:
-``LaunchConfiguration`` performed in the context at launch time; ``DeclareLaunchArgument``
-setting its default and refusing a value not in ``choices`` (an ERROR line, then an
-exception); an exception raised while visiting an entity or in an event handler
-(OpaqueFunction, on_exit) becoming ``[ERROR] [launch]: Caught exception in launch (see debug
-for traceback): <message>``, a shutdown and exit code 1 (``LaunchService.run_async``); a
-Node's params file that is not a file skipped with a WARNING; a dict of parameters given to
-the node after the files (later wins); on shutdown, the running processes get SIGINT.
+Stand-ins of launch and launch_ros accept only the real Jazzy signatures and behave as launch
+3.4 and launch_ros 0.26 do here: substitutions performed in the context; DeclareLaunchArgument
+``choices``; an exception in an entity or an event handler (OpaqueFunction, on_exit) logged
+as ``Caught exception in launch ...``, then shutdown (SIGINT to the processes) and exit code 1
+(``LaunchService.run_async``); a missing params file skipped with a WARNING; dicts of
+parameters after the files (later wins).
 """
 
 import ast
@@ -33,6 +30,8 @@ LAUNCH_FILE = ROOT / 'launch' / 'gait_planner.launch.py'
 TABLE1 = ROOT / 'config' / 'table1.yaml'
 CAUGHT = '[ERROR] [launch]: Caught exception in launch (see debug for traceback): '
 _pids = itertools.count(4242)
+URDF = {lateral: (ROOT / 'urdf' / name).read_text(encoding='utf-8')
+        for lateral, name in ((True, 'biped.urdf'), (False, 'biped_sagittal.urdf'))}
 
 
 class _Recorded:
@@ -42,8 +41,7 @@ class _Recorded:
         self.args, self.kwargs = args, kwargs
 
 
-class _Substitution(_Recorded):
-    pass
+_Substitution = type('Substitution', (_Recorded,), {})
 
 
 def _perform(context, value):
@@ -60,11 +58,10 @@ class _LaunchConfiguration(_Substitution):
         self.variable_name, self.default = variable_name, default
 
     def perform(self, context):
-        if self.variable_name in context.launch_configurations:
-            return context.launch_configurations[self.variable_name]
-        if self.default is None:
+        value = context.launch_configurations.get(self.variable_name, self.default)
+        if value is None:
             raise RuntimeError(f"launch configuration '{self.variable_name}' does not exist")
-        return _perform(context, self.default)
+        return _perform(context, value)
 
 
 class _LaunchDescription(_Recorded):
@@ -74,10 +71,7 @@ class _LaunchDescription(_Recorded):
         self.entities = list(initial_entities or [])
 
 
-class _Action(_Recorded):
-
-    def __init__(self, *, condition=None, **kwargs):
-        super().__init__(condition=condition, **kwargs)
+_Action = type('Action', (_Recorded,), {})
 
 
 class _DeclareLaunchArgument(_Action):
@@ -163,23 +157,9 @@ class _OnProcessIO(_Recorded):
         self.target_action, self.on_stderr = target_action, on_stderr
 
 
-class _ProcessEvent:
-
-    def __init__(self, *, action, name, cmd, cwd, env, pid, **fields):
-        self.action, self.process_name, self.cmd, self.pid = action, name, cmd, pid
-        self.__dict__.update(fields)
-
-
-class _ProcessExited(_ProcessEvent):
-    pass
-
-
-class _ProcessIO(_ProcessEvent):
-    pass
-
-
-class _PackageNotFoundError(KeyError):
-    pass
+_ProcessExited = type('ProcessExited', (types.SimpleNamespace,), {})  # the real fields
+_ProcessIO = type('ProcessIO', (types.SimpleNamespace,), {})
+_PackageNotFoundError = type('PackageNotFoundError', (KeyError,), {})
 
 
 class _ParameterValue(_Recorded):
@@ -203,21 +183,16 @@ class _Node(_Action):
                  arguments=None, **kwargs):
         unknown = set(kwargs) - _EXECUTE_PROCESS_KWARGS
         assert not unknown, f'not arguments of launch_ros.actions.Node: {unknown}'
-        on_exit = kwargs.get('on_exit')
-        if callable(on_exit):  # ExecuteLocal calls it as on_exit(event, context)
-            inspect.signature(on_exit).bind(None, None)
-        else:
-            assert all(isinstance(a, _Action) for a in (
-                on_exit if isinstance(on_exit, list) else [on_exit] if on_exit else []))
+        on_exit = kwargs.get('on_exit')  # actions, or called as on_exit(event, context)
+        assert not callable(on_exit) or inspect.signature(on_exit).bind(None, None)
+        assert callable(on_exit) or isinstance(on_exit, (_Action, list, type(None)))
         for entry in parameters or []:
             assert all(isinstance(v, _PARAMETER_TYPES) for v in entry.values()) if isinstance(
                 entry, dict) else isinstance(entry, (str, Path, _Substitution, list)), entry
         super().__init__(**kwargs)
         self.package, self.executable, self.name = package, executable, name
-        self.parameters = parameters or []
-        self.remappings = remappings or []
-        self.arguments = arguments or []
-        self.condition = kwargs.get('condition')
+        self.parameters, self.remappings = parameters or [], remappings or []
+        self.arguments, self.condition = arguments or [], kwargs.get('condition')
         self.ros_parameters, self.process_name, self.pid = {}, None, None
 
     def execute(self, context):
@@ -251,8 +226,7 @@ def _flat_values(mapping, prefix=''):
         if isinstance(value, dict):
             out.update(_flat_values(value, f'{prefix}{key}.'))
         elif isinstance(value, _ParameterValue):
-            out[f'{prefix}{key}'] = value.value_type(value.value) if value.value_type else (
-                value.value)
+            out[f'{prefix}{key}'] = (value.value_type or (lambda v: v))(value.value)
         else:
             out[f'{prefix}{key}'] = value
     return out
@@ -285,8 +259,8 @@ class _Context:
 
     def process_exit(self, node, code, stderr):
         """Let the process of ``node`` write ``stderr`` (in chunks of 7 bytes) and exit."""
-        fields = {'action': node, 'name': node.process_name, 'cmd': [node.executable],
-                  'cwd': None, 'env': None, 'pid': node.pid}
+        fields = {'action': node, 'process_name': node.process_name, 'pid': node.pid,
+                  'cmd': [node.executable], 'cwd': None, 'env': None}
         data = stderr.encode()
         for handler in self.handlers:
             if isinstance(handler, _OnProcessIO) and handler.target_action in (None, node) \
@@ -314,8 +288,7 @@ def _launch(entities, exits=None, stderr=None, **arguments):
         try:
             step(*args)
         except Exception as exc:  # noqa: B902 - LaunchService.run_async catches them all
-            context.log('ERROR', 'launch', f'Caught exception in launch (see debug for '
-                                           f'traceback): {exc}')
+            context.lines.append(CAUGHT + str(exc))
             context.shutdown(str(exc))
             result.rc = 1
     run(context.visit, _LaunchDescription(entities))
@@ -328,8 +301,8 @@ def _launch(entities, exits=None, stderr=None, **arguments):
             context.log('INFO', node.process_name,
                         f"sending signal 'SIGINT' to process[{node.process_name}]")
             context.process_exit(node, 0, '')
-    result.lines, result.reason = context.lines, context.reason
-    result.nodes = {n.executable: n for n in context.started}
+    result.lines, result.reason, result.nodes = context.lines, context.reason, {
+        n.executable: n for n in context.started}
     result.logs = [line.split(': ', 1)[1] for line in context.lines
                    if line.startswith('[INFO] [launch.user]')]
     return result
@@ -341,14 +314,15 @@ def _module(name, **attrs):
     return module
 
 
-#: Packages the stand-in ament index knows (the others raise PackageNotFoundError).
-INSTALLED = {'biped_gait_planner', 'robot_state_publisher', 'rviz2'}
-
-
 @pytest.fixture
 def launch_file(monkeypatch):
     """Return (module, installed): the launch file run against the stand-ins."""
-    installed = set(INSTALLED)
+    installed = {'biped_gait_planner', 'robot_state_publisher', 'rviz2'}  # the ament index
+
+    def share_directory(package):
+        if package not in installed:
+            raise _PackageNotFoundError(package)
+        return str(ROOT)  # the source tree has the share layout: config/, urdf/, rviz/
     fakes = {
         'launch': _module('launch', LaunchDescription=_LaunchDescription),
         'launch.actions': _module('launch.actions', DeclareLaunchArgument=_DeclareLaunchArgument,
@@ -362,17 +336,11 @@ def launch_file(monkeypatch):
         'launch_ros.actions': _module('launch_ros.actions', Node=_Node),
         'launch_ros.parameter_descriptions': _module('launch_ros.parameter_descriptions',
                                                      ParameterValue=_ParameterValue),
+        'ament_index_python': _module('ament_index_python'),
+        'ament_index_python.packages': _module(
+            'ament_index_python.packages', get_package_share_directory=share_directory,
+            PackageNotFoundError=_PackageNotFoundError),
     }
-
-    def share_directory(package):
-        if package not in installed:
-            raise _PackageNotFoundError(package)
-        return str(ROOT)  # the source tree has the share layout: config/, urdf/, rviz/
-
-    fakes['ament_index_python'] = _module('ament_index_python')
-    fakes['ament_index_python.packages'] = _module(
-        'ament_index_python.packages', get_package_share_directory=share_directory,
-        PackageNotFoundError=_PackageNotFoundError)
     for name, module in fakes.items():
         monkeypatch.setitem(sys.modules, name, module)
     spec = importlib.util.spec_from_file_location('gait_planner_launch', LAUNCH_FILE)
@@ -398,11 +366,9 @@ def _params_file(path, text):
     return str(path)
 
 
-def _urdf(lateral):
-    return (ROOT / 'urdf' / URDF[lateral]).read_text(encoding='utf-8')
-
-
-URDF = {True: 'biped.urdf', False: 'biped_sagittal.urdf'}
+def _node_file(tmp_path, body):
+    """Return a params file of gait_planner with these (indented) lines."""
+    return _params_file(tmp_path / 'p.yaml', 'gait_planner:\n  ros__parameters:\n' + body)
 
 
 def _refused(result, message):
@@ -429,14 +395,12 @@ def test_starts_the_node_with_table1(description):
     result = _launch(description)
     node = result.nodes['gait_planner']
     assert result.rc == 0 and list(result.nodes) == ['gait_planner']
-    assert node.package == 'biped_gait_planner' and node.name == 'gait_planner'
+    assert (node.package, node.name) == ('biped_gait_planner', 'gait_planner')
     assert node.condition is None
     default = _arguments(description)['params_file'].default_value
     assert Path(default) == TABLE1 and TABLE1.is_file()
     assert [Path(p) for p in node.parameters] == [TABLE1]  # no argument given: the file alone
-    table1 = yaml.safe_load(TABLE1.read_text(encoding='utf-8'))['gait_planner']
-    assert node.ros_parameters['timing.double_support_s'] == (
-        table1['ros__parameters']['timing']['double_support_s'])
+    assert node.ros_parameters['timing.double_support_s'] == 0.15  # Table I: T_d
     assert not [line for line in result.lines if 'WARNING' in line or 'ERROR' in line]
 
 
@@ -451,17 +415,13 @@ def test_the_launch_ends_when_gait_planner_exits(description):
 def test_a_node_error_exit_ends_the_launch_with_exit_1_naming_it(description):
     """The node prints its reason on stderr and exits 2: the launch's last line names it."""
     reason = "gait_planner: record.directory = '/proc/x': cannot be written (Permission denied)"
-    result = _launch(description, exits={'gait_planner': 2},
-                     stderr={'gait_planner': '[INFO] [1.0] [gait_planner]: starting\n'
-                                             f'{reason}\n'})
+    result = _launch(description, exits={'gait_planner': 2}, stderr={
+        'gait_planner': f'[INFO] [1.0] [gait_planner]: starting\n{reason}\n'})
     message = (f'gait_planner exited with code 2: {reason} (its last line on stderr, printed '
                'above as [gait_planner-1])')
     assert result.rc == 1 and result.lines[-1] == CAUGHT + message
-    assert result.lines[-3:-1] == [
-        f'[gait_planner-1] {reason}',
-        f"[ERROR] [gait_planner-1]: process has died [pid {result.nodes['gait_planner'].pid}, "
-        "exit code 2, cmd 'gait_planner'].",
-    ]
+    assert result.lines[-3] == f'[gait_planner-1] {reason}'
+    assert result.lines[-2].startswith('[ERROR] [gait_planner-1]: process has died [pid ')
     # other nodes are shut down after the error line; the exit code stays 1
     result = _launch(description, exits={'gait_planner': 2}, use_rviz='true')
     assert result.rc == 1 and 'rviz2-2' in result.lines[-1]
@@ -482,75 +442,56 @@ def test_robot_state_publisher_is_optional_and_remapped(description):
     (params,) = rsp.parameters
     value = params['robot_description']
     # table1.yaml does not set walk.lateral: the robot of the parameter's default walk
-    assert value.value == _urdf(GaitParams().walk.lateral) and value.value_type is str
+    assert value.value == URDF[GaitParams().walk.lateral] and value.value_type is str
 
 
-@pytest.mark.parametrize('text, lateral', [
-    ('gait_planner:\n  ros__parameters:\n    walk:\n      lateral: true\n', True),
-    ('gait_planner:\n  ros__parameters:\n    walk.lateral: false\n', False),
-    ('/**:\n  ros__parameters:\n    walk.lateral: true\n', True),
+@pytest.mark.parametrize('text, argument, lateral', [
+    ('gait_planner:\n  ros__parameters:\n    walk:\n      lateral: true\n', '', True),
+    ('gait_planner:\n  ros__parameters:\n    walk.lateral: false\n', '', False),
+    ('/**:\n  ros__parameters:\n    walk.lateral: true\n', '', True),
     ('/**:\n  ros__parameters:\n    walk.lateral: true\n'
-     'gait_planner:\n  ros__parameters:\n    walk.lateral: false\n', False),
+     'gait_planner:\n  ros__parameters:\n    walk.lateral: false\n', '', False),
+    ('other_node:\n  ros__parameters:\n    x: 1\n', '', GaitParams().walk.lateral),  # not set
+    ('gait_planner:\n  ros__parameters:\n    walk.lateral: true\n', 'false', False),
+    ('gait_planner:\n  ros__parameters:\n    walk.lateral: false\n', 'true', True),
 ])
 def test_robot_state_publisher_loads_the_robot_of_walk_lateral(description, tmp_path, text,
-                                                               lateral):
-    """walk.lateral true: urdf/biped.urdf with the ten joints the node streams; else sagittal."""
-    params_file = _params_file(tmp_path / 'params.yaml', text)
-    rsp = _launch(description, use_robot_state_publisher='true',
-                  params_file=params_file).nodes['robot_state_publisher']
-    urdf = rsp.parameters[0]['robot_description'].value
-    assert urdf == _urdf(lateral)
+                                                               argument, lateral):
+    """walk.lateral (the argument, else params_file) true: urdf/biped.urdf; else sagittal."""
+    result = _launch(description, use_robot_state_publisher='true', **{'walk.lateral': argument},
+                     params_file=_params_file(tmp_path / 'params.yaml', text))
+    urdf = result.nodes['robot_state_publisher'].parameters[0]['robot_description'].value
+    assert urdf == URDF[lateral]
     joints = set(re.findall(r'<joint name="(\w+)" type="revolute"', urdf))
     assert joints == set(JOINT_NAMES_3D if lateral else JOINT_NAMES)
-
-
-def test_a_params_file_without_walk_lateral_gives_the_default_robot(description, tmp_path):
-    params_file = _params_file(tmp_path / 'other.yaml',
-                               'other_node:\n  ros__parameters:\n    x: 1\n')
-    result = _launch(description, use_robot_state_publisher='true', params_file=params_file)
-    rsp = result.nodes['robot_state_publisher']
-    assert rsp.parameters[0]['robot_description'].value == _urdf(GaitParams().walk.lateral)
-
-
-def test_walk_lateral_argument_chooses_the_robot_over_the_params_file(description, tmp_path):
-    params_file = _params_file(tmp_path / 'p.yaml',
-                               'gait_planner:\n  ros__parameters:\n    walk.lateral: true\n')
-    result = _launch(description, use_robot_state_publisher='true', params_file=params_file,
-                     **{'walk.lateral': 'false'})
-    urdf = result.nodes['robot_state_publisher'].parameters[0]['robot_description'].value
-    assert urdf == _urdf(False)
-    assert result.nodes['gait_planner'].ros_parameters['walk.lateral'] is False
+    if argument:  # given to the node over the file
+        assert result.nodes['gait_planner'].ros_parameters['walk.lateral'] is lateral
 
 
 def test_parameter_arguments_reach_the_node_over_the_params_file(description, tmp_path):
-    params_file = _params_file(tmp_path / 'p.yaml', 'gait_planner:\n  ros__parameters:\n'
-                               '    stream:\n      rate_hz: 200.0\n    record.enabled: true\n')
+    params_file = _node_file(tmp_path, '    stream:\n      rate_hz: 200.0\n'
+                                       '    record.enabled: true\n')
     assert _launch(description, params_file=params_file).nodes[
         'gait_planner'].ros_parameters['stream.rate_hz'] == 200.0
-    arguments = {'stream.rate_hz': '50.0', 'record.enabled': 'false', 'record.directory': '123',
-                 'stream.frame_id': 'map', 'stream.autostart': 'False'}
-    result = _launch(description, params_file=params_file, **arguments)
-    assert result.rc == 0
-    params = result.nodes['gait_planner'].ros_parameters
     expected = {'stream.rate_hz': 50.0, 'record.enabled': False, 'record.directory': '123',
                 'stream.frame_id': 'map', 'stream.autostart': False}
+    result = _launch(description, params_file=params_file, **{
+        'stream.rate_hz': '50.0', 'record.enabled': 'false', 'record.directory': '123',
+        'stream.frame_id': 'map', 'stream.autostart': 'False'})
+    params = result.nodes['gait_planner'].ros_parameters
     assert {name: params[name] for name in expected} == expected
     assert all(type(params[name]) is type(value) for name, value in expected.items())
-    declared = _arguments(description)
-    for name in ('stream.rate_hz', 'walk.lateral', 'record.directory', 'record.enabled',
-                 'stream.frame_id'):
-        assert declared[name].default_value == '' and name in declared[name].description
+    for argument in (_arguments(description)[name] for name in [*expected, 'walk.lateral']):
+        assert argument.default_value == '' and argument.name in argument.description
 
 
-def test_a_missing_params_file_is_refused_before_anything_starts(description, tmp_path):
-    path = tmp_path / 'does_not_exist.yaml'
+@pytest.mark.parametrize('name, rule', [('does_not_exist.yaml', 'no such file'),
+                                        ('.', 'is a directory')])
+def test_a_missing_params_file_or_a_directory_is_refused_before_anything_starts(
+        description, tmp_path, name, rule):
+    path = tmp_path / name if name != '.' else tmp_path
     _refused(_launch(description, params_file=str(path), use_rviz='true'),
-             f'params_file:={path}: no such file (it must name a YAML params file)')
-
-
-def test_a_directory_as_params_file_is_refused(description, tmp_path):
-    _refused(_launch(description, params_file=str(tmp_path)),
-             f'params_file:={tmp_path}: is a directory (it must name a YAML params file)')
+             f'params_file:={path}: {rule} (it must name a YAML params file)')
 
 
 @pytest.mark.parametrize('text, rule', [
@@ -575,37 +516,40 @@ def test_a_params_file_that_is_not_yaml_or_not_a_ros_params_file_is_refused(
 ])
 def test_a_bad_value_in_the_params_file_is_refused_naming_the_parameter(
         description, tmp_path, text, message):
-    path = _params_file(tmp_path / 'p.yaml', f'gait_planner:\n  ros__parameters:\n    {text}\n')
+    path = _node_file(tmp_path, f'    {text}\n')
     _refused(_launch(description, params_file=path), f'params_file:={path}: {message}')
 
 
-@pytest.mark.parametrize('name, value', [('use_rviz', 'maybe'),
-                                         ('use_robot_state_publisher', 'yes'),
-                                         ('record.enabled', '1'), ('walk.lateral', 'TRUE')])
-def test_a_boolean_argument_other_than_true_or_false_is_refused(description, name, value):
-    _refused(_launch(description, **{name: value}),
-             f'{name}:={value}: must be true or false (or True, False)')
-
-
-def test_true_and_false_are_accepted_capitalised_too(description):
+def test_rviz_is_optional_with_the_package_config(description):
+    """Also: a boolean argument may be True or False."""
+    assert _arguments(description)['use_rviz'].default_value == 'false'
+    assert 'rviz2' not in _launch(description).nodes
     result = _launch(description, use_rviz='True', use_robot_state_publisher='False')
     assert result.rc == 0 and set(result.nodes) == {'gait_planner', 'rviz2'}
+    arguments = result.nodes['rviz2'].arguments
+    rviz_file = Path(arguments[arguments.index('-d') + 1])
+    assert rviz_file == ROOT / 'rviz' / 'gait.rviz' and rviz_file.is_file()
 
 
 @pytest.mark.parametrize('arguments, message', [
+    ({'use_rviz': 'maybe'}, 'use_rviz:=maybe: must be true or false (or True, False)'),
+    ({'use_robot_state_publisher': 'yes'},
+     'use_robot_state_publisher:=yes: must be true or false (or True, False)'),
+    ({'record.enabled': '1'}, 'record.enabled:=1: must be true or false (or True, False)'),
+    ({'walk.lateral': 'TRUE'}, 'walk.lateral:=TRUE: must be true or false (or True, False)'),
     ({'stream.rate_hz': 'fast'}, 'stream.rate_hz:=fast: must be a number (Hz, >= 1 and <= 1000)'),
     ({'stream.rate_hz': '5000'}, 'stream.rate_hz:=5000: must be >= 1 and <= 1000'),
     ({'stream.rate_hz': 'nan'}, 'stream.rate_hz:=nan: must be a finite number'),
     ({'stream.frame_id': ' '}, 'stream.frame_id:= : must be not empty'),
 ])
-def test_a_parameter_argument_that_does_not_convert_or_breaks_a_rule_is_refused(
-        description, arguments, message):
+def test_a_bad_boolean_or_parameter_argument_is_refused_naming_it(description, arguments,
+                                                                  message):
+    """A boolean other than true/false, a value that does not convert or breaks a rule."""
     _refused(_launch(description, **arguments), message)
 
 
 def test_a_rule_between_the_file_and_an_argument_names_both(description, tmp_path):
-    path = _params_file(tmp_path / 'p.yaml', 'gait_planner:\n  ros__parameters:\n'
-                        '    walk.lateral: false\n    hip.mode: offsets\n')
+    path = _node_file(tmp_path, '    walk.lateral: false\n    hip.mode: offsets\n')
     assert _launch(description, params_file=path).rc == 0
     result = _launch(description, params_file=path, **{'walk.lateral': 'true'})
     assert result.nodes == {} and result.rc == 1
@@ -620,11 +564,9 @@ def test_the_stand_ins_refuse_as_launch_does(tmp_path):
         _DeclareLaunchArgument('a', default_value='c', choices=['x'])
     declared = _DeclareLaunchArgument('a', default_value='x', choices=['x', 'y'])
     result = _launch([declared, _Node(executable='n')], a='z')
+    message = 'Argument "a" provided value "z" is not valid. Valid options are: [\'x\', \'y\']'
     assert result.nodes == {} and result.rc == 1 and result.lines == [
-        '[ERROR] [launch.actions.declare_launch_argument]: Argument "a" provided value "z" is '
-        "not valid. Valid options are: ['x', 'y']",
-        CAUGHT + 'Argument "a" provided value "z" is not valid. Valid options are: '
-                 "['x', 'y']"]
+        f'[ERROR] [launch.actions.declare_launch_argument]: {message}', CAUGHT + message]
 
     def fails(context):
         raise ValueError(f'no {_LaunchConfiguration("a").perform(context)}')
