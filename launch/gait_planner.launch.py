@@ -36,6 +36,7 @@ its exit code and that line, and ``ros2 launch`` exits 1.
 
 import os
 import signal
+from typing import Callable, Optional
 
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 from biped_gait_planner.core.errors import ParameterError
@@ -90,7 +91,7 @@ def _flat(mapping: dict, prefix: str = '') -> dict:
     return out
 
 
-def params_file_problem(path: str):
+def params_file_problem(path: str) -> Optional[str]:
     """
     Return one line on a ``params_file`` the node cannot read, else None.
 
@@ -201,14 +202,14 @@ class StderrTail:
         return self._pending.strip() or self.line
 
 
-def exit_handler(tail: StderrTail):
+def exit_handler(tail: StderrTail) -> Callable:
     """
     Return the ``on_exit`` of gait_planner: shut down on 0, else raise NodeExitError.
 
     Launch catches the exception, logs ``Caught exception in launch ...: <message>``, shuts
     the other nodes down and ``ros2 launch`` exits 1.
     """
-    def on_exit(event, context):
+    def on_exit(event, context) -> list:
         code = event.returncode
         if code == 0:
             return [Shutdown(reason=f'{NODE} exited')]
@@ -313,7 +314,7 @@ def _parameter_description(name: str) -> str:
             f'{default}); empty: as in params_file')
 
 
-def generate_launch_description():
+def generate_launch_description() -> LaunchDescription:
     """
     Return the launch description of the gait planner.
 
