@@ -32,8 +32,6 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -42,8 +40,8 @@ from trajectory_msgs.msg import JointTrajectory
 from . import diagnostics, process
 from .command_line import help_text, init_error_text, params_file_error, wants_help
 from .convert import path_msg, status_msg
-from .parameters import (checked_update, coerce_updates, declare_all, descriptor_reason,
-                         node_values, UndeclaredParameterError)
+from .parameters import (checked_update, coerce_updates, declare_all, node_values,
+                         RefusalLoggingNode)
 from .plan_topics import PlanTopics
 from .replay import qos_profile
 from .requests import request_text, start_and_goal
@@ -73,7 +71,7 @@ class StartupError(RuntimeError):
     """The node cannot start (unwritable bag folder, invalid parameters)."""
 
 
-class GaitPlannerNode(Node):
+class GaitPlannerNode(RefusalLoggingNode):
     """Plan walks on request and stream them at a fixed rate (SPEC 11)."""
 
     def __init__(self, **kwargs):
@@ -176,38 +174,6 @@ class GaitPlannerNode(Node):
                 self._last_refusal = refusal
 
     # ------------------------------------------------------------------ parameters
-    def _check_undeclared_parameters(self, parameter_list):
-        """Refuse undeclared names with a reason that names them (rclpy 7.1 lists none)."""
-        names = [p for p in parameter_list
-                 if isinstance(p, Parameter) and p.name not in self._parameters]
-        if names and not self._allow_undeclared_parameters:
-            raise UndeclaredParameterError(names)
-        return super()._check_undeclared_parameters(parameter_list)
-
-    def _set_parameters_atomically(self, parameter_list):
-        """
-        Set parameters as rclpy does; log every refused change as one WARN line.
-
-        rclpy refuses a value outside its descriptor (range, type, read-only) or an undeclared
-        name before ``_on_set_parameters`` runs, so the WARN is written here, where every
-        refusal of an update passes: single or cross-parameter, ``name = value: rule``.
-        """
-        try:
-            result = super()._set_parameters_atomically(parameter_list)
-        except UndeclaredParameterError as exc:
-            self.get_logger().warning(f'parameter update rejected: {exc}')
-            raise
-        if not result.successful:
-            self.get_logger().warning(f'parameter update rejected: {result.reason}')
-        return result
-
-    def _apply_descriptor(self, parameter, descriptor=None, check_read_only=True):
-        """Check a value against its descriptor; a refusal says ``name = value: rule``."""
-        result = super()._apply_descriptor(parameter, descriptor, check_read_only)
-        if not result.successful and getattr(self, '_params', None) is not None:
-            result.reason = descriptor_reason(self, parameter, result.reason)
-        return result
-
     def _on_set_parameters(self, params):
         """Run on an executor thread: validate an update as a whole; apply it to next plans."""
         new, reason, updates = checked_update(self, params)

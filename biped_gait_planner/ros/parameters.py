@@ -9,6 +9,7 @@ from rcl_interfaces.msg import (
     ParameterType,
 )
 from rclpy.exceptions import ParameterNotDeclaredException
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..core.errors import ParameterError
@@ -217,3 +218,40 @@ class UndeclaredParameterError(ParameterNotDeclaredException):
     def __str__(self):
         """Return the names, values and the rule."""
         return self.text
+
+
+class RefusalLoggingNode(Node):
+    """
+    A node whose parameter refusals name the parameter, the value and the rule, and are logged.
+
+    rclpy refuses a value outside its descriptor (range, type, read-only) or an undeclared
+    name before any on-set callback runs; every refusal passes ``_set_parameters_atomically``,
+    where it becomes one WARN line with the text the caller gets (``name = value: rule``).
+    The node sets ``_params`` once its parameters are declared: refusals before are its own.
+    """
+
+    def _check_undeclared_parameters(self, parameter_list):
+        """Refuse undeclared names with a reason that names them (rclpy 7.1 lists none)."""
+        names = [p for p in parameter_list
+                 if isinstance(p, Parameter) and p.name not in self._parameters]
+        if names and not self._allow_undeclared_parameters:
+            raise UndeclaredParameterError(names)
+        return super()._check_undeclared_parameters(parameter_list)
+
+    def _set_parameters_atomically(self, parameter_list):
+        """Set parameters as rclpy does; log a refused change as one WARN line."""
+        try:
+            result = super()._set_parameters_atomically(parameter_list)
+        except UndeclaredParameterError as exc:
+            self.get_logger().warning(f'parameter update rejected: {exc}')
+            raise
+        if not result.successful:
+            self.get_logger().warning(f'parameter update rejected: {result.reason}')
+        return result
+
+    def _apply_descriptor(self, parameter, descriptor=None, check_read_only=True):
+        """Check a value against its descriptor; a refusal says ``name = value: rule``."""
+        result = super()._apply_descriptor(parameter, descriptor, check_read_only)
+        if not result.successful and getattr(self, '_params', None) is not None:
+            result.reason = descriptor_reason(self, parameter, result.reason)
+        return result
