@@ -29,6 +29,7 @@ _URDF = 'equal to the URDF with zmp.model multibody'
 CROSS_RULES = {
     'timing.apex_time_s': 'timing.double_support_s < T_m < timing.step_period_s',
     'timing.step_period_s': '> timing.double_support_s',
+    'timing.contact_overlap_s': '< timing.double_support_s',
     'swing.apex_x_m': 'strictly between the toe-off and the heel-strike ankle x of a step of '
                       '2 step.length_m',
     'swing.apex_height_m': 'above both contact ankle heights (toe-off, heel strike)',

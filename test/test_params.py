@@ -6,8 +6,8 @@ from pathlib import Path
 
 from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.params import (GaitParams, load_params, PARAMETER_SPECS,
-                                            parse_override, read_params_file, SPEC_BY_NAME,
-                                            StepTimes)
+                                            parse_override, read_params_file, SPEC_BY_NAME)
+from biped_gait_planner.core.phases import StepTimes
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / 'biped_gait_planner'
@@ -176,13 +176,27 @@ def test_step_times_are_made_from_the_timing_once():
     assert times.single_support_middle_s == 0.5 * (1.1 + 0.2)
     assert times.start_s(3) == 3 * 1.1
     assert times.walk_duration_s(4) == 3 * 1.1 + 1.1 + 0.2
+    assert (times.heel_off_s, times.foot_flat_s) == (0.0, times.end_s)
+
+
+def test_the_contact_overlap_moves_heel_off_and_foot_flat_inside_the_window():
+    """SPEC 16: heel-off at the overlap, foot flat the overlap before the window ends."""
+    timing = GaitParams().with_overrides({'timing.contact_overlap_s': 0.04}).timing
+    times = StepTimes.of(timing)
+    assert times.heel_off_s == 0.04 and times.foot_flat_s == pytest.approx(0.9 + 0.15 - 0.04)
+    assert times.knots_s == (0.04, 0.15, 0.5, 0.9, times.foot_flat_s)
+    assert times.contact_changes_s == (0.0, 0.04, 0.15, 0.9, times.foot_flat_s, 0.9 + 0.15)
+    assert times.walk_duration_s(2) == 0.9 + 0.9 + 0.15   # the window does not change
+    for bad in (0.15, 0.2, -0.01):
+        with pytest.raises(ParameterError, match='timing.contact_overlap_s'):
+            GaitParams().with_overrides({'timing.contact_overlap_s': bad})
 
 
 def test_no_module_but_the_parameter_model_reads_the_raw_timing_fields():
     # The phase times have one home (StepTimes): the others take them from there.
-    raw = {'double_support_s', 'apex_time_s', 'step_period_s'}
+    raw = {'double_support_s', 'apex_time_s', 'step_period_s', 'contact_overlap_s'}
     readers = sorted(
         p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob('*.py')
         if any(isinstance(node, ast.Attribute) and node.attr in raw
                for node in ast.walk(ast.parse(p.read_text(encoding='utf-8')))))
-    assert readers == ['core/params.py']
+    assert readers == ['core/params.py', 'core/phases.py']

@@ -21,7 +21,8 @@ import numpy as np  # noqa: E402
 from .figures3d import write_figures_3d  # noqa: E402
 from ..core.errors import ParameterError  # noqa: E402
 from ..core.legs import JOINT_NAMES, leg_fk  # noqa: E402
-from ..core.params import GaitParams, StepTimes  # noqa: E402
+from ..core.params import GaitParams  # noqa: E402
+from ..core.phases import StepTimes  # noqa: E402
 from ..core.planner import plan_walk  # noqa: E402
 from ..core.stability import contact_intervals, contact_points, support  # noqa: E402
 from ..core.step import foot_geometry, plan_step  # noqa: E402

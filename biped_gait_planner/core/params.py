@@ -28,7 +28,7 @@ MAX_STEPS = 10000
 #: Float parameters whose lower bound is allowed (the others must lie strictly above it).
 _LOW_INCLUDED = ('terrain.stair_height_m', 'terrain.clearance_m', 'zmp.margin_m',
                  'zmp.tolerance_m', 'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad',
-                 'stream.rate_hz', 'record.tail_s', 'zmp.margin_y_m')
+                 'stream.rate_hz', 'record.tail_s', 'zmp.margin_y_m', 'timing.contact_overlap_s')
 
 REALTIME_PRIORITY = 'stream.realtime_priority'
 MAX_BAG_BYTES = 'record.max_bag_bytes'
@@ -68,67 +68,9 @@ class Timing:
     double_support_s: float = _p(0.15, 'double-support interval, toe-off time', 'T_d', 's', 0.0)
     apex_time_s: float = _p(0.5, 'time of the swing apex', 'T_m', 's', 0.0)
     step_period_s: float = _p(0.9, 'period of one walking step', 'T_c', 's', 0.0)
-
-
-@dataclass(frozen=True)
-class StepTimes:
-    """
-    The phase times of one swing from its start, made from :class:`Timing` (Fig. 4).
-
-    The one home of the phase times: every module takes them from here, none rebuilds them
-    from the timing parameters. Swing ``s`` of a walk starts at ``s T_c``; from its start the
-    foot rolls over its toe (double support) until ``double_support_end_s`` (T_d), passes
-    the apex at ``apex_s`` (T_m), strikes with its heel at ``period_s`` (T_c, when the next
-    swing starts) and is flat again at ``end_s`` (T_c + T_d).
-    """
-
-    double_support_end_s: float
-    apex_s: float
-    period_s: float
-    end_s: float
-
-    @classmethod
-    def of(cls, timing: Timing) -> 'StepTimes':
-        """
-        Return the phase times of ``timing``.
-
-        Parameters
-        ----------
-        timing : Timing
-            The timing parameters (T_d, T_m, T_c).
-
-        Returns
-        -------
-        StepTimes
-            Its phase times.
-
-        """
-        return cls(double_support_end_s=timing.double_support_s, apex_s=timing.apex_time_s,
-                   period_s=timing.step_period_s,
-                   end_s=timing.step_period_s + timing.double_support_s)
-
-    @property
-    def knots_s(self) -> tuple:
-        """Return the swing's knot times: start, lift-off, apex, heel strike, foot flat."""
-        return (0.0, self.double_support_end_s, self.apex_s, self.period_s, self.end_s)
-
-    @property
-    def contact_changes_s(self) -> tuple:
-        """Return the swing's contact changes: start, lift-off, heel strike, foot flat."""
-        return (0.0, self.double_support_end_s, self.period_s, self.end_s)
-
-    @property
-    def single_support_middle_s(self) -> float:
-        """Return the middle of the swing's single support, (T_d + T_c) / 2."""
-        return 0.5 * self.end_s
-
-    def start_s(self, swing):
-        """Return the walk time swing ``swing`` (0-based; int or array) starts at: s T_c."""
-        return swing * self.period_s
-
-    def walk_duration_s(self, num_swings: int) -> float:
-        """Return when the last of ``num_swings`` swings ends: (n - 1) T_c + T_c + T_d."""
-        return self.start_s(num_swings - 1) + self.period_s + self.double_support_end_s
+    contact_overlap_s: float = _p(0.0, 'the rear heel lifts this long after the front heel '
+                                  'strikes, the front foot is flat this long before the rear '
+                                  'toe leaves (0: the paper)', unit='s', low=0.0)
 
 
 @dataclass(frozen=True)
@@ -485,6 +427,8 @@ def validate(params: GaitParams) -> None:
     t, foot, swing, hip = params.timing, params.foot, params.swing, params.hip
     _check(t.step_period_s > t.double_support_s, 'timing.step_period_s', t.step_period_s,
            f'must be > timing.double_support_s ({t.double_support_s:g})')
+    _check(t.contact_overlap_s < t.double_support_s, 'timing.contact_overlap_s',
+           t.contact_overlap_s, f'must be < timing.double_support_s ({t.double_support_s:g})')
     _check(t.double_support_s < t.apex_time_s < t.step_period_s, 'timing.apex_time_s',
            t.apex_time_s, f'must satisfy timing.double_support_s ({t.double_support_s:g}) < '
            f'timing.apex_time_s < timing.step_period_s ({t.step_period_s:g})')

@@ -27,7 +27,8 @@ from .errors import ParameterError, PlanningError
 from .lateral import (lateral_support, LateralTracks, lead_in, LEAD_IN_S, polygon_outside,
                       TIME_DIGITS)
 from .legs import reach
-from .params import GaitParams, MAX_STEPS, StepTimes
+from .params import GaitParams, MAX_STEPS
+from .phases import StepTimes
 from .stability import contact_points, support
 from .step import foot_geometry, Foothold, periodic_hip
 from .swings import plan_swing
@@ -67,7 +68,8 @@ def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
             tail = start.front_tail_s
             pieces.append((start.front_x, start.front_z, start.front_pitch))
             if start.front_pivot is not None:
-                pivots.append(FootTrack.pivot_row(0.0, tail, start.front_pivot))
+                pivots.append(FootTrack.pivot_row(0.0, start.front_pivot_end_s,
+                                                  start.front_pivot))
             t = tail
             hold = start.front
         else:
@@ -84,7 +86,7 @@ def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
                            ip.shifted(swing.pitch, t0)))
             for a, b, pivot in swing.pivots:
                 pivots.append(FootTrack.pivot_row(t0 + a, t0 + b, pivot, x0))
-            t = t0 + swing.knots.times_s[-1]
+            t = t0 + swing.knots.window_end_s
             hold = footholds[min(s + 2, len(footholds) - 1)]
         if duration_s > t + 1e-12:
             ax, az = g.flat_ankle(hold.x_m, hold.height_m, hold.slope_rad)

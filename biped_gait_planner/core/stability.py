@@ -12,7 +12,7 @@ import numpy as np
 
 from .body import shipped_body
 from .dynamics import body_wrench, multibody_wrench, zmp_on_line
-from .params import StepTimes
+from .phases import StepTimes
 from .step import foot_geometry
 
 
@@ -75,8 +75,9 @@ def contact_points(plan, t_s, position):
     """
     Return per foot the (lo_x, lo_z, hi_x, hi_z) of its ground contact (NaN in the air).
 
-    A flat foot touches from heel to toe, a foot in toe-off at its toe, in heel strike at
-    its heel; the phases come from the swing schedule.
+    A flat foot touches from heel to toe, a foot in toe-off (heel-off to toe-off) at its toe,
+    in heel strike (heel strike to foot flat) at its heel; the phases come from the swing
+    schedule (:class:`~.phases.StepTimes`).
     """
     t = t_s
     times = StepTimes.of(plan.params.timing)
@@ -95,11 +96,11 @@ def contact_points(plan, t_s, position):
         tau = np.where(idx >= 0, t - starts[np.maximum(idx, 0)], -1.0) if len(starts) else \
             np.full(len(t), -1.0)
         eps = 1e-9
-        toe_off = (tau >= 0) & (tau <= times.double_support_end_s + eps)
+        toe_off = (tau >= times.heel_off_s) & (tau <= times.double_support_end_s + eps)
         air = (tau > times.double_support_end_s + eps) & (tau < times.period_s - eps)
-        strike = (tau >= times.period_s - eps) & (tau < times.end_s - eps)
+        strike = (tau >= times.period_s - eps) & (tau < times.foot_flat_s - eps)
         if start is not None and ('left', 'right')[foot] != start['rear_foot']:
-            tail = float(start['front_x']['x'][-1])
+            tail = float(start.get('front_flat_s') or start['front_x']['x'][-1])
             strike |= (idx < 0) & (t <= tail)
         for i in range(2):
             lo[i][toe_off] = toe[i][toe_off]

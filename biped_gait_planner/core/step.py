@@ -2,7 +2,8 @@
 One walking step (SPEC 3): the swing foot's knots and trajectory, and the periodic hip.
 
 Times here are relative to the start of the swing: double support [0, T_d], single support
-[T_d, T_c]; the swing foot moves on [0, T_c + T_d].
+[T_d, T_c]; the swing foot's window is [0, T_c + T_d], in which it moves from heel-off to foot
+flat (:class:`~.phases.StepTimes`: the whole window without ``timing.contact_overlap_s``).
 """
 
 from dataclasses import dataclass
@@ -14,7 +15,8 @@ from scipy.interpolate import PPoly
 from . import interpolation as ip
 from .errors import PlanningError
 from .foot import FootGeometry, Pivot, rotate
-from .params import GaitParams, StepTimes
+from .params import GaitParams
+from .phases import StepTimes
 
 
 def foot_geometry(params: GaitParams) -> FootGeometry:
@@ -36,13 +38,19 @@ class Foothold:
 class SwingKnots:
     """Breakpoints of one swing (Eq. 1-3 with SPEC 3 errata), relative to the swing start."""
 
-    times_s: tuple          # 0, T_d, T_m, T_c, T_c + T_d
+    times_s: tuple          # heel-off, T_d, T_m, T_c, foot flat (StepTimes.knots_s)
     x_m: tuple              # ankle x at the five times
     z_m: tuple              # ankle z at the five times
-    pitch_rad: tuple        # foot pitch at 0, T_d, T_c, T_c + T_d
-    toe_pivot: Pivot        # rotation about the toe during [0, T_d]
-    heel_pivot: Pivot       # rotation about the heel during [T_c, T_c + T_d]
+    pitch_rad: tuple        # foot pitch at heel-off, T_d, T_c, foot flat
+    toe_pivot: Pivot        # rotation about the toe during [heel-off, T_d]
+    heel_pivot: Pivot       # rotation about the heel during [T_c, foot flat]
     via: tuple = ()         # extra in-air knots (t, x, z), e.g. above an obstacle's corners
+    end_s: float = None     # the end of the swing's window, T_c + T_d (None: times_s[-1])
+
+    @property
+    def window_end_s(self) -> float:
+        """Return the end of the swing's window: the foot rests flat from times_s[-1] on."""
+        return self.times_s[-1] if self.end_s is None else self.end_s
 
     @property
     def pitch_times_s(self):
@@ -80,7 +88,8 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
             f'step {step}: the swing apex height {apex_z_m:.4f} m must be above both contact '
             f'ankle heights ({a_b[1]:.4f} m, {a_f[1]:.4f} m)', name='swing.apex_height_m',
             step=step)
-    times = StepTimes.of(params.timing).knots_s
+    phases = StepTimes.of(params.timing)
+    times = phases.knots_s
     xs = [a_b[0], apex_x_m, a_f[0]]
     extra = []
     for x, z in via:
@@ -97,7 +106,7 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
                    end.slope_rad - f.heel_strike_angle_rad, end.slope_rad),
         toe_pivot=Pivot(toe[0], toe[1], a0[0], a0[1], start.slope_rad),
         heel_pivot=Pivot(heel[0], heel[1], a_e[0], a_e[1], end.slope_rad),
-        via=tuple(extra))
+        via=tuple(extra), end_s=phases.end_s)
 
 
 @dataclass(frozen=True)
@@ -106,7 +115,8 @@ class SwingTrajectory:
     One swing: pitch, x and z as PPolys on [0, T_c + T_d], and the pivot intervals.
 
     Inside a pivot interval x and z are given exactly by the pivot (the PPolys hold a cubic
-    Hermite stand-in there, matching position and velocity at its ends).
+    Hermite stand-in there, matching position and velocity at its ends). Before heel-off and
+    after foot flat (``timing.contact_overlap_s``) the foot rests: the PPolys are constant.
     """
 
     knots: SwingKnots
@@ -142,24 +152,37 @@ def _pivot_states(pivot: Pivot, pitch: PPoly, t):
     return pivot.state(pitch(t), pitch(t, 1), pitch(t, 2))
 
 
+def _at_rest(k: SwingKnots, channels) -> tuple:
+    """Return ``channels`` held at their first and last values on the window's rest ends."""
+    t0, t1, end = k.times_s[0], k.times_s[-1], k.window_end_s
+    out = []
+    for pp in channels:
+        pieces = [pp]
+        if t0 > 0.0:
+            pieces.insert(0, ip.constant(0.0, t0, float(pp(t0))))
+        if end > t1:
+            pieces.append(ip.constant(t1, end, float(pp(t1))))
+        out.append(pieces[0] if len(pieces) == 1 else ip.concatenate(pieces))
+    return tuple(out)
+
+
 def swing_trajectory(params: GaitParams, k: SwingKnots) -> SwingTrajectory:
     """Interpolate one swing with the method and contact model of ``params``."""
     walk = params.walk
     times = k.times_s
     via = np.asarray(walk.via_velocities)
     if walk.contact == 'knots':
-        return SwingTrajectory(
-            knots=k,
-            x=ip.interpolate(times, k.x_m, walk.method, walk.boundary, via[0:3]),
-            z=ip.interpolate(times, k.z_m, walk.method, walk.boundary, via[3:6]),
-            pitch=ip.interpolate(k.pitch_times_s, k.pitch_rad, walk.method, walk.boundary,
-                                 via[6:8]),
-            pivots=())
+        x, z, pitch = _at_rest(k, (
+            ip.interpolate(times, k.x_m, walk.method, walk.boundary, via[0:3]),
+            ip.interpolate(times, k.z_m, walk.method, walk.boundary, via[3:6]),
+            ip.interpolate(k.pitch_times_s, k.pitch_rad, walk.method, walk.boundary,
+                           via[6:8])))
+        return SwingTrajectory(knots=k, x=x, z=z, pitch=pitch, pivots=())
     pitch = _pitch_pivot(params, k)
-    t_d, t_c, t_e = times[1], times[3], times[4]
+    t_0, t_d, t_c, t_e = times[0], times[1], times[3], times[4]
     toe_d = _pivot_states(k.toe_pivot, pitch, t_d)
     heel_c = _pivot_states(k.heel_pivot, pitch, t_c)
-    toe_0 = _pivot_states(k.toe_pivot, pitch, 0.0)
+    toe_0 = _pivot_states(k.toe_pivot, pitch, t_0)
     heel_e = _pivot_states(k.heel_pivot, pitch, t_e)
     channels = []
     for axis, values, via_m in ((0, k.x_m, via[1]), (1, k.z_m, via[4])):
@@ -174,12 +197,13 @@ def swing_trajectory(params: GaitParams, k: SwingKnots) -> SwingTrajectory:
                 v[1] = via_m
             swing = ip.hermite(seg_t, seg_y, [b[1]] + list(v[1:-1]) + [f[1]])
         channels.append(ip.concatenate([
-            ip.hermite([0.0, t_d], [toe_0[axis][0], b[0]], [toe_0[axis][1], b[1]]),
+            ip.hermite([t_0, t_d], [toe_0[axis][0], b[0]], [toe_0[axis][1], b[1]]),
             swing,
             ip.hermite([t_c, t_e], [f[0], heel_e[axis][0]], [f[1], heel_e[axis][1]]),
         ]))
-    return SwingTrajectory(knots=k, x=channels[0], z=channels[1], pitch=pitch,
-                           pivots=((0.0, t_d, k.toe_pivot), (t_c, t_e, k.heel_pivot)))
+    x, z, pitch = _at_rest(k, (channels[0], channels[1], pitch))
+    return SwingTrajectory(knots=k, x=x, z=z, pitch=pitch,
+                           pivots=((t_0, t_d, k.toe_pivot), (t_c, t_e, k.heel_pivot)))
 
 
 @dataclass(frozen=True)
@@ -265,7 +289,7 @@ class StepPlan:
     @property
     def duration_s(self) -> float:
         """Return T_c + T_d."""
-        return self.swing.knots.times_s[-1]
+        return self.swing.knots.window_end_s
 
     def sample(self, t_s):
         """Return (n, 6, 3): ankle x, z, pitch, hip x, z, pitch; position, velocity, accel."""

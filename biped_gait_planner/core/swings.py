@@ -17,7 +17,7 @@ import threading
 import numpy as np
 
 from .errors import PlanningError
-from .params import StepTimes
+from .phases import StepTimes
 from .step import foot_geometry, Foothold, swing_knots, swing_trajectory
 
 #: The swing check, sampled every CHECK_INTERVAL_S, asks this much more than
@@ -122,7 +122,7 @@ def _check_swing(params, ground, footholds, swing, x0_m, t0, s, contact):
     """
     g = foot_geometry(params)
     k = swing.knots
-    t = np.union1d(np.arange(0.0, k.times_s[-1], CHECK_INTERVAL_S), k.times_s)
+    t = np.union1d(np.arange(0.0, k.window_end_s, CHECK_INTERVAL_S), k.times_s)
     p = swing.pitch(t)
     x, z = swing.x(t), swing.z(t)
     for a, b, pivot in swing.pivots:

@@ -20,7 +20,8 @@ from .foot import Pivot, pivot_state
 from .lateral import channels_3d, lateral_margins, lateral_samples, TIME_DIGITS
 from .legs import JOINT_NAMES, leg_ik_derivatives
 from .legs3d import JOINT_NAMES_3D
-from .params import GaitParams, StepTimes
+from .params import GaitParams
+from .phases import StepTimes
 from .stability import contact_intervals, contact_points, Stability, stability, support, zmp_x
 from .step import Foothold
 
@@ -51,7 +52,9 @@ class BoundaryState:
     The state of a running walk at a step boundary, where a new plan may take over.
 
     The rear foot is flat and about to swing; the front foot is finishing its heel strike,
-    whose remaining motion (``front_*`` on ``[0, front_tail_s]``) the new plan inherits.
+    whose remaining motion (``front_*`` on ``[0, front_tail_s]``) the new plan inherits: it
+    pivots about its heel until ``front_flat_s`` (None: ``front_tail_s``; earlier with
+    ``timing.contact_overlap_s``) and rests flat after it.
     """
 
     time_s: float
@@ -67,11 +70,17 @@ class BoundaryState:
     origin_x_m: float = 0.0
     front_index: int = 0
     hip_y: tuple = None
+    front_flat_s: float = None
 
     @property
     def front_tail_s(self) -> float:
-        """Return how long the front foot still moves after the boundary."""
+        """Return how long the front foot's swing window lasts after the boundary."""
         return float(self.front_x.x[-1])
+
+    @property
+    def front_pivot_end_s(self) -> float:
+        """Return when, after the boundary, the front foot is flat (its heel strike ends)."""
+        return self.front_tail_s if self.front_flat_s is None else float(self.front_flat_s)
 
     def to_mapping(self) -> dict:
         """Return a YAML/JSON-able mapping (see :meth:`from_mapping`)."""
@@ -89,7 +98,8 @@ class BoundaryState:
             'front_pivot': None if p is None else floats(
                 [p.center_x_m, p.center_z_m, p.ankle_ref_x_m, p.ankle_ref_z_m, p.pitch_ref_rad]),
             'origin_x_m': float(self.origin_x_m), 'front_index': int(self.front_index),
-        } | ({} if self.hip_y is None else {'hip_y': floats(self.hip_y)})
+        } | ({} if self.hip_y is None else {'hip_y': floats(self.hip_y)}) | (
+            {} if self.front_flat_s is None else {'front_flat_s': float(self.front_flat_s)})
 
     @classmethod
     def from_mapping(cls, m) -> 'BoundaryState':
@@ -102,7 +112,9 @@ class BoundaryState:
                    front_pivot=None if m['front_pivot'] is None else Pivot(
                        *map(float, m['front_pivot'])),
                    origin_x_m=float(m['origin_x_m']), front_index=int(m['front_index']),
-                   hip_y=None if m.get('hip_y') is None else tuple(map(float, m['hip_y'])))
+                   hip_y=None if m.get('hip_y') is None else tuple(map(float, m['hip_y'])),
+                   front_flat_s=None if m.get('front_flat_s') is None else float(
+                       m['front_flat_s']))
 
 
 @dataclass(frozen=True)
@@ -248,8 +260,8 @@ class WalkPlan:
         """Return the times of the whole-walk checks: every 5 ms and every phase boundary."""
         t = self.step_times
         starts = self.swing_start_s
-        phases = np.concatenate([starts, starts + t.double_support_end_s, starts + t.period_s,
-                                 [self.duration_s]])
+        phases = np.concatenate([starts + dt for dt in t.contact_changes_s[:-1]]
+                                + [[self.duration_s]])
         return np.union1d(np.arange(0.0, self.duration_s, WALK_CHECK_INTERVAL_S), phases)
 
     def _figures(self):
@@ -459,7 +471,9 @@ class WalkPlan:
         t_b = float(times[later[0]])
         rear = self.swing_feet[s]
         front = 1 - rear
-        tail = self.step_times.double_support_end_s
+        phases = self.step_times
+        tail = phases.double_support_end_s
+        flat = phases.foot_flat_s - phases.period_s   # the heel strike's end after t_b
         track = self._tracks[front]
 
         def cut(pp):
@@ -467,7 +481,7 @@ class WalkPlan:
 
         pivot = None
         rows = track.pivots
-        hit = np.nonzero((rows[:, 0] <= t_b + 1e-12) & (rows[:, 1] >= t_b + tail - 1e-12))[0]
+        hit = np.nonzero((rows[:, 0] <= t_b + 1e-12) & (rows[:, 1] >= t_b + flat - 1e-12))[0]
         if len(hit):
             r = rows[hit[0]]
             pivot = Pivot(r[2], r[3], r[2] + r[4], r[3] + r[5], r[6])
@@ -479,7 +493,8 @@ class WalkPlan:
             time_s=t_b, rear_foot=FEET[rear], rear=self.footholds[s], front=self.footholds[s + 1],
             hip_x=hip_x, hip_z=hip_z, front_x=cut(track.x), front_z=cut(track.z),
             front_pitch=cut(track.pitch), front_pivot=pivot, origin_x_m=self.ground.origin_x_m,
-            front_index=self._foothold_index(s + 1), hip_y=hip_y)
+            front_index=self._foothold_index(s + 1), hip_y=hip_y,
+            front_flat_s=flat if phases.heel_off_s else None)
 
     def with_hip_x(self, hip_x: PPoly) -> 'WalkPlan':
         """

@@ -23,7 +23,7 @@ from .inverse import base_reaction, inverse_robot, planned_state, zmp_on_support
 from .model import add_ground, add_servos, check_dimensions, Robot, robot_spec, terrain_boxes
 from ..core.errors import ParameterError
 from ..core.legs import JOINT_NAMES
-from ..core.params import StepTimes
+from ..core.phases import StepTimes
 from ..core.stability import contact_points, support
 
 #: Servo gains of every joint: stiffness (N m per rad) and damping (N m s per rad), with the
