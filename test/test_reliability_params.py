@@ -22,6 +22,7 @@ from biped_gait_planner.core.params import GaitParams, PARAMETER_SPECS
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from biped_gait_planner.ros.node import RESPONSE_INTERVAL_S
+from harness.node import caught_up
 from harness.param_fuzz import predict_update, random_update, READ_ONLY, ROS_KIND, UNDECLARED
 from harness.reliability import (Client, NODE, param_msg, Services, stamp_ns, start_node,
                                  stop_node, value_of, wait_for)
@@ -323,7 +324,8 @@ def test_parameter_fuzzing_through_the_services(node):
         and state['kept'] >= 20, (state['checked'], requests, state['kept'], refusals[-12:])
     # Every refusal is one the planner names (a feasibility or parameter rule), none a crash.
     assert not [r for r in refusals if 'the planner failed (' in r], refusals
-    _check_stream(cart, node['joints'], state['segments'], node['log'].read_text()[-6000:])
+    _check_stream(node['client'], cart, node['joints'], state['segments'],
+                  node['log'].read_text()[-6000:])
     assert proc.poll() is None
     print('param fuzz', counts, 'plans checked', state['checked'], 'refused', state['refused'],
           'busy retried', state.get('busy', 0), 'transient', state.get('transient', 0),
@@ -352,7 +354,7 @@ def _differ(got, expect):
     return np.abs(got - expect) > 1e-9 * (1.0 + np.abs(expect))
 
 
-def _check_stream(cart, joints, segments, log_tail=''):
+def _check_stream(client, cart, joints, segments, log_tail=''):
     """
     Every sample arrived, on its walk's grid, and equals the re-planned walk.
 
@@ -361,8 +363,9 @@ def _check_stream(cart, joints, segments, log_tail=''):
     streamed JointStates carry no effort: no accelerations are streamed).
     """
     assert wait_for(lambda: len(cart) > 0, 5.0)
-    msgs = list(cart)
-    by_stamp = {stamp_ns(m): m for m in list(joints)}
+    # The joint sample of the last ~/setpoints sample copied may still be on its way: wait.
+    msgs, received_joints = caught_up(client, cart, joints)
+    by_stamp = {stamp_ns(m): m for m in received_joints}
     stamps = np.array([stamp_ns(m) for m in msgs], dtype=np.int64)
     assert np.all(np.diff(stamps) > 0), 'a sample was sent twice or out of order'
     starts = [s for s, _, _ in segments]
