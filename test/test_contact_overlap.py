@@ -121,20 +121,29 @@ def test_the_support_never_pinches_to_one_edge(overlapped):
     assert _shared_support_m(paper).min() < 1e-5   # it pinches
 
 
-def test_the_exact_zmp_has_room_in_every_steady_step(overlapped):
-    """By MuJoCo inverse dynamics of the URDF: >= 25 mm inside the support after step 1."""
-    from biped_gait_planner.sim.inverse import exact_zmp_on_support
-    plan, s = overlapped
-    margin = support(contact_points(plan, s.t_s, s.position)).distance(
-        exact_zmp_on_support(plan, s.t_s))
-    steady = s.t_s >= plan.swing_start_s[1]
-    assert margin[steady].min() >= 0.025, margin[steady].min()
-    paper = plan_walk(_params(0.0, 'walk.lateral:=false'))
-    t = paper.grid(1000.0)
-    t = t[(t <= paper.duration_s) & (t >= paper.swing_start_s[1])]
-    paper_margin = support(contact_points(paper, t, paper.positions(t))).distance(
-        exact_zmp_on_support(paper, t))
-    assert paper_margin.min() < 0.003   # the paper's schedule touches the edge
+@pytest.mark.parametrize('lateral', [False, True])
+def test_the_exact_zmp_keeps_15_mm_inside_the_support_at_every_sample(lateral):
+    """
+    By MuJoCo inverse dynamics of the URDF, at 1 kHz, start and stop included.
+
+    The sagittal walk on its support line, the 3D walk in its support polygon (x and y).
+    With the paper's schedule the same walks touch the edge at every contact change.
+    """
+    from biped_gait_planner.core.lateral import polygon_outside
+    from biped_gait_planner.sim.inverse import exact_zmp_on_support, exact_zmp_xy
+
+    def margin(plan):
+        t = plan.grid(1000.0)
+        t = t[t <= plan.duration_s]
+        s = plan.sample(t)
+        points = contact_points(plan, t, s.position)
+        if lateral:
+            return -polygon_outside(plan, points, s.position, *exact_zmp_xy(plan, t))
+        return support(points).distance(exact_zmp_on_support(plan, t))
+
+    flag = f'walk.lateral:={str(lateral).lower()}'
+    assert margin(plan_walk(_params(OVERLAP_S, flag))).min() >= 0.015
+    assert margin(plan_walk(_params(0.0, flag))).min() < 0.003
 
 
 def test_a_takeover_inherits_the_front_foot_s_flat_time(overlapped):

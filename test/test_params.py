@@ -45,7 +45,7 @@ def test_lateral_parameters_default_to_the_3d_walk_of_issue_15():
     params = GaitParams()
     assert params.walk.lateral is True
     assert (params.foot.width_m, params.leg.hip_width_m, params.zmp.margin_y_m) == (
-        0.08, 0.12, 0.01)
+        0.08, 0.12, 0.02)
     assert GaitParams().with_overrides({'zmp.margin_y_m': 0}).zmp.margin_y_m == 0.0  # >= 0
     # the lateral margin must leave room on the sole, but only where it is used
     assert GaitParams().with_overrides({'zmp.margin_y_m': 0.03}).zmp.margin_y_m == 0.03

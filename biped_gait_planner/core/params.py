@@ -164,7 +164,7 @@ class Zmp:
                          'ends where the support allows', unit='m', low=0.0)
     tolerance_m: float = _p(0.005, 'a plan whose ZMP leaves the support by more is infeasible',
                             unit='m', low=0.0)
-    margin_y_m: float = _p(0.01, 'walk.lateral: the lateral ZMP reference keeps this far inside '
+    margin_y_m: float = _p(0.02, 'walk.lateral: the lateral ZMP reference keeps this far inside '
                            "the stance sole's side edges", unit='m', low=0.0)
 
 

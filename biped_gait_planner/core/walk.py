@@ -261,8 +261,13 @@ class WalkPlan:
         t = self.step_times
         starts = self.swing_start_s
         phases = np.concatenate([starts + dt for dt in t.contact_changes_s[:-1]]
-                                + [[self.duration_s]])
+                                + [self.inherited_flat_s(), [self.duration_s]])
         return np.union1d(np.arange(0.0, self.duration_s, WALK_CHECK_INTERVAL_S), phases)
+
+    def inherited_flat_s(self) -> list:
+        """Return when the front foot inherited at a takeover is flat, if not at a phase."""
+        start = self.request.get('start') or {}
+        return [] if start.get('front_flat_s') is None else [float(start['front_flat_s'])]
 
     def _figures(self):
         with self._lazy_lock:

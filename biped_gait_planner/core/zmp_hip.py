@@ -27,6 +27,7 @@ import numpy as np
 from scipy import sparse
 from scipy.interpolate import BSpline, PPoly
 from scipy.linalg import cho_solve_banded, cholesky_banded
+from scipy.optimize import lsq_linear
 
 from .dynamics import body_wrench, GRAVITY_M_S2, multibody_wrench
 from .errors import PlanningError
@@ -34,8 +35,9 @@ from .lateral import lateral_support, legs_reaction_3d
 from .stability import contact_points, support
 from .walk import leg_states
 
-#: Spacing of the hip spline's knots.
+#: Spacing of the hip spline's knots; in double support with a contact overlap, closer.
 KNOT_INTERVAL_S = 0.025
+DOUBLE_SUPPORT_KNOT_INTERVAL_S = 0.0125
 #: Knots of the feet closer than this to one kept are dropped (the fit needs samples between).
 MIN_KNOT_GAP_S = 0.01
 #: Design matrices kept for re-plans, of walks up to BASIS_CACHE_MAX_SAMPLES fit samples
@@ -55,6 +57,14 @@ FIT_INTERVAL_S = 0.005
 ITERATIONS = 4
 #: Relative weight of the jerk penalty that keeps the spline smooth between samples.
 JERK_WEIGHT = 1e-8
+#: With a contact overlap, the ZMP reference's event values move freely in bands at least
+#: this wide (m), and are pulled this much towards their middles (1 / s, against the bends).
+SMOOTH_MIN_BAND_M = 1e-6
+SMOOTH_PULL = 3.0
+#: Up to this many free event values the bands are solved exactly (dense), else iteratively.
+SMOOTH_DENSE_MAX = 400
+#: A double support whose contacts are this far apart in x (m) or more has a spine.
+SPINE_MIN_GAP_M = 0.01
 
 
 def _basis(knots, degree, x, order):
@@ -94,7 +104,13 @@ def _knots(plan):
     # Between two knots of the feet, evenly spaced knots at most KNOT_INTERVAL_S apart: no
     # knot interval is much shorter than the others (it would hold too few fit samples).
     ends = np.concatenate([[0.0], events, [duration]])
-    pieces = np.maximum(1, np.ceil(np.diff(ends) / KNOT_INTERVAL_S - 1e-9).astype(int))
+    spacing = np.full(len(ends) - 1, KNOT_INTERVAL_S)
+    if plan.step_times.heel_off_s > 0.0:   # double supports with room: the ZMP moves fast
+        middle = 0.5 * (ends[:-1] + ends[1:])
+        points = contact_points(plan, middle, plan.positions(middle))
+        both = ~np.isnan(points[0][0]) & ~np.isnan(points[1][0])
+        spacing[both] = DOUBLE_SUPPORT_KNOT_INTERVAL_S
+    pieces = np.maximum(1, np.ceil(np.diff(ends) / spacing - 1e-9).astype(int))
     phase = np.repeat(np.arange(len(pieces)), pieces)
     j = np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)
     inner = np.append(ends[:-1][phase] + np.diff(ends)[phase] * j / pieces[phase], duration)
@@ -202,10 +218,15 @@ def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m, extent=_x_extent
     lo = np.maximum(before[0], after[0])
     hi = np.minimum(before[1], after[1])
     x = 0.5 * (lo + hi)
+    fixed = np.zeros(len(t), dtype=bool)
+    fixed[[0, -1]] = True
     x[0], x[-1] = start_zmp_x_m, end_zmp_x_m
     for t_pin, value in pinned:
-        x[np.argmin(np.abs(t - t_pin))] = value
+        i = np.argmin(np.abs(t - t_pin))
+        x[i], fixed[i] = value, True
     margin = plan.params.zmp.margin_m if margin is None else margin
+    if plan.step_times.heel_off_s > 0.0:   # a schedule with room: the smoothest path in it
+        x = _smoothest(t, x, fixed, lo + margin, hi - margin)
     if margin <= 0.0 or len(t) < 2:
         return t, x
     ramp = np.minimum(MARGIN_RAMP_S, np.diff(t) / 3.0)
@@ -221,18 +242,91 @@ def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m, extent=_x_extent
     return np.concatenate([t, inner_t])[order], np.concatenate([x, inside])[order]
 
 
+def _smoothest(t, x, fixed, lo, hi):
+    """
+    Return the event values of the piecewise-linear path that bends least within the bands.
+
+    Each free value lies in its band ``[lo, hi]`` (the supports before and after its event,
+    shrunk by the margin; a band narrower than that keeps ``x``, the middle of the shared
+    stretch); the sum of the squared changes of slope between events is least (scipy's
+    bounded linear least squares), so the ZMP advances as evenly as the supports allow
+    instead of jumping to each shared stretch's middle.
+    """
+    free = ~fixed & (hi - lo > SMOOTH_MIN_BAND_M)
+    if len(t) < 3 or not free.any():
+        return x
+    dt = np.maximum(np.diff(t), 1e-9)
+    rows = np.arange(len(t) - 2)
+    bend = sparse.coo_matrix((np.concatenate([1.0 / dt[:-1], -1.0 / dt[:-1] - 1.0 / dt[1:],
+                                              1.0 / dt[1:]]),
+                              (np.tile(rows, 3), np.concatenate([rows, rows + 1, rows + 2]))),
+                             shape=(len(t) - 2, len(t))).tocsc()
+    # A small pull towards the middle of each band makes the least bend unique.
+    pull = sparse.diags(np.full(len(t), float(SMOOTH_PULL)), format='csc')
+    a = sparse.vstack([bend, pull]).tocsc()
+    b = -(a[:, ~free] @ x[~free]) + np.concatenate([np.zeros(len(t) - 2),
+                                                    SMOOTH_PULL * 0.5 * (lo + hi)])
+    b[len(t) - 2:][~free] = 0.0
+    inside = np.clip(x[free], lo[free], hi[free])
+    a = a[:, free]
+    if free.sum() <= SMOOTH_DENSE_MAX:
+        solved = lsq_linear(a.toarray(), b, bounds=(lo[free], hi[free]), method='bvls').x
+    else:   # a long walk: the sparse trust-region solver
+        solved = lsq_linear(a, b, bounds=(lo[free], hi[free]), lsq_solver='lsmr').x
+    out = x.copy()
+    out[free] = np.clip(np.where(np.isfinite(solved), solved, inside), lo[free], hi[free])
+    return out
+
+
+def _spine_pins(plan, events, zmp_x):
+    """
+    Return (time, y) pins of the lateral ZMP reference at the double supports' events.
+
+    Between a rear contact (its front end at ``a``) and a front contact (its rear end at
+    ``b > a``) the support polygon is widest along its spine: the rear foot's centre line
+    until ``a``, then the straight line to the front foot's centre line at ``b``. At each
+    event of a double support (both feet touch just before or just after it) the lateral
+    reference is put on the spine at the event's ZMP x, so the x and y references, both
+    linear between events, move along it instead of crossing the polygon's slanted sides.
+    """
+    eps = 1e-6
+    out = []
+    for side in (-eps, eps):
+        tt = np.clip(events + side, 0.0, plan.duration_s)
+        pos = plan.positions(tt)
+        points = contact_points(plan, tt, pos)
+        y = [pos[:, plan.channels.index(f'{foot}_ankle_y')] for foot in ('left', 'right')]
+        down = [~np.isnan(points[f][0]) for f in range(2)]
+        rear = np.where(points[0][0] <= points[1][0], 0, 1)
+        a = np.where(rear == 0, points[0][2], points[1][2])       # the rear contact's front
+        b = np.where(rear == 0, points[1][0], points[0][0])       # the front contact's rear
+        y_rear, y_front = np.where(rear == 0, y[0], y[1]), np.where(rear == 0, y[1], y[0])
+        with np.errstate(invalid='ignore', divide='ignore'):
+            share = np.clip((zmp_x - a) / (b - a), 0.0, 1.0)
+        spine = y_rear + share * (y_front - y_rear)
+        out.append((down[0] & down[1] & (b - a > SPINE_MIN_GAP_M), spine))
+    (before, y_before), (after, y_after) = out
+    inner = (events > 0.0) & (events < plan.duration_s)
+    return [(float(t), float(ya if a else yb)) for t, a, b, ya, yb in
+            zip(events, after, before, y_after, y_before) if (a or b) and t in events[inner]]
+
+
 def _lead_pin(plan):
     """
     Return the ZMP x pinned at the end of a 3D walk's lead-in: the first swing foot's toe.
 
     After the lead-in the first swing starts as in a running walk, with the ZMP on the foot
-    that rolls over its toe (its toe edge is all of that foot's support). None pinned else.
+    that rolls over its toe (its toe edge is all of that foot's support) from its heel-off
+    (``timing.contact_overlap_s`` after the lead-in). None pinned else.
     """
     lead = 0.0 if plan.lateral is None else plan.lateral.lead_s
     if lead <= 0.0:
         return []
+    lead += plan.step_times.heel_off_s
     t = np.array([lead + 1e-6])
-    return [(lead, float(contact_points(plan, t, plan.positions(t))[plan.swing_feet[0]][0][0]))]
+    toe = float(contact_points(plan, t, plan.positions(t))[plan.swing_feet[0]][0][0])
+    # With an overlap the stance foot is flat beside it: the reference keeps the margin.
+    return [(lead, toe - (plan.params.zmp.margin_m if plan.step_times.heel_off_s else 0.0))]
 
 
 def _moving_mass(body):
@@ -338,7 +432,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
     z, ddz = position[:, 7], acceleration[:, 7]
     g_z = ddz + GRAVITY_M_S2
     events = np.union1d(plan.swing_start_s[:, None] + np.array(
-        plan.step_times.contact_changes_s), [0.0, duration])
+        plan.step_times.contact_changes_s), [0.0, duration] + plan.inherited_flat_s())
     events = np.unique(np.round(events[(events >= 0.0) & (events <= duration)], 9))
     wt, wx = _waypoints(plan, events, float(ends[0]), float(ends[1]), pinned=_lead_pin(plan))
     ref = np.interp(t, wt, wx)
@@ -374,7 +468,10 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
         zmp_y = plan.sample(np.array([0.0, duration])).zmp_y_m
         # After a lead-in the first swing starts as in a running walk: the ZMP on its foot.
         lead = plan.lateral.lead_s
-        pinned = [(lead, plan.lateral.feet_y_m[plan.swing_feet[0]])] if lead > 0.0 else []
+        pinned = [(lead + plan.step_times.heel_off_s,
+                   plan.lateral.feet_y_m[plan.swing_feet[0]])] if lead > 0.0 else []
+        if plan.step_times.heel_off_s > 0.0:
+            pinned += _spine_pins(plan, events, np.interp(events, wt, wx))
         ref_y = np.interp(t, *_waypoints(plan, events, float(zmp_y[0]), float(zmp_y[1]),
                                          _y_extent, plan.params.zmp.margin_y_m, pinned))
         plane = line_c + ref * slope
