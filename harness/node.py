@@ -123,7 +123,7 @@ def wait_for(predicate, timeout, step=0.02):
     return value
 
 
-def caught_up(client, first, second, timeout=30.0):
+def caught_up(client: Client, first: list, second: list, timeout: float = 30.0) -> tuple:
     """
     Copy two streams that ``client`` receives, the second caught up with the first.
 

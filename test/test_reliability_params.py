@@ -354,7 +354,8 @@ def _differ(got, expect):
     return np.abs(got - expect) > 1e-9 * (1.0 + np.abs(expect))
 
 
-def _check_stream(client, cart, joints, segments, log_tail=''):
+def _check_stream(client: Client, cart: list, joints: list, segments: list,
+                  log_tail: str = '') -> None:
     """
     Every sample arrived, on its walk's grid, and equals the re-planned walk.
 
