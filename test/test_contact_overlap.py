@@ -9,6 +9,7 @@ the walk is the paper's, sample for sample as it was planned before the overlap 
 
 from pathlib import Path
 
+from biped_gait_planner.core.errors import PlanningError
 from biped_gait_planner.core.params import load_params
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.stability import contact_points, support
@@ -27,8 +28,25 @@ CASES = {'sagittal': ['walk.lateral:=false'],
 OVERLAP_S = 0.03
 
 
+#: The paper's walks touch the edge of the support: planned as before the gate, 5 mm outside.
+PAPER_GATE = 'zmp.min_margin_m:=-0.005'
+
+
 def _params(overlap_s, *overrides):
-    return load_params(str(TABLE1), [f'timing.contact_overlap_s:={overlap_s}', *overrides])
+    gate = [PAPER_GATE] if overlap_s == 0.0 else []
+    return load_params(str(TABLE1), [f'timing.contact_overlap_s:={overlap_s}', *gate,
+                                     *overrides])
+
+
+@pytest.mark.parametrize('lateral', [False, True])
+def test_the_default_gate_refuses_the_paper_s_schedule_naming_the_overlap(lateral):
+    """The default walk has room; without the overlap the refusal says why there is none."""
+    flag = f'walk.lateral:={str(lateral).lower()}'
+    assert plan_walk(load_params(str(TABLE1), [flag])).min_margin_m >= 0.015
+    with pytest.raises(PlanningError, match=r'step \d+: .*ZMP .* at t = [\d.]+ s '
+                       r'\(zmp.min_margin_m = 0.01; with timing.contact_overlap_s = 0, the '
+                       r"paper's schedule, the support pinches to one edge"):
+        plan_walk(load_params(str(TABLE1), [flag, 'timing.contact_overlap_s:=0']))
 
 
 @pytest.mark.parametrize('name', sorted(CASES))

@@ -66,3 +66,26 @@ def test_a_bad_parameter_is_one_line_naming_it(tmp_path, ros_env, override, expe
     assert out.returncode == 2
     lines = out.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f'gait_planner: {expected}'), out.stderr
+
+
+def test_zmp_tolerance_of_the_second_release_is_read_as_min_margin_with_one_warn(
+        tmp_path, ros_env):
+    """A params file or -p that still has zmp.tolerance_m starts, read as -min_margin."""
+    import signal
+    from harness.node import start_node, wait_for
+    log = tmp_path / 'node.log'
+    # The paper's schedule needs the ZMP allowed outside: planned only if 0.005 becomes -0.005.
+    proc = start_node(ros_env, {'zmp.tolerance_m': 0.005, 'timing.contact_overlap_s': 0.0,
+                                'walk.lateral': False, 'walk.num_steps': 1,
+                                'record.enabled': False}, log)
+    try:
+        assert wait_for(lambda: 'walk 1 (fresh)' in log.read_text() or proc.poll() is not None,
+                        90.0), log.read_text()[-2000:]
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    text = log.read_text()
+    assert 'walk 1 (fresh): 1 steps' in text, text[-2000:]
+    notes = [line for line in text.splitlines() if 'zmp.tolerance_m is replaced' in line]
+    assert len(notes) == 1 and '[WARN]' in notes[0], notes
+    assert 'zmp.tolerance_m = 0.005 is read as zmp.min_margin_m = -0.005' in notes[0]

@@ -200,3 +200,18 @@ def test_no_module_but_the_parameter_model_reads_the_raw_timing_fields():
         if any(isinstance(node, ast.Attribute) and node.attr in raw
                for node in ast.walk(ast.parse(p.read_text(encoding='utf-8')))))
     assert readers == ['core/params.py', 'core/phases.py']
+
+
+def test_zmp_tolerance_of_a_params_file_is_read_as_min_margin_with_one_warn(tmp_path, capsys):
+    """Second-release files and bags load: zmp.tolerance_m t is zmp.min_margin_m = -t."""
+    path = tmp_path / 'old.yaml'
+    path.write_text('gait_planner:\n  ros__parameters:\n    zmp:\n      tolerance_m: 0.004\n')
+    assert load_params(str(path)).zmp.min_margin_m == -0.004
+    err = capsys.readouterr().err.splitlines()
+    assert err == ['WARN: zmp.tolerance_m is replaced by zmp.min_margin_m: zmp.tolerance_m = '
+                   '0.004 is read as zmp.min_margin_m = -0.004']
+    both = load_params(str(path), ['zmp.min_margin_m:=0.002'])
+    assert both.zmp.min_margin_m == 0.002 and '(but zmp.min_margin_m is given: 0.002 holds)' in \
+        capsys.readouterr().err
+    with pytest.raises(ParameterError, match='zmp.tolerance_m'):
+        GaitParams.from_mapping({'zmp.tolerance_m': 'wide'})

@@ -171,6 +171,9 @@ def _animation(plan, path: Path, fps: int = 20):
     return path
 
 
+#: The paper's contact schedule (no overlap), whose support pinches to one edge at each
+#: contact change: its walks are planned with the ZMP allowed 5 mm outside, as in the paper.
+PAPER_SCHEDULE = {'timing.contact_overlap_s': 0.0, 'zmp.min_margin_m': -0.005}
 #: The physics figures: file, overrides of the given parameters, and the walk in words.
 PHYSICS_FIGURES = (
     ('walk_physics', {}, 'the walk'),
@@ -242,7 +245,7 @@ def _physics_figure(params: GaitParams, what: str, path: Path):
     d = physics_series(plan)
     t, trace, report = d['t_s'], d['trace'], d['report']
     mm = 1000.0
-    tol = params.zmp.tolerance_m
+    gate = params.zmp.min_margin_m
     fig, (ax, ax_d) = plt.subplots(2, 1, figsize=(9, 7), sharex=True,
                                    gridspec_kw={'height_ratios': [3, 2]})
     ax.fill_between(t, d['rear_x_m'], d['front_x_m'], color='tab:green', alpha=0.3, lw=0,
@@ -265,16 +268,17 @@ def _physics_figure(params: GaitParams, what: str, path: Path):
     ax.set_title(f'{what[0].upper()}{what[1:]}: {plan.num_steps} steps, hip.mode {hip.mode}'
                  f'{offsets}, terrain {params.terrain.type}\nMuJoCo: {walked}', fontsize=10)
 
-    ax_d.axhspan(-tol * mm, 0.0, color='tab:orange', alpha=0.15, lw=0)
+    ax_d.axhspan(min(gate, 0.0) * mm, max(gate, 0.0) * mm, color='tab:orange', alpha=0.15,
+                 lw=0)
     ax_d.axhline(0.0, color='k', lw=0.8)
-    ax_d.axhline(-tol * mm, color='tab:orange', ls='--', lw=1.0,
-                 label=f'-zmp.tolerance_m ({tol * mm:g} mm outside)')
+    ax_d.axhline(gate * mm, color='tab:orange', ls='--', lw=1.0,
+                 label=f'zmp.min_margin_m ({gate * mm:g} mm)')
     ax_d.plot(t, mm * d['zmp_distance_m'], 'k-', lw=1.2,
               label=f'planned ZMP (max {mm * d["max_outside_m"]:.1f} mm outside)')
     ax_d.plot(t, mm * d['exact_zmp_distance_m'], '--', color='tab:red', lw=1.0,
               label=f'exact ZMP (max {mm * d["exact_max_outside_m"]:.1f} mm outside)')
     both = mm * np.concatenate([d['zmp_distance_m'], d['exact_zmp_distance_m']])
-    low = min(np.nanmin(both), -2.0 * tol * mm)
+    low = min(np.nanmin(both), -2.0 * abs(gate) * mm)
     high = np.nanmax(both)
     pad = 0.08 * (high - low)
     ax_d.set_ylim(low - pad, high + pad)
@@ -320,14 +324,14 @@ def write_figures(params: GaitParams, out_dir, progress=None) -> list:
     Write every figure into ``out_dir`` (created); return the paths.
 
     ``progress(path)`` is called as soon as each file is written (the figures take a minute).
-    The paper's figures, the walk plots and the physics figures are of the sagittal walk
-    (``walk.lateral`` off), the 3D figures (:mod:`.figures3d`) of the walk in 3D, whatever
-    ``walk.lateral`` says.
+    The paper's figures, the walk plots and the physics figures are of the paper's sagittal
+    walk (``walk.lateral`` off, the paper's contact schedule: :data:`PAPER_SCHEDULE`), the 3D
+    figures (:mod:`.figures3d`) of the walk in 3D, whatever ``walk.lateral`` says.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = _Written(progress)
-    sagittal = params.with_overrides({'walk.lateral': False})
+    sagittal = params.with_overrides({'walk.lateral': False, **PAPER_SCHEDULE})
     for write in (_step_figures, _walk_figures):
         write(sagittal, out, paths)
     write_figures_3d(params, out, paths)

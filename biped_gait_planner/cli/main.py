@@ -113,7 +113,7 @@ def walk_summary(plan) -> str:
     steps = f'{plan.num_steps} step' + ('' if plan.num_steps == 1 else 's')
     text = (f'{steps}, {plan.duration_s:.3f} s, ZMP margin (+ inside) '
             f'{_mm(st.margin_m)} single support, {_mm(st.double_support_margin_m)} double '
-            f'support')
+            f'support, {_mm(plan.min_margin_m)} smallest (x and y)')
     if plan.params.walk.contact == 'knots':
         report = plan.contact_report
         text += f', knots contact: sink {_mm(report["max_sink_m"])}, slip ' \
@@ -139,7 +139,7 @@ def optimize_yaml(params, result) -> str:
 
     ``hip.mode: offsets`` makes the walk use them, in the sagittal walk (``walk.lateral:
     false``: the 3D walk's hip follows the ZMP); the margins are comments. When even the
-    best offsets leave the ZMP outside the support by more than ``zmp.tolerance_m``, the file
+    best offsets leave the ZMP closer to the support's edge than ``zmp.min_margin_m``, the file
     also sets ``walk.allow_infeasible: true`` (and says so), or the walk would be refused.
     """
     values = {'hip.liftoff_offset_m': result.liftoff_offset_m,
@@ -153,10 +153,10 @@ def optimize_yaml(params, result) -> str:
         f'# initial_margin_m: {result.initial_margin_m:.6f}  (with hip.liftoff_offset_m = '
         f'{params.hip.liftoff_offset_m:g}, hip.touchdown_offset_m = '
         f'{params.hip.touchdown_offset_m:g})']
-    if result.margin_m < -params.zmp.tolerance_m:
+    if result.margin_m < params.zmp.min_margin_m:
         values['walk.allow_infeasible'] = True
-        lines.append(f'# the ZMP leaves the support by more than zmp.tolerance_m = '
-                     f'{params.zmp.tolerance_m:g}: walk.allow_infeasible plans it anyway')
+        lines.append(f"# the ZMP comes closer to the support's edge than zmp.min_margin_m = "
+                     f'{params.zmp.min_margin_m:g}: walk.allow_infeasible plans it anyway')
     lines.append('# use: biped_gait walk --params F.yaml, or gait_planner --ros-args '
                  '--params-file F.yaml (merge it into your params file to keep the others)')
     document = yaml.safe_dump({NODE_NAME: {'ros__parameters': values}}, sort_keys=False)

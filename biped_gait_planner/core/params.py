@@ -10,6 +10,7 @@ parameters) is derived, so the table exists once.
 
 from dataclasses import dataclass, field, fields, replace
 import math
+import sys
 from typing import Any, Mapping
 
 import yaml
@@ -27,7 +28,7 @@ STORAGES = ('mcap', 'sqlite3')
 MAX_STEPS = 10000
 #: Float parameters whose lower bound is allowed (the others must lie strictly above it).
 _LOW_INCLUDED = ('terrain.stair_height_m', 'terrain.clearance_m', 'zmp.margin_m',
-                 'zmp.tolerance_m', 'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad',
+                 'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad',
                  'stream.rate_hz', 'record.tail_s', 'zmp.margin_y_m', 'timing.contact_overlap_s')
 
 REALTIME_PRIORITY = 'stream.realtime_priority'
@@ -68,7 +69,7 @@ class Timing:
     double_support_s: float = _p(0.15, 'double-support interval, toe-off time', 'T_d', 's', 0.0)
     apex_time_s: float = _p(0.5, 'time of the swing apex', 'T_m', 's', 0.0)
     step_period_s: float = _p(0.9, 'period of one walking step', 'T_c', 's', 0.0)
-    contact_overlap_s: float = _p(0.0, 'the rear heel lifts this long after the front heel '
+    contact_overlap_s: float = _p(0.02, 'the rear heel lifts this long after the front heel '
                                   'strikes, the front foot is flat this long before the rear '
                                   'toe leaves (0: the paper)', unit='s', low=0.0)
 
@@ -162,8 +163,8 @@ class Zmp:
                     'the hip (point)', choices=ZMP_MODELS)
     margin_m: float = _p(0.02, 'hip.mode zmp: the ZMP reference keeps this far inside the foot '
                          'ends where the support allows', unit='m', low=0.0)
-    tolerance_m: float = _p(0.005, 'a plan whose ZMP leaves the support by more is infeasible',
-                            unit='m', low=0.0)
+    min_margin_m: float = _p(0.01, "a plan whose exact ZMP comes closer to the support's edge "
+                             'is infeasible (negative: that far outside is allowed)', unit='m')
     margin_y_m: float = _p(0.02, 'walk.lateral: the lateral ZMP reference keeps this far inside '
                            "the stance sole's side edges", unit='m', low=0.0)
 
@@ -245,6 +246,7 @@ class GaitParams:
         base = cls() if base is None else base
         groups = {f.name: getattr(base, f.name) for f in fields(cls)}
         changes = {}
+        values = renamed(values)
         for name, value in values.items():
             spec = SPEC_BY_NAME.get(name)
             if spec is None:
@@ -496,6 +498,32 @@ def parse_override(text: str):
     return name.strip(), value
 
 
+#: Parameters of earlier releases: old name -> (new name, the new value of the old one).
+RENAMED = {'zmp.tolerance_m': ('zmp.min_margin_m', lambda value: -value)}
+
+
+def renamed(values: Mapping[str, Any]) -> dict:
+    """Return ``values`` with each :data:`RENAMED` parameter given by its new name."""
+    out = dict(values)
+    for old, (new, convert) in RENAMED.items():
+        if old in out:
+            value = out.pop(old)
+            if new not in out:
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise ParameterError(old, value, 'must be a number')
+                out[new] = convert(value)
+    return out
+
+
+def renamed_notes(values: Mapping[str, Any]) -> list:
+    """Return one line per :data:`RENAMED` parameter in ``values``: what it now means."""
+    given = renamed({k: v for k, v in values.items() if k in RENAMED})
+    return [f'{old} is replaced by {new}: {old} = {values[old]!r} is read as {new} = '
+            f'{given[new]!r}' + ('' if new not in values else f' (but {new} is given: '
+                                 f'{values[new]!r} holds)')
+            for old, (new, _) in RENAMED.items() if old in values]
+
+
 def read_params_file(path) -> dict:
     """
     Read a ROS params file and return its ``gait_planner`` parameters as dotted names.
@@ -541,4 +569,6 @@ def load_params(path=None, overrides=()) -> GaitParams:
     values = read_params_file(path) if path else {}
     values = {name: value for name, value in values.items() if name not in NODE_ONLY}
     values.update(parse_override(text) for text in overrides)
+    for note in renamed_notes(values):
+        print(f'WARN: {note}', file=sys.stderr)
     return GaitParams.from_mapping(values)

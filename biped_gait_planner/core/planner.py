@@ -45,8 +45,9 @@ STOP_SETTLE_S = 0.5
 #: a 500-step walk's would hold 30 MB for as long as the plan lives.
 KEEP_CHECK_SAMPLES = 4000
 # A walk to a goal of at most this many steps whose plan is infeasible is planned again with
-# up to EXTRA_STEPS more (shorter) steps: a short walk's equal steps can be as long as the feet
-# (heel + toe), which leaves no double support to carry the stop.
+# one step fewer (longer, within step.max_length_m), then up to EXTRA_STEPS more (shorter)
+# steps: a short walk's equal steps can be about as long as the feet (heel + toe), which
+# leaves the double support too thin to carry the ZMP with its margin.
 RETRY_MAX_STEPS = 8
 EXTRA_STEPS = 2
 
@@ -160,7 +161,8 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
     goal_x_m : float, optional
         Final hip x. ``None``: ``walk.num_steps`` steps of ``step.length_m``. Otherwise the
         smallest step count that keeps every step <= ``step.length_m``; when that walk (of at
-        most RETRY_MAX_STEPS steps) is infeasible, up to EXTRA_STEPS more, shorter, steps are
+        most RETRY_MAX_STEPS steps) is infeasible, one step fewer (longer steps, within
+        ``step.max_length_m``), then up to EXTRA_STEPS more, shorter, steps are
         tried, and the first error is raised if none is feasible.
     start : BoundaryState, optional
         Take over a running walk at this step boundary (its time is the new walk's t = 0).
@@ -189,19 +191,25 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
     count = (params.walk.num_steps if goal_x_m is None
              else _step_count(params, goal_x_m, start_x_m if start is None else None, start))
     first_error = None
-    retry = goal_x_m is not None and 0 < count <= RETRY_MAX_STEPS
-    for extra in range(EXTRA_STEPS + 1 if retry else 1):
+    counts = [count]
+    if goal_x_m is not None and 0 < count <= RETRY_MAX_STEPS:
+        # Steps about as long as the feet leave the double support no room: longer steps
+        # (within step.max_length_m) first, then shorter ones.
+        rest_x = start_x_m if start is None else None
+        longest = _step_count(params, goal_x_m, rest_x, start, params.step.max_length_m)
+        counts += [count - 1] * (count - 1 >= max(longest, 1)) + [
+            count + extra for extra in range(1, EXTRA_STEPS + 1)]
+    for n in counts:
         try:
-            return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin,
-                          count + extra if count else 0)
+            return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin, n)
         except PlanningError as exc:
             first_error = first_error or exc
     raise first_error
 
 
-def _step_count(params, goal_x_m, rest_x_m, start) -> int:
+def _step_count(params, goal_x_m, rest_x_m, start, length_m: float = None) -> int:
     """Return the smallest step count to ``goal_x_m`` with steps <= ``step.length_m``."""
-    length = params.step.length_m
+    length = params.step.length_m if length_m is None else length_m
     front_x = rest_x_m if start is None else start.front.x_m
     distance = goal_x_m - front_x
     n = _steps_for(distance, length)
@@ -339,6 +347,14 @@ class Feasibility:
     zmp_outside_y_m: float = None
     zmp_outside_polygon_m: float = None
 
+    @property
+    def min_margin_m(self) -> float:
+        """Return the smallest distance of the exact ZMP inside the support: the gate's."""
+        worst = self.zmp_outside_m
+        if self.zmp_outside_polygon_m is not None:
+            worst = max(worst, self.zmp_outside_polygon_m)
+        return -worst
+
 
 def _feasibility(plan, samples) -> Feasibility:
     """Return the feasibility figures of the walk and the first rule it breaks."""
@@ -350,13 +366,15 @@ def _feasibility(plan, samples) -> Feasibility:
     outside = np.maximum(behind, ahead)
     i = int(np.argmax(outside))
     reasons = []
-    if outside[i] > plan.params.zmp.tolerance_m:
+    if outside[i] > -plan.params.zmp.min_margin_m:
         double = not (np.isnan(points[0][0][i]) or np.isnan(points[1][0][i]))
-        where = 'behind the rear end' if behind[i] >= ahead[i] else 'ahead of the front end'
-        reasons.append(f'step {_step_at(plan, t[i])}: ZMP {outside[i] * 1e3:.0f} mm {where} of '
-                       f"the {'double' if double else 'single'} support [{sup.rear_x_m[i]:.3f}, "
-                       f'{sup.front_x_m[i]:.3f}] m at t = {t[i]:.3f} s (zmp.tolerance_m = '
-                       f'{plan.params.zmp.tolerance_m:g})')
+        rear = behind[i] >= ahead[i]
+        edge = 'rear end' if rear else 'front end'
+        where = (f'{outside[i] * 1e3:.0f} mm {"behind" if rear else "ahead of"} the {edge}'
+                 if outside[i] > 0.0 else f'only {-outside[i] * 1e3:.1f} mm inside the {edge}')
+        reasons.append(f'step {_step_at(plan, t[i])}: ZMP {where} of the '
+                       f"{'double' if double else 'single'} support [{sup.rear_x_m[i]:.3f}, "
+                       f'{sup.front_x_m[i]:.3f}] m at t = {t[i]:.3f} s' + _gate_text(plan))
     outside_y = polygon = None
     if plan.lateral is not None:
         outside_y, polygon, reason = _lateral_feasibility(plan, samples, points)
@@ -393,25 +411,38 @@ def _lateral_feasibility(plan, samples, points):
     The ZMP y's distance beyond the lateral support's y extent, the ZMP (x, y)'s beyond the
     support polygon, and why the walk is infeasible (None: it is not).
     """
-    t, tolerance = samples.t_s, plan.params.zmp.tolerance_m
+    t, allowed = samples.t_s, -plan.params.zmp.min_margin_m
     lo, hi, (left, right) = lateral_support(plan, points, samples.position, plan.channels)
     beside = np.maximum(lo - samples.zmp_y_m, samples.zmp_y_m - hi)
     polygon = polygon_outside(plan, points, samples.position, samples.zmp_x_m, samples.zmp_y_m)
     i, k = int(np.argmax(beside)), int(np.argmax(polygon))
     figures = (float(beside[i]), float(polygon[k]))
-    if beside[i] > tolerance:
-        side = 'right of' if samples.zmp_y_m[i] < lo[i] else 'left of'
+    if beside[i] > allowed:
+        side = 'right' if samples.zmp_y_m[i] < 0.5 * (lo[i] + hi[i]) else 'left'
+        where = (f'{beside[i] * 1e3:.0f} mm {side} of' if beside[i] > 0.0 else
+                 f'only {-beside[i] * 1e3:.1f} mm inside the {side} edge of')
         return figures + (
-            f'step {_step_at(plan, t[i])}: lateral ZMP {beside[i] * 1e3:.0f} mm {side} the '
+            f'step {_step_at(plan, t[i])}: lateral ZMP {where} the '
             f"{'double' if left[i] and right[i] else 'single'} support [{lo[i]:.3f}, "
-            f'{hi[i]:.3f}] m (y) at t = {t[i]:.3f} s (zmp.tolerance_m = {tolerance:g})',)
-    if polygon[k] > tolerance:
+            f'{hi[i]:.3f}] m (y) at t = {t[i]:.3f} s' + _gate_text(plan),)
+    if polygon[k] > allowed:
+        where = (f'{polygon[k] * 1e3:.0f} mm outside' if polygon[k] > 0.0 else
+                 f'only {-polygon[k] * 1e3:.1f} mm inside an edge of')
         return figures + (
             f'step {_step_at(plan, t[k])}: ZMP ({samples.zmp_x_m[k]:.3f}, '
-            f'{samples.zmp_y_m[k]:.3f}) m {polygon[k] * 1e3:.0f} mm outside the '
+            f'{samples.zmp_y_m[k]:.3f}) m {where} the '
             f"{'double' if left[k] and right[k] else 'single'} support polygon at t = "
-            f'{t[k]:.3f} s (zmp.tolerance_m = {tolerance:g})',)
+            f'{t[k]:.3f} s' + _gate_text(plan),)
     return figures + (None,)
+
+
+def _gate_text(plan) -> str:
+    """Return the rule a ZMP refusal names: the gate, and the schedule when it has no room."""
+    text = f' (zmp.min_margin_m = {plan.params.zmp.min_margin_m:g}'
+    if plan.step_times.heel_off_s == 0.0:
+        text += ("; with timing.contact_overlap_s = 0, the paper's schedule, the support "
+                 'pinches to one edge at every contact change')
+    return text + ')'
 
 
 def _check_reach(plan, t, pos):

@@ -264,6 +264,12 @@ class WalkPlan:
                                 + [self.inherited_flat_s(), [self.duration_s]])
         return np.union1d(np.arange(0.0, self.duration_s, WALK_CHECK_INTERVAL_S), phases)
 
+    @property
+    def min_margin_m(self) -> float:
+        """Return the walk's smallest exact ZMP margin, x and y (None before its check)."""
+        figures = getattr(self, 'feasibility', None)
+        return None if figures is None else figures.min_margin_m
+
     def inherited_flat_s(self) -> list:
         """Return when the front foot inherited at a takeover is flat, if not at a phase."""
         start = self.request.get('start') or {}
@@ -571,6 +577,7 @@ def _summary(plan, s) -> dict:
         'num_swings': plan.num_swings, 'start_x_m': plan.start_x_m,
         'goal_x_m': plan.goal_x_m,
         'margin_m': st.margin_m, 'double_support_margin_m': st.double_support_margin_m,
+        'min_margin_m': plan.min_margin_m,
         'feasible': plan.infeasibility is None, 'infeasibility': plan.infeasibility,
         'liftoff_offset_m': st.liftoff_offset_m, 'touchdown_offset_m': st.touchdown_offset_m,
         'max_sink_m': plan.contact_report['max_sink_m'],

@@ -2,8 +2,8 @@
 The levels of the node's /diagnostics status: what is wrong now, not since start.
 
 Stream problems count over the recent window (``RECENT_WINDOW_S``); the walk streamed is
-judged by its own figures: the exact ZMP against the support (``zmp.tolerance_m``, the
-planner's rule) and the joints against the URDF's limits. No rclpy here: the node turns the
+judged by its own figures: the exact ZMP's margin inside the support (``zmp.min_margin_m``,
+the planner's rule) and the joints against the URDF's limits. No rclpy here: the node turns the
 result into a DiagnosticStatus.
 """
 
@@ -15,8 +15,8 @@ OK, WARN, ERROR = 0, 1, 2
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
 #: Seconds of the recent window the stream's levels are taken over.
 RECENT_WINDOW_S = 10.0
-#: WARN when the ZMP leaves the support by more than this share of zmp.tolerance_m.
-ZMP_WARN_SHARE = 0.5
+#: WARN when the ZMP comes closer to the support's edge than zmp.min_margin_m plus this (m).
+ZMP_WARN_BAND_M = 0.005
 #: WARN when a joint comes this close to a URDF position limit (rad).
 JOINT_CLEARANCE_WARN_RAD = 0.05
 #: WARN when a joint turns faster than this share of its URDF velocity limit.
@@ -82,7 +82,8 @@ def plan_values(plan) -> dict:
     figures = getattr(plan, 'feasibility', None)
     if figures is None:
         return {}
-    out = {'zmp_outside_support_m': figures.zmp_outside_m,
+    out = {'zmp_min_margin_m': figures.min_margin_m,
+           'zmp_outside_support_m': figures.zmp_outside_m,
            'joint_limit_clearance_rad': figures.joint_clearance_rad,
            'joint_speed_limit_ratio': figures.joint_speed_ratio}
     outside_y = getattr(figures, 'zmp_outside_y_m', None)
@@ -97,21 +98,14 @@ def plan_problems(plan) -> list:
     if figures is None:
         return []
     out = []
-    tolerance = plan.params.zmp.tolerance_m
-    outside_mm = figures.zmp_outside_m * 1e3
-    if figures.zmp_outside_m > tolerance:
-        out.append((ERROR, f'ZMP {outside_mm:.1f} mm outside the support, beyond '
-                           f'zmp.tolerance_m (walk.allow_infeasible): {figures.reason}'))
-    elif figures.zmp_outside_m > ZMP_WARN_SHARE * tolerance:
-        out.append((WARN, f'ZMP {outside_mm:.1f} mm outside the support (zmp.tolerance_m '
-                          f'{tolerance * 1e3:g} mm)'))
-    outside_y = getattr(figures, 'zmp_outside_y_m', None)
-    if outside_y is not None and outside_y > tolerance:
-        out.append((ERROR, f'lateral ZMP {outside_y * 1e3:.1f} mm outside the support (y), '
-                           f'beyond zmp.tolerance_m (walk.allow_infeasible): {figures.reason}'))
-    elif outside_y is not None and outside_y > ZMP_WARN_SHARE * tolerance:
-        out.append((WARN, f'lateral ZMP {outside_y * 1e3:.1f} mm outside the support (y) '
-                          f'(zmp.tolerance_m {tolerance * 1e3:g} mm)'))
+    gate = plan.params.zmp.min_margin_m
+    margin_mm = figures.min_margin_m * 1e3
+    if figures.min_margin_m < gate:
+        out.append((ERROR, f'ZMP margin {margin_mm:.1f} mm, under zmp.min_margin_m '
+                           f'{gate * 1e3:g} mm (walk.allow_infeasible): {figures.reason}'))
+    elif figures.min_margin_m < gate + ZMP_WARN_BAND_M:
+        out.append((WARN, f'ZMP margin {margin_mm:.1f} mm, near zmp.min_margin_m '
+                          f'{gate * 1e3:g} mm'))
     if figures.joint_clearance_rad < 0.0 or figures.joint_speed_ratio > 1.0:
         out.append((ERROR, f'joint limits of the URDF broken: {figures.reason}'))
     elif figures.joint_clearance_rad < JOINT_CLEARANCE_WARN_RAD or \

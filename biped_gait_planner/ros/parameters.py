@@ -14,7 +14,7 @@ from rclpy.parameter import Parameter
 
 from ..core.errors import ParameterError
 from ..core.params import (GaitParams, NODE_NAME, NODE_ONLY, NODE_ONLY_SPECS, PARAMETER_SPECS,
-                           SPEC_BY_NAME)
+                           RENAMED, renamed, renamed_notes, SPEC_BY_NAME)
 
 
 _TYPES = {
@@ -94,7 +94,17 @@ def declare_all(node) -> None:
     float is accepted, an empty list is a DOUBLE_ARRAY); a value of the wrong type raises
     ParameterError naming the parameter.
     """
-    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    overrides = dict(getattr(node, '_parameter_overrides', {}) or {})
+    given = {name: overrides[name].value for name in overrides if name in RENAMED}
+    if given:   # parameters of earlier releases: one WARN each, read by their new names
+        given.update({new: overrides[new].value for new, _ in RENAMED.values()
+                      if new in overrides})
+        for note in renamed_notes(given):
+            node.get_logger().warning(note)
+        for name in list(given):
+            overrides.pop(name, None)
+        overrides.update({name: Parameter(name, value=value)
+                          for name, value in renamed(given).items()})
     for spec in PARAMETER_SPECS:
         value = spec.default
         if spec.name in overrides:
