@@ -11,7 +11,7 @@ from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.handoff import trajectory_points
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
-from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.params import GaitParams, PAPER_SCHEDULE
 from biped_gait_planner.core.planner import plan_walk
 import numpy as np
 import pytest
@@ -23,7 +23,9 @@ CASES = {
     'method3_rest': {},
     'method2': {'walk.method': 2},
     'method1': {'walk.method': 1},
-    'method3_knots_contact': {'walk.contact': 'knots'},
+    # The paper's knots contact keeps the paper's schedule (with the overlap its pitch
+    # overshoots past the ankle's limits in the last swing)
+    'method3_knots_contact': {'walk.contact': 'knots', **PAPER_SCHEDULE},
     'method3_long_steps': {'walk.num_steps': 10, 'step.length_m': 0.3, 'swing.apex_x_m': 0.28},
     'lateral_3d': {'walk.lateral': True},   # ten joints: hip and ankle roll too
 }

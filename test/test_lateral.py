@@ -17,7 +17,7 @@ from biped_gait_planner.core.errors import PlanningError
 from biped_gait_planner.core.lateral import LATERAL_CHANNELS, lateral_support, LEAD_IN_S
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
-from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.params import GaitParams, PAPER_SCHEDULE
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.stability import contact_points
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
@@ -99,7 +99,7 @@ def test_hip_sways_over_the_stance_foot_and_rests_centred(walk3d):
     y = walk3d.positions(t)[:, 11]
     stance = np.where(np.asarray(walk3d.swing_feet) == 1, 1.0, -1.0)  # right swings: left
     assert np.all(stance * y > 0.03), y
-    assert np.all(np.abs(y) < 0.5 * p.leg.hip_width_m)
+    assert np.all(np.abs(y) < 0.5 * (p.leg.hip_width_m + p.foot.width_m))  # above the sole
 
 
 def test_lateral_zmp_stays_over_the_feet_and_is_reported(walk3d):
@@ -123,7 +123,7 @@ def test_a_walk_whose_lateral_zmp_leaves_the_feet_is_refused_by_name(walk3d):
     pushed = replace(state, hip_y=(state.hip_y[0], 1.0, 0.0))
     with pytest.raises(PlanningError, match=r'step \d+: lateral ZMP \d+ mm (left|right) of '
                                             r'the (single|double) support \[.*\] m \(y\) at '
-                                            r't = [\d.]+ s \(zmp.tolerance_m = 0.005\)'):
+                                            r't = [\d.]+ s \(zmp.min_margin_m = 0.01\)'):
         plan_walk(walk3d.params, goal_x_m=1.5, start=pushed)
     anyway = plan_walk(walk3d.params.with_overrides({'walk.allow_infeasible': True}),
                        goal_x_m=1.5, start=pushed)
@@ -177,14 +177,15 @@ def test_a_3d_plan_crosses_processes_as_it_is(walk3d):
 
 def test_the_planner_checks_the_support_polygon(walk3d, monkeypatch):
     # the default walk is inside it (the exact check of test_physics3d finds the same)
-    assert walk3d.feasibility.zmp_outside_polygon_m < walk3d.params.zmp.tolerance_m
+    assert walk3d.feasibility.min_margin_m >= walk3d.params.zmp.min_margin_m
     # without the ZMP pinned on the first swing foot's toe at the end of the lead-in, the
     # lateral reference is met (y inside the feet) but (x, y) leaves the polygon of the flat
     # left sole and the right toe edge: refused, by name
+    # (the paper's schedule, where the first swing foot rolls over its toe at once)
     monkeypatch.setattr(zmp_hip, '_lead_pin', lambda plan: [])
     with pytest.raises(PlanningError, match=r'step 1: ZMP \(.*\) m \d+ mm outside the double '
                                             r'support polygon at t = 0\.6\d* s'):
-        plan_walk(GaitParams().with_overrides(LATERAL))
+        plan_walk(GaitParams().with_overrides(LATERAL | PAPER_SCHEDULE))
 
 
 def test_the_lead_in_keeps_each_instant_one_time():

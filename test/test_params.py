@@ -169,7 +169,8 @@ def test_hip_offsets_must_lie_within_half_a_step_where_they_are_used():
 def test_step_times_are_made_from_the_timing_once():
     timing = GaitParams().with_overrides({'timing.double_support_s': 0.2,
                                           'timing.apex_time_s': 0.55,
-                                          'timing.step_period_s': 1.1}).timing
+                                          'timing.step_period_s': 1.1,
+                                          'timing.contact_overlap_s': 0.0}).timing
     times = StepTimes.of(timing)
     assert times.knots_s == (0.0, 0.2, 0.55, 1.1, 1.1 + 0.2)
     assert times.contact_changes_s == (0.0, 0.2, 1.1, 1.1 + 0.2)

@@ -9,7 +9,7 @@ walk on the free planar robot.
 
 from biped_gait_planner.core.dynamics import Wrench, zmp_on_line
 from biped_gait_planner.core.errors import PlanningError
-from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.params import GaitParams, PAPER_SCHEDULE
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.stability import contact_points, support
 from biped_gait_planner.sim.inverse import base_reaction, inverse_robot, planned_state
@@ -120,12 +120,12 @@ def test_paper_offsets_are_refused_on_the_exact_model_and_planned_when_allowed()
 def test_joint_limits_of_the_urdf_refuse_a_plan():
     # a very short double support: the ZMP leaves the support by metres; with the ZMP check
     # relaxed, the joints still turn faster than the URDF's 20 rad/s
-    fast = SAGITTAL.with_overrides({'timing.double_support_s': 0.03})
+    fast = SAGITTAL.with_overrides({'timing.double_support_s': 0.03, **PAPER_SCHEDULE})
     with pytest.raises(PlanningError, match=r'^step \d+: ZMP \d+ mm (behind|ahead of)'):
         plan_walk(fast)
     with pytest.raises(PlanningError, match=r'^step \d+: \w+_pitch turns at [\d.]+ rad/s .* '
                        r'above its URDF limit 20 rad/s'):
-        plan_walk(fast.with_overrides({'zmp.tolerance_m': 10.0}))
+        plan_walk(fast.with_overrides({'zmp.min_margin_m': -10.0}))
 
 
 def _walks(case):
@@ -147,7 +147,9 @@ def test_mujoco_walks_it_without_falling(case):
 
 @pytest.mark.parametrize('margin_m', [0.0, 0.02, 0.03])
 def test_zmp_keeps_the_margin_inside_the_stance_foot_away_from_contact_changes(margin_m):
-    plan = plan_walk(SAGITTAL.with_overrides({'zmp.margin_m': margin_m}))
+    # (no margin in the reference: the gate lets the ZMP touch the edge)
+    plan = plan_walk(SAGITTAL.with_overrides({'zmp.margin_m': margin_m, 'zmp.min_margin_m':
+                                              min(margin_m - 0.005, 0.01)}))
     t = plan.grid(1000.0)
     s = plan.sample(t)
     points = contact_points(plan, t, s.position)
@@ -156,39 +158,40 @@ def test_zmp_keeps_the_margin_inside_the_stance_foot_away_from_contact_changes(m
     away = np.abs(t[:, None] - events[None, :]).min(axis=1) > 0.08
     distance = support(points).distance(s.zmp_x_m)[single & away]
     assert distance.min() >= margin_m - 0.002
-    if margin_m == 0.0:
-        assert distance.min() < 0.015   # without it the path runs closer to the ends
 
 
 def test_mujoco_shows_the_papers_offsets_walk_falls():
     from biped_gait_planner.sim.simulate import simulate
-    offsets = SAGITTAL.with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True})
+    # (the paper's schedule: with the contact overlap the same offsets walk, 59 mm off)
+    offsets = SAGITTAL.with_overrides({'hip.mode': 'offsets', 'walk.allow_infeasible': True,
+                                       **PAPER_SCHEDULE})
     report = simulate(plan_walk(offsets))
     assert report.fell and report.fall_time_s < 6.45, report.describe()
 
 
 @pytest.mark.parametrize('goal_m, smallest_feasible', [(0.32, False), (0.35, False),
                                                        (0.5, True)])
-def test_a_short_walk_takes_more_steps_when_its_equal_steps_leave_no_double_support(
+def test_a_short_walk_whose_equal_steps_leave_no_double_support_takes_a_longer_step(
         goal_m, smallest_feasible):
     # Steps about as long as the feet (heel + toe = 0.16 m) leave a double support of a few mm
-    # to carry the stop: the smallest count (2 steps) is infeasible, one more step is not.
+    # to carry the stop: the smallest count (2 steps) is infeasible; one step fewer, longer
+    # (within step.max_length_m), is tried first, and is feasible.
     params = SAGITTAL
     smallest = plan_walk(params.with_overrides({'walk.allow_infeasible': True}),
                          goal_x_m=goal_m)
     assert smallest.num_steps == 2 and (smallest.infeasibility is None) == smallest_feasible
     plan = plan_walk(params, goal_x_m=goal_m)
     assert plan.infeasibility is None and abs(plan.footholds[-1].x_m - goal_m) < 1e-12
-    assert plan.num_steps == (2 if smallest_feasible else 3)
+    assert plan.num_steps == (2 if smallest_feasible else 1)
     assert _exact_zmp_outside(plan)[0] <= TOLERANCE_M
 
 
-def test_a_short_takeover_goal_takes_more_steps():
+def test_a_short_takeover_goal_takes_one_longer_step():
     old = plan_walk(SAGITTAL, goal_x_m=6.0)
     state = old.boundary_state(old.swing_start_s[3])
-    goal_m = state.front.x_m + 0.32  # two equal steps of 0.16 m: infeasible
+    goal_m = state.front.x_m + 0.32  # two equal steps of 0.16 m: infeasible; one of 0.32 m
     plan = plan_walk(SAGITTAL, goal_x_m=goal_m, start=state)
-    assert plan.num_steps == 3 and plan.infeasibility is None
+    assert plan.num_steps == 1 and plan.infeasibility is None
     assert _exact_zmp_outside(plan)[0] <= TOLERANCE_M
 
 

@@ -1,7 +1,7 @@
 """One walking step: knots, methods, boundaries, contact models (SPEC 3-5)."""
 
 from biped_gait_planner.core import interpolation as ip
-from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.params import GaitParams, PAPER_SCHEDULE
 from biped_gait_planner.core.step import foot_geometry, plan_step
 import numpy as np
 import pytest
@@ -12,8 +12,8 @@ TABLE_PITCH = (0.0, 0.5, -0.5, 0.0)
 
 
 def _step(**overrides):
-    return plan_step(GaitParams().with_overrides(
-        {k.replace('__', '.'): v for k, v in overrides.items()}))
+    return plan_step(GaitParams().with_overrides(   # the paper's single step: its schedule
+        {**PAPER_SCHEDULE, **{k.replace('__', '.'): v for k, v in overrides.items()}}))
 
 
 def _jumps(pp):

@@ -59,7 +59,8 @@ def test_feet_alternate_right_first_and_rest_flat_when_not_swinging(table1_walk)
 
 @pytest.mark.parametrize('overrides, c2', [
     ({}, True),
-    ({'walk__contact': 'knots'}, True),
+    ({'walk__contact': 'knots', 'timing__contact_overlap_s': 0.0, 'zmp__min_margin_m': -0.005},
+     True),
     ({'zmp__model': 'multibody', 'terrain__type': 'stairs'}, True),
     ({'walk__method': 2}, False),
     ({'walk__method': 1, 'walk__via_velocities': [0.4, 1.0, 0.4, 0.1, 0.0, -0.1, 0.0, 0.0]},

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 from .figures3d import write_figures_3d  # noqa: E402
 from ..core.errors import ParameterError  # noqa: E402
 from ..core.legs import JOINT_NAMES, leg_fk  # noqa: E402
-from ..core.params import GaitParams  # noqa: E402
+from ..core.params import GaitParams, PAPER_SCHEDULE  # noqa: E402
 from ..core.phases import StepTimes  # noqa: E402
 from ..core.planner import plan_walk  # noqa: E402
 from ..core.stability import contact_intervals, contact_points, support  # noqa: E402
@@ -171,9 +171,6 @@ def _animation(plan, path: Path, fps: int = 20):
     return path
 
 
-#: The paper's contact schedule (no overlap), whose support pinches to one edge at each
-#: contact change: its walks are planned with the ZMP allowed 5 mm outside, as in the paper.
-PAPER_SCHEDULE = {'timing.contact_overlap_s': 0.0, 'zmp.min_margin_m': -0.005}
 #: The physics figures: file, overrides of the given parameters, and the walk in words.
 PHYSICS_FIGURES = (
     ('walk_physics', {}, 'the walk'),

@@ -498,6 +498,9 @@ def parse_override(text: str):
     return name.strip(), value
 
 
+#: The paper's contact schedule (no overlap), whose support pinches to one edge at each contact
+#: change: its walks are planned with the ZMP allowed 5 mm outside, as before the overlap.
+PAPER_SCHEDULE = {'timing.contact_overlap_s': 0.0, 'zmp.min_margin_m': -0.005}
 #: Parameters of earlier releases: old name -> (new name, the new value of the old one).
 RENAMED = {'zmp.tolerance_m': ('zmp.min_margin_m', lambda value: -value)}
 

@@ -81,6 +81,8 @@ class Ground:
 CROSSING_SLACK_M = 0.015
 #: Shortest step placed before a box (a shorter one is merged into the step across it).
 MIN_STEP_M = 0.10
+#: Steps this close to heel + toe long (m) leave the double support too thin (see _even).
+PINCH_ROOM_M = 0.05
 
 
 def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, max_step_m,
@@ -155,7 +157,7 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
             _too_long(len(xs) + 2, f'{name(ks)} cannot be stepped over: the step across it (box, '
                       f'2 x terrain.clearance_m and the foot) is', hi - lo, max_step_m)
         if lo - anchor >= MIN_STEP_M:
-            xs += _even(anchor, lo, step_m, max_step_m)
+            xs += _even(anchor, lo, step_m, max_step_m, heel_m + toe_m)
         elif hi - anchor > max_step_m + 1e-12:
             _too_long(len(xs) + 1, f'{name(ks)} is too near the foothold at {anchor:.3f} m for a '
                       f'step before it and too far for one across it:', hi - anchor, max_step_m)
@@ -164,8 +166,9 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
     if goal - anchor < MIN_STEP_M and xs:
         xs[-1] = goal if goal > xs[-1] else xs[-1]
         return xs
-    return xs + _even(anchor, goal, step_m, max_step_m)[:-1] + [goal] if goal > anchor + 1e-12 \
-        else xs
+    if goal <= anchor + 1e-12:
+        return xs
+    return xs + _even(anchor, goal, step_m, max_step_m, heel_m + toe_m)[:-1] + [goal]
 
 
 def _foot_gap(x_m, box, heel_m, toe_m):
@@ -180,12 +183,22 @@ def _too_long(step, what, length_m, max_step_m):
                         f'{max_step_m:g}', name='step.max_length_m', step=step)
 
 
-def _even(a, b, step_m, max_step_m):
+def _even(a, b, step_m, max_step_m, pinch_m):
     """
     Return the footholds after ``a`` up to ``b``, evenly spaced.
 
     As many steps as ``step_m`` makes nearest, none longer than ``max_step_m``: a much shorter
-    step would leave almost no double support between the rear toe and the front heel.
+    step would leave almost no double support between the rear toe and the front heel. A step
+    within PINCH_ROOM_M of ``pinch_m`` (heel + toe, where the rear toe meets the front heel)
+    leaves the double support too thin for the ZMP's margin: one step fewer, or one or two
+    more, are taken instead where their steps are clear of it.
     """
-    n = max(int(np.ceil((b - a) / max_step_m - 1e-9)), int(round((b - a) / step_m)), 1)
-    return [a + (b - a) * j / n for j in range(1, n + 1)] if b > a else []
+    if b <= a:
+        return []
+    shortest = max(int(np.ceil((b - a) / max_step_m - 1e-9)), 1)
+    n = max(shortest, int(round((b - a) / step_m)))
+    for m in (n, n - 1, n + 1, n + 2):
+        if m >= shortest and abs((b - a) / m - pinch_m) >= PINCH_ROOM_M:
+            n = m
+            break
+    return [a + (b - a) * j / n for j in range(1, n + 1)]

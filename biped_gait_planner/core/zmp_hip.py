@@ -37,7 +37,7 @@ from .walk import leg_states
 
 #: Spacing of the hip spline's knots; in double support with a contact overlap, closer.
 KNOT_INTERVAL_S = 0.025
-DOUBLE_SUPPORT_KNOT_INTERVAL_S = 0.0125
+DOUBLE_SUPPORT_KNOT_INTERVAL_S = 0.01
 #: Knots of the feet closer than this to one kept are dropped (the fit needs samples between).
 MIN_KNOT_GAP_S = 0.01
 #: Design matrices kept for re-plans, of walks up to BASIS_CACHE_MAX_SAMPLES fit samples
@@ -60,7 +60,7 @@ JERK_WEIGHT = 1e-8
 #: With a contact overlap, the ZMP reference's event values move freely in bands at least
 #: this wide (m), and are pulled this much towards their middles (1 / s, against the bends).
 SMOOTH_MIN_BAND_M = 1e-6
-SMOOTH_PULL = 3.0
+SMOOTH_PULL = 30.0
 #: Up to this many free event values the bands are solved exactly (dense), else iteratively.
 SMOOTH_DENSE_MAX = 400
 #: A double support whose contacts are this far apart in x (m) or more has a spine.
