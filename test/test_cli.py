@@ -72,18 +72,21 @@ def test_walk_csv_columns_and_overrides(tmp_path):
     assert table[-1, header.index('hip_x')] == pytest.approx(0.5)
     line = _summary(result, out, len(table))
     assert f'2 steps, {table[-1, 0]:.3f} s, ZMP margin (+ inside) ' in line
-    assert re.search(r'-?\d+\.\d mm single support, -?\d+\.\d mm double support$', line)
+    assert re.search(r'-?\d+\.\d mm single support, -?\d+\.\d mm double support, '
+                     r'-?\d+\.\d mm smallest \(x and y\)$', line)
 
 
 def test_walk_summary_of_the_knots_contact_has_sink_and_slip(tmp_path):
-    from biped_gait_planner.core.params import GaitParams
+    from biped_gait_planner.core.params import GaitParams, PAPER_SCHEDULE
     from biped_gait_planner.core.planner import plan_walk
     out = tmp_path / 'walk.csv'
+    # The paper's knots contact, with the paper's schedule (PAPER_SCHEDULE)
     result = run('walk', '--out', str(out), '-p', 'walk.num_steps:=1', '-p',
-                 'walk.contact:=knots', '--rate', '100')
+                 'walk.contact:=knots', '-p', 'timing.contact_overlap_s:=0', '-p',
+                 'zmp.min_margin_m:=-0.005', '--rate', '100')
     line = _summary(result, out, len(_read(out)[1]))
     report = plan_walk(GaitParams().with_overrides(
-        {'walk.num_steps': 1, 'walk.contact': 'knots'})).contact_report
+        {'walk.num_steps': 1, 'walk.contact': 'knots', **PAPER_SCHEDULE})).contact_report
     assert report['max_sink_m'] > 0.0 and report['max_slip_m'] > 0.0
     assert line.endswith(f'knots contact: sink {1000 * report["max_sink_m"]:.1f} mm, slip '
                          f'{1000 * report["max_slip_m"]:.1f} mm')

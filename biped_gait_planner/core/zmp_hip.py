@@ -61,8 +61,6 @@ JERK_WEIGHT = 1e-8
 #: this wide (m), and are pulled this much towards their middles (1 / s, against the bends).
 SMOOTH_MIN_BAND_M = 1e-6
 SMOOTH_PULL = 30.0
-#: Up to this many free event values the bands are solved exactly (dense), else iteratively.
-SMOOTH_DENSE_MAX = 400
 #: A double support whose contacts are this far apart in x (m) or more has a spine.
 SPINE_MIN_GAP_M = 0.01
 
@@ -268,11 +266,8 @@ def _smoothest(t, x, fixed, lo, hi):
                                                     SMOOTH_PULL * 0.5 * (lo + hi)])
     b[len(t) - 2:][~free] = 0.0
     inside = np.clip(x[free], lo[free], hi[free])
-    a = a[:, free]
-    if free.sum() <= SMOOTH_DENSE_MAX:
-        solved = lsq_linear(a.toarray(), b, bounds=(lo[free], hi[free]), method='bvls').x
-    else:   # a long walk: the sparse trust-region solver
-        solved = lsq_linear(a, b, bounds=(lo[free], hi[free]), lsq_solver='lsmr').x
+    # The sparse trust-region solver: the dense exact one (bvls) costs seconds at 400 events.
+    solved = lsq_linear(a[:, free], b, bounds=(lo[free], hi[free]), lsq_solver='lsmr').x
     out = x.copy()
     out[free] = np.clip(np.where(np.isfinite(solved), solved, inside), lo[free], hi[free])
     return out
