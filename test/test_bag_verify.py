@@ -27,7 +27,7 @@ from biped_gait_planner.bag.verify import verify_bag
 from biped_gait_planner.bag.verify_many import BagVerdict, verify_bags, VerifyReport
 from biped_gait_planner.core.legs import JOINT_NAMES
 from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
-from biped_gait_planner.core.params import load_params
+from biped_gait_planner.core.params import load_params, PAPER_SCHEDULE
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from biped_gait_planner.stream.streamer import Segment
@@ -125,11 +125,11 @@ def test_a_bag_of_the_first_release_still_verifies(tmp_path):
     """Its foot pitch was ``<side>_ankle_pitch``; it knew no hip.mode (the offsets hip)."""
     params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides({
         'walk.num_steps': 2, 'hip.mode': 'offsets', 'walk.allow_infeasible': True,
-        'zmp.model': 'point', 'walk.lateral': False})
+        'zmp.model': 'point', 'walk.lateral': False, 'timing.contact_overlap_s': 0.0})
     plan = plan_walk(params)
     old = dict(plan.request)
-    new_names = ('hip.mode', 'walk.allow_infeasible', 'zmp.margin_m', 'zmp.tolerance_m',
-                 'step.max_length_m', 'record.tail_s') + LATERAL_NAMES
+    new_names = ('hip.mode', 'walk.allow_infeasible', 'zmp.margin_m', 'zmp.min_margin_m',
+                 'step.max_length_m', 'record.tail_s', 'timing.contact_overlap_s') + LATERAL_NAMES
     old['params'] = {k: v for k, v in plan.request['params'].items() if k not in new_names}
     old_channels = [n.replace('foot_pitch', 'ankle_pitch') for n in CARTESIAN_CHANNELS]
     assert old_channels[2] == 'left_ankle_pitch'
@@ -143,6 +143,22 @@ def test_a_bag_of_the_first_release_still_verifies(tmp_path):
     bag2, _ = record_walk(tmp_path / 'other', plan, channels=['x'] + old_channels[1:],
                           custom={KEY_REQUEST: yaml.safe_dump(old, sort_keys=False)})
     assert not verify_bag(bag2).ok
+
+
+def test_a_bag_of_the_second_release_still_verifies(tmp_path):
+    """It knew no contact overlap (the paper's schedule) and had zmp.tolerance_m."""
+    params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides({
+        'walk.num_steps': 2, 'walk.lateral': False, **PAPER_SCHEDULE})
+    plan = plan_walk(params)
+    old = dict(plan.request)
+    old['params'] = {k: v for k, v in plan.request['params'].items()
+                     if k not in ('timing.contact_overlap_s', 'zmp.min_margin_m')}
+    old['params']['zmp.tolerance_m'] = 0.005
+    bag, total = record_walk(tmp_path, plan,
+                             custom={KEY_REQUEST: yaml.safe_dump(old, sort_keys=False)})
+    result = verify_bag(bag)
+    assert result.ok, result.describe()
+    assert result.samples_by_topic[SETPOINTS] == total
 
 
 @pytest.mark.parametrize('keys', ['both', 'legacy only'])

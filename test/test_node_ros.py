@@ -33,7 +33,7 @@ RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
 NODE = '/gait_planner'
 MAX_REQUEST_STEPS = 1000
-INFEASIBLE_ERROR = '(zmp.tolerance_m = 0)'
+INFEASIBLE_ERROR = '(zmp.min_margin_m = 0.05)'  # more than any walk keeps
 
 
 @pytest.fixture(scope='module')
@@ -331,7 +331,7 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
 
     Walk A runs; walk P is planned to take over at one of A's boundaries shortly ahead; then a
     request that fails only after planning hundreds of steps (the feasibility check, last, with
-    ``zmp.tolerance_m`` 0) is sent at once and answers after that boundary. P must still take
+    ``zmp.min_margin_m`` 0.05) is sent at once and answers after that boundary. P must still take
     over on time.
     """
     subs = running['subs']
@@ -363,14 +363,14 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
             ahead_s += 0.1
             continue
         # The failing request: hundreds of steps planned, then refused by the feasibility
-        # check (no exact ZMP is exactly inside the support).
-        assert _set(running, 'zmp.tolerance_m', 0.0).successful
+        # check (no walk keeps its exact ZMP 50 mm inside the support).
+        assert _set(running, 'zmp.min_margin_m', 0.05).successful
         errors = running['log'].read_text().count(INFEASIBLE_ERROR)
         sent_ns = time.time_ns()
         failed = _plan(running, subs['setpoints'][-1].position[hip_x]
                        + 0.245 * MAX_REQUEST_STEPS, retry_busy=False)
         answered_ns = time.time_ns()
-        assert _set(running, 'zmp.tolerance_m', 0.005).successful
+        assert _set(running, 'zmp.min_margin_m', 0.01).successful
         assert len(failed.poses) == 0
         if running['log'].read_text().count(INFEASIBLE_ERROR) == errors or sent_ns >= s_p:
             tries.append(('refused before planning or sent late', (answered_ns - s_p) * 1e-9))
@@ -482,7 +482,7 @@ def test_an_infeasible_walk_is_refused_or_streamed_with_a_warning_when_allowed(r
         def flagged():
             status = box[-1].status[0] if len(box) else None
             return status is not None and status.level == DiagnosticStatus.ERROR and \
-                'outside the support, beyond zmp.tolerance_m' in status.message
+                'under zmp.min_margin_m' in status.message
         assert wait_for(flagged, 5.0), box[-1].status[0].message if len(box) else 'none'
         values = {kv.key: kv.value for kv in box[-1].status[0].values}
         assert float(values['zmp_outside_support_m']) > 0.005  # the offsets hip's exact ZMP

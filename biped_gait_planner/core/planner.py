@@ -479,7 +479,9 @@ def plan_from_request(request: dict) -> WalkPlan:
     Re-plan the walk described by ``WalkPlan.request`` (as stored in bags).
 
     A request of the first release (its parameters have no ``hip.mode``) is planned as that
-    release did: with the paper's offsets hip and without the feasibility check.
+    release did: with the paper's offsets hip and without the feasibility check; one of the
+    first two (no ``timing.contact_overlap_s``) with the paper's contact schedule, and its
+    ``zmp.tolerance_m`` as ``zmp.min_margin_m`` = -tolerance.
 
     Parameters
     ----------
@@ -496,6 +498,7 @@ def plan_from_request(request: dict) -> WalkPlan:
     values = dict(request['params'])
     if 'hip.mode' not in values:
         values.update(FIRST_RELEASE_PARAMS)
+    values.setdefault('timing.contact_overlap_s', 0.0)   # the schedule before the third release
     params = GaitParams.from_mapping(values)
     start = request.get('start')
     return plan_walk(params, start_x_m=float(request.get('start_x_m', 0.0)),
