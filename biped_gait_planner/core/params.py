@@ -29,7 +29,8 @@ MAX_STEPS = 10000
 #: Float parameters whose lower bound is allowed (the others must lie strictly above it).
 _LOW_INCLUDED = ('terrain.stair_height_m', 'terrain.clearance_m', 'zmp.margin_m',
                  'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad',
-                 'stream.rate_hz', 'record.tail_s', 'zmp.margin_y_m', 'timing.contact_overlap_s')
+                 'stream.rate_hz', 'record.tail_s', 'zmp.margin_y_m', 'timing.contact_overlap_s',
+                 'zmp.min_margin_m')
 
 REALTIME_PRIORITY = 'stream.realtime_priority'
 MAX_BAG_BYTES = 'record.max_bag_bytes'
@@ -164,7 +165,8 @@ class Zmp:
     margin_m: float = _p(0.02, 'hip.mode zmp: the ZMP reference keeps this far inside the foot '
                          'ends where the support allows', unit='m', low=0.0)
     min_margin_m: float = _p(0.01, "a plan whose exact ZMP comes closer to the support's edge "
-                             'is infeasible (negative: that far outside is allowed)', unit='m')
+                             'is infeasible (negative: that far outside is allowed)', unit='m',
+                             low=-0.1, high=0.1)
     margin_y_m: float = _p(0.02, 'walk.lateral: the lateral ZMP reference keeps this far inside '
                            "the stance sole's side edges", unit='m', low=0.0)
 
