@@ -5,7 +5,7 @@ Benchmark of the bag area: recorder throughput, CPU cost of recording at 1 kHz, 
 Messages are sensor_msgs/JointState CDR bytes packed by
 :class:`~biped_gait_planner.bag.convert.JointStateTemplate`, as the node packs, publishes and
 records them for the default walk (3D, ``walk.lateral``): twelve Cartesian channels on
-``setpoints``, ten joints on ``joint_setpoints`` (position and velocity).
+``setpoints``, twelve joints on ``joint_setpoints`` (position and velocity).
 
 Run: ``.venv/bin/python bench/bench_bag.py`` (prints JSON) or ``bench/run.py --only bag``.
 """

@@ -9,8 +9,8 @@ Usage::
 
 The node ``gait_planner`` reads ``config/table1.yaml`` from the package share unless
 ``params_file`` names another file. With ``use_robot_state_publisher:=true``,
-robot_state_publisher loads the robot of the walk the node plans: ``urdf/biped.urdf`` (ten
-joints, hip and ankle roll) when ``walk.lateral`` is true in ``params_file`` (or, not set there,
+robot_state_publisher loads the robot of the walk the node plans: ``urdf/biped.urdf`` (twelve
+joints, with hip yaw) when ``walk.lateral`` is true in ``params_file`` (or, not set there,
 by the parameter's default), else ``urdf/biped_sagittal.urdf`` (six joints); it takes its joint
 states from ``/gait_planner/joint_setpoints`` (its ``joint_states`` topic is remapped there).
 Changing ``walk.lateral`` while the node runs does not change robot_state_publisher's model:

@@ -48,7 +48,7 @@ def plan():
 
 @pytest.fixture(scope='module')
 def plan3d():
-    """Return the same walk in 3D (walk.lateral: twelve channels, ten joints)."""
+    """Return the same walk in 3D (walk.lateral: twelve channels, twelve joints)."""
     params = load_params(ROOT / 'config' / 'table1.yaml').with_overrides(
         {'walk.num_steps': 2, 'walk.lateral': True})
     return plan_walk(params)
@@ -287,7 +287,7 @@ def test_verify_passes_an_honest_3d_bag(tmp_path, plan3d):
     result = verify_bag(bag)
     assert result.ok, result.describe()
     assert result.samples_by_topic == {SETPOINTS: total, JOINTS: total, TRAJECTORY: 50}
-    assert result.values_compared == total * 2 * (12 + 10) + 50 * 2 * 10
+    assert result.values_compared == total * 2 * (12 + 12) + 50 * 2 * 12
     assert result.largest_by_topic[SETPOINTS] < 1e-14
     assert result.largest_by_topic[JOINTS] < 1e-14
 

@@ -1,7 +1,7 @@
 """
 The RViz config and the Foxglove layouts show the node's topics with the right fields.
 
-``config/foxglove_layout.json`` is the 3D walk's (``walk.lateral``: twelve channels, ten
+``config/foxglove_layout.json`` is the 3D walk's (``walk.lateral``: twelve channels, twelve
 joints, the robot of ``urdf/biped.urdf``), ``config/foxglove_layout_sagittal.json`` the
 sagittal walk's (nine channels, six joints).
 """

@@ -25,7 +25,7 @@ CASES = {
     'method1': {'walk.method': 1},
     'method3_knots_contact': {'walk.contact': 'knots'},
     'method3_long_steps': {'walk.num_steps': 10, 'step.length_m': 0.3, 'swing.apex_x_m': 0.28},
-    'lateral_3d': {'walk.lateral': True},   # ten joints: hip and ankle roll too
+    'lateral_3d': {'walk.lateral': True},   # twelve joints: hip yaw, hip and ankle roll too
 }
 
 

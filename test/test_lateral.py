@@ -2,7 +2,7 @@
 Walking in 3D (issue 15): the lateral channels, the hip sway, the lateral ZMP and its check.
 
 ``walk.lateral: true`` adds ``left_ankle_y``, ``right_ankle_y`` and ``hip_y`` after the nine
-sagittal channels and ten joints; the hip y is fitted like the hip x so that the lateral ZMP
+sagittal channels and twelve joints; the hip y is fitted like the hip x so that the lateral ZMP
 of the URDF's bodies stays over the feet. With ``walk.lateral: false`` the sagittal walk is
 planned by the code of the sagittal walk alone.
 """
@@ -64,12 +64,12 @@ def test_lateral_false_is_the_sagittal_walk_sample_for_sample(monkeypatch):
 
 def test_channels_and_joints_of_a_3d_walk(walk3d):
     assert walk3d.channels == CARTESIAN_CHANNELS + LATERAL_CHANNELS
-    assert walk3d.joint_names == JOINT_NAMES_3D and len(JOINT_NAMES_3D) == 10
-    assert JOINT_NAMES_3D[:5] == ('left_hip_roll', 'left_hip_pitch', 'left_knee_pitch',
-                                  'left_ankle_pitch', 'left_ankle_roll')
+    assert walk3d.joint_names == JOINT_NAMES_3D and len(JOINT_NAMES_3D) == 12
+    assert JOINT_NAMES_3D[:6] == ('left_hip_yaw', 'left_hip_roll', 'left_hip_pitch',
+                                  'left_knee_pitch', 'left_ankle_pitch', 'left_ankle_roll')
     t = walk3d.grid(200.0)
     s = walk3d.sample(t)
-    assert s.position.shape == (len(t), 12) and s.joint_position.shape == (len(t), 10)
+    assert s.position.shape == (len(t), 12) and s.joint_position.shape == (len(t), 12)
     half = 0.5 * walk3d.params.leg.hip_width_m
     np.testing.assert_array_equal(s.position[:, 9], half)    # the feet do not move sideways
     np.testing.assert_array_equal(s.position[:, 10], -half)

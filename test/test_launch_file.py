@@ -248,7 +248,7 @@ def _params_file(path, text):
 ])
 def test_robot_state_publisher_loads_the_robot_of_walk_lateral(description, tmp_path, text,
                                                                lateral):
-    """walk.lateral true: urdf/biped.urdf with the ten joints the node streams; else sagittal."""
+    """walk.lateral true: urdf/biped.urdf, the twelve joints the node streams; else sagittal."""
     params_file = _params_file(tmp_path / 'params.yaml', text)
     rsp = _started(description, use_robot_state_publisher='true',
                    params_file=params_file)[0]['robot_state_publisher']

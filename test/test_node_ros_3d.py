@@ -241,7 +241,7 @@ def test_paths_carry_y_and_the_trajectory_ten_joints(running, startup_plan):
     for field, key, slack in (('positions', 'joint_position', 'joint_velocity'),
                               ('velocities', 'joint_velocity', 'joint_acceleration')):
         got = np.array([getattr(p, field) for p in traj.points])
-        assert got.shape == (len(t), 10)
+        assert got.shape == (len(t), 12)
         # time_from_start is rounded to 1 ns
         bound = EXACT + 1e-9 * np.abs(getattr(s, slack))
         assert np.all(np.abs(got - getattr(s, key)) <= bound)
@@ -277,7 +277,7 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
     # What was streamed across the switch, sample for sample: the old walk's bag up to the
     # boundary, the new walk's from it (the subscriber received the same values).
     old, new = (_bag_streams(_bag_of_walk(running, stamp_ns(x))) for x in (first, second))
-    for topic, width in ((f'{NODE}/setpoints', 12), (f'{NODE}/joint_setpoints', 10)):
+    for topic, width in ((f'{NODE}/setpoints', 12), (f'{NODE}/joint_setpoints', 12)):
         before, after = old[topic], new[topic]
         keep = before[0] < at
         stamps = np.concatenate([before[0][keep], after[0]])

@@ -2,7 +2,7 @@
 ``biped_gait simulate`` of 3D walks (issue 15): a free-standing robot that does not fall.
 
 The default walk, stairs of 4 x 4 cm and a takeover mid-walk are played on ``urdf/biped.urdf``
-on a free base with ten position servos: none falls, the pelvis stays within 30 mm of the
+on a free base with twelve position servos: none falls, the pelvis stays within 30 mm of the
 planned hip in x and y, and no foot in contact rolls or pitches more than 0.05 rad beyond
 the plan. The same robot with the sagittal walk's hip (no sway) falls sideways.
 """

@@ -1,4 +1,4 @@
-"""The 3D URDF (issue 15): the sagittal robot's bodies with hip and ankle roll, wide soles."""
+"""The 3D URDF (issue 15, SPEC 16): the sagittal robot's bodies with hip yaw, hip, ankle roll."""
 
 from pathlib import Path
 
@@ -14,9 +14,10 @@ import yourdfpy
 
 ROOT = Path(__file__).resolve().parents[1] / 'urdf'
 SIDES = ('left', 'right')
-KINDS = ('hip_roll', 'hip_pitch', 'knee_pitch', 'ankle_pitch', 'ankle_roll')
+KINDS = ('hip_yaw', 'hip_roll', 'hip_pitch', 'knee_pitch', 'ankle_pitch', 'ankle_roll')
 #: Each joint's parent and child link (without the side) and its axis.
-CHAIN = {'hip_roll': ('pelvis', 'hip', (1.0, 0.0, 0.0)),
+CHAIN = {'hip_yaw': ('pelvis', 'hip_yaw_link', (0.0, 0.0, 1.0)),
+         'hip_roll': ('hip_yaw_link', 'hip', (1.0, 0.0, 0.0)),
          'hip_pitch': ('hip', 'thigh', (0.0, 1.0, 0.0)),
          'knee_pitch': ('thigh', 'shank', (0.0, 1.0, 0.0)),
          'ankle_pitch': ('shank', 'ankle', (0.0, 1.0, 0.0)),
@@ -42,11 +43,13 @@ def sagittal():
     return _load('biped_sagittal.urdf')
 
 
-def test_ten_joints_in_chain_order_with_their_axes(robot):
+def test_twelve_joints_in_chain_order_with_their_axes(robot):
     assert robot.robot.name == 'biped'
     assert robot.base_link == 'pelvis'
     names = [f'{side}_{kind}' for side in SIDES for kind in KINDS]
-    assert sorted(robot.actuated_joint_names) == sorted(names)
+    # SPEC 16: per leg hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll; left first
+    assert robot.actuated_joint_names == names == list(JOINT_NAMES_3D)
+    assert len(names) == 12
     joints = {j.name: j for j in robot.robot.joints}
     for side in SIDES:
         for kind in KINDS:
@@ -64,6 +67,8 @@ def test_ten_joints_in_chain_order_with_their_axes(robot):
         for kind in ('hip_roll', 'ankle_roll'):
             limit = joints[f'{side}_{kind}'].limit
             assert (limit.lower, limit.upper) == (-0.5, 0.5)
+        limit = joints[f'{side}_hip_yaw'].limit
+        assert (limit.lower, limit.upper) == (-0.8, 0.8)
 
 
 def test_same_masses_centres_and_inertias_as_the_sagittal_urdf(robot, sagittal):
@@ -73,7 +78,7 @@ def test_same_masses_centres_and_inertias_as_the_sagittal_urdf(robot, sagittal):
             assert limits[joint.name] == joint.limit, joint.name
     mass = {link.name: link.inertial for link in robot.robot.links if link.inertial}
     flat = {link.name: link.inertial for link in sagittal.robot.links if link.inertial}
-    assert set(mass) == set(flat)  # the roll housings carry no mass
+    assert set(mass) == set(flat)  # the yaw and roll housings carry no mass
     for name, inertial in flat.items():
         assert mass[name].mass == inertial.mass, name
         np.testing.assert_array_equal(mass[name].inertia, inertial.inertia, err_msg=name)
@@ -93,7 +98,8 @@ def test_lengths_hip_width_and_soles_are_the_parameters(robot, sagittal):
 
         np.testing.assert_allclose(at('hip'), [0.0, sign * leg.hip_width_m / 2, 0.0],
                                    atol=1e-12)
-        np.testing.assert_allclose(at('thigh'), at('hip'), atol=1e-12)  # roll and pitch meet
+        np.testing.assert_allclose(at('hip_yaw_link'), at('hip'), atol=1e-12)  # yaw, roll
+        np.testing.assert_allclose(at('thigh'), at('hip'), atol=1e-12)  # and pitch meet
         np.testing.assert_allclose(at('thigh') - at('shank'), [0, 0, leg.thigh_length_m],
                                    atol=1e-12)
         np.testing.assert_allclose(at('shank') - at('foot'), [0, 0, leg.shank_length_m],
@@ -131,7 +137,7 @@ def walk3d():
     return plan_walk(GaitParams().with_overrides({'walk.lateral': True}))
 
 
-def test_fk_of_the_ten_joints_is_the_planned_ankle_position(robot, walk3d):
+def test_fk_of_the_twelve_joints_is_the_planned_ankle_pose(robot, walk3d):
     t = np.linspace(0.0, walk3d.duration_s, 151)
     s = walk3d.sample(t)
     col = {name: i for i, name in enumerate(walk3d.channels)}
@@ -148,8 +154,10 @@ def test_fk_of_the_ten_joints_is_the_planned_ankle_position(robot, walk3d):
             foot = robot.get_transform(f'{side}_foot', 'pelvis')
             planned = s.position[k, [col[f'{side}_ankle_{axis}'] for axis in 'xyz']]
             worst = max(worst, float(np.abs(hip + foot[:3, 3] - planned).max()))
-            # the sole's lateral axis stays horizontal and its pitch is the planned one
+            # the sole's lateral axis stays horizontal, its pitch is the planned one and its
+            # yaw the heading (0): no foot turns on the ground, pitched or flat
             assert abs(foot[2, 1]) < 1e-12
+            assert abs(foot[1, 0]) < 1e-12 and foot[0, 0] > 0.0
             pitch = -np.arcsin(foot[2, 0])
             assert pitch == pytest.approx(s.position[k, col[f'{side}_foot_pitch']], abs=1e-12)
     assert worst < 1e-9
@@ -168,9 +176,14 @@ def test_joint_rates_are_the_derivatives_of_the_angles(walk3d):
     assert np.ptp(s.joint_position[:, JOINT_NAMES_3D.index('left_hip_roll')]) > 0.1
     flat = s.position[:, walk3d.channels.index('left_foot_pitch')] == 0.0
     assert flat.sum() > 100
-    # a flat foot: the ankle roll undoes the hip roll
-    np.testing.assert_allclose(s.joint_position[flat, 0], -s.joint_position[flat, 4],
+    # a flat foot: the ankle roll undoes the hip roll, and the hip yaw is 0
+    roll, ankle_roll, yaw = (JOINT_NAMES_3D.index(f'left_{kind}') for kind in (
+        'hip_roll', 'ankle_roll', 'hip_yaw'))
+    np.testing.assert_allclose(s.joint_position[flat, roll], -s.joint_position[flat, ankle_roll],
                                atol=1e-12)
+    np.testing.assert_allclose(s.joint_position[flat, yaw], 0.0, atol=1e-15)
+    # a pitched foot on a rolled leg: the hip yaw turns the leg so that the foot does not
+    assert np.abs(s.joint_position[~flat, yaw]).max() > 1e-3
 
 
 def test_oblique_and_unnormalised_axes_turn_the_links_as_yourdfpy_does(tmp_path):

@@ -1,15 +1,19 @@
 <?xml version="1.0"?>
-<!-- The 3D biped of SPEC 15 (walk.lateral): the robot of urdf/biped_sagittal.urdf with hip
-     and ankle roll. Same lengths, masses, centres of mass and inertias: thigh 0.3 m, shank
-     0.3 m, hip width 0.12 m (the hip joints at y = +-0.06 m), ankle height 0.07 m, heel
-     0.08 m, toe 0.08 m, sole width 0.08 m (foot.width_m).
-     Per leg, from the pelvis: <side>_hip_roll (about +x) and <side>_hip_pitch (+y) at the hip
-     joint, <side>_knee_pitch (+y) 0.3 m below, <side>_ankle_pitch (+y) and <side>_ankle_roll
-     (+x) at the ankle, 0.3 m below the knee. All zero = legs straight down, soles flat.
-     The links between the two hip joints (<side>_hip) and between the two ankle joints
-     (<side>_ankle) carry no mass (the joints' housings are in the thigh and the foot).
+<!-- The 3D biped of SPEC 15 and 16 (walk.lateral): the robot of urdf/biped_sagittal.urdf
+     with hip yaw, hip roll and ankle roll. Same lengths, masses, centres of mass and
+     inertias: thigh 0.3 m, shank 0.3 m, hip width 0.12 m (the hip joints at y = +-0.06 m),
+     ankle height 0.07 m, heel 0.08 m, toe 0.08 m, sole width 0.08 m (foot.width_m).
+     Per leg, from the pelvis: <side>_hip_yaw (about +z), <side>_hip_roll (+x) and
+     <side>_hip_pitch (+y) at the hip joint (their axes meet there), <side>_knee_pitch (+y)
+     0.3 m below, <side>_ankle_pitch (+y) and <side>_ankle_roll (+x) at the ankle, 0.3 m below
+     the knee. All zero = legs straight down, soles flat, feet straight ahead.
+     The links between the three hip joints (<side>_hip_yaw_link, <side>_hip) and between the
+     two ankle joints (<side>_ankle) carry no mass (the joints' housings are in the thigh and
+     the foot; MuJoCo gives each 1e-9 kg, sim/model.py BOUND_MASS_KG).
      Roll limits +-0.5 rad: a hip sway of +-4 cm at 0.55 m from hip to ankle needs about
-     0.1 rad; 0.5 rad is the pelvis roll at which the simulation calls a fall. -->
+     0.1 rad; 0.5 rad is the pelvis roll at which the simulation calls a fall. Hip yaw limits
+     +-0.8 rad: a foot turned by a step of step.max_turn_rad (0.35) from a pelvis turned the
+     other way, with room. -->
 <robot name="biped">
   <material name="trunk"><color rgba="0.55 0.55 0.6 1"/></material>
   <material name="left"><color rgba="0.2 0.45 0.85 1"/></material>
@@ -36,6 +40,8 @@
       <inertia ixx="0.135" ixy="0" ixz="0" iyy="0.12" iyz="0" izz="0.039"/>
     </inertial>
   </link>
+
+  <link name="left_hip_yaw_link"/>
 
   <link name="left_hip"/>
 
@@ -100,10 +106,18 @@
   <!-- left sole: the ground contact point under the ankle, fixed to the foot -->
   <link name="left_sole"/>
 
-  <joint name="left_hip_roll" type="revolute">
+  <joint name="left_hip_yaw" type="revolute">
     <parent link="pelvis"/>
-    <child link="left_hip"/>
+    <child link="left_hip_yaw_link"/>
     <origin xyz="0 0.06 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-0.8" upper="0.8" effort="200" velocity="20"/>
+  </joint>
+
+  <joint name="left_hip_roll" type="revolute">
+    <parent link="left_hip_yaw_link"/>
+    <child link="left_hip"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="-0.5" upper="0.5" effort="200" velocity="20"/>
   </joint>
@@ -145,6 +159,8 @@
     <child link="left_sole"/>
     <origin xyz="0 0 -0.07" rpy="0 0 0"/>
   </joint>
+
+  <link name="right_hip_yaw_link"/>
 
   <link name="right_hip"/>
 
@@ -209,10 +225,18 @@
   <!-- right sole: the ground contact point under the ankle, fixed to the foot -->
   <link name="right_sole"/>
 
-  <joint name="right_hip_roll" type="revolute">
+  <joint name="right_hip_yaw" type="revolute">
     <parent link="pelvis"/>
-    <child link="right_hip"/>
+    <child link="right_hip_yaw_link"/>
     <origin xyz="0 -0.06 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-0.8" upper="0.8" effort="200" velocity="20"/>
+  </joint>
+
+  <joint name="right_hip_roll" type="revolute">
+    <parent link="right_hip_yaw_link"/>
+    <child link="right_hip"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="-0.5" upper="0.5" effort="200" velocity="20"/>
   </joint>

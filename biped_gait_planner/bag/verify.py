@@ -14,8 +14,8 @@ What is compared, for every message (``t = (header.stamp - walk_start) * 1e-9``)
   walk's ``plan.channels`` (the nine sagittal channels, or twelve with the lateral ``..._y``
   of a 3D walk, ``walk.lateral``); ``position`` and ``velocity`` against
   ``plan.sample(t).position`` and ``.velocity``;
-- topics named ``.../joint_setpoints``: ``name`` = ``plan.joint_names`` (six joints, or the ten
-  of a 3D walk); ``position`` and ``velocity`` against ``.joint_position`` and
+- topics named ``.../joint_setpoints``: ``name`` = ``plan.joint_names`` (six joints, or the
+  twelve of a 3D walk); ``position`` and ``velocity`` against ``.joint_position`` and
   ``.joint_velocity``;
 - topics named ``.../trajectory`` (trajectory_msgs/JointTrajectory): ``header.stamp`` = walk
   start, ``joint_names`` = ``plan.joint_names``, and each point's positions and velocities at

@@ -171,19 +171,22 @@ def leg_points(plan, samples) -> tuple:
     """
     Return per leg (left, right) its hip joint's and its knee's (x, y, z), each (n, 3).
 
-    From the hip point, ``leg.hip_width_m / 2`` to the side, and the planned hip roll and
-    pitch: the knee is the thigh ``Rx(roll) Ry(pitch) (0, 0, -thigh)`` from the hip joint.
+    From the hip point, ``leg.hip_width_m / 2`` to the side, and the planned hip yaw, roll
+    and pitch: the knee is the thigh ``Rz(yaw) Rx(roll) Ry(pitch) (0, 0, -thigh)`` from the
+    hip joint.
     """
     col, leg = columns_of(plan.channels), plan.params.leg
     hip = samples.position[:, [col['hip_x'], col['hip_y'], col['hip_z']]]
-    roll, pitch = KINDS.index('hip_roll'), KINDS.index('hip_pitch')
     joints, knees = [], []
     for f in range(len(FEET)):
-        r = samples.joint_position[:, 5 * f + roll]
-        q = samples.joint_position[:, 5 * f + pitch]
+        y, r, q = (samples.joint_position[:, len(KINDS) * f + KINDS.index(kind)]
+                   for kind in ('hip_yaw', 'hip_roll', 'hip_pitch'))
         joint = hip + np.array([0.0, (0.5 if f == 0 else -0.5) * leg.hip_width_m, 0.0])
+        # Rx(roll) Ry(pitch) (0, 0, -1), then turned by the yaw about z
+        u = np.column_stack([-np.sin(q), np.cos(q) * np.sin(r), -np.cos(q) * np.cos(r)])
         thigh = leg.thigh_length_m * np.column_stack(
-            [-np.sin(q), np.cos(q) * np.sin(r), -np.cos(q) * np.cos(r)])
+            [np.cos(y) * u[:, 0] - np.sin(y) * u[:, 1], np.sin(y) * u[:, 0] + np.cos(y) * u[:, 1],
+             u[:, 2]])
         joints.append(joint)
         knees.append(joint + thigh)
     return joints, knees

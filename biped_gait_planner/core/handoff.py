@@ -40,7 +40,7 @@ class TrajectoryPoints:
     positions, velocities, accelerations : numpy.ndarray
         (m, j) joint values in ``joint_names`` order (rad, rad/s, rad/s^2).
     joint_names : tuple
-        The plan's joints (``plan.joint_names``): the six of a sagittal walk, the ten of a 3D
+        The plan's joints (``plan.joint_names``): the six of a sagittal walk, the twelve of a 3D
         one (``walk.lateral``).
     cubic_error_rad, quintic_error_rad : float
         Largest joint error of cubic Hermite (positions and velocities) and quintic

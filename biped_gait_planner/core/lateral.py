@@ -3,7 +3,7 @@ The lateral half of a 3D walk (issue 15, ``walk.lateral``): channels, joints, ZM
 
 A 3D walk has three more Cartesian channels after the nine sagittal ones
 (:data:`LATERAL_CHANNELS`: the feet's y, constant at +-hip_width / 2 on level ground, and the
-hip's y, fitted by :mod:`.zmp_hip` to a lateral ZMP reference), ten joints
+hip's y, fitted by :mod:`.zmp_hip` to a lateral ZMP reference), twelve joints
 (:data:`~.legs3d.JOINT_NAMES_3D`, by the IK of :mod:`.legs3d`) and the exact ZMP (x and y)
 of ``urdf/biped.urdf``'s rigid bodies (:mod:`.body3d`). The lateral support at a time is the
 y extent of the soles in contact (each ``foot.width_m`` wide about its centre line).
@@ -160,7 +160,7 @@ def zmp_xy(wrench: Wrench3D, sup):
 
 def lateral_samples(plan, t, pos, vel, acc, points, sup, samples_type):
     """
-    Return the :class:`~.walk.Samples` of a 3D walk (ten joints, ZMP x and y).
+    Return the :class:`~.walk.Samples` of a 3D walk (twelve joints, ZMP x and y).
 
     ``pos``, ``vel``, ``acc`` hold the plan's twelve Cartesian channels at ``t``; ``points``
     and ``sup`` the contact points and support there.

@@ -1,19 +1,24 @@
 """
-Legs of five joints (issue 15, ``walk.lateral``): analytic inverse kinematics in 3D.
+Legs of six joints (SPEC 16, ``walk.lateral``): analytic inverse kinematics in 3D.
 
-Each leg of ``urdf/biped.urdf`` is, from the pelvis: hip roll (about x) and hip pitch (y) at
-the hip joint, y = +-hip_width / 2 from the hip point; knee pitch; ankle pitch and ankle roll
-(x) at the ankle. With the trunk upright, the ankle at d = (dx, dy, dz) from the hip joint:
+Each leg of ``urdf/biped.urdf`` is, from the pelvis: hip yaw (about z), hip roll (x) and hip
+pitch (y), whose axes meet at the hip joint, y = +-hip_width / 2 from the hip point; knee
+pitch; ankle pitch and ankle roll (x), whose axes meet at the ankle. The foot's orientation
+is
 
-- the hip roll ``r = atan2(dy, -dz)`` turns the leg's plane to hold the ankle; in that plane
-  the ankle is at (dx, -h), h = sqrt(dy^2 + dz^2), and hip pitch and knee are the sagittal
-  IK's (:mod:`.legs`);
-- the foot's orientation is Rx(r) Ry(theta) Rx(ankle_roll), theta = hip + knee + ankle
-  pitch. The sole is parallel to the ground when its lateral axis is horizontal (the heel
-  and toe edges lie on the ground) and its forward axis has the planned foot pitch p:
-  ``sin theta = sin p / cos r`` and ``tan(ankle_roll) = -tan r / cos theta``. On a flat foot
-  (p = 0) that is theta = 0, ankle_roll = -r: the sole exactly flat; a pitched foot turns
-  about z by atan(sin r tan theta) (5 joints hold 5 of its 6 coordinates).
+    R_foot = Rz(yaw) Rx(hip roll) Ry(hip pitch + knee + ankle pitch) Rx(ankle roll),
+
+and the inverse kinematics holds it at ``Rz(heading) Ry(foot pitch)``: the sole's lateral
+axis horizontal, its forward axis at the foothold's heading with the planned pitch. Six
+joints hold all six coordinates of the foot, so no foot turns on the ground (with five, a
+foot pitched by theta on a leg rolled by r turned about z by atan(sin r tan theta)).
+
+The closed form is Kajita's (Introduction to Humanoid Robotics, 2.5): from the ankle, the
+hip joint seen in the foot's frame, ``r = R_foot^T (hip joint - ankle)``, gives the knee
+(the law of cosines), the ankle roll ``atan2(r_y, r_z)`` and the ankle pitch; the hip's
+rotation ``Rz(yaw) Rx(roll) Ry(pitch) = R_foot Rx(-ankle roll) Ry(-(knee + ankle pitch))``
+gives the hip's three angles. The trunk is upright with heading 0 (the pelvis's frame is
+the world's); the headings are the feet's.
 
 Everything is computed on :class:`~.jet.Jet` s, so the joint rates and accelerations are the
 exact time derivatives of the angles (the chain rule).
@@ -27,15 +32,16 @@ from . import jet
 from .jet import Jet
 
 FEET = ('left', 'right')
-KINDS = ('hip_roll', 'hip_pitch', 'knee_pitch', 'ankle_pitch', 'ankle_roll')
-#: The ten joints of the 3D robot: per leg (left, right) in chain order from the pelvis.
+KINDS = ('hip_yaw', 'hip_roll', 'hip_pitch', 'knee_pitch', 'ankle_pitch', 'ankle_roll')
+#: The twelve joints of the 3D robot: per leg (left, right) in chain order from the pelvis.
 JOINT_NAMES_3D = tuple(f'{side}_{kind}' for side in FEET for kind in KINDS)
 
 
 @dataclass(frozen=True)
 class Leg3D:
-    """The five joint angles of one leg as jets, in chain order (:data:`KINDS`)."""
+    """The six joint angles of one leg as jets, in chain order (:data:`KINDS`)."""
 
+    hip_yaw: Jet
     hip_roll: Jet
     hip_pitch: Jet
     knee_pitch: Jet
@@ -43,9 +49,8 @@ class Leg3D:
     ankle_roll: Jet
 
     def joints(self) -> tuple:
-        """Return the five jets in chain order."""
-        return (self.hip_roll, self.hip_pitch, self.knee_pitch, self.ankle_pitch,
-                self.ankle_roll)
+        """Return the six jets in chain order."""
+        return tuple(getattr(self, kind) for kind in KINDS)
 
 
 def hip_joint_offset(side: int, hip_width_m: float) -> float:
@@ -53,18 +58,21 @@ def hip_joint_offset(side: int, hip_width_m: float) -> float:
     return (0.5 if side == 0 else -0.5) * hip_width_m
 
 
-def leg_ik_3d(hip, ankle, foot_pitch, side, hip_width_m, thigh_m, shank_m) -> Leg3D:
+def leg_ik_3d(hip: tuple, ankle: tuple, foot_pitch: Jet, heading: Jet, side: int,
+              hip_width_m: float, thigh_m: float, shank_m: float) -> Leg3D:
     """
-    Return the five joint angles of one leg with their rates and accelerations.
+    Return the six joint angles of one leg with their rates and accelerations.
 
     Parameters
     ----------
     hip : tuple of Jet
-        (x, y, z) of the hip point (the pelvis origin; the trunk upright).
+        (x, y, z) of the hip point (the pelvis origin; the trunk upright, heading 0).
     ankle : tuple of Jet
         (x, y, z) of the ankle.
     foot_pitch : Jet
         The foot's pitch (positive: toe down).
+    heading : Jet
+        The foot's yaw (its foothold's heading; positive: turned to the left).
     side : int
         0 for the left leg, 1 for the right.
     hip_width_m, thigh_m, shank_m : float
@@ -76,41 +84,63 @@ def leg_ik_3d(hip, ankle, foot_pitch, side, hip_width_m, thigh_m, shank_m) -> Le
         NaN where the ankle is out of reach.
 
     """
-    dx = ankle[0] - hip[0]
-    dy = ankle[1] - (hip[1] + hip_joint_offset(side, hip_width_m))
-    dz = ankle[2] - hip[2]
-    roll = jet.arctan2(dy, -dz)
-    h2 = dy * dy + dz * dz
-    h = jet.sqrt(h2)
+    dx = hip[0] - ankle[0]
+    dy = hip[1] + hip_joint_offset(side, hip_width_m) - ankle[1]
+    dz = hip[2] - ankle[2]
+    c_yaw, s_yaw = jet.cos(heading), jet.sin(heading)
+    c_p, s_p = jet.cos(foot_pitch), jet.sin(foot_pitch)
+    # r = Ry(-pitch) Rz(-heading) d: the hip joint from the ankle in the foot's frame.
+    forward = c_yaw * dx + s_yaw * dy
+    r_y = c_yaw * dy - s_yaw * dx
+    r_x = c_p * forward - s_p * dz
+    r_z = s_p * forward + c_p * dz
     l1, l2 = thigh_m, shank_m
-    knee = jet.arccos((dx * dx + h2 - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2))
-    phi = jet.arctan2(-dx, h)
-    hip_pitch = phi - jet.arctan2(l2 * jet.sin(knee), l1 + l2 * jet.cos(knee))
-    theta = jet.arcsin(jet.sin(foot_pitch) / jet.cos(roll))
-    ankle_pitch = theta - hip_pitch - knee
-    ankle_roll = -jet.arctan2(jet.sin(roll), jet.cos(roll) * jet.cos(theta))
-    return Leg3D(roll, hip_pitch, knee, ankle_pitch, ankle_roll)
+    lateral2 = r_y * r_y + r_z * r_z
+    knee = jet.arccos((r_x * r_x + lateral2 - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2))
+    ankle_roll = jet.arctan2(r_y, r_z)
+    ankle_pitch = (jet.arctan2(-l1 * jet.sin(knee), l2 + l1 * jet.cos(knee))
+                   - jet.arctan2(r_x, jet.sqrt(lateral2)))
+    # The hip's rotation M = Rz(heading) Ry(pitch) Rx(-ankle roll) Ry(-b): the entries the
+    # angles need (M = Rz(yaw) Rx(roll) Ry(pitch): M21 = sin roll, and so on).
+    b = knee + ankle_pitch
+    c_r, s_r = jet.cos(ankle_roll), jet.sin(ankle_roll)
+    c_b, s_b = jet.cos(b), jet.sin(b)
+    m01 = -(s_yaw * c_r) - c_yaw * s_p * s_r
+    m11 = c_yaw * c_r - s_yaw * s_p * s_r
+    m20 = c_p * c_r * s_b - s_p * c_b
+    m22 = s_p * s_b + c_p * c_r * c_b
+    hip_yaw = jet.arctan2(-m01, m11)
+    hip_roll = jet.arcsin(-(c_p * s_r))
+    hip_pitch = jet.arctan2(-m20, m22)
+    return Leg3D(hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll)
 
 
-def legs_3d(params, pos, vel, acc, columns) -> list:
+def legs_3d(params, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, columns: dict) -> list:
     """
     Return the :class:`Leg3D` of the left and right leg for Cartesian samples.
 
     ``pos``, ``vel``, ``acc`` are (n, m) samples whose columns ``columns`` maps from the
-    channel names (``hip_x``, ``left_ankle_y``, ...).
+    channel names (``hip_x``, ``left_ankle_y``, ...). A foot's heading is its channel
+    ``<side>_foot_yaw`` where the samples have one, else 0 (today's walks along x).
     """
     def channel(name):
         i = columns[name]
         return Jet(pos[:, i], vel[:, i], acc[:, i])
 
     hip = tuple(channel(f'hip_{axis}') for axis in 'xyz')
+
+    def heading(side):
+        name = f'{side}_foot_yaw'
+        return channel(name) if name in columns else Jet.constant(0.0, hip[0])
+
     leg = params.leg
     return [leg_ik_3d(hip, tuple(channel(f'{side}_ankle_{axis}') for axis in 'xyz'),
-                      channel(f'{side}_foot_pitch'), s, leg.hip_width_m, leg.thigh_length_m,
-                      leg.shank_length_m) for s, side in enumerate(FEET)]
+                      channel(f'{side}_foot_pitch'), heading(side), s,
+                      leg.hip_width_m, leg.thigh_length_m, leg.shank_length_m)
+            for s, side in enumerate(FEET)]
 
 
-def joint_arrays(legs) -> tuple:
-    """Return (position, velocity, acceleration), each (n, 10) in JOINT_NAMES_3D order."""
+def joint_arrays(legs: list) -> tuple:
+    """Return (position, velocity, acceleration), each (n, 12) in JOINT_NAMES_3D order."""
     columns = [j for leg in legs for j in leg.joints()]
     return tuple(np.column_stack([getattr(j, part) for j in columns]) for part in ('v', 'd', 'dd'))

@@ -209,7 +209,7 @@ class Walk:
                                 'support, a joint limit exceeded) with a warning instead of '
                                 'refusing it')
     lateral: bool = _p(True, 'plan in 3D: the hip sways (hip_y) to keep the lateral ZMP over '
-                       'the feet, ten joints (hip and ankle roll); false: the sagittal walk')
+                       'the feet, twelve joints (hip yaw and roll, ankle roll); false: sagittal')
 
 
 @dataclass(frozen=True)

@@ -285,11 +285,11 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
     plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
     samples = plan.sample(t_check)
     bad = np.argwhere(~np.isfinite(samples.joint_position))
-    if len(bad):   # a 3D leg keeps the sole level sideways: |sin foot pitch| <= cos hip roll
+    if len(bad):   # NaN joints: a guard (the reach check above refuses what no leg reaches)
         k, j = bad[0]
         raise PlanningError(f'step {_step_at(plan, t_check[k])}: no {plan.joint_names[j]} '
                             f'angle holds the planned foot pose at t = {t_check[k]:.3f} s '
-                            '(a foot pitched this steeply cannot stay level sideways)')
+                            "(the leg's inverse kinematics has no answer there)")
     if len(t_check) <= KEEP_CHECK_SAMPLES:   # for the figures (dropped once they are made)
         plan._check_samples = samples
     plan.feasibility = _feasibility(plan, samples)

@@ -98,7 +98,7 @@ def trajectory_msg(plan, frame_id: str, start_stamp_ns: int, points=None) -> Joi
     """
     Return the JointTrajectory of a plan's joints, stamped at its first sample.
 
-    The joints are ``plan.joint_names``: six for a sagittal walk, ten for a 3D one.
+    The joints are ``plan.joint_names``: six for a sagittal walk, twelve for a 3D one.
 
     The points are the core's ros2_control hand-off (:func:`trajectory_points`): cubic Hermite
     interpolation between them stays within 1e-3 rad of the plan, quintic within 1e-4 rad.

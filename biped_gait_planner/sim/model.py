@@ -23,8 +23,8 @@ URDF_NAME = 'biped_sagittal.urdf'
 #: The 3D robot (walk.lateral) on a free base: joint ``base`` (qpos x, y, z, quaternion).
 URDF_3D_NAME = 'biped.urdf'
 FREE_BASE = 'base'
-#: Smallest mass and inertia of a body: the URDF's massless roll housings (between two
-#: joints) must have some in MuJoCo; 1e-9 kg changes no reaction measurably.
+#: Smallest mass and inertia of a body: the URDF's massless yaw and roll housings (between
+#: two joints) must have some in MuJoCo; 1e-9 kg changes no reaction measurably.
 BOUND_MASS_KG = 1e-9
 BOUND_INERTIA_KG_M2 = 1e-12
 #: The planar floating base: slide x, slide z, hinge y (unactuated), in qpos / qvel order.
@@ -327,7 +327,7 @@ def add_servos(spec: mujoco.MjSpec, kp_nm_per_rad: float, kv_nm_s_per_rad: float
     With ctrl = (planned positions, planned velocities) their sum is the servo torque
     ``kp (q_plan - q) + kv (v_plan - v)``, limited by the URDF effort of the joint. Each
     joint gets the servo's rotor inertia ``armature_kg_m2``. ``joints``: the six sagittal
-    joints, or the 3D robot's ten.
+    joints, or the 3D robot's twelve.
     """
     for name in joints:
         spec.joint(name).armature = armature_kg_m2

@@ -1,17 +1,18 @@
 """
 Play a 3D plan (``walk.lateral``) on ``urdf/biped.urdf`` in MuJoCo, free-standing.
 
-The robot has a free base (no boom, no planar constraint) and ten position servos (the gains
+The robot has a free base (no boom, no planar constraint) and twelve position servos (the gains
 of the sagittal simulation, :mod:`.simulate`); the soles are boxes ``foot.width_m`` wide. It
 stands ``SETTLE_S`` in the plan's initial pose, walks, and stands ``STAND_S``. It falls when
 a body other than a foot touches the ground, the pelvis drops more than ``FALL_DROP_M`` below
 the planned hip, pitches or rolls more than ``FALL_PITCH_RAD`` / ``FALL_ROLL_RAD``, or both
 feet are off the ground for ``FALL_AIRBORNE_S``.
 
-The legs have no hip yaw: nothing turns the robot about the vertical but the ground, and a
-foot pitched over its toe or heel with a rolled leg turns slightly about z (:mod:`..core.
-legs3d`). The soles' contacts therefore carry torsional friction (``condim`` 4,
-SOLE_TORSION_M). With MuJoCo's default three-dimensional contacts the stance foot turned on
+The legs have hip yaw (SPEC 16): the planned feet keep their headings, pitched or flat, so
+no planned foot turns on the ground. Nothing but the ground turns the robot about the
+vertical, though, so the soles' contacts carry torsional friction (``condim`` 4,
+SOLE_TORSION_M). Chosen with the five-joint legs, whose pitched feet on rolled legs turned
+slightly about z: with MuJoCo's default three-dimensional contacts the stance foot turned on
 the ground by up to 0.06 rad a step and the robot drifted 60 mm off the plan; torsional
 friction of 0.04 m kept the default walk within 15 mm but let the 10 s takeover walk drift
 52 mm, 0.06 m keeps every walk of the tests within 20 mm (0.08 m about the same). MuJoCo's
@@ -254,6 +255,6 @@ def _report(plan, m, s, count, series, reason, setup):
         max_foot_pitch_rad=foot_pitch,
         cop_error_x_m=worst(error_x, loaded), cop_error_y_m=worst(error_y, loaded),
         cop_rms_error_x_m=rms(error_x), cop_rms_error_y_m=rms(error_y),
-        peak_torque_nm={name: float(v) for name, v in zip(
-            plan.joint_names, np.abs(torque).max(axis=0) if count else np.zeros(10))},
+        peak_torque_nm={name: float(v) for name, v in zip(plan.joint_names, np.abs(
+            torque).max(axis=0) if count else np.zeros(len(plan.joint_names)))},
         num_samples=count)

@@ -390,7 +390,7 @@ class WalkSession:
         Return the JointState templates of the two setpoint topics of ``plan`` in ``frame_id``.
 
         The names are the plan's: nine channels and six joints for a sagittal walk, twelve
-        and ten for a 3D one (``walk.lateral``).
+        and twelve for a 3D one (``walk.lateral``).
         """
         key = (frame_id, tuple(plan.channels), tuple(plan.joint_names))
         pair = self._templates.get(key)
