@@ -15,9 +15,13 @@ SOLE_TORSION_M). Chosen with the five-joint legs, whose pitched feet on rolled l
 slightly about z: with MuJoCo's default three-dimensional contacts the stance foot turned on
 the ground by up to 0.06 rad a step and the robot drifted 60 mm off the plan; torsional
 friction of 0.04 m kept the default walk within 15 mm but let the 10 s takeover walk drift
-52 mm, 0.06 m keeps every walk of the tests within 20 mm (0.08 m about the same). MuJoCo's
+52 mm, 0.06 m kept every walk of the tests within 20 mm (0.08 m about the same). MuJoCo's
 no-slip solver cut the drift on level ground too, but tipped the robot over on the stairs'
-box contacts.
+box contacts. With the twelve joints, 0.06 m let the takeover walk rock sideways from its
+eighth step and fall at 9.8 s (of 10.25); 0.08 m walks it (base error x 15.6, y 10.3 mm;
+default walk 7.3, 10.8 mm; stairs 11.0, 3.9 mm). That walk is marginal on these position
+servos (no feedforward), with either legs: at a 0.2 ms time step the five-joint robot drifts
+31 mm in y, and the twelve-joint one falls at 0.08 m and walks at 0.06 m.
 """
 
 from dataclasses import dataclass, fields
@@ -40,8 +44,9 @@ from ..core.stability import contact_points, support
 #: A pelvis rolled this far is a fall (SPEC 15).
 FALL_ROLL_RAD = 0.5
 #: Torsional friction of the soles (m; MuJoCo's torque limit per unit normal force): chosen
-#: on the test walks (see above), about the mean distance of a 16 x 8 cm sole from its centre.
-SOLE_TORSION_M = 0.06
+#: on the test walks (see above), about the largest distance of a 16 x 8 cm sole's points
+#: from its centre (0.089 m).
+SOLE_TORSION_M = 0.08
 
 
 def _roll_pitch(xmat):
