@@ -293,7 +293,7 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
         dv = np.abs(np.diff(vel, axis=0))
         near = np.maximum(dv[i - 20:i - 2].max(axis=0), dv[i:i + 18].max(axis=0))
         assert np.all(dv[i - 1] <= 1.5 * near + 1e-9)
-        box = subs['setpoints'] if width == 12 else subs['joints']
+        box = subs['setpoints'] if topic == f'{NODE}/setpoints' else subs['joints']
         received = {stamp_ns(m): tuple(m.position) for m in box.messages()
                     if at - 50 * PERIOD_NS <= stamp_ns(m) <= at + 50 * PERIOD_NS}
         assert received
