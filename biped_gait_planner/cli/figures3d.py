@@ -30,6 +30,7 @@ from ..core.legs3d import FEET, KINDS  # noqa: E402
 from ..core.planner import plan_walk  # noqa: E402
 from ..core.stability import contact_points  # noqa: E402
 from ..core.step import foot_geometry  # noqa: E402
+from ..core.walk import Samples, WalkPlan  # noqa: E402
 
 #: The 3D walks drawn: file prefix, overrides of the given parameters, the walk in words.
 WALKS_3D = (
@@ -167,7 +168,7 @@ def hip_y_figure(plan, what: str):
     return fig
 
 
-def leg_points(plan, samples) -> tuple:
+def leg_points(plan: WalkPlan, samples: Samples) -> tuple:
     """
     Return per leg (left, right) its hip joint's and its knee's (x, y, z), each (n, 3).
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from . import jet
 from .jet import Jet
+from .params import GaitParams
 
 FEET = ('left', 'right')
 KINDS = ('hip_yaw', 'hip_roll', 'hip_pitch', 'knee_pitch', 'ankle_pitch', 'ankle_roll')
@@ -115,7 +116,8 @@ def leg_ik_3d(hip: tuple, ankle: tuple, foot_pitch: Jet, heading: Jet, side: int
     return Leg3D(hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll)
 
 
-def legs_3d(params, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, columns: dict) -> list:
+def legs_3d(params: GaitParams, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+            columns: dict) -> list:
     """
     Return the :class:`Leg3D` of the left and right leg for Cartesian samples.
 

@@ -40,6 +40,7 @@ from ..core.body3d import Wrench3D
 from ..core.errors import ParameterError
 from ..core.lateral import zmp_xy
 from ..core.stability import contact_points, support
+from ..core.walk import Samples, WalkPlan
 
 #: A pelvis rolled this far is a fall (SPEC 15).
 FALL_ROLL_RAD = 0.5
@@ -209,7 +210,8 @@ def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_R
                                                         kv_nm_s_per_rad))
 
 
-def _report(plan, m, s, count, series, reason, setup):
+def _report(plan: WalkPlan, m: mujoco.MjModel, s: Samples, count: int, series: tuple,
+            reason: str, setup: tuple) -> SimReport3D:
     """Return the :class:`SimReport3D` of the first ``count`` samples."""
     base, base_rot, foot_pos, foot_rot, reaction, torque, touch = (a[:count] for a in series)
     t = s.t_s[:count]
