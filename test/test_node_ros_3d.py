@@ -182,7 +182,7 @@ def _bag_streams(bag):
             for topic, msgs in rows.items()}
 
 
-def test_streams_twelve_channels_and_ten_joints_at_1khz_as_the_core_plans(running,
+def test_streams_twelve_channels_and_twelve_joints_at_1khz_as_the_core_plans(running,
                                                                           startup_plan):
     subs = running['subs']
     start = stamp_ns(subs['trajectory'][0])  # the start-up walk's first sample
@@ -219,7 +219,7 @@ def test_streams_twelve_channels_and_ten_joints_at_1khz_as_the_core_plans(runnin
     np.testing.assert_allclose(pos[:, CHANNELS_3D.index('right_ankle_y')], -half, atol=1e-12)
 
 
-def test_paths_carry_y_and_the_trajectory_ten_joints(running, startup_plan):
+def test_paths_carry_y_and_the_trajectory_twelve_joints(running, startup_plan):
     subs = running['subs']
     expected = startup_plan.paths()
     for box, name in ((subs['hip_path'], 'hip'), (subs['left_path'], 'left_ankle'),
