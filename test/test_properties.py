@@ -86,8 +86,9 @@ MIN_CHECKED_SHARE = 0.5
 @example({'foot.toe_off_angle_rad': 0.0, 'timing.double_support_s': 0.0625,
           'hip.liftoff_offset_m': 0.0625, 'hip.touchdown_offset_m': 0.0625})
 @example({})  # Table I: reaches the sampling checks below
-# A swing foot pitched past 90 degrees (knots contact): a 3D leg cannot keep that sole level
-# sideways; the plan was accepted with NaN ankle angles, and is refused naming the step.
+# A swing foot pitched past 90 degrees (knots contact): the five-joint 3D leg could not keep
+# that sole level sideways and the plan was accepted with NaN ankle angles; the six-joint leg
+# holds it, and the plan is refused on its exact ZMP, naming the step.
 @example({'timing.double_support_s': 0.125, 'timing.step_period_s': 1.0,
           'foot.toe_off_angle_rad': 0.0, 'foot.heel_strike_angle_rad': 0.625,
           'swing.apex_x_m': 0.25, 'swing.apex_height_m': 0.125, 'hip.liftoff_offset_m': 0.0625,
