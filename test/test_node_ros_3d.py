@@ -182,8 +182,8 @@ def _bag_streams(bag):
             for topic, msgs in rows.items()}
 
 
-def test_streams_twelve_channels_and_twelve_joints_at_1khz_as_the_core_plans(running,
-                                                                          startup_plan):
+def test_streams_twelve_channels_and_twelve_joints_at_1khz_as_the_core_plans(
+        running, startup_plan):
     subs = running['subs']
     start = stamp_ns(subs['trajectory'][0])  # the start-up walk's first sample
     end = start + int(round(startup_plan.duration_s * 1e9))
