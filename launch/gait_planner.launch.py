@@ -24,8 +24,9 @@ traceback): <one line naming the argument or the file, the value and the rule>``
 are left to the node.
 
 With ``use_robot_state_publisher:=true``, robot_state_publisher loads the robot of the walk
-the node plans: ``urdf/biped.urdf`` when ``walk.lateral`` is true (the argument, else
-``params_file``, else the parameter's default), else ``urdf/biped_sagittal.urdf``; it takes
+the node plans: ``urdf/biped.urdf`` (twelve joints, with hip yaw) when ``walk.lateral`` is
+true (the argument, else ``params_file``, else the parameter's default), else
+``urdf/biped_sagittal.urdf`` (six joints); it takes
 its joint states from ``/gait_planner/joint_setpoints`` (its ``joint_states`` topic is
 remapped there). Changing ``walk.lateral`` while the node runs does not change its model.
 An optional node whose package is not installed is not started, and the launch says so in

@@ -25,7 +25,7 @@ CASES = {'sagittal': ['walk.lateral:=false'],
          'sagittal_stairs': ['walk.lateral:=false', 'terrain.type:=stairs', 'walk.num_steps:=4'],
          'sagittal_method2': ['walk.lateral:=false', 'walk.method:=2'],
          'lateral': ['walk.lateral:=true']}
-OVERLAP_S = 0.03
+OVERLAP_S = 0.02   # the default
 
 
 #: The paper's walks touch the edge of the support: planned as before the gate, 5 mm outside.

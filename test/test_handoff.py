@@ -27,7 +27,7 @@ CASES = {
     # overshoots past the ankle's limits in the last swing)
     'method3_knots_contact': {'walk.contact': 'knots', **PAPER_SCHEDULE},
     'method3_long_steps': {'walk.num_steps': 10, 'step.length_m': 0.3, 'swing.apex_x_m': 0.28},
-    'lateral_3d': {'walk.lateral': True},   # ten joints: hip and ankle roll too
+    'lateral_3d': {'walk.lateral': True},   # twelve joints: hip yaw, hip and ankle roll too
 }
 
 

@@ -182,8 +182,8 @@ def _bag_streams(bag):
             for topic, msgs in rows.items()}
 
 
-def test_streams_twelve_channels_and_ten_joints_at_1khz_as_the_core_plans(running,
-                                                                          startup_plan):
+def test_streams_twelve_channels_and_twelve_joints_at_1khz_as_the_core_plans(
+        running, startup_plan):
     subs = running['subs']
     start = stamp_ns(subs['trajectory'][0])  # the start-up walk's first sample
     end = start + int(round(startup_plan.duration_s * 1e9))
@@ -219,7 +219,7 @@ def test_streams_twelve_channels_and_ten_joints_at_1khz_as_the_core_plans(runnin
     np.testing.assert_allclose(pos[:, CHANNELS_3D.index('right_ankle_y')], -half, atol=1e-12)
 
 
-def test_paths_carry_y_and_the_trajectory_ten_joints(running, startup_plan):
+def test_paths_carry_y_and_the_trajectory_twelve_joints(running, startup_plan):
     subs = running['subs']
     expected = startup_plan.paths()
     for box, name in ((subs['hip_path'], 'hip'), (subs['left_path'], 'left_ankle'),
@@ -241,7 +241,7 @@ def test_paths_carry_y_and_the_trajectory_ten_joints(running, startup_plan):
     for field, key, slack in (('positions', 'joint_position', 'joint_velocity'),
                               ('velocities', 'joint_velocity', 'joint_acceleration')):
         got = np.array([getattr(p, field) for p in traj.points])
-        assert got.shape == (len(t), 10)
+        assert got.shape == (len(t), 12)
         # time_from_start is rounded to 1 ns
         bound = EXACT + 1e-9 * np.abs(getattr(s, slack))
         assert np.all(np.abs(got - getattr(s, key)) <= bound)
@@ -277,7 +277,7 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
     # What was streamed across the switch, sample for sample: the old walk's bag up to the
     # boundary, the new walk's from it (the subscriber received the same values).
     old, new = (_bag_streams(_bag_of_walk(running, stamp_ns(x))) for x in (first, second))
-    for topic, width in ((f'{NODE}/setpoints', 12), (f'{NODE}/joint_setpoints', 10)):
+    for topic, width in ((f'{NODE}/setpoints', 12), (f'{NODE}/joint_setpoints', 12)):
         before, after = old[topic], new[topic]
         keep = before[0] < at
         stamps = np.concatenate([before[0][keep], after[0]])
@@ -293,7 +293,7 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
         dv = np.abs(np.diff(vel, axis=0))
         near = np.maximum(dv[i - 20:i - 2].max(axis=0), dv[i:i + 18].max(axis=0))
         assert np.all(dv[i - 1] <= 1.5 * near + 1e-9)
-        box = subs['setpoints'] if width == 12 else subs['joints']
+        box = subs['setpoints'] if topic == f'{NODE}/setpoints' else subs['joints']
         received = {stamp_ns(m): tuple(m.position) for m in box.messages()
                     if at - 50 * PERIOD_NS <= stamp_ns(m) <= at + 50 * PERIOD_NS}
         assert received

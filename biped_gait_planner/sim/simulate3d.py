@@ -1,22 +1,27 @@
 """
 Play a 3D plan (``walk.lateral``) on ``urdf/biped.urdf`` in MuJoCo, free-standing.
 
-The robot has a free base (no boom, no planar constraint) and ten position servos (the gains
+The robot has a free base (no boom, no planar constraint) and twelve position servos (the gains
 of the sagittal simulation, :mod:`.simulate`); the soles are boxes ``foot.width_m`` wide. It
 stands ``SETTLE_S`` in the plan's initial pose, walks, and stands ``STAND_S``. It falls when
 a body other than a foot touches the ground, the pelvis drops more than ``FALL_DROP_M`` below
 the planned hip, pitches or rolls more than ``FALL_PITCH_RAD`` / ``FALL_ROLL_RAD``, or both
 feet are off the ground for ``FALL_AIRBORNE_S``.
 
-The legs have no hip yaw: nothing turns the robot about the vertical but the ground, and a
-foot pitched over its toe or heel with a rolled leg turns slightly about z (:mod:`..core.
-legs3d`). The soles' contacts therefore carry torsional friction (``condim`` 4,
-SOLE_TORSION_M). With MuJoCo's default three-dimensional contacts the stance foot turned on
+The legs have hip yaw (SPEC 16): the planned feet keep their headings, pitched or flat, so
+no planned foot turns on the ground. Nothing but the ground turns the robot about the
+vertical, though, so the soles' contacts carry torsional friction (``condim`` 4,
+SOLE_TORSION_M). Chosen with the five-joint legs, whose pitched feet on rolled legs turned
+slightly about z: with MuJoCo's default three-dimensional contacts the stance foot turned on
 the ground by up to 0.06 rad a step and the robot drifted 60 mm off the plan; torsional
 friction of 0.04 m kept the default walk within 15 mm but let the 10 s takeover walk drift
-52 mm, 0.06 m keeps every walk of the tests within 20 mm (0.08 m about the same). MuJoCo's
+52 mm, 0.06 m kept every walk of the tests within 20 mm (0.08 m about the same). MuJoCo's
 no-slip solver cut the drift on level ground too, but tipped the robot over on the stairs'
-box contacts.
+box contacts. With the twelve joints, 0.06 m let the takeover walk rock sideways from its
+eighth step and fall at 9.8 s (of 10.25); 0.08 m walks it (base error x 15.6, y 10.3 mm;
+default walk 7.3, 10.8 mm; stairs 11.0, 3.9 mm). That walk is marginal on these position
+servos (no feedforward), with either legs: at a 0.2 ms time step the five-joint robot drifts
+31 mm in y, and the twelve-joint one falls at 0.08 m and walks at 0.06 m.
 """
 
 from dataclasses import dataclass, fields
@@ -35,12 +40,14 @@ from ..core.body3d import Wrench3D
 from ..core.errors import ParameterError
 from ..core.lateral import zmp_xy
 from ..core.stability import contact_points, support
+from ..core.walk import Samples, WalkPlan
 
 #: A pelvis rolled this far is a fall (SPEC 15).
 FALL_ROLL_RAD = 0.5
 #: Torsional friction of the soles (m; MuJoCo's torque limit per unit normal force): chosen
-#: on the test walks (see above), about the mean distance of a 16 x 8 cm sole from its centre.
-SOLE_TORSION_M = 0.06
+#: on the test walks (see above), about the largest distance of a 16 x 8 cm sole's points
+#: from its centre (0.089 m).
+SOLE_TORSION_M = 0.08
 
 
 def _roll_pitch(xmat):
@@ -203,7 +210,8 @@ def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_R
                                                         kv_nm_s_per_rad))
 
 
-def _report(plan, m, s, count, series, reason, setup):
+def _report(plan: WalkPlan, m: mujoco.MjModel, s: Samples, count: int, series: tuple,
+            reason: str, setup: tuple) -> SimReport3D:
     """Return the :class:`SimReport3D` of the first ``count`` samples."""
     base, base_rot, foot_pos, foot_rot, reaction, torque, touch = (a[:count] for a in series)
     t = s.t_s[:count]
@@ -254,6 +262,6 @@ def _report(plan, m, s, count, series, reason, setup):
         max_foot_pitch_rad=foot_pitch,
         cop_error_x_m=worst(error_x, loaded), cop_error_y_m=worst(error_y, loaded),
         cop_rms_error_x_m=rms(error_x), cop_rms_error_y_m=rms(error_y),
-        peak_torque_nm={name: float(v) for name, v in zip(
-            plan.joint_names, np.abs(torque).max(axis=0) if count else np.zeros(10))},
+        peak_torque_nm={name: float(v) for name, v in zip(plan.joint_names, np.abs(
+            torque).max(axis=0) if count else np.zeros(len(plan.joint_names)))},
         num_samples=count)
