@@ -268,10 +268,15 @@ def point_wrench(mass_kg, position, acceleration) -> Wrench3D:
     return Wrench3D(f, cross(position, f))
 
 
-def robot_wrench(robot: Robot3D, link_frames) -> Wrench3D:
-    """Return the ground reaction the whole robot needs in the motion of ``link_frames``."""
+def link_wrenches(robot: Robot3D, link_frames):
+    """
+    Yield each link's name and the reaction its motion and weight need (each (3, n)).
+
+    The force ``f = m (c'' + g e_z)`` at the centre of mass c, its moment ``c x f`` about the
+    world origin and the spin ``R (I b' + b x I b)``, the links in the URDF's order (two
+    moments: :func:`robot_wrench` adds them in the order it always has, bit for bit).
+    """
     g = np.array([0.0, 0.0, GRAVITY_M_S2])[:, None]
-    force = moment = 0.0
     for name, (mass, com, inertia) in robot.links.items():
         frame = link_frames[name]
         c, ddc = frame.point(com)
@@ -280,6 +285,45 @@ def robot_wrench(robot: Robot3D, link_frames) -> Wrench3D:
         w = _apply_transposed(frame.r, frame.w)
         spin = _apply(inertia, _apply_transposed(frame.r, frame.dw)) + _cross(
             w, _apply(inertia, w))
+        yield name, f, _cross(c, f), _apply(frame.r, spin)
+
+
+def robot_wrench(robot: Robot3D, link_frames) -> Wrench3D:
+    """Return the ground reaction the whole robot needs in the motion of ``link_frames``."""
+    force = moment = 0.0
+    for _, f, arm, spin in link_wrenches(robot, link_frames):
         force = force + f
-        moment = moment + _cross(c, f) + _apply(frame.r, spin)
+        moment = moment + arm + spin
     return Wrench3D(force.T, moment.T)
+
+
+def joint_torques(robot: Robot3D, link_frames, ground) -> dict:
+    """
+    Return each moving joint's torque (n,) for the motion, given the ground's wrench on links.
+
+    The backward pass of the Newton-Euler recursion: a joint's parent must supply what the
+    subtree below the joint needs (:func:`link_wrenches`, summed) less what the ground gives
+    it; the torque is the joint axis u (world) . (M_sub - p_joint x F_sub), the moment about
+    the joint's origin p_joint. ``ground`` maps a link name to the (force, moment about the
+    origin) (3, n) the ground exerts on it (the feet); the sign is that of MuJoCo's
+    generalised forces (the parent turns the child about +u).
+    """
+    sub = {}
+    for name, f, arm, spin in link_wrenches(robot, link_frames):
+        sub[name] = (f, arm + spin)
+    for name, (f, m) in ground.items():
+        own = sub.get(name, (0.0, 0.0))
+        sub[name] = (own[0] - f, own[1] - m)
+    torques = {}
+    for joint in reversed(robot.joints):
+        if joint.child not in sub:
+            continue
+        f, m = sub[joint.child]
+        if joint.axis is not None:
+            frame = link_frames[joint.child]
+            moment = m - _cross(frame.p, f)
+            u = _apply(frame.r, joint.axis)
+            torques[joint.name] = u[0] * moment[0] + u[1] * moment[1] + u[2] * moment[2]
+        parent = sub.get(joint.parent, (0.0, 0.0))
+        sub[joint.parent] = (parent[0] + f, parent[1] + m)
+    return torques

@@ -39,6 +39,8 @@ class TrajectoryPoints:
         (m,) point times from the walk start, strictly increasing, first 0, last the duration.
     positions, velocities, accelerations : numpy.ndarray
         (m, j) joint values in ``joint_names`` order (rad, rad/s, rad/s^2).
+    efforts : numpy.ndarray
+        (m, j) the joints' feedforward torques at the points (N m; ``Samples.joint_effort``).
     joint_names : tuple
         The plan's joints (``plan.joint_names``): the six of a sagittal walk, the ten of a 3D
         one (``walk.lateral``).
@@ -54,6 +56,7 @@ class TrajectoryPoints:
     positions: np.ndarray
     velocities: np.ndarray
     accelerations: np.ndarray
+    efforts: np.ndarray
     joint_names: tuple
     cubic_error_rad: float
     quintic_error_rad: float
@@ -223,7 +226,7 @@ def trajectory_points(plan, tolerance_rad=1e-4, quintic=True, cubic_tolerance_ra
         grid = np.array([0.0, max(duration, 1.0 / check_rate_hz)])
     for start in range(0, len(grid) - 1, chunk):
         t = grid[start:start + chunk + 1]
-        s = plan.sample(t)
+        s = plan.sample(t, efforts=False)   # efforts only at the points chosen
         q, v, a = s.joint_position, s.joint_velocity, s.joint_acceleration
         idx, e_cubic, e_quintic = _refine(t, q, v, a, spacing, cubic_tol, quintic_tol)
         worst_cubic = max(worst_cubic, e_cubic)
@@ -234,9 +237,11 @@ def trajectory_points(plan, tolerance_rad=1e-4, quintic=True, cubic_tolerance_ra
         vel.append(v[keep])
         acc.append(a[keep])
     arrays = [np.concatenate(x) for x in (times, pos, vel, acc)]
+    arrays.append(plan.sample(arrays[0]).joint_effort)
     for x in arrays:
         x.setflags(write=False)
     return TrajectoryPoints(times_s=arrays[0], positions=arrays[1], velocities=arrays[2],
-                            accelerations=arrays[3], joint_names=tuple(plan.joint_names),
+                            accelerations=arrays[3], efforts=arrays[4],
+                            joint_names=tuple(plan.joint_names),
                             cubic_error_rad=worst_cubic, quintic_error_rad=worst_quintic,
                             check_rate_hz=float(check_rate_hz))

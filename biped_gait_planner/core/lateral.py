@@ -15,8 +15,8 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from . import interpolation as ip
-from .body3d import frames, point_wrench, robot_wrench, shipped_robot_3d, Wrench3D
-from .jet import Jet
+from .body3d import point_wrench, robot_wrench, shipped_robot_3d, Wrench3D
+from .efforts import joint_efforts, motion_frames
 from .legs3d import FEET, joint_arrays, KINDS, legs_3d
 from .stability import contact_points
 
@@ -103,23 +103,27 @@ def leg_joints(params, channels, pos, vel, acc):
     return legs_3d(params, pos, vel, acc, columns_of(channels))
 
 
-def wrench_3d(params, channels, pos, vel, acc, legs) -> Wrench3D:
+def joint_jets(legs) -> dict:
+    """Return joint name -> :class:`~.jet.Jet` of the two :class:`~.legs3d.Leg3D`."""
+    return {f'{side}_{kind}': q for side, leg in zip(FEET, legs)
+            for kind, q in zip(KINDS, leg.joints())}
+
+
+def wrench_3d(params, channels, pos, vel, acc, legs, link_frames: dict = None) -> Wrench3D:
     """
     Return the ground reaction of the ``zmp.model``: the URDF's bodies or one hip mass.
 
-    ``legs`` are the two :class:`~.legs3d.Leg3D` of the samples.
+    ``legs`` are the two :class:`~.legs3d.Leg3D` of the samples, ``link_frames`` their
+    :func:`~.efforts.motion_frames` when already computed.
     """
     col = columns_of(channels)
     hip = [col[f'hip_{axis}'] for axis in 'xyz']
     if params.zmp.model == 'point':
         return point_wrench(1.0, pos[:, hip], acc[:, hip])
-    base = tuple(Jet(pos[:, i], vel[:, i], acc[:, i]) for i in hip)
-    p = col['hip_pitch']
-    joints = {f'{side}_{kind}': q for side, leg in zip(FEET, legs)
-              for kind, q in zip(KINDS, leg.joints())}
     robot = shipped_robot_3d()
-    return robot_wrench(robot, frames(robot, base, Jet(pos[:, p], vel[:, p], acc[:, p]),
-                                      joints))
+    if link_frames is None:
+        link_frames = motion_frames(robot, channels, pos, vel, acc, joint_jets(legs))
+    return robot_wrench(robot, link_frames)
 
 
 def lateral_support(plan, points, pos, channels):
@@ -158,20 +162,27 @@ def zmp_xy(wrench: Wrench3D, sup):
         return x, (height * f[:, 1] + m[:, 0]) / f[:, 2]
 
 
-def lateral_samples(plan, t, pos, vel, acc, points, sup, samples_type):
+def lateral_samples(plan, t, pos, vel, acc, points, sup, samples_type,
+                    efforts: bool = True) -> object:
     """
-    Return the :class:`~.walk.Samples` of a 3D walk (ten joints, ZMP x and y).
+    Return the :class:`~.walk.Samples` of a 3D walk (ten joints, ZMP x and y, efforts).
 
     ``pos``, ``vel``, ``acc`` hold the plan's twelve Cartesian channels at ``t``; ``points``
-    and ``sup`` the contact points and support there.
+    and ``sup`` the contact points and support there; ``efforts``: the joint torques too.
     """
     channels = plan.channels
     legs = leg_joints(plan.params, channels, pos, vel, acc)
     joints = joint_arrays(legs)
-    zmp_x, zmp_y = zmp_xy(wrench_3d(plan.params, channels, pos, vel, acc, legs), sup)
+    link_frames = motion_frames(shipped_robot_3d(), channels, pos, vel, acc, joint_jets(legs))
+    wrench = wrench_3d(plan.params, channels, pos, vel, acc, legs, link_frames)
+    zmp_x, zmp_y = zmp_xy(wrench, sup)
+    effort = joint_efforts(plan, t, (pos, vel, acc), joints, points, link_frames,
+                           None if plan.params.zmp.model == 'point' else wrench) \
+        if efforts else None
     return samples_type(t_s=t, position=pos, velocity=vel, acceleration=acc,
                         joint_position=joints[0], joint_velocity=joints[1],
-                        joint_acceleration=joints[2], zmp_x_m=zmp_x, zmp_y_m=zmp_y)
+                        joint_acceleration=joints[2], zmp_x_m=zmp_x, zmp_y_m=zmp_y,
+                        joint_effort=effort)
 
 
 def legs_reaction_3d(plan, cartesian, hips, moving):

@@ -285,7 +285,7 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
         plan = plan.with_hip_x(hip_x)
     t_check = plan.check_times_s()
     plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
-    samples = plan.sample(t_check)
+    samples = plan.sample(t_check, efforts=False)
     bad = np.argwhere(~np.isfinite(samples.joint_position))
     if len(bad):   # a 3D leg keeps the sole level sideways: |sin foot pitch| <= cos hip roll
         k, j = bad[0]

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from . import interpolation as ip
+from .efforts import joint_efforts
 from .foot import Pivot, pivot_state
 from .lateral import channels_3d, lateral_margins, lateral_samples, TIME_DIGITS
 from .legs import JOINT_NAMES, leg_ik_derivatives
@@ -135,6 +136,8 @@ class Samples:
     joint_acceleration: np.ndarray
     zmp_x_m: np.ndarray
     zmp_y_m: np.ndarray = None
+    #: Each joint's feedforward torque (n, joints) (N m; :mod:`.efforts`).
+    joint_effort: np.ndarray = None
 
 
 @dataclass(frozen=True)
@@ -269,7 +272,7 @@ class WalkPlan:
             if self._summary is None:
                 checks, self._check_samples = self._check_samples, None
                 if checks is None:
-                    checks = self.sample(self.check_times_s())
+                    checks = self.sample(self.check_times_s(), efforts=False)
                 st = stability(self, checks)
                 if self._initial_margin_m is not None:
                     st = replace(st, initial_margin_m=self._initial_margin_m)
@@ -379,23 +382,31 @@ class WalkPlan:
                 v[inside, col], v[inside, col + 1] = x[order], z[order]
         return values
 
-    def sample(self, t_s) -> Samples:
-        """Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration])."""
+    def sample(self, t_s, efforts: bool = True) -> Samples:
+        """
+        Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration]).
+
+        ``efforts``: the joints' feedforward torques too (the planner's checks need none).
+        """
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         pos, vel, acc = self.sample_cartesian(t)
         if self.lateral is not None:
             points = contact_points(self, t, pos)
-            return lateral_samples(self, t, pos, vel, acc, points, support(points), Samples)
+            return lateral_samples(self, t, pos, vel, acc, points, support(points), Samples,
+                                   efforts)
         states = leg_states(self.params, pos, vel, acc)
         joints = [np.empty((len(t), 6)) for _ in range(3)]
         for foot, state in enumerate(states):
             for j, joint in enumerate((state.hip, state.knee, state.ankle)):
                 for order in range(3):
                     joints[order][:, 3 * foot + j] = joint[order]
-        zmp = zmp_x(self.params, pos, acc, states, support(contact_points(self, t, pos)))
+        points = contact_points(self, t, pos)
+        zmp = zmp_x(self.params, pos, acc, states, support(points))
         return Samples(t_s=t, position=pos, velocity=vel, acceleration=acc,
                        joint_position=joints[0], joint_velocity=joints[1],
-                       joint_acceleration=joints[2], zmp_x_m=zmp)
+                       joint_acceleration=joints[2], zmp_x_m=zmp,
+                       joint_effort=joint_efforts(self, t, (pos, vel, acc), joints, points)
+                       if efforts else None)
 
     def at_time(self, t_s: float) -> Samples:
         """Sample the walk at one time."""
@@ -430,7 +441,7 @@ class WalkPlan:
 
     def contacts(self, t_s):
         """Return, per foot, arrays (lo, hi) of the contact interval in x (NaN: in the air)."""
-        s = self.sample(t_s)
+        s = self.sample(t_s, efforts=False)
         return contact_intervals(self, s)
 
     def paths(self, max_poses: int = 2000, interval_s: float = 0.05, names=None) -> dict:

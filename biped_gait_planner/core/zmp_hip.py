@@ -331,7 +331,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
 
     # The feet and the hip z are final; the hip x is replaced by each fit.
     position, velocity, acceleration = plan.sample_cartesian(t)
-    ends = plan.sample(np.array([0.0, duration])).zmp_x_m
+    ends = plan.sample(np.array([0.0, duration]), efforts=False).zmp_x_m
     sup = support(contact_points(plan, t, position))
     slope = sup.slope
     line_c = sup.rear_z_m - slope * sup.rear_x_m
@@ -371,7 +371,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
 
     if lateral is not None:
         fixed_y = _end_coefficients(knots, lateral[0], lateral[1])
-        zmp_y = plan.sample(np.array([0.0, duration])).zmp_y_m
+        zmp_y = plan.sample(np.array([0.0, duration]), efforts=False).zmp_y_m
         # After a lead-in the first swing starts as in a running walk: the ZMP on its foot.
         lead = plan.lateral.lead_s
         pinned = [(lead, plan.lateral.feet_y_m[plan.swing_feet[0]])] if lead > 0.0 else []

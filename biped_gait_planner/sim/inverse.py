@@ -24,6 +24,7 @@ from .model import FREE_BASE, Robot, robot_spec, robot_spec_3d, zmp_x_of_wrench
 from ..core.body3d import Wrench3D
 from ..core.dynamics import GRAVITY_M_S2, Wrench, zmp_on_line
 from ..core.lateral import zmp_xy
+from ..core.legs3d import FEET
 from ..core.stability import contact_points, support
 
 #: Contacts, joint limits and actuators are off: the bodies' dynamics and gravity are left.
@@ -218,3 +219,34 @@ def exact_zmp_xy(plan, t_s):
     samples = plan.sample(np.atleast_1d(np.asarray(t_s, dtype=float)))
     sup = support(contact_points(plan, samples.t_s, samples.position))
     return zmp_xy(reaction_3d(model, *planned_state_3d(model, plan, samples)), sup)
+
+
+def efforts_of_motion(model: mujoco.MjModel, qpos, qvel, qacc, joint_names,
+                      loads) -> np.ndarray:
+    """
+    Return MuJoCo's joint torques (n, joints) of a motion on the ground's foot loads.
+
+    ``mj_inverse`` (constraints disabled) gives the generalised forces of the motion with
+    the base carrying the whole reaction; the ground's wrench on each foot
+    (:class:`~biped_gait_planner.core.efforts.FootLoads`: force at its CoP, the rest a couple)
+    takes ``J_p^T F + J_r^T C`` of it off, J the foot body's Jacobian at the CoP.
+    """
+    data = mujoco.MjData(model)
+    dofs = [int(model.joint(name).dofadr[0]) for name in joint_names]
+    feet = [model.body(f'{side}_foot').id for side in FEET]
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    out = np.empty((len(qpos), len(dofs)))
+    for k in range(len(qpos)):
+        data.qpos[:], data.qvel[:], data.qacc[:] = qpos[k], qvel[k], qacc[k]
+        mujoco.mj_inverse(model, data)
+        tau = data.qfrc_inverse.copy()
+        for foot, body in enumerate(feet):
+            point = loads.cop_m[k, foot]
+            if not np.isfinite(point).all():
+                continue
+            force = loads.force_n[k, foot]
+            couple = loads.moment_nm[k, foot] - np.cross(point, force)
+            mujoco.mj_jac(model, data, jacp, jacr, point, body)
+            tau -= jacp.T @ force + jacr.T @ couple
+        out[k] = tau[dofs]
+    return out
