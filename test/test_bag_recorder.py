@@ -468,18 +468,20 @@ def test_recorded_joint_state_objects_equal_the_template_bytes(states):
 @pytest.mark.parametrize('names', [[], ['hip_x'], ['l_hip', 'l_knee', 'l_ankle', 'r_hip',
                                                    'r_knee', 'r_ankle'],
                                    [f'j{"x" * k}' for k in range(9)]])
-def test_joint_state_template_bytes_equal_the_typestore(frame, names):
+@pytest.mark.parametrize('effort', [False, True])
+def test_joint_state_template_bytes_equal_the_typestore(frame, names, effort):
     rng = np.random.default_rng(len(frame) * 10 + len(names))
-    template = JointStateTemplate(frame, names)
+    template = JointStateTemplate(frame, names, effort=effort)
     for _ in range(3):
         stamp = int(rng.integers(0, 2 ** 40))
         position = rng.uniform(-2, 2, len(names)).tolist()
         velocity = rng.uniform(-2, 2, len(names)).tolist()
+        efforts = rng.uniform(-50, 50, len(names) if effort else 0).tolist()
         reference = STORE.types['sensor_msgs/msg/JointState'](
             STORE.types['std_msgs/msg/Header'](
                 STORE.types['builtin_interfaces/msg/Time'](stamp // 10 ** 9, stamp % 10 ** 9),
-                frame), names, np.array(position), np.array(velocity), np.zeros(0))
-        data = template.pack(stamp, position, velocity)
+                frame), names, np.array(position), np.array(velocity), np.array(efforts))
+        data = template.pack(stamp, position, velocity, efforts)
         assert data == bytes(STORE.serialize_cdr(reference, 'sensor_msgs/msg/JointState'))
         assert len(data) == template.size
 

@@ -73,6 +73,7 @@ def trajectory(plan, start_ns, count=50):
         point.positions = s.joint_position[i].tolist()
         point.velocities = s.joint_velocity[i].tolist()
         point.accelerations = s.joint_acceleration[i].tolist()
+        point.effort = s.joint_effort[i].tolist()
         point.time_from_start.sec, point.time_from_start.nanosec = divmod(int(round(t * 1e9)),
                                                                           10**9)
         msg.points.append(point)
@@ -80,8 +81,13 @@ def trajectory(plan, start_ns, count=50):
 
 
 def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=None,
-                channels=None):
-    """Record the walk as the node does; ``alter(topic, k, stamp, pos, vel)`` may change one."""
+                channels=None, efforts=True):
+    """
+    Record the walk as the node does; ``alter(topic, k, stamp, pos, vel[, effort])`` may change one.
+
+    ``alter`` gets the joints' efforts too (None on the Cartesian topic); ``efforts`` False
+    records the joints without them, as the node did before SPEC 16.
+    """
     seg = Segment(plan, rate_hz, start_ns=START_NS)
     data = {
         KEY_PARAMS: plan.params.to_yaml(),
@@ -97,25 +103,25 @@ def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=
                   QosSpec('reliable', 'transient_local', 1))
     rec.write(TRAJECTORY, START_NS, trajectory(plan, START_NS))
     cart = JointStateTemplate('odom', plan.channels if channels is None else channels)
-    joints = JointStateTemplate('odom', plan.joint_names)
+    joints = JointStateTemplate('odom', plan.joint_names, effort=efforts)
     total = seg.num_walk_samples + int(extra_s * rate_hz)
     for c in range(seg.num_chunks):
         seg.prepare_chunk(c)
         for k in range(c * 4096, min((c + 1) * 4096, total)):
-            pos, vel, jpos, jvel = [list(x) for x in seg.row(k)]
+            pos, vel, jpos, jvel, jeff = [list(x) for x in seg.row(k)]
             stamp = seg.stamp_ns(k)
             if alter is not None:
                 stamp = alter(SETPOINTS, k, stamp, pos, vel)
             rec.write(SETPOINTS, stamp, cart.pack(stamp, pos, vel))
             stamp = seg.stamp_ns(k)
             if alter is not None:
-                stamp = alter(JOINTS, k, stamp, jpos, jvel)
-            rec.write(JOINTS, stamp, joints.pack(stamp, jpos, jvel))
+                stamp = alter(JOINTS, k, stamp, jpos, jvel, jeff)
+            rec.write(JOINTS, stamp, joints.pack(stamp, jpos, jvel, jeff if efforts else ()))
     for k in range(max(seg.num_walk_samples, 4096 * seg.num_chunks), total):
-        pos, vel, jpos, jvel = [list(x) for x in seg.row(k)]
+        pos, vel, jpos, jvel, jeff = [list(x) for x in seg.row(k)]
         stamp = seg.stamp_ns(k)
         rec.write(SETPOINTS, stamp, cart.pack(stamp, pos, vel))
-        rec.write(JOINTS, stamp, joints.pack(stamp, jpos, jvel))
+        rec.write(JOINTS, stamp, joints.pack(stamp, jpos, jvel, jeff if efforts else ()))
     info = rec.close(summary=plan.summary)
     assert info.dropped == 0
     return rec.path, total
@@ -184,10 +190,10 @@ def test_verify_passes_an_honest_bag(tmp_path, plan):
     assert result.ok, result.describe()
     assert result.samples_by_topic == {SETPOINTS: total, JOINTS: total, TRAJECTORY: 50}
     assert result.samples_compared == 2 * total + 50
-    assert result.values_compared == total * 2 * (9 + 6) + 50 * 2 * 6
+    assert result.values_compared == total * (2 * 9 + 3 * 6) + 50 * 3 * 6
     # The streams sample the plan at the very times verify uses: equal to a few ulps.
     assert result.largest_by_topic[SETPOINTS] < 1e-14
-    assert result.largest_by_topic[JOINTS] < 1e-14
+    assert result.largest_by_topic[JOINTS] < 1e-12   # efforts of ~20 N m: a few ulps
     # Trajectory times are rounded to 1 ns: within that, not beyond.
     assert 0.0 < result.largest_by_topic[TRAJECTORY] < 1e-6
     assert result.largest_deviation == result.largest_by_topic[TRAJECTORY]
@@ -206,7 +212,7 @@ def test_verify_names_the_changed_sample(tmp_path, plan, topic, k, channel, whic
     col = names.index(channel)
     seen = {}
 
-    def alter(t, i, stamp, pos, vel):
+    def alter(t, i, stamp, pos, vel, effort=None):
         if t == topic and i == k:
             values = pos if which == 'position' else vel
             seen['original'] = values[col]
@@ -229,8 +235,28 @@ def test_verify_names_the_changed_sample(tmp_path, plan, topic, k, channel, whic
     assert text.startswith('FAIL ') and f'{topic} sample {k}' in text and channel in text
 
 
+def test_verify_names_a_changed_effort_and_passes_a_bag_without_efforts(tmp_path, plan):
+    """Recorded efforts are compared with the re-plan's; a bag from before them verifies."""
+    col = JOINT_NAMES.index('left_knee_pitch')
+
+    def alter(t, i, stamp, pos, vel, effort=None):
+        if t == JOINTS and i == 77:
+            effort[col] += 1e-3
+        return stamp
+
+    bag, _ = record_walk(tmp_path / 'changed', plan, alter=alter)
+    result = verify_bag(bag)
+    assert not result.ok and result.differing_values == 1
+    diff = result.first_difference
+    assert (diff.topic, diff.index, diff.channel, diff.field) == (
+        JOINTS, 77, 'left_knee_pitch', 'effort')
+    assert diff.deviation == pytest.approx(1e-3, rel=1e-6)
+    old, _ = record_walk(tmp_path / 'old', plan, efforts=False)
+    assert verify_bag(old).ok
+
+
 def test_verify_rejects_an_off_grid_stamp(tmp_path, plan):
-    def alter(t, i, stamp, pos, vel):
+    def alter(t, i, stamp, pos, vel, effort=None):
         return stamp + 1 if (t == SETPOINTS and i == 77) else stamp
 
     result = verify_bag(record_walk(tmp_path, plan, alter=alter)[0])
@@ -293,9 +319,9 @@ def test_verify_passes_an_honest_3d_bag(tmp_path, plan3d):
     result = verify_bag(bag)
     assert result.ok, result.describe()
     assert result.samples_by_topic == {SETPOINTS: total, JOINTS: total, TRAJECTORY: 50}
-    assert result.values_compared == total * 2 * (12 + 10) + 50 * 2 * 10
+    assert result.values_compared == total * (2 * 12 + 3 * 10) + 50 * 3 * 10
     assert result.largest_by_topic[SETPOINTS] < 1e-14
-    assert result.largest_by_topic[JOINTS] < 1e-14
+    assert result.largest_by_topic[JOINTS] < 1e-12   # efforts of ~20 N m: a few ulps
 
 
 @pytest.mark.parametrize('topic, k, channel, which', [
@@ -308,7 +334,7 @@ def test_verify_names_the_changed_sample_of_a_3d_bag(tmp_path, plan3d, topic, k,
                                                      which):
     col = (plan3d.channels if topic == SETPOINTS else plan3d.joint_names).index(channel)
 
-    def alter(t, i, stamp, pos, vel):
+    def alter(t, i, stamp, pos, vel, effort=None):
         if t == topic and i == k:
             (pos if which == 'position' else vel)[col] += 1e-6
         return stamp
@@ -367,7 +393,7 @@ def bags(tmp_path_factory, plan, plan3d):
     root = tmp_path_factory.mktemp('bags')
     col = CARTESIAN_CHANNELS.index(TAMPERED[2])
 
-    def alter(topic, k, stamp, pos, vel):
+    def alter(topic, k, stamp, pos, vel, effort=None):
         if (topic, k) == TAMPERED[:2]:
             pos[col] += 1e-6
         return stamp

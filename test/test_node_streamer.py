@@ -98,13 +98,14 @@ def test_segment_rows_match_plan_sample(plan):
     k = np.array([0, 7, seg.last_walk_index])
     s = plan.sample(k / 250.0)
     for i, kk in enumerate(k.tolist()):
-        pos, vel, jpos, jvel = seg.row(kk)
+        pos, vel, jpos, jvel, jeff = seg.row(kk)
         np.testing.assert_allclose(pos, s.position[i], atol=1e-12)
         np.testing.assert_allclose(vel, s.velocity[i], atol=1e-12)
         np.testing.assert_allclose(jpos, s.joint_position[i], atol=1e-12)
         np.testing.assert_allclose(jvel, s.joint_velocity[i], atol=1e-12)
+        np.testing.assert_allclose(jeff, s.joint_effort[i], atol=1e-9)
     # After the walk the final standing pose at rest.
-    pos, vel, _, _ = seg.row(seg.last_walk_index + 1000)
+    pos, vel, _, _, _ = seg.row(seg.last_walk_index + 1000)
     final = plan.sample(np.array([plan.duration_s]))
     np.testing.assert_allclose(pos, final.position[0], atol=1e-12)
     assert max(abs(v) for v in vel) < 1e-9

@@ -164,11 +164,11 @@ class JointStateTemplate:
     """
     The CDR bytes of ``sensor_msgs/msg/JointState`` with a fixed frame and joint names.
 
-    Only the stamp, the positions and the velocities change from message to message (the
-    effort is empty), so the message is one precompiled :class:`struct.Struct` with the
-    constant parts as byte fields: about a microsecond per message.  The bytes equal the
-    typestore's (tested); the node publishes them as a serialised message and records the same
-    bytes.
+    Only the stamp, the positions, the velocities and (``effort``) the efforts change from
+    message to message (else the effort is empty), so the message is one precompiled
+    :class:`struct.Struct` with the constant parts as byte fields: about a microsecond per
+    message.  The bytes equal the typestore's (tested); the node publishes them as a
+    serialised message and records the same bytes.
 
     Parameters
     ----------
@@ -176,14 +176,17 @@ class JointStateTemplate:
         ``header.frame_id`` of every message.
     names : sequence of str
         ``name``; ``position`` and ``velocity`` have one value per name.
+    effort : bool
+        Whether ``effort`` has one value per name too (``~/joint_setpoints``) or none.
 
     """
 
-    def __init__(self, frame_id: str, names):
+    def __init__(self, frame_id: str, names, effort: bool = False):
         if not LITTLE_ENDIAN:
             raise RuntimeError('JointStateTemplate writes little-endian CDR: big-endian host')
         self.frame_id = str(frame_id)
         self.names = tuple(str(n) for n in names)
+        self.effort = bool(effort)
         n = len(self.names)
         frame = self.frame_id.encode('utf-8')
         buf = bytearray(b'\x00\x01\x00\x00' + bytes(8))  # encapsulation, stamp
@@ -191,25 +194,30 @@ class JointStateTemplate:
         _pad(buf, 4)
         _encode_strings(buf, list(self.names))
         cuts = []
-        for _ in range(2):  # position, velocity
+        arrays = 3 if self.effort else 2   # position, velocity[, effort]
+        for _ in range(arrays):
             _pad(buf, 4)
             buf += struct.pack('<I', n)
             if n:
                 _pad(buf, 8)
             cuts.append(len(buf))
             buf += bytes(8 * n)
-        _pad(buf, 4)
-        buf += struct.pack('<I', 0)  # effort
-        pos_at, vel_at = cuts
-        self._parts = (bytes(buf[12:pos_at]), bytes(buf[pos_at + 8 * n:vel_at]),
-                       bytes(buf[vel_at + 8 * n:]))
-        self._struct = struct.Struct(f'<4siI{len(self._parts[0])}s{n}d{len(self._parts[1])}s'
-                                     f'{n}d{len(self._parts[2])}s')
+        if not self.effort:
+            _pad(buf, 4)
+            buf += struct.pack('<I', 0)  # an empty effort
+        starts = [12] + [at + 8 * n for at in cuts]
+        self._parts = tuple(bytes(buf[a:b]) for a, b in zip(starts, cuts + [len(buf)]))
+        layout = f'{n}d'.join(f'{len(part)}s' for part in self._parts)
+        self._struct = struct.Struct(f'<4siI{layout}')
         self.size = self._struct.size
 
-    def pack(self, stamp_ns: int, position, velocity) -> bytes:
+    def pack(self, stamp_ns: int, position, velocity, effort=()) -> bytes:
         """Return the message stamped ``stamp_ns`` (integer ns) with these values."""
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        if self.effort:
+            head, first, second, tail = self._parts
+            return self._struct.pack(b'\x00\x01\x00\x00', sec, nanosec, head, *position,
+                                     first, *velocity, second, *effort, tail)
         head, middle, tail = self._parts
         return self._struct.pack(b'\x00\x01\x00\x00', sec, nanosec, head, *position, middle,
                                  *velocity, tail)

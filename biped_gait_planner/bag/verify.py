@@ -15,11 +15,12 @@ What is compared, for every message (``t = (header.stamp - walk_start) * 1e-9``)
   of a 3D walk, ``walk.lateral``); ``position`` and ``velocity`` against
   ``plan.sample(t).position`` and ``.velocity``;
 - topics named ``.../joint_setpoints``: ``name`` = ``plan.joint_names`` (six joints, or the ten
-  of a 3D walk); ``position`` and ``velocity`` against ``.joint_position`` and
-  ``.joint_velocity``;
+  of a 3D walk); ``position``, ``velocity`` and ``effort`` against ``.joint_position``,
+  ``.joint_velocity`` and ``.joint_effort`` (a message with an empty ``effort``, as bags
+  recorded before the feedforward efforts have, is compared without it);
 - topics named ``.../trajectory`` (trajectory_msgs/JointTrajectory): ``header.stamp`` = walk
-  start, ``joint_names`` = ``plan.joint_names``, and each point's positions and velocities at
-  its ``time_from_start``.
+  start, ``joint_names`` = ``plan.joint_names``, and each point's positions, velocities and
+  (when it has them) efforts at its ``time_from_start``.
 
 A stored request without ``walk.lateral`` (a bag recorded before the 3D walk) is re-planned
 sagittal, as it was recorded, whatever the parameter's default now is.
@@ -341,6 +342,7 @@ class _StreamChecker:
 
     def _clear(self):
         self.index, self.stamps, self.positions, self.velocities = [], [], [], []
+        self.efforts = []
 
     def add(self, msg):
         i = self.count
@@ -353,15 +355,19 @@ class _StreamChecker:
             self.cmp.structural(self.order, Difference(self.topic, i, stamp, t_s, 'name', 'name',
                                                        names, self.names, np.inf))
             return
-        if len(msg.position) != self.width or len(msg.velocity) != self.width:
+        efforts = len(msg.effort)
+        if len(msg.position) != self.width or len(msg.velocity) != self.width or \
+                efforts not in (0, self.width) or (efforts and self.kind == 'cartesian'):
             self.cmp.structural(self.order, Difference(
-                self.topic, i, stamp, t_s, 'position/velocity', 'length',
-                (len(msg.position), len(msg.velocity)), (self.width, self.width), np.inf))
+                self.topic, i, stamp, t_s, 'position/velocity/effort', 'length',
+                (len(msg.position), len(msg.velocity), efforts),
+                (self.width, self.width, self.width if self.kind == 'joint' else 0), np.inf))
             return
         self.index.append(i)
         self.stamps.append(stamp)
         self.positions.append(msg.position)
         self.velocities.append(msg.velocity)
+        self.efforts.append(msg.effort if efforts else [np.nan] * self.width)
         if len(self.index) >= _BLOCK:
             self.flush()
 
@@ -373,6 +379,7 @@ class _StreamChecker:
         stamps = np.array(self.stamps, dtype=np.int64)
         positions = np.array(self.positions, dtype=float).reshape(-1, width)
         velocities = np.array(self.velocities, dtype=float).reshape(-1, width)
+        efforts = np.array(self.efforts, dtype=float).reshape(-1, width)
         self._clear()
         offsets = stamps - np.int64(self.start_ns)
         if self.rate is not None:
@@ -395,6 +402,10 @@ class _StreamChecker:
                     getattr(samples, pos_key), zero)
         cmp.compare(order, topic, index, stamps, t_s, self.channels, 'velocity', velocities,
                     getattr(samples, vel_key), zero)
+        rows = ~np.isnan(efforts[:, 0])   # recorded with efforts (the joints, since SPEC 16)
+        if rows.any():
+            cmp.compare(order, topic, index[rows], stamps[rows], t_s[rows], self.channels,
+                        'effort', efforts[rows], samples.joint_effort[rows], zero[rows])
 
 
 def _compare_trajectories(cmp, order, topic, msgs, plan, start_ns, joint_names):
@@ -419,6 +430,15 @@ def _compare_trajectories(cmp, order, topic, msgs, plan, start_ns, joint_names):
         index = np.arange(len(good))
         stamps = np.full(len(good), stamp, dtype=np.int64)
         s = plan.sample(t_s)
+        with_effort = [k for k, p in enumerate(good) if len(p.effort) == len(joint_names)]
+        if with_effort:
+            rows = np.array(with_effort)
+            # The effort's rate over the 1 ns rounding of time_from_start: a central difference.
+            rate = np.abs(plan.sample(t_s[rows] + 1e-6).joint_effort
+                          - plan.sample(t_s[rows] - 1e-6).joint_effort) / 2e-6
+            cmp.compare(order, topic, index[rows], stamps[rows], t_s[rows], joint_names,
+                        'effort', np.array([good[k].effort for k in with_effort]),
+                        s.joint_effort[rows], 2.0 * TIME_QUANTUM_S * rate)
         cmp.compare(order, topic, index, stamps, t_s, joint_names, 'position',
                     np.array([p.positions for p in good]), s.joint_position,
                     TIME_QUANTUM_S * np.abs(s.joint_velocity))

@@ -98,7 +98,8 @@ def trajectory_msg(plan, frame_id: str, start_stamp_ns: int, points=None) -> Joi
     """
     Return the JointTrajectory of a plan's joints, stamped at its first sample.
 
-    The joints are ``plan.joint_names``: six for a sagittal walk, ten for a 3D one.
+    The joints are ``plan.joint_names``: six for a sagittal walk, ten for a 3D one; each
+    point carries their positions, velocities, accelerations and feedforward efforts.
 
     The points are the core's ros2_control hand-off (:func:`trajectory_points`): cubic Hermite
     interpolation between them stays within 1e-3 rad of the plan, quintic within 1e-4 rad.
@@ -110,12 +111,14 @@ def trajectory_msg(plan, frame_id: str, start_stamp_ns: int, points=None) -> Joi
     msg.header.stamp = time_msg(start_stamp_ns)
     msg.joint_names = list(points.joint_names)
     out = []
-    for t, q, v, a in zip(points.times_s.tolist(), points.positions.tolist(),
-                          points.velocities.tolist(), points.accelerations.tolist()):
+    for t, q, v, a, e in zip(points.times_s.tolist(), points.positions.tolist(),
+                             points.velocities.tolist(), points.accelerations.tolist(),
+                             points.efforts.tolist()):
         point = JointTrajectoryPoint()
         point.positions = q
         point.velocities = v
         point.accelerations = a
+        point.effort = e
         point.time_from_start = duration_msg(int(round(t * 1e9)))
         out.append(point)
     msg.points = out

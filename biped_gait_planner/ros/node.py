@@ -188,11 +188,11 @@ class GaitPlannerNode(RefusalLoggingNode):
     # ------------------------------------------------------------------ streaming
     def _emit(self, segment, k, stamp_ns):
         """Run on the streaming thread: publish and record sample ``k`` of ``segment``."""
-        pos, vel, jpos, jvel = segment.row(k)
+        pos, vel, jpos, jvel, jeff = segment.row(k)
         cart_template, joint_template = segment.templates
         # Serialised here (about 1 us each), published as such and recorded as the same bytes.
         cart = cart_template.pack(stamp_ns, pos, vel)
-        joints = joint_template.pack(stamp_ns, jpos, jvel)
+        joints = joint_template.pack(stamp_ns, jpos, jvel, jeff)
         rec = segment.recorder
         if rec is not None and k > segment.record_last_index:
             # record.tail_s after the final pose: the closer closes the bag (off this thread);

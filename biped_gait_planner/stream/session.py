@@ -390,13 +390,13 @@ class WalkSession:
         Return the JointState templates of the two setpoint topics of ``plan`` in ``frame_id``.
 
         The names are the plan's: nine channels and six joints for a sagittal walk, twelve
-        and ten for a 3D one (``walk.lateral``).
+        and ten for a 3D one (``walk.lateral``); the joints carry their efforts.
         """
         key = (frame_id, tuple(plan.channels), tuple(plan.joint_names))
         pair = self._templates.get(key)
         if pair is None:
             pair = self._templates[key] = (JointStateTemplate(frame_id, key[1]),
-                                           JointStateTemplate(frame_id, key[2]))
+                                           JointStateTemplate(frame_id, key[2], effort=True))
         return pair
 
     def _play_fresh(self, seg):

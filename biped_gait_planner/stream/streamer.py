@@ -124,7 +124,8 @@ class Segment:
         # pass: as lists, the 16k rows of each chunk were scanned by every full collection,
         # which holds the GIL (12-40 ms per plan cycle, the stream waiting).
         return tuple([tuple(row) for row in values.tolist()] for values in (
-            samples.position, samples.velocity, samples.joint_position, samples.joint_velocity))
+            samples.position, samples.velocity, samples.joint_position, samples.joint_velocity,
+            samples.joint_effort))
 
     def prepare_chunk(self, c: int) -> None:
         """Compute chunk ``c`` with one vectorised ``plan.sample`` call (idempotent)."""
@@ -143,7 +144,7 @@ class Segment:
                 del self._chunks[old]
 
     def row(self, k: int):
-        """Return (position, velocity, joint_position, joint_velocity) tuples of sample ``k``."""
+        """Return (position, velocity, joint position, velocity, effort) tuples of sample ``k``."""
         if k > self.last_walk_index:
             return self.final_row
         c, i = divmod(k, CHUNK_SAMPLES)
@@ -151,10 +152,10 @@ class Segment:
         if rows is None:
             head = self._head
             if head is not None and k < len(head[0]):
-                return head[0][k], head[1][k], head[2][k], head[3][k]
+                return tuple(values[k] for values in head)
             self.prepare_chunk(c)
             rows = self._chunks[c]
-        return rows[0][i], rows[1][i], rows[2][i], rows[3][i]
+        return tuple(values[i] for values in rows)
 
 
 class Position(NamedTuple):
