@@ -67,8 +67,13 @@ def test_walk_csv_columns_and_overrides(tmp_path):
     assert result.returncode == 0, result.stderr
     header, table = _read(out)
     channels = list(CARTESIAN_CHANNELS) + list(JOINT_NAMES)
-    assert header == ['t'] + [c + s for c in channels for s in ('', '_vel', '_acc')] + ['zmp_x']
+    assert header == (['t'] + [c + s for c in channels for s in ('', '_vel', '_acc')]
+                      + ['zmp_x'] + [f'{j}_effort' for j in JOINT_NAMES])
     assert table[-1, 0] == pytest.approx(3 * 0.9 + 0.15 + STOP_SETTLE_S)
+    # Standing at the end the knees hold the weight: the efforts are the planned torques.
+    efforts = table[:, header.index('left_hip_pitch_effort'):]
+    assert np.abs(efforts).max() > 5.0
+    np.testing.assert_allclose(efforts[-1, :3], efforts[-1, 3:], atol=1e-9)
     assert table[-1, header.index('hip_x')] == pytest.approx(0.5)
     line = _summary(result, out, len(table))
     assert f'2 steps, {table[-1, 0]:.3f} s, ZMP margin (+ inside) ' in line

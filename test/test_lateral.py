@@ -156,7 +156,7 @@ def test_walk_csv_has_the_lateral_columns_beside_the_sagittal_ones(tmp_path):
     header = rows[0]
     names = CARTESIAN_CHANNELS + LATERAL_CHANNELS
     expected = ['t'] + [c + s for c in names + JOINT_NAMES_3D for s in ('', '_vel', '_acc')]
-    assert header == expected + ['zmp_x', 'zmp_y']
+    assert header == expected + ['zmp_x', 'zmp_y'] + [f'{j}_effort' for j in JOINT_NAMES_3D]
     assert len(set(header)) == len(header)
     table = np.array(rows[1:], dtype=float)
     column = {name: i for i, name in enumerate(header)}

@@ -98,6 +98,8 @@ def walk_table(plan, t):
     if s.zmp_y_m is not None:  # a 3D walk (walk.lateral)
         parts.append(s.zmp_y_m[:, None])
         header.append('zmp_y')
+    parts.append(s.joint_effort)   # the feedforward torques (N m), last
+    header += [f'{name}_effort' for name in plan.joint_names]
     return header, np.hstack(parts)
 
 
