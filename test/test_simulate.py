@@ -18,7 +18,8 @@ from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.sim.inverse import (exact_zmp_on_support, inverse_robot, planned_state,
                                             planned_zmp_x, zmp_x_of_motion)
-from biped_gait_planner.sim.model import FOOT_BODIES, terrain_boxes, zmp_x_of_wrench
+from biped_gait_planner.sim.model import (FOOT_BODIES, servo_controls, terrain_boxes,
+                                          zmp_x_of_wrench)
 from biped_gait_planner.sim.simulate import (build_simulation, ContactPhase, SimReport, simulate,
                                              simulate_with_trace, TIMESTEP_S, TRACE_INTERVAL_S)
 import mujoco
@@ -141,7 +142,7 @@ def test_cop_of_the_base_reaction_is_that_of_the_contact_forces():
     d = mujoco.MjData(m)
     s = plan.sample(np.zeros(1))
     d.qpos[:] = planned_state(sim, s)[0][0]
-    d.ctrl[:] = np.concatenate([s.joint_position[0], s.joint_velocity[0]])
+    d.ctrl[:] = servo_controls(s, feedforward=False)[0]
     for _ in range(int(0.2 / TIMESTEP_S)):
         mujoco.mj_step(m, d)
     mujoco.mj_forward(m, d)
@@ -229,14 +230,15 @@ def standing(tmp_path_factory):
     out = tmp_path_factory.mktemp('sim') / 'report.json'
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        status = main(['simulate', '--out', str(out)] + [a for p in STAND_STILL
-                                                         for a in ('-p', p)])
+        status = main(['simulate', '--out', str(out), '--no-feedforward']
+                      + [a for p in STAND_STILL for a in ('-p', p)])
     return status, stdout.getvalue(), stderr.getvalue(), json.loads(out.read_text())
 
 
 def test_standing_still_does_not_fall(standing):
     status, stdout, _, report = standing
     assert status == 0 and stdout.startswith('walked')
+    assert report['feedforward'] is False and stdout.rstrip().endswith('feedforward off')
     assert report['fell'] is False and report['fall_reason'] is None
     assert report['base_x_error_m'] < 0.02 and report['base_z_error_m'] < 0.01
     assert report['max_slip_m'] < 0.005 and report['max_foot_rotation_rad'] < 0.02

@@ -55,6 +55,18 @@ def test_the_default_3d_walk_walks_free_standing(default_run):
     assert report['peak_torque_nm']['left_hip_roll'] > 1.0  # the roll joints carry the sway
     _walked(SimReport3D(**report), 'default')
     assert report['cop_rms_error_y_m'] < 0.04   # the lateral CoP follows the planned ZMP
+    assert report['feedforward'] is True and stdout.rstrip().endswith('feedforward on')
+
+
+def test_feedforward_lets_softer_servos_track_the_plan():
+    """At kp 2000 the planned efforts fed forward keep the pelvis several times closer."""
+    plan = plan_walk(GaitParams().with_overrides(LATERAL | {'walk.num_steps': 2}))
+    on, off = (simulate_3d(plan, kp_nm_per_rad=2000.0, feedforward=ff) for ff in (True, False))
+    print(f'[simulate3d] kp 2000 feedforward on: {on.describe()}\noff: {off.describe()}')
+    _walked(on, 'feedforward at kp 2000')
+    assert on.feedforward and not off.feedforward
+    assert 3.0 * on.base_pitch_error_rad < off.base_pitch_error_rad
+    assert 3.0 * on.base_z_error_m < off.base_z_error_m
 
 
 def test_stairs_of_4_by_4_cm_in_3d():

@@ -257,7 +257,7 @@ def cmd_simulate(args):
     else:
         run = simulate
     try:
-        report = run(plan, progress=progress)
+        report = run(plan, progress=progress, feedforward=args.feedforward)
         if out is not None:
             json.dump(report.to_mapping(), out, indent=2)
             out.write('\n')
@@ -333,6 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description='Simulate the walk; a start line and progress go to '
                        'stderr, the report to stdout.')
     p.add_argument('--out', default=None, metavar='F.json', help='write the report as JSON')
+    p.add_argument('--no-feedforward', dest='feedforward', action='store_false',
+                   help='servos without the planned efforts (feedback only)')
     p.set_defaults(func=cmd_simulate)
     return parser
 

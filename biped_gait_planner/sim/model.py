@@ -322,12 +322,13 @@ def add_ground(spec: mujoco.MjSpec, boxes=(), floor_z_m: float = 0.0) -> None:
 def add_servos(spec: mujoco.MjSpec, kp_nm_per_rad: float, kv_nm_s_per_rad: float,
                armature_kg_m2: float = ARMATURE_KG_M2, joints=JOINT_NAMES) -> None:
     """
-    Add two actuators per joint: ``<joint>_position`` (gain kp) and ``<joint>_velocity`` (kv).
+    Add three actuators per joint: ``<joint>_position`` (kp), ``_velocity`` (kv), ``_effort``.
 
-    With ctrl = (planned positions, planned velocities) their sum is the servo torque
-    ``kp (q_plan - q) + kv (v_plan - v)``, limited by the URDF effort of the joint. Each
-    joint gets the servo's rotor inertia ``armature_kg_m2``. ``joints``: the six sagittal
-    joints, or the 3D robot's ten.
+    With ctrl = (planned positions, velocities, efforts) (:func:`servo_controls`) their sum
+    is the servo torque ``kp (q_plan - q) + kv (v_plan - v) + effort_plan``, limited by the
+    URDF effort of the joint; the efforts are the planned feedforward torques (zero: none).
+    Each joint gets the servo's rotor inertia ``armature_kg_m2``. ``joints``: the six
+    sagittal joints, or the 3D robot's ten.
     """
     for name in joints:
         spec.joint(name).armature = armature_kg_m2
@@ -339,6 +340,21 @@ def add_servos(spec: mujoco.MjSpec, kp_nm_per_rad: float, kv_nm_s_per_rad: float
         act = spec.add_actuator(name=name + '_velocity', target=name,
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_velocity(kv=kv_nm_s_per_rad)
+    for name in joints:
+        act = spec.add_actuator(name=name + '_effort', target=name,
+                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_motor()
+
+
+def servo_controls(samples, feedforward: bool = True) -> np.ndarray:
+    """
+    Return the servos' ctrl rows (n, 3 joints) of a plan's samples (:func:`add_servos`).
+
+    The planned joint positions and velocities, and the planned efforts fed forward
+    (``feedforward``) or zeros.
+    """
+    effort = samples.joint_effort if feedforward else np.zeros_like(samples.joint_velocity)
+    return np.hstack([samples.joint_position, samples.joint_velocity, effort])
 
 
 def zmp_x_of_wrench(base_x, base_z, force_x, force_z, moment_y, height_m):

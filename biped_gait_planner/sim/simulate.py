@@ -20,7 +20,8 @@ import mujoco
 import numpy as np
 
 from .inverse import base_reaction, inverse_robot, planned_state, zmp_on_support
-from .model import add_ground, add_servos, check_dimensions, Robot, robot_spec, terrain_boxes
+from .model import (add_ground, add_servos, check_dimensions, Robot, robot_spec, servo_controls,
+                    terrain_boxes)
 from ..core.errors import ParameterError
 from ..core.legs import JOINT_NAMES
 from ..core.phases import StepTimes
@@ -102,6 +103,8 @@ class SimReport:
         Walk clock of the last simulated sample.
     timestep_s, kp_nm_per_rad, kv_nm_s_per_rad, armature_kg_m2 : float
         The simulation step, the servo gains and the servos' rotor inertia.
+    feedforward : bool
+        Whether the servos were fed the planned efforts (``Samples.joint_effort``).
     base_x_error_m, base_z_error_m, base_pitch_error_rad : float
         Max |simulated - planned| pelvis x, z and pitch over the walk.
     end_pitch_rad, end_speed_m_s : float
@@ -141,6 +144,7 @@ class SimReport:
     kp_nm_per_rad: float
     kv_nm_s_per_rad: float
     armature_kg_m2: float
+    feedforward: bool
     base_x_error_m: float
     base_z_error_m: float
     base_pitch_error_rad: float
@@ -198,7 +202,9 @@ class SimReport:
             f'peak torque {self.peak_torque_nm[joint]:.1f} N m ({joint})'
             + (f'; at the effort limit: {", ".join(self.saturated_joints)}'
                if self.saturated_joints else ''),
-            f'{self.num_samples} samples of {1000.0 * self.timestep_s:g} ms'])
+            f'{self.num_samples} samples of {1000.0 * self.timestep_s:g} ms; servos kp '
+            f'{self.kp_nm_per_rad:g} N m/rad, feedforward '
+            f'{"on" if self.feedforward else "off"}'])
 
 
 @dataclass(frozen=True, eq=False)
@@ -276,19 +282,19 @@ def _runs(mask):
 
 def simulate(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
              timestep_s=TIMESTEP_S, settle_s=SETTLE_S, stand_s=STAND_S,
-             progress=None) -> SimReport:
+             progress=None, feedforward: bool = True) -> SimReport:
     """
     Simulate a plan on the URDF robot and return the :class:`SimReport`.
 
     The arguments are those of :func:`simulate_with_trace`.
     """
     return simulate_with_trace(plan, kp_nm_per_rad, kv_nm_s_per_rad, timestep_s, settle_s,
-                               stand_s, progress)[0]
+                               stand_s, progress, feedforward)[0]
 
 
 def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
                         timestep_s=TIMESTEP_S, settle_s=SETTLE_S, stand_s=STAND_S,
-                        progress=None) -> tuple:
+                        progress=None, feedforward: bool = True) -> tuple:
     """
     Simulate a plan on the URDF robot; return the :class:`SimReport` and the :class:`SimTrace`.
 
@@ -305,6 +311,8 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     progress : callable, optional
         Called as ``progress(simulated_s, total_s)`` every ``PROGRESS_INTERVAL_S``, and
         with ``simulated_s = 0`` once the model is built, before the first step.
+    feedforward : bool
+        Whether the servos add the planned efforts to their feedback (SPEC 16).
 
     Returns
     -------
@@ -326,7 +334,7 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     n = int(round(total_s / timestep_s)) + 1
     t_walk = np.arange(n) * timestep_s - settle_s
     s = plan.sample(t_walk)
-    ctrl = np.hstack([s.joint_position, s.joint_velocity])
+    ctrl = servo_controls(s, feedforward)
     hip_z = s.position[:, 7]
     qpos0, _, _ = planned_state(robot, plan.sample(np.zeros(1)))
     d.qpos[:] = qpos0[0]
@@ -395,7 +403,7 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     slip_speed = feet_vel[:, :, 1] + feet_vel[:, :, 0] * (touch[:, :, 1] - centre_z[:, None])
     return _report(plan, robot, s, count, qpos[:count], feet_rot[:count],
                    slip_speed[:count] * timestep_s, reaction[:count], torque[:count], reason,
-                   (timestep_s, kp_nm_per_rad, kv_nm_s_per_rad, end_speed))
+                   (timestep_s, kp_nm_per_rad, kv_nm_s_per_rad, end_speed, feedforward))
 
 
 def _exact_zmp_error(plan, s, single, sup):
@@ -446,7 +454,7 @@ def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reas
     limits = robot.effort_limit_nm()
     peaks = np.abs(torque).max(axis=0) if count else np.zeros(6)
     fell = reason is not None
-    timestep_s, kp, kv, end_speed = setup
+    timestep_s, kp, kv, end_speed, feedforward = setup
     joints = robot.model.dof_armature[robot.joint_dof]
     every = max(1, int(round(TRACE_INTERVAL_S / timestep_s)))
     kept = slice(0, count, every)
@@ -459,7 +467,7 @@ def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reas
         fall_phase=_phase_name(plan, float(t[-1])) if fell else None,
         walk_duration_s=plan.duration_s, simulated_until_s=float(t[-1]),
         timestep_s=timestep_s, kp_nm_per_rad=kp, kv_nm_s_per_rad=kv,
-        armature_kg_m2=float(joints.max()),
+        armature_kg_m2=float(joints.max()), feedforward=feedforward,
         base_x_error_m=errors[0], base_z_error_m=errors[1], base_pitch_error_rad=errors[2],
         end_pitch_rad=float(base[-1, 2]), end_speed_m_s=end_speed,
         max_slip_m=max((c.slip_m for c in contacts), default=float('nan')),

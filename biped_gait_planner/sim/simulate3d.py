@@ -27,7 +27,7 @@ import numpy as np
 
 from .inverse import planned_state_3d
 from .model import (add_ground, add_servos, check_dimensions, FOOT_BODIES, GROUND_FRICTION,
-                    robot_spec_3d, terrain_boxes)
+                    robot_spec_3d, servo_controls, terrain_boxes)
 from .simulate import (_finite, FALL_AIRBORNE_S, FALL_DROP_M, FALL_PITCH_RAD, FEET,
                        KP_NM_PER_RAD, KV_NM_S_PER_RAD, MAX_TIMESTEP_S, MIN_LOAD_FRACTION,
                        SETTLE_S, STAND_S, TIMESTEP_S)
@@ -62,6 +62,7 @@ class SimReport3D:
     max (and RMS, ``cop_rms_error_*``) |CoP - planned ZMP| in single support (the CoP of
     the simulated ground reaction on the planned support, where it carries
     MIN_LOAD_FRACTION of the weight and only the stance sole touches, as planned).
+    ``feedforward``: whether the servos were fed the planned efforts.
     """
 
     fell: bool
@@ -72,6 +73,7 @@ class SimReport3D:
     timestep_s: float
     kp_nm_per_rad: float
     kv_nm_s_per_rad: float
+    feedforward: bool
     base_x_error_m: float
     base_y_error_m: float
     base_z_error_m: float
@@ -115,7 +117,9 @@ class SimReport3D:
             f'CoP - planned ZMP (single support): max x {mm * self.cop_error_x_m:.1f} mm, y '
             f'{mm * self.cop_error_y_m:.1f} mm; rms x {mm * self.cop_rms_error_x_m:.1f} mm, y '
             f'{mm * self.cop_rms_error_y_m:.1f} mm',
-            f'{self.num_samples} samples of {mm * self.timestep_s:g} ms'])
+            f'{self.num_samples} samples of {mm * self.timestep_s:g} ms; servos kp '
+            f'{self.kp_nm_per_rad:g} N m/rad, feedforward '
+            f'{"on" if self.feedforward else "off"}'])
 
 
 def build_simulation_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
@@ -139,7 +143,7 @@ def build_simulation_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
 
 def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
                 timestep_s=TIMESTEP_S, settle_s=SETTLE_S, stand_s=STAND_S,
-                progress=None) -> SimReport3D:
+                progress=None, feedforward: bool = True) -> SimReport3D:
     """
     Simulate a 3D plan free-standing and return the :class:`SimReport3D`.
 
@@ -152,7 +156,7 @@ def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_R
         progress(0.0, total_s)
     n = int(round(total_s / timestep_s)) + 1
     s = plan.sample(np.arange(n) * timestep_s - settle_s)
-    ctrl = np.hstack([s.joint_position, s.joint_velocity])
+    ctrl = servo_controls(s, feedforward)
     d.qpos[:] = planned_state_3d(m, plan, plan.sample(np.zeros(1)))[0][0]
     mujoco.mj_forward(m, d)
     pelvis, feet = m.body('pelvis').id, [m.body(name).id for name in FOOT_BODIES]
@@ -200,7 +204,7 @@ def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_R
     count = k + 1
     return _report(plan, m, s, count, (base, base_rot, foot_pos, foot_rot, reaction, torque,
                                        touch), reason, (timestep_s, kp_nm_per_rad,
-                                                        kv_nm_s_per_rad))
+                                                        kv_nm_s_per_rad, feedforward))
 
 
 def _report(plan, m, s, count, series, reason, setup):
@@ -237,7 +241,7 @@ def _report(plan, m, s, count, series, reason, setup):
     touching = [~np.isnan(p[0][:count]) for p in points]
     loaded = walk & (touching[0] ^ touching[1]) & (reaction[:, 2] > MIN_LOAD_FRACTION * weight)
     loaded &= (touch[:, 0] == touching[0]) & (touch[:, 1] == touching[1])
-    timestep_s, kp, kv = setup
+    timestep_s, kp, kv, feedforward = setup
     error_x, error_y = cop_x - s.zmp_x_m[:count], cop_y - s.zmp_y_m[:count]
 
     def rms(values):
@@ -246,7 +250,7 @@ def _report(plan, m, s, count, series, reason, setup):
     return SimReport3D(
         fell=reason is not None, fall_time_s=float(t[-1]) if reason else None,
         fall_reason=reason, walk_duration_s=plan.duration_s, simulated_until_s=float(t[-1]),
-        timestep_s=timestep_s, kp_nm_per_rad=kp, kv_nm_s_per_rad=kv,
+        timestep_s=timestep_s, kp_nm_per_rad=kp, kv_nm_s_per_rad=kv, feedforward=feedforward,
         base_x_error_m=errors[0], base_y_error_m=errors[1], base_z_error_m=errors[2],
         base_roll_error_rad=worst(roll),
         base_pitch_error_rad=worst(pitch - pos[:, col['hip_pitch']]),
