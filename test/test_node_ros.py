@@ -132,7 +132,8 @@ def test_streams_on_the_grid_with_paths_and_trajectory(running):
     assert len(msg.position) == 9 and len(msg.velocity) == 9
     joints = subs['joints'][-1]
     assert tuple(joints.name) == JOINT_NAMES
-    assert len(joints.position) == 6 and len(joints.velocity) == 6 and len(joints.effort) == 0
+    assert len(joints.position) == 6 and len(joints.velocity) == 6 and len(joints.effort) == 6
+    assert len(msg.effort) == 0 and len(subs['trajectory'][-1].points[1].effort) == 6
     traj = subs['trajectory'][-1]
     start = stamp_ns(traj)
     assert (stamps[0] - start) % PERIOD_NS == 0  # stamps = walk start + k / rate

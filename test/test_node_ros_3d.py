@@ -193,7 +193,8 @@ def test_streams_twelve_channels_and_ten_joints_at_1khz_as_the_core_plans(runnin
                              ('joint_position', 'joint_velocity'))):
         msgs = [m for m in box.messages() if start <= stamp_ns(m) <= end + 200 * PERIOD_NS]
         assert all(tuple(m.name) == names for m in msgs)
-        assert all(len(m.effort) == 0 for m in msgs)
+        efforts = [m.effort for m in msgs]
+        assert all(len(e) == (0 if names == CHANNELS_3D else 10) for e in efforts)
         stamps, pos, vel = _arrays(msgs)
         # What a subscriber receives is on the 1 kHz grid of the walk's start (it may join
         # late or, a Python subscriber on a loaded machine, miss some: the bag below holds
@@ -203,6 +204,8 @@ def test_streams_twelve_channels_and_ten_joints_at_1khz_as_the_core_plans(runnin
         s = startup_plan.sample((stamps - start) * 1e-9)
         np.testing.assert_allclose(pos, getattr(s, key[0]), rtol=0, atol=EXACT)
         np.testing.assert_allclose(vel, getattr(s, key[1]), rtol=0, atol=EXACT)
+        if names == JOINT_NAMES_3D:   # the feedforward torques (N m, SPEC 16)
+            np.testing.assert_allclose(efforts, s.joint_effort, rtol=1e-12, atol=1e-10)
     # The walk's bag: every sample of the walk and its tail on the grid, none skipped or twice.
     streams = _bag_streams(_bag_of_walk(running, start))
     for topic, names in ((f'{NODE}/setpoints', CHANNELS_3D),
@@ -245,6 +248,9 @@ def test_paths_carry_y_and_the_trajectory_ten_joints(running, startup_plan):
         # time_from_start is rounded to 1 ns
         bound = EXACT + 1e-9 * np.abs(getattr(s, slack))
         assert np.all(np.abs(got - getattr(s, key)) <= bound)
+    efforts = np.array([p.effort for p in traj.points])
+    np.testing.assert_allclose(efforts, s.joint_effort, rtol=0, atol=1e-5)
+    assert np.abs(efforts).max() > 5.0
     assert np.ptp(s.joint_position[:, JOINT_NAMES_3D.index('left_hip_roll')]) > 0.05
 
 
