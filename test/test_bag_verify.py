@@ -83,10 +83,10 @@ def trajectory(plan, start_ns, count=50):
 def record_walk(directory, plan, rate_hz=250.0, extra_s=0.2, alter=None, custom=None,
                 channels=None, efforts=True):
     """
-    Record the walk as the node does; ``alter(topic, k, stamp, pos, vel[, effort])`` may change one.
+    Record the walk as the node does; ``alter(topic, k, stamp, pos, vel, effort)`` may change one.
 
-    ``alter`` gets the joints' efforts too (None on the Cartesian topic); ``efforts`` False
-    records the joints without them, as the node did before SPEC 16.
+    ``alter`` gets the joints' efforts on the joint topic (none on the Cartesian); with
+    ``efforts`` False the joints are recorded without them, as the node did before SPEC 16.
     """
     seg = Segment(plan, rate_hz, start_ns=START_NS)
     data = {
