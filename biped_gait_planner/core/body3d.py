@@ -17,6 +17,7 @@ MuJoCo's inverse dynamics of the same URDF.
 
 from dataclasses import dataclass
 import functools
+from typing import Iterator
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
@@ -268,7 +269,7 @@ def point_wrench(mass_kg, position, acceleration) -> Wrench3D:
     return Wrench3D(f, cross(position, f))
 
 
-def link_wrenches(robot: Robot3D, link_frames):
+def link_wrenches(robot: Robot3D, link_frames) -> Iterator[tuple]:
     """
     Yield each link's name and the reaction its motion and weight need (each (3, n)).
 

@@ -66,7 +66,7 @@ def motion_frames(robot: Robot3D, channels, pos, vel, acc, joints) -> dict:
     """
     col = {name: i for i, name in enumerate(channels)}
 
-    def jet(name):
+    def jet(name: str) -> Jet:
         if name not in col:
             return Jet.constant(0.0, Jet(pos[:, 0], None, None))
         i = col[name]
@@ -128,7 +128,7 @@ def load_weights(plan, t_s) -> np.ndarray:
     return out
 
 
-def _share_bounds(lo, hi, target, boxes):
+def _share_bounds(lo, hi, target, boxes) -> tuple:
     """
     Narrow [lo, hi] (the left foot's shares) to those with CoPs inside both boxes.
 
@@ -146,7 +146,7 @@ def _share_bounds(lo, hi, target, boxes):
     return lo, hi
 
 
-def _cops(share_left, target, boxes):
+def _cops(share_left, target, boxes) -> tuple:
     """Return the left and right CoP on one axis: each nearest the target its box allows."""
     (l0, l1), (r0, r1) = boxes
     a_l, a_r = share_left, 1.0 - share_left
@@ -160,7 +160,7 @@ def _cops(share_left, target, boxes):
     return target + a_r * s, target - a_l * s
 
 
-def _boxes(plan, pos, points, lean):
+def _boxes(plan, pos, points, lean) -> tuple:
     """
     Return the feet's soles projected along F onto z = 0: per axis (x, y), per foot (lo, hi).
 
