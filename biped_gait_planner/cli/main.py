@@ -98,6 +98,8 @@ def walk_table(plan, t):
     if s.zmp_y_m is not None:  # a 3D walk (walk.lateral)
         parts.append(s.zmp_y_m[:, None])
         header.append('zmp_y')
+    parts.append(s.joint_effort)   # the feedforward torques (N m), last
+    header += [f'{name}_effort' for name in plan.joint_names]
     return header, np.hstack(parts)
 
 
@@ -255,7 +257,7 @@ def cmd_simulate(args):
     else:
         run = simulate
     try:
-        report = run(plan, progress=progress)
+        report = run(plan, progress=progress, feedforward=args.feedforward)
         if out is not None:
             json.dump(report.to_mapping(), out, indent=2)
             out.write('\n')
@@ -331,6 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description='Simulate the walk; a start line and progress go to '
                        'stderr, the report to stdout.')
     p.add_argument('--out', default=None, metavar='F.json', help='write the report as JSON')
+    p.add_argument('--no-feedforward', dest='feedforward', action='store_false',
+                   help='servos without the planned efforts (feedback only)')
     p.set_defaults(func=cmd_simulate)
     return parser
 

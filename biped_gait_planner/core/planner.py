@@ -293,7 +293,7 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
         plan = plan.with_hip_x(hip_x)
     t_check = plan.check_times_s()
     plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
-    samples = plan.sample(t_check)
+    samples = plan.sample(t_check, efforts=False)
     bad = np.argwhere(~np.isfinite(samples.joint_position))
     if len(bad):   # NaN joints: a guard (the reach check above refuses what no leg reaches)
         k, j = bad[0]

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from . import interpolation as ip
+from .efforts import joint_efforts
 from .foot import Pivot, pivot_state
 from .lateral import channels_3d, lateral_margins, lateral_samples, TIME_DIGITS
 from .legs import JOINT_NAMES, leg_ik_derivatives
@@ -52,9 +53,8 @@ class BoundaryState:
     The state of a running walk at a step boundary, where a new plan may take over.
 
     The rear foot is flat and about to swing; the front foot is finishing its heel strike,
-    whose remaining motion (``front_*`` on ``[0, front_tail_s]``) the new plan inherits: it
-    pivots about its heel until ``front_flat_s`` (None: ``front_tail_s``; earlier with
-    ``timing.contact_overlap_s``) and rests flat after it.
+    whose remaining motion (``front_*`` on ``[0, front_tail_s]``) the new plan inherits, flat
+    from ``front_flat_s`` (None: at its end) on.
     """
 
     time_s: float
@@ -80,7 +80,7 @@ class BoundaryState:
     @property
     def front_pivot_end_s(self) -> float:
         """Return when, after the boundary, the front foot is flat (its heel strike ends)."""
-        return self.front_tail_s if self.front_flat_s is None else float(self.front_flat_s)
+        return self.front_tail_s if self.front_flat_s is None else self.front_flat_s
 
     def to_mapping(self) -> dict:
         """Return a YAML/JSON-able mapping (see :meth:`from_mapping`)."""
@@ -135,6 +135,8 @@ class Samples:
     joint_acceleration: np.ndarray
     zmp_x_m: np.ndarray
     zmp_y_m: np.ndarray = None
+    #: Each joint's feedforward torque (n, joints) (N m; :mod:`.efforts`).
+    joint_effort: np.ndarray = None
 
 
 @dataclass(frozen=True)
@@ -267,20 +269,19 @@ class WalkPlan:
     @property
     def min_margin_m(self) -> float:
         """Return the walk's smallest exact ZMP margin, x and y (None before its check)."""
-        figures = getattr(self, 'feasibility', None)
-        return None if figures is None else figures.min_margin_m
+        return getattr(getattr(self, 'feasibility', None), 'min_margin_m', None)
 
     def inherited_flat_s(self) -> list:
         """Return when the front foot inherited at a takeover is flat, if not at a phase."""
-        start = self.request.get('start') or {}
-        return [] if start.get('front_flat_s') is None else [float(start['front_flat_s'])]
+        flat = (self.request.get('start') or {}).get('front_flat_s')
+        return [] if flat is None else [float(flat)]
 
     def _figures(self):
         with self._lazy_lock:
             if self._summary is None:
                 checks, self._check_samples = self._check_samples, None
                 if checks is None:
-                    checks = self.sample(self.check_times_s())
+                    checks = self.sample(self.check_times_s(), efforts=False)
                 st = stability(self, checks)
                 if self._initial_margin_m is not None:
                     st = replace(st, initial_margin_m=self._initial_margin_m)
@@ -390,23 +391,31 @@ class WalkPlan:
                 v[inside, col], v[inside, col + 1] = x[order], z[order]
         return values
 
-    def sample(self, t_s) -> Samples:
-        """Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration])."""
+    def sample(self, t_s, efforts: bool = True) -> Samples:
+        """
+        Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration]).
+
+        ``efforts``: the joints' feedforward torques too (the planner's checks need none).
+        """
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         pos, vel, acc = self.sample_cartesian(t)
         if self.lateral is not None:
             points = contact_points(self, t, pos)
-            return lateral_samples(self, t, pos, vel, acc, points, support(points), Samples)
+            return lateral_samples(self, t, pos, vel, acc, points, support(points), Samples,
+                                   efforts)
         states = leg_states(self.params, pos, vel, acc)
         joints = [np.empty((len(t), 6)) for _ in range(3)]
         for foot, state in enumerate(states):
             for j, joint in enumerate((state.hip, state.knee, state.ankle)):
                 for order in range(3):
                     joints[order][:, 3 * foot + j] = joint[order]
-        zmp = zmp_x(self.params, pos, acc, states, support(contact_points(self, t, pos)))
+        points = contact_points(self, t, pos)
+        zmp = zmp_x(self.params, pos, acc, states, support(points))
         return Samples(t_s=t, position=pos, velocity=vel, acceleration=acc,
                        joint_position=joints[0], joint_velocity=joints[1],
-                       joint_acceleration=joints[2], zmp_x_m=zmp)
+                       joint_acceleration=joints[2], zmp_x_m=zmp,
+                       joint_effort=joint_efforts(self, t, (pos, vel, acc), joints, points)
+                       if efforts else None)
 
     def at_time(self, t_s: float) -> Samples:
         """Sample the walk at one time."""
@@ -427,12 +436,7 @@ class WalkPlan:
         return np.unique(times[(times > 1e-9) & (times < self.duration_s - 1e-9)])
 
     def jumps(self, t_s, eps_s: float = 1e-8) -> dict:
-        """
-        Return the largest change of each sampled quantity across ``t_s +- eps_s``.
-
-        A continuous quantity changes by about ``2 eps_s`` times its derivative; a jump by
-        its size.
-        """
+        """Return each sampled quantity's largest change across ``t_s +- eps_s`` (a jump)."""
         t = np.asarray(t_s, dtype=float)
         a, b = self.sample(t - eps_s), self.sample(t + eps_s)
         return {name: float(np.abs(getattr(a, name) - getattr(b, name)).max(initial=0.0))
@@ -441,7 +445,7 @@ class WalkPlan:
 
     def contacts(self, t_s):
         """Return, per foot, arrays (lo, hi) of the contact interval in x (NaN: in the air)."""
-        s = self.sample(t_s)
+        s = self.sample(t_s, efforts=False)
         return contact_intervals(self, s)
 
     def paths(self, max_poses: int = 2000, interval_s: float = 0.05, names=None) -> dict:
