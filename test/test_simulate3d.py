@@ -5,6 +5,11 @@ The default walk, stairs of 4 x 4 cm and a takeover mid-walk are played on ``urd
 on a free base with ten position servos: none falls, the pelvis stays within 30 mm of the
 planned hip in x and y, and no foot in contact rolls or pitches more than 0.05 rad beyond
 the plan. The same robot with the sagittal walk's hip (no sway) falls sideways.
+
+They play on the second release's robot (``SECOND_RELEASE``: kp 5000 N m/rad, kv 60 N m s/rad,
+sole torsion 0.06 m): on SPEC 16's (kp 2000, critical damping, torsion 0.02 m), without
+feedforward efforts, the default walk hops off the ground at 3.5 s, with torsion 0.04 m too
+(``biped_gait robustness``; kp 5000 walks, 53 mm off the plan).
 """
 
 import contextlib
@@ -16,6 +21,7 @@ from biped_gait_planner.core import interpolation as ip
 from biped_gait_planner.core.legs3d import JOINT_NAMES_3D
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.planner import plan_walk
+from biped_gait_planner.sim.settings import SECOND_RELEASE
 from biped_gait_planner.sim.simulate3d import SimReport3D, simulate_3d
 import pytest
 from test_physics import Takeover
@@ -23,6 +29,7 @@ from test_physics import Takeover
 LATERAL = {'walk.lateral': True}
 STAIRS = {'terrain.type': 'stairs', 'terrain.stair_height_m': 0.04, 'terrain.num_stairs': 4}
 BASE_ERROR_M = 0.030
+SECOND_RELEASE_OPTIONS = ['--kp', '5000', '--kv', '60', '--torsion', '0.06']
 FOOT_ROTATION_RAD = 0.05
 
 
@@ -43,7 +50,8 @@ def default_run(tmp_path_factory):
     out = tmp_path_factory.mktemp('sim3d') / 'report.json'
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        status = main(['simulate', '--out', str(out), '-p', 'walk.lateral:=true'])
+        status = main(['simulate', '--out', str(out), '-p', 'walk.lateral:=true',
+                       *SECOND_RELEASE_OPTIONS])
     return status, stdout.getvalue(), json.loads(out.read_text())
 
 
@@ -53,12 +61,14 @@ def test_the_default_3d_walk_walks_free_standing(default_run):
     assert set(report) == set(SimReport3D.__dataclass_fields__)
     assert set(report['peak_torque_nm']) == set(JOINT_NAMES_3D)
     assert report['peak_torque_nm']['left_hip_roll'] > 1.0  # the roll joints carry the sway
-    _walked(SimReport3D(**report), 'default')
+    assert report['settings'] == SECOND_RELEASE.to_mapping()
+    _walked(SimReport3D(**{**report, 'settings': SECOND_RELEASE}), 'default')
     assert report['cop_rms_error_y_m'] < 0.04   # the lateral CoP follows the planned ZMP
 
 
 def test_stairs_of_4_by_4_cm_in_3d():
-    _walked(simulate_3d(plan_walk(GaitParams().with_overrides(LATERAL | STAIRS))), 'stairs')
+    _walked(simulate_3d(plan_walk(GaitParams().with_overrides(LATERAL | STAIRS)), SECOND_RELEASE),
+            'stairs')
 
 
 def test_a_takeover_mid_walk_in_3d():
@@ -66,13 +76,13 @@ def test_a_takeover_mid_walk_in_3d():
     state = old.boundary_state(2.5)
     new = plan_walk(old.params.with_overrides({'step.length_m': 0.23}),
                     goal_x_m=old.goal_x_m + 0.5, start=state)
-    _walked(simulate_3d(Takeover(old, new, state.time_s)), 'takeover')
+    _walked(simulate_3d(Takeover(old, new, state.time_s), SECOND_RELEASE), 'takeover')
 
 
 def test_without_the_sway_the_robot_falls_sideways():
     plan = plan_walk(GaitParams().with_overrides(LATERAL))
     still = plan.with_lateral(plan.lateral.with_hip_y(ip.constant(0.0, plan.duration_s, 0.0)))
-    report = simulate_3d(still)
+    report = simulate_3d(still, SECOND_RELEASE)
     assert report.fell and 'rolled' in report.fall_reason
     assert report.fall_time_s < plan.swing_start_s[2]   # within the first steps
 

@@ -21,17 +21,12 @@ import numpy as np
 
 from .inverse import base_reaction, inverse_robot, planned_state, zmp_on_support
 from .model import add_ground, add_servos, check_dimensions, Robot, robot_spec, terrain_boxes
+from .settings import apply_push, configure, PUSH_BODY, set_damping, SimSettings
 from ..core.errors import ParameterError
 from ..core.legs import JOINT_NAMES
 from ..core.phases import StepTimes
 from ..core.stability import contact_points, support
 
-#: Servo gains of every joint: stiffness (N m per rad) and damping (N m s per rad), with the
-#: rotor inertia ARMATURE_KG_M2 of model.py. Chosen on the Table I walks (level, stairs,
-#: method 2) and standing still: the pelvis within about 10 mm of the plan, slip under 5 mm;
-#: 4000-5000 N m/rad and 60-80 N m s/rad do about as well, 2000 N m/rad lets method 2 fall.
-KP_NM_PER_RAD = 5000.0
-KV_NM_S_PER_RAD = 60.0
 #: Simulation time step (s) and the largest one accepted.
 TIMESTEP_S = 0.00025
 MAX_TIMESTEP_S = 0.00025
@@ -100,10 +95,16 @@ class SimReport:
         The plan's duration.
     simulated_until_s : float
         Walk clock of the last simulated sample.
-    timestep_s, kp_nm_per_rad, kv_nm_s_per_rad, armature_kg_m2 : float
-        The simulation step, the servo gains and the servos' rotor inertia.
+    timestep_s : float
+        The simulation step.
+    settings : SimSettings
+        The servos, soles, ground, body and push played (a dict in the JSON).
+    kv_nm_s_per_rad : dict
+        The servo damping of each joint (critical unless the settings give one).
     base_x_error_m, base_z_error_m, base_pitch_error_rad : float
         Max |simulated - planned| pelvis x, z and pitch over the walk.
+    end_base_error_m : float
+        Distance of the simulated pelvis from the planned one (x, z) at the last sample.
     end_pitch_rad, end_speed_m_s : float
         Pelvis pitch and speed (x, z) at the last sample: a robot still tipping when the
         simulation ends shows here.
@@ -138,12 +139,12 @@ class SimReport:
     walk_duration_s: float
     simulated_until_s: float
     timestep_s: float
-    kp_nm_per_rad: float
-    kv_nm_s_per_rad: float
-    armature_kg_m2: float
+    settings: SimSettings
+    kv_nm_s_per_rad: dict
     base_x_error_m: float
     base_z_error_m: float
     base_pitch_error_rad: float
+    end_base_error_m: float
     end_pitch_rad: float
     end_speed_m_s: float
     max_slip_m: float
@@ -165,6 +166,8 @@ class SimReport:
             value = getattr(self, name)
             if name == 'contacts':
                 value = [c.to_mapping() for c in value]
+            elif name == 'settings':
+                value = value.to_mapping()
             elif isinstance(value, dict):
                 value = {k: _finite(v) for k, v in value.items()}
             elif isinstance(value, tuple):
@@ -198,6 +201,7 @@ class SimReport:
             f'peak torque {self.peak_torque_nm[joint]:.1f} N m ({joint})'
             + (f'; at the effort limit: {", ".join(self.saturated_joints)}'
                if self.saturated_joints else ''),
+            self.settings.describe(self.kv_nm_s_per_rad),
             f'{self.num_samples} samples of {1000.0 * self.timestep_s:g} ms'])
 
 
@@ -227,10 +231,13 @@ class SimTrace:
     ground_force_z_n: np.ndarray
 
 
-def build_simulation(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
+def build_simulation(plan, settings: SimSettings = SimSettings(),
                      timestep_s=TIMESTEP_S) -> Robot:
     """
     Return the robot with the plan's ground and terrain, servos and simulation options.
+
+    The servos, soles, ground and body are those of ``settings``; the servo damping is set
+    (:func:`~.settings.set_damping`) for the plan's initial pose.
 
     Raises
     ------
@@ -243,11 +250,14 @@ def build_simulation(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_
     spec = robot_spec()
     boxes, floor_z = terrain_boxes(plan)
     add_ground(spec, boxes, floor_z)
-    add_servos(spec, kp_nm_per_rad, kv_nm_s_per_rad)
+    configure(spec, settings)
+    add_servos(spec, settings.kp_nm_per_rad, 0.0, settings.armature_kg_m2)
     spec.option.timestep = timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     robot = Robot.of(spec.compile())
     check_dimensions(robot.model, plan.params)
+    set_damping(robot.model, planned_state(robot, plan.sample(np.zeros(1)))[0][0], JOINT_NAMES,
+                settings)
     return robot
 
 
@@ -274,7 +284,7 @@ def _runs(mask):
     return zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1))
 
 
-def simulate(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
+def simulate(plan, settings: SimSettings = SimSettings(),
              timestep_s=TIMESTEP_S, settle_s=SETTLE_S, stand_s=STAND_S,
              progress=None) -> SimReport:
     """
@@ -282,11 +292,10 @@ def simulate(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
 
     The arguments are those of :func:`simulate_with_trace`.
     """
-    return simulate_with_trace(plan, kp_nm_per_rad, kv_nm_s_per_rad, timestep_s, settle_s,
-                               stand_s, progress)[0]
+    return simulate_with_trace(plan, settings, timestep_s, settle_s, stand_s, progress)[0]
 
 
-def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
+def simulate_with_trace(plan, settings: SimSettings = SimSettings(),
                         timestep_s=TIMESTEP_S, settle_s=SETTLE_S, stand_s=STAND_S,
                         progress=None) -> tuple:
     """
@@ -296,8 +305,8 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     ----------
     plan : WalkPlan
         The walk (``plan_walk``), from rest.
-    kp_nm_per_rad, kv_nm_s_per_rad : float
-        Servo gains.
+    settings : SimSettings
+        Servos, soles, ground, body and push (default: SPEC 16's robot).
     timestep_s : float
         Simulation time step, at most ``MAX_TIMESTEP_S``.
     settle_s, stand_s : float
@@ -317,7 +326,7 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
         See :func:`build_simulation`.
 
     """
-    robot = build_simulation(plan, kp_nm_per_rad, kv_nm_s_per_rad, timestep_s)
+    robot = build_simulation(plan, settings, timestep_s)
     m = robot.model
     d = mujoco.MjData(m)
     total_s = settle_s + plan.duration_s + stand_s
@@ -349,9 +358,11 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     every = max(1, int(round(PROGRESS_INTERVAL_S / timestep_s)))
     reason = None
     airborne_since = None
+    pelvis = m.body(PUSH_BODY).id
     k = -1
     for k in range(n):
         d.ctrl[:] = ctrl[k]
+        apply_push(d, pelvis, settings, t_walk[k])
         qpos[k] = d.qpos
         mujoco.mj_step(m, d)
         # Kinematics, contacts and forces of mj_step are those of the state before it (t_k).
@@ -395,7 +406,7 @@ def simulate_with_trace(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM
     slip_speed = feet_vel[:, :, 1] + feet_vel[:, :, 0] * (touch[:, :, 1] - centre_z[:, None])
     return _report(plan, robot, s, count, qpos[:count], feet_rot[:count],
                    slip_speed[:count] * timestep_s, reaction[:count], torque[:count], reason,
-                   (timestep_s, kp_nm_per_rad, kv_nm_s_per_rad, end_speed))
+                   (timestep_s, settings, end_speed))
 
 
 def _exact_zmp_error(plan, s, single, sup):
@@ -446,8 +457,9 @@ def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reas
     limits = robot.effort_limit_nm()
     peaks = np.abs(torque).max(axis=0) if count else np.zeros(6)
     fell = reason is not None
-    timestep_s, kp, kv, end_speed = setup
-    joints = robot.model.dof_armature[robot.joint_dof]
+    timestep_s, settings, end_speed = setup
+    m = robot.model
+    kv = m.actuator_gainprm[[m.actuator(name + '_velocity').id for name in JOINT_NAMES], 0]
     every = max(1, int(round(TRACE_INTERVAL_S / timestep_s)))
     kept = slice(0, count, every)
     trace = SimTrace(t_s=t[kept].copy(),
@@ -458,9 +470,10 @@ def _report(plan, robot, s, count, qpos, feet_rot, slide, reaction, torque, reas
         fell=fell, fall_time_s=float(t[-1]) if fell else None, fall_reason=reason,
         fall_phase=_phase_name(plan, float(t[-1])) if fell else None,
         walk_duration_s=plan.duration_s, simulated_until_s=float(t[-1]),
-        timestep_s=timestep_s, kp_nm_per_rad=kp, kv_nm_s_per_rad=kv,
-        armature_kg_m2=float(joints.max()),
+        timestep_s=timestep_s, settings=settings,
+        kv_nm_s_per_rad={name: float(v) for name, v in zip(JOINT_NAMES, kv)},
         base_x_error_m=errors[0], base_z_error_m=errors[1], base_pitch_error_rad=errors[2],
+        end_base_error_m=float(np.hypot(*(base[-1, :2] - plan_pos[-1, 6:8]))),
         end_pitch_rad=float(base[-1, 2]), end_speed_m_s=end_speed,
         max_slip_m=max((c.slip_m for c in contacts), default=float('nan')),
         max_foot_rotation_rad=max((c.rotation_rad for c in contacts), default=float('nan')),

@@ -10,13 +10,11 @@ feet are off the ground for ``FALL_AIRBORNE_S``.
 
 The legs have no hip yaw: nothing turns the robot about the vertical but the ground, and a
 foot pitched over its toe or heel with a rolled leg turns slightly about z (:mod:`..core.
-legs3d`). The soles' contacts therefore carry torsional friction (``condim`` 4,
-SOLE_TORSION_M). With MuJoCo's default three-dimensional contacts the stance foot turned on
-the ground by up to 0.06 rad a step and the robot drifted 60 mm off the plan; torsional
-friction of 0.04 m kept the default walk within 15 mm but let the 10 s takeover walk drift
-52 mm, 0.06 m keeps every walk of the tests within 20 mm (0.08 m about the same). MuJoCo's
-no-slip solver cut the drift on level ground too, but tipped the robot over on the stairs'
-box contacts.
+legs3d`). The soles' contacts therefore carry torsional friction (``condim`` 4; SPEC 16's
+0.02 m by default, :mod:`.settings`). With MuJoCo's default three-dimensional contacts the
+stance foot turned on the ground by up to 0.06 rad a step and the robot drifted 60 mm off the
+plan (second release, kp 5000); MuJoCo's no-slip solver cut the drift on level ground too, but
+tipped the robot over on the stairs' box contacts.
 """
 
 from dataclasses import dataclass, fields
@@ -26,11 +24,11 @@ import mujoco
 import numpy as np
 
 from .inverse import planned_state_3d
-from .model import (add_ground, add_servos, check_dimensions, FOOT_BODIES, GROUND_FRICTION,
-                    robot_spec_3d, terrain_boxes)
+from .model import add_ground, add_servos, check_dimensions, FOOT_BODIES, robot_spec_3d, \
+    terrain_boxes
+from .settings import apply_push, configure, PUSH_BODY, set_damping, SimSettings
 from .simulate import (_finite, FALL_AIRBORNE_S, FALL_DROP_M, FALL_PITCH_RAD, FEET,
-                       KP_NM_PER_RAD, KV_NM_S_PER_RAD, MAX_TIMESTEP_S, MIN_LOAD_FRACTION,
-                       SETTLE_S, STAND_S, TIMESTEP_S)
+                       MAX_TIMESTEP_S, MIN_LOAD_FRACTION, SETTLE_S, STAND_S, TIMESTEP_S)
 from ..core.body3d import Wrench3D
 from ..core.errors import ParameterError
 from ..core.lateral import zmp_xy
@@ -38,9 +36,6 @@ from ..core.stability import contact_points, support
 
 #: A pelvis rolled this far is a fall (SPEC 15).
 FALL_ROLL_RAD = 0.5
-#: Torsional friction of the soles (m; MuJoCo's torque limit per unit normal force): chosen
-#: on the test walks (see above), about the mean distance of a 16 x 8 cm sole from its centre.
-SOLE_TORSION_M = 0.06
 
 
 def _roll_pitch(xmat):
@@ -54,8 +49,11 @@ class SimReport3D:
     """
     What a simulated 3D walk did (SPEC 15); errors over the walk, times on its clock.
 
-    ``base_*_error`` are max |simulated - planned| pelvis position (m) and roll and pitch
-    (rad; the plan's are 0 and hip_pitch); ``max_yaw_rad`` the largest pelvis yaw (the plan
+    ``settings`` is the :class:`~.settings.SimSettings` played (a dict in the JSON),
+    ``kv_nm_s_per_rad`` the servo damping of each joint. ``base_*_error`` are max |simulated -
+    planned| pelvis position (m) and roll and pitch (rad; the plan's are 0 and hip_pitch);
+    ``end_base_error_m`` the pelvis's distance from the planned one at the last sample;
+    ``max_yaw_rad`` the largest pelvis yaw (the plan
     has none). ``max_slip_m`` is the largest horizontal drift of a foot against its planned
     track within one contact phase; ``max_foot_roll_rad`` and ``max_foot_pitch_rad`` the
     largest unplanned foot roll and pitch in contact. ``cop_error_x_m`` / ``cop_error_y_m``:
@@ -70,11 +68,12 @@ class SimReport3D:
     walk_duration_s: float
     simulated_until_s: float
     timestep_s: float
-    kp_nm_per_rad: float
-    kv_nm_s_per_rad: float
+    settings: SimSettings
+    kv_nm_s_per_rad: dict
     base_x_error_m: float
     base_y_error_m: float
     base_z_error_m: float
+    end_base_error_m: float
     base_roll_error_rad: float
     base_pitch_error_rad: float
     max_yaw_rad: float
@@ -93,7 +92,9 @@ class SimReport3D:
         out = {}
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, dict):
+            if f.name == 'settings':
+                value = value.to_mapping()
+            elif isinstance(value, dict):
                 value = {k: _finite(v) for k, v in value.items()}
             elif isinstance(value, float):
                 value = _finite(value)
@@ -115,29 +116,30 @@ class SimReport3D:
             f'CoP - planned ZMP (single support): max x {mm * self.cop_error_x_m:.1f} mm, y '
             f'{mm * self.cop_error_y_m:.1f} mm; rms x {mm * self.cop_rms_error_x_m:.1f} mm, y '
             f'{mm * self.cop_rms_error_y_m:.1f} mm',
+            self.settings.describe(self.kv_nm_s_per_rad),
             f'{self.num_samples} samples of {mm * self.timestep_s:g} ms'])
 
 
-def build_simulation_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
+def build_simulation_3d(plan, settings: SimSettings = SimSettings(),
                         timestep_s=TIMESTEP_S) -> mujoco.MjModel:
-    """Return the 3D robot on its free base with the plan's ground, servos and options."""
+    """Return the 3D robot on its free base with the plan's ground, ``settings``, options."""
     if not (math.isfinite(timestep_s) and 0.0 < timestep_s <= MAX_TIMESTEP_S):
         raise ParameterError('timestep_s', timestep_s, f'must be > 0 and <= {MAX_TIMESTEP_S} s')
     spec = robot_spec_3d()
     add_ground(spec, *terrain_boxes(plan))
-    add_servos(spec, kp_nm_per_rad, kv_nm_s_per_rad, joints=plan.joint_names)
-    for name in FOOT_BODIES:
-        for geom in spec.body(name).geoms:
-            geom.condim = 4
-            geom.friction = [GROUND_FRICTION[0], SOLE_TORSION_M, GROUND_FRICTION[2]]
+    configure(spec, settings)
+    add_servos(spec, settings.kp_nm_per_rad, 0.0, settings.armature_kg_m2,
+               joints=plan.joint_names)
     spec.option.timestep = timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     model = spec.compile()
     check_dimensions(model, plan.params)
+    set_damping(model, planned_state_3d(model, plan, plan.sample(np.zeros(1)))[0][0],
+                plan.joint_names, settings)
     return model
 
 
-def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_RAD,
+def simulate_3d(plan, settings: SimSettings = SimSettings(),
                 timestep_s=TIMESTEP_S, settle_s=SETTLE_S, stand_s=STAND_S,
                 progress=None) -> SimReport3D:
     """
@@ -145,7 +147,7 @@ def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_R
 
     The arguments are those of :func:`~.simulate.simulate_with_trace`.
     """
-    m = build_simulation_3d(plan, kp_nm_per_rad, kv_nm_s_per_rad, timestep_s)
+    m = build_simulation_3d(plan, settings, timestep_s)
     d = mujoco.MjData(m)
     total_s = settle_s + plan.duration_s + stand_s
     if progress is not None:
@@ -155,7 +157,7 @@ def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_R
     ctrl = np.hstack([s.joint_position, s.joint_velocity])
     d.qpos[:] = planned_state_3d(m, plan, plan.sample(np.zeros(1)))[0][0]
     mujoco.mj_forward(m, d)
-    pelvis, feet = m.body('pelvis').id, [m.body(name).id for name in FOOT_BODIES]
+    pelvis, feet = m.body(PUSH_BODY).id, [m.body(name).id for name in FOOT_BODIES]
     robot_geom = m.geom_bodyid > 0
     body_geom = robot_geom & ~np.isin(m.geom_bodyid, feet)
     soles = [int(np.flatnonzero(m.geom_bodyid == foot)[0]) for foot in feet]
@@ -170,6 +172,7 @@ def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_R
     reason, airborne, k = None, 0, -1
     for k in range(n):
         d.ctrl[:] = ctrl[k]
+        apply_push(d, pelvis, settings, s.t_s[k])
         mujoco.mj_step(m, d)
         base[k], base_rot[k] = d.xpos[pelvis], d.xmat[pelvis]
         foot_pos[k], foot_rot[k] = d.xpos[feet], d.xmat[feet]
@@ -199,8 +202,7 @@ def simulate_3d(plan, kp_nm_per_rad=KP_NM_PER_RAD, kv_nm_s_per_rad=KV_NM_S_PER_R
             progress(k * timestep_s, total_s)
     count = k + 1
     return _report(plan, m, s, count, (base, base_rot, foot_pos, foot_rot, reaction, torque,
-                                       touch), reason, (timestep_s, kp_nm_per_rad,
-                                                        kv_nm_s_per_rad))
+                                       touch), reason, (timestep_s, settings))
 
 
 def _report(plan, m, s, count, series, reason, setup):
@@ -237,7 +239,8 @@ def _report(plan, m, s, count, series, reason, setup):
     touching = [~np.isnan(p[0][:count]) for p in points]
     loaded = walk & (touching[0] ^ touching[1]) & (reaction[:, 2] > MIN_LOAD_FRACTION * weight)
     loaded &= (touch[:, 0] == touching[0]) & (touch[:, 1] == touching[1])
-    timestep_s, kp, kv = setup
+    timestep_s, settings = setup
+    kv = m.actuator_gainprm[[m.actuator(name + '_velocity').id for name in plan.joint_names], 0]
     error_x, error_y = cop_x - s.zmp_x_m[:count], cop_y - s.zmp_y_m[:count]
 
     def rms(values):
@@ -246,8 +249,11 @@ def _report(plan, m, s, count, series, reason, setup):
     return SimReport3D(
         fell=reason is not None, fall_time_s=float(t[-1]) if reason else None,
         fall_reason=reason, walk_duration_s=plan.duration_s, simulated_until_s=float(t[-1]),
-        timestep_s=timestep_s, kp_nm_per_rad=kp, kv_nm_s_per_rad=kv,
+        timestep_s=timestep_s, settings=settings,
+        kv_nm_s_per_rad={name: float(v) for name, v in zip(plan.joint_names, kv)},
         base_x_error_m=errors[0], base_y_error_m=errors[1], base_z_error_m=errors[2],
+        end_base_error_m=float(np.linalg.norm(base[-1] - [pos[-1, col[f'hip_{axis}']]
+                                                          for axis in 'xyz'])),
         base_roll_error_rad=worst(roll),
         base_pitch_error_rad=worst(pitch - pos[:, col['hip_pitch']]),
         max_yaw_rad=worst(yaw), max_slip_m=slip, max_foot_roll_rad=foot_roll,
