@@ -15,6 +15,7 @@ from typing import TextIO
 import numpy as np
 import yaml
 
+from .robustness import add_parser as add_robustness_parser, write_figure
 from ..core.errors import ParameterError, PlanningError
 from ..core.params import load_params, NODE_NAME
 from ..core.planner import optimize_offsets, plan_walk
@@ -237,9 +238,13 @@ def cmd_replay(args):
 def cmd_simulate(args):
     """Play the walk on the URDF in MuJoCo; exit 1 when the robot falls."""
     try:
+        from ..sim.settings import Push, SimSettings
         from ..sim.simulate import simulate
     except ImportError as exc:
         raise UsageError(f'simulate needs the mujoco package ({exc})') from None
+    given = {'kp_nm_per_rad': args.kp, 'kv_nm_s_per_rad': args.kv, 'torsion_m': args.torsion,
+             'friction': args.friction, 'push': None if args.push is None else Push(*args.push)}
+    settings = SimSettings(**{k: v for k, v in given.items() if v is not None})
     plan = plan_walk(_params(args))
     out = _open_out(args.out) if args.out else None
 
@@ -255,7 +260,7 @@ def cmd_simulate(args):
     else:
         run = simulate
     try:
-        report = run(plan, progress=progress)
+        report = run(plan, settings, progress=progress)
         if out is not None:
             json.dump(report.to_mapping(), out, indent=2)
             out.write('\n')
@@ -264,6 +269,38 @@ def cmd_simulate(args):
             out.close()
     print(report.describe())
     return 1 if report.fell else 0
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    """Run the grid; print the table; exit 0 when every cell passed, else 1."""
+    try:
+        from ..sim.robustness import grid, robustness
+    except ImportError as exc:
+        raise UsageError(f'robustness needs the mujoco package ({exc})') from None
+    plan = plan_walk(_params(args))
+    outs = [_open_out(path, option) for path, option in ((args.out, '--out'),
+                                                         (args.figure, '--figure')) if path]
+    for stream in outs:
+        stream.close()
+    total = len(grid(plan, args.quick))
+    print(f'biped_gait: robustness of the walk ({walk_summary(plan)}): {total} cells on '
+          f'{args.jobs} processes', file=sys.stderr, flush=True)
+
+    def progress(done, result):
+        error = result.base_error_m
+        print(f'biped_gait: [{done}/{total}] {result.cell.name}: {result.verdict()}, base error '
+              f'{1000.0 * error:.1f} mm' + (f' ({result.fall_reason})' if result.fell else ''),
+              file=sys.stderr, flush=True)
+
+    report = robustness(plan, args.quick, args.jobs, progress)
+    print(report.table())
+    if args.out:
+        with open(args.out, 'w', encoding='utf-8') as stream:
+            json.dump(report.to_mapping(), stream, indent=2, allow_nan=False)
+            stream.write('\n')
+    if args.figure:
+        write_figure(report, args.figure)
+    return 0 if report.passed else 1
 
 
 BAG_HELP = 'the bag folder (with metadata.yaml), or the .mcap / .db3 file in it'
@@ -331,7 +368,21 @@ def build_parser() -> argparse.ArgumentParser:
                        description='Simulate the walk; a start line and progress go to '
                        'stderr, the report to stdout.')
     p.add_argument('--out', default=None, metavar='F.json', help='write the report as JSON')
+    p.add_argument('--kp', type=float, metavar='N_M_PER_RAD',
+                   help='servo stiffness of every joint (default 2000)')
+    p.add_argument('--kv', type=float, metavar='N_M_S_PER_RAD',
+                   help='servo damping of every joint (default: critical, 2 sqrt(kp I) with I '
+                   "the joint's inertia of the initial pose, rotor included)")
+    p.add_argument('--torsion', type=float, metavar='M',
+                   help='torsional friction of the soles (default 0.02 m)')
+    p.add_argument('--friction', type=float, metavar='MU',
+                   help='sliding friction of the ground and the soles (default 1)')
+    p.add_argument('--push', type=float, nargs=4, default=None,
+                   metavar=('FX', 'FY', 'T0', 'DURATION'),
+                   help='a force (FX forward, FY left; N) on the pelvis from walk time T0 '
+                   'for DURATION (s)')
     p.set_defaults(func=cmd_simulate)
+    add_robustness_parser(sub, [plan_options], cmd_robustness)
     return parser
 
 
