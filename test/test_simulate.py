@@ -238,7 +238,7 @@ def standing(tmp_path_factory):
 def test_standing_still_does_not_fall(standing):
     status, stdout, _, report = standing
     assert status == 0 and stdout.startswith('walked')
-    assert report['feedforward'] is False and stdout.rstrip().endswith('feedforward off')
+    assert report['settings']['feedforward'] is False and 'feedforward off' in stdout
     assert report['fell'] is False and report['fall_reason'] is None
     assert report['base_x_error_m'] < 0.02 and report['base_z_error_m'] < 0.01
     assert report['max_slip_m'] < 0.005 and report['max_foot_rotation_rad'] < 0.02

@@ -166,7 +166,7 @@ class Zmp:
                          'ends where the support allows', unit='m', low=0.0)
     min_margin_m: float = _p(0.01, "a plan whose exact ZMP comes closer to the support's edge "
                              'is infeasible (negative: that far outside is allowed)', unit='m',
-                             low=-0.1, high=0.1)
+                             low=-10.0, high=0.1)
     margin_y_m: float = _p(0.02, 'walk.lateral: the lateral ZMP reference keeps this far inside '
                            "the stance sole's side edges", unit='m', low=0.0)
 
