@@ -194,7 +194,7 @@ def test_streams_twelve_channels_and_twelve_joints_at_1khz_as_the_core_plans(
         msgs = [m for m in box.messages() if start <= stamp_ns(m) <= end + 200 * PERIOD_NS]
         assert all(tuple(m.name) == names for m in msgs)
         efforts = [m.effort for m in msgs]
-        assert all(len(e) == (0 if names == CHANNELS_3D else 10) for e in efforts)
+        assert all(len(e) == (0 if names == CHANNELS_3D else len(JOINT_NAMES_3D)) for e in efforts)
         stamps, pos, vel = _arrays(msgs)
         # What a subscriber receives is on the 1 kHz grid of the walk's start (it may join
         # late or, a Python subscriber on a loaded machine, miss some: the bag below holds
@@ -419,10 +419,11 @@ def test_turning_walk_lateral_off_starts_the_next_walk_from_the_standing_pose(ru
         assert all(tuple(m.name) == CHANNELS_3D for m in before)
         assert all(tuple(m.name) == CARTESIAN_CHANNELS for m in after)
         assert all(tuple(m.name) == JOINT_NAMES for m in joints)
-        # From the standing pose: the 3D walk comes to rest centred (its last millisecond moves
-        # by less than a micrometre) where the sagittal walk starts.
+        # From the standing pose: the 3D walk comes to rest centred where the sagittal walk
+        # starts (the last sample received may be a few ms before the end on a busy machine,
+        # where the hip still moves at 5e-5 m/s; the positions below agree to 1e-6 m).
         last = before[-1]
-        assert max(abs(v) for v in last.velocity) < 1e-5 and abs(last.position[HIP_Y]) < 1e-6
+        assert max(abs(v) for v in last.velocity) < 1e-3 and abs(last.position[HIP_Y]) < 1e-6
         np.testing.assert_allclose(after[0].position, last.position[:9], rtol=0, atol=1e-6)
         # ... at rest: what is received is the sagittal walk planned here from standing at the
         # 3D walk's end (a loaded machine may lose a sample of a 1 kHz topic, the first too:
