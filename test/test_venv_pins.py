@@ -23,6 +23,8 @@ CONSTRAINTS = ROOT / 'constraints.txt'
 NOT_PINNED = {'pip', 'biped-gait-planner'}
 PIN = re.compile(r'^([A-Za-z0-9][A-Za-z0-9._-]*)==([^\s;#]+)$')
 EDITABLE_NAME = re.compile(r'\(([A-Za-z0-9][A-Za-z0-9._-]*)==[^)]*\)')
+#: The project installed editable from a clone with a remote: ``-e git+URL@SHA#egg=NAME``.
+EGG_NAME = re.compile(r'#egg=([A-Za-z0-9_.-]+)')
 
 
 def normalize(name: str) -> str:
@@ -46,7 +48,8 @@ def parse_pins(lines, where: str):
     tuple
         The pins, and messages about lines that are no exact pin (a URL, an editable install,
         a range) or name a distribution twice. Comments and blank lines are skipped; an
-        editable line whose comment names ``NOT_PINNED`` (the project) is skipped too.
+        editable line whose comment or ``#egg=`` names ``NOT_PINNED`` (the project) is
+        skipped too.
 
     """
     pins, problems, previous = {}, [], ''
@@ -56,7 +59,8 @@ def parse_pins(lines, where: str):
             continue
         match = PIN.match(line)
         if match is None:
-            editable = EDITABLE_NAME.search(previous) if line.startswith('-e ') else None
+            editable = (EDITABLE_NAME.search(previous) or EGG_NAME.search(line)
+                        if line.startswith('-e ') else None)
             if editable is None or normalize(editable.group(1)) not in NOT_PINNED:
                 problems.append(f'{where}: {line!r} is not an exact pin name==version')
         else:
