@@ -250,9 +250,9 @@ def _smoothest(t, x, fixed, lo, hi):
     bounded linear least squares), so the ZMP advances as evenly as the supports allow
     instead of jumping to each shared stretch's middle.
     """
-    free = ~fixed & (hi - lo > SMOOTH_MIN_BAND_M)
-    if len(t) < 3 or not free.any():
-        return x
+    free = ~fixed & np.isfinite(lo) & np.isfinite(hi) & (hi - lo > SMOOTH_MIN_BAND_M)
+    if len(t) < 3 or not free.any() or not np.isfinite(x[~free]).all():
+        return x   # the middles (a support without ends: the planner's checks decide)
     dt = np.maximum(np.diff(t), 1e-9)
     rows = np.arange(len(t) - 2)
     bend = sparse.coo_matrix((np.concatenate([1.0 / dt[:-1], -1.0 / dt[:-1] - 1.0 / dt[1:],
@@ -446,8 +446,9 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
         normal[3 - d, :d] = 0.0  # above the free block
     try:
         factor = cholesky_banded(normal)
-    except np.linalg.LinAlgError:
-        raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)') from None
+    except (np.linalg.LinAlgError, ValueError):   # ValueError: a NaN in the walk's samples
+        raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)',
+                            name='hip.mode') from None
 
     def solve(fixed_c, b):
         rhs = _transposed_times(a, first, b - _times(a, first, fixed_c), n) - JERK_WEIGHT * \
@@ -455,7 +456,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
         out = fixed_c.copy()
         out[free] = cho_solve_banded((factor, False), rhs[free])
         if not np.isfinite(out).all():
-            raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)')
+            raise PlanningError('the ZMP hip fit has no solution (hip.mode zmp)', name='hip.mode')
         return out
 
     if lateral is not None:
