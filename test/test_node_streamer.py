@@ -2,7 +2,6 @@
 
 import contextlib
 from fractions import Fraction
-import gc
 import json
 import os
 from pathlib import Path
@@ -15,7 +14,7 @@ from biped_gait_planner.core.params import load_params
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.timegrid import (first_index_at_or_after, grid_offset_ns,
                                               last_index_at_or_before, rate_fraction)
-from biped_gait_planner.stream.streamer import Segment, Streamer
+from biped_gait_planner.stream.streamer import CHUNK_SAMPLES, Segment, Streamer
 import numpy as np
 import pytest
 
@@ -84,13 +83,16 @@ def test_grid_is_exact_integer_arithmetic():
 
 def test_precomputed_rows_leave_the_garbage_collectors_scans(plan):
     # The full collections hold the GIL the stream waits for: thousands of precomputed rows
-    # must not make them longer (as lists they made them 12-40 ms per plan, measured).
+    # must not make them longer (as lists they made them 12-40 ms per plan, measured). A
+    # chunk is its sampled arrays: no Python object per row for a collection to scan.
     seg = Segment(plan, 1000.0, start_ns=1_000)
     seg.prepare_chunk(0)
-    gc.collect()
+    chunk = seg._chunks[0]
+    assert all(isinstance(values, np.ndarray) and values.dtype == float for values in chunk)
+    assert len(chunk[0]) == min(CHUNK_SAMPLES, seg.num_walk_samples)
     rows = [seg.row(k) for k in range(0, seg.last_walk_index, 97)]
     assert len(rows) > 10
-    assert not any(gc.is_tracked(part) for row in rows for part in row)
+    assert all(type(x) is float for row in rows for part in row for x in part)
 
 
 def test_segment_rows_match_plan_sample(plan):

@@ -7,9 +7,9 @@ each runs:
 
 - the executor threads (``rclpy.spin``): the services, the parameter callbacks, the 1 Hz
   diagnostics timer and the TF timer;
-- the streaming thread (:class:`Streamer`): :meth:`GaitPlannerNode._emit` packs and publishes
-  one sample per absolute deadline and records the same bytes (non-blocking); at a takeover it
-  calls :meth:`WalkSession.on_switch`;
+- the streaming thread (:class:`Streamer`): :meth:`GaitPlannerNode._prepare` packs a sample
+  before its absolute deadline, :meth:`GaitPlannerNode._send` publishes it at the deadline and
+  records the same bytes (non-blocking); at a takeover it calls :meth:`WalkSession.on_switch`;
 - the streamer's prefetch thread: a walk's samples in chunks, ahead of the stream;
 - the planning worker (:class:`PlanWorker`): a process that plans, off the stream's GIL;
 - the finisher (:class:`Finisher`), after the ~/plan answer is sent: the plan topics
@@ -19,6 +19,7 @@ each runs:
 - each bag's writer thread (:class:`BagRecorder`).
 """
 
+import functools
 import os
 import signal
 import sys
@@ -113,7 +114,7 @@ class GaitPlannerNode(RefusalLoggingNode):
             record_dir, int(self.get_parameter(MAX_BAG_BYTES).value) or None, self._topics,
             {name: self.get_parameter(name).value for name in NODE_ONLY}, NODE_NAME, logger,
             self._finisher)
-        self._streamer = Streamer(self._emit, self._realtime_priority,
+        self._streamer = Streamer(None, self._realtime_priority, prepare=self._prepare,
                                   on_switch=lambda old, new: self._session.on_switch(old, new),
                                   logger=logger,
                                   prefetch_gate=self._gate.quiet)
@@ -186,18 +187,22 @@ class GaitPlannerNode(RefusalLoggingNode):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ streaming
-    def _emit(self, segment, k, stamp_ns):
-        """Run on the streaming thread: publish and record sample ``k`` of ``segment``."""
+    def _prepare(self, segment, k, stamp_ns):
+        """Run on the streaming thread before sample ``k``'s deadline: return its send."""
         pos, vel, jpos, jvel, jeff = segment.row(k)
         cart_template, joint_template = segment.templates
         # Serialised here (about 1 us each), published as such and recorded as the same bytes.
         cart = cart_template.pack(stamp_ns, pos, vel)
         joints = joint_template.pack(stamp_ns, jpos, jvel, jeff)
+        return functools.partial(self._send, segment, k, stamp_ns, cart, joints)
+
+    def _send(self, segment, k, stamp_ns, cart, joints):
+        """Run on the streaming thread at the deadline: publish and record sample ``k``."""
         rec = segment.recorder
-        if rec is not None and k > segment.record_last_index:
-            # record.tail_s after the final pose: the closer closes the bag (off this thread);
-            # the stream goes on unrecorded until the next walk.
-            self._recording.retire(segment, 'walk done')
+        # record.tail_s after the final pose the stream goes on unrecorded until the next
+        # walk, and the closer closes the bag (off this thread), once this sample is out.
+        retire = rec is not None and k > segment.record_last_index
+        if retire:
             rec = None
         # Each message is recorded right after it was published (and only then).
         self._pub_setpoints.publish(cart)
@@ -206,6 +211,8 @@ class GaitPlannerNode(RefusalLoggingNode):
         self._pub_joints.publish(joints)
         if rec is not None:
             rec.write(self._joints_topic, stamp_ns, joints)
+        if retire:
+            self._recording.retire(segment, 'walk done')
 
     # ------------------------------------------------------------------ services
     def _release_after_send(self, service):

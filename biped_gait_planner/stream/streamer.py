@@ -1,8 +1,8 @@
 """
 The streaming thread: absolute-deadline scheduling of precomputed samples.
 
-This module does not import rclpy: the thread calls an ``emit(segment, k, stamp_ns)`` function
-that fills and publishes the messages (the node's), so it can be tested on its own.
+This module does not import rclpy: the thread calls the owner's functions that fill, publish and
+record the messages (the node's), so it can be tested on its own.
 
 Design
 ------
@@ -14,8 +14,9 @@ streaming thread only reads rows. Sample ``k`` is stamped
 ``start_ns + k / rate`` in exact integer nanoseconds; after the walk the final standing pose
 keeps streaming on the same grid.
 
-The :class:`Streamer` thread sleeps until the absolute deadline of the next sample (computed from
-the walk start, never from the previous wake-up, so there is no drift), publishes it, and counts
+The :class:`Streamer` thread prepares the next sample (its owner fills the messages), sleeps until
+shortly before its absolute deadline (computed from the walk start, never from the previous
+wake-up, so there is no drift), spins on the clock to the deadline, publishes it, and counts
 lateness. A late sample is published at once; no sample is ever skipped or sent twice. A segment
 scheduled with :meth:`Streamer.schedule` takes over at its first stamp (a step boundary of the
 running walk). The thread takes a lock only for a few field reads and writes; the planner never
@@ -23,6 +24,8 @@ holds it while planning.
 """
 
 from collections import deque
+import ctypes
+import functools
 import math
 import os
 import queue
@@ -43,6 +46,49 @@ MAX_SLEEP_NS = 100_000_000
 HELPER_PRIORITY = 1
 #: The longest the prefetch thread waits for its gate (the first chunk is needed soon).
 PREFETCH_HOLD_S = 0.05
+#: The streaming thread spins on the clock for the last this long before each deadline ...
+SPIN_LEAD_NS = 250_000
+#: ... but for at most this share of a sample period (a core's share, at 1 kHz).
+SPIN_PERIOD_SHARE = 0.25
+#: Linux prctl option: the thread's timer slack (the kernel may wake a sleeper this late).
+_PR_SET_TIMERSLACK = 29
+#: The streaming thread's timer slack (ns); Linux's default is 50 us.
+TIMER_SLACK_NS = 1
+
+
+def spin_lead_ns(period_ns: float) -> int:
+    """
+    Return how long before a deadline the streaming thread stops sleeping and spins.
+
+    Parameters
+    ----------
+    period_ns : float
+        The sample period of the stream (ns).
+
+    Returns
+    -------
+    int
+        :data:`SPIN_LEAD_NS`, or :data:`SPIN_PERIOD_SHARE` of the period if that is shorter.
+
+    """
+    return int(min(SPIN_LEAD_NS, SPIN_PERIOD_SHARE * period_ns))
+
+
+def fine_timer_slack() -> bool:
+    """
+    Let the kernel wake the calling thread at most :data:`TIMER_SLACK_NS` late (Linux).
+
+    Returns
+    -------
+    bool
+        True when the slack was set; False elsewhere (the default slack stays).
+
+    """
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 class Segment:
@@ -98,7 +144,7 @@ class Segment:
         """Return the row of the final standing pose (streamed after the walk)."""
         if self._final_row is None:
             final = self._rows_of(self.plan.sample(np.array([self.plan.duration_s])))
-            self._final_row = tuple(rows[0] for rows in final)
+            self._final_row = tuple(tuple(rows[0].tolist()) for rows in final)
         return self._final_row
 
     @property
@@ -120,12 +166,13 @@ class Segment:
 
     @staticmethod
     def _rows_of(samples):
-        # Rows as tuples of floats, which the garbage collector stops tracking at its first
-        # pass: as lists, the 16k rows of each chunk were scanned by every full collection,
-        # which holds the GIL (12-40 ms per plan cycle, the stream waiting).
-        return tuple([tuple(row) for row in values.tolist()] for values in (
-            samples.position, samples.velocity, samples.joint_position, samples.joint_velocity,
-            samples.joint_effort))
+        # The sampled arrays themselves: a row becomes Python floats only when it is streamed
+        # (Segment.row, before its deadline). Arrays of floats hold no objects for the garbage
+        # collector to scan, and making them holds the GIL for no Python loop (tuples of the
+        # rows of a chunk cost 30-70 ms of Python per 4096 samples, the stream waiting for the
+        # GIL meanwhile).
+        return (samples.position, samples.velocity, samples.joint_position,
+                samples.joint_velocity, samples.joint_effort)
 
     def prepare_chunk(self, c: int) -> None:
         """Compute chunk ``c`` with one vectorised ``plan.sample`` call (idempotent)."""
@@ -144,7 +191,7 @@ class Segment:
                 del self._chunks[old]
 
     def row(self, k: int):
-        """Return (position, velocity, joint position, velocity, effort) tuples of sample ``k``."""
+        """Return (position, velocity, joint position, velocity, effort) lists of sample ``k``."""
         if k > self.last_walk_index:
             return self.final_row
         c, i = divmod(k, CHUNK_SAMPLES)
@@ -152,10 +199,10 @@ class Segment:
         if rows is None:
             head = self._head
             if head is not None and k < len(head[0]):
-                return tuple(values[k] for values in head)
+                return tuple(values[k].tolist() for values in head)
             self.prepare_chunk(c)
             rows = self._chunks[c]
-        return tuple(values[i] for values in rows)
+        return tuple(values[i].tolist() for values in rows)
 
 
 class Position(NamedTuple):
@@ -220,7 +267,8 @@ class Streamer:
     Parameters
     ----------
     emit : callable
-        ``emit(segment, k, stamp_ns)``: fill, publish and record sample ``k``.
+        ``emit(segment, k, stamp_ns)``: fill, publish and record sample ``k`` (called at its
+        deadline); not used when ``prepare`` is given.
     realtime_priority : int
         0 = normal scheduling; 1-99 = SCHED_FIFO priority of this thread (see :meth:`shield`
         for the owner's other threads).
@@ -233,12 +281,18 @@ class Streamer:
     prefetch_gate : threading.Event, optional
         The prefetch thread computes a chunk only while this is set (or after
         :data:`PREFETCH_HOLD_S`): the owner clears it while latency-critical work runs.
+    prepare : callable, optional
+        ``prepare(segment, k, stamp_ns)`` returns the call (no arguments) that publishes and
+        records sample ``k``: the thread prepares a sample before it waits for the deadline
+        (filling messages is then off the deadline's path), and makes that call at it.
 
     """
 
     def __init__(self, emit, realtime_priority=0, on_switch=None,
-                 setscheduler=None, getscheduler=None, logger=None, prefetch_gate=None):
-        self._emit = emit
+                 setscheduler=None, getscheduler=None, logger=None, prefetch_gate=None,
+                 prepare=None):
+        # Without prepare: emit(segment, k, stamp_ns) itself, at the deadline.
+        self._prepare = prepare or functools.partial(functools.partial, emit)
         self._on_switch = on_switch
         self.realtime_priority = int(realtime_priority)
         self._setscheduler = setscheduler or getattr(os, 'sched_setscheduler', None)
@@ -370,6 +424,7 @@ class Streamer:
     # ----------------------------------------------------------------- the thread
     def _apply_priority(self) -> None:
         self.native_id = threading.get_native_id()
+        fine_timer_slack()
         if self.realtime_priority <= 0:
             return
         prio = self.realtime_priority
@@ -397,7 +452,6 @@ class Streamer:
         threadnames.name_os_thread()
         self._apply_priority()
         self._ready.set()
-        sleep = time.sleep
         mono = time.monotonic_ns
         stats = self.stats
         while True:
@@ -414,16 +468,14 @@ class Streamer:
                 if takeover:
                     segment, k, stamp = pending, 0, pending.start_ns
             deadline = stamp + self._mono_minus_wall
-            while True:
-                remaining = deadline - mono()
-                if remaining <= 0:
-                    break
-                if remaining <= MAX_SLEEP_NS:
-                    sleep(remaining * 1e-9)
-                    break
-                sleep(MAX_SLEEP_NS * 1e-9 / 2)
-                if self._generation != generation:
-                    break
+            # Packed before the wait: at the deadline only the publish calls remain.
+            try:
+                send = self._prepare(segment, k, stamp)
+            except Exception as exc:  # noqa: B902 - the stream must survive a bad sample
+                self._errors.append(repr(exc))
+                send = None
+            if not self._wait_until(deadline, generation, segment.period_ns):
+                continue
             with self._lock:
                 if self._shutdown:
                     return
@@ -444,7 +496,8 @@ class Streamer:
             if k % CHUNK_SAMPLES == 0:
                 self._prefetch_queue.put((segment, k // CHUNK_SAMPLES + 1))
             try:
-                self._emit(segment, k, stamp)
+                if send is not None:
+                    send()
             except Exception as exc:  # noqa: B902 - the stream must survive a bad publish
                 self._errors.append(repr(exc))
             # Lateness once the sample is published (and handed to the bag): what a
@@ -460,6 +513,31 @@ class Streamer:
                 stats.late += 1
             if late > stats.max_late_ns:
                 stats.max_late_ns = late
+
+    def _wait_until(self, deadline_ns: int, generation: int, period_ns: float) -> bool:
+        """
+        Return at the monotonic ``deadline_ns``; False if the stream changed meanwhile.
+
+        The thread sleeps (the GIL released) until :func:`spin_lead_ns` before the deadline,
+        then spins on the clock: a sleeping thread wakes 0.1-0.2 ms after the time it asked
+        for (this 2-core VM, idle; measured), and a spinning one within microseconds, its
+        core awake and the GIL mostly its own for the publish that follows.
+        """
+        mono = time.monotonic_ns
+        lead_ns = spin_lead_ns(period_ns)
+        while True:
+            remaining = deadline_ns - mono() - lead_ns
+            if remaining <= 0:
+                break
+            if remaining <= MAX_SLEEP_NS:
+                time.sleep(remaining * 1e-9)
+                continue
+            time.sleep(MAX_SLEEP_NS * 1e-9 / 2)
+            if self._generation != generation:
+                return False
+        while mono() < deadline_ns:
+            pass
+        return True
 
     def _prefetch_loop(self) -> None:
         threadnames.name_os_thread()
