@@ -24,7 +24,6 @@ holds it while planning.
 """
 
 from collections import deque
-import ctypes
 import functools
 import math
 import os
@@ -35,6 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .timing import fine_timer_slack, short_time_slice, spin_lead_ns
 from .. import threadnames
 from ..core.timegrid import grid_offset_ns, last_index_at_or_before, rate_fraction
 
@@ -46,49 +46,6 @@ MAX_SLEEP_NS = 100_000_000
 HELPER_PRIORITY = 1
 #: The longest the prefetch thread waits for its gate (the first chunk is needed soon).
 PREFETCH_HOLD_S = 0.05
-#: The streaming thread spins on the clock for the last this long before each deadline ...
-SPIN_LEAD_NS = 250_000
-#: ... but for at most this share of a sample period (a core's share, at 1 kHz).
-SPIN_PERIOD_SHARE = 0.25
-#: Linux prctl option: the thread's timer slack (the kernel may wake a sleeper this late).
-_PR_SET_TIMERSLACK = 29
-#: The streaming thread's timer slack (ns); Linux's default is 50 us.
-TIMER_SLACK_NS = 1
-
-
-def spin_lead_ns(period_ns: float) -> int:
-    """
-    Return how long before a deadline the streaming thread stops sleeping and spins.
-
-    Parameters
-    ----------
-    period_ns : float
-        The sample period of the stream (ns).
-
-    Returns
-    -------
-    int
-        :data:`SPIN_LEAD_NS`, or :data:`SPIN_PERIOD_SHARE` of the period if that is shorter.
-
-    """
-    return int(min(SPIN_LEAD_NS, SPIN_PERIOD_SHARE * period_ns))
-
-
-def fine_timer_slack() -> bool:
-    """
-    Let the kernel wake the calling thread at most :data:`TIMER_SLACK_NS` late (Linux).
-
-    Returns
-    -------
-    bool
-        True when the slack was set; False elsewhere (the default slack stays).
-
-    """
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(_PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        return False
 
 
 class Segment:
@@ -424,7 +381,10 @@ class Streamer:
     # ----------------------------------------------------------------- the thread
     def _apply_priority(self) -> None:
         self.native_id = threading.get_native_id()
+        # Woken on time by the kernel (see .timing): before SCHED_FIFO, which replaces the
+        # fair scheduler's slice.
         fine_timer_slack()
+        short_time_slice()
         if self.realtime_priority <= 0:
             return
         prio = self.realtime_priority
@@ -518,9 +478,9 @@ class Streamer:
         """
         Return at the monotonic ``deadline_ns``; False if the stream changed meanwhile.
 
-        The thread sleeps (the GIL released) until :func:`spin_lead_ns` before the deadline,
-        then spins on the clock: a sleeping thread wakes 0.1-0.2 ms after the time it asked
-        for (this 2-core VM, idle; measured), and a spinning one within microseconds, its
+        The thread sleeps (the GIL released) until :func:`~.timing.spin_lead_ns` before the
+        deadline, then spins on the clock: a sleeping thread wakes 0.1-0.16 ms after the time
+        it asked for (this 2-core VM, idle; measured), a spinning one within microseconds, its
         core awake and the GIL mostly its own for the publish that follows.
         """
         mono = time.monotonic_ns
