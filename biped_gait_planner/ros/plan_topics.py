@@ -3,16 +3,73 @@ The plan topics of a streamed walk, made and published by the finisher.
 
 ``~/hip_path``, ``~/left_ankle_path``, ``~/right_ankle_path`` and ``~/trajectory``.
 
-~/plan answers first; the finisher then makes the messages (tens of milliseconds for a few
-steps), publishes them and records them in the walk's bag. Topics of a walk that a newer walk
-was announced after are recorded but not published: the latched topics end with the newest.
+~/plan answers first; the finisher then has the messages made and serialised in a worker
+process (:func:`plan_topic_bytes`), publishes those bytes and records them in the walk's bag.
+Made in the node they held its GIL for hundreds of milliseconds per walk, the stream waiting
+(a 40-step walk: 40 ms of Python, and rclpy's serialisation of each path, one C call holding
+the GIL, 5-9 ms). Topics of a walk that a newer walk was announced after are recorded but not
+published: the latched topics end with the newest.
 """
 
+import functools
 import threading
 import time
 
+from rosbags.typesys import get_typestore, Stores
+
 from .convert import plan_paths, trajectory_msg
-from ..core.handoff import trajectory_points
+from ..bag.convert import MessageConverter
+
+
+@functools.lru_cache(maxsize=1)
+def _converter() -> MessageConverter:
+    """Return the converter to the rosbags Jazzy typestore (one per process)."""
+    return MessageConverter(get_typestore(Stores.ROS2_JAZZY))
+
+
+def cdr_bytes(msg) -> bytes:
+    """
+    Return the CDR serialisation of an rclpy message, as the bag recorder makes it.
+
+    Parameters
+    ----------
+    msg : object
+        An rclpy message of a ROS 2 Jazzy type.
+
+    Returns
+    -------
+    bytes
+        Its CDR bytes (the rosbags typestore's, not ``rclpy.serialization``'s: SPEC 14).
+
+    """
+    msgtype = '/'.join(type(msg).__module__.split('.')[:2] + [type(msg).__name__])
+    convert = _converter()
+    return bytes(convert.typestore.serialize_cdr(convert(msgtype, msg), msgtype))
+
+
+def plan_topic_bytes(plan, frame_id: str, start_ns: int) -> dict:
+    """
+    Return the plan topics of a walk, serialised (it runs in a worker process).
+
+    Parameters
+    ----------
+    plan : WalkPlan
+        The walk.
+    frame_id : str
+        The frame of its messages.
+    start_ns : int
+        The stamp of its first sample (the messages' header stamp).
+
+    Returns
+    -------
+    dict
+        ``{'hip_path': bytes, 'left_ankle_path': ..., 'right_ankle_path': ..., 'trajectory':
+        ...}``: CDR bytes, published and recorded as they are.
+
+    """
+    msgs = plan_paths(plan, frame_id, start_ns)
+    msgs['trajectory'] = trajectory_msg(plan, frame_id, start_ns)
+    return {name: cdr_bytes(msg) for name, msg in msgs.items()}
 
 
 class PlanTopics:
@@ -21,7 +78,7 @@ class PlanTopics:
 
     ``publishers`` maps each topic's name (``hip_path``, ..., ``trajectory``) to its
     publisher; ``topics`` the names to (topic, type, QoS) as recorded; ``logger`` has
-    ``info`` and ``warning``; ``compute(func, *args)`` runs the core's trajectory points (the
+    ``info`` and ``warning``; ``compute(func, *args)`` runs :func:`plan_topic_bytes` (the
     node's :meth:`~..stream.planning.PlanWorker.run`: in a worker process, off the GIL).
     """
 
@@ -48,11 +105,7 @@ class PlanTopics:
             return
         self._finisher.gate.wait()
         t0 = time.monotonic()
-        frame = seg.info.frame_id
-        msgs = plan_paths(seg.plan, frame, start_ns)
-        self._finisher.gate.wait()
-        points = self._compute(trajectory_points, seg.plan)
-        msgs['trajectory'] = trajectory_msg(seg.plan, frame, start_ns, points)
+        msgs = self._compute(plan_topic_bytes, seg.plan, seg.info.frame_id, start_ns)
         self._finisher.gate.wait()
         self._session.continuity_for(seg)
         with self._lock:
