@@ -118,9 +118,9 @@ def test_lateral_zmp_stays_over_the_feet_and_is_reported(walk3d):
 
 
 def test_a_walk_whose_lateral_zmp_leaves_the_feet_is_refused_by_name(walk3d):
-    # a takeover of a walk pushed sideways: the hip moves left at 1 m/s at the boundary
+    # a takeover of a walk pushed sideways: the hip moves left at 0.5 m/s at the boundary
     state = walk3d.boundary_state(2.5)
-    pushed = replace(state, hip_y=(state.hip_y[0], 1.0, 0.0))
+    pushed = replace(state, hip_y=(state.hip_y[0], 0.5, 0.0))
     with pytest.raises(PlanningError, match=r'step \d+: lateral ZMP \d+ mm (left|right) of '
                                             r'the (single|double) support \[.*\] m \(y\) at '
                                             r't = [\d.]+ s \(zmp.min_margin_m = 0.01\)'):

@@ -248,8 +248,15 @@ def test_obstacle_raises_the_apex_and_bad_obstacles_fail_naming_the_step():
         plan_walk(_params(terrain__type='obstacles', terrain__obstacles_m=[0.45, 0.25, 0.02]))
 
 
-def test_too_short_steps_fail_naming_the_step():
-    with pytest.raises(PlanningError, match='step 1: the swing apex x'):
+def test_a_step_shorter_than_the_foot_angles_allow_rolls_the_foot_less():
+    # 5 cm: the toe-off ankle (rolled 0.5 rad over the toe) would lie ahead of the landing's
+    # heel-strike ankle; the swing rolls its foot by the angles scaled down with its length
+    plan = plan_walk(GaitParams(), goal_x_m=0.05)
+    assert plan.feasibility.reason is None and plan.min_margin_m >= 0.01
+    pitch = plan.sample(plan.grid(200.0), efforts=False).position[:, 2]  # left foot pitch
+    assert 0.01 < pitch.max() < 0.5 * 0.05 / 0.09
+    # the sagittal robot's start has no lead-in: so short a walk leaves its ZMP no margin
+    with pytest.raises(PlanningError, match=r'step 1: ZMP only [\d.]+ mm inside'):
         plan_walk(SAGITTAL, goal_x_m=0.05)
 
 

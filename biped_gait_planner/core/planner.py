@@ -24,6 +24,7 @@ from . import interpolation as ip
 from .body import shipped_body
 from .body3d import shipped_robot_3d
 from .errors import ParameterError, PlanningError
+from .footsteps import step_sequences, StepRules
 from .lateral import (lateral_support, LateralTracks, lead_in, LEAD_IN_S, polygon_outside,
                       TIME_DIGITS)
 from .legs import reach
@@ -50,6 +51,8 @@ KEEP_CHECK_SAMPLES = 4000
 # leaves the double support too thin to carry the ZMP with its margin.
 RETRY_MAX_STEPS = 8
 EXTRA_STEPS = 2
+#: At most this many step sequences are planned before a walk to a goal is refused.
+MAX_TRIES = 4
 
 
 def _steps_for(distance_m, step_length_m):
@@ -160,10 +163,8 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
         Where the robot stands (hip and both feet) before the walk; ignored with ``start``.
     goal_x_m : float, optional
         Final hip x. ``None``: ``walk.num_steps`` steps of ``step.length_m``. Otherwise the
-        smallest step count that keeps every step <= ``step.length_m``; when that walk (of at
-        most RETRY_MAX_STEPS steps) is infeasible, one step fewer (longer steps, within
-        ``step.max_length_m``), then up to EXTRA_STEPS more, shorter, steps are
-        tried, and the first error is raised if none is feasible.
+        steps of :func:`_step_choices` are planned in turn until one walk is feasible; the
+        first error is raised if none is.
     start : BoundaryState, optional
         Take over a running walk at this step boundary (its time is the new walk's t = 0).
 
@@ -188,23 +189,38 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
         chosen = params.with_overrides({'hip.liftoff_offset_m': result.liftoff_offset_m,
                                         'hip.touchdown_offset_m': result.touchdown_offset_m})
         initial_margin = result.initial_margin_m
-    count = (params.walk.num_steps if goal_x_m is None
-             else _step_count(params, goal_x_m, start_x_m if start is None else None, start))
     first_error = None
-    counts = [count]
-    if goal_x_m is not None and 0 < count <= RETRY_MAX_STEPS:
-        # Steps about as long as the feet leave the double support no room: longer steps
-        # (within step.max_length_m) first, then shorter ones.
-        rest_x = start_x_m if start is None else None
-        longest = _step_count(params, goal_x_m, rest_x, start, params.step.max_length_m)
-        counts += [count - 1] * (count - 1 >= max(longest, 1)) + [
-            count + extra for extra in range(1, EXTRA_STEPS + 1)]
-    for n in counts:
+    for steps in _step_choices(params, goal_x_m, start_x_m, start):
         try:
-            return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin, n)
+            return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin, steps)
         except PlanningError as exc:
             first_error = first_error or exc
     raise first_error
+
+
+def _step_choices(params, goal_x_m, start_x_m, start) -> list:
+    """
+    Return the step lengths to try, best first (:mod:`.footsteps`).
+
+    No goal: ``walk.num_steps`` steps of ``step.length_m``. A goal: the smallest count of
+    steps <= ``step.length_m``; for a walk of at most RETRY_MAX_STEPS steps also one step
+    fewer (longer, within ``step.max_length_m``) and up to EXTRA_STEPS more; of those, the
+    sequences that leave the double supports and swings room, at most MAX_TRIES of them,
+    or the equal steps of the smallest count when none does (its failure is reported).
+    """
+    if goal_x_m is None:
+        return [(params.step.length_m,) * params.walk.num_steps]
+    rest_x = start_x_m if start is None else None
+    count = _step_count(params, goal_x_m, rest_x, start)
+    counts = [count]
+    if 0 < count <= RETRY_MAX_STEPS:
+        longest = _step_count(params, goal_x_m, rest_x, start, params.step.max_length_m)
+        counts += [count - 1] * (count - 1 >= max(longest, 1)) + [
+            count + extra for extra in range(1, EXTRA_STEPS + 1)]
+    front_x = start_x_m if start is None else start.front.x_m
+    distance = goal_x_m - front_x
+    choices = step_sequences(distance, StepRules.of(params), counts)[:MAX_TRIES]
+    return choices or [(distance / count,) * count if count else ()]
 
 
 def _step_count(params, goal_x_m, rest_x_m, start, length_m: float = None) -> int:
@@ -224,8 +240,8 @@ def _step_count(params, goal_x_m, rest_x_m, start, length_m: float = None) -> in
 
 
 def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
-           num_steps) -> WalkPlan:
-    """Assemble and check the walk of ``num_steps`` steps to ``goal_x_m`` (None: default)."""
+           steps_m) -> WalkPlan:
+    """Assemble and check the walk of the steps ``steps_m`` (lengths, m)."""
     length = params.step.length_m
     geometry = foot_geometry(params)
     if start is None:
@@ -243,12 +259,12 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
         ground = Ground(params.terrain, origin, length)
         first_index = start.front_index
         hip_start = (start.hip_x, start.hip_z)
-    n = num_steps
-    step = length if goal_x_m is None or n == 0 else (goal_x_m - front_x) / n
+    n = len(steps_m)
+    step = length if n == 0 else sum(steps_m) / n
     footholds = [rear, front]
-    landings = [front_x + j * step for j in range(1, n + 1)]
+    landings = (front_x + np.cumsum(steps_m)).tolist()
     if len(ground.boxes()):
-        landings = place_footholds(front_x, front_x + n * step, length, ground.boxes(),
+        landings = place_footholds(front_x, front_x + sum(steps_m), length, ground.boxes(),
                                    geometry.heel_length_m, geometry.toe_length_m,
                                    params.terrain.clearance_m, params.step.max_length_m,
                                    goal_fixed=goal_x_m is not None)

@@ -8,6 +8,7 @@ flat (:class:`~.phases.StepTimes`: the whole window without ``timing.contact_ove
 
 from dataclasses import dataclass
 import functools
+from typing import Tuple
 
 import numpy as np
 from scipy.interpolate import PPoly
@@ -15,6 +16,7 @@ from scipy.interpolate import PPoly
 from . import interpolation as ip
 from .errors import PlanningError
 from .foot import FootGeometry, Pivot, rotate
+from .footsteps import StepRules
 from .params import GaitParams
 from .phases import StepTimes
 
@@ -59,6 +61,20 @@ class SwingKnots:
         return (t[0], t[1], t[3], t[4])
 
 
+def foot_angles(params: GaitParams, swing_m: float) -> Tuple[float, float]:
+    """
+    Return the toe-off and heel-strike angles (rad) of a swing ``swing_m`` long.
+
+    ``foot.toe_off_angle_rad`` and ``foot.heel_strike_angle_rad``; a swing shorter than the
+    shortest they allow (:class:`~.footsteps.StepRules`) rolls its foot over the toe and the
+    heel by those angles scaled down with its length (a short step needs no toe roll).
+    """
+    f = params.foot
+    shortest = StepRules.of(params).shortest_swing_m
+    scale = 1.0 if swing_m >= shortest else max(swing_m, 0.0) / shortest
+    return f.toe_off_angle_rad * scale, f.heel_strike_angle_rad * scale
+
+
 def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: float,
                 apex_z_m: float, step: int = 1, via=()) -> SwingKnots:
     """
@@ -70,13 +86,13 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
     time at which x, linear between toe-off, apex and heel strike, reaches it.
     """
     g = foot_geometry(params)
-    f = params.foot
+    q_b, q_f = foot_angles(params, end.x_m - start.x_m)
     a0 = g.flat_ankle(start.x_m, start.height_m, start.slope_rad)
     toe = g.toe(a0[0], a0[1], start.slope_rad)
-    a_b = rotate(a0, toe, f.toe_off_angle_rad)
+    a_b = rotate(a0, toe, q_b)
     a_e = g.flat_ankle(end.x_m, end.height_m, end.slope_rad)
     heel = g.heel(a_e[0], a_e[1], end.slope_rad)
-    a_f = rotate(a_e, heel, -f.heel_strike_angle_rad)
+    a_f = rotate(a_e, heel, -q_f)
     if not a_b[0] < apex_x_m < a_f[0]:
         raise PlanningError(
             f'step {step}: the swing apex x {apex_x_m:.4f} m must lie strictly between the '
@@ -102,8 +118,7 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
         times_s=times,
         x_m=(a0[0], a_b[0], apex_x_m, a_f[0], a_e[0]),
         z_m=(a0[1], a_b[1], apex_z_m, a_f[1], a_e[1]),
-        pitch_rad=(start.slope_rad, start.slope_rad + f.toe_off_angle_rad,
-                   end.slope_rad - f.heel_strike_angle_rad, end.slope_rad),
+        pitch_rad=(start.slope_rad, start.slope_rad + q_b, end.slope_rad - q_f, end.slope_rad),
         toe_pivot=Pivot(toe[0], toe[1], a0[0], a0[1], start.slope_rad),
         heel_pivot=Pivot(heel[0], heel[1], a_e[0], a_e[1], end.slope_rad),
         via=tuple(extra), end_s=phases.end_s)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import PlanningError
+from .footsteps import leaves_room
 from .params import Terrain
 
 
@@ -81,8 +82,6 @@ class Ground:
 CROSSING_SLACK_M = 0.015
 #: Shortest step placed before a box (a shorter one is merged into the step across it).
 MIN_STEP_M = 0.10
-#: Steps this close to heel + toe long (m) leave the double support too thin (see _even).
-PINCH_ROOM_M = 0.05
 
 
 def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, max_step_m,
@@ -189,16 +188,16 @@ def _even(a, b, step_m, max_step_m, pinch_m):
 
     As many steps as ``step_m`` makes nearest, none longer than ``max_step_m``: a much shorter
     step would leave almost no double support between the rear toe and the front heel. A step
-    within PINCH_ROOM_M of ``pinch_m`` (heel + toe, where the rear toe meets the front heel)
-    leaves the double support too thin for the ZMP's margin: one step fewer, or one or two
-    more, are taken instead where their steps are clear of it.
+    that does not :func:`~.footsteps.leaves_room` about ``pinch_m`` (heel + toe, where the rear
+    toe meets the front heel) leaves the double support too thin for the ZMP's margin: one
+    step fewer, or one or two more, are taken instead where their steps are clear of it.
     """
     if b <= a:
         return []
     shortest = max(int(np.ceil((b - a) / max_step_m - 1e-9)), 1)
     n = max(shortest, int(round((b - a) / step_m)))
     for m in (n, n - 1, n + 1, n + 2):
-        if m >= shortest and abs((b - a) / m - pinch_m) >= PINCH_ROOM_M:
+        if m >= shortest and leaves_room((b - a) / m, pinch_m):
             n = m
             break
     return [a + (b - a) * j / n for j in range(1, n + 1)]

@@ -21,6 +21,7 @@ points (:func:`~.lateral.lateral_support`, ``zmp.margin_y_m`` inside their side 
 fits take the legs' 3D reaction (:func:`~.lateral.legs_reaction_3d`) from the fit before.
 """
 
+from dataclasses import dataclass
 import functools
 
 import numpy as np
@@ -65,6 +66,48 @@ SMOOTH_PULL = 30.0
 SPINE_MIN_GAP_M = 0.01
 
 
+@dataclass(frozen=True)
+class Shape:
+    """
+    How the ZMP reference and the fit use the room of the contact schedule.
+
+    Attributes
+    ----------
+    smooth : bool
+        The reference's event values are the smoothest path within the bands
+        (:func:`_smoothest`), not the middles of the shared stretches.
+    spine : bool
+        The lateral reference lies on the double supports' spine at their events
+        (:func:`_spine_pins`).
+    double_support_knot_interval_s : float
+        Spacing of the hip's knots in double support (elsewhere KNOT_INTERVAL_S).
+    double_support_weight : float
+        Weight of the fit samples in double support, where the support is narrowest (near a
+        contact event the samples weigh EVENT_WEIGHT anyway).
+    lead_margin : bool
+        A 3D walk's lead-in ends with the ZMP ``zmp.margin_m`` behind the first swing foot's
+        toe, not on it.
+
+    """
+
+    smooth: bool
+    spine: bool
+    double_support_knot_interval_s: float
+    double_support_weight: float
+    lead_margin: bool
+
+    @classmethod
+    def of(cls, plan) -> 'Shape':
+        """
+        Return ROOM for a schedule with a contact overlap, else PAPER.
+
+        With ``timing.contact_overlap_s`` 0 (the paper's schedule) the supports share a
+        single point at every contact change: there is no room to use, and the walk is the
+        first releases', bit for bit.
+        """
+        return ROOM if plan.step_times.heel_off_s > 0.0 else PAPER
+
+
 def _basis(knots, degree, x, order):
     """
     Return the sparse design matrix of the ``order``-th derivative of the B-spline basis.
@@ -82,6 +125,21 @@ def _basis(knots, degree, x, order):
         operator = sparse.diags([-scale, scale], [0, 1], shape=(m - 1, m), format='csr') @ operator
         t, k = t[1:-1], k - 1
     return BSpline.design_matrix(x, t, k) @ operator
+
+
+#: The first releases' reference (the paper's schedule, no room).
+PAPER = Shape(smooth=False, spine=False, double_support_knot_interval_s=KNOT_INTERVAL_S,
+              double_support_weight=1.0, lead_margin=False)
+#: The reference of a schedule with a contact overlap.
+ROOM = Shape(smooth=True, spine=True,
+             double_support_knot_interval_s=DOUBLE_SUPPORT_KNOT_INTERVAL_S,
+             double_support_weight=EVENT_WEIGHT, lead_margin=True)
+
+
+def _both_down(plan, t_s, position):
+    """Return whether both feet touch the ground at ``t_s`` (double support)."""
+    points = contact_points(plan, t_s, position)
+    return ~np.isnan(points[0][0]) & ~np.isnan(points[1][0])
 
 
 def _knots(plan):
@@ -102,12 +160,9 @@ def _knots(plan):
     # Between two knots of the feet, evenly spaced knots at most KNOT_INTERVAL_S apart: no
     # knot interval is much shorter than the others (it would hold too few fit samples).
     ends = np.concatenate([[0.0], events, [duration]])
-    spacing = np.full(len(ends) - 1, KNOT_INTERVAL_S)
-    if plan.step_times.heel_off_s > 0.0:   # double supports with room: the ZMP moves fast
-        middle = 0.5 * (ends[:-1] + ends[1:])
-        points = contact_points(plan, middle, plan.positions(middle))
-        both = ~np.isnan(points[0][0]) & ~np.isnan(points[1][0])
-        spacing[both] = DOUBLE_SUPPORT_KNOT_INTERVAL_S
+    middle = 0.5 * (ends[:-1] + ends[1:])
+    spacing = np.where(_both_down(plan, middle, plan.positions(middle)),
+                       Shape.of(plan).double_support_knot_interval_s, KNOT_INTERVAL_S)
     pieces = np.maximum(1, np.ceil(np.diff(ends) / spacing - 1e-9).astype(int))
     phase = np.repeat(np.arange(len(pieces)), pieces)
     j = np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)
@@ -223,7 +278,7 @@ def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m, extent=_x_extent
         i = np.argmin(np.abs(t - t_pin))
         x[i], fixed[i] = value, True
     margin = plan.params.zmp.margin_m if margin is None else margin
-    if plan.step_times.heel_off_s > 0.0:   # a schedule with room: the smoothest path in it
+    if Shape.of(plan).smooth:
         x = _smoothest(t, x, fixed, lo + margin, hi - margin)
     if margin <= 0.0 or len(t) < 2:
         return t, x
@@ -321,7 +376,7 @@ def _lead_pin(plan):
     t = np.array([lead + 1e-6])
     toe = float(contact_points(plan, t, plan.positions(t))[plan.swing_feet[0]][0][0])
     # With an overlap the stance foot is flat beside it: the reference keeps the margin.
-    return [(lead, toe - (plan.params.zmp.margin_m if plan.step_times.heel_off_s else 0.0))]
+    return [(lead, toe - plan.params.zmp.margin_m * Shape.of(plan).lead_margin)]
 
 
 def _moving_mass(body):
@@ -438,6 +493,9 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
     near = np.abs(t[:, None] - events[None, :]).min(axis=1) if len(t) * len(events) < 4e6 \
         else np.abs(t - events[np.clip(np.searchsorted(events, t), 0, len(events) - 1)])
     weight = np.where(near < EVENT_WINDOW_S, EVENT_WEIGHT, 1.0)
+    # In double support the support is narrowest: no less than near an event (with room).
+    weight = np.where(_both_down(plan, t, position),
+                      np.maximum(weight, Shape.of(plan).double_support_weight), weight)
     # Least squares |a c - b|^2 + JERK_WEIGHT |jerk c|^2 over the free coefficients: the
     # normal equations are banded (bandwidth 3) and positive definite (Cholesky).
     a = weight[:, None] * (b0 - (height / g_z)[:, None] * b2)
@@ -466,7 +524,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
         lead = plan.lateral.lead_s
         pinned = [(lead + plan.step_times.heel_off_s,
                    plan.lateral.feet_y_m[plan.swing_feet[0]])] if lead > 0.0 else []
-        if plan.step_times.heel_off_s > 0.0:
+        if Shape.of(plan).spine:
             pinned += _spine_pins(plan, events, np.interp(events, wt, wx))
         ref_y = np.interp(t, *_waypoints(plan, events, float(zmp_y[0]), float(zmp_y[1]),
                                          _y_extent, plan.params.zmp.margin_y_m, pinned))

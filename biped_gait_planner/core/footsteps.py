@@ -1,0 +1,95 @@
+"""
+Step lengths that leave the walk room: the planner's choice of steps to a goal.
+
+A step of length ``s`` leaves the double support between the rear toe and the front heel
+``|s - (heel + toe)|`` long (the feet overlap when ``s`` is shorter): a step within
+PINCH_ROOM_M of heel + toe pinches the support to a few millimetres, too thin to carry the
+ZMP with its margin. :func:`step_sequences` returns the sequences of step lengths to a goal
+that keep clear of it, the equal steps of the preferred counts first, then those with one
+step set apart.
+
+A swing (the foot's travel) must be long enough for the foot angles: the ankle rolled over
+the toe by ``foot.toe_off_angle_rad`` must lie behind the swing's apex, and the ankle rolled
+back over the heel by ``foot.heel_strike_angle_rad`` ahead of it.
+:attr:`StepRules.shortest_swing_m` is the shortest; a shorter swing rolls its foot by less
+(:func:`~.step.foot_angles`).
+"""
+
+from dataclasses import dataclass
+import math
+from typing import List, Sequence, Tuple
+
+#: Steps this close to heel + toe long (m) leave the double support too thin.
+PINCH_ROOM_M = 0.05
+#: A swing is at least this many times the shortest the foot angles allow.
+SWING_SLACK = 1.1
+
+
+def leaves_room(step_m: float, pinch_m: float) -> bool:
+    """Return whether a step of ``step_m`` is PINCH_ROOM_M or more from ``pinch_m``."""
+    return abs(step_m - pinch_m) >= PINCH_ROOM_M - 1e-9
+
+
+@dataclass(frozen=True)
+class StepRules:
+    """
+    The limits a walk's steps keep (from :class:`~.params.GaitParams`).
+
+    Attributes
+    ----------
+    max_step_m : float
+        ``step.max_length_m``.
+    pinch_m : float
+        ``foot.heel_length_m + foot.toe_length_m``: the step at which the rear toe meets the
+        front heel.
+    shortest_swing_m : float
+        The shortest swing the foot angles and the apex allow, times SWING_SLACK.
+
+    """
+
+    max_step_m: float
+    pinch_m: float
+    shortest_swing_m: float
+
+    @classmethod
+    def of(cls, params) -> 'StepRules':
+        """Return the rules of ``params`` (a GaitParams) on level ground."""
+        f = params.foot
+        toe_off = f.toe_length_m * (1.0 - math.cos(f.toe_off_angle_rad)) + \
+            f.ankle_height_m * math.sin(f.toe_off_angle_rad)
+        strike = f.heel_length_m * (1.0 - math.cos(f.heel_strike_angle_rad)) + \
+            f.ankle_height_m * math.sin(f.heel_strike_angle_rad)
+        # The apex lies this share of the swing ahead of its start (swings._apex).
+        share = min(max(params.swing.apex_x_m / (2.0 * params.step.length_m), 1e-3), 1 - 1e-3)
+        return cls(max_step_m=params.step.max_length_m,
+                   pinch_m=f.heel_length_m + f.toe_length_m,
+                   shortest_swing_m=SWING_SLACK * max(toe_off / share, strike / (1.0 - share)))
+
+    def allows(self, steps_m: Sequence[float]) -> bool:
+        """Return whether every step of ``steps_m`` is forward, not too long and clear."""
+        return all(0.0 <= s <= self.max_step_m + 1e-12 and leaves_room(s, self.pinch_m)
+                   for s in steps_m)
+
+
+def step_sequences(distance_m: float, rules: StepRules,
+                   counts: Sequence[int]) -> List[Tuple[float, ...]]:
+    """
+    Return the step lengths to walk ``distance_m`` that keep ``rules``, best first.
+
+    For each count of ``counts`` in turn: its equal steps, then the sequences of equal steps
+    but one (the last or the first) set to the nearest length clear of the pinch (just
+    shorter or just longer). Empty when no sequence keeps the rules (the caller then plans
+    the equal steps of ``counts[0]`` and reports what fails).
+    """
+    out: List[Tuple[float, ...]] = []
+    special = (rules.pinch_m - PINCH_ROOM_M, rules.pinch_m + PINCH_ROOM_M)
+    for n in counts:
+        if n <= 0:
+            candidates = [()]
+        else:
+            candidates = [(distance_m / n,) * n]
+            for v in special if n >= 2 else ():
+                rest = (distance_m - v) / (n - 1)
+                candidates += [(rest,) * (n - 1) + (v,), (v,) + (rest,) * (n - 1)]
+        out += [c for c in candidates if c not in out and rules.allows(c)]
+    return out

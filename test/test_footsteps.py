@@ -1,0 +1,76 @@
+"""The planner's choice of steps: clear of the pinch, foot angles for short swings."""
+
+import random
+
+from biped_gait_planner.core.footsteps import (leaves_room, PINCH_ROOM_M, step_sequences,
+                                               StepRules)
+from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.planner import plan_walk
+from biped_gait_planner.core.step import foot_angles
+import numpy as np
+import pytest
+
+PARAMS = GaitParams()
+RULES = StepRules.of(PARAMS)
+
+
+def test_the_rules_of_table_i():
+    assert RULES.pinch_m == pytest.approx(0.16)
+    assert RULES.max_step_m == PARAMS.step.max_length_m
+    # the toe-off ankle advances 0.08 (1 - cos 0.5) + 0.07 sin 0.5 = 0.0434 m, the apex is
+    # 0.24 / 0.5 of the swing ahead: 0.0434 / 0.48, with 10 % to spare
+    assert RULES.shortest_swing_m == pytest.approx(1.1 * 0.04336 / 0.48, rel=1e-3)
+
+
+def test_sequences_reach_the_goal_clear_of_the_pinch():
+    rng = random.Random(3)
+    for _ in range(200):
+        distance = rng.uniform(0.0, 1.0)
+        count = int(np.ceil(distance / 0.25))
+        for steps in step_sequences(distance, RULES, [count, count + 1, count + 2]):
+            assert sum(steps) == pytest.approx(distance)
+            assert all(0.0 <= s <= RULES.max_step_m and abs(s - 0.16) >= PINCH_ROOM_M - 1e-9
+                       for s in steps)
+
+
+def test_equal_steps_come_first_and_one_step_is_set_apart_only_when_needed():
+    assert step_sequences(0.75, RULES, [3])[0] == pytest.approx((0.25, 0.25, 0.25))
+    # 0.15 m in one step pinches the support (heel + toe = 0.16 m): two steps of 0.075
+    assert step_sequences(0.15, RULES, [1, 2])[0] == pytest.approx((0.075, 0.075))
+    # 0.32 m in two equal steps of 0.16 pinch too: one 0.11 m step and one of 0.21 m
+    first = step_sequences(0.32, RULES, [2])[0]
+    assert sorted(first) == pytest.approx([0.11, 0.21])
+    assert not leaves_room(0.16, 0.16) and leaves_room(0.21, 0.16)
+    assert step_sequences(0.16, RULES, [1]) == []
+
+
+def test_foot_angles_shrink_below_the_shortest_swing_only():
+    full = (PARAMS.foot.toe_off_angle_rad, PARAMS.foot.heel_strike_angle_rad)
+    assert foot_angles(PARAMS, 0.25) == full
+    assert foot_angles(PARAMS, RULES.shortest_swing_m) == full
+    half = foot_angles(PARAMS, 0.5 * RULES.shortest_swing_m)
+    assert half == pytest.approx((0.5 * full[0], 0.5 * full[1]))
+    assert foot_angles(PARAMS, 0.0) == (0.0, 0.0)
+    flat = PARAMS.with_overrides({'foot.toe_off_angle_rad': 0.0,
+                                  'foot.heel_strike_angle_rad': 0.0})
+    assert foot_angles(flat, 0.01) == (0.0, 0.0)
+
+
+@pytest.fixture(scope='module')
+def running():
+    return plan_walk(PARAMS, goal_x_m=3.0)
+
+
+SHORT_TAKEOVERS = [(3.21, 0.397), (4.61, 0.417), (1.81, 0.398), (1.5, 0.336)]
+
+
+@pytest.mark.parametrize('boundary_s, ahead_m', SHORT_TAKEOVERS)
+def test_short_takeovers_plan_steps_with_room(running, boundary_s, ahead_m):
+    # goals about 0.15 m past the front foot, the refusals of the random requests before:
+    # one step of 0.15 m pinched the double support, two were too short for the foot angles
+    state = running.boundary_state(boundary_s)
+    plan = plan_walk(PARAMS, goal_x_m=state.rear.x_m + ahead_m, start=state)
+    assert plan.min_margin_m >= PARAMS.zmp.min_margin_m
+    x = [f.x_m for f in plan.footholds[1:]]
+    assert x[-1] == pytest.approx(state.rear.x_m + ahead_m)
+    assert all(leaves_room(b - a, RULES.pinch_m) for a, b in zip(x, x[1:]))
