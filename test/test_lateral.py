@@ -99,7 +99,7 @@ def test_hip_sways_over_the_stance_foot_and_rests_centred(walk3d):
     y = walk3d.positions(t)[:, 11]
     stance = np.where(np.asarray(walk3d.swing_feet) == 1, 1.0, -1.0)  # right swings: left
     assert np.all(stance * y > 0.03), y
-    assert np.all(np.abs(y) < 0.5 * (p.leg.hip_width_m + p.foot.width_m))  # above the sole
+    assert np.all(np.abs(y) < 0.5 * p.leg.hip_width_m)
 
 
 def test_lateral_zmp_stays_over_the_feet_and_is_reported(walk3d):

@@ -337,15 +337,8 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
     """
     subs = running['subs']
     hip_x = CARTESIAN_CHANNELS.index('hip_x')
-    # A takeover of whatever walk streams now (an earlier test's) is refused at a few of its
-    # boundaries (a thin first double support: the open planner item of the third release);
-    # a client asks again at the next one, as here.
-    for _ in range(5):
-        first = _plan(running, 60.0)
-        if len(first.poses):
-            break
-        time.sleep(1.0)
-    assert len(first.poses), running['log'].read_text()[-2000:]
+    first = _plan(running, 60.0)
+    assert len(first.poses)
     a_start = stamp_ns(first)
     assert wait_for(lambda: stamp_ns(subs['setpoints'][-1]) >= a_start, 10.0)
     period_s = _get(running, 'timing.step_period_s')
@@ -363,9 +356,7 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
         last = subs['setpoints'][-1]
         behind_s = max(0.0, (b - stamp_ns(last)) * 1e-9)
         walk_p = _plan(running, last.position[hip_x] + 3.0 + behind_s * step_m / period_s)
-        if not walk_p.poses:   # refused at this boundary (see above): the next one
-            tries.append(('P refused', running['log'].read_text().splitlines()[-1][-200:]))
-            continue
+        assert len(walk_p.poses), running['log'].read_text()[-2000:]
         s_p = stamp_ns(walk_p)
         assert (s_p - a_start) % period_ns == 0  # P takes over at a boundary of A
         if s_p != b:  # the node needed a longer lead (a busy machine): ask earlier

@@ -97,9 +97,7 @@ MIN_CHECKED_SHARE = 0.5
 def _accepted_parameters_plan_finite_continuous_walks(values):
     OUTCOMES['draws'] = OUTCOMES.get('draws', 0) + 1
     try:
-        # The property is about finite, continuous walks, not the margin gate: the draws are
-        # planned with the second release's gate (the ZMP 5 mm outside allowed)
-        params = GaitParams().with_overrides({'zmp.min_margin_m': -0.005, **values})
+        params = GaitParams().with_overrides(values)
     except ParameterError as exc:
         assert exc.name in SPEC_BY_NAME
         assert str(exc).startswith(exc.name + ' = ')
