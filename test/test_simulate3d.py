@@ -6,10 +6,9 @@ on a free base with twelve position servos: none falls, the pelvis stays within 
 planned hip in x and y, and no foot in contact rolls or pitches more than 0.05 rad beyond
 the plan. The same robot with the sagittal walk's hip (no sway) falls sideways.
 
-They play on the second release's robot (``SECOND_RELEASE``: kp 5000 N m/rad, kv 60 N m s/rad,
-sole torsion 0.06 m): on SPEC 16's (kp 2000, critical damping, torsion 0.02 m), without
-feedforward efforts, the default walk hops off the ground at 3.5 s, with torsion 0.04 m too
-(``biped_gait robustness``; kp 5000 walks, 53 mm off the plan).
+They play on the robot of ``simulate``'s defaults (kp 2000 N m/rad, critical damping, rotor
+inertia 0.01 kg m^2, sole torsion 0.02 m, the planned efforts fed forward); the second
+release's (kp 5000, kv 60, torsion 0.06 m) is kept as a command-line check of the options.
 """
 
 import contextlib
@@ -50,8 +49,7 @@ def default_run(tmp_path_factory):
     out = tmp_path_factory.mktemp('sim3d') / 'report.json'
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        status = main(['simulate', '--out', str(out), '-p', 'walk.lateral:=true',
-                       *SECOND_RELEASE_OPTIONS])
+        status = main(['simulate', '--out', str(out), '-p', 'walk.lateral:=true'])
     return status, stdout.getvalue(), json.loads(out.read_text())
 
 
@@ -61,10 +59,20 @@ def test_the_default_3d_walk_walks_free_standing(default_run):
     assert set(report) == set(SimReport3D.__dataclass_fields__)
     assert set(report['peak_torque_nm']) == set(JOINT_NAMES_3D)
     assert report['peak_torque_nm']['left_hip_roll'] > 1.0  # the roll joints carry the sway
-    assert report['settings'] == SECOND_RELEASE.to_mapping()
-    _walked(SimReport3D(**{**report, 'settings': SECOND_RELEASE}), 'default')
+    assert report['settings'] == SimSettings().to_mapping()
+    _walked(SimReport3D(**{**report, 'settings': SimSettings()}), 'default')
     assert report['cop_rms_error_y_m'] < 0.04   # the lateral CoP follows the planned ZMP
     assert report['settings']['feedforward'] is True and 'feedforward on' in stdout
+
+
+def test_the_second_releases_robot_from_the_command_line(tmp_path):
+    out = tmp_path / 'report.json'
+    with contextlib.redirect_stdout(io.StringIO()):
+        status = main(['simulate', '--out', str(out), '-p', 'walk.lateral:=true',
+                       '-p', 'walk.num_steps:=1', *SECOND_RELEASE_OPTIONS])
+    report = json.loads(out.read_text())
+    assert status == 0 and report['settings'] == SECOND_RELEASE.to_mapping()
+    _walked(SimReport3D(**{**report, 'settings': SECOND_RELEASE}), 'second release, 1 step')
 
 
 def test_feedforward_lets_softer_servos_track_the_plan():
@@ -80,7 +88,7 @@ def test_feedforward_lets_softer_servos_track_the_plan():
 
 
 def test_stairs_of_4_by_4_cm_in_3d():
-    _walked(simulate_3d(plan_walk(GaitParams().with_overrides(LATERAL | STAIRS)), SECOND_RELEASE),
+    _walked(simulate_3d(plan_walk(GaitParams().with_overrides(LATERAL | STAIRS)), SimSettings()),
             'stairs')
 
 
@@ -89,13 +97,13 @@ def test_a_takeover_mid_walk_in_3d():
     state = old.boundary_state(2.5)
     new = plan_walk(old.params.with_overrides({'step.length_m': 0.23}),
                     goal_x_m=old.goal_x_m + 0.5, start=state)
-    _walked(simulate_3d(Takeover(old, new, state.time_s), SECOND_RELEASE), 'takeover')
+    _walked(simulate_3d(Takeover(old, new, state.time_s), SimSettings()), 'takeover')
 
 
 def test_without_the_sway_the_robot_falls_sideways():
     plan = plan_walk(GaitParams().with_overrides(LATERAL))
     still = plan.with_lateral(plan.lateral.with_hip_y(ip.constant(0.0, plan.duration_s, 0.0)))
-    report = simulate_3d(still, SECOND_RELEASE)
+    report = simulate_3d(still, SimSettings())
     assert report.fell and 'rolled' in report.fall_reason
     assert report.fall_time_s < plan.swing_start_s[2]   # within the first steps
 
