@@ -62,6 +62,8 @@ JERK_WEIGHT = 1e-8
 #: this wide (m), and are pulled this much towards their middles (1 / s, against the bends).
 SMOOTH_MIN_BAND_M = 1e-6
 SMOOTH_PULL = 30.0
+#: Up to this many free event values the bands' least squares is solved dense and exactly.
+SMOOTH_DENSE_MAX_FREE = 150
 #: A double support whose contacts are this far apart in x (m) or more has a spine.
 SPINE_MIN_GAP_M = 0.01
 
@@ -87,6 +89,9 @@ class Shape:
     lead_margin : bool
         A 3D walk's lead-in ends with the ZMP ``zmp.margin_m`` behind the first swing foot's
         toe, not on it.
+    iterations : int
+        Fits of the multibody ZMP (each later one takes the legs' reaction from the one
+        before): with room three leave the exact ZMP within 1 mm of four's margin.
 
     """
 
@@ -95,6 +100,7 @@ class Shape:
     double_support_knot_interval_s: float
     double_support_weight: float
     lead_margin: bool
+    iterations: int
 
     @classmethod
     def of(cls, plan) -> 'Shape':
@@ -129,11 +135,11 @@ def _basis(knots, degree, x, order):
 
 #: The first releases' reference (the paper's schedule, no room).
 PAPER = Shape(smooth=False, spine=False, double_support_knot_interval_s=KNOT_INTERVAL_S,
-              double_support_weight=1.0, lead_margin=False)
+              double_support_weight=1.0, lead_margin=False, iterations=ITERATIONS)
 #: The reference of a schedule with a contact overlap.
 ROOM = Shape(smooth=True, spine=True,
              double_support_knot_interval_s=DOUBLE_SUPPORT_KNOT_INTERVAL_S,
-             double_support_weight=EVENT_WEIGHT, lead_margin=True)
+             double_support_weight=EVENT_WEIGHT, lead_margin=True, iterations=ITERATIONS - 1)
 
 
 def _both_down(plan, t_s, position):
@@ -321,8 +327,13 @@ def _smoothest(t, x, fixed, lo, hi):
                                                     SMOOTH_PULL * 0.5 * (lo + hi)])
     b[len(t) - 2:][~free] = 0.0
     inside = np.clip(x[free], lo[free], hi[free])
-    # The sparse trust-region solver: the dense exact one (bvls) costs seconds at 400 events.
-    solved = lsq_linear(a[:, free], b, bounds=(lo[free], hi[free]), lsq_solver='lsmr').x
+    # The dense exact solver (bvls: 1 ms at 30 free values, seconds at 400) for short walks,
+    # the sparse trust-region one (20-30 ms at any size) for long ones.
+    if free.sum() <= SMOOTH_DENSE_MAX_FREE:
+        solved = lsq_linear(a[:, free].toarray(), b, bounds=(lo[free], hi[free]),
+                            method='bvls').x
+    else:
+        solved = lsq_linear(a[:, free], b, bounds=(lo[free], hi[free]), lsq_solver='lsmr').x
     out = x.copy()
     out[free] = np.clip(np.where(np.isfinite(solved), solved, inside), lo[free], hi[free])
     return out
@@ -533,7 +544,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
         coefficients_y = fixed_y
     legs = (0.0, 0.0, 0.0)
     coefficients = fixed
-    for iteration in range(ITERATIONS if multibody else 1):
+    for iteration in range(Shape.of(plan).iterations if multibody else 1):
         if iteration:
             hip = tuple(_times(rows, first, coefficients) for rows in (b0, b1, b2))
             if lateral is None:
