@@ -4,13 +4,14 @@ The contact schedule with room (SPEC 16, ``timing.contact_overlap_s``).
 The stepping foot lifts its heel ``overlap`` after the swing starts and is flat ``overlap``
 before its window ends, so the rear heel lifts after the front heel strikes and the front foot
 is flat before the rear toe leaves: the support never pinches to one edge of one foot. With 0
-the walk is the paper's, sample for sample as it was planned before the overlap existed.
+the walk is the paper's (with the paper's landing, swing.landing_height_m 0: PAPER_SCHEDULE),
+sample for sample as it was planned before the overlap existed.
 """
 
 from pathlib import Path
 
 from biped_gait_planner.core.errors import PlanningError
-from biped_gait_planner.core.params import load_params
+from biped_gait_planner.core.params import load_params, PAPER_SCHEDULE
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.stability import contact_points, support
 from biped_gait_planner.core.walk import BoundaryState
@@ -28,12 +29,14 @@ CASES = {'sagittal': ['walk.lateral:=false'],
 OVERLAP_S = 0.02   # the default
 
 
-#: The paper's walks touch the edge of the support: planned as before the gate, 5 mm outside.
-PAPER_GATE = 'zmp.min_margin_m:=-0.005'
+#: The paper's walks touch the edge of the support: planned as before the gate, 5 mm outside,
+#: and their swings land as the paper's (core.params.PAPER_SCHEDULE).
+PAPER_ARGS = [f'{name}:={value}' for name, value in PAPER_SCHEDULE.items()
+              if name != 'timing.contact_overlap_s']
 
 
 def _params(overlap_s, *overrides):
-    gate = [PAPER_GATE] if overlap_s == 0.0 else []
+    gate = PAPER_ARGS if overlap_s == 0.0 else []
     return load_params(str(TABLE1), [f'timing.contact_overlap_s:={overlap_s}', *gate,
                                      *overrides])
 

@@ -87,6 +87,20 @@ def test_feedforward_lets_softer_servos_track_the_plan():
     assert 3.0 * on.base_z_error_m < off.base_z_error_m
 
 
+def test_without_feedforward_the_default_walk_still_walks():
+    """Servos that take positions only: the stance legs sag a few mm under their load."""
+    report = simulate_3d(plan_walk(GaitParams()), SimSettings(feedforward=False))
+    print(f'[simulate3d] feedforward off: {report.describe()}')
+    assert not report.fell, f'{report.fall_reason} at {report.fall_time_s} s'
+    assert report.simulated_until_s >= report.walk_duration_s
+    assert max(report.base_x_error_m, report.base_y_error_m) < 0.06
+    # the paper's swing skims the floor before heel strike: the sagging leg lands early,
+    # sliding, the robot hops and falls within the first steps
+    paper = plan_walk(GaitParams().with_overrides({'swing.landing_height_m': 0.0}))
+    skims = simulate_3d(paper, SimSettings(feedforward=False))
+    assert skims.fell and skims.fall_time_s < 5.0
+
+
 def test_stairs_of_4_by_4_cm_in_3d():
     _walked(simulate_3d(plan_walk(GaitParams().with_overrides(LATERAL | STAIRS)), SimSettings()),
             'stairs')

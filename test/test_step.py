@@ -1,6 +1,7 @@
 """One walking step: knots, methods, boundaries, contact models (SPEC 3-5)."""
 
 from biped_gait_planner.core import interpolation as ip
+from biped_gait_planner.core.errors import ParameterError
 from biped_gait_planner.core.params import GaitParams, PAPER_SCHEDULE
 from biped_gait_planner.core.step import foot_geometry, plan_step
 import numpy as np
@@ -143,3 +144,44 @@ def test_periodic_hip_knots_and_periodicity():
         np.testing.assert_allclose(x(t + 0.9, n) - x(t, n), [0.25, 0, 0][n], atol=1e-9)
         np.testing.assert_allclose(z(t + 0.9, n), z(t, n), atol=1e-9)
     assert abs(z(0.525, 1)) < 1e-9           # H_hmax in the middle of single support
+
+
+def _heel_before_strike(landing_height_m, taus_s):
+    """Return the heel's height and its x from the strike x, ``taus_s`` before a heel strike."""
+    from biped_gait_planner.core.planner import plan_walk
+    params = GaitParams().with_overrides({'walk.lateral': False,
+                                          'swing.landing_height_m': landing_height_m})
+    plan = plan_walk(params)
+    g, s, foot = foot_geometry(params), 2, plan.swing_feet[2]
+    strike_s = plan.swing_start_s[s] + params.timing.step_period_s
+    pos = plan.positions(strike_s - np.append(taus_s, 0.0))[:, 3 * foot:3 * foot + 3]
+    heel_x, heel_z = g.heel(pos[:, 0], pos[:, 1], pos[:, 2])
+    return plan, strike_s, pos, heel_z[:-1], heel_x[:-1] - heel_x[-1]
+
+
+def test_the_swing_comes_down_onto_its_heel_not_along_the_ground():
+    taus = np.array([0.02, 0.04, 0.06, 0.08])
+    # The paper's swing skims: 80 ms before heel strike its heel is half a millimetre up and
+    # still 3 mm behind, so a leg sagging 2 mm under its load lands 0.1 s early, sliding.
+    *_, paper_z, paper_x = _heel_before_strike(0.0, taus)
+    assert paper_z.max() < 0.001 and paper_x.min() < -0.002
+    plan, strike_s, pos, heel_z, heel_x = _heel_before_strike(0.02, taus)
+    landing = plan.params.swing
+    # the ankle passes landing_height_m right above its heel-strike pose, landing_time_s before
+    np.testing.assert_allclose(pos[-2, :2], pos[-1, :2] + [0.0, landing.landing_height_m],
+                               atol=1e-12)
+    assert taus[-1] == landing.landing_time_s
+    assert heel_z[1] > 0.003 and heel_z[2] > 0.01      # 40 and 60 ms before: well above
+    assert np.abs(heel_x).max() < 0.001                 # coming down, not along
+
+
+def test_landing_rules_name_the_parameter():
+    with pytest.raises(ParameterError, match=r'swing.landing_time_s = 0.4: must lie in \(0, '
+                                             r'timing.step_period_s - timing.apex_time_s\)'):
+        GaitParams().with_overrides({'swing.landing_time_s': 0.4})
+    with pytest.raises(ParameterError, match=r'swing.landing_height_m = 0.03: must be < '
+                                             r'swing.apex_height_m'):
+        GaitParams().with_overrides({'swing.landing_height_m': 0.03,
+                                     'swing.apex_height_m': 0.12})
+    assert GaitParams().with_overrides({'swing.landing_height_m': 0.0,
+                                        'swing.landing_time_s': 5.0}).swing.landing_time_s == 5.0

@@ -30,7 +30,7 @@ MAX_STEPS = 10000
 _LOW_INCLUDED = ('terrain.stair_height_m', 'terrain.clearance_m', 'zmp.margin_m',
                  'foot.toe_off_angle_rad', 'foot.heel_strike_angle_rad',
                  'stream.rate_hz', 'record.tail_s', 'zmp.margin_y_m', 'timing.contact_overlap_s',
-                 'zmp.min_margin_m')
+                 'zmp.min_margin_m', 'swing.landing_height_m')
 
 REALTIME_PRIORITY = 'stream.realtime_priority'
 MAX_BAG_BYTES = 'record.max_bag_bytes'
@@ -96,6 +96,11 @@ class Swing:
     apex_x_m: float = _p(0.24, 'apex x of the swing ankle from the start of the swing', 'L_ao',
                          'm', 0.0)
     apex_height_m: float = _p(0.12, 'apex height of the swing ankle', 'H_ao', 'm', 0.0)
+    landing_height_m: float = _p(0.02, 'the swing ankle passes this high right above its '
+                                 'heel-strike pose, swing.landing_time_s before heel strike: '
+                                 'the foot comes down steeply, not skimming the ground (0: '
+                                 'the paper)', unit='m', low=0.0)
+    landing_time_s: float = _p(0.08, 'see swing.landing_height_m', unit='s', low=0.0)
 
 
 @dataclass(frozen=True)
@@ -445,6 +450,14 @@ def validate(params: GaitParams) -> None:
     _check(swing.apex_height_m > max(z_b, z_f), 'swing.apex_height_m', swing.apex_height_m,
            f'must be above both contact ankle heights ({z_b:.6g} at toe-off, {z_f:.6g} at '
            f'heel strike)')
+    if swing.landing_height_m > 0.0:
+        late = t.step_period_s - t.apex_time_s
+        _check(0.0 < swing.landing_time_s < late, 'swing.landing_time_s', swing.landing_time_s,
+               f'must lie in (0, timing.step_period_s - timing.apex_time_s) = (0, {late:g}) '
+               f'with swing.landing_height_m > 0')
+        _check(z_f + swing.landing_height_m < swing.apex_height_m, 'swing.landing_height_m',
+               swing.landing_height_m, f'must be < swing.apex_height_m - the heel-strike ankle '
+               f'height ({swing.apex_height_m - z_f:.6g})')
     for name, value in (('hip.liftoff_offset_m', hip.liftoff_offset_m),
                         ('hip.touchdown_offset_m', hip.touchdown_offset_m)):
         # hip.mode zmp does not use the offsets: any positive value is accepted there
@@ -502,7 +515,8 @@ def parse_override(text: str):
 
 #: The paper's contact schedule (no overlap), whose support pinches to one edge at each contact
 #: change: its walks are planned with the ZMP allowed 5 mm outside, as before the overlap.
-PAPER_SCHEDULE = {'timing.contact_overlap_s': 0.0, 'zmp.min_margin_m': -0.005}
+PAPER_SCHEDULE = {'timing.contact_overlap_s': 0.0, 'swing.landing_height_m': 0.0,
+                  'zmp.min_margin_m': -0.005}
 #: Parameters of earlier releases: old name -> (new name, the new value of the old one).
 RENAMED = {'zmp.tolerance_m': ('zmp.min_margin_m', lambda value: -value)}
 

@@ -17,6 +17,9 @@ from . import interpolation as ip
 from .errors import PlanningError
 from .foot import FootGeometry, Pivot, rotate
 from .footsteps import StepRules
+
+#: An in-air knot closer than this (s) before the landing knot drops the landing knot.
+MIN_VIA_GAP_S = 0.02
 from .params import GaitParams
 from .phases import StepTimes
 
@@ -75,6 +78,22 @@ def foot_angles(params: GaitParams, swing_m: float) -> Tuple[float, float]:
     return f.toe_off_angle_rad * scale, f.heel_strike_angle_rad * scale
 
 
+def _landing_knot(params: GaitParams, strike_s: float, ankle_strike) -> tuple:
+    """
+    Return the landing knot (t, x, z) of a swing, or None (``swing.landing_height_m`` 0).
+
+    ``swing.landing_height_m`` right above the heel-strike ankle, ``swing.landing_time_s``
+    before heel strike (``strike_s``): the heel comes down onto the ground rather than along
+    it, so a leg that sags a few millimetres under its load lands a few milliseconds early
+    instead of skimming the floor for a tenth of a second.
+    """
+    s = params.swing
+    if s.landing_height_m <= 0.0:
+        return None
+    return (strike_s - s.landing_time_s, float(ankle_strike[0]),
+            float(ankle_strike[1]) + s.landing_height_m)
+
+
 def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: float,
                 apex_z_m: float, step: int = 1, via=()) -> SwingKnots:
     """
@@ -114,6 +133,9 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
                                 f'between toe-off ({a_b[0]:.4f} m) and heel strike '
                                 f'({a_f[0]:.4f} m)', name='swing.apex_x_m', step=step)
         extra.append((float(np.interp(x, xs, times[1:4])), float(x), float(z)))
+    landing = _landing_knot(params, times[3], a_f)
+    if landing is not None and all(v[0] < landing[0] - MIN_VIA_GAP_S for v in extra):
+        extra.append(landing)   # (an obstacle's knot nearer the landing keeps its place)
     return SwingKnots(
         times_s=times,
         x_m=(a0[0], a_b[0], apex_x_m, a_f[0], a_e[0]),
@@ -181,6 +203,12 @@ def _at_rest(k: SwingKnots, channels) -> tuple:
     return tuple(out)
 
 
+def _obstacle_knots(params: GaitParams, k: SwingKnots) -> tuple:
+    """Return the in-air knots of ``k`` other than its landing knot."""
+    landing = _landing_knot(params, k.times_s[3], (k.x_m[3], k.z_m[3]))
+    return tuple(v for v in k.via if landing is None or v != landing)
+
+
 def swing_trajectory(params: GaitParams, k: SwingKnots) -> SwingTrajectory:
     """Interpolate one swing with the method and contact model of ``params``."""
     walk = params.walk
@@ -208,8 +236,8 @@ def swing_trajectory(params: GaitParams, k: SwingKnots) -> SwingTrajectory:
             swing = ip.c2_spline(seg_t, seg_y, [(1, b[1]), (2, b[2])], [(1, f[1]), (2, f[2])])
         else:
             v = ip.heuristic_velocities(seg_t, seg_y)
-            if walk.method == 1 and not k.via:
-                v[1] = via_m
+            if walk.method == 1 and not _obstacle_knots(params, k):
+                v[seg_t.index(times[2])] = via_m   # the given apex velocity
             swing = ip.hermite(seg_t, seg_y, [b[1]] + list(v[1:-1]) + [f[1]])
         channels.append(ip.concatenate([
             ip.hermite([t_0, t_d], [toe_0[axis][0], b[0]], [toe_0[axis][1], b[1]]),

@@ -232,14 +232,15 @@ def _swing_key(params):
     """
     Return the parameters a swing and its level-ground clearance report depend on.
 
-    :func:`swing_knots` reads ``timing`` and ``foot`` (the apex comes in as numbers),
-    :func:`swing_trajectory` the ``walk`` interpolation and contact model, and
-    :func:`_check_swing` on level ground (no boxes, zero height) the ``foot`` geometry and
-    ``walk.contact``. Hip, step, swing, leg, terrain and the step count do not enter.
+    :func:`swing_knots` reads ``timing``, ``foot`` and ``swing`` (the landing knot; the apex
+    comes in as numbers) and, for the foot angles of a short swing (:func:`~.step.foot_angles`),
+    ``step.length_m``; :func:`swing_trajectory` the ``walk`` interpolation and contact model,
+    and :func:`_check_swing` on level ground (no boxes, zero height) the ``foot`` geometry and
+    ``walk.contact``. Hip, leg, terrain and the step count do not enter.
     """
     walk = params.walk
-    return (params.timing, params.foot, walk.method, walk.boundary, walk.contact,
-            walk.via_velocities)
+    return (params.timing, params.foot, params.swing, params.step.length_m, walk.method,
+            walk.boundary, walk.contact, walk.via_velocities)
 
 
 def plan_swing(params, ground, footholds, s, geometry):
