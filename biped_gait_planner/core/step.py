@@ -17,11 +17,11 @@ from . import interpolation as ip
 from .errors import PlanningError
 from .foot import FootGeometry, Pivot, rotate
 from .footsteps import StepRules
+from .params import GaitParams
+from .phases import StepTimes
 
 #: An in-air knot closer than this (s) before the landing knot drops the landing knot.
 MIN_VIA_GAP_S = 0.02
-from .params import GaitParams
-from .phases import StepTimes
 
 
 def foot_geometry(params: GaitParams) -> FootGeometry:
