@@ -9,6 +9,7 @@ walk on the free planar robot.
 
 from biped_gait_planner.core.dynamics import Wrench, zmp_on_line
 from biped_gait_planner.core.errors import PlanningError
+from biped_gait_planner.core.footsteps import leaves_room
 from biped_gait_planner.core.params import GaitParams, PAPER_SCHEDULE
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.stability import contact_points, support
@@ -169,32 +170,43 @@ def test_mujoco_shows_the_papers_offsets_walk_falls():
     assert report.fell and report.fall_time_s < 6.45, report.describe()
 
 
-@pytest.mark.parametrize('goal_m, smallest_feasible', [(0.32, False), (0.35, False),
-                                                       (0.5, True)])
-def test_a_short_walk_whose_equal_steps_leave_no_double_support_takes_a_longer_step(
-        goal_m, smallest_feasible):
-    # Steps about as long as the feet (heel + toe = 0.16 m) leave a double support of a few mm
-    # to carry the stop: the smallest count (2 steps) is infeasible; one step fewer, longer
-    # (within step.max_length_m), is tried first, and is feasible.
-    params = SAGITTAL
-    smallest = plan_walk(params.with_overrides({'walk.allow_infeasible': True}),
-                         goal_x_m=goal_m)
-    assert smallest.num_steps == 2 and (smallest.infeasibility is None) == smallest_feasible
-    plan = plan_walk(params, goal_x_m=goal_m)
+def _clear_of_the_pinch(plan):
+    """Return whether no step of ``plan`` is within PINCH_ROOM_M of heel + toe long."""
+    x = [f.x_m for f in plan.footholds[1:]]
+    return all(leaves_room(b - a, 0.16) for a, b in zip(x, x[1:]))
+
+
+def test_steps_about_as_long_as_the_feet_leave_the_double_support_no_room():
+    # Two steps of 0.16 m (heel + toe): the rear toe meets the front heel, the double support
+    # is a few mm long, and the ZMP cannot cross it with its margin.
+    pinched = plan_walk(SAGITTAL.with_overrides({'step.length_m': 0.16, 'walk.num_steps': 2,
+                                                 'walk.allow_infeasible': True}))
+    assert pinched.infeasibility is not None and 'double support' in pinched.infeasibility
+    assert not _clear_of_the_pinch(pinched)
+
+
+@pytest.mark.parametrize('goal_m', [0.32, 0.35, 0.5])
+def test_a_short_walk_takes_steps_clear_of_the_pinch(goal_m):
+    # 0.32 and 0.35 m in two equal steps would pinch: one step is set just longer than the
+    # pinch and the other shorter; 0.5 m in two equal steps is clear already
+    plan = plan_walk(SAGITTAL, goal_x_m=goal_m)
     assert plan.infeasibility is None and abs(plan.footholds[-1].x_m - goal_m) < 1e-12
-    assert plan.num_steps == (2 if smallest_feasible else 1)
+    assert _clear_of_the_pinch(plan) and plan.num_steps == 2
     assert _exact_zmp_outside(plan)[0] <= TOLERANCE_M
 
 
-def test_a_short_takeover_goal_takes_one_longer_step():
+def test_a_short_takeover_goal_takes_steps_clear_of_the_pinch():
     old = plan_walk(SAGITTAL, goal_x_m=6.0)
     state = old.boundary_state(old.swing_start_s[3])
-    goal_m = state.front.x_m + 0.32  # two equal steps of 0.16 m: infeasible; one of 0.32 m
+    goal_m = state.front.x_m + 0.32  # two equal steps of 0.16 m would pinch
     plan = plan_walk(SAGITTAL, goal_x_m=goal_m, start=state)
-    assert plan.num_steps == 1 and plan.infeasibility is None
+    assert plan.infeasibility is None and _clear_of_the_pinch(plan)
     assert _exact_zmp_outside(plan)[0] <= TOLERANCE_M
 
 
-def test_a_walk_that_no_step_count_makes_feasible_names_the_first_error():
-    with pytest.raises(PlanningError, match='step 2: ZMP .* double support'):
-        plan_walk(SAGITTAL, goal_x_m=0.15)
+def test_a_walk_that_no_steps_make_feasible_names_the_first_error():
+    # 5 cm from standing: the sagittal robot has no lead-in to bring its ZMP over the stance
+    # foot in time, with any of the step sequences tried
+    with pytest.raises(PlanningError, match=r'step 1: ZMP only [\d.]+ mm inside the front end '
+                                            r'of the single support'):
+        plan_walk(SAGITTAL, goal_x_m=0.05)

@@ -255,9 +255,6 @@ def test_a_step_shorter_than_the_foot_angles_allow_rolls_the_foot_less():
     assert plan.feasibility.reason is None and plan.min_margin_m >= 0.01
     pitch = plan.sample(plan.grid(200.0), efforts=False).position[:, 2]  # left foot pitch
     assert 0.01 < pitch.max() < 0.5 * 0.05 / 0.09
-    # the sagittal robot's start has no lead-in: so short a walk leaves its ZMP no margin
-    with pytest.raises(PlanningError, match=r'step 1: ZMP only [\d.]+ mm inside'):
-        plan_walk(SAGITTAL, goal_x_m=0.05)
 
 
 def test_positions_and_paths_are_the_sampled_positions():

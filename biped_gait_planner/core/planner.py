@@ -47,9 +47,11 @@ STOP_SETTLE_S = 0.5
 KEEP_CHECK_SAMPLES = 4000
 # A walk to a goal of at most this many steps whose plan is infeasible is planned again with
 # one step fewer (longer, within step.max_length_m), then up to EXTRA_STEPS more (shorter)
-# steps: a short walk's equal steps can be about as long as the feet (heel + toe), which
-# leaves the double support too thin to carry the ZMP with its margin.
-RETRY_MAX_STEPS = 8
+# steps (:func:`_step_choices`): other steps move every contact change, and a walk that missed
+# the margin by a fraction of a millimetre keeps it with them (of 130 random requests with the
+# bench's parameter changes, one: 9.9 mm in its last double support). Longer walks are refused
+# at once: a plan of more steps costs a second or more.
+RETRY_MAX_STEPS = 40
 EXTRA_STEPS = 2
 #: At most this many step sequences are planned before a walk to a goal is refused.
 MAX_TRIES = 4
