@@ -142,29 +142,55 @@ def test_the_support_never_pinches_to_one_edge(overlapped):
     assert _shared_support_m(paper).min() < 1e-5   # it pinches
 
 
-@pytest.mark.parametrize('lateral', [False, True])
-def test_the_exact_zmp_keeps_15_mm_inside_the_support_at_every_sample(lateral):
+def _exact_margin_m(plan):
     """
-    By MuJoCo inverse dynamics of the URDF, at 1 kHz, start and stop included.
+    Return the exact ZMP's distance inside the support at every 1 kHz sample of ``plan``.
 
-    The sagittal walk on its support line, the 3D walk in its support polygon (x and y).
-    With the paper's schedule the same walks touch the edge at every contact change.
+    MuJoCo inverse dynamics of the URDF; the sagittal walk on its support line, the 3D walk
+    in its support polygon (x and y).
     """
     from biped_gait_planner.core.lateral import polygon_outside
     from biped_gait_planner.sim.inverse import exact_zmp_on_support, exact_zmp_xy
+    t = plan.grid(1000.0)
+    t = t[t <= plan.duration_s]
+    s = plan.sample(t)
+    points = contact_points(plan, t, s.position)
+    if plan.lateral is not None:
+        return -polygon_outside(plan, points, s.position, *exact_zmp_xy(plan, t))
+    return support(points).distance(exact_zmp_on_support(plan, t))
 
-    def margin(plan):
-        t = plan.grid(1000.0)
-        t = t[t <= plan.duration_s]
-        s = plan.sample(t)
-        points = contact_points(plan, t, s.position)
-        if lateral:
-            return -polygon_outside(plan, points, s.position, *exact_zmp_xy(plan, t))
-        return support(points).distance(exact_zmp_on_support(plan, t))
 
+@pytest.mark.parametrize('lateral', [False, True])
+def test_the_exact_zmp_keeps_15_mm_inside_the_support_at_every_sample(lateral):
+    """Start and stop included; with the paper's schedule the same walks touch the edge."""
     flag = f'walk.lateral:={str(lateral).lower()}'
-    assert margin(plan_walk(_params(OVERLAP_S, flag))).min() >= 0.015
-    assert margin(plan_walk(_params(0.0, flag))).min() < 0.003
+    assert _exact_margin_m(plan_walk(_params(OVERLAP_S, flag))).min() >= 0.015
+    assert _exact_margin_m(plan_walk(_params(0.0, flag))).min() < 0.003
+
+
+#: The other walks of the third release's contract (3D, Table I, 6 steps).
+ROOM_CASES = {
+    'method 2': ['walk.method:=2'],
+    'stairs 4 x 4 cm': ['terrain.type:=stairs', 'terrain.num_stairs:=4',
+                        'terrain.stair_height_m:=0.04'],
+    'rough': ['terrain.type:=rough',
+              'terrain.foothold_heights_m:=[0.0,0.0,0.01,-0.01,0.015,0.0,0.005,0.0]',
+              'terrain.foothold_slopes_rad:=[0.0,0.0,0.05,-0.05,0.0,0.03,0.0,0.0]'],
+    'box 5 cm': ['terrain.type:=obstacles', 'terrain.obstacles_m:=[0.6,0.05,0.05]'],
+}
+
+
+@pytest.mark.parametrize('name', sorted(ROOM_CASES) + ['takeover'])
+def test_every_walk_of_the_contract_keeps_15_mm(name):
+    if name == 'takeover':
+        first = plan_walk(_params(OVERLAP_S, 'walk.num_steps:=10'))
+        state = first.boundary_state(3.0)
+        plan = plan_walk(first.params, goal_x_m=state.rear.x_m + 2.0, start=state)
+    else:
+        plan = plan_walk(_params(OVERLAP_S, 'walk.num_steps:=6', *ROOM_CASES[name]))
+    margin = _exact_margin_m(plan)
+    print(f'[contact overlap] {name}: exact margin {1e3 * margin.min():.1f} mm')
+    assert margin.min() >= 0.015
 
 
 def test_a_takeover_inherits_the_front_foot_s_flat_time(overlapped):
