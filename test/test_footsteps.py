@@ -2,6 +2,7 @@
 
 import random
 
+from biped_gait_planner.core.errors import PlanningError
 from biped_gait_planner.core.footsteps import (leaves_room, PINCH_ROOM_M, step_sequences,
                                                StepRules)
 from biped_gait_planner.core.params import GaitParams
@@ -74,3 +75,11 @@ def test_short_takeovers_plan_steps_with_room(running, boundary_s, ahead_m):
     x = [f.x_m for f in plan.footholds[1:]]
     assert x[-1] == pytest.approx(state.rear.x_m + ahead_m)
     assert all(leaves_room(b - a, RULES.pinch_m) for a, b in zip(x, x[1:]))
+
+
+def test_a_refused_goal_names_the_preferred_steps_failure():
+    # The paper's offsets hip leaves the support with the equal steps of 0.25 m; the other
+    # steps tried are out of the legs' reach (a 0.297 m step), which is not why it is refused.
+    params = PARAMS.with_overrides({'walk.lateral': False, 'hip.mode': 'offsets'})
+    with pytest.raises(PlanningError, match=r'step 2: ZMP .* ahead of the front end'):
+        plan_walk(params, goal_x_m=1.0)

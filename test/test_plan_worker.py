@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 READY_S = 120.0
+#: Sagittal: its shortest walks from rest are refused (a 5 cm step: the single support margin).
+SAGITTAL = GaitParams().with_overrides({'walk.lateral': False})
 
 
 class _Log:
@@ -76,9 +78,9 @@ def test_errors_cross_with_their_fields(worker):
     assert exc.value.name == 'goal_x_m' and exc.value.value == 0.5
     assert 'ahead of the start x' in exc.value.rule
     with pytest.raises(PlanningError) as here:
-        plan_walk(GaitParams(), start_x_m=0.0, goal_x_m=0.15)
+        plan_walk(SAGITTAL, start_x_m=0.0, goal_x_m=0.05)
     with pytest.raises(PlanningError) as there:
-        worker.plan(GaitParams(), start_x_m=0.0, goal_x_m=0.15)
+        worker.plan(SAGITTAL, start_x_m=0.0, goal_x_m=0.05)
     assert str(there.value) == str(here.value) and 'ZMP' in str(there.value)
     assert (there.value.name, there.value.step, there.value.time_s) == (
         here.value.name, here.value.step, here.value.time_s)

@@ -197,6 +197,11 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
             return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin, steps)
         except PlanningError as exc:
             first_error = first_error or exc
+        except ParameterError:
+            # Other steps than the preferred ones that the legs cannot reach: the preferred
+            # steps' failure is the one to report.
+            if first_error is None:
+                raise
     raise first_error
 
 
