@@ -282,7 +282,7 @@ def test_verify_rejects_an_off_grid_stamp(tmp_path, plan):
 
 
 def test_verify_fails_a_bag_of_another_walk(tmp_path, plan):
-    other = plan_walk(plan.params.with_overrides({'swing.apex_height_m': 0.1}))
+    other = plan_walk(plan.params.with_overrides({'swing.apex_height_m': 0.14}))
     bag, _ = record_walk(tmp_path, plan, custom={
         KEY_REQUEST: json.dumps(other.request)})  # JSON is YAML too
     result = verify_bag(bag)

@@ -27,6 +27,11 @@ CASES = {'sagittal': ['walk.lateral:=false'],
          'sagittal_method2': ['walk.lateral:=false', 'walk.method:=2'],
          'lateral': ['walk.lateral:=true']}
 OVERLAP_S = 0.02   # the default
+#: The golden walks were made on another machine: there the old code's sagittal hip differs
+#: from its own walks here by up to 2.1e-14 m (2.1e-12 m/s^2), the linear algebra's kernels
+#: summing in another order. Made here by the old code, they are equal bit for bit to this
+#: code's (checked when the file was last made); across machines they agree to this (m, rad).
+GOLDEN_ATOL = 1e-10
 
 
 #: The paper's walks touch the edge of the support: planned as before the gate, 5 mm outside,
@@ -64,7 +69,8 @@ def test_no_overlap_is_the_walk_planned_before_the_overlap_existed(name):
             continue
         got = getattr(s, field)
         got = got[:, columns] if field in ('position', 'velocity', 'acceleration') else got
-        np.testing.assert_array_equal(got, golden[name + '_' + field], err_msg=field)
+        np.testing.assert_allclose(got, golden[name + '_' + field], rtol=0.0,
+                                   atol=GOLDEN_ATOL, err_msg=field)
 
 
 @pytest.fixture(scope='module')

@@ -41,13 +41,16 @@ def _distance_to_box(sx, sz, x0, x1, top):
     return np.where((dx == 0.0) & (dz == 0.0), -1.0, np.hypot(dx, dz))
 
 
-#: Every 4 cm from 30 cm ahead of the standing feet to past the last foothold of Table I.
-POSITIONS_M = [round(0.30 + 0.04 * i, 2) for i in range(31)]
+#: Every 4 cm from 22 cm ahead of the standing feet (a 10 cm gap to their toes) to past the
+#: last foothold of Table I; the 3D walk near the start, where the steps before the box are
+#: the shortest, and at every 12 cm.
+POSITIONS_M = [(False, round(0.22 + 0.04 * i, 2)) for i in range(33)] + [
+    (True, x) for x in (0.20, 0.24, 0.28, 0.30, 0.48, 0.60, 0.72, 0.84, 0.96, 1.08, 1.20)]
 
 
-@pytest.mark.parametrize('x0_m', POSITIONS_M)
-def test_a_5cm_box_is_stepped_over_with_clearance(x0_m):
-    plan = _box_walk(x0_m)
+@pytest.mark.parametrize('lateral,x0_m', POSITIONS_M)
+def test_a_5cm_box_is_stepped_over_with_clearance(lateral, x0_m):
+    plan = _box_walk(x0_m, **{'walk.lateral': lateral})
     x1 = x0_m + 0.05
     g = foot_geometry(plan.params)
     for f in plan.footholds:   # no foot stands on the box or within the clearance

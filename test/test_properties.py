@@ -48,7 +48,9 @@ def valid(draw):
     # Shorter double supports and periods are mostly refused (the ZMP leaves the feet).
     ds = f(st.floats(0.12, 0.25))
     period = f(st.floats(max(0.9, ds + 0.5), 1.4))
-    length = f(st.floats(0.15, 0.32))
+    # Steps of heel + toe +- footsteps.PINCH_ROOM_M (0.11-0.21 m) leave the double support no
+    # room: a walk of walk.num_steps such steps is refused (a goal is walked with other steps).
+    length = f(st.floats(0.21, 0.32))
     hip_min = f(st.floats(0.55, 0.6))
     return {
         'timing.double_support_s': ds, 'timing.step_period_s': period,
@@ -57,7 +59,8 @@ def valid(draw):
         'foot.heel_strike_angle_rad': f(st.floats(0.0, 0.7)),
         'step.length_m': length,
         'swing.apex_x_m': f(st.floats(0.35, 0.65)) * 2.0 * length,
-        'swing.apex_height_m': f(st.floats(0.11, 0.2)),
+        # above the heel-strike ankle (0.10 m) + swing.landing_height_m (0.02 m)
+        'swing.apex_height_m': f(st.floats(0.125, 0.2)),
         'hip.liftoff_offset_m': f(st.floats(0.02, 0.1)),
         'hip.touchdown_offset_m': f(st.floats(0.02, 0.1)),
         'hip.min_height_m': hip_min,

@@ -46,11 +46,9 @@ STOP_SETTLE_S = 0.5
 #: a 500-step walk's would hold 30 MB for as long as the plan lives.
 KEEP_CHECK_SAMPLES = 4000
 # A walk to a goal of at most this many steps whose plan is infeasible is planned again with
-# one step fewer (longer, within step.max_length_m), then up to EXTRA_STEPS more (shorter)
-# steps (:func:`_step_choices`): other steps move every contact change, and a walk that missed
-# the margin by a fraction of a millimetre keeps it with them (of 130 random requests with the
-# bench's parameter changes, one: 9.9 mm in its last double support). Longer walks are refused
-# at once: a plan of more steps costs a second or more.
+# one step fewer (longer, within step.max_length_m), then up to EXTRA_STEPS more (shorter):
+# other steps move every contact change (:func:`_step_choices`; one of 130 random requests
+# missed the margin by 0.1 mm with its first steps). Longer walks are refused at once.
 RETRY_MAX_STEPS = 40
 EXTRA_STEPS = 2
 #: At most this many step sequences are planned before a walk to a goal is refused.
@@ -192,14 +190,15 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
                                         'hip.touchdown_offset_m': result.touchdown_offset_m})
         initial_margin = result.initial_margin_m
     first_error = None
-    for steps in _step_choices(params, goal_x_m, start_x_m, start):
+    choices = _step_choices(params, goal_x_m, start_x_m, start)
+    if params.terrain.type == 'obstacles' and params.terrain.obstacles_m:
+        choices = _box_choices(params, goal_x_m, start_x_m, start, choices[0])[:2 * MAX_TRIES]
+    for steps in choices:
         try:
             return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin, steps)
         except PlanningError as exc:
             first_error = first_error or exc
-        except ParameterError:
-            # Other steps than the preferred ones that the legs cannot reach: the preferred
-            # steps' failure is the one to report.
+        except ParameterError:   # other steps than the preferred ones the legs cannot reach
             if first_error is None:
                 raise
     raise first_error
@@ -209,11 +208,9 @@ def _step_choices(params, goal_x_m, start_x_m, start) -> list:
     """
     Return the step lengths to try, best first (:mod:`.footsteps`).
 
-    No goal: ``walk.num_steps`` steps of ``step.length_m``. A goal: the smallest count of
-    steps <= ``step.length_m``; for a walk of at most RETRY_MAX_STEPS steps also one step
-    fewer (longer, within ``step.max_length_m``) and up to EXTRA_STEPS more; of those, the
-    sequences that leave the double supports and swings room, at most MAX_TRIES of them,
-    or the equal steps of the smallest count when none does (its failure is reported).
+    No goal: ``walk.num_steps`` of ``step.length_m``. A goal: the smallest count of steps
+    <= ``step.length_m``, for RETRY_MAX_STEPS steps at most also one fewer and EXTRA_STEPS
+    more; the sequences clear of the pinch, MAX_TRIES at most, else the smallest count's.
     """
     if goal_x_m is None:
         return [(params.step.length_m,) * params.walk.num_steps]
@@ -228,6 +225,17 @@ def _step_choices(params, goal_x_m, start_x_m, start) -> list:
     distance = goal_x_m - front_x
     choices = step_sequences(distance, StepRules.of(params), counts)[:MAX_TRIES]
     return choices or [(distance / count,) * count if count else ()]
+
+
+def _box_choices(params, goal_x_m, start_x_m, start, steps_m) -> list:
+    """Return the steps of ``steps_m``'s walk moved off the boxes (:func:`place_footholds`)."""
+    ground = Ground(params.terrain, start_x_m if start is None else start.origin_x_m,
+                    params.step.length_m)
+    front_x, g = (start_x_m if start is None else start.front.x_m), foot_geometry(params)
+    return [tuple(np.diff([front_x] + xs).tolist()) for xs in place_footholds(
+        front_x, front_x + sum(steps_m), params.step.length_m, ground.boxes(), g.heel_length_m,
+        g.toe_length_m, params.terrain.clearance_m, params.step.max_length_m,
+        goal_fixed=goal_x_m is not None)]
 
 
 def _step_count(params, goal_x_m, rest_x_m, start, length_m: float = None) -> int:
@@ -270,12 +278,6 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
     step = length if n == 0 else sum(steps_m) / n
     footholds = [rear, front]
     landings = (front_x + np.cumsum(steps_m)).tolist()
-    if len(ground.boxes()):
-        landings = place_footholds(front_x, front_x + sum(steps_m), length, ground.boxes(),
-                                   geometry.heel_length_m, geometry.toe_length_m,
-                                   params.terrain.clearance_m, params.step.max_length_m,
-                                   goal_fixed=goal_x_m is not None)
-        n = len(landings)
     ground.require_footholds(first_index + n, first_index)
     for j, x in enumerate(landings, 1):
         h, q = ground.foothold(first_index + j, x)

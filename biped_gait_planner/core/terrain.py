@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import PlanningError
-from .footsteps import leaves_room
+from .footsteps import leaves_room, PINCH_ROOM_M
 from .params import Terrain
 
 
@@ -78,36 +78,70 @@ class Ground:
 
 
 #: Footholds next to a box keep this much more than terrain.clearance_m: the swing's toe
-#: lifts off and its heel comes down along curves, not straight up and down.
+#: lifts off and its heel comes down along curves, not straight up and down. Without it
+#: (:data:`CROSSING_SLACKS_M`, tried second) the plan's sole check alone keeps the clearance.
 CROSSING_SLACK_M = 0.015
-#: Shortest step placed before a box (a shorter one is merged into the step across it).
+CROSSING_SLACKS_M = (CROSSING_SLACK_M, 0.001)
+#: Steps before a box shorter than this are the last resort (a short step from rest leaves
+#: the single support little room: the swing foot leaves the floor at once).
 MIN_STEP_M = 0.10
+#: At most this many ways to approach each box are tried (best first).
+APPROACHES_PER_BOX = 3
 
 
 def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, max_step_m,
                     goal_fixed):
     """
-    Return the landing x of every step from ``front_x_m`` to the goal, off every box.
+    Return the ways to land every step from ``front_x_m`` to the goal off every box, best first.
 
     No foot may stand on a box or within ``clearance_m`` of it: an ankle must keep out of
-    (x_start - c - toe - s, x_end + c + heel + s), s = CROSSING_SLACK_M. Between such
-    intervals the footholds are spread evenly (:func:`_even`); each interval is crossed by one
-    step from its near end to its far end, which must be <= ``max_step_m`` (from the foothold
-    before when the near end is less than MIN_STEP_M from it). Unless ``goal_fixed`` (a goal
-    the hip must reach), the goal moves to whole steps of ``step_m`` past the last box crossed
-    (at least one); a fixed goal inside an interval is refused.
+    (x_start - c - toe - s, x_end + c + heel + s), the slack s each of CROSSING_SLACKS_M in
+    turn. Each interval is crossed by one step from the foothold before it to its far end,
+    <= ``max_step_m``; that foothold lies anywhere from the far end less ``max_step_m`` to the
+    near end, reached by equal steps (:func:`_approaches`: steps clear of the pinch of heel +
+    toe first, and near ``step_m``). After the last box the footholds are spread evenly
+    (:func:`_even`). Unless ``goal_fixed`` (a goal the hip must reach), the goal moves to
+    whole steps of ``step_m`` past the last box crossed (at least one); a fixed goal inside an
+    interval is refused.
+
+    Returns
+    -------
+    list of list of float
+        Landing x of each step: the best approach of every box, then the next best of one
+        box at a time; those with steps clear of the pinch and not short first, then those
+        of the first slack.
 
     Raises
     ------
     PlanningError
         Naming the box and why: the start stands on it, the goal is on it, or the step across
-        it is longer than ``max_step_m``.
+        it is longer than ``max_step_m`` (with the first slack).
 
     """
+    ranked, first_error = [], None
+    for order, slack in enumerate(CROSSING_SLACKS_M):
+        try:
+            ranked += [((kind, order), xs) for kind, xs in _placements(
+                front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, max_step_m,
+                goal_fixed, slack)]
+        except PlanningError as exc:
+            first_error = first_error or exc
+    if not ranked:
+        raise first_error
+    choices = []
+    for _, xs in sorted(ranked, key=lambda r: r[0]):
+        if xs not in choices:
+            choices.append(xs)
+    return choices
+
+
+def _placements(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, max_step_m,
+                goal_fixed, slack_m):
+    """Return :func:`place_footholds`' choices with the slack ``slack_m``, as (kind, xs)."""
     zones = []
     for k, (x0, x1, h) in sorted(enumerate(boxes, 1), key=lambda kb: kb[1][0]):
-        lo = x0 - clearance_m - toe_m - CROSSING_SLACK_M
-        hi = x1 + clearance_m + heel_m + CROSSING_SLACK_M
+        lo = x0 - clearance_m - toe_m - slack_m
+        hi = x1 + clearance_m + heel_m + slack_m
         if zones and lo < zones[-1][1]:
             zones[-1] = (zones[-1][0], max(hi, zones[-1][1]), zones[-1][2] + [k])
         else:
@@ -128,7 +162,7 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
 
     goal = goal_x_m
     for lo, hi, ks in zones:
-        if lo + CROSSING_SLACK_M < front_x_m < hi - CROSSING_SLACK_M:
+        if lo + slack_m < front_x_m < hi - slack_m:
             raise PlanningError('step 1: ' + too_near(
                 'foothold 0 (the feet standing)', front_x_m, ks,
                 f'a foot keeps terrain.clearance_m = {clearance_m:g} from a box'),
@@ -148,26 +182,72 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
         # A free goal ends whole steps past the last box: the last half step (the rear foot
         # coming beside) then does not cross it too, and no step is cut short.
         goal = crossed[-1] + step_m * max(1, round((goal - crossed[-1]) / step_m))
-    xs, anchor = [], front_x_m
-    for lo, hi, ks in zones:
-        if hi <= anchor or lo >= goal:
-            continue
+    ahead = [(lo, hi, ks) for lo, hi, ks in zones if hi > front_x_m and lo < goal]
+    # The approaches of each box depend only on where the box before is left (its far end).
+    options, landed = [], 0
+    for i, (lo, hi, ks) in enumerate(ahead):
+        anchor = front_x_m if i == 0 else ahead[i - 1][1]
         if hi - lo > max_step_m + 1e-12:
-            _too_long(len(xs) + 2, f'{name(ks)} cannot be stepped over: the step across it (box, '
+            _too_long(landed + 2, f'{name(ks)} cannot be stepped over: the step across it (box, '
                       f'2 x terrain.clearance_m and the foot) is', hi - lo, max_step_m)
-        if lo - anchor >= MIN_STEP_M:
-            xs += _even(anchor, lo, step_m, max_step_m, heel_m + toe_m)
-        elif hi - anchor > max_step_m + 1e-12:
-            _too_long(len(xs) + 1, f'{name(ks)} is too near the foothold at {anchor:.3f} m for a '
+        ways = _approaches(anchor, lo, hi, step_m, max_step_m, heel_m + toe_m)
+        if not ways:
+            _too_long(landed + 1, f'{name(ks)} is too near the foothold at {anchor:.3f} m for a '
                       f'step before it and too far for one across it:', hi - anchor, max_step_m)
-        xs.append(hi)
-        anchor = hi
-    if goal - anchor < MIN_STEP_M and xs:
-        xs[-1] = goal if goal > xs[-1] else xs[-1]
-        return xs
-    if goal <= anchor + 1e-12:
-        return xs
-    return xs + _even(anchor, goal, step_m, max_step_m, heel_m + toe_m)[:-1] + [goal]
+        options.append(ways)
+        landed += len(ways[0][1]) + 1
+    picks = [[0] * len(options)] + [[int(j == i) * r for j in range(len(options))]
+                                    for i in range(len(options))
+                                    for r in range(1, len(options[i]))]
+    out = []
+    for pick in picks:
+        xs, kind = [], 0
+        for ways, r, (lo, hi, ks) in zip(options, pick, ahead):
+            kind = max(kind, ways[r][0])
+            xs += list(ways[r][1]) + [hi]
+        anchor = ahead[-1][1] if ahead else front_x_m
+        if goal - anchor < MIN_STEP_M and xs:
+            xs[-1] = goal if goal > xs[-1] else xs[-1]
+        elif goal > anchor + 1e-12:
+            xs += _even(anchor, goal, step_m, max_step_m, heel_m + toe_m)[:-1] + [goal]
+        out.append((kind, xs))
+    return out
+
+
+def _approaches(anchor_m, lo_m, hi_m, step_m, max_step_m, pinch_m):
+    """
+    Return the footholds from ``anchor_m`` up to a box crossed from ``lo_m`` to ``hi_m``.
+
+    The last foothold before the box lies from ``hi_m - max_step_m`` to ``lo_m``; it is
+    reached by ``m`` equal steps (0: the box is crossed from ``anchor_m``). Best first: steps
+    clear of the pinch (:func:`~.footsteps.leaves_room`) and at least MIN_STEP_M long before
+    shorter ones, then the steps nearest ``step_m``; at most APPROACHES_PER_BOX of them, as
+    (kind, footholds): kind 0 clear and not short, 1 short, 2 in the pinch.
+    """
+    near, far = lo_m - anchor_m, max(hi_m - max_step_m, anchor_m) - anchor_m
+    ranked = []
+    if far <= 1e-12:
+        ranked.append(((0, 0.0, 0), ()))
+    for m in range(1, int(near / 1e-3) + 1 if near >= far - 1e-12 else 1):
+        # the length within [far, near] / m nearest step_m, clear of the pinch if it can be
+        lengths = [min(max(step_m, far / m), near / m)]
+        for edge in (pinch_m - PINCH_ROOM_M, pinch_m + PINCH_ROOM_M):
+            if far / m - 1e-12 <= edge <= near / m + 1e-12:
+                lengths.append(edge)
+        for s in lengths:
+            if s <= 1e-3:
+                continue
+            rank = (0 if leaves_room(s, pinch_m) and s >= MIN_STEP_M - 1e-12 else
+                    1 if leaves_room(s, pinch_m) else 2, abs(s - step_m), m)
+            ranked.append((rank, tuple(anchor_m + s * j for j in range(1, m + 1))))
+        if near / m < MIN_STEP_M / 2:
+            break
+    ranked.sort(key=lambda r: r[0])
+    out = []
+    for rank, xs in ranked:
+        if xs not in [o[1] for o in out]:
+            out.append((rank[0], xs))
+    return out[:APPROACHES_PER_BOX]
 
 
 def _foot_gap(x_m, box, heel_m, toe_m):
