@@ -11,6 +11,7 @@ from biped_gait_planner.core.errors import PlanningError
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.step import foot_geometry
+from biped_gait_planner.core.terrain import place_footholds
 import numpy as np
 import pytest
 
@@ -96,3 +97,25 @@ def test_every_sole_point_keeps_the_clearance_from_every_riser():
     for sx, sz in _sole_points(plan):
         for x, top in risers:
             assert _distance_to_box(sx, sz, x, x, top).min() >= CLEARANCE_M - 1e-6
+
+
+@pytest.mark.parametrize('x0_m', [round(0.20 + 0.02 * i, 2) for i in range(56)])
+def test_every_way_of_crossing_a_box_keeps_the_rules(x0_m):
+    # Each choice the planner may try: steps <= step.max_length_m, no foot on the box or
+    # within the clearance, the box crossed by one step, and the best choices first.
+    g = foot_geometry(SAGITTAL)
+    choices = place_footholds(0.0, 1.5, 0.25, [[x0_m, x0_m + 0.05, 0.05]], g.heel_length_m,
+                              g.toe_length_m, CLEARANCE_M, 0.35, goal_fixed=False)
+    assert len(choices) >= 2
+    for xs in choices:
+        steps = np.diff([0.0] + xs)
+        assert steps.min() > 0.0 and steps.max() <= 0.35 + 1e-9
+        for x in xs:
+            assert x + g.toe_length_m <= x0_m - CLEARANCE_M + 1e-9 or \
+                x - g.heel_length_m >= x0_m + 0.05 + CLEARANCE_M - 1e-9
+        assert sum(1 for a, b in zip([0.0] + xs, xs) if a < x0_m < b) == 1
+    best = np.diff([0.0] + choices[0])
+    # the steps before the box are clear of the pinch (heel + toe +- 5 cm) where they can be
+    before = best[:int(np.searchsorted(choices[0], x0_m))]
+    if x0_m >= 0.24:
+        assert all(abs(s - 0.16) >= 0.05 - 1e-9 for s in before), best

@@ -235,7 +235,7 @@ def _approaches(anchor_m, lo_m, hi_m, step_m, max_step_m, pinch_m):
             if far / m - 1e-12 <= edge <= near / m + 1e-12:
                 lengths.append(edge)
         for s in lengths:
-            if s <= 1e-3:
+            if s <= 1e-3 or s > max_step_m + 1e-12:
                 continue
             rank = (0 if leaves_room(s, pinch_m) and s >= MIN_STEP_M - 1e-12 else
                     1 if leaves_room(s, pinch_m) else 2, abs(s - step_m), m)
