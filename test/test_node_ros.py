@@ -180,8 +180,8 @@ def test_parameter_updates_rejected_with_reasons_and_accepted(running):
         n = len(trajectories)
         path = _plan(running, goal)
         assert len(path.poses) > 0
-            # a 44-step walk: its plan topics take about 1 s to make in the worker (more when busy)
-            assert wait_for(lambda: len(trajectories) > n, 30.0)
+        # a 44-step walk: its plan topics take about 1 s to make in the worker (more when busy)
+        assert wait_for(lambda: len(trajectories) > n, 30.0)
         last = trajectories[-1].points[-1].time_from_start
         duration = last.sec + last.nanosec * 1e-9
         assert abs(path.poses[-1].pose.position.x - goal) < 1e-6
