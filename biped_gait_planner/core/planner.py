@@ -150,8 +150,8 @@ def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
     return hip_x, hip_z, ip.constant(0.0, duration_s, 0.0)
 
 
-def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None,
-              start: BoundaryState = None) -> WalkPlan:
+def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None = None,
+              start: BoundaryState | None = None) -> WalkPlan:
     """
     Plan a walk that ends standing at rest with the hip at ``goal_x_m``.
 
@@ -201,7 +201,7 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float = None
         except ParameterError:   # other steps than the preferred ones the legs cannot reach
             if first_error is None:
                 raise
-    raise first_error
+    raise first_error  # type: ignore[misc]  # set: choices is never empty
 
 
 def _step_choices(params, goal_x_m, start_x_m, start) -> list:
@@ -238,7 +238,7 @@ def _box_choices(params, goal_x_m, start_x_m, start, steps_m) -> list:
         goal_fixed=goal_x_m is not None)]
 
 
-def _step_count(params, goal_x_m, rest_x_m, start, length_m: float = None) -> int:
+def _step_count(params, goal_x_m, rest_x_m, start, length_m: float | None = None) -> int:
     """Return the smallest step count to ``goal_x_m`` with steps <= ``step.length_m``."""
     length = params.step.length_m if length_m is None else length_m
     front_x = rest_x_m if start is None else start.front.x_m
@@ -366,11 +366,11 @@ class Feasibility:
     zmp_outside_m: float
     joint_clearance_rad: float
     joint_speed_ratio: float
-    reason: str = None
+    reason: str | None = None
     #: A 3D walk's largest distance of the ZMP y outside the lateral support, and of the ZMP
     #: (x, y) outside the support polygon (None: sagittal).
-    zmp_outside_y_m: float = None
-    zmp_outside_polygon_m: float = None
+    zmp_outside_y_m: float | None = None
+    zmp_outside_polygon_m: float | None = None
 
     @property
     def min_margin_m(self) -> float:
