@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import functools
 from pathlib import Path
 import sys
+from typing import Any
 import xml.etree.ElementTree as ElementTree
 
 from .errors import ParameterError
@@ -111,7 +112,8 @@ def read_urdf(path) -> BodyModel:
 
     """
     try:
-        root = ElementTree.parse(path).getroot()
+        # Any: a missing element or attribute raises below (AttributeError, TypeError)
+        root: Any = ElementTree.parse(path).getroot()
         links = []
         for name in LINKS:
             urdf_name = name if name == 'pelvis' else 'left_' + name

@@ -17,7 +17,7 @@ MuJoCo's inverse dynamics of the same URDF.
 
 from dataclasses import dataclass
 import functools
-from typing import Iterator
+from typing import Any, cast, Iterator, Tuple
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
@@ -37,7 +37,7 @@ class Joint3D:
     parent: str
     child: str
     origin_m: np.ndarray
-    axis: np.ndarray
+    axis: np.ndarray | None
     lower_rad: float = 0.0
     upper_rad: float = 0.0
     velocity_rad_s: float = 0.0
@@ -93,7 +93,8 @@ def read_urdf_3d(path) -> Robot3D:
 
     """
     try:
-        root = ElementTree.parse(path).getroot()
+        # Any: a missing element or attribute raises below (AttributeError, TypeError)
+        root: Any = ElementTree.parse(path).getroot()
         links = {}
         for link in root.findall('link'):
             inertial = link.find('inertial')
@@ -107,7 +108,7 @@ def read_urdf_3d(path) -> Robot3D:
                                        _floats(None if origin is None else origin.get('xyz')),
                                        np.array([[ixx, ixy, ixz], [ixy, iyy, iyz],
                                                  [ixz, iyz, izz]]))
-        by_parent = {}
+        by_parent: dict = {}
         for j in root.findall('joint'):
             origin = j.find('origin')
             if origin is not None and np.any(_floats(origin.get('rpy'))):
@@ -169,7 +170,7 @@ def _cross(a, b) -> np.ndarray:
 def _rotate(r, axis, q) -> np.ndarray:
     """Return ``R E(q)``, E the rotation by ``q`` (n,) about the unit ``axis``."""
     s, c = np.sin(q), np.cos(q)
-    k = np.flatnonzero(axis)
+    k: Any = np.flatnonzero(axis)
     if len(k) == 1:   # a coordinate axis +-e_k: E mixes the two other columns only
         k = int(k[0])
         s = s * axis[k]
@@ -223,7 +224,8 @@ def frames(robot: Robot3D, base, base_pitch, joints) -> dict:
 
     """
     y = np.array([0.0, 1.0, 0.0])[:, None]
-    p = tuple(np.stack([getattr(c, part) for c in base]) for part in ('v', 'd', 'dd'))
+    p = cast(Tuple[np.ndarray, np.ndarray, np.ndarray],
+             tuple(np.stack([getattr(c, part) for c in base]) for part in ('v', 'd', 'dd')))
     n = p[0].shape[1]
     r = _rotate(np.broadcast_to(np.eye(3)[:, :, None], (3, 3, n)), y[:, 0], base_pitch.v)
     out = {'pelvis': Frame(*p, r, base_pitch.d * y, base_pitch.dd * y)}
@@ -295,7 +297,7 @@ def robot_wrench(robot: Robot3D, link_frames) -> Wrench3D:
     for _, f, arm, spin in link_wrenches(robot, link_frames):
         force = force + f
         moment = moment + arm + spin
-    return Wrench3D(force.T, moment.T)
+    return Wrench3D(cast(np.ndarray, force).T, cast(np.ndarray, moment).T)
 
 
 def joint_torques(robot: Robot3D, link_frames, ground) -> dict:

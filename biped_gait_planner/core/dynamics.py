@@ -10,6 +10,7 @@ at the hip is all there is.
 """
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -82,7 +83,8 @@ def multibody_wrench(body, hip, hip_pitch, leg_states) -> Wrench:
         origin = hip
         for link, joint, length in ((thigh, state.knee, body.thigh_m),
                                     (shank, state.ankle, body.shank_m), (foot, None, None)):
-            points = [(link.com_x_m, link.com_z_m)] + ([] if joint is None else [(0.0, -length)])
+            points = [(link.com_x_m, link.com_z_m)] + ([] if joint is None else
+                                                       [(0.0, -cast(float, length))])
             (com, acc), *end = _frame_points(origin, angle, points)
             total = total + body_wrench(link.mass_kg, com[0], com[1], acc[0], acc[1],
                                         link.inertia_yy_kg_m2, angle[2])

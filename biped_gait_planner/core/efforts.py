@@ -32,6 +32,7 @@ the total; only a ZMP outside the support (an infeasible plan) puts a CoP outsid
 
 from dataclasses import dataclass
 import functools
+from typing import cast, Tuple
 
 import numpy as np
 
@@ -68,7 +69,7 @@ def motion_frames(robot: Robot3D, channels, pos, vel, acc, joints) -> dict:
 
     def jet(name: str) -> Jet:
         if name not in col:
-            return Jet.constant(0.0, Jet(pos[:, 0], None, None))
+            return Jet.constant(0.0, Jet(pos[:, 0], None, None))  # type: ignore[arg-type]
         i = col[name]
         return Jet(pos[:, i], vel[:, i], acc[:, i])
 
@@ -112,7 +113,7 @@ def load_weights(plan, t_s) -> np.ndarray:
         first = -np.inf   # the strike of the contact the walk starts on
         if start is not None and side != start['rear_foot']:
             tail = float(start.get('front_flat_s') or start['front_x']['x'][-1])
-            first = tail - (times.foot_flat_s - strike)
+            first = tail - (cast(float, times.foot_flat_s) - strike)
         if not len(mine):
             out[:, foot] = np.clip((t_s - first) / toe_off, 0.0, 1.0)
             continue
@@ -249,8 +250,8 @@ def foot_loads(plan, t_s, pos, points, force, moment) -> FootLoads:
     return FootLoads(shares, cop, f_out, m_out)
 
 
-def joint_efforts(plan, t_s, cartesian, joints, points, link_frames=None,
-                  wrench=None) -> np.ndarray:
+def joint_efforts(plan, t_s, cartesian: Tuple[np.ndarray, np.ndarray, np.ndarray], joints,
+                  points, link_frames=None, wrench=None) -> np.ndarray:
     """
     Return the joints' torques (n, joints) in ``plan.joint_names`` order (N m).
 

@@ -85,7 +85,7 @@ def step_sequences(distance_m: float, rules: StepRules,
     special = (rules.pinch_m - PINCH_ROOM_M, rules.pinch_m + PINCH_ROOM_M)
     for n in counts:
         if n <= 0:
-            candidates = [()]
+            candidates: List[Tuple[float, ...]] = [()]
         else:
             candidates = [(distance_m / n,) * n]
             for v in special if n >= 2 else ():

@@ -10,6 +10,7 @@ y extent of the soles in contact (each ``foot.width_m`` wide about its centre li
 """
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import PPoly
@@ -109,7 +110,7 @@ def joint_jets(legs) -> dict:
             for kind, q in zip(KINDS, leg.joints())}
 
 
-def wrench_3d(params, channels, pos, vel, acc, legs, link_frames: dict = None) -> Wrench3D:
+def wrench_3d(params, channels, pos, vel, acc, legs, link_frames: dict | None = None) -> Wrench3D:
     """
     Return the ground reaction of the ``zmp.model``: the URDF's bodies or one hip mass.
 
@@ -163,7 +164,7 @@ def zmp_xy(wrench: Wrench3D, sup):
 
 
 def lateral_samples(plan, t, pos, vel, acc, points, sup, samples_type,
-                    efforts: bool = True) -> object:
+                    efforts: bool = True) -> Any:
     """
     Return the :class:`~.walk.Samples` of a 3D walk (twelve joints, ZMP x and y, efforts).
 

@@ -11,7 +11,7 @@ parameters) is derived, so the table exists once.
 from dataclasses import dataclass, field, fields, replace
 import math
 import sys
-from typing import Any, Mapping
+from typing import Any, Mapping, Tuple
 
 import yaml
 
@@ -240,7 +240,8 @@ class GaitParams:
     record: Record = field(default_factory=Record)
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any], base: 'GaitParams' = None) -> 'GaitParams':
+    def from_mapping(cls, values: Mapping[str, Any],
+                     base: 'GaitParams | None' = None) -> 'GaitParams':
         """
         Build validated parameters from dotted names, starting from ``base`` (defaults).
 
@@ -252,7 +253,7 @@ class GaitParams:
         """
         base = cls() if base is None else base
         groups = {f.name: getattr(base, f.name) for f in fields(cls)}
-        changes = {}
+        changes: dict = {}
         values = renamed(values)
         for name, value in values.items():
             spec = SPEC_BY_NAME.get(name)
@@ -273,7 +274,7 @@ class GaitParams:
         """Return every parameter by dotted name (lists as lists)."""
         return {spec.name: spec.get(self) for spec in PARAMETER_SPECS}
 
-    def to_yaml(self, extra: Mapping[str, Any] = None) -> str:
+    def to_yaml(self, extra: Mapping[str, Any] | None = None) -> str:
         """
         Return the parameters as a ROS params file for the node ``gait_planner``.
 
@@ -474,7 +475,7 @@ def validate(params: GaitParams) -> None:
     vias = params.walk.via_velocities
     _check(len(vias) == 8, 'walk.via_velocities', list(vias), 'must have 8 values')
     _validate_terrain(params.terrain)
-    offsets = ('hip.mode', hip.mode, 'zmp') if hip.mode != 'zmp' else (
+    offsets: Tuple[str, Any, str] = ('hip.mode', hip.mode, 'zmp') if hip.mode != 'zmp' else (
         'hip.optimize_offsets', hip.optimize_offsets, 'false')
     _check(not params.walk.lateral or offsets[1] in ('zmp', False), *offsets[:2],
            f"must be {offsets[2]} with walk.lateral (the 3D walk's hip x and y follow the ZMP); "

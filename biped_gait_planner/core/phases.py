@@ -28,7 +28,7 @@ class StepTimes:
     period_s: float
     end_s: float
     heel_off_s: float = 0.0
-    foot_flat_s: float = None
+    foot_flat_s: float | None = None
 
     def __post_init__(self):
         """Set the foot-flat time to ``end_s`` when it is not given (no overlap)."""

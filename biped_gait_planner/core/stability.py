@@ -24,7 +24,7 @@ class Stability:
     double_support_margin_m: float
     liftoff_offset_m: float
     touchdown_offset_m: float
-    initial_margin_m: float = None
+    initial_margin_m: float | None = None
 
 
 def zmp_x(params, pos, acc, leg_states, support):

@@ -50,7 +50,7 @@ class SwingKnots:
     toe_pivot: Pivot        # rotation about the toe during [heel-off, T_d]
     heel_pivot: Pivot       # rotation about the heel during [T_c, foot flat]
     via: tuple = ()         # extra in-air knots (t, x, z), e.g. above an obstacle's corners
-    end_s: float = None     # the end of the swing's window, T_c + T_d (None: times_s[-1])
+    end_s: float | None = None  # the end of the swing's window, T_c + T_d (None: times_s[-1])
 
     @property
     def window_end_s(self) -> float:
@@ -78,7 +78,7 @@ def foot_angles(params: GaitParams, swing_m: float) -> Tuple[float, float]:
     return f.toe_off_angle_rad * scale, f.heel_strike_angle_rad * scale
 
 
-def _landing_knot(params: GaitParams, strike_s: float, ankle_strike) -> tuple:
+def _landing_knot(params: GaitParams, strike_s: float, ankle_strike) -> tuple | None:
     """
     Return the landing knot (t, x, z) of a swing, or None (``swing.landing_height_m`` 0).
 

@@ -200,7 +200,7 @@ class _SwingCache:
 
     def __init__(self, size: int):
         self._size = size
-        self._items = OrderedDict()
+        self._items: OrderedDict = OrderedDict()
         self._lock = threading.Lock()
 
     def get(self, key):

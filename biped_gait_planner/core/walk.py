@@ -66,11 +66,11 @@ class BoundaryState:
     front_x: PPoly
     front_z: PPoly
     front_pitch: PPoly
-    front_pivot: Pivot = None
+    front_pivot: Pivot | None = None
     origin_x_m: float = 0.0
     front_index: int = 0
-    hip_y: tuple = None
-    front_flat_s: float = None
+    hip_y: tuple | None = None
+    front_flat_s: float | None = None
 
     @property
     def front_tail_s(self) -> float:
@@ -134,9 +134,9 @@ class Samples:
     joint_velocity: np.ndarray
     joint_acceleration: np.ndarray
     zmp_x_m: np.ndarray
-    zmp_y_m: np.ndarray = None
+    zmp_y_m: np.ndarray | None = None
     #: Each joint's feedforward torque (n, joints) (N m; :mod:`.efforts`).
-    joint_effort: np.ndarray = None
+    joint_effort: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -267,7 +267,7 @@ class WalkPlan:
         return np.union1d(np.arange(0.0, self.duration_s, WALK_CHECK_INTERVAL_S), phases)
 
     @property
-    def min_margin_m(self) -> float:
+    def min_margin_m(self) -> float | None:
         """Return the walk's smallest exact ZMP margin, x and y (None before its check)."""
         return getattr(getattr(self, 'feasibility', None), 'min_margin_m', None)
 
