@@ -1,5 +1,7 @@
 """Error classes of the planning core: one per area."""
 
+from typing import Tuple
+
 
 class ParameterError(ValueError):
     """
@@ -16,13 +18,13 @@ class ParameterError(ValueError):
 
     """
 
-    def __init__(self, name, value, rule):
+    def __init__(self, name: str, value: object, rule: str) -> None:
         self.name = name
         self.value = value
         self.rule = rule
         super().__init__(f'{name} = {value!r}: {rule}')
 
-    def __reduce__(self):
+    def __reduce__(self) -> Tuple[type, Tuple[object, ...]]:
         """Return how to rebuild the error (it crosses to and from a planning process)."""
         return type(self), (self.name, self.value, self.rule)
 
@@ -36,12 +38,13 @@ class PlanningError(RuntimeError):
 
     """
 
-    def __init__(self, message, name=None, step=None, time_s=None):
+    def __init__(self, message: str, name: str | None = None, step: int | None = None,
+                 time_s: float | None = None) -> None:
         self.name = name
         self.step = step
         self.time_s = time_s
         super().__init__(message)
 
-    def __reduce__(self):
+    def __reduce__(self) -> Tuple[type, Tuple[object, ...]]:
         """Return how to rebuild the error (it crosses to and from a planning process)."""
         return type(self), (self.args[0], self.name, self.step, self.time_s)

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import math
 from typing import List, Sequence, Tuple
 
+from .params import GaitParams
+
 #: Steps this close to heel + toe long (m) leave the double support too thin.
 PINCH_ROOM_M = 0.05
 #: A swing is at least this many times the shortest the foot angles allow.
@@ -52,7 +54,7 @@ class StepRules:
     shortest_swing_m: float
 
     @classmethod
-    def of(cls, params) -> 'StepRules':
+    def of(cls, params: GaitParams) -> 'StepRules':
         """Return the rules of ``params`` (a GaitParams) on level ground."""
         f = params.foot
         toe_off = f.toe_length_m * (1.0 - math.cos(f.toe_off_angle_rad)) + \

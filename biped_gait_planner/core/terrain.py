@@ -5,12 +5,17 @@ All x are measured from where the walk starts (``origin_x_m``).
 """
 
 from dataclasses import dataclass
+from typing import cast, List, NoReturn, Sequence, Tuple
 
 import numpy as np
+import numpy.typing as npt
 
 from .errors import PlanningError
 from .footsteps import leaves_room, PINCH_ROOM_M
 from .params import Terrain
+
+#: A box's approach: its kind (0 clear and not short, 1 short, 2 in the pinch) and footholds.
+Approach = Tuple[int, Tuple[float, ...]]
 
 
 @dataclass(frozen=True)
@@ -21,7 +26,7 @@ class Ground:
     origin_x_m: float
     step_length_m: float
 
-    def require_footholds(self, last_index, first_index=0):
+    def require_footholds(self, last_index: int, first_index: int = 0) -> None:
         """
         Check that rough ground gives every foothold a walk lands on its height and slope.
 
@@ -47,7 +52,7 @@ class Ground:
                     f'{last_index}, one per foothold it lands on (footholds 1 to {last_index}: '
                     f'{landing})', name=name, step=max(1, len(values) + 1 - first_index))
 
-    def foothold(self, index, x_m):
+    def foothold(self, index: int, x_m: float) -> Tuple[float, float]:
         """Return (height, slope) of foothold ``index`` (1-based landing) at ``x_m``."""
         kind = self.terrain.type
         if kind == 'rough':
@@ -59,7 +64,7 @@ class Ground:
             return float(h), float(q)
         return float(self.height(np.array([x_m]))[0]), 0.0
 
-    def boxes(self):
+    def boxes(self) -> npt.NDArray[np.float64]:
         """Return the obstacle boxes as rows (x_start, x_end, height) in walk coordinates."""
         if self.terrain.type != 'obstacles':
             return np.zeros((0, 3))
@@ -67,12 +72,12 @@ class Ground:
         x0 = raw[:, 0] + self.origin_x_m
         return np.column_stack([x0, x0 + raw[:, 1], raw[:, 2]])
 
-    def height(self, x):
+    def height(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Return the ground height at ``x`` (boxes excluded; rough ground: see plan checks)."""
         x = np.asarray(x, dtype=float)
         if self.terrain.type == 'stairs':
             rel = (x - self.origin_x_m) / self.step_length_m + 0.5
-            risers = np.clip(np.floor(rel), 0, self.terrain.num_stairs)
+            risers: npt.NDArray[np.float64] = np.clip(np.floor(rel), 0, self.terrain.num_stairs)
             return risers * self.terrain.stair_height_m
         return np.zeros_like(x)
 
@@ -89,8 +94,9 @@ MIN_STEP_M = 0.10
 APPROACHES_PER_BOX = 3
 
 
-def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, max_step_m,
-                    goal_fixed):
+def place_footholds(front_x_m: float, goal_x_m: float, step_m: float,
+                    boxes: npt.NDArray[np.float64], heel_m: float, toe_m: float,
+                    clearance_m: float, max_step_m: float, goal_fixed: bool) -> List[List[float]]:
     """
     Return the ways to land every step from ``front_x_m`` to the goal off every box, best first.
 
@@ -118,6 +124,8 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
         it is longer than ``max_step_m`` (with the first slack).
 
     """
+    ranked: List[Tuple[Tuple[int, int], List[float]]]
+    first_error: PlanningError | None
     ranked, first_error = [], None
     for order, slack in enumerate(CROSSING_SLACKS_M):
         try:
@@ -127,18 +135,20 @@ def place_footholds(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance
         except PlanningError as exc:
             first_error = first_error or exc
     if not ranked:
-        raise first_error
-    choices = []
+        raise cast(PlanningError, first_error)
+    choices: List[List[float]] = []
     for _, xs in sorted(ranked, key=lambda r: r[0]):
         if xs not in choices:
             choices.append(xs)
     return choices
 
 
-def _placements(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, max_step_m,
-                goal_fixed, slack_m):
+def _placements(front_x_m: float, goal_x_m: float, step_m: float,
+                boxes: npt.NDArray[np.float64], heel_m: float, toe_m: float, clearance_m: float,
+                max_step_m: float, goal_fixed: bool,
+                slack_m: float) -> List[Tuple[int, List[float]]]:
     """Return :func:`place_footholds`' choices with the slack ``slack_m``, as (kind, xs)."""
-    zones = []
+    zones: List[Tuple[float, float, List[int]]] = []
     for k, (x0, x1, h) in sorted(enumerate(boxes, 1), key=lambda kb: kb[1][0]):
         lo = x0 - clearance_m - toe_m - slack_m
         hi = x1 + clearance_m + heel_m + slack_m
@@ -147,11 +157,11 @@ def _placements(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, 
         else:
             zones.append((lo, hi, [k]))
 
-    def name(ks):
+    def name(ks: Sequence[int]) -> str:
         return ' and '.join(f'box {k} ({boxes[k - 1][0]:.3f}-{boxes[k - 1][1]:.3f} m, '
                             f'{boxes[k - 1][2]:.3f} m high)' for k in ks)
 
-    def too_near(which, x, ks, rule):
+    def too_near(which: str, x: float, ks: Sequence[int], rule: str) -> str:
         """Say how far the foot at ``x`` is from the nearest box of ``ks``, and the rule."""
         gap, k = min((_foot_gap(x, boxes[k - 1], heel_m, toe_m), k) for k in ks)
         x0, x1, _ = boxes[k - 1]
@@ -184,6 +194,7 @@ def _placements(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, 
         goal = crossed[-1] + step_m * max(1, round((goal - crossed[-1]) / step_m))
     ahead = [(lo, hi, ks) for lo, hi, ks in zones if hi > front_x_m and lo < goal]
     # The approaches of each box depend only on where the box before is left (its far end).
+    options: List[List[Approach]]
     options, landed = [], 0
     for i, (lo, hi, ks) in enumerate(ahead):
         anchor = front_x_m if i == 0 else ahead[i - 1][1]
@@ -199,8 +210,9 @@ def _placements(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, 
     picks = [[0] * len(options)] + [[int(j == i) * r for j in range(len(options))]
                                     for i in range(len(options))
                                     for r in range(1, len(options[i]))]
-    out = []
+    out: List[Tuple[int, List[float]]] = []
     for pick in picks:
+        xs: List[float]
         xs, kind = [], 0
         for ways, r, (lo, hi, ks) in zip(options, pick, ahead):
             kind = max(kind, ways[r][0])
@@ -214,7 +226,8 @@ def _placements(front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, 
     return out
 
 
-def _approaches(anchor_m, lo_m, hi_m, step_m, max_step_m, pinch_m):
+def _approaches(anchor_m: float, lo_m: float, hi_m: float, step_m: float, max_step_m: float,
+                pinch_m: float) -> List[Approach]:
     """
     Return the footholds from ``anchor_m`` up to a box crossed from ``lo_m`` to ``hi_m``.
 
@@ -225,7 +238,7 @@ def _approaches(anchor_m, lo_m, hi_m, step_m, max_step_m, pinch_m):
     (kind, footholds): kind 0 clear and not short, 1 short, 2 in the pinch.
     """
     near, far = lo_m - anchor_m, max(hi_m - max_step_m, anchor_m) - anchor_m
-    ranked = []
+    ranked: List[Tuple[Tuple[int, float, int], Tuple[float, ...]]] = []
     if far <= 1e-12:
         ranked.append(((0, 0.0, 0), ()))
     for m in range(1, int(near / 1e-3) + 1 if near >= far - 1e-12 else 1):
@@ -243,26 +256,26 @@ def _approaches(anchor_m, lo_m, hi_m, step_m, max_step_m, pinch_m):
         if near / m < MIN_STEP_M / 2:
             break
     ranked.sort(key=lambda r: r[0])
-    out = []
+    out: List[Approach] = []
     for rank, xs in ranked:
         if xs not in [o[1] for o in out]:
             out.append((rank[0], xs))
     return out[:APPROACHES_PER_BOX]
 
 
-def _foot_gap(x_m, box, heel_m, toe_m):
+def _foot_gap(x_m: float, box: npt.NDArray[np.float64], heel_m: float, toe_m: float) -> float:
     """Return the distance from the foot (ankle at ``x_m``) to ``box`` (< 0: they overlap)."""
     x0, x1, _ = box
     return float(max(x0 - (x_m + toe_m), (x_m - heel_m) - x1))
 
 
-def _too_long(step, what, length_m, max_step_m):
+def _too_long(step: int, what: str, length_m: float, max_step_m: float) -> NoReturn:
     """Raise the PlanningError of a step that would be longer than step.max_length_m."""
     raise PlanningError(f'step {step}: {what} {length_m:.3f} m > step.max_length_m = '
                         f'{max_step_m:g}', name='step.max_length_m', step=step)
 
 
-def _even(a, b, step_m, max_step_m, pinch_m):
+def _even(a: float, b: float, step_m: float, max_step_m: float, pinch_m: float) -> List[float]:
     """
     Return the footholds after ``a`` up to ``b``, evenly spaced.
 
