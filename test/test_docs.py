@@ -7,7 +7,8 @@ The rule for fenced blocks, applied to README.md and every docs/*.md:
   timeout, after ``make venv`` (``.venv``), with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and
   a random ``ROS_DOMAIN_ID``; a shell block runs under ``bash -e -o pipefail`` (every command
   must succeed), a Python block with the venv's Python; the blocks of one file run in order
-  (a later block may read what an earlier one wrote under /tmp);
+  (a later block may read what an earlier one wrote under /tmp); ``/tmp/`` in a block stands
+  for the test's own temporary folder (two suites at once must not share /tmp/biped_bags);
 - unless its first line is ``# not run by the docs test: <reason>`` (it needs ros2cli, a ROS
   installation or a running node, runs until Ctrl-C, or takes minutes); such a Python block is
   still compiled;
@@ -76,6 +77,7 @@ def test_blocks_run_as_written(path, ros_env, tmp_path):
         if kind is None:
             continue
         where = f'{_name(path)}:{line}'
+        text = text.replace('/tmp/', f'{tmp_path}/')
         if text.startswith(SKIP):
             if kind == 'python':
                 compile(text, where, 'exec')
