@@ -33,7 +33,7 @@ from .phases import StepTimes
 from .stability import contact_points, support
 from .step import foot_geometry, Foothold, periodic_hip
 from .swings import plan_swing
-from .terrain import Ground, place_footholds
+from .terrain import box_step_choices, Ground
 from .walk import BoundaryState, FEET, FootTrack, WalkPlan
 from .zmp_hip import fit_hip
 
@@ -53,6 +53,8 @@ RETRY_MAX_STEPS = 40
 EXTRA_STEPS = 2
 #: At most this many step sequences are planned before a walk to a goal is refused.
 MAX_TRIES = 4
+#: A walk over boxes tries other ways while its margin is below this, and keeps the best.
+BOX_MARGIN_M = 0.015
 
 
 def _steps_for(distance_m, step_length_m):
@@ -189,18 +191,27 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
         chosen = params.with_overrides({'hip.liftoff_offset_m': result.liftoff_offset_m,
                                         'hip.touchdown_offset_m': result.touchdown_offset_m})
         initial_margin = result.initial_margin_m
-    first_error = None
+    first_error, best, target = None, None, -math.inf
     choices = _step_choices(params, goal_x_m, start_x_m, start)
     if params.terrain.type == 'obstacles' and params.terrain.obstacles_m:
-        choices = _box_choices(params, goal_x_m, start_x_m, start, choices[0])[:2 * MAX_TRIES]
-    for steps in choices:
+        front_x, origin = ((start_x_m, start_x_m) if start is None else
+                           (start.front.x_m, start.origin_x_m))
+        choices = box_step_choices(params, front_x, origin, choices[0], goal_x_m is not None)
+        target = BOX_MARGIN_M
+    for steps in choices[:2 * MAX_TRIES]:
         try:
-            return _build(chosen, request, start_x_m, goal_x_m, start, initial_margin, steps)
+            plan = _build(chosen, request, start_x_m, goal_x_m, start, initial_margin, steps)
         except PlanningError as exc:
             first_error = first_error or exc
         except ParameterError:   # other steps than the preferred ones the legs cannot reach
             if first_error is None:
                 raise
+        else:
+            if (plan.min_margin_m or 0.0) >= target:
+                return plan
+            best = max(([best] if best else []) + [plan], key=lambda p: p.min_margin_m or 0.0)
+    if best is not None:
+        return best
     raise first_error  # type: ignore[misc]  # set: choices is never empty
 
 
@@ -225,17 +236,6 @@ def _step_choices(params, goal_x_m, start_x_m, start) -> list:
     distance = goal_x_m - front_x
     choices = step_sequences(distance, StepRules.of(params), counts)[:MAX_TRIES]
     return choices or [(distance / count,) * count if count else ()]
-
-
-def _box_choices(params, goal_x_m, start_x_m, start, steps_m) -> list:
-    """Return the steps of ``steps_m``'s walk moved off the boxes (:func:`place_footholds`)."""
-    ground = Ground(params.terrain, start_x_m if start is None else start.origin_x_m,
-                    params.step.length_m)
-    front_x, g = (start_x_m if start is None else start.front.x_m), foot_geometry(params)
-    return [tuple(np.diff([front_x] + xs).tolist()) for xs in place_footholds(
-        front_x, front_x + sum(steps_m), params.step.length_m, ground.boxes(), g.heel_length_m,
-        g.toe_length_m, params.terrain.clearance_m, params.step.max_length_m,
-        goal_fixed=goal_x_m is not None)]
 
 
 def _step_count(params, goal_x_m, rest_x_m, start, length_m: float | None = None) -> int:

@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from .errors import PlanningError
 from .footsteps import leaves_room, PINCH_ROOM_M
-from .params import Terrain
+from .params import GaitParams, Terrain
 
 #: A box's approach: its kind (0 clear and not short, 1 short, 2 in the pinch) and footholds.
 Approach = Tuple[int, Tuple[float, ...]]
@@ -141,6 +141,22 @@ def place_footholds(front_x_m: float, goal_x_m: float, step_m: float,
         if xs not in choices:
             choices.append(xs)
     return choices
+
+
+def box_step_choices(params: GaitParams, front_x_m: float, origin_x_m: float,
+                     steps_m: Sequence[float], goal_fixed: bool) -> List[Tuple[float, ...]]:
+    """
+    Return the step lengths of a walk of ``steps_m`` moved off its boxes, best first.
+
+    The walk starts with the front foot at ``front_x_m`` on ground whose x are measured from
+    ``origin_x_m``; the ways are :func:`place_footholds`' (a fixed goal: ``goal_fixed``).
+    """
+    ground = Ground(params.terrain, origin_x_m, params.step.length_m)
+    foot = params.foot
+    return [tuple(np.diff([front_x_m] + xs).tolist()) for xs in place_footholds(
+        front_x_m, front_x_m + sum(steps_m), params.step.length_m, ground.boxes(),
+        foot.heel_length_m, foot.toe_length_m, params.terrain.clearance_m,
+        params.step.max_length_m, goal_fixed)]
 
 
 def _placements(front_x_m: float, goal_x_m: float, step_m: float,
