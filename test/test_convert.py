@@ -76,18 +76,18 @@ def test_the_pelvis_transform_puts_the_urdf_pelvis_at_the_planned_hip():
 
 def test_the_pelvis_transform_of_a_3d_walk_carries_the_hip_sway():
     import yourdfpy
-    from biped_gait_planner.ros.tf import HIP_POSE, hip_y_column
+    from biped_gait_planner.core.pelvis import hip_columns
     plan = plan_walk(GaitParams().with_overrides({'walk.lateral': True, 'walk.num_steps': 2}))
     sagittal = plan_walk(GaitParams().with_overrides({'walk.num_steps': 2,
                                                       'walk.lateral': False}))
-    column = hip_y_column(plan)
-    assert column == plan.channels.index('hip_y') and hip_y_column(sagittal) is None
+    ix, column, iz, ip = hip_columns(plan.channels)
+    assert column == plan.channels.index('hip_y')
+    assert hip_columns(sagittal.channels) == (ix, None, iz, ip)  # the y channels come last
     row = plan.at_time(1.3).position[0]
     assert abs(row[column]) > 1e-3   # swaying at that time
-    tf = convert.pelvis_transform('odom', 0, *(row[i] for i in HIP_POSE),
-                                  hip_y_m=row[column])
+    tf = convert.pelvis_transform('odom', 0, row[ix], row[iz], row[ip], hip_y_m=row[column])
     t = tf.transform.translation
-    assert (t.x, t.y, t.z) == (row[HIP_POSE[0]], row[column], row[HIP_POSE[1]])
+    assert (t.x, t.y, t.z) == (row[ix], row[column], row[iz])
     root = pathlib.Path(__file__).resolve().parents[1]
     urdf = yourdfpy.URDF.load(str(root / 'urdf' / 'biped.urdf'), load_meshes=False)
     assert urdf.base_link == 'pelvis'

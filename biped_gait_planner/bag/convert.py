@@ -221,3 +221,46 @@ class JointStateTemplate:
         head, middle, tail = self._parts
         return self._struct.pack(b'\x00\x01\x00\x00', sec, nanosec, head, *position, middle,
                                  *velocity, tail)
+
+
+class OdometryTemplate:
+    """
+    The CDR bytes of ``nav_msgs/msg/Odometry`` with a fixed frame, child frame and covariances.
+
+    Only the stamp, the pose (position, orientation: 7 values) and the twist (linear, angular:
+    6 values) change; both covariances are zero (the planned pose has no uncertainty to
+    state). As :class:`JointStateTemplate`: one precompiled :class:`struct.Struct`, bytes equal
+    to the typestore's (tested), published and recorded as they are.
+
+    Parameters
+    ----------
+    frame_id : str
+        ``header.frame_id`` (``stream.frame_id``).
+    child_frame_id : str
+        ``child_frame_id`` (``pelvis``): the frame the twist is expressed in (REP 105).
+
+    """
+
+    def __init__(self, frame_id: str, child_frame_id: str = 'pelvis'):
+        if not LITTLE_ENDIAN:
+            raise RuntimeError('OdometryTemplate writes little-endian CDR: big-endian host')
+        self.frame_id, self.child_frame_id = str(frame_id), str(child_frame_id)
+        buf = bytearray(b'\x00\x01\x00\x00' + bytes(8))  # encapsulation, stamp
+        for text in (self.frame_id, self.child_frame_id):
+            data = text.encode('utf-8')
+            _pad(buf, 4)
+            buf += struct.pack('<I', len(data) + 1) + data + b'\x00'
+        _pad(buf, 8)
+        head = bytes(buf[12:])
+        covariance = bytes(8 * 36)
+        self._struct = struct.Struct(f'<4siI{len(head)}s7d{len(covariance)}s6d'
+                                     f'{len(covariance)}s')
+        self._head, self._covariance = head, covariance
+        self.size = self._struct.size
+
+    def pack(self, stamp_ns: int, pose, twist) -> bytes:
+        """Return the message stamped ``stamp_ns`` (integer ns) with this pose and twist."""
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        cov = self._covariance
+        return self._struct.pack(b'\x00\x01\x00\x00', sec, nanosec, self._head, *pose, cov,
+                                 *twist, cov)

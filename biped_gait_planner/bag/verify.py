@@ -18,6 +18,13 @@ What is compared, for every message (``t = (header.stamp - walk_start) * 1e-9``)
   of a 3D walk); ``position``, ``velocity`` and ``effort`` against ``.joint_position``,
   ``.joint_velocity`` and ``.joint_effort`` (a message with an empty ``effort``, as bags
   recorded before the feedforward efforts have, is compared without it);
+- topics named ``.../odom`` (nav_msgs/Odometry): ``header.frame_id`` = the walk's
+  ``stream.frame_id``, ``child_frame_id`` = ``pelvis``, every stamp a sample of the stream
+  grid whose index is a multiple of ``stream.rate_hz / stream.odom_rate_hz``
+  (:func:`~biped_gait_planner.core.timegrid.odom_every`); the pose and the twist against
+  :func:`~biped_gait_planner.core.pelvis.pelvis_odometry` of ``plan.sample(t)`` (the hip
+  point pitched by ``hip_pitch``; the hip velocity in the pelvis frame). A stored request
+  without ``stream.odom_rate_hz`` (a bag recorded before ``~/odom``) gets the stream's rate;
 - topics named ``.../trajectory`` (trajectory_msgs/JointTrajectory): ``header.stamp`` = walk
   start, ``joint_names`` = ``plan.joint_names``, and each point's positions, velocities and
   (when it has them) efforts at its ``time_from_start``.
@@ -168,8 +175,13 @@ def _load_request(text, path):
     if not isinstance(request, dict):
         raise BagReadError(path, f'custom_data {KEY_REQUEST!r} is not a mapping')
     params = request.get('params')
-    if isinstance(params, dict) and 'walk.lateral' not in params:
-        request = dict(request, params=dict(BEFORE_LATERAL_PARAMS, **params))
+    if isinstance(params, dict):
+        params = dict(params)
+        if 'walk.lateral' not in params:
+            params.update(BEFORE_LATERAL_PARAMS)
+        # Any stream rate was valid before ~/odom: odom at that rate keeps it so.
+        params.setdefault('stream.odom_rate_hz', params.get('stream.rate_hz', 100.0))
+        request = dict(request, params=params)
     return request
 
 
@@ -283,7 +295,7 @@ def verify_bag(path) -> VerifyResult:
         channels, joint_names = tuple(plan.channels), tuple(plan.joint_names)
 
         streams = {}
-        trajectories = []
+        trajectories, odometries = [], []
         order = {}
         for name, meta in bag.topics.items():
             base = name.rsplit('/', 1)[-1]
@@ -291,17 +303,22 @@ def verify_bag(path) -> VerifyResult:
                 streams[name] = ('cartesian', channels)
             elif base == 'joint_setpoints' and meta.msgtype == 'sensor_msgs/msg/JointState':
                 streams[name] = ('joint', joint_names)
+            elif base == 'odom' and meta.msgtype == 'nav_msgs/msg/Odometry':
+                odometries.append(name)
             elif base == 'trajectory' and meta.msgtype == 'trajectory_msgs/msg/JointTrajectory':
                 trajectories.append(name)
-        for i, name in enumerate(sorted(streams, key=lambda n: streams[n][0]) + trajectories):
+        for i, name in enumerate(sorted(streams, key=lambda n: streams[n][0]) + odometries
+                                 + trajectories):
             order[name] = i
 
         cmp = _Comparison()
         checkers = {name: _StreamChecker(cmp, order[name], name, *streams[name], plan, start_ns,
                                          rate)
                     for name in streams}
+        checkers.update({name: _OdometryChecker(cmp, order[name], name, plan, start_ns, rate)
+                         for name in odometries})
         traj_msgs = {name: [] for name in trajectories}
-        for topic, _, msg in bag.messages(topics=set(streams) | set(trajectories)):
+        for topic, _, msg in bag.messages(topics=set(checkers) | set(trajectories)):
             if topic in checkers:
                 checkers[topic].add(msg)
             else:
@@ -324,6 +341,27 @@ def verify_bag(path) -> VerifyResult:
                         largest=cmp.largest_at, first_difference=cmp.first,
                         differing_values=cmp.differing, samples_by_topic=dict(cmp.samples),
                         largest_by_topic=dict(cmp.by_topic), reason=reason)
+
+
+def _check_grid(cmp, order, topic, index, stamps, start_ns, rate, every=1) -> np.ndarray:
+    """
+    Count the stamps off the stream grid (sample indices not multiples of ``every``).
+
+    Returns the walk times of the stamps (s). Without a rate (older bags) nothing is checked.
+    """
+    offsets = stamps - np.int64(start_ns)
+    if rate is not None:
+        k = last_index_at_or_before(offsets, rate)
+        k = k - k % every   # the grid point of this topic at or before the stamp
+        grid = grid_offset_ns(k, rate)
+        off_grid = (grid != offsets) | (offsets < 0)
+        for row in np.nonzero(off_grid)[0][:1]:
+            cmp.structural(order, Difference(
+                topic, int(index[row]), int(stamps[row]), float(offsets[row]) * 1e-9,
+                'stamp', 'header.stamp', int(stamps[row]), int(start_ns + max(int(grid[row]), 0)),
+                float(abs(offsets[row] - grid[row]))))
+        cmp.differing += int(off_grid.sum()) - int(off_grid.any())
+    return offsets * 1e-9
 
 
 class _StreamChecker:
@@ -381,19 +419,7 @@ class _StreamChecker:
         velocities = np.array(self.velocities, dtype=float).reshape(-1, width)
         efforts = np.array(self.efforts, dtype=float).reshape(-1, width)
         self._clear()
-        offsets = stamps - np.int64(self.start_ns)
-        if self.rate is not None:
-            k = last_index_at_or_before(offsets, self.rate)
-            grid = grid_offset_ns(k, self.rate)
-            off_grid = (grid != offsets) | (offsets < 0)
-            for row in np.nonzero(off_grid)[0][:1]:
-                cmp.structural(order, Difference(
-                    topic, int(index[row]), int(stamps[row]), float(offsets[row]) * 1e-9,
-                    'stamp', 'header.stamp', int(stamps[row]),
-                    int(self.start_ns + max(int(grid[row]), 0)),
-                    float(abs(offsets[row] - grid[row]))))
-            cmp.differing += int(off_grid.sum()) - int(off_grid.any())
-        t_s = offsets * 1e-9
+        t_s = _check_grid(cmp, order, topic, index, stamps, self.start_ns, self.rate)
         pos_key, vel_key = ('position', 'velocity') if self.kind == 'cartesian' else \
             ('joint_position', 'joint_velocity')
         samples = self.plan.sample(t_s)
@@ -406,6 +432,66 @@ class _StreamChecker:
         if rows.any():
             cmp.compare(order, topic, index[rows], stamps[rows], t_s[rows], self.channels,
                         'effort', efforts[rows], samples.joint_effort[rows], zero[rows])
+
+
+class _OdometryChecker:
+    """Compares the nav_msgs/Odometry messages of one topic with the re-planned pelvis."""
+
+    POSE = ('position.x', 'position.y', 'position.z', 'orientation.x', 'orientation.y',
+            'orientation.z', 'orientation.w')
+    TWIST = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
+
+    def __init__(self, cmp, order, topic, plan, start_ns, rate):
+        from ..core.pelvis import hip_columns
+        from ..core.timegrid import odom_every
+        self.cmp, self.order, self.topic, self.plan = cmp, order, topic, plan
+        self.start_ns, self.rate = start_ns, rate
+        stream = plan.params.stream
+        self.frames = (stream.frame_id, 'pelvis')
+        self.every = odom_every(stream.rate_hz, stream.odom_rate_hz)
+        self.columns = hip_columns(plan.channels)
+        self.count = 0
+        cmp.samples[topic] = 0
+        self.index, self.stamps, self.values = [], [], []
+
+    def add(self, msg):
+        i = self.count
+        self.count += 1
+        self.cmp.samples[self.topic] = self.count
+        stamp = _stamp(msg.header.stamp)
+        frames = (msg.header.frame_id, msg.child_frame_id)
+        if frames != self.frames:
+            self.cmp.structural(self.order, Difference(
+                self.topic, i, stamp, (stamp - self.start_ns) * 1e-9, 'frames',
+                'header.frame_id/child_frame_id', frames, self.frames, np.inf))
+            return
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        v, w = msg.twist.twist.linear, msg.twist.twist.angular
+        self.index.append(i)
+        self.stamps.append(stamp)
+        self.values.append((p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z))
+        if len(self.index) >= _BLOCK:
+            self.flush()
+
+    def flush(self):
+        if not self.index:
+            return
+        from ..core.pelvis import pelvis_odometry
+        index = np.array(self.index)
+        stamps = np.array(self.stamps, dtype=np.int64)
+        values = np.array(self.values, dtype=float).reshape(-1, 13)
+        self.index, self.stamps, self.values = [], [], []
+        t_s = _check_grid(self.cmp, self.order, self.topic, index, stamps, self.start_ns,
+                          self.rate, self.every)
+        s = self.plan.sample(t_s)
+        pose, twist = pelvis_odometry(s.position.T, s.velocity.T, self.columns, trig=np)
+        zero = np.zeros((len(index), 7))
+        for names, got, expected in ((self.POSE, values[:, :7], pose),
+                                     (self.TWIST, values[:, 7:], twist)):
+            expected = np.stack(np.broadcast_arrays(*expected), axis=1)
+            self.cmp.compare(self.order, self.topic, index, stamps, t_s, names,
+                             'pose' if names is self.POSE else 'twist', got, expected,
+                             zero[:, :len(names)])
 
 
 def _compare_trajectories(cmp, order, topic, msgs, plan, start_ns, joint_names):

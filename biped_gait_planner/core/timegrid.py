@@ -10,6 +10,8 @@ from fractions import Fraction
 
 import numpy as np
 
+from .errors import ParameterError
+
 
 def rate_fraction(rate_hz) -> Fraction:
     """Return ``rate_hz`` as an exact fraction (denominator at most 1000)."""
@@ -40,3 +42,24 @@ def last_index_at_or_before(offset_ns, rate: Fraction):
     for _ in range(2):
         k = np.where(grid_offset_ns(k + 1, rate) <= offset_ns, k + 1, k)
     return k
+
+
+def odom_every(rate_hz, odom_rate_hz) -> int:
+    """
+    Return n: ``~/odom`` is every n-th sample of the setpoint stream (``stream.odom_rate_hz``).
+
+    The odom grid is the stream's own: sample ``k`` of a walk is also an odom sample when
+    ``k % n == 0``, so odom stamps are setpoint stamps and their step is exactly
+    ``1 / stream.odom_rate_hz``. ``stream.rate_hz / stream.odom_rate_hz`` (as the exact
+    fractions of :func:`rate_fraction`) must be a whole number n >= 1; ParameterError names
+    ``stream.odom_rate_hz`` otherwise.
+    """
+    ratio = rate_fraction(rate_hz) / rate_fraction(odom_rate_hz)
+    if ratio.denominator == 1 and ratio >= 1:
+        return int(ratio)
+    texts = (f'{rate_hz / n:g}' for n in range(1, 101))
+    whole = [t for t in texts if rate_fraction(rate_hz) / rate_fraction(float(t)) % 1 == 0][:4]
+    raise ParameterError('stream.odom_rate_hz', odom_rate_hz,
+                         f'must be stream.rate_hz ({rate_hz:g} Hz) divided by a whole '
+                         'number: odom is every n-th setpoint sample, n = stream.rate_hz / '
+                         f"stream.odom_rate_hz (e.g. {', '.join(whole)})")

@@ -10,6 +10,7 @@ import numpy as np
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..core.handoff import trajectory_points
+from ..core.pelvis import pelvis_pose
 
 PATH_TOPICS = {'hip': 'hip_path', 'left_ankle': 'left_ankle_path',
                'right_ankle': 'right_ankle_path'}
@@ -130,17 +131,16 @@ def pelvis_transform(frame_id: str, stamp_ns: int, hip_x_m: float, hip_z_m: floa
     """
     Return the transform ``frame_id`` -> ``pelvis`` of the URDF: the hip point, pitched.
 
-    ``hip_y_m`` is a 3D walk's hip sway (0 for a sagittal walk).
+    ``hip_y_m`` is a 3D walk's hip sway (0 for a sagittal walk). The pose is
+    :func:`~biped_gait_planner.core.pelvis.pelvis_pose`, as ``~/odom``'s.
     """
     tf = TransformStamped()
     tf.header.frame_id = frame_id
     tf.header.stamp = time_msg(stamp_ns)
     tf.child_frame_id = 'pelvis'
-    tf.transform.translation.x = float(hip_x_m)
-    tf.transform.translation.y = float(hip_y_m)
-    tf.transform.translation.z = float(hip_z_m)
-    tf.transform.rotation.y = math.sin(0.5 * hip_pitch_rad)
-    tf.transform.rotation.w = math.cos(0.5 * hip_pitch_rad)
+    pose = pelvis_pose(float(hip_x_m), float(hip_y_m), float(hip_z_m), float(hip_pitch_rad))
+    t, r = tf.transform.translation, tf.transform.rotation
+    t.x, t.y, t.z, r.x, r.y, r.z, r.w = pose
     return tf
 
 

@@ -27,7 +27,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
@@ -98,6 +98,7 @@ class GaitPlannerNode(RefusalLoggingNode):
         publisher = self._publisher
         self._pub_setpoints = publisher('setpoints', JointState, SETPOINT_DEPTH)
         self._pub_joints = publisher('joint_setpoints', JointState, SETPOINT_DEPTH)
+        self._pub_odom = publisher('odom', Odometry, SETPOINT_DEPTH)
         self._pub_paths = {name: publisher(name, Path, 1, transient=True)
                            for name in ('hip_path', 'left_ankle_path', 'right_ankle_path')}
         self._pub_trajectory = publisher('trajectory', JointTrajectory, 1, transient=True)
@@ -106,6 +107,7 @@ class GaitPlannerNode(RefusalLoggingNode):
         # Read by the streaming thread for every sample: looked up once here.
         self._setpoints_topic = self._pub_setpoints.topic_name
         self._joints_topic = self._pub_joints.topic_name
+        self._odom_topic = self._pub_odom.topic_name
 
         logger = self.get_logger()
         self._gate = AnswerGate()
@@ -154,7 +156,8 @@ class GaitPlannerNode(RefusalLoggingNode):
                 else 'not recording (record.enabled false)')
         self.get_logger().info(
             f'gait_planner ready: streaming at {self._params.stream.rate_hz:g} Hz on '
-            f'{self._pub_setpoints.topic_name} and {self._pub_joints.topic_name} (frame '
+            f'{self._pub_setpoints.topic_name} and {self._pub_joints.topic_name}, '
+            f'{self._odom_topic} at {self._params.stream.odom_rate_hz:g} Hz (frame '
             f'{self._params.stream.frame_id!r}, realtime {self._streamer.rt_status}); {bags}; '
             'plan with the service ~/plan; Ctrl-C to stop')
 
@@ -187,16 +190,19 @@ class GaitPlannerNode(RefusalLoggingNode):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ streaming
-    def _prepare(self, segment, k, stamp_ns):
+    def _prepare(self, segment, k: int, stamp_ns: int) -> functools.partial:
         """Run on the streaming thread before sample ``k``'s deadline: return its send."""
         pos, vel, jpos, jvel, jeff = segment.row(k)
-        cart_template, joint_template = segment.templates
-        # Serialised here (about 1 us each), published as such and recorded as the same bytes.
-        cart = cart_template.pack(stamp_ns, pos, vel)
-        joints = joint_template.pack(stamp_ns, jpos, jvel, jeff)
-        return functools.partial(self._send, segment, k, stamp_ns, cart, joints)
+        t = segment.templates
+        # Serialised here (about 1 us each), published as such and recorded as the same bytes;
+        # ~/odom only every t.odom_every-th sample (stream.odom_rate_hz): else None.
+        cart = t.setpoints.pack(stamp_ns, pos, vel)
+        joints = t.joints.pack(stamp_ns, jpos, jvel, jeff)
+        odom = t.odom_at(k, stamp_ns, pos, vel)
+        return functools.partial(self._send, segment, k, stamp_ns, cart, joints, odom)
 
-    def _send(self, segment, k, stamp_ns, cart, joints):
+    def _send(self, segment, k: int, stamp_ns: int, cart: bytes, joints: bytes,
+              odom: bytes = None) -> None:
         """Run on the streaming thread at the deadline: publish and record sample ``k``."""
         rec = segment.recorder
         # record.tail_s after the final pose the stream goes on unrecorded until the next
@@ -205,12 +211,13 @@ class GaitPlannerNode(RefusalLoggingNode):
         if retire:
             rec = None
         # Each message is recorded right after it was published (and only then).
-        self._pub_setpoints.publish(cart)
-        if rec is not None:
-            rec.write(self._setpoints_topic, stamp_ns, cart)
-        self._pub_joints.publish(joints)
-        if rec is not None:
-            rec.write(self._joints_topic, stamp_ns, joints)
+        for pub, topic, data in ((self._pub_setpoints, self._setpoints_topic, cart),
+                                 (self._pub_joints, self._joints_topic, joints),
+                                 (self._pub_odom, self._odom_topic, odom)):
+            if data is not None:
+                pub.publish(data)
+                if rec is not None:
+                    rec.write(topic, stamp_ns, data)
         if retire:
             self._recording.retire(segment, 'walk done')
 

@@ -6,16 +6,9 @@ setpoint topics carry every sample; the transform follows the sample streamed la
 """
 
 from .convert import pelvis_transform
-from ..core.walk import CARTESIAN_CHANNELS
+from ..core.pelvis import hip_columns
 
 TF_RATE_HZ = 50.0
-HIP_POSE = tuple(CARTESIAN_CHANNELS.index(c) for c in ('hip_x', 'hip_z', 'hip_pitch'))
-
-
-def hip_y_column(plan):
-    """Return the column of ``hip_y`` in a plan's samples (None: a sagittal walk)."""
-    channels = tuple(plan.channels)
-    return channels.index('hip_y') if 'hip_y' in channels else None
 
 
 def start_pelvis_tf(node, streamer) -> bool:
@@ -36,11 +29,11 @@ def start_pelvis_tf(node, streamer) -> bool:
             return
         k = max(next_k - 1, 0)
         position = active.row(k)[0]
-        y = hip_y_column(active.plan)
+        ix, iy, iz, ip = hip_columns(active.plan.channels)
         msg = TFMessage()
         msg.transforms = [pelvis_transform(active.info.frame_id, active.stamp_ns(k),
-                                           *(position[i] for i in HIP_POSE),
-                                           hip_y_m=0.0 if y is None else position[y])]
+                                           position[ix], position[iz], position[ip],
+                                           hip_y_m=0.0 if iy is None else position[iy])]
         publisher.publish(msg)
     node.create_timer(1.0 / TF_RATE_HZ, publish)
     return True

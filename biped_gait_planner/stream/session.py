@@ -15,15 +15,18 @@ from dataclasses import dataclass
 import math
 import threading
 import time
+from typing import NamedTuple
 
 import numpy as np
 
 from .streamer import HEAD_SAMPLES, Segment
-from ..bag.convert import JointStateTemplate
+from ..bag.convert import JointStateTemplate, OdometryTemplate
 from ..core.errors import ParameterError, PlanningError
 from ..core.params import GaitParams, MAX_REQUEST_STEPS, MAX_STEPS
+from ..core.pelvis import hip_columns, pelvis_odometry
 from ..core.planner import plan_walk
-from ..core.timegrid import first_index_at_or_after, grid_offset_ns, last_index_at_or_before
+from ..core.timegrid import (first_index_at_or_after, grid_offset_ns, last_index_at_or_before,
+                             odom_every)
 from ..core.walk import CARTESIAN_CHANNELS
 
 #: A takeover starts at least this long after planning (the prefetch has its samples by then).
@@ -69,6 +72,37 @@ def plan_error_text(exc) -> str:
         return str(exc)
     return (f'the planner failed ({type(exc).__name__}: {exc}) with these parameters; '
             'the previous plan is kept')
+
+
+class Templates(NamedTuple):
+    """How a walk's samples become the bytes of the streamed topics (a Segment's templates)."""
+
+    setpoints: JointStateTemplate
+    joints: JointStateTemplate
+    odom: OdometryTemplate
+    odom_every: int           # ~/odom is sample k when k % odom_every == 0
+    hip_columns: tuple        # hip_x, hip_y (None), hip_z, hip_pitch in the walk's channels
+
+    def odom_at(self, k: int, stamp_ns: int, position, velocity):
+        """Return the ~/odom bytes of sample ``k`` (a row), or None if it is not an odom one."""
+        if k % self.odom_every:
+            return None
+        return self.odom.pack(stamp_ns, *pelvis_odometry(position, velocity, self.hip_columns))
+
+
+def make_templates(stream, plan) -> Templates:
+    """
+    Return the templates of the streamed topics of ``plan`` with ``stream`` parameters.
+
+    The names are the plan's: nine channels and six joints for a sagittal walk, twelve
+    and twelve for a 3D one (``walk.lateral``); the joints carry their efforts. ``~/odom``
+    (``stream.frame_id`` -> ``pelvis``) is every :func:`odom_every`-th sample of the stream.
+    """
+    channels = tuple(plan.channels)
+    return Templates(JointStateTemplate(stream.frame_id, channels),
+                     JointStateTemplate(stream.frame_id, plan.joint_names, effort=True),
+                     OdometryTemplate(stream.frame_id, 'pelvis'),
+                     odom_every(stream.rate_hz, stream.odom_rate_hz), hip_columns(channels))
 
 
 @dataclass
@@ -126,7 +160,7 @@ class WalkSession:
         self._admit_waiters = threading.BoundedSemaphore(MAX_PLAN_WAITERS)
         self._waiters = threading.BoundedSemaphore(MAX_PLAN_WAITERS)
         self._switched = None         # the segment of the last takeover
-        # (frame_id, channels, joints) -> (setpoints, joint_setpoints) templates
+        # (frame_id, channels, joints, odom_every) -> Templates
         self._templates = {}
 
     # -- the state (any thread) ------------------------------------------------------------
@@ -343,7 +377,7 @@ class WalkSession:
         seg = Segment(plan, params.stream.rate_hz, prefetch=False,
                       head_samples=HEAD_SAMPLES if kind != 'takeover' else 0)
         self._walks += 1
-        seg.templates = self._templates_for(params.stream.frame_id, plan)
+        seg.templates = self._templates_for(params.stream, plan)
         # Recorded up to record.tail_s after the walk stands: its last sample at or before.
         tail_end_ns = int(round(plan.duration_s * 1e9)) + int(round(params.record.tail_s * 1e9))
         seg.record_last_index = int(last_index_at_or_before(tail_end_ns, seg.rate))
@@ -385,19 +419,14 @@ class WalkSession:
                 f'with the streamed state ({state}, hip x = {state_x:.6g}); planning from the '
                 'streamed state')
 
-    def _templates_for(self, frame_id, plan):
-        """
-        Return the JointState templates of the two setpoint topics of ``plan`` in ``frame_id``.
-
-        The names are the plan's: nine channels and six joints for a sagittal walk, twelve
-        and twelve for a 3D one (``walk.lateral``); the joints carry their efforts.
-        """
-        key = (frame_id, tuple(plan.channels), tuple(plan.joint_names))
-        pair = self._templates.get(key)
-        if pair is None:
-            pair = self._templates[key] = (JointStateTemplate(frame_id, key[1]),
-                                           JointStateTemplate(frame_id, key[2], effort=True))
-        return pair
+    def _templates_for(self, stream, plan) -> 'Templates':
+        """Return the (cached) :func:`make_templates` of ``plan`` with ``stream`` parameters."""
+        key = (stream.frame_id, tuple(plan.channels), tuple(plan.joint_names),
+               odom_every(stream.rate_hz, stream.odom_rate_hz))
+        found = self._templates.get(key)
+        if found is None:
+            found = self._templates[key] = make_templates(stream, plan)
+        return found
 
     def _play_fresh(self, seg):
         lead = FIRST_LEAD_S if self.streamer.stats.published == 0 else START_LEAD_S
