@@ -21,8 +21,9 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 PATH_TOPICS = {'/gait_planner/hip_path', '/gait_planner/left_ankle_path',
                '/gait_planner/right_ankle_path'}
+ODOM = '/gait_planner/odom'
 NODE_TOPICS = PATH_TOPICS | {'/gait_planner/setpoints', '/gait_planner/joint_setpoints',
-                             '/gait_planner/trajectory', '/diagnostics'}
+                             '/gait_planner/trajectory', '/diagnostics', ODOM}
 
 
 @pytest.fixture(scope='module')
@@ -75,6 +76,11 @@ def test_rviz_fixed_frame_robot_model_and_paths(rviz):
         assert path['Topic']['Durability Policy'] == 'Transient Local'
         assert path['Topic']['Reliability Policy'] == 'Reliable'
         assert path['Enabled'] is True
+    # ~/odom: the planned pelvis, reliable and volatile as the node offers it
+    (odom,) = displays['rviz_default_plugins/Odometry']
+    assert odom['Topic']['Value'] == ODOM and odom['Enabled'] is True
+    assert odom['Topic']['Reliability Policy'] == 'Reliable'
+    assert odom['Topic']['Durability Policy'] == 'Volatile'
 
 
 def _leaves(node):
@@ -88,7 +94,8 @@ def test_foxglove_layout_panels_and_topics(foxglove):
     assert sorted(_leaves(foxglove['layout'])) == sorted(panels)
     scene = panels['3D!walk']
     assert scene['followTf'] == 'odom'
-    assert set(scene['topics']) == PATH_TOPICS
+    assert set(scene['topics']) == PATH_TOPICS | {ODOM}   # the paths, and the pelvis pose
+    assert scene['topics'][ODOM]['visible'] and scene['topics'][ODOM]['type'] == 'arrow'
     assert panels['DiagnosticSummary!diag']['topicToRender'] == '/diagnostics'
     # The robot: the URDF robot_state_publisher publishes, moved by the joint setpoints.
     (robot,) = [layer for layer in scene['layers'].values()
