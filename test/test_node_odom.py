@@ -6,14 +6,16 @@ One node per walk kind: the sagittal walk at 200 Hz with the default odom rate (
 ``~/plan`` from rest and records it. The odom received must lie on its grid (walk start + j n /
 rate, no gap, no duplicate), each stamp a stamp of ``~/setpoints``, its pose the streamed hip of
 the setpoint sample with that stamp (x, y, z, pitch) and its twist the hip velocity in the pelvis
-frame; the walk's bag holds the odom and verifies. A stream.odom_rate_hz (or stream.rate_hz)
-that breaks the rule is refused naming it, the stream going on as it was; an accepted one
-applies to the next walk.
+frame; the walk's bag holds the odom and verifies, and a copy with one odom pose 1 mm off
+does not. A stream.odom_rate_hz (or stream.rate_hz) that breaks the rule is refused naming
+it, the stream going on as it was; an accepted one applies to the next walk.
 """
 
+import dataclasses
 import math
 
 from biped_gait_planner.bag.reader import BagReader
+from biped_gait_planner.bag.recorder import BagRecorder
 from biped_gait_planner.bag.verify import verify_bag
 from harness.node import caught_up, Client, stamp_ns, start_node, stop_node, wait_for
 from harness.reliability import param_msg, value_of
@@ -140,6 +142,39 @@ def test_the_bag_records_the_odom_and_verifies(walk):
     result = verify_bag(walk['bag'])
     assert result.ok, result.describe()
     assert result.samples_by_topic[ODOM] == len(recorded) > 0
+
+
+def test_a_copy_of_the_bag_with_one_odom_pose_1_mm_off_fails_verify_naming_it(walk, tmp_path):
+    seen = {}
+
+    def change(msg):
+        point = msg.pose.pose.position
+        seen['x'] = point.x
+        pose = dataclasses.replace(msg.pose.pose, position=dataclasses.replace(
+            point, x=point.x + 1e-3))
+        return dataclasses.replace(msg, pose=dataclasses.replace(msg.pose, pose=pose))
+
+    index = len(walk['recorded']) // 2   # mid-walk
+    with BagReader(walk['bag']) as bag:
+        rec = BagRecorder(tmp_path, custom_data=bag.custom_data, prefix='copy')
+        for name, meta in bag.topics.items():
+            rec.add_topic(name, meta.msgtype, meta.qos)
+        count = 0
+        for topic, log_ns, data in bag.messages(raw=True):
+            if topic == ODOM:
+                if count == index:
+                    msgtype = 'nav_msgs/msg/Odometry'
+                    data = bag.typestore.serialize_cdr(
+                        change(bag.typestore.deserialize_cdr(data, msgtype)), msgtype)
+                count += 1
+            assert rec.write(topic, log_ns, bytes(data))
+    assert rec.close().dropped == 0
+    result = verify_bag(rec.path)
+    assert not result.ok and result.differing_values == 1, result.describe()
+    diff = result.first_difference
+    assert (diff.topic, diff.index, diff.channel, diff.field) == (ODOM, index, 'position.x',
+                                                                  'pose')
+    assert diff.recorded == seen['x'] + 1e-3 and diff.deviation == pytest.approx(1e-3)
 
 
 def test_a_bad_odom_rate_is_refused_naming_it_and_a_good_one_applies_next(walk):
