@@ -11,7 +11,7 @@ parameters) is derived, so the table exists once.
 from dataclasses import dataclass, field, fields, replace
 import math
 import sys
-from typing import Any, Mapping
+from typing import Any, Mapping, Tuple
 
 import yaml
 
@@ -244,7 +244,8 @@ class GaitParams:
     record: Record = field(default_factory=Record)
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any], base: 'GaitParams' = None) -> 'GaitParams':
+    def from_mapping(cls, values: Mapping[str, Any],
+                     base: 'GaitParams | None' = None) -> 'GaitParams':
         """
         Build validated parameters from dotted names, starting from ``base`` (defaults).
 
@@ -256,7 +257,7 @@ class GaitParams:
         """
         base = cls() if base is None else base
         groups = {f.name: getattr(base, f.name) for f in fields(cls)}
-        changes = {}
+        changes: dict = {}
         values = renamed(values)
         for name, value in values.items():
             spec = SPEC_BY_NAME.get(name)
@@ -277,7 +278,7 @@ class GaitParams:
         """Return every parameter by dotted name (lists as lists)."""
         return {spec.name: spec.get(self) for spec in PARAMETER_SPECS}
 
-    def to_yaml(self, extra: Mapping[str, Any] = None) -> str:
+    def to_yaml(self, extra: Mapping[str, Any] | None = None) -> str:
         """
         Return the parameters as a ROS params file for the node ``gait_planner``.
 
@@ -479,7 +480,7 @@ def validate(params: GaitParams) -> None:
     _check(len(vias) == 8, 'walk.via_velocities', list(vias), 'must have 8 values')
     _validate_terrain(params.terrain)
     odom_every(params.stream.rate_hz, params.stream.odom_rate_hz)
-    offsets = ('hip.mode', hip.mode, 'zmp') if hip.mode != 'zmp' else (
+    offsets: Tuple[str, Any, str] = ('hip.mode', hip.mode, 'zmp') if hip.mode != 'zmp' else (
         'hip.optimize_offsets', hip.optimize_offsets, 'false')
     _check(not params.walk.lateral or offsets[1] in ('zmp', False), *offsets[:2],
            f"must be {offsets[2]} with walk.lateral (the 3D walk's hip x and y follow the ZMP); "
