@@ -14,6 +14,7 @@ CDR bytes, which the node publishes and records as they are.
 
 import struct
 import sys
+from typing import Sequence
 
 import numpy as np
 from rosbags.interfaces import Nodetype
@@ -258,7 +259,7 @@ class OdometryTemplate:
         self._head, self._covariance = head, covariance
         self.size = self._struct.size
 
-    def pack(self, stamp_ns: int, pose, twist) -> bytes:
+    def pack(self, stamp_ns: int, pose: Sequence[float], twist: Sequence[float]) -> bytes:
         """Return the message stamped ``stamp_ns`` (integer ns) with this pose and twist."""
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         cov = self._covariance

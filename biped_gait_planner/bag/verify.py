@@ -343,7 +343,8 @@ def verify_bag(path) -> VerifyResult:
                         largest_by_topic=dict(cmp.by_topic), reason=reason)
 
 
-def _check_grid(cmp, order, topic, index, stamps, start_ns, rate, every=1) -> np.ndarray:
+def _check_grid(cmp: '_Comparison', order: int, topic: str, index: np.ndarray,
+                stamps: np.ndarray, start_ns: int, rate, every: int = 1) -> np.ndarray:
     """
     Count the stamps off the stream grid (sample indices not multiples of ``every``).
 
@@ -441,7 +442,8 @@ class _OdometryChecker:
             'orientation.z', 'orientation.w')
     TWIST = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
 
-    def __init__(self, cmp, order, topic, plan, start_ns, rate):
+    def __init__(self, cmp: '_Comparison', order: int, topic: str, plan, start_ns: int,
+                 rate) -> None:
         from ..core.pelvis import hip_columns
         from ..core.timegrid import odom_every
         self.cmp, self.order, self.topic, self.plan = cmp, order, topic, plan
@@ -454,7 +456,7 @@ class _OdometryChecker:
         cmp.samples[topic] = 0
         self.index, self.stamps, self.values = [], [], []
 
-    def add(self, msg):
+    def add(self, msg) -> None:
         i = self.count
         self.count += 1
         self.cmp.samples[self.topic] = self.count
@@ -473,7 +475,7 @@ class _OdometryChecker:
         if len(self.index) >= _BLOCK:
             self.flush()
 
-    def flush(self):
+    def flush(self) -> None:
         if not self.index:
             return
         from ..core.pelvis import pelvis_odometry

@@ -13,34 +13,44 @@ Every function works on floats (``trig=math``: the stream thread) and on numpy a
 """
 
 import math
+from types import ModuleType
+from typing import Any, Optional, Sequence, Tuple, Union
+
+import numpy as np
 
 HIP_CHANNELS = ('hip_x', 'hip_y', 'hip_z', 'hip_pitch')
+#: A value of the pelvis: a float (one sample) or an array (many samples).
+Value = Union[float, np.ndarray]
+#: The columns of hip_x, hip_y (None: a sagittal walk), hip_z and hip_pitch.
+Columns = Tuple[int, Optional[int], int, int]
 
 
-def hip_columns(channels) -> tuple:
+def hip_columns(channels: Sequence[str]) -> Columns:
     """
     Return the columns of ``hip_x``, ``hip_y``, ``hip_z`` and ``hip_pitch`` in ``channels``.
 
     ``hip_y`` is None for a sagittal walk (it has no such channel); the others must exist.
     """
-    channels = tuple(channels)
-    return tuple(None if name == 'hip_y' and name not in channels else channels.index(name)
-                 for name in HIP_CHANNELS)
+    names = tuple(channels)
+    y = names.index('hip_y') if 'hip_y' in names else None
+    return names.index('hip_x'), y, names.index('hip_z'), names.index('hip_pitch')
 
 
-def _zero(value):
+def _zero(value: Value) -> Value:
     """Return a zero like ``value`` (a float or an array); never -0.0."""
     return value * 0.0 + 0.0
 
 
-def pelvis_pose(x, y, z, pitch, trig=math) -> tuple:
+def pelvis_pose(x: Value, y: Value, z: Value, pitch: Value,
+                trig: ModuleType = math) -> Tuple[Value, ...]:
     """Return the pelvis pose (x, y, z, qx, qy, qz, qw): the hip point, pitched about +y."""
     half = 0.5 * pitch
     zero = _zero(pitch)
     return x, y, z, zero, trig.sin(half), zero, trig.cos(half)
 
 
-def pelvis_twist(pitch, vx, vy, vz, pitch_rate, trig=math) -> tuple:
+def pelvis_twist(pitch: Value, vx: Value, vy: Value, vz: Value, pitch_rate: Value,
+                 trig: ModuleType = math) -> Tuple[Value, ...]:
     """
     Return the pelvis twist (vx, vy, vz, wx, wy, wz) in the pelvis frame.
 
@@ -53,7 +63,8 @@ def pelvis_twist(pitch, vx, vy, vz, pitch_rate, trig=math) -> tuple:
     return c * vx - s * vz, vy, s * vx + c * vz, zero, pitch_rate, zero
 
 
-def pelvis_odometry(position, velocity, columns, trig=math) -> tuple:
+def pelvis_odometry(position: Sequence[Any], velocity: Sequence[Any], columns: Columns,
+                    trig: ModuleType = math) -> Tuple[Tuple[Value, ...], Tuple[Value, ...]]:
     """
     Return (pose, twist) of the pelvis at a sample: 7 and 6 values (see above).
 

@@ -44,7 +44,7 @@ def last_index_at_or_before(offset_ns, rate: Fraction):
     return k
 
 
-def odom_every(rate_hz, odom_rate_hz) -> int:
+def odom_every(rate_hz: float, odom_rate_hz: float) -> int:
     """
     Return n: ``~/odom`` is every n-th sample of the setpoint stream (``stream.odom_rate_hz``).
 

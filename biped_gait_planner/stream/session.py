@@ -15,19 +15,19 @@ from dataclasses import dataclass
 import math
 import threading
 import time
-from typing import NamedTuple
+from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
 from .streamer import HEAD_SAMPLES, Segment
 from ..bag.convert import JointStateTemplate, OdometryTemplate
 from ..core.errors import ParameterError, PlanningError
-from ..core.params import GaitParams, MAX_REQUEST_STEPS, MAX_STEPS
+from ..core.params import GaitParams, MAX_REQUEST_STEPS, MAX_STEPS, Stream
 from ..core.pelvis import hip_columns, pelvis_odometry
 from ..core.planner import plan_walk
 from ..core.timegrid import (first_index_at_or_after, grid_offset_ns, last_index_at_or_before,
                              odom_every)
-from ..core.walk import CARTESIAN_CHANNELS
+from ..core.walk import CARTESIAN_CHANNELS, WalkPlan
 
 #: A takeover starts at least this long after planning (the prefetch has its samples by then).
 LEAD_S = 0.15
@@ -83,14 +83,15 @@ class Templates(NamedTuple):
     odom_every: int           # ~/odom is sample k when k % odom_every == 0
     hip_columns: tuple        # hip_x, hip_y (None), hip_z, hip_pitch in the walk's channels
 
-    def odom_at(self, k: int, stamp_ns: int, position, velocity):
+    def odom_at(self, k: int, stamp_ns: int, position: Sequence[float],
+                velocity: Sequence[float]) -> Optional[bytes]:
         """Return the ~/odom bytes of sample ``k`` (a row), or None if it is not an odom one."""
         if k % self.odom_every:
             return None
         return self.odom.pack(stamp_ns, *pelvis_odometry(position, velocity, self.hip_columns))
 
 
-def make_templates(stream, plan) -> Templates:
+def make_templates(stream: Stream, plan: WalkPlan) -> Templates:
     """
     Return the templates of the streamed topics of ``plan`` with ``stream`` parameters.
 
@@ -419,7 +420,7 @@ class WalkSession:
                 f'with the streamed state ({state}, hip x = {state_x:.6g}); planning from the '
                 'streamed state')
 
-    def _templates_for(self, stream, plan) -> 'Templates':
+    def _templates_for(self, stream: Stream, plan: WalkPlan) -> Templates:
         """Return the (cached) :func:`make_templates` of ``plan`` with ``stream`` parameters."""
         key = (stream.frame_id, tuple(plan.channels), tuple(plan.joint_names),
                odom_every(stream.rate_hz, stream.odom_rate_hz))
