@@ -47,8 +47,6 @@ CROSS_RULES = {
     'terrain.foothold_heights_m': 'rough: one per foothold of the walk',
     'terrain.foothold_slopes_rad': 'each in (-pi/4, pi/4); rough: one per foothold',
     'terrain.obstacles_m': '3 values per box: x_start >= 0, length > 0, height > 0',
-    'stream.rate_hz': 'a whole multiple of stream.odom_rate_hz',
-    'stream.odom_rate_hz': 'stream.rate_hz / n, n a whole number >= 1',
 }
 
 

@@ -172,8 +172,7 @@ def test_parameter_table_names_every_parameter():
     table = parameter_table()
     for name in [s.name for s in PARAMETER_SPECS] + list(NODE_ONLY_SPECS):
         assert f'| `{name}` |' in table, name
-    assert ('| `stream.rate_hz` | - | `100.0` | Hz | >= 1 and <= 1000; a whole multiple of '
-            'stream.odom_rate_hz |') in table
+    assert '| `stream.rate_hz` | - | `100.0` | Hz | >= 1 and <= 1000 |' in table
     assert '| `foot.toe_off_angle_rad` | q_b | `0.5` | rad | >= 0 and < 1.5708 |' in table
 
 

@@ -7,8 +7,8 @@ One node per walk kind: the sagittal walk at 200 Hz with the default odom rate (
 rate, no gap, no duplicate), each stamp a stamp of ``~/setpoints``, its pose the streamed hip of
 the setpoint sample with that stamp (x, y, z, pitch) and its twist the hip velocity in the pelvis
 frame; the walk's bag holds the odom and verifies, and a copy with one odom pose 1 mm off
-does not. A stream.odom_rate_hz (or stream.rate_hz) that breaks the rule is refused naming
-it, the stream going on as it was; an accepted one applies to the next walk.
+does not. A stream.odom_rate_hz that is not > 0 is refused naming it, the stream going on as
+it was; an accepted one applies to the next walk.
 """
 
 import dataclasses
@@ -180,16 +180,10 @@ def test_a_copy_of_the_bag_with_one_odom_pose_1_mm_off_fails_verify_naming_it(wa
 def test_a_bad_odom_rate_is_refused_naming_it_and_a_good_one_applies_next(walk):
     client, live, rate = walk['client'], walk['live'], walk['rate']
     odom_rate = rate / walk['every']
-    res = _set(client, 'stream.odom_rate_hz', 0.3 * rate)
+    res = _set(client, 'stream.odom_rate_hz', -1.0)
     assert not res.successful
-    assert res.reason.startswith(f'stream.odom_rate_hz = {0.3 * rate!r}: must be '
-                                 f'stream.rate_hz ({rate:g} Hz) divided by a whole number')
+    assert res.reason.startswith('stream.odom_rate_hz = -1.0: must be > 0'), res.reason
     assert _get(client, 'stream.odom_rate_hz') == odom_rate
-    res = _set(client, 'stream.rate_hz', odom_rate * 2.5)
-    assert not res.successful
-    assert res.reason.startswith(f'stream.rate_hz = {odom_rate * 2.5!r}: breaks the rule '
-                                 f'stream.odom_rate_hz = {odom_rate!r}'), res.reason
-    assert _get(client, 'stream.rate_hz') == rate
     # the node streams on, odom as before
     n = len(live)
     assert wait_for(lambda: len(live) > n + 5, 10.0)

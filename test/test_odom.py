@@ -89,22 +89,20 @@ def test_the_pelvis_is_the_hip_pitched_and_its_twist_is_in_the_pelvis_frame():
 
 
 @pytest.mark.parametrize('rate, odom, n', [(100.0, 50.0, 2), (1000.0, 50.0, 20),
-                                           (200.0, 200.0, 1), (100.0, 100.0 / 3, 3)])
+                                           (200.0, 200.0, 1), (100.0, 100.0 / 3, 3),
+                                           # not dividing: the nearest whole n, halves up
+                                           (100.0, 30.0, 3), (125.0, 50.0, 3), (30.0, 50.0, 1),
+                                           (100.0, 200.0, 1), (1000.0, 0.5, 2000)])
 def test_odom_is_every_nth_setpoint_sample(rate, odom, n):
     assert odom_every(rate, odom) == n
 
 
 @pytest.mark.parametrize('changes', [{'stream.odom_rate_hz': 30.0},
-                                     {'stream.odom_rate_hz': 200.0},
-                                     {'stream.rate_hz': 125.0}])
-def test_an_odom_rate_that_does_not_divide_the_stream_rate_is_refused_naming_it(changes):
-    with pytest.raises(ParameterError) as err:
-        GaitParams.from_mapping(changes)
-    text = str(err.value)
-    odom = changes.get('stream.odom_rate_hz', 50.0)
-    assert err.value.name == 'stream.odom_rate_hz' and err.value.value == odom
-    assert text.startswith(f'stream.odom_rate_hz = {odom!r}: must be stream.rate_hz (')
-    assert 'divided by a whole number' in text and 'every n-th setpoint sample' in text
+                                     {'stream.rate_hz': 125.0}, {'stream.rate_hz': 30.0}])
+def test_any_stream_rate_keeps_valid_with_the_default_odom_rate(changes):
+    # A stream rate valid before ~/odom stays valid: odom takes the nearest whole n.
+    assert GaitParams.from_mapping(changes).stream.odom_rate_hz == changes.get(
+        'stream.odom_rate_hz', 50.0)
     with pytest.raises(ParameterError, match='stream.odom_rate_hz = 0.0: must be > 0'):
         GaitParams.from_mapping({'stream.odom_rate_hz': 0.0})
 

@@ -20,7 +20,7 @@ What is compared, for every message (``t = (header.stamp - walk_start) * 1e-9``)
   recorded before the feedforward efforts have, is compared without it);
 - topics named ``.../odom`` (nav_msgs/Odometry): ``header.frame_id`` = the walk's
   ``stream.frame_id``, ``child_frame_id`` = ``pelvis``, every stamp a sample of the stream
-  grid whose index is a multiple of ``stream.rate_hz / stream.odom_rate_hz``
+  grid whose index is a multiple of n, the whole number nearest the rates' ratio
   (:func:`~biped_gait_planner.core.timegrid.odom_every`); the pose and the twist against
   :func:`~biped_gait_planner.core.pelvis.pelvis_odometry` of ``plan.sample(t)`` (the hip
   point pitched by ``hip_pitch``; the hip velocity in the pelvis frame). A stored request

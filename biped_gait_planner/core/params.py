@@ -16,7 +16,6 @@ from typing import Any, Mapping, Tuple
 import yaml
 
 from .errors import ParameterError
-from .timegrid import odom_every
 
 NODE_NAME = 'gait_planner'
 METHODS = (1, 2, 3)
@@ -208,9 +207,9 @@ class Stream:
 
     rate_hz: float = _p(100.0, 'rate of the setpoint streams', unit='Hz', low=1.0, high=1000.0)
     frame_id: str = _p('odom', 'frame of the paths and of the plan service')
-    odom_rate_hz: float = _p(50.0, 'rate of ~/odom: every n-th setpoint sample, n = '
-                             'stream.rate_hz / stream.odom_rate_hz', unit='Hz', low=0.0,
-                             high=1000.0)
+    odom_rate_hz: float = _p(50.0, 'rate of ~/odom: every n-th setpoint sample, n the whole '
+                             'number nearest stream.rate_hz / stream.odom_rate_hz (>= 1)',
+                             unit='Hz', low=0.0, high=1000.0)
     autostart: bool = _p(True, 'a successful ~/plan starts streaming at once')
 
 
@@ -479,7 +478,6 @@ def validate(params: GaitParams) -> None:
     vias = params.walk.via_velocities
     _check(len(vias) == 8, 'walk.via_velocities', list(vias), 'must have 8 values')
     _validate_terrain(params.terrain)
-    odom_every(params.stream.rate_hz, params.stream.odom_rate_hz)
     offsets: Tuple[str, Any, str] = ('hip.mode', hip.mode, 'zmp') if hip.mode != 'zmp' else (
         'hip.optimize_offsets', hip.optimize_offsets, 'false')
     _check(not params.walk.lateral or offsets[1] in ('zmp', False), *offsets[:2],

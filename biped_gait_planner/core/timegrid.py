@@ -7,10 +7,9 @@ checks recorded stamps against it.
 """
 
 from fractions import Fraction
+import math
 
 import numpy as np
-
-from .errors import ParameterError
 
 
 def rate_fraction(rate_hz) -> Fraction:
@@ -49,17 +48,11 @@ def odom_every(rate_hz: float, odom_rate_hz: float) -> int:
     Return n: ``~/odom`` is every n-th sample of the setpoint stream (``stream.odom_rate_hz``).
 
     The odom grid is the stream's own: sample ``k`` of a walk is also an odom sample when
-    ``k % n == 0``, so odom stamps are setpoint stamps and their step is exactly
-    ``1 / stream.odom_rate_hz``. ``stream.rate_hz / stream.odom_rate_hz`` (as the exact
-    fractions of :func:`rate_fraction`) must be a whole number n >= 1; ParameterError names
-    ``stream.odom_rate_hz`` otherwise.
+    ``k % n == 0``, so odom stamps are setpoint stamps. n is the whole number nearest
+    ``stream.rate_hz / stream.odom_rate_hz`` (as the exact fractions of :func:`rate_fraction`,
+    halves rounded up), at least 1: odom runs at ``stream.rate_hz / n``, exactly
+    ``stream.odom_rate_hz`` when it divides the stream's rate (50 Hz: every 2nd sample at
+    100 Hz, every 20th at 1 kHz; at 125 Hz every 3rd, 41.7 Hz; at 30 Hz every sample).
     """
     ratio = rate_fraction(rate_hz) / rate_fraction(odom_rate_hz)
-    if ratio.denominator == 1 and ratio >= 1:
-        return int(ratio)
-    texts = (f'{rate_hz / n:g}' for n in range(1, 101))
-    whole = [t for t in texts if rate_fraction(rate_hz) / rate_fraction(float(t)) % 1 == 0][:4]
-    raise ParameterError('stream.odom_rate_hz', odom_rate_hz,
-                         f'must be stream.rate_hz ({rate_hz:g} Hz) divided by a whole '
-                         'number: odom is every n-th setpoint sample, n = stream.rate_hz / '
-                         f"stream.odom_rate_hz (e.g. {', '.join(whole)})")
+    return max(1, math.floor(ratio + Fraction(1, 2)))
