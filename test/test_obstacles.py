@@ -119,3 +119,30 @@ def test_every_way_of_crossing_a_box_keeps_the_rules(x0_m):
     before = best[:int(np.searchsorted(choices[0], x0_m))]
     if x0_m >= 0.24:
         assert all(abs(s - 0.16) >= 0.05 - 1e-9 for s in before), best
+
+
+#: Box walks near the start (the shortest steps before the box) and mid-walk, sagittal and 3D,
+#: with the exact margin they keep: 15 mm, but for the two positions of the 2 cm sweep from 0.20
+#: to 1.30 m that keep less (sagittal 0.30 m: 11.6 mm, two 9 cm steps before the box being the
+#: only way whose sole clears it; 3D 0.54 m: 14.9 mm); the gate is zmp.min_margin_m, 10 mm.
+PHYSICS_CASES = [(False, 0.22, 0.015), (False, 0.30, 0.010), (False, 0.48, 0.015),
+                 (True, 0.24, 0.015), (True, 0.54, 0.010), (True, 0.76, 0.015)]
+
+
+@pytest.mark.parametrize('lateral,x0_m,least_m', PHYSICS_CASES)
+def test_a_box_walk_keeps_its_margin_and_walks_in_simulation(lateral, x0_m, least_m):
+    # The exact ZMP (MuJoCo inverse dynamics, 1 kHz) keeps its margin inside the support, and
+    # the walk walks free-standing over the box in MuJoCo with the simulation's defaults.
+    from biped_gait_planner.sim.simulate import simulate
+    from biped_gait_planner.sim.simulate3d import simulate_3d
+    from test_contact_overlap import _exact_margin_m
+    plan = _box_walk(x0_m, **{'walk.lateral': lateral})
+    margin = _exact_margin_m(plan).min()
+    report = (simulate_3d if lateral else simulate)(plan)
+    print(f'[obstacles] box at {x0_m} m, lateral {lateral}: exact margin '
+          f'{1e3 * margin:.1f} mm; {report.describe()}')
+    assert margin >= least_m
+    assert not report.fell, report.describe()
+    assert report.simulated_until_s >= report.walk_duration_s
+    assert report.base_x_error_m <= 0.030
+    assert not lateral or report.base_y_error_m <= 0.030
