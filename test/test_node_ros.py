@@ -251,16 +251,21 @@ def test_bad_requests_get_an_empty_path_and_the_stream_goes_on(running):
 
 @pytest.mark.parametrize('field, set_field, says', [
     ('goal.pose.position.y', lambda r: setattr(r.goal.pose.position, 'y', 1.0),
-     'goal.pose.position.y = 1.0: must be 0'),
+     'goal.pose.position.y = 1.0: must be 0 (walk.lateral is false: the planar robot walks '
+     'along x only)'),
     ('goal.pose.orientation', lambda r: (setattr(r.goal.pose.orientation, 'z', math.sin(0.5)),
                                          setattr(r.goal.pose.orientation, 'w', math.cos(0.5))),
      'goal.pose.orientation = (0.0, 0.0, 0.479'),
+    ('goal.pose.orientation (walk.lateral)', lambda r: (
+        setattr(r.goal.pose.orientation, 'z', math.sin(0.5)),
+        setattr(r.goal.pose.orientation, 'w', math.cos(0.5))),
+     'walk.lateral is false: the planar robot faces +x)'),
     ('start.pose.position.y', lambda r: setattr(r.start.pose.position, 'y', -0.2),
      'start.pose.position.y = -0.2: must be 0'),
 ])
 def test_a_goal_off_the_x_axis_or_turned_is_refused_naming_the_field(running, field, set_field,
                                                                      says):
-    """Until walking in the plane, y and the heading are refused, not silently dropped."""
+    """The planar robot refuses y and a heading naming walk.lateral, rather than drop them."""
     req = GetPlan.Request()
     req.start.header.frame_id = req.goal.header.frame_id = 'odom'
     req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0

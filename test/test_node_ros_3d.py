@@ -463,3 +463,17 @@ def test_replay_of_a_3d_bag_republishes_its_twelve_channels(running, ros_env):
         assert all(tuple(m.position) == recorded[stamp_ns(m)] for m in got)
     finally:
         client.close()
+
+
+def test_a_goal_off_the_x_axis_is_refused_until_walking_in_the_plane(running):
+    # The 3D robot will walk to it one day; today it refuses, naming the field (the planar
+    # robot's refusal names walk.lateral: test_node_ros.py).
+    req = GetPlan.Request()
+    req.start.header.frame_id = req.goal.header.frame_id = 'odom'
+    req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
+    req.goal.pose.position.x, req.goal.pose.position.y = 3.5, 1.0
+    says = ('goal.pose.position.y = 1.0: must be 0 (the walk runs along x; goals off the x '
+            'axis are not walked to yet)')
+    n = running['log'].read_text().count(says)
+    assert len(running['client'].call(GetPlan, f'{NODE}/plan', req).plan.poses) == 0
+    assert wait_for(lambda: running['log'].read_text().count(says) > n, 5.0)

@@ -254,7 +254,7 @@ class GaitPlannerNode(RefusalLoggingNode):
         response.plan.header.frame_id = params.stream.frame_id
         response.plan.header.stamp = self.get_clock().now().to_msg()
         try:
-            start_x, goal = start_and_goal(request, params.stream.frame_id)
+            start_x, goal = start_and_goal(request, params.stream.frame_id, params.walk.lateral)
             session.admit(start_x, goal, params, self._max_request_steps)
             # Bounded answer: a request waits at most PLAN_WAIT_S for a plan in progress.
             with session.turn(PLAN_WAIT_S):

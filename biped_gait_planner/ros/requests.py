@@ -29,24 +29,29 @@ def is_empty(pose_stamped) -> bool:
     return pose_stamped.header.frame_id == '' and not any((p.x, p.y, p.z))
 
 
-def _check_on_axis(label: str, pose_stamped) -> None:
+def _check_on_axis(label: str, pose_stamped, lateral: bool) -> None:
     """Refuse a pose off the x axis or turned, naming the field (the walk runs along +x)."""
     p, o = pose_stamped.pose.position, pose_stamped.pose.orientation
+    # The planar robot (walk.lateral false) will never leave the x axis; the 3D walk does not
+    # yet.
+    why = ('walk.lateral is false: the planar robot walks along x only' if not lateral else
+           'the walk runs along x; goals off the x axis are not walked to yet')
     if abs(p.y) > AXIS_TOLERANCE:
-        raise RequestError(f'{label}.pose.position.y = {p.y!r}: must be 0 (the walk runs '
-                           'along x; goals off the x axis are not walked to yet)')
+        raise RequestError(f'{label}.pose.position.y = {p.y!r}: must be 0 ({why})')
     if max(abs(o.x), abs(o.y), abs(o.z)) > AXIS_TOLERANCE:
+        why = ('walk.lateral is false: the planar robot faces +x' if not lateral else
+               'the walk faces +x, headings are not walked to yet')
         raise RequestError(f'{label}.pose.orientation = ({o.x!r}, {o.y!r}, {o.z!r}, {o.w!r}): '
-                           'must be the identity rotation (x = y = z = 0; the walk faces +x, '
-                           'headings are not walked to yet)')
+                           f'must be the identity rotation (x = y = z = 0; {why})')
 
 
-def start_and_goal(request, frame_id):
+def start_and_goal(request, frame_id: str, lateral: bool = True):
     """
     Return (start x or None, goal x or None) of a GetPlan request, or raise RequestError.
 
     The start is None when left empty; the goal is None (plan ``walk.num_steps`` steps) when
-    it equals the start, or when both are empty.
+    it equals the start, or when both are empty. ``lateral``: ``walk.lateral`` (the refusal
+    of a pose off the x axis names it when false).
     """
     for label, pose in (('start', request.start), ('goal', request.goal)):
         if pose.header.frame_id not in ('', frame_id):
@@ -56,7 +61,7 @@ def start_and_goal(request, frame_id):
             p = pose.pose.position
             raise RequestError(f'{label}.pose = ({p.x!r}, {p.y!r}, {p.z!r}, ...): must be '
                                'finite (no NaN or inf)')
-        _check_on_axis(label, pose)
+        _check_on_axis(label, pose, lateral)
     start_x = None if is_empty(request.start) else float(request.start.pose.position.x)
     goal_x = float(request.goal.pose.position.x)
     both_empty = start_x is None and is_empty(request.goal)
