@@ -86,6 +86,11 @@ class Client:
         self.node.create_subscription(msg_type, topic, cb, qos(depth, transient))
         return box
 
+    def wait_for_publishers(self, topics, timeout: float = 30.0) -> bool:
+        """Wait until each of ``topics`` has a publisher (the node is up); return whether."""
+        return bool(wait_for(lambda: all(self.node.count_publishers(t) > 0 for t in topics),
+                             timeout))
+
     def call(self, srv_type, name, request, timeout=20.0):
         """Call a service and return the response (raise on timeout)."""
         client = self.node.create_client(srv_type, name)

@@ -64,8 +64,7 @@ def walk(ros_env_module, tmp_path_factory):
         joints = client.subscribe(JointState, JOINTS, 5000)
         # Nothing streams before the first walk (walk.plan_on_startup false): wait until both
         # topics have their publisher.
-        if not wait_for(lambda: all(client.node.count_publishers(t) > 0
-                                    for t in (SETPOINTS, JOINTS)), 30.0):
+        if not client.wait_for_publishers((SETPOINTS, JOINTS)):
             pytest.fail('node did not start: ' + log.read_text()[-3000:])
         assert not list(bags.iterdir()), 'a bag before any walk was planned'
         req = GetPlan.Request()

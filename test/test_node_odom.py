@@ -69,8 +69,7 @@ def walk(request, ros_env_module, tmp_path_factory):
     try:
         cart = client.subscribe(JointState, SETPOINTS, 5000)
         odom = client.subscribe(Odometry, ODOM, 5000)
-        if not wait_for(lambda: all(client.node.count_publishers(t) > 0
-                                    for t in (SETPOINTS, ODOM)), 30.0):
+        if not client.wait_for_publishers((SETPOINTS, ODOM)):
             pytest.fail('node did not start: ' + log.read_text()[-3000:])
         path = _plan(client, 0.5)
         assert path.poses, log.read_text()[-3000:]

@@ -25,9 +25,8 @@ def test_signal_closes_the_bag_with_every_message(signum, ros_env, tmp_path):
         req = GetPlan.Request()
         req.goal.pose.position.x = 0.5
         # Wait until both subscriptions are matched, then plan: every sample is seen.
-        pub_ok = wait_for(lambda: client.node.count_publishers(f'{NODE}/setpoints') > 0
-                          and client.node.count_publishers(f'{NODE}/joint_setpoints') > 0,
-                          20.0)
+        pub_ok = client.wait_for_publishers([f'{NODE}/setpoints', f'{NODE}/joint_setpoints'],
+                                            20.0)
         assert pub_ok, (tmp_path / 'node.log').read_text()
         time.sleep(0.5)
         assert len(client.call(GetPlan, f'{NODE}/plan', req).plan.poses) > 0

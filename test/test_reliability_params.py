@@ -52,7 +52,7 @@ def node(ros_env_module, tmp_path_factory):
     services = Services(client)
     cart = client.subscribe(JointState, f'{NODE}/setpoints', 5000)
     joints = client.subscribe(JointState, f'{NODE}/joint_setpoints', 5000)
-    ok = wait_for(lambda: client.node.count_publishers(f'{NODE}/setpoints') > 0, 30.0)
+    ok = client.wait_for_publishers([f'{NODE}/setpoints'])
     if not ok:
         proc.kill()
         pytest.fail('node did not start: ' + log.read_text()[-3000:])

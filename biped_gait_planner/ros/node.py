@@ -202,7 +202,7 @@ class GaitPlannerNode(RefusalLoggingNode):
         return functools.partial(self._send, segment, k, stamp_ns, cart, joints, odom)
 
     def _send(self, segment, k: int, stamp_ns: int, cart: bytes, joints: bytes,
-              odom: bytes = None) -> None:
+              odom: 'bytes | None' = None) -> None:
         """Run on the streaming thread at the deadline: publish and record sample ``k``."""
         rec = segment.recorder
         # record.tail_s after the final pose the stream goes on unrecorded until the next
