@@ -5,7 +5,7 @@ The node only wires and converts: planning is the core's (:func:`plan_walk`), th
 machine the session's (:class:`WalkSession`), the bags :class:`Recording`'s. Threads, and what
 each runs:
 
-- the executor threads (``rclpy.spin``): the services, the parameter callbacks, the 1 Hz
+- the executor threads (``MultiThreadedExecutor``): the services, the parameter callbacks, the 1 Hz
   diagnostics timer and the TF timer;
 - the streaming thread (:class:`Streamer`): :meth:`GaitPlannerNode._prepare` packs a sample
   before its absolute deadline, :meth:`GaitPlannerNode._send` publishes it at the deadline and
@@ -66,6 +66,7 @@ RESPONSE_INTERVAL_S = 0.1
 TRIM_INTERVAL_S = 2.0
 STOP_WAIT_S = 0.8
 EXECUTOR_THREADS = 16
+SIGNAL_POLL_S = 0.1  # the executor's wait returns this often, so a signal's handler runs
 
 
 class StartupError(RuntimeError):
@@ -371,17 +372,23 @@ def main(args=None):
         rclpy.try_shutdown()
         return 2
 
+    stop = threading.Event()
+
     def on_signal(signum, frame):
         node.stop_streaming()  # the sample in flight is published and recorded whole
-        rclpy.try_shutdown()   # then spin ends (ExternalShutdownException)
+        stop.set()  # the context stays up until the executor is done with its wait set
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, on_signal)
     process.freeze_startup_objects()
+    executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
+    executor.add_node(node)
     try:
-        rclpy.spin(node, executor=MultiThreadedExecutor(num_threads=EXECUTOR_THREADS))
+        while not stop.is_set() and executor.context.ok():
+            executor.spin_once(timeout_sec=SIGNAL_POLL_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
