@@ -84,7 +84,8 @@ OUTCOMES = {}
 MIN_CHECKED_SHARE = 0.5
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          derandomize=True)  # the same draws every run: the share checked cannot flicker
 @given(overrides())
 @example({'foot.toe_off_angle_rad': 0.0, 'timing.double_support_s': 0.0625,
           'hip.liftoff_offset_m': 0.0625, 'hip.touchdown_offset_m': 0.0625})

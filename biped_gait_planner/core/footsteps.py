@@ -95,3 +95,60 @@ def step_sequences(distance_m: float, rules: StepRules,
                 candidates += [(rest,) * (n - 1) + (v,), (v,) + (rest,) * (n - 1)]
         out += [c for c in candidates if c not in out and rules.allows(c)]
     return out
+
+
+def side_landings(start_y_m: Tuple[float, float], goal_y_m: float, swing_feet: Sequence[int],
+                  width_m: float, max_side_m: float) -> List[float] | None:
+    """
+    Return the landing y of each swing (the foot's centre line) of a walk to ``goal_y_m``.
+
+    The walk ends with the feet ``width_m`` apart about ``goal_y_m`` (left at + width / 2).
+    The leading foot (on the side the walk goes) moves by equal shares in its swings that
+    a swing of the other foot follows; the trailing foot closes up to ``width_m`` from it
+    (or to its own end, if nearer), so the feet never stand closer than ``width_m`` (or
+    than at the start, if closer). ``start_y_m`` is (left, right), ``swing_feet`` each swing's
+    foot (0 left, 1 right). None when a swing would move its foot more than ``max_side_m``
+    or the last swings cannot bring both feet to their ends: more swings are needed.
+    """
+    y = [float(start_y_m[0]), float(start_y_m[1])]
+    target = (goal_y_m + 0.5 * width_m, goal_y_m - 0.5 * width_m)
+    lead = 0 if goal_y_m >= 0.5 * (y[0] + y[1]) else 1
+    trail = 1 - lead
+    last_trail = max((s for s, f in enumerate(swing_feet) if f == trail), default=-1)
+    useful = [s for s, f in enumerate(swing_feet) if f == lead and s < last_trail]
+    narrowest = min(width_m, y[0] - y[1]) - 1e-9
+    out: List[float] = []
+    for s, foot in enumerate(swing_feet):
+        before = y[foot]
+        if foot == lead and s in useful:
+            y[foot] += (target[foot] - y[foot]) / (len(useful) - useful.index(s))
+        elif foot == lead:
+            y[foot] = target[foot]
+        else:   # close up to width_m from the leading foot, or to the end if nearer
+            sign = 1.0 if lead == 0 else -1.0
+            bound = y[lead] - sign * width_m
+            y[foot] = target[foot] if sign * (bound - target[foot]) >= -1e-12 else bound
+        if abs(y[foot] - before) > max_side_m + 1e-9 or y[0] - y[1] < narrowest:
+            return None
+        out.append(y[foot])
+    return out if all(abs(y[f] - target[f]) <= 1e-9 for f in range(2)) else None
+
+
+def step_to(distance_m: float, rules: StepRules, count: int, length_m: float,
+            max_length_m: float) -> List[Tuple[float, ...]]:
+    """
+    Return at least ``count`` steps to walk ``distance_m`` stepping to the front foot.
+
+    A step ahead and then one beside it (0), in turn, then steps of 0: the double support
+    of a side step is then the feet side by side or a step apart, never the thin one of a
+    short step. The fewest steps ahead of at most ``length_m`` that keep ``rules``, else
+    the most of at most ``max_length_m``; empty when none keeps them.
+    """
+    fewest = max(math.ceil(distance_m / length_m - 1e-9), 1)
+    longest = max(math.ceil(distance_m / max_length_m - 1e-9), 1)
+    for ahead in list(range(fewest, max(count // 2, fewest) + 1)) + list(
+            range(fewest - 1, longest - 1, -1)):
+        steps = (distance_m / ahead, 0.0) * ahead + (0.0,) * max(count - 2 * ahead, 0)
+        if rules.allows(steps):
+            return [steps]
+    return []

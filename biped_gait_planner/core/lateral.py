@@ -19,6 +19,7 @@ from . import interpolation as ip
 from .body3d import point_wrench, robot_wrench, shipped_robot_3d, Wrench3D
 from .efforts import joint_efforts, motion_frames
 from .legs3d import FEET, joint_arrays, KINDS, legs_3d
+from .phases import StepTimes
 from .stability import contact_points
 
 #: The lateral channels, in the columns after the nine sagittal ones (9, 10, 11).
@@ -40,30 +41,56 @@ def channels_3d(sagittal) -> tuple:
 @dataclass(frozen=True)
 class LateralTracks:
     """
-    The feet's y (constants) and the hip's y (PPoly on [0, duration]) of a 3D walk.
+    The feet's y and the hip's y (PPolys on [0, duration]) of a 3D walk.
 
+    A foot's y is its foothold's (:attr:`~.step.Foothold.y_m`) while it touches the ground;
+    a side step moves it between toe-off and heel strike, from rest to rest (C2).
     ``lead_s``: how long the walk stands before its first swing (:data:`LEAD_IN_S` from
     rest, 0 at a takeover).
     """
 
-    feet_y_m: tuple
+    feet_y: tuple
     hip_y: PPoly
     lead_s: float = 0.0
 
     @classmethod
-    def at_rest(cls, params, duration_s, lead_s=0.0) -> 'LateralTracks':
-        """Return the feet at +-hip_width / 2 and the hip centred between them."""
-        half = 0.5 * params.leg.hip_width_m
-        return cls((half, -half), ip.constant(0.0, duration_s, 0.0), float(lead_s))
+    def of(cls, params, footholds, swing_feet, landings_y, duration_s,
+           lead_s=0.0) -> 'LateralTracks':
+        """
+        Return the feet's y over the walk and the hip centred between them at the start.
+
+        ``footholds`` are the walk's (rear, front, ...: the first two give the feet's y at
+        the start), ``swing_feet`` each swing's foot and ``landings_y`` the y it lands at;
+        the hip y is a placeholder the planner's fit replaces.
+        """
+        times = StepTimes.of(params.timing)
+        lift, strike = times.knots_s[1], times.knots_s[3]
+        y = [footholds[0].y_m, footholds[1].y_m]
+        if swing_feet and swing_feet[0] == 1:
+            y.reverse()   # footholds[0] is the first swing foot's: (left, right) from here
+        pieces: list = [[], []]
+        now = [0.0, 0.0]
+        for s, foot in enumerate(swing_feet):
+            y1 = landings_y[s]
+            if y1 == y[foot]:
+                continue
+            t0 = round(times.start_s(s) + lead_s + lift, TIME_DIGITS)
+            t1 = round(times.start_s(s) + lead_s + strike, TIME_DIGITS)
+            pieces[foot] += [ip.constant(now[foot], t0, y[foot]),
+                             ip.join(t0, (y[foot], 0.0, 0.0), t1, (y1, 0.0, 0.0), 3)]
+            y[foot], now[foot] = y1, t1
+        feet = tuple(ip.concatenate(pieces[f] + [ip.constant(now[f], duration_s, y[f])])
+                     for f in range(2))
+        middle = 0.5 * (footholds[0].y_m + footholds[1].y_m)
+        return cls(feet, ip.constant(0.0, duration_s, middle), float(lead_s))
 
     def merged(self, duration_s) -> PPoly:
         """Return one PPoly of the three lateral channels (left, right, hip)."""
-        return ip.merge([ip.constant(0.0, duration_s, self.feet_y_m[0]),
-                         ip.constant(0.0, duration_s, self.feet_y_m[1]), self.hip_y])
+        return ip.merge([self.feet_y[0], self.feet_y[1], self.hip_y])
 
     def with_hip_y(self, hip_y: PPoly) -> 'LateralTracks':
         """Return these feet with another hip y."""
-        return LateralTracks(self.feet_y_m, hip_y, self.lead_s)
+        return LateralTracks(self.feet_y, hip_y, self.lead_s)
 
 
 def lead_in(tracks, hip, lead_s):

@@ -110,6 +110,8 @@ class Step:
     length_m: float = _p(0.25, 'length of one step', 'D_s', 'm', 0.0)
     max_length_m: float = _p(0.35, 'longest step the planner may make to step over an obstacle '
                              '(footholds move off boxes)', unit='m', low=0.0)
+    max_side_m: float = _p(0.06, 'most a foot moves sideways in one step (a side step)',
+                           unit='m', low=0.0)
 
 
 @dataclass(frozen=True)

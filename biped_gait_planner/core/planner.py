@@ -13,7 +13,7 @@ retry); the reach check; the feasibility check (:class:`Feasibility`); and the h
 that maximise the stability margin (:func:`optimize_offsets`, Eq. 5).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
@@ -22,15 +22,12 @@ from scipy.optimize import minimize
 
 from . import interpolation as ip
 from .body import shipped_body
-from .body3d import shipped_robot_3d
 from .errors import ParameterError, PlanningError
-from .footsteps import step_sequences, StepRules
-from .lateral import (lateral_support, LateralTracks, lead_in, LEAD_IN_S, polygon_outside,
-                      TIME_DIGITS)
-from .legs import reach
+from .feasibility import check_reach, feasibility, step_at
+from .footsteps import side_landings, step_sequences, step_to, StepRules
+from .lateral import LateralTracks, lead_in, LEAD_IN_S, TIME_DIGITS
 from .params import GaitParams, MAX_STEPS
 from .phases import StepTimes
-from .stability import contact_points, support
 from .step import foot_geometry, Foothold, periodic_hip
 from .swings import plan_swing
 from .terrain import box_step_choices, Ground
@@ -53,8 +50,9 @@ RETRY_MAX_STEPS = 40
 EXTRA_STEPS = 2
 #: At most this many step sequences are planned before a walk to a goal is refused.
 MAX_TRIES = 4
-#: A walk over boxes tries other ways while its margin is below this, and keeps the best.
-BOX_MARGIN_M = 0.015
+#: A walk over boxes or with side steps tries other ways while its margin is below this,
+#: and keeps the best.
+ROOM_MARGIN_M = 0.015
 
 
 def _steps_for(distance_m, step_length_m):
@@ -153,9 +151,10 @@ def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
 
 
 def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None = None,
-              start: BoundaryState | None = None) -> WalkPlan:
+              start: BoundaryState | None = None, *, start_y_m: float = 0.0,
+              goal_y_m: float | None = None) -> WalkPlan:
     """
-    Plan a walk that ends standing at rest with the hip at ``goal_x_m``.
+    Plan a walk that ends standing at rest with the hip at ``goal_x_m`` (and ``goal_y_m``).
 
     Parameters
     ----------
@@ -169,6 +168,10 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
         first error is raised if none is.
     start : BoundaryState, optional
         Take over a running walk at this step boundary (its time is the new walk's t = 0).
+    start_y_m, goal_y_m : float
+        A 3D walk's start y (hip and the feet's middle; ignored with ``start``) and final hip
+        y (None: the start's). The walk side-steps there, at most ``step.max_side_m`` a
+        step (:func:`~.footsteps.side_landings`), facing +x throughout.
 
     Raises
     ------
@@ -178,12 +181,21 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
         When the terrain or the foot geometry makes a step impossible (names the step).
 
     """
-    if not all(math.isfinite(v) for v in (start_x_m, 0.0 if goal_x_m is None else goal_x_m)):
-        raise ParameterError('goal_x_m' if goal_x_m is not None and not math.isfinite(
-            goal_x_m) else 'start_x_m', goal_x_m, 'must be a finite number')
+    given = {'start_x_m': start_x_m, 'goal_x_m': goal_x_m, 'start_y_m': start_y_m,
+             'goal_y_m': goal_y_m}
+    for name, value in given.items():
+        if value is not None and not math.isfinite(value):
+            raise ParameterError(name, value, 'must be a finite number')
+    if not params.walk.lateral and (start_y_m or goal_y_m):
+        name = 'start_y_m' if start_y_m else 'goal_y_m'
+        raise ParameterError(name, given[name], 'must be 0 (walk.lateral is false: the planar '
+                             'robot walks along x only)')
     request = {'params': params.to_mapping(), 'start_x_m': float(start_x_m),
                'goal_x_m': None if goal_x_m is None else float(goal_x_m),
                'start': None if start is None else start.to_mapping()}
+    request |= {k: float(v) for k, v in (('start_y_m', start_y_m), ('goal_y_m', goal_y_m))
+                if v is not None and (v or k == 'goal_y_m')}
+    side = (float(start_y_m), None if goal_y_m is None else float(goal_y_m))
     chosen = params
     initial_margin = None
     if params.hip.optimize_offsets or params.hip.mode == 'optimized':
@@ -192,15 +204,17 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
                                         'hip.touchdown_offset_m': result.touchdown_offset_m})
         initial_margin = result.initial_margin_m
     first_error, best, target = None, None, -math.inf
-    choices = _step_choices(params, goal_x_m, start_x_m, start)
+    choices = _step_choices(params, goal_x_m, start_x_m, start, side)
+    if _side_steps(params, start, side):
+        target = ROOM_MARGIN_M
     if params.terrain.type == 'obstacles' and params.terrain.obstacles_m:
         front_x, origin = ((start_x_m, start_x_m) if start is None else
                            (start.front.x_m, start.origin_x_m))
         choices = box_step_choices(params, front_x, origin, choices[0], goal_x_m is not None)
-        target = BOX_MARGIN_M
+        target = ROOM_MARGIN_M
     for steps in choices[:2 * MAX_TRIES]:
         try:
-            plan = _build(chosen, request, start_x_m, goal_x_m, start, initial_margin, steps)
+            plan = _build(chosen, request, start_x_m, side, start, initial_margin, steps)
         except PlanningError as exc:
             first_error = first_error or exc
         except ParameterError:   # other steps than the preferred ones the legs cannot reach
@@ -215,30 +229,42 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
     raise first_error  # type: ignore[misc]  # set: choices is never empty
 
 
-def _step_choices(params, goal_x_m, start_x_m, start) -> list:
+def _step_choices(params, goal_x_m, start_x_m, start, side) -> list:
     """
     Return the step lengths to try, best first (:mod:`.footsteps`).
 
     No goal: ``walk.num_steps`` of ``step.length_m``. A goal: the smallest count of steps
     <= ``step.length_m``, for RETRY_MAX_STEPS steps at most also one fewer and EXTRA_STEPS
     more; the sequences clear of the pinch, MAX_TRIES at most, else the smallest count's.
+    A 3D walk that side-steps takes at least the steps its side steps need; its second
+    choice steps to the front foot and beside it in turn (:func:`~.footsteps.step_to`).
     """
     if goal_x_m is None:
         return [(params.step.length_m,) * params.walk.num_steps]
     rest_x = start_x_m if start is None else None
-    count = _step_count(params, goal_x_m, rest_x, start)
+    fewest = _side_steps(params, start, side)
+    count = _step_count(params, goal_x_m, rest_x, start, sideways=fewest > 0)
     counts = [count]
     if 0 < count <= RETRY_MAX_STEPS:
         longest = _step_count(params, goal_x_m, rest_x, start, params.step.max_length_m)
         counts += [count - 1] * (count - 1 >= max(longest, 1)) + [
             count + extra for extra in range(1, EXTRA_STEPS + 1)]
+    if fewest > count:   # the side steps need more steps than the way ahead
+        counts = [fewest + extra for extra in range(EXTRA_STEPS + 1)]
+    counts = [c for c in counts if c >= fewest]
     front_x = start_x_m if start is None else start.front.x_m
     distance = goal_x_m - front_x
-    choices = step_sequences(distance, StepRules.of(params), counts)[:MAX_TRIES]
-    return choices or [(distance / count,) * count if count else ()]
+    rules = StepRules.of(params)
+    choices = step_sequences(distance, rules, counts)[:MAX_TRIES]
+    if fewest:
+        choices[1:1] = step_to(distance, rules, fewest, params.step.length_m,
+                               params.step.max_length_m)
+    n = max(count, fewest)
+    return choices or [(distance / n,) * n if n else ()]
 
 
-def _step_count(params, goal_x_m, rest_x_m, start, length_m: float | None = None) -> int:
+def _step_count(params, goal_x_m, rest_x_m, start, length_m: float | None = None,
+                sideways: bool = False) -> int:
     """Return the smallest step count to ``goal_x_m`` with steps <= ``step.length_m``."""
     length = params.step.length_m if length_m is None else length_m
     front_x = rest_x_m if start is None else start.front.x_m
@@ -248,13 +274,77 @@ def _step_count(params, goal_x_m, rest_x_m, start, length_m: float | None = None
         raise ParameterError('walk.num_steps', n, f'the walk of {distance:.3f} m would need '
                              f'{n} steps of at most step.length_m = {length:g} m; at most '
                              f'{MAX_STEPS}')
-    if start is None and n == 0:
+    if start is None and (n == 0 and not sideways or distance < -1e-9):
         raise ParameterError('goal_x_m', goal_x_m, f'must lie ahead of the start x '
                              f'({front_x:g}) for a walk from rest')
     return n
 
 
-def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
+def _side_steps(params, start, side) -> int:
+    """Return the fewest steps (swings - 1) a 3D walk's side steps need (0: none)."""
+    if not params.walk.lateral:
+        return 0
+    feet_y, goal_y = _start_feet_y(params, start, side)
+    first = _first_foot(params, start, side)
+    for n in range(MAX_STEPS + 1):
+        swing_feet = [first if s % 2 == 0 else 1 - first for s in range(n + 1)]
+        if side_landings(feet_y, goal_y, swing_feet, params.leg.hip_width_m,
+                         params.step.max_side_m) is not None:
+            return n
+    raise ParameterError('step.max_side_m', params.step.max_side_m,
+                         f'the walk to y = {goal_y:g} m would need more than {MAX_STEPS} steps')
+
+
+def _first_foot(params, start, side) -> int:
+    """
+    Return the first swing's foot (0 left, 1 right): the rear foot at a takeover.
+
+    From rest the right foot, or the left one when the walk goes to the right (-y): the
+    foot away from the way it goes swings first, so that a walk to the right is the mirror
+    of one to the left.
+    """
+    if start is not None:
+        return FEET.index(start.rear_foot)
+    if params.walk.lateral:
+        feet_y, goal_y = _start_feet_y(params, start, side)
+        return 0 if goal_y < 0.5 * (feet_y[0] + feet_y[1]) - 1e-12 else 1
+    return 1
+
+
+def _start_feet_y(params, start, side) -> tuple:
+    """Return the feet's y (left, right) before a 3D walk, and the hip y it ends at."""
+    half = 0.5 * params.leg.hip_width_m
+    if start is None:
+        feet = (side[0] + half, side[0] - half)
+    else:
+        rear, front = (f.y_m for f in (start.rear, start.front))
+        rear_left = start.rear_foot == FEET[0]
+        sides = (half, -half) if rear_left else (-half, half)
+        rear, front = (sides[0] if rear is None else rear), (sides[1] if front is None else front)
+        feet = (rear, front) if rear_left else (front, rear)
+    return feet, (0.5 * (feet[0] + feet[1]) if side[1] is None else side[1])
+
+
+def _side_footholds(params, start, side, footholds, swing_feet) -> tuple:
+    """
+    Return a 3D walk's footholds with their y, and each swing's landing y.
+
+    (:func:`~.footsteps.side_landings`; the last swing lands beside the last foothold.)
+    """
+    feet_y, goal_y = _start_feet_y(params, start, side)
+    landings = side_landings(feet_y, goal_y, swing_feet, params.leg.hip_width_m,
+                             params.step.max_side_m)
+    if landings is None:
+        raise PlanningError(f'{len(swing_feet) - 1} steps cannot side-step '
+                            f'{goal_y - 0.5 * sum(feet_y):.3f} m at most step.max_side_m = '
+                            f'{params.step.max_side_m:g} m a step',
+                            name='step.max_side_m')
+    first = swing_feet[0]
+    y = [feet_y[first], feet_y[1 - first]] + landings
+    return [replace(f, y_m=float(v)) for f, v in zip(footholds, y)], landings
+
+
+def _build(params, request, start_x_m, side, start, initial_margin_m,
            steps_m) -> WalkPlan:
     """Assemble and check the walk of the steps ``steps_m`` (lengths, m)."""
     length = params.step.length_m
@@ -283,11 +373,10 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
         h, q = ground.foothold(first_index + j, x)
         footholds.append(Foothold(x, h, q))
     num_swings = n + 1
-    if start is None:
-        swing_feet = [1 if s % 2 == 0 else 0 for s in range(num_swings)]
-    else:
-        rear_foot = FEET.index(start.rear_foot)
-        swing_feet = [rear_foot if s % 2 == 0 else 1 - rear_foot for s in range(num_swings)]
+    first = _first_foot(params, start, side)
+    swing_feet = [first if s % 2 == 0 else 1 - first for s in range(num_swings)]
+    if params.walk.lateral:
+        footholds, landings_y = _side_footholds(params, start, side, footholds, swing_feet)
     duration = StepTimes.of(params.timing).walk_duration_s(num_swings)
     if params.hip.mode == 'zmp':
         duration += STOP_SETTLE_S
@@ -305,7 +394,7 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
         if lead:
             tracks, hip = lead_in(tracks, hip, lead)
             duration = round(duration + lead, TIME_DIGITS)   # as the delayed tracks' end
-        lateral = LateralTracks.at_rest(params, duration, lead)
+        lateral = LateralTracks.of(params, footholds, swing_feet, landings_y, duration, lead)
     report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
@@ -317,17 +406,17 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
                          params.zmp.model == 'multibody')
         plan = plan.with_hip_x(hip_x)
     t_check = plan.check_times_s()
-    plan.max_reach_m = _check_reach(plan, t_check, plan.positions(t_check))
+    plan.max_reach_m = check_reach(plan, t_check, plan.positions(t_check))
     samples = plan.sample(t_check, efforts=False)
     bad = np.argwhere(~np.isfinite(samples.joint_position))
     if len(bad):   # NaN joints: a guard (the reach check above refuses what no leg reaches)
         k, j = bad[0]
-        raise PlanningError(f'step {_step_at(plan, t_check[k])}: no {plan.joint_names[j]} '
+        raise PlanningError(f'step {step_at(plan, t_check[k])}: no {plan.joint_names[j]} '
                             f'angle holds the planned foot pose at t = {t_check[k]:.3f} s '
                             "(the leg's inverse kinematics has no answer there)")
     if len(t_check) <= KEEP_CHECK_SAMPLES:   # for the figures (dropped once they are made)
         plan._check_samples = samples
-    plan.feasibility = _feasibility(plan, samples)
+    plan.feasibility = feasibility(plan, samples)
     plan.infeasibility = plan.feasibility.reason
     if plan.infeasibility is not None and not params.walk.allow_infeasible:
         raise PlanningError(plan.infeasibility + ' (walk.allow_infeasible:=true plans it anyway)')
@@ -337,166 +426,15 @@ def _build(params, request, start_x_m, goal_x_m, start, initial_margin_m,
 def _lateral(plan, start, hip_start, footholds):
     """Return the 3D walk of a planned sagittal one: its hip x and y fitted together."""
     params = plan.params
-    y0 = (0.0, 0.0, 0.0) if start is None or start.hip_y is None else start.hip_y
     rest = plan.lateral
-    end_y = 0.5 * sum(rest.feet_y_m)  # centred between the feet
+    y0 = (float(rest.hip_y(0.0)), 0.0, 0.0) if start is None or start.hip_y is None \
+        else start.hip_y
+    end_y = float(rest.feet_y[0](plan.duration_s) + rest.feet_y[1](plan.duration_s)) * 0.5
     guess = ip.join(0.0, y0, plan.duration_s, (end_y, 0.0, 0.0), 3)
     plan = plan.with_lateral(rest.with_hip_y(guess))
     hip_x, hip_y = fit_hip(plan, hip_start[0], footholds[-1].x_m, shipped_body(),
                            params.zmp.model == 'multibody', lateral=(y0, end_y))
     return plan.with_hip_x(hip_x).with_lateral(rest.with_hip_y(hip_y))
-
-
-def _step_at(plan, t_s) -> int:
-    """Return the 1-based swing running at ``t_s``."""
-    return max(1, int(np.searchsorted(plan.swing_start_s, t_s, side='right')))
-
-
-@dataclass(frozen=True)
-class Feasibility:
-    """
-    How far a walk is from what the robot can execute (SPEC 15), on the check grid.
-
-    ``zmp_outside_m`` is the largest distance of the exact ZMP outside the support (<= 0:
-    inside everywhere); ``joint_clearance_rad`` the smallest distance of a joint to its URDF
-    position limits (< 0: beyond one); ``joint_speed_ratio`` the largest joint speed over its
-    URDF velocity limit. ``reason`` says why the walk cannot be executed (None: it can).
-    """
-
-    zmp_outside_m: float
-    joint_clearance_rad: float
-    joint_speed_ratio: float
-    reason: str | None = None
-    #: A 3D walk's largest distance of the ZMP y outside the lateral support, and of the ZMP
-    #: (x, y) outside the support polygon (None: sagittal).
-    zmp_outside_y_m: float | None = None
-    zmp_outside_polygon_m: float | None = None
-
-    @property
-    def min_margin_m(self) -> float:
-        """Return the smallest distance of the exact ZMP inside the support: the gate's."""
-        worst = self.zmp_outside_m
-        if self.zmp_outside_polygon_m is not None:
-            worst = max(worst, self.zmp_outside_polygon_m)
-        return -worst
-
-
-def _feasibility(plan, samples) -> Feasibility:
-    """Return the feasibility figures of the walk and the first rule it breaks."""
-    t = samples.t_s
-    points = contact_points(plan, t, samples.position)
-    sup = support(points)
-    behind = sup.rear_x_m - samples.zmp_x_m
-    ahead = samples.zmp_x_m - sup.front_x_m
-    outside = np.maximum(behind, ahead)
-    i = int(np.argmax(outside))
-    reasons = []
-    if outside[i] > -plan.params.zmp.min_margin_m:
-        double = not (np.isnan(points[0][0][i]) or np.isnan(points[1][0][i]))
-        rear = behind[i] >= ahead[i]
-        edge = 'rear end' if rear else 'front end'
-        where = (f'{outside[i] * 1e3:.0f} mm {"behind" if rear else "ahead of"} the {edge}'
-                 if outside[i] > 0.0 else f'only {-outside[i] * 1e3:.1f} mm inside the {edge}')
-        reasons.append(f'step {_step_at(plan, t[i])}: ZMP {where} of the '
-                       f"{'double' if double else 'single'} support [{sup.rear_x_m[i]:.3f}, "
-                       f'{sup.front_x_m[i]:.3f}] m at t = {t[i]:.3f} s' + _gate_text(plan))
-    outside_y = polygon = None
-    if plan.lateral is not None:
-        outside_y, polygon, reason = _lateral_feasibility(plan, samples, points)
-        reasons += [reason] if reason else []
-    limits = {limit.name: limit for limit in (
-        shipped_body() if plan.lateral is None else shipped_robot_3d()).joint_limits}
-    clearance, speed_ratio = math.inf, 0.0
-    for j, name in enumerate(plan.joint_names):
-        limit = limits.get(name)
-        if limit is None:
-            continue
-        q, dq = samples.joint_position[:, j], samples.joint_velocity[:, j]
-        low, high = q - limit.lower_rad, limit.upper_rad - q
-        k = int(np.argmin(np.minimum(low, high)))
-        clearance = min(clearance, float(min(low[k], high[k])))
-        if min(low[k], high[k]) < 0.0:
-            reasons.append(f'step {_step_at(plan, t[k])}: {name} {q[k]:.3f} rad at t = '
-                           f'{t[k]:.3f} s is outside its URDF limits [{limit.lower_rad:g}, '
-                           f'{limit.upper_rad:g}] rad')
-        k = int(np.argmax(np.abs(dq)))
-        speed_ratio = max(speed_ratio, float(abs(dq[k]) / limit.velocity_rad_s))
-        if abs(dq[k]) > limit.velocity_rad_s:
-            reasons.append(f'step {_step_at(plan, t[k])}: {name} turns at {abs(dq[k]):.1f} '
-                           f'rad/s at t = {t[k]:.3f} s, above its URDF limit '
-                           f'{limit.velocity_rad_s:g} rad/s')
-    return Feasibility(float(outside[i]), clearance, speed_ratio,
-                       reasons[0] if reasons else None, outside_y, polygon)
-
-
-def _lateral_feasibility(plan, samples, points):
-    """
-    Return a 3D walk's largest ZMP outside the lateral support, the polygon, and why.
-
-    The ZMP y's distance beyond the lateral support's y extent, the ZMP (x, y)'s beyond the
-    support polygon, and why the walk is infeasible (None: it is not).
-    """
-    t, allowed = samples.t_s, -plan.params.zmp.min_margin_m
-    lo, hi, (left, right) = lateral_support(plan, points, samples.position, plan.channels)
-    beside = np.maximum(lo - samples.zmp_y_m, samples.zmp_y_m - hi)
-    polygon = polygon_outside(plan, points, samples.position, samples.zmp_x_m, samples.zmp_y_m)
-    i, k = int(np.argmax(beside)), int(np.argmax(polygon))
-    figures = (float(beside[i]), float(polygon[k]))
-    if beside[i] > allowed:
-        side = 'right' if samples.zmp_y_m[i] < 0.5 * (lo[i] + hi[i]) else 'left'
-        where = (f'{beside[i] * 1e3:.0f} mm {side} of' if beside[i] > 0.0 else
-                 f'only {-beside[i] * 1e3:.1f} mm inside the {side} edge of')
-        return figures + (
-            f'step {_step_at(plan, t[i])}: lateral ZMP {where} the '
-            f"{'double' if left[i] and right[i] else 'single'} support [{lo[i]:.3f}, "
-            f'{hi[i]:.3f}] m (y) at t = {t[i]:.3f} s' + _gate_text(plan),)
-    if polygon[k] > allowed:
-        where = (f'{polygon[k] * 1e3:.0f} mm outside' if polygon[k] > 0.0 else
-                 f'only {-polygon[k] * 1e3:.1f} mm inside an edge of')
-        return figures + (
-            f'step {_step_at(plan, t[k])}: ZMP ({samples.zmp_x_m[k]:.3f}, '
-            f'{samples.zmp_y_m[k]:.3f}) m {where} the '
-            f"{'double' if left[k] and right[k] else 'single'} support polygon at t = "
-            f'{t[k]:.3f} s' + _gate_text(plan),)
-    return figures + (None,)
-
-
-def _gate_text(plan) -> str:
-    """Return the rule a ZMP refusal names: the gate, and the schedule when it has no room."""
-    text = f' (zmp.min_margin_m = {plan.params.zmp.min_margin_m:g}'
-    if plan.step_times.heel_off_s == 0.0:
-        text += ("; with timing.contact_overlap_s = 0, the paper's schedule, the support "
-                 'pinches to one edge at every contact change')
-    return text + ')'
-
-
-def _check_reach(plan, t, pos):
-    """Raise ParameterError when a leg cannot reach a pose; return the longest distance."""
-    leg = plan.params.leg
-    farthest_m = 0.0
-    legs_m = leg.thigh_length_m + leg.shank_length_m
-    shortest_m = abs(leg.thigh_length_m - leg.shank_length_m)
-    for foot, name in enumerate(FEET):
-        r = reach(pos[:, 6], pos[:, 7], pos[:, 3 * foot], pos[:, 3 * foot + 1])
-        if plan.lateral is not None:  # from the hip joint, hip_width / 2 beside the hip
-            side = 0.5 * leg.hip_width_m * (1.0 if foot == 0 else -1.0)
-            r = np.hypot(r, pos[:, 9 + foot] - pos[:, 11] - side)
-        i = int(np.argmax(r))
-        if r[i] >= legs_m - 1e-6 or not np.isfinite(r).all():
-            step = int(np.searchsorted(plan.swing_start_s, t[i], side='right'))
-            raise ParameterError(
-                'leg.thigh_length_m', leg.thigh_length_m,
-                f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
-                f'{r[i]:.4f} m at t = {t[i]:.3f} s (step {step}) needs thigh + shank > '
-                f'{r[i]:.4f} m (now {legs_m:.4f} m)')
-        j = int(np.argmin(r))
-        if r[j] <= shortest_m + 1e-6:
-            raise ParameterError(
-                'leg.shank_length_m', leg.shank_length_m,
-                f'legs must reach every planned ankle pose: the {name} hip-ankle distance '
-                f'{r[j]:.4f} m at t = {t[j]:.3f} s is below |thigh - shank|')
-        farthest_m = max(farthest_m, float(r[i]))
-    return farthest_m
 
 
 def plan_from_request(request: dict) -> WalkPlan:

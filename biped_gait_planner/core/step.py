@@ -32,11 +32,17 @@ def foot_geometry(params: GaitParams) -> FootGeometry:
 
 @dataclass(frozen=True)
 class Foothold:
-    """Where a foot rests: the sole point under the ankle at (x, height) on ground of slope."""
+    """
+    Where a foot rests: the sole point under the ankle at (x, height) on ground of slope.
+
+    ``y_m`` is the foot's centre line in a 3D walk (None: the sagittal walk's, or a takeover
+    state written before side steps, whose feet stood at +-hip_width / 2).
+    """
 
     x_m: float
     height_m: float
     slope_rad: float
+    y_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -112,7 +118,7 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
     a_e = g.flat_ankle(end.x_m, end.height_m, end.slope_rad)
     heel = g.heel(a_e[0], a_e[1], end.slope_rad)
     a_f = rotate(a_e, heel, -q_f)
-    if not a_b[0] < apex_x_m < a_f[0]:
+    if not (a_b[0] < apex_x_m < a_f[0] or a_b[0] == apex_x_m == a_f[0]):  # (a side step)
         raise PlanningError(
             f'step {step}: the swing apex x {apex_x_m:.4f} m must lie strictly between the '
             f'toe-off ankle x {a_b[0]:.4f} m and the heel-strike ankle x {a_f[0]:.4f} m '

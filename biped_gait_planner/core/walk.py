@@ -42,6 +42,10 @@ def _pp_to_mapping(pp: PPoly) -> dict:
     return {'x': pp.x.tolist(), 'c': pp.c.tolist()}
 
 
+def _foothold_floats(f: Foothold) -> list:
+    return [float(v) for v in (f.x_m, f.height_m, f.slope_rad, f.y_m) if v is not None]
+
+
 def _pp_from_mapping(m) -> PPoly:
     return PPoly(np.asarray(m['c'], dtype=float), np.asarray(m['x'], dtype=float),
                  extrapolate=False)
@@ -90,8 +94,7 @@ class BoundaryState:
         p = self.front_pivot
         return {
             'time_s': float(self.time_s), 'rear_foot': self.rear_foot,
-            'rear': floats([self.rear.x_m, self.rear.height_m, self.rear.slope_rad]),
-            'front': floats([self.front.x_m, self.front.height_m, self.front.slope_rad]),
+            'rear': _foothold_floats(self.rear), 'front': _foothold_floats(self.front),
             'hip_x': floats(self.hip_x), 'hip_z': floats(self.hip_z),
             'front_x': _pp_to_mapping(self.front_x), 'front_z': _pp_to_mapping(self.front_z),
             'front_pitch': _pp_to_mapping(self.front_pitch),

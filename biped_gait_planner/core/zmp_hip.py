@@ -534,7 +534,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
         # After a lead-in the first swing starts as in a running walk: the ZMP on its foot.
         lead = plan.lateral.lead_s
         pinned = [(lead + plan.step_times.heel_off_s,
-                   plan.lateral.feet_y_m[plan.swing_feet[0]])] if lead > 0.0 else []
+                   plan.footholds[0].y_m)] if lead > 0.0 else []
         if Shape.of(plan).spine:
             pinned += _spine_pins(plan, events, np.interp(events, wt, wx))
         ref_y = np.interp(t, *_waypoints(plan, events, float(zmp_y[0]), float(zmp_y[1]),

@@ -255,15 +255,17 @@ class GaitPlannerNode(RefusalLoggingNode):
         response.plan.header.frame_id = params.stream.frame_id
         response.plan.header.stamp = self.get_clock().now().to_msg()
         try:
-            start_x, goal = start_and_goal(request, params.stream.frame_id, params.walk.lateral)
-            session.admit(start_x, goal, params, self._max_request_steps)
+            asked = start_and_goal(request, params.stream.frame_id, params.walk.lateral)
+            session.admit(asked.start_x_m, asked.goal_x_m, params, self._max_request_steps)
             # Bounded answer: a request waits at most PLAN_WAIT_S for a plan in progress.
             with session.turn(PLAN_WAIT_S):
                 # Ended by send_response (see _release_after_send): the finisher and the
                 # prefetch wait until this answer is sent; a quick refusal holds nobody.
                 self._gate.begins()
-                seg = session.plan(start_x, goal, params, autostart=params.stream.autostart,
-                                   max_steps=self._max_request_steps)
+                seg = session.plan(asked.start_x_m, asked.goal_x_m, params,
+                                   autostart=params.stream.autostart,
+                                   max_steps=self._max_request_steps,
+                                   side=(asked.start_y_m, asked.goal_y_m))
         except PLAN_ERRORS as exc:
             refusal = f'~/plan ({request_text(request)}) rejected: {plan_error_text(exc)}'
             if isinstance(exc, BusyError):

@@ -2,12 +2,14 @@
 The ~/plan request as the node reads it: which start, which goal, and how the log names it.
 
 An empty start (no frame, position zero) means "from where the robot is"; a start or goal
-in another frame than ``stream.frame_id``, or not finite, is refused naming the field. The walk
-runs along +x: until walking in the plane comes (SPEC 16), a start or goal off the x axis
-(``position.y``) or turned (an orientation other than the identity) is refused naming the
-field, rather than walked to its x alone. ``position.z`` is not read: the terrain sets the
-height.
+in another frame than ``stream.frame_id``, or not finite, is refused naming the field. The 3D
+robot walks to the goal's x and y, side-stepping, facing +x; a turned pose (an orientation
+other than the identity) is refused naming the field, rather than walked to facing +x. The
+planar robot (``walk.lateral`` false) refuses a pose off the x axis too. ``position.z`` is not
+read: the terrain sets the height.
 """
+
+from dataclasses import dataclass
 
 import math
 
@@ -30,14 +32,11 @@ def is_empty(pose_stamped) -> bool:
 
 
 def _check_on_axis(label: str, pose_stamped, lateral: bool) -> None:
-    """Refuse a pose off the x axis or turned, naming the field (the walk runs along +x)."""
+    """Refuse a turned pose, or the planar robot's pose off the x axis, naming the field."""
     p, o = pose_stamped.pose.position, pose_stamped.pose.orientation
-    # The planar robot (walk.lateral false) will never leave the x axis; the 3D walk does not
-    # yet.
-    why = ('walk.lateral is false: the planar robot walks along x only' if not lateral else
-           'the walk runs along x; goals off the x axis are not walked to yet')
-    if abs(p.y) > AXIS_TOLERANCE:
-        raise RequestError(f'{label}.pose.position.y = {p.y!r}: must be 0 ({why})')
+    if abs(p.y) > AXIS_TOLERANCE and not lateral:
+        raise RequestError(f'{label}.pose.position.y = {p.y!r}: must be 0 (walk.lateral is '
+                           'false: the planar robot walks along x only)')
     if max(abs(o.x), abs(o.y), abs(o.z)) > AXIS_TOLERANCE:
         why = ('walk.lateral is false: the planar robot faces +x' if not lateral else
                'the walk faces +x, headings are not walked to yet')
@@ -45,9 +44,25 @@ def _check_on_axis(label: str, pose_stamped, lateral: bool) -> None:
                            f'must be the identity rotation (x = y = z = 0; {why})')
 
 
-def start_and_goal(request, frame_id: str, lateral: bool = True):
+@dataclass(frozen=True)
+class PlanRequest:
     """
-    Return (start x or None, goal x or None) of a GetPlan request, or raise RequestError.
+    A ~/plan request as the session plans it.
+
+    ``start_x_m`` / ``start_y_m``: None when the start is left empty (from where the robot
+    is); ``goal_x_m``: None to plan ``walk.num_steps`` steps ahead (``goal_y_m`` is then None
+    too: the walk keeps its y).
+    """
+
+    start_x_m: float | None
+    goal_x_m: float | None
+    start_y_m: float | None = None
+    goal_y_m: float | None = None
+
+
+def start_and_goal(request, frame_id: str, lateral: bool = True) -> PlanRequest:
+    """
+    Return the :class:`PlanRequest` of a GetPlan request, or raise RequestError.
 
     The start is None when left empty; the goal is None (plan ``walk.num_steps`` steps) when
     it equals the start, or when both are empty. ``lateral``: ``walk.lateral`` (the refusal
@@ -62,10 +77,12 @@ def start_and_goal(request, frame_id: str, lateral: bool = True):
             raise RequestError(f'{label}.pose = ({p.x!r}, {p.y!r}, {p.z!r}, ...): must be '
                                'finite (no NaN or inf)')
         _check_on_axis(label, pose, lateral)
-    start_x = None if is_empty(request.start) else float(request.start.pose.position.x)
-    goal_x = float(request.goal.pose.position.x)
-    both_empty = start_x is None and is_empty(request.goal)
-    return start_x, (None if goal_x == start_x or both_empty else goal_x)
+    start = None if is_empty(request.start) else request.start.pose.position
+    goal = request.goal.pose.position
+    start_x, start_y = (None, None) if start is None else (float(start.x), float(start.y))
+    if start_x is None and is_empty(request.goal) or (goal.x, goal.y) == (start_x, start_y):
+        return PlanRequest(start_x, None, start_y)
+    return PlanRequest(start_x, float(goal.x), start_y, float(goal.y))
 
 
 def request_text(request) -> str:
@@ -74,5 +91,6 @@ def request_text(request) -> str:
         if is_empty(pose):
             return f'{label} empty'
         frame = f' ({pose.header.frame_id})' if pose.header.frame_id else ''
-        return f'{label} x = {pose.pose.position.x:.6g}{frame}'
+        p = pose.pose.position
+        return f'{label} x = {p.x:.6g}' + (f', y = {p.y:.6g}' if p.y else '') + frame
     return f"{one('start', request.start)}, {one('goal', request.goal)}"

@@ -121,6 +121,7 @@ class WalkInfo:
     continuity_of: tuple = None   # (old plan, takeover time) until the figures are made
     continuity: dict = None   # the jumps at its takeover (made by the finisher)
     discarded: str = None     # why it was never streamed
+    goal_y_m: float = None    # a 3D walk's goal y (None: it keeps its y)
 
 
 class WalkSession:
@@ -286,12 +287,14 @@ class WalkSession:
         return True
 
     # -- planning (under the lock) ---------------------------------------------------------
-    def plan(self, request_start_x, goal_x, params, autostart=True, max_steps=None):
+    def plan(self, request_start_x, goal_x, params, autostart=True, max_steps=None,
+             side=(None, None)):
         """
         Run on a service thread: plan a walk from the streamed state, stream or hold it.
 
-        Returns the new Segment. Raises RequestError, ParameterError or PlanningError and
-        then changes nothing.
+        ``side``: the request's start y (None: empty) and goal y (None: the walk keeps its
+        y), read by a 3D walk. Returns the new Segment. Raises RequestError, ParameterError
+        or PlanningError and then changes nothing.
         """
         with self.lock:
             for attempt in range(4):
@@ -301,20 +304,25 @@ class WalkSession:
                 # nothing has changed; if that one starts meanwhile, None (planned again).
                 seg = self._plan_from(base, next_k, running, request_start_x, goal_x, params,
                                       autostart, LEAD_S * (2 ** attempt) + 2.0 * self._last_plan_s,
-                                      max_steps, replaces=pending if autostart else None)
+                                      max_steps, replaces=pending if autostart else None,
+                                      side=side)
                 if seg is not None:
                     return seg
             raise PlanningError('the takeover boundary passed while planning (4 attempts)')
 
     def _plan_from(self, base, next_k, running, request_start_x, goal_x, params, autostart,
-                   lead_s, max_steps, replaces=None):
+                   lead_s, max_steps, replaces=None, side=(None, None)):
         """Plan from ``base`` (None: from rest), then stream, schedule or hold the walk."""
         t0 = time.monotonic()
         offset_ns, continuity_of = None, None
+        goal_y = side[1] if params.walk.lateral else None
         if base is None:
             start_x = 0.0 if request_start_x is None else request_start_x
-            goal_x = _check_goal(start_x, goal_x, params, max_steps)
-            plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
+            start_y = (side[0] or 0.0) if params.walk.lateral else 0.0
+            goal_x = _check_goal(start_x, goal_x, params, max_steps,
+                                 _sideways(start_y, goal_y))
+            plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x,
+                                   **_side(start_y, goal_y))
             kind = 'fresh'
         else:
             if running:
@@ -341,9 +349,13 @@ class WalkSession:
                 kind = 'takeover'
                 self._log_start_mismatch(request_start_x, start_x,
                                          f'walking (takeover at t = {boundary.time_s:.3f} s)')
-                goal_x = _check_goal(start_x, goal_x, params, max_steps)
+                feet_y = (boundary.rear.y_m, boundary.front.y_m)
+                middle = 0.0 if None in feet_y else 0.5 * (feet_y[0] + feet_y[1])
+                goal_x = _check_goal(start_x, goal_x, params, max_steps,
+                                     _sideways(middle, goal_y))
                 try:
-                    plan = self._plan_walk(params, start=boundary, goal_x_m=goal_x)
+                    plan = self._plan_walk(params, start=boundary, goal_x_m=goal_x,
+                                           **_side(middle, goal_y, takeover=True))
                 except PlanningError as exc:
                     if boundary.time_s < base.plan.swing_start_s[-1] - 1e-9:
                         raise
@@ -358,10 +370,13 @@ class WalkSession:
                     continuity_of = (base.plan, boundary.time_s)
             if boundary is None:
                 start_x = float(base.final_row[0][HIP_X])
+                start_y = _hip_y(base) if params.walk.lateral else 0.0
                 kind = 'standing'
                 self._log_start_mismatch(request_start_x, start_x, 'standing')
-                goal_x = _check_goal(start_x, goal_x, params, max_steps)
-                plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x)
+                goal_x = _check_goal(start_x, goal_x, params, max_steps,
+                                     _sideways(start_y, goal_y))
+                plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x,
+                                       **_side(start_y, goal_y))
                 if running:
                     end_offset = max(int(round(base.plan.duration_s * 1e9)),
                                      time.time_ns() + int(lead_s * 1e9) - base.start_ns)
@@ -384,7 +399,8 @@ class WalkSession:
         seg.record_last_index = int(last_index_at_or_before(tail_end_ns, seg.rate))
         seg.info = WalkInfo(walk=self._walks, kind=kind, start_x_m=start_x, goal_x_m=goal_x,
                             frame_id=params.stream.frame_id, record=params.record.enabled,
-                            params=params, offset_ns=offset_ns, continuity_of=continuity_of)
+                            params=params, offset_ns=offset_ns, continuity_of=continuity_of,
+                            goal_y_m=goal_y)
         self._last_plan_s = time.monotonic() - t0
         if not autostart:
             self._queued = seg
@@ -463,7 +479,7 @@ class WalkSession:
             if running:
                 try:
                     seg = self.plan(None, queued.info.goal_x_m, queued.info.params,
-                                    autostart=True)
+                                    autostart=True, side=(None, queued.info.goal_y_m))
                 except PLAN_ERRORS as exc:
                     self._queued = queued  # still held: ~/start again, or a new ~/plan
                     return False, ('cannot start the planned walk (it stays held): '
@@ -505,9 +521,28 @@ class WalkSession:
                       f'{self.streamer.stats.published} samples published')
 
 
-def _check_goal(start_x, goal_x, params, max_steps=None):
-    """Return the goal to plan (None: walk.num_steps steps), or raise RequestError."""
+def _hip_y(base) -> float:
+    """Return the hip y a walk ends standing at (0 for a planar walk)."""
+    channels = base.plan.channels
+    return float(base.final_row[0][channels.index('hip_y')]) if 'hip_y' in channels else 0.0
+
+
+def _sideways(start_y, goal_y) -> bool:
+    """Return whether a 3D walk from ``start_y`` (None: 0) must side-step to ``goal_y``."""
+    return goal_y is not None and abs(goal_y - (start_y or 0.0)) > 1e-9
+
+
+def _side(start_y, goal_y, takeover=False) -> dict:
+    """Return the planner's y arguments: none for a walk along x (its requests unchanged)."""
+    return ({} if takeover or not start_y else {'start_y_m': start_y}) | (
+        {'goal_y_m': goal_y} if _sideways(start_y, goal_y) else {})
+
+
+def _check_goal(start_x, goal_x, params, max_steps=None, sideways=False):
+    """Return the goal x to plan (None: walk.num_steps steps), or raise RequestError."""
     limit = MAX_STEPS if max_steps is None else min(max_steps, MAX_STEPS)
+    if sideways and (goal_x is None or abs(goal_x - start_x) <= 1e-9):
+        return start_x   # a walk to the side (the goal's x is the start's)
     if goal_x is None or abs(goal_x - start_x) <= 1e-9:
         if params.walk.num_steps > limit:
             raise RequestError(
