@@ -450,7 +450,8 @@ def plan_from_request(request: dict) -> WalkPlan:
     ----------
     request : dict
         ``params`` (a flat mapping of the parameters), ``start_x_m``, ``goal_x_m`` and
-        ``start`` (a :meth:`BoundaryState.to_mapping`, or None).
+        ``start`` (a :meth:`BoundaryState.to_mapping`, or None); a side walk's
+        ``start_y_m`` and ``goal_y_m``.
 
     Returns
     -------
@@ -466,7 +467,9 @@ def plan_from_request(request: dict) -> WalkPlan:
     start = request.get('start')
     return plan_walk(params, start_x_m=float(request.get('start_x_m', 0.0)),
                      goal_x_m=request.get('goal_x_m'),
-                     start=None if start is None else BoundaryState.from_mapping(start))
+                     start=None if start is None else BoundaryState.from_mapping(start),
+                     start_y_m=float(request.get('start_y_m', 0.0)),
+                     goal_y_m=request.get('goal_y_m'))
 
 
 @dataclass(frozen=True)
