@@ -465,15 +465,36 @@ def test_replay_of_a_3d_bag_republishes_its_twelve_channels(running, ros_env):
         client.close()
 
 
-def test_a_goal_off_the_x_axis_is_refused_until_walking_in_the_plane(running):
-    # The 3D robot will walk to it one day; today it refuses, naming the field (the planar
-    # robot's refusal names walk.lateral: test_node_ros.py).
+def test_a_goal_to_the_side_is_walked_to_side_stepping_and_a_turned_one_refused(running):
+    # The 3D robot walks to the goal's x and y facing +x: what another process receives
+    # ends standing there, feet side by side about it.
     req = GetPlan.Request()
     req.start.header.frame_id = req.goal.header.frame_id = 'odom'
     req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
-    req.goal.pose.position.x, req.goal.pose.position.y = 3.5, 1.0
-    says = ('goal.pose.position.y = 1.0: must be 0 (the walk runs along x; goals off the x '
-            'axis are not walked to yet)')
+    deadline = time.monotonic() + 10.0   # a busy refusal is retried, as a client would
+    while True:
+        goal_x = round(_hip_x(running) + 0.6, 3)
+        req.goal.pose.position.x, req.goal.pose.position.y = goal_x, 0.3
+        plan = running['client'].call(GetPlan, f'{NODE}/plan', req).plan
+        if plan.poses or time.monotonic() > deadline:
+            break
+        time.sleep(0.3)
+    assert plan.poses, running['log'].read_text()[-3000:]
+    assert (plan.poses[-1].pose.position.x, plan.poses[-1].pose.position.y) == pytest.approx(
+        (goal_x, 0.3), abs=1e-6)
+    box = running['subs']['setpoints']
+
+    def standing_at_the_goal():
+        last = box[-1].position
+        return abs(last[HIP_X] - goal_x) < 1e-9 and abs(last[HIP_Y] - 0.3) < 1e-9
+    assert wait_for(standing_at_the_goal, 90.0), running['log'].read_text()[-3000:]
+    last = box[-1].position
+    left, right = CHANNELS_3D.index('left_ankle_y'), CHANNELS_3D.index('right_ankle_y')
+    assert (last[left], last[right]) == pytest.approx((0.36, 0.24), abs=1e-9)
+    assert f'to {goal_x:.4g} m, y = 0.3 m, ZMP margin' in running['log'].read_text()
+    # A turned goal is refused, naming the field (headings come with turning).
+    req.goal.pose.orientation.z, req.goal.pose.orientation.w = 2 ** -0.5, 2 ** -0.5
+    says = 'must be the identity rotation (x = y = z = 0; the walk faces +x'
     n = running['log'].read_text().count(says)
     assert len(running['client'].call(GetPlan, f'{NODE}/plan', req).plan.poses) == 0
     assert wait_for(lambda: running['log'].read_text().count(says) > n, 5.0)
