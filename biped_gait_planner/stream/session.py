@@ -534,7 +534,7 @@ def _sideways(start_y, goal_y) -> bool:
 
 def _side(start_y, goal_y, takeover=False) -> dict:
     """Return the planner's y arguments: none for a walk along x (its requests unchanged)."""
-    return ({} if takeover or not start_y else {'start_y_m': start_y}) | (
+    return ({} if takeover or abs(start_y or 0.0) <= 1e-9 else {'start_y_m': start_y}) | (
         {'goal_y_m': goal_y} if _sideways(start_y, goal_y) else {})
 
 
