@@ -74,14 +74,27 @@ def _local_plan(params, prev, stamp, goal_x):
             return plan_walk(params, start_x_m=-1.0, goal_x_m=goal_x), None
         plan, start_ns, _ = prev
         t = (stamp - start_ns) * 1e-9
+        # The request's goal y is 0: a 3D walk whose feet a hip width change left off the x
+        # axis side-steps back to it (the node passes the y only then: 1 nm is on the axis).
         if t < plan.duration_s - 1e-9:
             boundary = plan.boundary_state(t - 1e-6)
             assert boundary is not None and abs(boundary.time_s - t) < 1e-6, (t, boundary)
-            return plan_walk(params, start=boundary, goal_x_m=goal_x), None
-        final_x = float(plan.sample(np.array([plan.duration_s])).position[0, HIP_X])
-        return plan_walk(params, start_x_m=final_x, goal_x_m=goal_x), None
+            feet_y = (boundary.rear.y_m, boundary.front.y_m)
+            middle = 0.0 if None in feet_y else 0.5 * (feet_y[0] + feet_y[1])
+            side = {'goal_y_m': 0.0} if _off_axis(params, middle, goal_x) else {}
+            return plan_walk(params, start=boundary, goal_x_m=goal_x, **side), None
+        final = plan.sample(np.array([plan.duration_s])).position[0]
+        final_y = float(final[-1]) if plan.lateral is not None else 0.0
+        side = ({'start_y_m': final_y} if abs(final_y) > 1e-9 else {}) | (
+            {'goal_y_m': 0.0} if _off_axis(params, final_y, goal_x) else {})
+        return plan_walk(params, start_x_m=float(final[HIP_X]), goal_x_m=goal_x, **side), None
     except Exception as exc:  # noqa: B902 - whatever the core raises, the node must refuse
         return None, exc
+
+
+def _off_axis(params, y_m, goal_x):
+    """Return whether the node plans a 3D walk from ``y_m`` back to the request's y = 0."""
+    return params.walk.lateral and goal_x is not None and abs(y_m) > 1e-9
 
 
 def _stamps(prev, times):

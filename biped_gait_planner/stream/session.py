@@ -121,7 +121,7 @@ class WalkInfo:
     continuity_of: tuple = None   # (old plan, takeover time) until the figures are made
     continuity: dict = None   # the jumps at its takeover (made by the finisher)
     discarded: str = None     # why it was never streamed
-    goal_y_m: float = None    # a 3D walk's goal y (None: it keeps its y)
+    goal_y_m: float = None    # a 3D walk's goal y when it side-steps (None: it keeps its y)
 
 
 class WalkSession:
@@ -321,8 +321,8 @@ class WalkSession:
             start_y = (side[0] or 0.0) if params.walk.lateral else 0.0
             goal_x = _check_goal(start_x, goal_x, params, max_steps,
                                  _sideways(start_y, goal_y))
-            plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x,
-                                   **_side(start_y, goal_y))
+            side_kw = _side(start_y, goal_y)
+            plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
             kind = 'fresh'
         else:
             if running:
@@ -353,9 +353,9 @@ class WalkSession:
                 middle = 0.0 if None in feet_y else 0.5 * (feet_y[0] + feet_y[1])
                 goal_x = _check_goal(start_x, goal_x, params, max_steps,
                                      _sideways(middle, goal_y))
+                side_kw = _side(middle, goal_y, takeover=True)
                 try:
-                    plan = self._plan_walk(params, start=boundary, goal_x_m=goal_x,
-                                           **_side(middle, goal_y, takeover=True))
+                    plan = self._plan_walk(params, start=boundary, goal_x_m=goal_x, **side_kw)
                 except PlanningError as exc:
                     if boundary.time_s < base.plan.swing_start_s[-1] - 1e-9:
                         raise
@@ -375,8 +375,8 @@ class WalkSession:
                 self._log_start_mismatch(request_start_x, start_x, 'standing')
                 goal_x = _check_goal(start_x, goal_x, params, max_steps,
                                      _sideways(start_y, goal_y))
-                plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x,
-                                       **_side(start_y, goal_y))
+                side_kw = _side(start_y, goal_y)
+                plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
                 if running:
                     end_offset = max(int(round(base.plan.duration_s * 1e9)),
                                      time.time_ns() + int(lead_s * 1e9) - base.start_ns)
@@ -400,7 +400,7 @@ class WalkSession:
         seg.info = WalkInfo(walk=self._walks, kind=kind, start_x_m=start_x, goal_x_m=goal_x,
                             frame_id=params.stream.frame_id, record=params.record.enabled,
                             params=params, offset_ns=offset_ns, continuity_of=continuity_of,
-                            goal_y_m=goal_y)
+                            goal_y_m=side_kw.get('goal_y_m'))
         self._last_plan_s = time.monotonic() - t0
         if not autostart:
             self._queued = seg
