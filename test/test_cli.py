@@ -105,12 +105,32 @@ def test_walk_summary_of_the_knots_contact_has_sink_and_slip(tmp_path):
     (['walk', '--out', 'x.csv', '--params', 'missing.yaml'], '--params'),
     (['walk', '--out', '/nonexistent/dir/x.csv'], '--out'),
     (['walk'], 'required'),
+    (['walk', '--out', 'x.csv', '--goal', '1', '0.2', '0.5'],
+     "--goal = '1 0.2 0.5': YAW must be 0"),
+    (['walk', '--out', 'x.csv', '--start', 'nan', '0', '0'], '--start = '),
+    (['walk', '--out', 'x.csv', '--goal', '1', '0.2', '0', '-p', 'walk.lateral:=false'],
+     "--goal = '1 0.2 0': Y must be 0 (walk.lateral is false"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
     result = run(*args, cwd=tmp_path)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0] and 'Traceback' not in result.stderr
+
+
+def test_walk_from_start_to_goal_side_steps_to_the_goal(tmp_path):
+    out = tmp_path / 'side.csv'
+    result = run('walk', '--out', str(out), '--rate', '100', '--start', '0.5', '-0.1', '0',
+                 '--goal', '1.5', '0.2', '0')
+    assert result.returncode == 0, result.stderr
+    line, = result.stdout.splitlines()
+    assert line.startswith(f'wrote {out}: ')
+    header, table = _read(out)
+    first, last = dict(zip(header, table[0])), dict(zip(header, table[-1]))
+    assert (first['hip_x'], first['hip_y']) == pytest.approx((0.5, -0.1), abs=1e-9)
+    assert (last['hip_x'], last['hip_y']) == pytest.approx((1.5, 0.2), abs=1e-9)
+    assert (last['left_ankle_y'], last['right_ankle_y']) == pytest.approx((0.26, 0.14), abs=1e-9)
+    assert re.search(r'\d+ steps, ', line)
 
 
 def test_optimize_prints_the_json_of_the_spec():

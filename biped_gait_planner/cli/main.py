@@ -65,6 +65,33 @@ def _params(args):
     return load_params(args.params, args.p or ())
 
 
+def _plan(args):
+    """
+    Plan the walk of ``args``: from ``--start`` to ``--goal`` (x m, y m, yaw rad).
+
+    Without ``--goal``, ``walk.num_steps`` steps ahead. A yaw other than 0 is refused (the
+    walk faces +x: turning is not walked yet), and so is a y other than 0 when
+    ``walk.lateral`` is false.
+    """
+    params = _params(args)
+    for option, pose in (('--start', args.start), ('--goal', args.goal)):
+        if pose is None:
+            continue
+        text = ' '.join(f'{v:g}' for v in pose)
+        if not all(math.isfinite(v) for v in pose):
+            raise ParameterError(option, text, 'must be three finite numbers: X Y YAW')
+        if pose[2] != 0.0:
+            raise ParameterError(option, text, 'YAW must be 0 (the walk faces +x; turning '
+                                 'is not walked yet)')
+        if pose[1] != 0.0 and not params.walk.lateral:
+            raise ParameterError(option, text, 'Y must be 0 (walk.lateral is false: the '
+                                 'planar robot walks along x only)')
+    start = args.start or (0.0, 0.0, 0.0)
+    goal = args.goal
+    return plan_walk(params, start_x_m=start[0], goal_x_m=None if goal is None else goal[0],
+                     start_y_m=start[1], goal_y_m=None if goal is None else goal[1])
+
+
 def _mm(value_m):
     """Return a length in mm for the summaries (``nan`` when there is none)."""
     return f'{1000.0 * value_m:.1f} mm'
@@ -126,7 +153,7 @@ def walk_summary(plan) -> str:
 
 def cmd_walk(args):
     """Write the whole walk as CSV."""
-    plan = plan_walk(_params(args))
+    plan = _plan(args)
     header, table = walk_table(plan, _grid(plan.duration_s, args.rate))
     _write_csv(args.out, header, table)
     _wrote(args.out, table, walk_summary(plan))
@@ -248,7 +275,7 @@ def cmd_simulate(args):
              'friction': args.friction, 'push': None if args.push is None else Push(*args.push),
              'feedforward': None if args.feedforward else False}
     settings = SimSettings(**{k: v for k, v in given.items() if v is not None})
-    plan = plan_walk(_params(args))
+    plan = _plan(args)
     out = _open_out(args.out) if args.out else None
 
     def progress(done_s, total_s):
@@ -280,7 +307,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         from ..sim.robustness import grid, robustness
     except ImportError as exc:
         raise UsageError(f'robustness needs the mujoco package ({exc})') from None
-    plan = plan_walk(_params(args))
+    plan = _plan(args)
     outs = [_open_out(path, option) for path, option in ((args.out, '--out'),
                                                          (args.figure, '--figure')) if path]
     for stream in outs:
@@ -316,6 +343,12 @@ def build_parser() -> argparse.ArgumentParser:
                               help="the node's params file (gait_planner: ros__parameters:)")
     plan_options.add_argument('-p', action='append', metavar='name:=value',
                               help='override a parameter (ROS syntax, repeatable)')
+    poses = _Parser(add_help=False)
+    for option, what in (('--start', 'where the robot stands (default 0 0 0)'),
+                         ('--goal', 'where the hip comes to rest (default: walk.num_steps '
+                          'steps ahead)')):
+        poses.add_argument(option, type=float, nargs=3, default=None,
+                           metavar=('X', 'Y', 'YAW'), help=f'{what}: m, m, rad (YAW 0)')
     common = _Parser(add_help=False, parents=[plan_options])
     common.add_argument('--rate', type=float, default=1000.0, metavar='HZ',
                         help='CSV sampling rate (default 1000, at most 100000)')
@@ -325,7 +358,8 @@ def build_parser() -> argparse.ArgumentParser:
                                 metavar='COMMAND', help='what to do (COMMAND -h for its options)')
     for name, func, text in (('step', cmd_step, "the paper's single step as CSV"),
                              ('walk', cmd_walk, 'the whole walk as CSV')):
-        p = sub.add_parser(name, parents=[common], help=f'{text}; prints a one-line summary',
+        p = sub.add_parser(name, parents=[common] + [poses] * (name == 'walk'),
+                           help=f'{text}; prints a one-line summary',
                            description=f'Write {text}; print one line: file, rows, duration'
                            + (', ZMP margins (sink and slip with walk.contact knots)'
                               if name == 'walk' else '') + '.')
@@ -366,7 +400,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', default=None, metavar='DIR',
                    help='folder of the recovered bag (default: BAG_recovered)')
     p.set_defaults(func=cmd_recover)
-    p = sub.add_parser('simulate', parents=[plan_options],
+    p = sub.add_parser('simulate', parents=[plan_options, poses],
                        help='play the walk on the URDF in MuJoCo (exit 1: fell)',
                        description='Simulate the walk; a start line and progress go to '
                        'stderr, the report to stdout.')
@@ -387,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='a force (FX forward, FY left; N) on the pelvis from walk time T0 '
                    'for DURATION (s)')
     p.set_defaults(func=cmd_simulate)
-    add_robustness_parser(sub, [plan_options], cmd_robustness)
+    add_robustness_parser(sub, [plan_options, poses], cmd_robustness)
     return parser
 
 
