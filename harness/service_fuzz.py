@@ -17,6 +17,7 @@ from std_srvs.srv import Trigger
 
 MAX_REQUEST_STEPS = 500  # the node's default walk.max_request_steps
 STEP_M = 0.25
+STEP_BACK_M = 0.10  # the node's default step.max_back_m
 HIP_X = 6
 
 
@@ -51,8 +52,9 @@ def _request(rng, hip_x):
         return 'over the limit', GetPlan.Request(
             start=pose(0.0), goal=pose(hip_x + STEP_M * steps + 1.0)), False
     if r < 0.38:
-        return 'behind', GetPlan.Request(start=pose(hip_x),
-                                         goal=pose(hip_x - rng.uniform(1.0, 1e4))), False
+        # Farther behind than the steps back a request may take (walked backwards within).
+        return 'behind', GetPlan.Request(start=pose(hip_x), goal=pose(
+            hip_x - rng.uniform(STEP_BACK_M * MAX_REQUEST_STEPS + 10.0, 1e4))), False
     if r < 0.48:
         frame = rng.choice(['map', 'base_link', 'x' * 500, 'odom ', '\u00e9t\u00e9', '/odom'])
         which = rng.random() < 0.5

@@ -230,7 +230,7 @@ def test_bad_requests_get_an_empty_path_and_the_stream_goes_on(running):
     bad = [
         {'goal_x': math.nan},
         {'goal_x': math.inf},
-        {'goal_x': -50.0, 'start_x': -50.0 + 1.0},   # goal behind the streamed state
+        {'goal_x': -80.0, 'start_x': -80.0 + 1.0},   # behind: more than 500 steps back
         {'goal_x': 1.0e4},                        # > 10000 steps of 0.25 m
         {'goal_x': 5.0, 'frame': 'map'},
         {'goal_x': 5.0, 'start_frame': 'base_link'},

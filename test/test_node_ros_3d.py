@@ -466,8 +466,8 @@ def test_replay_of_a_3d_bag_republishes_its_twelve_channels(running, ros_env):
 
 
 def test_a_goal_to_the_side_is_walked_to_side_stepping_and_a_turned_one_refused(running):
-    # The 3D robot walks to the goal's x and y facing +x: what another process receives
-    # ends standing there, feet side by side about it.
+    # The 3D robot walks to the goal's x and y facing +x, and backwards to a goal behind:
+    # what another process receives ends standing there, feet side by side about it.
     req = GetPlan.Request()
     req.start.header.frame_id = req.goal.header.frame_id = 'odom'
     req.start.pose.orientation.w = req.goal.pose.orientation.w = 1.0
@@ -492,6 +492,12 @@ def test_a_goal_to_the_side_is_walked_to_side_stepping_and_a_turned_one_refused(
     left, right = CHANNELS_3D.index('left_ankle_y'), CHANNELS_3D.index('right_ankle_y')
     assert (last[left], last[right]) == pytest.approx((0.36, 0.24), abs=1e-9)
     assert f'to {goal_x:.4g} m, y = 0.3 m, ZMP margin' in running['log'].read_text()
+    # A goal behind is walked to backwards (steps of at most step.max_back_m).
+    req.goal.pose.position.x = back_x = round(goal_x - 0.3, 3)
+    assert running['client'].call(GetPlan, f'{NODE}/plan', req).plan.poses, \
+        running['log'].read_text()[-3000:]
+    assert wait_for(lambda: abs(box[-1].position[HIP_X] - back_x) < 1e-9
+                    and abs(box[-1].position[HIP_Y] - 0.3) < 1e-9, 90.0)
     # A turned goal is refused, naming the field (headings come with turning).
     req.goal.pose.orientation.z, req.goal.pose.orientation.w = 2 ** -0.5, 2 ** -0.5
     says = 'must be the identity rotation (x = y = z = 0; the walk faces +x'

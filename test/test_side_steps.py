@@ -1,5 +1,5 @@
 """
-Side steps: a 3D walk goes to a goal's x and y, facing +x (the first part of walking in the plane).
+Side steps and steps back: a 3D walk goes to a goal's x and y, facing +x (walking in the plane).
 
 The footholds' y (:func:`side_landings`) keep the step limits and never bring the feet closer
 than at rest; the planned walk ends standing at the goal, keeps the exact ZMP 15 mm inside its
@@ -7,8 +7,10 @@ support (MuJoCo inverse dynamics, 1 kHz) and walks free-standing in MuJoCo. A wa
 the special case: the same plan, bit for bit, whether or not its goal y is given.
 """
 
+import re
+
 from biped_gait_planner.core.errors import ParameterError
-from biped_gait_planner.core.footsteps import side_landings
+from biped_gait_planner.core.footsteps import side_landings, StepRules
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.planner import plan_from_request, plan_walk
 from biped_gait_planner.core.stability import contact_points
@@ -130,7 +132,43 @@ def test_the_planar_robot_refuses_a_goal_off_the_axis_naming_walk_lateral():
     assert info.value.name == 'goal_y_m'
 
 
-@pytest.mark.parametrize('goal', [(0.0, 0.3), (1.0, 0.5)])
+def test_a_walk_back_takes_flat_steps_of_at_most_step_max_back_m():
+    plan = plan_walk(PARAMS, goal_x_m=-0.5)
+    xs = [f.x_m for f in plan.footholds]
+    assert plan.num_steps == 5 and np.diff(xs[1:]) == pytest.approx([-0.1] * 5)
+    t = plan.grid(1000.0)
+    s = plan.sample(t, efforts=False)
+    assert np.abs(s.position[:, [2, 5]]).max() == 0.0   # the feet never roll
+    end = s.position[-1]
+    assert (end[HIP_X], end[HIP_Y]) == pytest.approx((-0.5, 0.0), abs=1e-9)
+    # A foot that does not roll touches with its whole sole until it lifts off.
+    points = contact_points(plan, t, s.position)
+    down = ~np.isnan(points[0][0])
+    width = points[0][2][down] - points[0][0][down]
+    assert width == pytest.approx(PARAMS.foot.heel_length_m + PARAMS.foot.toe_length_m)
+    assert plan.min_margin_m >= 0.015
+
+
+def test_steps_back_keep_their_limit_and_a_walk_back_may_side_step():
+    rules = StepRules.of(PARAMS)
+    assert rules.allows([-0.1, -0.05]) and not rules.allows([-0.11])
+    plan = plan_walk(PARAMS, goal_x_m=-0.5, goal_y_m=0.2)
+    end = plan.positions(np.array([plan.duration_s]))[0]
+    assert (end[HIP_X], end[HIP_Y]) == pytest.approx((-0.5, 0.2), abs=1e-9)
+    assert plan.min_margin_m >= 0.015
+
+
+@pytest.mark.parametrize('overrides, says', [
+    ({'walk.lateral': False}, 'the planar robot (walk.lateral false) walks forward only'),
+    ({'terrain.type': 'stairs'}, 'walking backwards is on level ground only'),
+])
+def test_a_goal_behind_is_refused_where_no_walk_back_is_planned(overrides, says):
+    with pytest.raises(ParameterError, match=re.escape(says)) as info:
+        plan_walk(PARAMS.with_overrides(overrides), goal_x_m=-0.5)
+    assert info.value.name == 'goal_x_m'
+
+
+@pytest.mark.parametrize('goal', [(0.0, 0.3), (1.0, 0.5), (-0.5, 0.0)])
 def test_a_side_walk_keeps_its_exact_margin_and_walks_in_simulation(goal):
     from biped_gait_planner.sim.simulate3d import simulate_3d
     from test_contact_overlap import _exact_margin_m

@@ -46,12 +46,15 @@ class StepRules:
         front heel.
     shortest_swing_m : float
         The shortest swing the foot angles and the apex allow, times SWING_SLACK.
+    max_back_m : float
+        ``step.max_back_m``: the longest step back (its foot does not roll: no pinch).
 
     """
 
     max_step_m: float
     pinch_m: float
     shortest_swing_m: float
+    max_back_m: float = 0.0
 
     @classmethod
     def of(cls, params: GaitParams) -> 'StepRules':
@@ -65,12 +68,13 @@ class StepRules:
         share = min(max(params.swing.apex_x_m / (2.0 * params.step.length_m), 1e-3), 1 - 1e-3)
         return cls(max_step_m=params.step.max_length_m,
                    pinch_m=f.heel_length_m + f.toe_length_m,
-                   shortest_swing_m=SWING_SLACK * max(toe_off / share, strike / (1.0 - share)))
+                   shortest_swing_m=SWING_SLACK * max(toe_off / share, strike / (1.0 - share)),
+                   max_back_m=params.step.max_back_m)
 
     def allows(self, steps_m: Sequence[float]) -> bool:
-        """Return whether every step of ``steps_m`` is forward, not too long and clear."""
+        """Return whether each step of ``steps_m`` keeps its limit (ahead: clear of the pinch)."""
         return all(0.0 <= s <= self.max_step_m + 1e-12 and leaves_room(s, self.pinch_m)
-                   for s in steps_m)
+                   or -self.max_back_m - 1e-12 <= s < 0.0 for s in steps_m)
 
 
 def step_sequences(distance_m: float, rules: StepRules,
@@ -84,7 +88,8 @@ def step_sequences(distance_m: float, rules: StepRules,
     the equal steps of ``counts[0]`` and reports what fails).
     """
     out: List[Tuple[float, ...]] = []
-    special = (rules.pinch_m - PINCH_ROOM_M, rules.pinch_m + PINCH_ROOM_M)
+    special = (rules.pinch_m - PINCH_ROOM_M, rules.pinch_m + PINCH_ROOM_M) \
+        if distance_m > 0.0 else ()   # (steps back are equal)
     for n in counts:
         if n <= 0:
             candidates: List[Tuple[float, ...]] = [()]
@@ -93,7 +98,8 @@ def step_sequences(distance_m: float, rules: StepRules,
             for v in special if n >= 2 else ():
                 rest = (distance_m - v) / (n - 1)
                 candidates += [(rest,) * (n - 1) + (v,), (v,) + (rest,) * (n - 1)]
-        out += [c for c in candidates if c not in out and rules.allows(c)]
+        out += [c for c in candidates if c not in out and rules.allows(c)
+                and all(s * distance_m >= 0.0 for s in c)]   # all ahead, or all back
     return out
 
 

@@ -105,13 +105,13 @@ class Swing:
 
 @dataclass(frozen=True)
 class Step:
-    """Step length."""
+    """Step lengths: ahead, over obstacles, to the side, back."""
 
     length_m: float = _p(0.25, 'length of one step', 'D_s', 'm', 0.0)
     max_length_m: float = _p(0.35, 'longest step the planner may make to step over an obstacle '
                              '(footholds move off boxes)', unit='m', low=0.0)
-    max_side_m: float = _p(0.06, 'most a foot moves sideways in one step (a side step)',
-                           unit='m', low=0.0)
+    max_side_m: float = _p(0.06, 'most a foot moves sideways in one step', unit='m', low=0.0)
+    max_back_m: float = _p(0.10, 'longest step back (walking backwards)', unit='m', low=0.0)
 
 
 @dataclass(frozen=True)

@@ -265,16 +265,29 @@ def _step_choices(params, goal_x_m, start_x_m, start, side) -> list:
 
 def _step_count(params, goal_x_m, rest_x_m, start, length_m: float | None = None,
                 sideways: bool = False) -> int:
-    """Return the smallest step count to ``goal_x_m`` with steps <= ``step.length_m``."""
+    """
+    Return the smallest step count to ``goal_x_m`` with steps <= ``step.length_m``.
+
+    A goal behind is walked to backwards, in steps <= ``step.max_back_m``: by the 3D robot
+    on level ground only (the planar robot has no lead-in to shift its weight first).
+    """
     length = params.step.length_m if length_m is None else length_m
     front_x = rest_x_m if start is None else start.front.x_m
     distance = goal_x_m - front_x
-    n = _steps_for(distance, length)
+    if distance < -1e-9:
+        why = ('the planar robot (walk.lateral false) walks forward only'
+               if not params.walk.lateral else
+               f'walking backwards is on level ground only (terrain.type {params.terrain.type})'
+               if params.terrain.type != 'level' else None)
+        if why is not None:
+            raise ParameterError('goal_x_m', goal_x_m, f'must lie ahead of the start x '
+                                 f'({front_x:g}): {why}')
+        length = params.step.max_back_m
+    n = _steps_for(abs(distance), length)
     if n > MAX_STEPS:
         raise ParameterError('walk.num_steps', n, f'the walk of {distance:.3f} m would need '
-                             f'{n} steps of at most step.length_m = {length:g} m; at most '
-                             f'{MAX_STEPS}')
-    if start is None and (n == 0 and not sideways or distance < -1e-9):
+                             f'{n} steps of at most {length:g} m; at most {MAX_STEPS}')
+    if start is None and n == 0 and not sideways:
         raise ParameterError('goal_x_m', goal_x_m, f'must lie ahead of the start x '
                              f'({front_x:g}) for a walk from rest')
     return n

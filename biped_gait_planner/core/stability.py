@@ -77,7 +77,8 @@ def contact_points(plan, t_s, position):
 
     A flat foot touches from heel to toe, a foot in toe-off (heel-off to toe-off) at its toe,
     in heel strike (heel strike to foot flat) at its heel; the phases come from the swing
-    schedule (:class:`~.phases.StepTimes`).
+    schedule (:class:`~.phases.StepTimes`). A step back does not roll its foot
+    (:func:`~.step.foot_angles`): it touches flat in those phases (:func:`foot_rolls`).
     """
     t = t_s
     times = StepTimes.of(plan.params.timing)
@@ -91,7 +92,8 @@ def contact_points(plan, t_s, position):
         heel = g.heel(x, z, p)
         lo = [heel[0].copy(), heel[1].copy()]
         hi = [toe[0].copy(), toe[1].copy()]
-        starts = plan.swing_start_s[np.asarray(plan.swing_feet) == foot]
+        own = np.flatnonzero(np.asarray(plan.swing_feet) == foot)
+        starts = plan.swing_start_s[own]
         idx = np.searchsorted(starts, t, side='right') - 1
         tau = np.where(idx >= 0, t - starts[np.maximum(idx, 0)], -1.0) if len(starts) else \
             np.full(len(t), -1.0)
@@ -99,6 +101,10 @@ def contact_points(plan, t_s, position):
         toe_off = (tau >= times.heel_off_s) & (tau <= times.double_support_end_s + eps)
         air = (tau > times.double_support_end_s + eps) & (tau < times.period_s - eps)
         strike = (tau >= times.period_s - eps) & (tau < times.foot_flat_s - eps)
+        if len(own):
+            rolls = np.array([foot_rolls(plan, s) for s in own])
+            toe_off &= rolls[np.maximum(idx, 0)] | (idx < 0)
+            strike &= rolls[np.maximum(idx, 0)] | (idx < 0)
         if start is not None and ('left', 'right')[foot] != start['rear_foot']:
             tail = float(start.get('front_flat_s') or start['front_x']['x'][-1])
             strike |= (idx < 0) & (t <= tail)
@@ -109,6 +115,18 @@ def contact_points(plan, t_s, position):
             hi[i][air] = np.nan
         out.append((lo[0], lo[1], hi[0], hi[1]))
     return out
+
+
+def foot_rolls(plan, s: int) -> bool:
+    """
+    Return whether swing ``s``'s foot rolls over its toe and heel (else it touches flat).
+
+    A step back (its swing ends behind its start) does not; a step ahead or in place does,
+    by angles that a short swing scales down (to 0 in place, where the contact model keeps
+    the toe and the heel edges: the support it counts on is never more than the foot's).
+    """
+    holds = plan.footholds
+    return holds[min(s + 2, len(holds) - 1)].x_m - holds[s].x_m >= 0.0
 
 
 def support(points) -> Support:

@@ -118,7 +118,8 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
     a_e = g.flat_ankle(end.x_m, end.height_m, end.slope_rad)
     heel = g.heel(a_e[0], a_e[1], end.slope_rad)
     a_f = rotate(a_e, heel, -q_f)
-    if not (a_b[0] < apex_x_m < a_f[0] or a_b[0] == apex_x_m == a_f[0]):  # (a side step)
+    if not (a_b[0] < apex_x_m < a_f[0] or a_b[0] == apex_x_m == a_f[0]
+            or a_f[0] < apex_x_m < a_b[0]):  # (a side step; a step back)
         raise PlanningError(
             f'step {step}: the swing apex x {apex_x_m:.4f} m must lie strictly between the '
             f'toe-off ankle x {a_b[0]:.4f} m and the heel-strike ankle x {a_f[0]:.4f} m '

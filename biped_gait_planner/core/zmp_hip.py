@@ -33,7 +33,7 @@ from scipy.optimize import lsq_linear
 from .dynamics import body_wrench, GRAVITY_M_S2, multibody_wrench
 from .errors import PlanningError
 from .lateral import lateral_support, legs_reaction_3d
-from .stability import contact_points, support
+from .stability import contact_points, foot_rolls, support
 from .walk import leg_states
 
 #: Spacing of the hip spline's knots; in double support with a contact overlap, closer.
@@ -381,7 +381,7 @@ def _lead_pin(plan):
     (``timing.contact_overlap_s`` after the lead-in). None pinned else.
     """
     lead = 0.0 if plan.lateral is None else plan.lateral.lead_s
-    if lead <= 0.0:
+    if lead <= 0.0 or not foot_rolls(plan, 0):   # (a flat foot: its whole sole supports)
         return []
     lead += plan.step_times.heel_off_s
     t = np.array([lead + 1e-6])

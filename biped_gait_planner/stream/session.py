@@ -550,17 +550,22 @@ def _check_goal(start_x, goal_x, params, max_steps=None, sideways=False):
                 f'{MAX_REQUEST_STEPS} = {limit} steps (planning more would hold the '
                 'answer for seconds)')
         return None
-    if goal_x < start_x - 1e-9:
+    back = goal_x < start_x - 1e-9
+    if back and not params.walk.lateral:
         raise RequestError(f'goal.pose.position.x = {goal_x!r}: is behind the start '
-                           f'x = {start_x:.6g} (walks go forward along +x)')
-    ratio = (goal_x - start_x) / params.step.length_m
+                           f'x = {start_x:.6g} (the planar robot, walk.lateral false, walks '
+                           'forward only)')
+    name, length = ('step.max_back_m', params.step.max_back_m) if back else (
+        'step.length_m', params.step.length_m)
+    ratio = abs(goal_x - start_x) / length if length > 0.0 else math.inf
     steps = math.ceil(ratio - 1e-9) if math.isfinite(ratio) else math.inf
     if steps > limit:
         which = (f'the maximum {MAX_STEPS}' if steps > MAX_STEPS else
                  f'{MAX_REQUEST_STEPS} = {limit}, the most a request may need')
         raise RequestError(f'goal.pose.position.x = {goal_x!r}: needs {steps:g} steps of '
-                           f'step.length_m = {params.step.length_m:g} from x = '
-                           f'{start_x:.6g}, more than {which}')
+                           f'{name} = {length:g} from x = {start_x:.6g}'
+                           + (' (behind: walked backwards)' if back else '')
+                           + f', more than {which}')
     return goal_x
 
 
