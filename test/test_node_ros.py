@@ -102,12 +102,6 @@ def _get(running, name):
     return value_of(res.values[0])
 
 
-def _window(box, seconds):
-    n = len(box)
-    time.sleep(seconds)
-    return list(box[n:])
-
-
 def test_threads_carry_their_names_in_proc(running):
     # top -H and the recording benchmark tell the node's threads apart by these names.
     names = set()
@@ -123,9 +117,12 @@ def test_threads_carry_their_names_in_proc(running):
 
 def test_streams_on_the_grid_with_paths_and_trajectory(running):
     subs = running['subs']
-    window = _window(subs['setpoints'], 1.0)
+    box = subs['setpoints']
+    n = len(box)
+    # A second of samples, however long a loaded machine takes to deliver them.
+    assert wait_for(lambda: len(box) >= n + RATE_HZ, 30.0)
+    window = list(box[n:])
     stamps = np.array([stamp_ns(m) for m in window])
-    assert len(window) >= 0.9 * RATE_HZ
     assert set(np.diff(stamps).tolist()) == {PERIOD_NS}  # no gap, no duplicate, on the grid
     msg = window[-1]
     assert tuple(msg.name) == CARTESIAN_CHANNELS

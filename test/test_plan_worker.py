@@ -74,7 +74,7 @@ def test_plans_in_the_worker_equal_plans_in_the_process(worker):
 
 def test_errors_cross_with_their_fields(worker):
     with pytest.raises(ParameterError) as exc:
-        worker.plan(GaitParams(), start_x_m=1.0, goal_x_m=0.5)
+        worker.plan(SAGITTAL, start_x_m=1.0, goal_x_m=0.5)   # the 3D robot walks back
     assert exc.value.name == 'goal_x_m' and exc.value.value == 0.5
     assert 'ahead of the start x' in exc.value.rule
     with pytest.raises(PlanningError) as here:

@@ -32,11 +32,13 @@ from ..core.stability import contact_points  # noqa: E402
 from ..core.step import foot_geometry  # noqa: E402
 from ..core.walk import Samples, WalkPlan  # noqa: E402
 
-#: The 3D walks drawn: file prefix, overrides of the given parameters, the walk in words.
+#: The 3D walks drawn: file prefix, overrides of the given parameters, the walk in words,
+#: and optionally its goal (x, y) (else ``walk.num_steps`` steps ahead).
 WALKS_3D = (
     ('walk3d', {}, 'the walk'),
     ('walk3d_stairs', {'terrain.type': 'stairs', 'terrain.stair_height_m': 0.04,
                        'terrain.num_stairs': 4}, 'stairs of 4 x 4 cm'),
+    ('walk3d_side', {}, 'a walk 1 m ahead and 0.3 m to the left', (1.0, 0.3)),
 )
 #: The swings whose single support (its middle) and double support (the middle of its
 #: toe-off) the top view shows as support polygons.
@@ -250,9 +252,10 @@ def write_figures_3d(params, out: Path, paths, walks=WALKS_3D, fps: float = 20.0
     The first walk gets the front-view animation too. A walk that cannot be planned with the
     given parameters (a ParameterError or PlanningError) is skipped with a warning.
     """
-    for k, (name, overrides, what) in enumerate(walks):
+    for k, (name, overrides, what, *goal) in enumerate(walks):
+        to = {'goal_x_m': goal[0][0], 'goal_y_m': goal[0][1]} if goal else {}
         try:
-            plan = plan_walk(params.with_overrides({**overrides, 'walk.lateral': True}))
+            plan = plan_walk(params.with_overrides({**overrides, 'walk.lateral': True}), **to)
         except (ParameterError, PlanningError) as exc:
             print(f'biped_gait: warning: no 3D figures of {what} ({exc})', file=sys.stderr)
             continue
