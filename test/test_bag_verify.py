@@ -340,6 +340,30 @@ def test_verify_passes_an_honest_3d_bag(tmp_path, plan3d):
     assert result.largest_by_topic[JOINTS] < 1e-12   # efforts of ~20 N m: a few ulps
 
 
+@pytest.mark.parametrize('goal', [(0.5, 0.2), (-0.3, 0.0)])
+def test_a_bag_of_a_side_walk_or_a_walk_back_verifies_and_a_1_mm_change_does_not(
+        tmp_path, goal):
+    # The request holds the goal's y: verify re-plans the same walk, bit for bit.
+    side = plan_walk(load_params(None, ['walk.num_steps:=2']), goal_x_m=goal[0],
+                     goal_y_m=goal[1])
+    for name in ('honest', 'moved'):
+        (tmp_path / name).mkdir()
+    honest = verify_bag(record_walk(tmp_path / 'honest', side)[0])
+    assert honest.ok, honest.describe()
+    assert honest.largest_by_topic[SETPOINTS] < 1e-14
+    col = side.channels.index('left_ankle_y')
+
+    def alter(t, i, stamp, pos, vel, effort=None):
+        if t == SETPOINTS and i == 300:
+            pos[col] += 1e-3
+        return stamp
+
+    result = verify_bag(record_walk(tmp_path / 'moved', side, alter=alter)[0])
+    assert not result.ok and result.differing_values == 1
+    assert (result.first_difference.index, result.first_difference.channel) == (
+        300, 'left_ankle_y')
+
+
 @pytest.mark.parametrize('topic, k, channel, which', [
     (SETPOINTS, 400, 'hip_y', 'position'),
     (SETPOINTS, 90, 'right_ankle_y', 'velocity'),
