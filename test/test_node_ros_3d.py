@@ -498,6 +498,8 @@ def test_a_goal_to_the_side_is_walked_to_side_stepping_and_a_turned_one_refused(
         running['log'].read_text()[-3000:]
     assert wait_for(lambda: abs(box[-1].position[HIP_X] - back_x) < 1e-9
                     and abs(box[-1].position[HIP_Y] - 0.3) < 1e-9, 90.0)
+    done = f'done: standing at x = {back_x:.3f} m, y = 0.300 m'
+    assert wait_for(lambda: done in running['log'].read_text(), 10.0)
     # A turned goal is refused, naming the field (headings come with turning).
     req.goal.pose.orientation.z, req.goal.pose.orientation.w = 2 ** -0.5, 2 ** -0.5
     says = 'must be the identity rotation (x = y = z = 0; the walk faces +x'

@@ -10,6 +10,7 @@ holds ``position[0]`` of JointStates (or the pose count of Paths) in arrival ord
 
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -71,10 +72,11 @@ def main():
                 break
     finally:
         print(json.dumps(seen), flush=True)
-        executor.remove_node(node)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # The DDS teardown (remove_node, destroy_node, shutdown) has hung past the test's 240 s
+    # once on a loaded machine, after this helper had printed all it had seen: the figures
+    # are out, so the process ends here and the participant goes with it.
+    sys.stderr.flush()
+    os._exit(0)
 
 
 if __name__ == '__main__':
