@@ -42,11 +42,13 @@ class Takeover:
         self.params, self.request = new.params, old.request
         self.channels, self.joint_names = new.channels, new.joint_names
         self.duration_s = at_s + new.duration_s
-        self.footholds = old.footholds[:2] + new.footholds[2:]
         self.ground = new.ground
         self.start_x_m, self.goal_x_m = old.start_x_m, new.goal_x_m
         starts = old.swing_start_s
         keep = starts < at_s - 1e-9
+        # Swing s moves a foot from footholds[s]: the new walk's first two are the old one's
+        # at the takeover, footholds[k] and [k + 1] after k swings kept.
+        self.footholds = old.footholds[:int(keep.sum())] + new.footholds
         self.swing_start_s = np.concatenate([starts[keep], at_s + new.swing_start_s])
         self.swing_feet = tuple(np.asarray(old.swing_feet)[keep]) + new.swing_feet
         self.num_swings = len(self.swing_feet)

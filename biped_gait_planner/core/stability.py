@@ -126,8 +126,6 @@ def foot_rolls(plan, s: int) -> bool:
     the toe and the heel edges: the support it counts on is never more than the foot's).
     """
     holds = plan.footholds
-    if s >= len(holds):   # (a plan of more swings than footholds: no step back known)
-        return True
     return holds[min(s + 2, len(holds) - 1)].x_m - holds[s].x_m >= 0.0
 
 
