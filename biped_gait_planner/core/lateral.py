@@ -84,7 +84,7 @@ class LateralTracks:
         middle = 0.5 * (footholds[0].y_m + footholds[1].y_m)
         return cls(feet, ip.constant(0.0, duration_s, middle), float(lead_s))
 
-    def merged(self, duration_s) -> PPoly:
+    def merged(self) -> PPoly:
         """Return one PPoly of the three lateral channels (left, right, hip)."""
         return ip.merge([self.feet_y[0], self.feet_y[1], self.hip_y])
 

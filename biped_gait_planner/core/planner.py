@@ -204,8 +204,9 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
                                         'hip.touchdown_offset_m': result.touchdown_offset_m})
         initial_margin = result.initial_margin_m
     first_error, best, target = None, None, -math.inf
-    choices = _step_choices(params, goal_x_m, start_x_m, start, side)
-    if _side_steps(params, start, side):
+    fewest = _side_steps(params, start, side)
+    choices = _step_choices(params, goal_x_m, start_x_m, start, fewest)
+    if fewest:
         target = ROOM_MARGIN_M
     if params.terrain.type == 'obstacles' and params.terrain.obstacles_m:
         front_x, origin = ((start_x_m, start_x_m) if start is None else
@@ -229,20 +230,19 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
     raise first_error  # type: ignore[misc]  # set: choices is never empty
 
 
-def _step_choices(params, goal_x_m, start_x_m, start, side) -> list:
+def _step_choices(params, goal_x_m, start_x_m, start, fewest: int) -> list:
     """
     Return the step lengths to try, best first (:mod:`.footsteps`).
 
     No goal: ``walk.num_steps`` of ``step.length_m``. A goal: the smallest count of steps
     <= ``step.length_m``, for RETRY_MAX_STEPS steps at most also one fewer and EXTRA_STEPS
     more; the sequences clear of the pinch, MAX_TRIES at most, else the smallest count's.
-    A 3D walk that side-steps takes at least the steps its side steps need; its second
+    A 3D walk that side-steps takes at least the ``fewest`` steps its side steps need; its second
     choice steps to the front foot and beside it in turn (:func:`~.footsteps.step_to`).
     """
     if goal_x_m is None:
         return [(params.step.length_m,) * params.walk.num_steps]
     rest_x = start_x_m if start is None else None
-    fewest = _side_steps(params, start, side)
     count = _step_count(params, goal_x_m, rest_x, start, sideways=fewest > 0)
     counts = [count]
     if 0 < count <= RETRY_MAX_STEPS:

@@ -232,7 +232,7 @@ class WalkPlan:
         #: The lateral tracks of a 3D walk (a :class:`~.lateral.LateralTracks`; None: sagittal).
         self.lateral = lateral
         if lateral is not None:
-            y = lateral.merged(self.duration_s)
+            y = lateral.merged()
             self._lateral_pp = (y, y.derivative(1), y.derivative(2))
         self.contact_report = check_report
         #: The longest hip-ankle distance of either leg on the check grid (set by the planner's
