@@ -10,6 +10,7 @@ result into a DiagnosticStatus.
 import time
 
 from ..core.walk import CARTESIAN_CHANNELS
+from ..stream.session import standing_hip_y
 
 OK, WARN, ERROR = 0, 1, 2
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
@@ -181,9 +182,9 @@ class Judge:
             problems += plan_problems(active.plan)
             if values['state'] == 'standing' and active.info.walk != self._done_walk:
                 self._done_walk = active.info.walk
-                row, channels = active.final_row[0], active.plan.channels
-                y = float(row[channels.index('hip_y')]) if 'hip_y' in channels else 0.0
-                done = (f'walk {active.info.walk} done: standing at x = {row[HIP_X]:.3f} m'
+                y = standing_hip_y(active)
+                done = (f'walk {active.info.walk} done: standing at x = '
+                        f'{active.final_row[0][HIP_X]:.3f} m'
                         + (f', y = {y:.3f} m' if abs(y) >= 5e-4 else ''))
         return (*summary(values['state'], problems), done)
 

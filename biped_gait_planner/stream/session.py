@@ -370,7 +370,7 @@ class WalkSession:
                     continuity_of = (base.plan, boundary.time_s)
             if boundary is None:
                 start_x = float(base.final_row[0][HIP_X])
-                start_y = _hip_y(base) if params.walk.lateral else 0.0
+                start_y = standing_hip_y(base) if params.walk.lateral else 0.0
                 kind = 'standing'
                 self._log_start_mismatch(request_start_x, start_x, 'standing')
                 goal_x = _check_goal(start_x, goal_x, params, max_steps,
@@ -521,8 +521,8 @@ class WalkSession:
                       f'{self.streamer.stats.published} samples published')
 
 
-def _hip_y(base) -> float:
-    """Return the hip y a walk ends standing at (0 for a planar walk)."""
+def standing_hip_y(base) -> float:
+    """Return the hip y a walk (a Segment) ends standing at (0 for a planar walk)."""
     channels = base.plan.channels
     return float(base.final_row[0][channels.index('hip_y')]) if 'hip_y' in channels else 0.0
 
