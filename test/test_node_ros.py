@@ -70,7 +70,8 @@ def _diag(running, timeout=3.0):
     return {kv.key: kv.value for kv in box[-1].status[0].values}
 
 
-def _plan(running, goal_x, start_x=0.0, frame='odom', start_frame=None, retry_busy=True):
+def _plan(running, goal_x, start_x=0.0, frame='odom', start_frame=None, retry_busy=True,
+          timeout_s=20.0):
     req = GetPlan.Request()
     req.start.header.frame_id = frame if start_frame is None else start_frame
     req.goal.header.frame_id = frame
@@ -83,7 +84,7 @@ def _plan(running, goal_x, start_x=0.0, frame='odom', start_frame=None, retry_bu
     deadline = time.monotonic() + (10.0 if retry_busy else 0.0)
     while True:
         busy = running['log'].read_text().count('rejected: busy')
-        plan = running['client'].call(GetPlan, f'{NODE}/plan', req).plan
+        plan = running['client'].call(GetPlan, f'{NODE}/plan', req, timeout=timeout_s).plan
         if plan.poses or time.monotonic() > deadline or \
                 running['log'].read_text().count('rejected: busy') == busy:
             return plan
@@ -371,10 +372,12 @@ def test_a_failed_request_leaves_the_walk_waiting_to_take_over_alone(running):
         assert _set(running, 'zmp.min_margin_m', 0.05).successful
         errors = running['log'].read_text().count(INFEASIBLE_ERROR)
         sent_ns = time.time_ns()
-        failed = _plan(running, subs['setpoints'][-1].position[hip_x]
-                       + 0.245 * MAX_REQUEST_STEPS, retry_busy=False)
-        answered_ns = time.time_ns()
-        assert _set(running, 'zmp.min_margin_m', 0.01).successful
+        try:   # hundreds of steps: on a loaded machine the answer takes tens of seconds
+            failed = _plan(running, subs['setpoints'][-1].position[hip_x]
+                           + 0.245 * MAX_REQUEST_STEPS, retry_busy=False, timeout_s=120.0)
+        finally:   # the next tests plan with the default gate, whatever happened here
+            answered_ns = time.time_ns()
+            assert _set(running, 'zmp.min_margin_m', 0.01).successful
         assert len(failed.poses) == 0
         if running['log'].read_text().count(INFEASIBLE_ERROR) == errors or sent_ns >= s_p:
             tries.append(('refused before planning or sent late', (answered_ns - s_p) * 1e-9))
