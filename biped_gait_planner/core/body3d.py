@@ -203,7 +203,7 @@ class Frame:
                 self.a + _cross(self.dw, arm) + _cross(self.w, _cross(self.w, arm)))
 
 
-def frames(robot: Robot3D, base, base_pitch, joints) -> dict:
+def frames(robot: Robot3D, base, base_pitch, joints, base_yaw=None) -> dict:
     """
     Return every link's :class:`Frame`, name -> frame (the Newton-Euler forward recursion).
 
@@ -221,14 +221,26 @@ def frames(robot: Robot3D, base, base_pitch, joints) -> dict:
         The pelvis pitch about +y.
     joints : dict
         Joint name -> Jet of its angle.
+    base_yaw : Jet, optional
+        The pelvis heading about +z, turned before the pitch (None: 0).
 
     """
     y = np.array([0.0, 1.0, 0.0])[:, None]
     p = cast(Tuple[np.ndarray, np.ndarray, np.ndarray],
              tuple(np.stack([getattr(c, part) for c in base]) for part in ('v', 'd', 'dd')))
     n = p[0].shape[1]
-    r = _rotate(np.broadcast_to(np.eye(3)[:, :, None], (3, 3, n)), y[:, 0], base_pitch.v)
-    out = {'pelvis': Frame(*p, r, base_pitch.d * y, base_pitch.dd * y)}
+    r = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, n))
+    if base_yaw is None:
+        w, dw = base_pitch.d * y, base_pitch.dd * y
+    else:   # R = Rz(yaw) Ry(pitch): the pitch axis is y turned by the yaw
+        z = np.array([0.0, 0.0, 1.0])[:, None]
+        r = _rotate(r, z[:, 0], base_yaw.v)
+        axis = r[:, 1]
+        w = base_yaw.d * z + base_pitch.d * axis
+        spin = _cross(base_yaw.d * z, axis)   # the pitch axis turning with the yaw
+        dw = base_yaw.dd * z + base_pitch.dd * axis + base_pitch.d * spin
+    r = _rotate(r, y[:, 0], base_pitch.v)
+    out = {'pelvis': Frame(*p, r, w, dw)}
     for joint in robot.joints:
         parent = out[joint.parent]
         arm = _apply(parent.r, joint.origin_m)

@@ -63,7 +63,8 @@ def motion_frames(robot: Robot3D, channels, pos, vel, acc, joints) -> dict:
     Return the link frames of Cartesian samples (columns ``channels``) and joint jets.
 
     ``joints`` maps a joint name to its :class:`~.jet.Jet`. The pelvis is at (hip_x, hip_y,
-    hip_z) (hip_y 0 for the sagittal walk), pitched by hip_pitch.
+    hip_z) (hip_y 0 for the sagittal walk), turned by hip_yaw (a walk that turns) and
+    pitched by hip_pitch.
     """
     col = {name: i for i, name in enumerate(channels)}
 
@@ -74,7 +75,8 @@ def motion_frames(robot: Robot3D, channels, pos, vel, acc, joints) -> dict:
         return Jet(pos[:, i], vel[:, i], acc[:, i])
 
     base = tuple(jet(f'hip_{axis}') for axis in 'xyz')
-    return frames(robot, base, jet('hip_pitch'), joints)
+    turning = 'hip_yaw' in col and bool(np.any(pos[:, col['hip_yaw']]))
+    return frames(robot, base, jet('hip_pitch'), joints, jet('hip_yaw') if turning else None)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import numpy as np
 from .body import shipped_body
 from .body3d import shipped_robot_3d
 from .errors import ParameterError
-from .lateral import lateral_support, polygon_outside
+from .lateral import lateral_support, polygon_outside, support_3d
 from .legs import reach
 from .stability import contact_points, support
 from .walk import FEET
@@ -59,7 +59,7 @@ def feasibility(plan, samples) -> Feasibility:
     """Return the feasibility figures of the walk and the first rule it breaks."""
     t = samples.t_s
     points = contact_points(plan, t, samples.position)
-    sup = support(points)
+    sup = support(points) if plan.lateral is None else support_3d(plan, points, samples.position)
     behind = sup.rear_x_m - samples.zmp_x_m
     ahead = samples.zmp_x_m - sup.front_x_m
     outside = np.maximum(behind, ahead)

@@ -20,10 +20,12 @@ from .body3d import point_wrench, robot_wrench, shipped_robot_3d, Wrench3D
 from .efforts import joint_efforts, motion_frames
 from .legs3d import FEET, joint_arrays, KINDS, legs_3d
 from .phases import StepTimes
-from .stability import contact_points
+from .stability import contact_points, Support, support
 
-#: The lateral channels, in the columns after the nine sagittal ones (9, 10, 11).
-LATERAL_CHANNELS = ('left_ankle_y', 'right_ankle_y', 'hip_y')
+#: The lateral channels, in the columns after the nine sagittal ones (9 to 14): the y, then
+#: the headings (rad, about +z; the pelvis's is ``hip_yaw``).
+LATERAL_CHANNELS = ('left_ankle_y', 'right_ankle_y', 'hip_y', 'left_foot_yaw', 'right_foot_yaw',
+                    'hip_yaw')
 #: A 3D walk from rest stands this long on both feet before the first swing: the hip sways
 #: over the first stance foot (the lateral ZMP first moves to the swing foot), as the hip of
 #: a running walk does in every double support. Without it the ZMP would have to cross from
@@ -34,17 +36,19 @@ TIME_DIGITS = 12
 
 
 def channels_3d(sagittal) -> tuple:
-    """Return the twelve Cartesian channels of a 3D walk: the sagittal ones, then y."""
+    """Return the fifteen Cartesian channels of a 3D walk: the sagittal ones, y, the yaws."""
     return tuple(sagittal) + LATERAL_CHANNELS
 
 
 @dataclass(frozen=True)
 class LateralTracks:
     """
-    The feet's y and the hip's y (PPolys on [0, duration]) of a 3D walk.
+    The feet's y and yaw and the hip's y and yaw (PPolys on [0, duration]) of a 3D walk.
 
-    A foot's y is its foothold's (:attr:`~.step.Foothold.y_m`) while it touches the ground;
-    a side step moves it between toe-off and heel strike, from rest to rest (C2).
+    A foot's y and heading are its foothold's (:attr:`~.step.Foothold.y_m`,
+    :attr:`~.step.Foothold.yaw_rad`) while it touches the ground; a side step or a turn
+    moves them between toe-off and heel strike, from rest to rest (C2). The pelvis heading
+    is the feet's mean, so each hip yaw joint turns half the feet's difference.
     ``lead_s``: how long the walk stands before its first swing (:data:`LEAD_IN_S` from
     rest, 0 at a takeover).
     """
@@ -52,45 +56,68 @@ class LateralTracks:
     feet_y: tuple
     hip_y: PPoly
     lead_s: float = 0.0
+    feet_yaw: tuple = ()
 
     @classmethod
-    def of(cls, params, footholds, swing_feet, landings_y, duration_s,
+    def of(cls, params, footholds, swing_feet, landings, duration_s,
            lead_s=0.0) -> 'LateralTracks':
         """
-        Return the feet's y over the walk and the hip centred between them at the start.
+        Return the feet's y and yaw over the walk and the hip centred between them at the start.
 
-        ``footholds`` are the walk's (rear, front, ...: the first two give the feet's y at
-        the start), ``swing_feet`` each swing's foot and ``landings_y`` the y it lands at;
-        the hip y is a placeholder the planner's fit replaces.
+        ``footholds`` are the walk's (rear, front, ...: the first two give the feet's pose at
+        the start), ``swing_feet`` each swing's foot and ``landings`` the footholds it lands
+        on; the hip y is a placeholder the planner's fit replaces.
         """
-        times = StepTimes.of(params.timing)
-        lift, strike = times.knots_s[1], times.knots_s[3]
-        y = [footholds[0].y_m, footholds[1].y_m]
-        if swing_feet and swing_feet[0] == 1:
-            y.reverse()   # footholds[0] is the first swing foot's: (left, right) from here
-        pieces: list = [[], []]
-        now = [0.0, 0.0]
-        for s, foot in enumerate(swing_feet):
-            y1 = landings_y[s]
-            if y1 == y[foot]:
-                continue
-            t0 = round(times.start_s(s) + lead_s + lift, TIME_DIGITS)
-            t1 = round(times.start_s(s) + lead_s + strike, TIME_DIGITS)
-            pieces[foot] += [ip.constant(now[foot], t0, y[foot]),
-                             ip.join(t0, (y[foot], 0.0, 0.0), t1, (y1, 0.0, 0.0), 3)]
-            y[foot], now[foot] = y1, t1
-        feet = tuple(ip.concatenate(pieces[f] + [ip.constant(now[f], duration_s, y[f])])
-                     for f in range(2))
+        def track(value):
+            return _air_moves(params, [value(f) for f in footholds[:2]], swing_feet,
+                              [value(f) for f in landings], duration_s, lead_s)
+
         middle = 0.5 * (footholds[0].y_m + footholds[1].y_m)
-        return cls(feet, ip.constant(0.0, duration_s, middle), float(lead_s))
+        return cls(track(lambda f: f.y_m), ip.constant(0.0, duration_s, middle), float(lead_s),
+                   track(lambda f: f.yaw_rad or 0.0))
+
+    @property
+    def hip_yaw(self) -> PPoly:
+        """Return the pelvis heading: the mean of the feet's."""
+        both = ip.merge(list(self.feet_yaw))
+        return PPoly.construct_fast(both.c.sum(axis=-1) * 0.5, both.x, extrapolate=False)
 
     def merged(self) -> PPoly:
-        """Return one PPoly of the three lateral channels (left, right, hip)."""
-        return ip.merge([self.feet_y[0], self.feet_y[1], self.hip_y])
+        """Return one PPoly of the six lateral channels (:data:`LATERAL_CHANNELS`)."""
+        return ip.merge([self.feet_y[0], self.feet_y[1], self.hip_y, self.feet_yaw[0],
+                         self.feet_yaw[1], self.hip_yaw])
 
     def with_hip_y(self, hip_y: PPoly) -> 'LateralTracks':
         """Return these feet with another hip y."""
-        return LateralTracks(self.feet_y, hip_y, self.lead_s)
+        return replace(self, hip_y=hip_y)
+
+
+def _air_moves(params, start, swing_feet, landings, duration_s, lead_s) -> tuple:
+    """
+    Return each foot's value (left, right PPolys) that swings move in the air.
+
+    ``start`` holds the values of the first two footholds (the first swing foot's first),
+    ``landings`` each swing's landing value; a swing that changes it moves from toe-off
+    to heel strike, C2 from rest to rest.
+    """
+    times = StepTimes.of(params.timing)
+    lift, strike = times.knots_s[1], times.knots_s[3]
+    y = list(start)
+    if swing_feet and swing_feet[0] == 1:
+        y.reverse()   # the first swing foot's first: (left, right) from here
+    pieces: list = [[], []]
+    now = [0.0, 0.0]
+    for s, foot in enumerate(swing_feet):
+        y1 = landings[s]
+        if y1 == y[foot]:
+            continue
+        t0 = round(times.start_s(s) + lead_s + lift, TIME_DIGITS)
+        t1 = round(times.start_s(s) + lead_s + strike, TIME_DIGITS)
+        pieces[foot] += [ip.constant(now[foot], t0, y[foot]),
+                         ip.join(t0, (y[foot], 0.0, 0.0), t1, (y1, 0.0, 0.0), 3)]
+        y[foot], now[foot] = y1, t1
+    return tuple(ip.concatenate(pieces[f] + [ip.constant(now[f], duration_s, y[f])])
+                 for f in range(2))
 
 
 def lead_in(tracks, hip, lead_s):
@@ -154,24 +181,91 @@ def wrench_3d(params, channels, pos, vel, acc, legs, link_frames: dict | None = 
     return robot_wrench(robot, link_frames)
 
 
+def sole_corners(plan, points, pos) -> np.ndarray:
+    """
+    Return the corners (n, 8, 2) of the soles in contact: x, y (NaN for a foot in the air).
+
+    Each foot's contact points on its centre line (:func:`~.stability.contact_points`: heel
+    and toe of a flat foot, the toe or the heel alone when it rolls), ``foot.width_m / 2``
+    to either side, turned about the ankle by the foot's heading (the left foot's four, then
+    the right's). Facing +x they are the points themselves, bit for bit.
+    """
+    half = 0.5 * plan.params.foot.width_m
+    col = columns_of(plan.channels)
+    corners = []
+    for foot, side in enumerate(FEET):
+        lo_x, _, hi_x, _ = points[foot]
+        ankle_x, y = pos[:, 3 * foot], pos[:, col[f'{side}_ankle_y']]
+        yaw = pos[:, col[f'{side}_foot_yaw']]
+        c, s = np.cos(yaw), np.sin(yaw)
+        for x in (lo_x, hi_x):
+            arm = x - ankle_x
+            corners += [np.column_stack([x + (c - 1.0) * arm - s * dy, y + dy * c + s * arm])
+                        for dy in (-half, half)]
+    return np.stack(corners, axis=1)
+
+
+def support_3d(plan, points, pos) -> Support:
+    """Return the :class:`~.stability.Support` of a 3D walk: its ends the soles' x extent."""
+    corners = sole_corners(plan, points, pos)[..., 0]
+    sup = support(points)
+    with np.errstate(invalid='ignore'):
+        return replace(sup, rear_x_m=np.fmin.reduce(corners, axis=1),
+                       front_x_m=np.fmax.reduce(corners, axis=1))
+
+
+def reference_extents(plan, points, pos) -> tuple:
+    """
+    Return the x and y extents (x_lo, x_hi, y_lo, y_hi) the ZMP reference keeps within.
+
+    A foot facing +x brings its contact as :func:`support_3d` and :func:`lateral_support`
+    have it. A turned foot (which touches flat, :func:`~.step.rolls`) brings its bounding
+    box about the sole's centre, shrunk until it lies inside the turned sole (the sole
+    itself at a quarter turn): a reference within that box is within the sole, which the
+    bounding box would not promise.
+    """
+    b = 0.5 * plan.params.foot.width_m
+    col = columns_of(plan.channels)
+    lows: list = [[], []]
+    highs: list = [[], []]
+    for foot, side in enumerate(FEET):
+        lo_x, _, hi_x, _ = points[foot]
+        ax, ay = pos[:, 3 * foot], pos[:, col[f'{side}_ankle_y']]
+        yaw = pos[:, col[f'{side}_foot_yaw']]
+        c, s = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
+        half = 0.5 * (hi_x - lo_x)
+        middle = 0.5 * (lo_x + hi_x) - ax
+        # The bounding box (a c + b s, a s + b c) scaled by k until its corners touch the sole.
+        with np.errstate(invalid='ignore', divide='ignore'):
+            k = np.minimum(half / (half + 2.0 * b * s * c), b / (b + 2.0 * half * s * c))
+        x0 = ax + np.cos(yaw) * middle
+        y0 = ay + np.sin(yaw) * middle
+        turned, air = yaw != 0.0, np.isnan(lo_x)
+        for i, (exact_lo, exact_hi, centre, size) in enumerate(
+                ((lo_x, hi_x, x0, k * (half * c + b * s)),
+                 (ay - b, ay + b, y0, k * (half * s + b * c)))):
+            lows[i].append(np.where(air, np.nan, np.where(turned, centre - size, exact_lo)))
+            highs[i].append(np.where(air, np.nan, np.where(turned, centre + size, exact_hi)))
+    with np.errstate(invalid='ignore'):
+        return tuple(f(np.stack(v), axis=0) for i in range(2)
+                     for f, v in ((np.fmin.reduce, lows[i]), (np.fmax.reduce, highs[i])))
+
+
 def lateral_support(plan, points, pos, channels):
     """
     Return the lateral support (lo_y, hi_y) at each sample and whether each foot touches.
 
-    ``points`` are :func:`~.stability.contact_points` of the samples; a foot in contact
-    supports from its centre line - foot.width_m / 2 to + foot.width_m / 2.
+    ``points`` are :func:`~.stability.contact_points` of the samples; the support is the y
+    extent of the :func:`sole_corners` (a foot facing +x: its centre line +-
+    ``foot.width_m / 2``).
     """
-    half = 0.5 * plan.params.foot.width_m
-    col = columns_of(channels)
-    lo = np.full(len(pos), np.inf)
-    hi = np.full(len(pos), -np.inf)
-    touching = []
-    for foot, side in enumerate(FEET):
-        down = ~np.isnan(points[foot][0])
-        y = pos[:, col[f'{side}_ankle_y']]
-        lo = np.where(down, np.minimum(lo, y - half), lo)
-        hi = np.where(down, np.maximum(hi, y + half), hi)
-        touching.append(down)
+    corners = sole_corners(plan, points, pos)[..., 1]
+    touching = [~np.isnan(points[foot][0]) for foot in range(len(FEET))]
+    with np.errstate(invalid='ignore'):
+        lo = np.fmin.reduce(corners, axis=1)
+        hi = np.fmax.reduce(corners, axis=1)
+    none = ~(touching[0] | touching[1])
+    lo[none], hi[none] = np.inf, -np.inf
     return lo, hi, touching
 
 
@@ -231,7 +325,9 @@ def legs_reaction_3d(plan, cartesian, hips, moving):
     legs = leg_joints(plan.params, plan.channels, pos, vel, acc)
     whole = wrench_3d(plan.params, plan.channels, pos, vel, acc, legs)
     mass, cx, cz = moving
-    hip = pos[:, [col['hip_x'], col['hip_y'], col['hip_z']]] + np.array([cx, 0.0, cz])
+    yaw = pos[:, col['hip_yaw']]   # the centre is cx ahead of the hip along its heading
+    hip = pos[:, [col['hip_x'], col['hip_y'], col['hip_z']]] + np.column_stack(
+        [cx * np.cos(yaw), cx * np.sin(yaw), np.full(len(yaw), cz)])
     own = point_wrench(mass, hip, acc[:, [col['hip_x'], col['hip_y'], col['hip_z']]])
     f, m = whole.force_n - own.force_n, whole.moment_nm - own.moment_nm
     out = (f[:, 0], f[:, 1], f[:, 2], m[:, 0], m[:, 1])
@@ -258,21 +354,11 @@ def polygon_outside(plan, points, pos, zmp_x, zmp_y):
     """
     Return how far the ZMP (x, y) lies outside the support polygon (<= 0: inside).
 
-    The polygon is the convex hull of the sole corners in contact: each foot's contact
-    points on its centre line (:func:`~.stability.contact_points`: heel and toe of a flat
-    foot, the toe or the heel alone when it rolls) ``foot.width_m / 2`` to either side. The
-    distance is the largest over the hull's edges of the ZMP's distance beyond the edge's
-    line (the Euclidean distance where the nearest point is on an edge, a little less near a
-    corner).
+    The polygon is the convex hull of the :func:`sole_corners` in contact. The distance is
+    the largest over the hull's edges of the ZMP's distance beyond the edge's line (the
+    Euclidean distance where the nearest point is on an edge, a little less near a corner).
     """
-    half = 0.5 * plan.params.foot.width_m
-    col = columns_of(plan.channels)
-    corners = []
-    for foot, side in enumerate(FEET):
-        lo_x, _, hi_x, _ = points[foot]
-        y = pos[:, col[f'{side}_ankle_y']]
-        corners += [np.column_stack([x, y + dy]) for x in (lo_x, hi_x) for dy in (-half, half)]
-    p = np.stack(corners, axis=1)                       # (n, 8, 2), NaN where in the air
+    p = sole_corners(plan, points, pos)                 # (n, 8, 2), NaN where in the air
     z = np.column_stack([zmp_x, zmp_y])
     outside = np.full(len(pos), -np.inf)
     down = [~np.isnan(points[foot][0]) for foot in range(len(FEET))]

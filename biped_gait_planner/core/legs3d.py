@@ -17,8 +17,8 @@ The closed form is Kajita's (Introduction to Humanoid Robotics, 2.5): from the a
 hip joint seen in the foot's frame, ``r = R_foot^T (hip joint - ankle)``, gives the knee
 (the law of cosines), the ankle roll ``atan2(r_y, r_z)`` and the ankle pitch; the hip's
 rotation ``Rz(yaw) Rx(roll) Ry(pitch) = R_foot Rx(-ankle roll) Ry(-(knee + ankle pitch))``
-gives the hip's three angles. The trunk is upright with heading 0 (the pelvis's frame is
-the world's); the headings are the feet's.
+gives the hip's three angles, with R_foot seen from the pelvis (its heading less the
+pelvis's). The trunk is upright, turned by the pelvis heading ``hip_yaw``.
 
 Everything is computed on :class:`~.jet.Jet` s, so the joint rates and accelerations are the
 exact time derivatives of the angles (the chain rule).
@@ -60,7 +60,8 @@ def hip_joint_offset(side: int, hip_width_m: float) -> float:
 
 
 def leg_ik_3d(hip: tuple, ankle: tuple, foot_pitch: Jet, heading: Jet, side: int,
-              hip_width_m: float, thigh_m: float, shank_m: float) -> Leg3D:
+              hip_width_m: float, thigh_m: float, shank_m: float,
+              pelvis_yaw: Jet | None = None) -> Leg3D:
     """
     Return the six joint angles of one leg with their rates and accelerations.
 
@@ -78,6 +79,9 @@ def leg_ik_3d(hip: tuple, ankle: tuple, foot_pitch: Jet, heading: Jet, side: int
         0 for the left leg, 1 for the right.
     hip_width_m, thigh_m, shank_m : float
         Distance between the hip joints, hip to knee, knee to ankle.
+    pelvis_yaw : Jet, optional
+        The pelvis heading (``hip_yaw``; None: 0). The hip joints turn with it, and the hip
+        yaw joint turns the foot by the heading less the pelvis's.
 
     Returns
     -------
@@ -85,8 +89,12 @@ def leg_ik_3d(hip: tuple, ankle: tuple, foot_pitch: Jet, heading: Jet, side: int
         NaN where the ankle is out of reach.
 
     """
-    dx = hip[0] - ankle[0]
-    dy = hip[1] + hip_joint_offset(side, hip_width_m) - ankle[1]
+    offset = hip_joint_offset(side, hip_width_m)
+    if pelvis_yaw is None:   # the hip joint beside the hip point
+        dx, dy = hip[0] - ankle[0], hip[1] + offset - ankle[1]
+    else:
+        dx = hip[0] - jet.sin(pelvis_yaw) * offset - ankle[0]
+        dy = hip[1] + jet.cos(pelvis_yaw) * offset - ankle[1]
     dz = hip[2] - ankle[2]
     c_yaw, s_yaw = jet.cos(heading), jet.sin(heading)
     c_p, s_p = jet.cos(foot_pitch), jet.sin(foot_pitch)
@@ -104,6 +112,9 @@ def leg_ik_3d(hip: tuple, ankle: tuple, foot_pitch: Jet, heading: Jet, side: int
     # The hip's rotation M = Rz(heading) Ry(pitch) Rx(-ankle roll) Ry(-b): the entries the
     # angles need (M = Rz(yaw) Rx(roll) Ry(pitch): M21 = sin roll, and so on).
     b = knee + ankle_pitch
+    if pelvis_yaw is not None:   # M = Rz(-pelvis yaw) R_foot ...: the heading relative to it
+        relative = heading - pelvis_yaw
+        c_yaw, s_yaw = jet.cos(relative), jet.sin(relative)
     c_r, s_r = jet.cos(ankle_roll), jet.sin(ankle_roll)
     c_b, s_b = jet.cos(b), jet.sin(b)
     m01 = -(s_yaw * c_r) - c_yaw * s_p * s_r
@@ -123,13 +134,15 @@ def legs_3d(params: GaitParams, pos: np.ndarray, vel: np.ndarray, acc: np.ndarra
 
     ``pos``, ``vel``, ``acc`` are (n, m) samples whose columns ``columns`` maps from the
     channel names (``hip_x``, ``left_ankle_y``, ...). A foot's heading is its channel
-    ``<side>_foot_yaw`` where the samples have one, else 0 (today's walks along x).
+    ``<side>_foot_yaw`` where the samples have one, else 0, and the pelvis's ``hip_yaw``
+    (the legs of samples whose pelvis faces +x throughout are computed as before it).
     """
     def channel(name):
         i = columns[name]
         return Jet(pos[:, i], vel[:, i], acc[:, i])
 
     hip = tuple(channel(f'hip_{axis}') for axis in 'xyz')
+    turning = 'hip_yaw' in columns and bool(np.any(pos[:, columns['hip_yaw']]))
 
     def heading(side):
         name = f'{side}_foot_yaw'
@@ -138,7 +151,8 @@ def legs_3d(params: GaitParams, pos: np.ndarray, vel: np.ndarray, acc: np.ndarra
     leg = params.leg
     return [leg_ik_3d(hip, tuple(channel(f'{side}_ankle_{axis}') for axis in 'xyz'),
                       channel(f'{side}_foot_pitch'), heading(side), s,
-                      leg.hip_width_m, leg.thigh_length_m, leg.shank_length_m)
+                      leg.hip_width_m, leg.thigh_length_m, leg.shank_length_m,
+                      channel('hip_yaw') if turning else None)
             for s, side in enumerate(FEET)]
 
 

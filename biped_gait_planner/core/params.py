@@ -87,6 +87,7 @@ class Foot:
                                       math.pi / 2)
     width_m: float = _p(0.08, 'sole width (y); walk.lateral: the lateral support', unit='m',
                         low=0.0)
+    min_gap_m: float = _p(0.02, 'no two soles come closer (turning in place)', unit='m', low=0.0)
 
 
 @dataclass(frozen=True)
@@ -96,22 +97,22 @@ class Swing:
     apex_x_m: float = _p(0.24, 'apex x of the swing ankle from the start of the swing', 'L_ao',
                          'm', 0.0)
     apex_height_m: float = _p(0.12, 'apex height of the swing ankle', 'H_ao', 'm', 0.0)
-    landing_height_m: float = _p(0.02, 'the swing ankle passes this high right above its '
-                                 'heel-strike pose, swing.landing_time_s before heel strike: '
-                                 'the foot comes down steeply, not skimming the ground (0: '
-                                 'the paper)', unit='m', low=0.0)
+    landing_height_m: float = _p(0.02, 'the swing ankle passes this high above its heel-strike '
+                                 'pose swing.landing_time_s before it (0: the paper)', unit='m',
+                                 low=0.0)
     landing_time_s: float = _p(0.08, 'see swing.landing_height_m', unit='s', low=0.0)
 
 
 @dataclass(frozen=True)
 class Step:
-    """Step lengths: ahead, over obstacles, to the side, back."""
+    """Step lengths: ahead, over obstacles, to the side, back; the turn."""
 
     length_m: float = _p(0.25, 'length of one step', 'D_s', 'm', 0.0)
     max_length_m: float = _p(0.35, 'longest step the planner may make to step over an obstacle '
                              '(footholds move off boxes)', unit='m', low=0.0)
     max_side_m: float = _p(0.06, 'most a foot moves sideways in one step', unit='m', low=0.0)
     max_back_m: float = _p(0.10, 'longest step back (walking backwards)', unit='m', low=0.0)
+    max_turn_rad: float = _p(0.35, 'most a foot turns in one step', unit='rad', low=0.0)
 
 
 @dataclass(frozen=True)

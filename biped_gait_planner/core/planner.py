@@ -31,6 +31,7 @@ from .phases import StepTimes
 from .step import foot_geometry, Foothold, periodic_hip
 from .swings import plan_swing
 from .terrain import box_step_choices, Ground
+from .turns import turn_footholds
 from .walk import BoundaryState, FEET, FootTrack, WalkPlan
 from .zmp_hip import fit_hip
 
@@ -126,7 +127,7 @@ def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
     else:
         baseline = ip.constant(0.0, duration_s, 0.0)
     z_rest = params.hip.min_height_m
-    x_end = (footholds[-1].x_m, 0.0, 0.0)
+    x_end = (_end_x(footholds, num_swings), 0.0, 0.0)
     z_end = (z_rest, 0.0, 0.0)
     b0 = [float(baseline(0.0, n)) for n in range(3)]
     x0, z0 = hip_start
@@ -150,9 +151,16 @@ def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
     return hip_x, hip_z, ip.constant(0.0, duration_s, 0.0)
 
 
+def _end_x(footholds, num_swings: int) -> float:
+    """Return the x of the feet's middle at the end: the last foothold's, side by side."""
+    if len(footholds) <= num_swings + 1:
+        return footholds[-1].x_m
+    return 0.5 * (footholds[-1].x_m + footholds[-2].x_m)   # every landing a foothold
+
+
 def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None = None,
               start: BoundaryState | None = None, *, start_y_m: float = 0.0,
-              goal_y_m: float | None = None) -> WalkPlan:
+              goal_y_m: float | None = None, goal_yaw_rad: float = 0.0) -> WalkPlan:
     """
     Plan a walk that ends standing at rest with the hip at ``goal_x_m`` (and ``goal_y_m``).
 
@@ -171,7 +179,10 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
     start_y_m, goal_y_m : float
         A 3D walk's start y (hip and the feet's middle; ignored with ``start``) and final hip
         y (None: the start's). The walk side-steps there, at most ``step.max_side_m`` a
-        step (:func:`~.footsteps.side_landings`), facing +x throughout.
+        step (:func:`~.footsteps.side_landings`), facing +x.
+    goal_yaw_rad : float
+        A 3D walk's final heading on level ground (rad, about +z): at the goal it turns in
+        place (:mod:`.turns`), at most ``step.max_turn_rad`` a step.
 
     Raises
     ------
@@ -182,20 +193,25 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
 
     """
     given = {'start_x_m': start_x_m, 'goal_x_m': goal_x_m, 'start_y_m': start_y_m,
-             'goal_y_m': goal_y_m}
+             'goal_y_m': goal_y_m, 'goal_yaw_rad': goal_yaw_rad}
     for name, value in given.items():
         if value is not None and not math.isfinite(value):
             raise ParameterError(name, value, 'must be a finite number')
-    if not params.walk.lateral and (start_y_m or goal_y_m):
-        name = 'start_y_m' if start_y_m else 'goal_y_m'
+    if not params.walk.lateral and (start_y_m or goal_y_m or goal_yaw_rad):
+        name = 'start_y_m' if start_y_m else 'goal_y_m' if goal_y_m else 'goal_yaw_rad'
         raise ParameterError(name, given[name], 'must be 0 (walk.lateral is false: the planar '
                              'robot walks along x only)')
+    if goal_yaw_rad and params.terrain.type != 'level':
+        raise ParameterError('goal_yaw_rad', goal_yaw_rad, 'must be 0: the robot turns on level '
+                             f'ground only (terrain.type {params.terrain.type})')
     request = {'params': params.to_mapping(), 'start_x_m': float(start_x_m),
                'goal_x_m': None if goal_x_m is None else float(goal_x_m),
                'start': None if start is None else start.to_mapping()}
-    request |= {k: float(v) for k, v in (('start_y_m', start_y_m), ('goal_y_m', goal_y_m))
+    request |= {k: float(v) for k, v in (('start_y_m', start_y_m), ('goal_y_m', goal_y_m),
+                                         ('goal_yaw_rad', goal_yaw_rad))
                 if v is not None and (v or k == 'goal_y_m')}
-    side = (float(start_y_m), None if goal_y_m is None else float(goal_y_m))
+    side = (float(start_y_m), None if goal_y_m is None else float(goal_y_m),
+            float(goal_yaw_rad))
     chosen = params
     initial_margin = None
     if params.hip.optimize_offsets or params.hip.mode == 'optimized':
@@ -205,8 +221,8 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
         initial_margin = result.initial_margin_m
     first_error, best, target = None, None, -math.inf
     fewest = _side_steps(params, start, side)
-    choices = _step_choices(params, goal_x_m, start_x_m, start, fewest)
-    if fewest:
+    choices = _step_choices(params, goal_x_m, start_x_m, start, fewest, bool(goal_yaw_rad))
+    if fewest or goal_yaw_rad:
         target = ROOM_MARGIN_M
     if params.terrain.type == 'obstacles' and params.terrain.obstacles_m:
         front_x, origin = ((start_x_m, start_x_m) if start is None else
@@ -230,7 +246,8 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
     raise first_error  # type: ignore[misc]  # set: choices is never empty
 
 
-def _step_choices(params, goal_x_m, start_x_m, start, fewest: int) -> list:
+def _step_choices(params, goal_x_m, start_x_m, start, fewest: int,
+                  turning: bool = False) -> list:
     """
     Return the step lengths to try, best first (:mod:`.footsteps`).
 
@@ -238,12 +255,13 @@ def _step_choices(params, goal_x_m, start_x_m, start, fewest: int) -> list:
     <= ``step.length_m``, for RETRY_MAX_STEPS steps at most also one fewer and EXTRA_STEPS
     more; the sequences clear of the pinch, MAX_TRIES at most, else the smallest count's.
     A 3D walk that side-steps takes at least the ``fewest`` steps its side steps need; its second
-    choice steps to the front foot and beside it in turn (:func:`~.footsteps.step_to`).
+    choice steps to the front foot and beside it in turn (:func:`~.footsteps.step_to`). A
+    walk that ends ``turning`` may take no step ahead at all.
     """
     if goal_x_m is None:
         return [(params.step.length_m,) * params.walk.num_steps]
     rest_x = start_x_m if start is None else None
-    count = _step_count(params, goal_x_m, rest_x, start, sideways=fewest > 0)
+    count = _step_count(params, goal_x_m, rest_x, start, sideways=fewest > 0 or turning)
     counts = [count]
     if 0 < count <= RETRY_MAX_STEPS:
         longest = _step_count(params, goal_x_m, rest_x, start, params.step.max_length_m)
@@ -388,8 +406,14 @@ def _build(params, request, start_x_m, side, start, initial_margin_m,
     num_swings = n + 1
     first = _first_foot(params, start, side)
     swing_feet = [first if s % 2 == 0 else 1 - first for s in range(num_swings)]
+    landings = footholds[2:]
     if params.walk.lateral:
         footholds, landings_y = _side_footholds(params, start, side, footholds, swing_feet)
+        footholds, swing_feet = turn_footholds(params, footholds, swing_feet, landings_y,
+                                               side[2])
+        num_swings = len(swing_feet)
+        landings = footholds[2:] if len(footholds) == num_swings + 2 else (
+            footholds[2:] + [replace(footholds[-1], y_m=landings_y[-1])])
     duration = StepTimes.of(params.timing).walk_duration_s(num_swings)
     if params.hip.mode == 'zmp':
         duration += STOP_SETTLE_S
@@ -407,7 +431,7 @@ def _build(params, request, start_x_m, side, start, initial_margin_m,
         if lead:
             tracks, hip = lead_in(tracks, hip, lead)
             duration = round(duration + lead, TIME_DIGITS)   # as the delayed tracks' end
-        lateral = LateralTracks.of(params, footholds, swing_feet, landings_y, duration, lead)
+        lateral = LateralTracks.of(params, footholds, swing_feet, landings, duration, lead)
     report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
@@ -445,7 +469,7 @@ def _lateral(plan, start, hip_start, footholds):
     end_y = float(rest.feet_y[0](plan.duration_s) + rest.feet_y[1](plan.duration_s)) * 0.5
     guess = ip.join(0.0, y0, plan.duration_s, (end_y, 0.0, 0.0), 3)
     plan = plan.with_lateral(rest.with_hip_y(guess))
-    hip_x, hip_y = fit_hip(plan, hip_start[0], footholds[-1].x_m, shipped_body(),
+    hip_x, hip_y = fit_hip(plan, hip_start[0], _end_x(footholds, plan.num_swings), shipped_body(),
                            params.zmp.model == 'multibody', lateral=(y0, end_y))
     return plan.with_hip_x(hip_x).with_lateral(rest.with_hip_y(hip_y))
 

@@ -13,7 +13,7 @@ import numpy as np
 from .body import shipped_body
 from .dynamics import body_wrench, multibody_wrench, zmp_on_line
 from .phases import StepTimes
-from .step import foot_geometry
+from .step import foot_geometry, rolls
 
 
 @dataclass(frozen=True)
@@ -121,12 +121,12 @@ def foot_rolls(plan, s: int) -> bool:
     """
     Return whether swing ``s``'s foot rolls over its toe and heel (else it touches flat).
 
-    A step back (its swing ends behind its start) does not; a step ahead or in place does,
+    A step back or a turning one does not (:func:`~.step.rolls`); a step ahead or in place does,
     by angles that a short swing scales down (to 0 in place, where the contact model keeps
     the toe and the heel edges: the support it counts on is never more than the foot's).
     """
     holds = plan.footholds
-    return holds[min(s + 2, len(holds) - 1)].x_m - holds[s].x_m >= 0.0
+    return rolls(holds[s], holds[min(s + 2, len(holds) - 1)])
 
 
 def support(points) -> Support:

@@ -36,13 +36,25 @@ class Foothold:
     Where a foot rests: the sole point under the ankle at (x, height) on ground of slope.
 
     ``y_m`` is the foot's centre line in a 3D walk (None: the sagittal walk's, or a takeover
-    state written before side steps, whose feet stood at +-hip_width / 2).
+    state written before side steps, whose feet stood at +-hip_width / 2); ``yaw_rad`` its
+    heading (None: 0, facing +x).
     """
 
     x_m: float
     height_m: float
     slope_rad: float
     y_m: float | None = None
+    yaw_rad: float | None = None
+
+
+def rolls(start: Foothold, end: Foothold) -> bool:
+    """
+    Return whether a swing from ``start`` to ``end`` rolls its foot over the toe and the heel.
+
+    A step ahead or in place facing +x does; a step back, and a step that turns or stands
+    turned, touches flat (its foot lifts and lands level: the pivots roll along x only).
+    """
+    return end.x_m - start.x_m >= 0.0 and not (start.yaw_rad or end.yaw_rad)
 
 
 @dataclass(frozen=True)
@@ -111,7 +123,7 @@ def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: fl
     time at which x, linear between toe-off, apex and heel strike, reaches it.
     """
     g = foot_geometry(params)
-    q_b, q_f = foot_angles(params, end.x_m - start.x_m)
+    q_b, q_f = foot_angles(params, end.x_m - start.x_m if rolls(start, end) else 0.0)
     a0 = g.flat_ankle(start.x_m, start.height_m, start.slope_rad)
     toe = g.toe(a0[0], a0[1], start.slope_rad)
     a_b = rotate(a0, toe, q_b)

@@ -291,14 +291,17 @@ def plan_swing(params, ground, footholds, s, geometry):
         shape = tuple(round(v, SWING_KEY_DIGITS) for v in (
             end.x_m - x0, start.height_m, start.slope_rad, end.height_m, end.slope_rad,
             apex_x - x0, apex_z))
-        key = (params_key,) + shape
+        # A turning swing touches flat (its headings only decide that: rolls).
+        turned = tuple(f.yaw_rad for f in (start, end) if f.yaw_rad) and (1.0,)
+        key = (params_key,) + shape + turned
         cached = SWINGS.get(key)
         if cached is None:
             length, height0, slope0, height1, slope1, local_apex_x, local_apex_z = shape
+            yaw = turned[0] if turned else None
             try:
-                local = swing_knots(params, Foothold(0.0, height0, slope0),
-                                    Foothold(length, height1, slope1), local_apex_x,
-                                    local_apex_z, step=s + 1)
+                local = swing_knots(params, Foothold(0.0, height0, slope0, yaw_rad=yaw),
+                                    Foothold(length, height1, slope1, yaw_rad=yaw),
+                                    local_apex_x, local_apex_z, step=s + 1)
             except PlanningError as exc:
                 first_error = first_error or exc
                 continue

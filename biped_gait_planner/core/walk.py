@@ -18,7 +18,7 @@ from scipy.interpolate import PPoly
 from . import interpolation as ip
 from .efforts import joint_efforts
 from .foot import Pivot, pivot_state
-from .lateral import channels_3d, lateral_margins, lateral_samples, TIME_DIGITS
+from .lateral import channels_3d, lateral_margins, lateral_samples, support_3d, TIME_DIGITS
 from .legs import JOINT_NAMES, leg_ik_derivatives
 from .legs3d import JOINT_NAMES_3D
 from .params import GaitParams
@@ -404,8 +404,8 @@ class WalkPlan:
         pos, vel, acc = self.sample_cartesian(t)
         if self.lateral is not None:
             points = contact_points(self, t, pos)
-            return lateral_samples(self, t, pos, vel, acc, points, support(points), Samples,
-                                   efforts)
+            return lateral_samples(self, t, pos, vel, acc, points, support_3d(self, points, pos),
+                                   Samples, efforts)
         states = leg_states(self.params, pos, vel, acc)
         joints = [np.empty((len(t), 6)) for _ in range(3)]
         for foot, state in enumerate(states):

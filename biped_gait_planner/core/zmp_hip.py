@@ -32,7 +32,7 @@ from scipy.optimize import lsq_linear
 
 from .dynamics import body_wrench, GRAVITY_M_S2, multibody_wrench
 from .errors import PlanningError
-from .lateral import lateral_support, legs_reaction_3d
+from .lateral import legs_reaction_3d, reference_extents
 from .stability import contact_points, foot_rolls, support
 from .walk import leg_states
 
@@ -244,15 +244,18 @@ def _end_coefficients(knots, start, end_x_m):
 
 def _x_extent(plan, t_s):
     """Return the support's (rear, front) x at ``t_s``."""
-    sup = support(contact_points(plan, t_s, plan.positions(t_s)))
+    pos = plan.positions(t_s)
+    points = contact_points(plan, t_s, pos)
+    if plan.lateral is not None:
+        return reference_extents(plan, points, pos)[:2]
+    sup = support(points)
     return sup.rear_x_m, sup.front_x_m
 
 
 def _y_extent(plan, t_s):
     """Return the lateral support's (lo, hi) y at ``t_s`` (a 3D walk)."""
     pos = plan.positions(t_s)
-    lo, hi, _ = lateral_support(plan, contact_points(plan, t_s, pos), pos, plan.channels)
-    return lo, hi
+    return reference_extents(plan, contact_points(plan, t_s, pos), pos)[2:]
 
 
 def _waypoints(plan, event_times_s, start_zmp_x_m, end_zmp_x_m, extent=_x_extent,
@@ -542,6 +545,9 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
         plane = line_c + ref * slope
         legs_y = (0.0, 0.0, 0.0)
         coefficients_y = fixed_y
+    # The moving mass's centre, cx ahead of the hip: along the pelvis heading (3D).
+    yaw = position[:, plan.channels.index('hip_yaw')] if lateral is not None else 0.0
+    com_x, com_y = cx * np.cos(yaw), cx * np.sin(yaw)
     legs = (0.0, 0.0, 0.0)
     coefficients = fixed
     for iteration in range(Shape.of(plan).iterations if multibody else 1):
@@ -560,11 +566,11 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
                 break  # a leg cannot reach: the planner's reach check names it
         legs_fx, legs_fz, legs_m = legs
         b = weight * (ref + (legs_m - (line_c + ref * slope) * legs_fx + ref * legs_fz)
-                      / (mass * g_z) - cx)
+                      / (mass * g_z) - com_x)
         coefficients = solve(fixed, b)
         if lateral is not None:
             legs_fy, legs_fz, legs_mx = legs_y
             coefficients_y = solve(fixed_y, weight * (
-                ref_y + (ref_y * legs_fz - legs_mx - plane * legs_fy) / (mass * g_z)))
+                ref_y + (ref_y * legs_fz - legs_mx - plane * legs_fy) / (mass * g_z) - com_y))
     out = [_spline(knots, coefficients, duration)]
     return out if lateral is None else out + [_spline(knots, coefficients_y, duration)]
