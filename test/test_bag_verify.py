@@ -330,12 +330,13 @@ def test_verify_passes_an_honest_3d_bag(tmp_path, plan3d):
         names = {}
         for topic, _, msg in reader.messages(topics={SETPOINTS, JOINTS}):
             names.setdefault(topic, tuple(msg.name))
-    assert names[SETPOINTS] == CARTESIAN_CHANNELS + ('left_ankle_y', 'right_ankle_y', 'hip_y')
+    assert names[SETPOINTS] == CARTESIAN_CHANNELS + ('left_ankle_y', 'right_ankle_y', 'hip_y',
+                                                     'left_foot_yaw', 'right_foot_yaw', 'hip_yaw')
     assert names[JOINTS] == JOINT_NAMES_3D
     result = verify_bag(bag)
     assert result.ok, result.describe()
     assert result.samples_by_topic == {SETPOINTS: total, JOINTS: total, TRAJECTORY: 50}
-    assert result.values_compared == total * (2 * 12 + 3 * 12) + 50 * 3 * 12
+    assert result.values_compared == total * (2 * 15 + 3 * 12) + 50 * 3 * 12
     assert result.largest_by_topic[SETPOINTS] < 1e-14
     assert result.largest_by_topic[JOINTS] < 1e-12   # efforts of ~20 N m: a few ulps
 

@@ -105,11 +105,13 @@ def test_walk_summary_of_the_knots_contact_has_sink_and_slip(tmp_path):
     (['walk', '--out', 'x.csv', '--params', 'missing.yaml'], '--params'),
     (['walk', '--out', '/nonexistent/dir/x.csv'], '--out'),
     (['walk'], 'required'),
-    (['walk', '--out', 'x.csv', '--goal', '1', '0.2', '0.5'],
-     "--goal = '1 0.2 0.5': YAW must be 0"),
+    (['walk', '--out', 'x.csv', '--start', '0', '0', '0.5'],
+     "--start = '0 0 0.5': YAW must be 0 (a walk starts facing +x)"),
+    (['walk', '--out', 'x.csv', '--goal', '1', '0', '0.5', '-p', 'walk.lateral:=false'],
+     "--goal = '1 0 0.5': Y and YAW must be 0 (walk.lateral is false"),
     (['walk', '--out', 'x.csv', '--start', 'nan', '0', '0'], '--start = '),
     (['walk', '--out', 'x.csv', '--goal', '1', '0.2', '0', '-p', 'walk.lateral:=false'],
-     "--goal = '1 0.2 0': Y must be 0 (walk.lateral is false"),
+     "--goal = '1 0.2 0': Y and YAW must be 0 (walk.lateral is false"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
     result = run(*args, cwd=tmp_path)

@@ -9,13 +9,14 @@ from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from biped_gait_planner.ros import convert
 from nav_msgs.msg import Path
 import numpy as np
+import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 
 def _plan_path(fast, monkeypatch):
     monkeypatch.setattr(convert, '_FAST_POSES', fast)
-    points, pitch = plan_walk(GaitParams()).paths()['left_ankle'][-2:]
-    return points, pitch, convert.path_msg(points, pitch, 'odom', 1_234_567_890_123)
+    points, pitch, yaw = plan_walk(GaitParams()).paths()['left_ankle'][1:]
+    return points, pitch, convert.path_msg(points, pitch, 'odom', 1_234_567_890_123, yaw)
 
 
 def test_direct_slots_give_the_same_message_as_the_generated_constructors(monkeypatch):
@@ -42,6 +43,16 @@ def test_path_poses_carry_the_points_pitch_frame_and_stamp(monkeypatch):
                for p in back.poses)
     q = back.poses[len(back.poses) // 2].pose.orientation
     assert q.x == 0.0 and q.z == 0.0 and math.isclose(q.y ** 2 + q.w ** 2, 1.0)
+
+
+def test_path_poses_of_a_turning_walk_carry_its_heading():
+    points, pitch, yaw = plan_walk(GaitParams(), goal_x_m=0.0, goal_yaw_rad=math.pi / 2).paths()[
+        'hip'][1:]
+    msg = convert.path_msg(points, pitch, 'odom', 0, yaw)
+    q = msg.poses[-1].pose.orientation
+    assert (q.x, q.y, q.z, q.w) == pytest.approx((0.0, 0.0, 2 ** -0.5, 2 ** -0.5), abs=1e-12)
+    got = [2.0 * math.atan2(p.pose.orientation.z, p.pose.orientation.w) for p in msg.poses]
+    np.testing.assert_allclose(got, yaw, atol=1e-12)   # the pelvis never pitches in a turn
 
 
 def test_direct_slots_check_refuses_a_class_without_them():
@@ -80,9 +91,9 @@ def test_the_pelvis_transform_of_a_3d_walk_carries_the_hip_sway():
     plan = plan_walk(GaitParams().with_overrides({'walk.lateral': True, 'walk.num_steps': 2}))
     sagittal = plan_walk(GaitParams().with_overrides({'walk.num_steps': 2,
                                                       'walk.lateral': False}))
-    ix, column, iz, ip = hip_columns(plan.channels)
-    assert column == plan.channels.index('hip_y')
-    assert hip_columns(sagittal.channels) == (ix, None, iz, ip)  # the y channels come last
+    ix, column, iz, ip, iyaw = hip_columns(plan.channels)
+    assert column == plan.channels.index('hip_y') and iyaw == plan.channels.index('hip_yaw')
+    assert hip_columns(sagittal.channels) == (ix, None, iz, ip, None)  # 3D channels come last
     row = plan.at_time(1.3).position[0]
     assert abs(row[column]) > 1e-3   # swaying at that time
     tf = convert.pelvis_transform('odom', 0, row[ix], row[iz], row[ip], hip_y_m=row[column])

@@ -37,7 +37,7 @@ def walk3d():
 
 def test_the_default_walk_is_the_3d_walk():
     default = plan_walk(GaitParams())
-    assert default.lateral is not None and default.channels[-3:] == LATERAL_CHANNELS
+    assert default.lateral is not None and default.channels[-6:] == LATERAL_CHANNELS
     assert default.joint_names == JOINT_NAMES_3D
     assert default.sample(np.array([1.0])).zmp_y_m is not None
 
@@ -69,7 +69,8 @@ def test_channels_and_joints_of_a_3d_walk(walk3d):
                                   'left_knee_pitch', 'left_ankle_pitch', 'left_ankle_roll')
     t = walk3d.grid(200.0)
     s = walk3d.sample(t)
-    assert s.position.shape == (len(t), 12) and s.joint_position.shape == (len(t), 12)
+    assert s.position.shape == (len(t), 15) and s.joint_position.shape == (len(t), 12)
+    np.testing.assert_array_equal(s.position[:, 12:], 0.0)   # it faces +x throughout
     half = 0.5 * walk3d.params.leg.hip_width_m
     np.testing.assert_array_equal(s.position[:, 9], half)    # the feet do not move sideways
     np.testing.assert_array_equal(s.position[:, 10], -half)

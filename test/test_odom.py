@@ -75,15 +75,15 @@ def test_the_pelvis_is_the_hip_pitched_and_its_twist_is_in_the_pelvis_frame():
     # A velocity along the pelvis's own x axis (pitched p about +y: (cos p, 0, -sin p) in the
     # parent frame) is (1, 0, 0) in the pelvis frame; the pitch rate stays about y.
     pose, twist = pelvis_odometry([1.0, 2.0, p], [math.cos(p), -math.sin(p), 0.7],
-                                  (0, None, 1, 2))
+                                  (0, None, 1, 2, None))
     assert pose == (1.0, 0.0, 2.0, 0.0, math.sin(p / 2), 0.0, math.cos(p / 2))
     assert twist == pytest.approx((1.0, 0.0, 0.0, 0.0, 0.7, 0.0), abs=1e-15)
     # floats (the stream) and arrays (verify) go through the same arithmetic
-    rows = np.random.default_rng(3).normal(size=(5, 4))
-    vel = np.random.default_rng(4).normal(size=(5, 4))
-    arrays = pelvis_odometry(rows.T, vel.T, (0, 1, 2, 3), trig=np)
+    rows = np.random.default_rng(3).normal(size=(5, 5))
+    vel = np.random.default_rng(4).normal(size=(5, 5))
+    arrays = pelvis_odometry(rows.T, vel.T, (0, 1, 2, 3, 4), trig=np)
     for i in range(5):
-        floats = pelvis_odometry(rows[i].tolist(), vel[i].tolist(), (0, 1, 2, 3))
+        floats = pelvis_odometry(rows[i].tolist(), vel[i].tolist(), (0, 1, 2, 3, 4))
         for got, want in zip(arrays, floats):
             assert [float(np.broadcast_to(v, (5,))[i]) for v in got] == list(want)
 

@@ -264,7 +264,7 @@ def _check_plan(node, current, state):
         if err is not None:
             errors.append(repr(err))
             continue
-        t, xyz, pitch = local.paths(interval_s=RESPONSE_INTERVAL_S)['hip']
+        t, xyz, pitch, _ = local.paths(interval_s=RESPONSE_INTERVAL_S)['hip']
         if got.shape == (len(t), 2) and np.allclose(got, xyz[:, [0, 2]], atol=1e-9, rtol=0) \
                 and np.allclose(got_pitch, pitch, atol=1e-9, rtol=0):
             break

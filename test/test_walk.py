@@ -267,7 +267,8 @@ def test_positions_and_paths_are_the_sampled_positions():
     assert set(every) == {'hip', 'left_ankle', 'right_ankle'} and set(hip) == {'hip'}
     for a, b in zip(every['hip'], hip['hip']):
         np.testing.assert_array_equal(a, b)
-    times, xyz, pitch = every['left_ankle']
+    times, xyz, pitch, yaw = every['left_ankle']
+    assert not yaw.any()   # a sagittal walk faces +x
     left = plan.sample_cartesian(times)[0]
     np.testing.assert_allclose(xyz[:, [0, 2]], left[:, [0, 1]], atol=1e-15)
     np.testing.assert_allclose(pitch, left[:, 2], atol=1e-15)

@@ -488,7 +488,7 @@ def plan_from_request(request: dict) -> WalkPlan:
     request : dict
         ``params`` (a flat mapping of the parameters), ``start_x_m``, ``goal_x_m`` and
         ``start`` (a :meth:`BoundaryState.to_mapping`, or None); a side walk's
-        ``start_y_m`` and ``goal_y_m``.
+        ``start_y_m`` and ``goal_y_m``; a turning walk's ``goal_yaw_rad``.
 
     Returns
     -------
@@ -506,7 +506,8 @@ def plan_from_request(request: dict) -> WalkPlan:
                      goal_x_m=request.get('goal_x_m'),
                      start=None if start is None else BoundaryState.from_mapping(start),
                      start_y_m=float(request.get('start_y_m', 0.0)),
-                     goal_y_m=request.get('goal_y_m'))
+                     goal_y_m=request.get('goal_y_m'),
+                     goal_yaw_rad=float(request.get('goal_yaw_rad', 0.0)))
 
 
 @dataclass(frozen=True)

@@ -77,8 +77,8 @@ def contact_points(plan, t_s, position):
 
     A flat foot touches from heel to toe, a foot in toe-off (heel-off to toe-off) at its toe,
     in heel strike (heel strike to foot flat) at its heel; the phases come from the swing
-    schedule (:class:`~.phases.StepTimes`). A step back does not roll its foot
-    (:func:`~.step.foot_angles`): it touches flat in those phases (:func:`foot_rolls`).
+    schedule (:class:`~.phases.StepTimes`). A step back or a turned one does not roll its
+    foot (:func:`~.step.rolls`): it touches flat in those phases (:func:`foot_rolls`).
     """
     t = t_s
     times = StepTimes.of(plan.params.timing)
@@ -102,9 +102,9 @@ def contact_points(plan, t_s, position):
         air = (tau > times.double_support_end_s + eps) & (tau < times.period_s - eps)
         strike = (tau >= times.period_s - eps) & (tau < times.foot_flat_s - eps)
         if len(own):
-            rolls = np.array([foot_rolls(plan, s) for s in own])
-            toe_off &= rolls[np.maximum(idx, 0)] | (idx < 0)
-            strike &= rolls[np.maximum(idx, 0)] | (idx < 0)
+            rolling = np.array([foot_rolls(plan, s) for s in own]).reshape(-1, 2)
+            toe_off &= rolling[np.maximum(idx, 0), 0] | (idx < 0)
+            strike &= rolling[np.maximum(idx, 0), 1] | (idx < 0)
         if start is not None and ('left', 'right')[foot] != start['rear_foot']:
             tail = float(start.get('front_flat_s') or start['front_x']['x'][-1])
             strike |= (idx < 0) & (t <= tail)
@@ -117,16 +117,17 @@ def contact_points(plan, t_s, position):
     return out
 
 
-def foot_rolls(plan, s: int) -> bool:
+def foot_rolls(plan, s: int) -> tuple:
     """
-    Return whether swing ``s``'s foot rolls over its toe and heel (else it touches flat).
+    Return whether swing ``s``'s foot rolls over its toe and over its heel (else: flat).
 
-    A step back or a turning one does not (:func:`~.step.rolls`); a step ahead or in place does,
-    by angles that a short swing scales down (to 0 in place, where the contact model keeps
-    the toe and the heel edges: the support it counts on is never more than the foot's).
+    A step back or a turned one does not (:func:`~.step.rolls`); a step ahead or in place
+    does, by angles that a short swing scales down (to 0 in place, where the contact model
+    keeps the toe and the heel edges: the support it counts on is never more than the foot's).
     """
     holds = plan.footholds
-    return rolls(holds[s], holds[min(s + 2, len(holds) - 1)])
+    return rolls(holds[s], holds[min(s + 2, len(holds) - 1)],
+                 holds[s + 3] if s + 3 < len(holds) else None)
 
 
 def support(points) -> Support:

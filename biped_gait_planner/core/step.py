@@ -47,14 +47,19 @@ class Foothold:
     yaw_rad: float | None = None
 
 
-def rolls(start: Foothold, end: Foothold) -> bool:
+def rolls(start: Foothold, end: Foothold,
+          after: Foothold | None = None) -> Tuple[bool, bool]:
     """
-    Return whether a swing from ``start`` to ``end`` rolls its foot over the toe and the heel.
+    Return whether a swing rolls its foot over the toe as it leaves and over the heel as it lands.
 
-    A step ahead or in place facing +x does; a step back, and a step that turns or stands
-    turned, touches flat (its foot lifts and lands level: the pivots roll along x only).
+    Facing +x, a step ahead or in place does both (in place by no angle: the contact model
+    keeps the toe and heel edges); a step back neither: it lifts and lands its foot flat. A
+    turned foot touches flat (the pivots roll along x only); so does a foot landing where
+    the next swing (landing on ``after``) turns the other foot, so that the turn's first
+    double support has this foot's whole sole.
     """
-    return end.x_m - start.x_m >= 0.0 and not (start.yaw_rad or end.yaw_rad)
+    ahead = end.x_m - start.x_m >= 0.0 and not start.yaw_rad and not end.yaw_rad
+    return ahead, ahead and not (after is not None and after.yaw_rad)
 
 
 @dataclass(frozen=True)
@@ -113,17 +118,21 @@ def _landing_knot(params: GaitParams, strike_s: float, ankle_strike) -> tuple | 
 
 
 def swing_knots(params: GaitParams, start: Foothold, end: Foothold, apex_x_m: float,
-                apex_z_m: float, step: int = 1, via=()) -> SwingKnots:
+                apex_z_m: float, step: int = 1, via=(),
+                after: Foothold | None = None) -> SwingKnots:
     """
     Return the knots of a swing from ``start`` to ``end`` through the apex (absolute x, z).
 
     The toe-off pose is the flat pose rotated about the toe by ``q_b``, the heel-strike pose the
     landing pose rotated about the heel by ``-q_f`` (SPEC 3 errata 1 and 6). ``via``: extra
     in-air ankle knots (x, z), e.g. above an obstacle's corners (pivot contact); each gets the
-    time at which x, linear between toe-off, apex and heel strike, reaches it.
+    time at which x, linear between toe-off, apex and heel strike, reaches it. ``after``:
+    the next swing's landing (:func:`rolls`).
     """
     g = foot_geometry(params)
-    q_b, q_f = foot_angles(params, end.x_m - start.x_m if rolls(start, end) else 0.0)
+    q_b, q_f = foot_angles(params, end.x_m - start.x_m)
+    toe, heel = rolls(start, end, after)
+    q_b, q_f = q_b * toe, q_f * heel
     a0 = g.flat_ankle(start.x_m, start.height_m, start.slope_rad)
     toe = g.toe(a0[0], a0[1], start.slope_rad)
     a_b = rotate(a0, toe, q_b)

@@ -279,6 +279,7 @@ def plan_swing(params, ground, footholds, s, geometry):
     """
     start, support = footholds[s], footholds[s + 1]
     end = footholds[min(s + 2, len(footholds) - 1)]
+    after = footholds[s + 3] if s + 3 < len(footholds) else None
     apex_x, apex_z = _apex(params, ground, start, support, end, s, geometry)
     x0 = start.x_m
     level = ground.terrain.type == 'level'
@@ -291,17 +292,18 @@ def plan_swing(params, ground, footholds, s, geometry):
         shape = tuple(round(v, SWING_KEY_DIGITS) for v in (
             end.x_m - x0, start.height_m, start.slope_rad, end.height_m, end.slope_rad,
             apex_x - x0, apex_z))
-        # A turning swing touches flat (its headings only decide that: rolls).
-        turned = tuple(f.yaw_rad for f in (start, end) if f.yaw_rad) and (1.0,)
-        key = (params_key,) + shape + turned
+        # Whether the feet are turned decides whether the swing rolls them (step.rolls).
+        turned = tuple(bool(f is not None and f.yaw_rad) for f in (start, end, after))
+        key = (params_key,) + shape + (turned if any(turned) else ())
         cached = SWINGS.get(key)
         if cached is None:
             length, height0, slope0, height1, slope1, local_apex_x, local_apex_z = shape
-            yaw = turned[0] if turned else None
+            yaw = [1.0 if flag else None for flag in turned]
             try:
-                local = swing_knots(params, Foothold(0.0, height0, slope0, yaw_rad=yaw),
-                                    Foothold(length, height1, slope1, yaw_rad=yaw),
-                                    local_apex_x, local_apex_z, step=s + 1)
+                local = swing_knots(params, Foothold(0.0, height0, slope0, yaw_rad=yaw[0]),
+                                    Foothold(length, height1, slope1, yaw_rad=yaw[1]),
+                                    local_apex_x, local_apex_z, step=s + 1,
+                                    after=Foothold(length, height1, slope1, yaw_rad=yaw[2]))
             except PlanningError as exc:
                 first_error = first_error or exc
                 continue
@@ -325,7 +327,7 @@ def plan_swing(params, ground, footholds, s, geometry):
         apex_x = 0.5 * (via[0][0] + via[1][0])
         try:
             local = swing_knots(params, replace(start, x_m=0.0), replace(end, x_m=end.x_m - x0),
-                                apex_x - x0, apex_z, step=s + 1,
+                                apex_x - x0, apex_z, step=s + 1, after=after,
                                 via=[(x - x0, z) for x, z in via])
             swing = swing_trajectory(params, local)
             report = _check_swing(params, ground, footholds, swing, x0, t0, s,

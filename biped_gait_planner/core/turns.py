@@ -142,9 +142,10 @@ def turn_footholds(params: GaitParams, footholds: Sequence[Foothold],
                              f'turn: the soles stand {width - foot.width_m:g} m apart at rest')
     last = footholds[-1]
     centre = (last.x_m, 0.5 * (landings_y[-1] + float(last.y_m or 0.0)))
-    holds, feet = list(footholds), list(swing_feet[:-1])
-    for j, heading in enumerate(turn_headings(0.0, goal_yaw_rad, delta)):
-        feet.append(swing_feet[-1] if j % 2 == 0 else 1 - swing_feet[-1])
+    holds = list(footholds) + [replace(last, y_m=float(landings_y[-1]))]
+    feet = list(swing_feet)
+    for heading in turn_headings(0.0, goal_yaw_rad, delta):
+        feet.append(1 - feet[-1])
         x, y, yaw = around(centre, heading, feet[-1], width)
         holds.append(replace(last, x_m=x, y_m=y, yaw_rad=yaw))
     return holds, feet

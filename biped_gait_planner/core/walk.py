@@ -453,7 +453,7 @@ class WalkPlan:
 
     def paths(self, max_poses: int = 2000, interval_s: float = 0.05, names=None) -> dict:
         """
-        Return the hip and ankle paths: name -> (t (n,), xyz (n, 3), pitch (n,)).
+        Return the hip and ankle paths: name -> (t (n,), xyz (n, 3), pitch (n,), yaw (n,)).
 
         Poses every ``interval_s``, spaced wider on long walks to keep at most ``max_poses``.
         ``names`` picks some of ``hip``, ``left_ankle``, ``right_ankle`` (default: all).
@@ -463,15 +463,14 @@ class WalkPlan:
             raise ValueError(f'names = {names!r}: must be some of {known}')
         n = min(int(self.duration_s / interval_s) + 1, max_poses)
         t = np.linspace(0.0, self.duration_s, max(n, 2))
-        pos = self.positions(t)
-        half = 0.5 * self.params.leg.hip_width_m
-        lateral = dict(zip(('left_ankle', 'right_ankle', 'hip'), (9, 10, 11)))
-        out = {}
-        for name, col, side in PATHS:
+        pos, half, out = self.positions(t), 0.5 * self.params.leg.hip_width_m, {}
+        for name, col, side in PATHS:   # y and yaw: columns 9-11 and 12-14 (3D), else 0
+            k = 9 + ('left_ankle', 'right_ankle', 'hip').index(name)
+            y, yaw = ((np.full(len(t), side * half), np.zeros(len(t))) if self.lateral is None
+                      else (pos[:, k], pos[:, k + 3]))
             if names is None or name in names:
-                y = np.full(len(t), side * half) if self.lateral is None else pos[:, lateral[name]]
-                xyz = np.column_stack([pos[:, col], y, pos[:, col + 1]])
-                out[name] = (t, xyz, pos[:, col + 2])
+                out[name] = (t, np.column_stack([pos[:, col], y, pos[:, col + 1]]),
+                             pos[:, col + 2], yaw)
         return out
 
     # -- takeover -----------------------------------------------------------------------

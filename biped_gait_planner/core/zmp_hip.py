@@ -384,7 +384,7 @@ def _lead_pin(plan):
     (``timing.contact_overlap_s`` after the lead-in). None pinned else.
     """
     lead = 0.0 if plan.lateral is None else plan.lateral.lead_s
-    if lead <= 0.0 or not foot_rolls(plan, 0):   # (a flat foot: its whole sole supports)
+    if lead <= 0.0 or not foot_rolls(plan, 0)[0]:   # (a flat foot: its whole sole supports)
         return []
     lead += plan.step_times.heel_off_s
     t = np.array([lead + 1e-6])

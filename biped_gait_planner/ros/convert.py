@@ -45,31 +45,33 @@ def _direct_slots(*classes) -> bool:
 _FAST_POSES = _direct_slots(PoseStamped, Pose, Point, Quaternion)
 
 
-def path_msg(points, pitch, frame_id: str, stamp_ns: int) -> Path:
+def path_msg(points, pitch, frame_id: str, stamp_ns: int, yaw=None) -> Path:
     """
-    Return a nav_msgs/Path of (n, 3) ``points`` with ``pitch`` (n,) as quaternions.
+    Return a nav_msgs/Path of (n, 3) ``points`` turned by ``yaw`` and pitched by ``pitch``.
 
-    Every pose shares the path's header object (frame and stamp).
+    The orientations are the pelvis's quaternions (:func:`~..core.pelvis.pelvis_pose`;
+    ``yaw`` None: 0). Every pose shares the path's header object (frame and stamp).
     """
     path = Path()
     path.header.frame_id = frame_id
     path.header.stamp = time_msg(stamp_ns)
     header = path.header
     xyz = np.asarray(points, dtype=float).tolist()
-    half = 0.5 * np.asarray(pitch, dtype=float)
-    qy, qw = np.sin(half).tolist(), np.cos(half).tolist()
-    path.poses = (_poses_direct if _FAST_POSES else _poses_generated)(header, xyz, qy, qw)
+    pitch = np.asarray(pitch, dtype=float)
+    turn = np.zeros(len(pitch)) if yaw is None else np.asarray(yaw, dtype=float)
+    quats = np.column_stack(pelvis_pose(0.0, 0.0, 0.0, pitch, np, turn)[3:]).tolist()
+    path.poses = (_poses_direct if _FAST_POSES else _poses_generated)(header, xyz, quats)
     return path
 
 
-def _poses_direct(header, xyz, qy, qw):
+def _poses_direct(header, xyz, quats):
     new = object.__new__
     poses = []
-    for (x, y, z), sy, cw in zip(xyz, qy, qw):
+    for (x, y, z), (qx, qy, qz, qw) in zip(xyz, quats):
         point = new(Point)
         point._check_fields, point._x, point._y, point._z = False, x, y, z
         quat = new(Quaternion)
-        quat._check_fields, quat._x, quat._y, quat._z, quat._w = False, 0.0, sy, 0.0, cw
+        quat._check_fields, quat._x, quat._y, quat._z, quat._w = False, qx, qy, qz, qw
         pose = new(Pose)
         pose._check_fields, pose._position, pose._orientation = False, point, quat
         stamped = new(PoseStamped)
@@ -78,20 +80,20 @@ def _poses_direct(header, xyz, qy, qw):
     return poses
 
 
-def _poses_generated(header, xyz, qy, qw):
+def _poses_generated(header, xyz, quats):
     return [PoseStamped(header=header, pose=Pose(position=Point(x=x, y=y, z=z),
-                                                 orientation=Quaternion(x=0.0, y=sy, z=0.0,
-                                                                        w=cw)))
-            for (x, y, z), sy, cw in zip(xyz, qy, qw)]
+                                                 orientation=Quaternion(x=qx, y=qy, z=qz,
+                                                                        w=qw)))
+            for (x, y, z), (qx, qy, qz, qw) in zip(xyz, quats)]
 
 
 def plan_paths(plan, frame_id: str, stamp_ns: int) -> dict:
-    """Return {'hip_path': Path, ...} from ``plan.paths()`` (name -> (t, xyz, pitch))."""
+    """Return {'hip_path': Path, ...} from ``plan.paths()`` (name -> (t, xyz, pitch, yaw))."""
     paths = plan.paths()
     out = {}
     for name, topic in PATH_TOPICS.items():
-        points, pitch = paths[name][-2:]
-        out[topic] = path_msg(points, pitch, frame_id, stamp_ns)
+        points, pitch, yaw = paths[name][1:]
+        out[topic] = path_msg(points, pitch, frame_id, stamp_ns, yaw)
     return out
 
 
@@ -127,18 +129,20 @@ def trajectory_msg(plan, frame_id: str, start_stamp_ns: int, points=None) -> Joi
 
 
 def pelvis_transform(frame_id: str, stamp_ns: int, hip_x_m: float, hip_z_m: float,
-                     hip_pitch_rad: float, hip_y_m: float = 0.0) -> TransformStamped:
+                     hip_pitch_rad: float, hip_y_m: float = 0.0,
+                     hip_yaw_rad: float = 0.0) -> TransformStamped:
     """
-    Return the transform ``frame_id`` -> ``pelvis`` of the URDF: the hip point, pitched.
+    Return the transform ``frame_id`` -> ``pelvis`` of the URDF: the hip point, turned, pitched.
 
-    ``hip_y_m`` is a 3D walk's hip sway (0 for a sagittal walk). The pose is
+    ``hip_y_m`` and ``hip_yaw_rad`` are a 3D walk's (0 for a sagittal walk). The pose is
     :func:`~biped_gait_planner.core.pelvis.pelvis_pose`, as ``~/odom``'s.
     """
     tf = TransformStamped()
     tf.header.frame_id = frame_id
     tf.header.stamp = time_msg(stamp_ns)
     tf.child_frame_id = 'pelvis'
-    pose = pelvis_pose(float(hip_x_m), float(hip_y_m), float(hip_z_m), float(hip_pitch_rad))
+    pose = pelvis_pose(float(hip_x_m), float(hip_y_m), float(hip_z_m), float(hip_pitch_rad),
+                       yaw=float(hip_yaw_rad))
     t, r = tf.transform.translation, tf.transform.rotation
     t.x, t.y, t.z, r.x, r.y, r.z, r.w = pose
     return tf

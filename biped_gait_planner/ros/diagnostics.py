@@ -10,7 +10,7 @@ result into a DiagnosticStatus.
 import time
 
 from ..core.walk import CARTESIAN_CHANNELS
-from ..stream.session import standing_hip_y
+from ..stream.goals import standing_hip_y
 
 OK, WARN, ERROR = 0, 1, 2
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')

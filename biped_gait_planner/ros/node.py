@@ -265,7 +265,7 @@ class GaitPlannerNode(RefusalLoggingNode):
                 seg = session.plan(asked.start_x_m, asked.goal_x_m, params,
                                    autostart=params.stream.autostart,
                                    max_steps=self._max_request_steps,
-                                   side=(asked.start_y_m, asked.goal_y_m))
+                                   side=(asked.start_y_m, asked.goal_y_m, asked.goal_yaw_rad))
         except PLAN_ERRORS as exc:
             refusal = f'~/plan ({request_text(request)}) rejected: {plan_error_text(exc)}'
             if isinstance(exc, BusyError):
@@ -273,9 +273,9 @@ class GaitPlannerNode(RefusalLoggingNode):
             self._count('_refusals', refusal)
             self.get_logger().warning(refusal)
             return response
-        points, pitch = seg.plan.paths(interval_s=RESPONSE_INTERVAL_S, names=('hip',))['hip'][-2:]
-        response.plan = path_msg(points, pitch, seg.info.frame_id,
-                                 seg.start_ns if seg.start_ns is not None else time.time_ns())
+        _, xyz, pitch, yaw = seg.plan.paths(interval_s=RESPONSE_INTERVAL_S, names=('hip',))['hip']
+        response.plan = path_msg(xyz, pitch, seg.info.frame_id, seg.start_ns if seg.start_ns
+                                 is not None else time.time_ns(), yaw)
         return response
 
     def _trigger(self, response, action, wait_s):

@@ -3,10 +3,11 @@ The ~/plan request as the node reads it: which start, which goal, and how the lo
 
 An empty start (no frame, position zero) means "from where the robot is"; a start or goal
 in another frame than ``stream.frame_id``, or not finite, is refused naming the field. The 3D
-robot walks to the goal's x and y, side-stepping, facing +x; a turned pose (an orientation
-other than the identity) is refused naming the field, rather than walked to facing +x. The
-planar robot (``walk.lateral`` false) refuses a pose off the x axis too. ``position.z`` is not
-read: the terrain sets the height.
+robot walks to the goal's x and y, side-stepping, facing +x, and there turns in place to the
+goal's heading (its yaw: the orientation must be a unit rotation about z). A start turned
+from +x is refused naming the field (a walk starts facing +x), and so is a goal rotation not
+about z. The planar robot (``walk.lateral`` false) refuses a pose off the x axis or turned.
+``position.z`` is not read: the terrain sets the height.
 """
 
 from dataclasses import dataclass
@@ -32,16 +33,32 @@ def is_empty(pose_stamped) -> bool:
 
 
 def _check_on_axis(label: str, pose_stamped, lateral: bool) -> None:
-    """Refuse a turned pose, or the planar robot's pose off the x axis, naming the field."""
+    """Refuse a pose the walk cannot stand at, naming the field (see the module)."""
     p, o = pose_stamped.pose.position, pose_stamped.pose.orientation
     if abs(p.y) > AXIS_TOLERANCE and not lateral:
         raise RequestError(f'{label}.pose.position.y = {p.y!r}: must be 0 (walk.lateral is '
                            'false: the planar robot walks along x only)')
-    if max(abs(o.x), abs(o.y), abs(o.z)) > AXIS_TOLERANCE:
+    turned = abs(o.z) > AXIS_TOLERANCE
+    if max(abs(o.x), abs(o.y)) > AXIS_TOLERANCE or (turned and (label == 'start' or not lateral)):
         why = ('walk.lateral is false: the planar robot faces +x' if not lateral else
-               'the walk faces +x, headings are not walked to yet')
+               'a walk starts facing +x' if label == 'start' else
+               'the robot turns about z only')
+        rule = ('the identity rotation (x = y = z = 0' if label == 'start' or not lateral else
+                'a rotation about z (x = y = 0')
         raise RequestError(f'{label}.pose.orientation = ({o.x!r}, {o.y!r}, {o.z!r}, {o.w!r}): '
-                           f'must be the identity rotation (x = y = z = 0; {why})')
+                           f'must be {rule}; {why})')
+    norm = math.sqrt(o.x * o.x + o.y * o.y + o.z * o.z + o.w * o.w)
+    if turned and abs(norm - 1.0) > 1e-6:
+        raise RequestError(f'{label}.pose.orientation = ({o.x!r}, {o.y!r}, {o.z!r}, {o.w!r}): '
+                           f'must be a unit quaternion (its norm is {norm:.6g})')
+
+
+def yaw_of(pose_stamped) -> float:
+    """Return the heading (rad, in (-pi, pi]) of a pose's rotation about z (0 facing +x)."""
+    o = pose_stamped.pose.orientation
+    if abs(o.z) <= AXIS_TOLERANCE:
+        return 0.0
+    return math.atan2(2.0 * o.w * o.z, o.w * o.w - o.z * o.z)
 
 
 @dataclass(frozen=True)
@@ -51,13 +68,14 @@ class PlanRequest:
 
     ``start_x_m`` / ``start_y_m``: None when the start is left empty (from where the robot
     is); ``goal_x_m``: None to plan ``walk.num_steps`` steps ahead (``goal_y_m`` is then None
-    too: the walk keeps its y).
+    too: the walk keeps its y); ``goal_yaw_rad`` the heading to turn to at the goal.
     """
 
     start_x_m: float | None
     goal_x_m: float | None
     start_y_m: float | None = None
     goal_y_m: float | None = None
+    goal_yaw_rad: float = 0.0
 
 
 def start_and_goal(request, frame_id: str, lateral: bool = True) -> PlanRequest:
@@ -80,9 +98,11 @@ def start_and_goal(request, frame_id: str, lateral: bool = True) -> PlanRequest:
     start = None if is_empty(request.start) else request.start.pose.position
     goal = request.goal.pose.position
     start_x, start_y = (None, None) if start is None else (float(start.x), float(start.y))
-    if start_x is None and is_empty(request.goal) or (goal.x, goal.y) == (start_x, start_y):
+    yaw = yaw_of(request.goal)
+    if not yaw and (start_x is None and is_empty(request.goal)
+                    or (goal.x, goal.y) == (start_x, start_y)):
         return PlanRequest(start_x, None, start_y)
-    return PlanRequest(start_x, float(goal.x), start_y, float(goal.y))
+    return PlanRequest(start_x, float(goal.x), start_y, float(goal.y), yaw)
 
 
 def request_text(request) -> str:
@@ -91,6 +111,7 @@ def request_text(request) -> str:
         if is_empty(pose):
             return f'{label} empty'
         frame = f' ({pose.header.frame_id})' if pose.header.frame_id else ''
-        p = pose.pose.position
-        return f'{label} x = {p.x:.6g}' + (f', y = {p.y:.6g}' if p.y else '') + frame
+        p, yaw = pose.pose.position, yaw_of(pose)
+        return (f'{label} x = {p.x:.6g}' + (f', y = {p.y:.6g}' if p.y else '')
+                + (f', yaw = {yaw:.6g} rad' if yaw else '') + frame)
     return f"{one('start', request.start)}, {one('goal', request.goal)}"

@@ -29,11 +29,12 @@ def start_pelvis_tf(node, streamer) -> bool:
             return
         k = max(next_k - 1, 0)
         position = active.row(k)[0]
-        ix, iy, iz, ip = hip_columns(active.plan.channels)
+        ix, iy, iz, ip, iyaw = hip_columns(active.plan.channels)
         msg = TFMessage()
         msg.transforms = [pelvis_transform(active.info.frame_id, active.stamp_ns(k),
                                            position[ix], position[iz], position[ip],
-                                           hip_y_m=0.0 if iy is None else position[iy])]
+                                           hip_y_m=0.0 if iy is None else position[iy],
+                                           hip_yaw_rad=0.0 if iyaw is None else position[iyaw])]
         publisher.publish(msg)
     node.create_timer(1.0 / TF_RATE_HZ, publish)
     return True

@@ -164,8 +164,9 @@ def planned_state_3d(model: mujoco.MjModel, plan, samples):
     """
     Return qpos, qvel, qacc of a 3D plan's ``samples`` on the free-base model.
 
-    The base is at (hip_x, hip_y, hip_z), pitched by hip_pitch (quaternion about +y; its
-    rates about the pelvis's y axis); the joints are the plan's ``joint_names``.
+    The base is at (hip_x, hip_y, hip_z), turned by hip_yaw and pitched by hip_pitch (its
+    rates in the pelvis frame, as MuJoCo's free joint has them); the joints are the plan's
+    ``joint_names``.
     """
     n = len(samples.t_s)
     col = {name: i for i, name in enumerate(plan.channels)}
@@ -175,11 +176,18 @@ def planned_state_3d(model: mujoco.MjModel, plan, samples):
     base = model.joint(FREE_BASE)
     q0, v0 = int(base.qposadr[0]), int(base.dofadr[0])
     qpos[:, q0:q0 + 3] = samples.position[:, xyz]
-    half = 0.5 * samples.position[:, pitch]
-    qpos[:, q0 + 3], qpos[:, q0 + 5] = np.cos(half), np.sin(half)
+    p, v, a = (x[:, pitch] for x in (samples.position, samples.velocity, samples.acceleration))
+    yaw = [x[:, col['hip_yaw']]
+           for x in (samples.position, samples.velocity, samples.acceleration)]
+    # Rz(yaw) Ry(pitch): the quaternion qz qy; the body rates (-yaw' sin p, p', yaw' cos p).
+    cz, sz, cy, sy = np.cos(0.5 * yaw[0]), np.sin(0.5 * yaw[0]), np.cos(0.5 * p), np.sin(0.5 * p)
+    qpos[:, q0 + 3:q0 + 7] = np.column_stack([cz * cy, -sz * sy, cz * sy, sz * cy])
     for out, values in ((qvel, samples.velocity), (qacc, samples.acceleration)):
         out[:, v0:v0 + 3] = values[:, xyz]
-        out[:, v0 + 4] = values[:, pitch]
+    qvel[:, v0 + 3:v0 + 6] = np.column_stack([-yaw[1] * np.sin(p), v, yaw[1] * np.cos(p)])
+    qacc[:, v0 + 3:v0 + 6] = np.column_stack([
+        -yaw[2] * np.sin(p) - yaw[1] * v * np.cos(p), a,
+        yaw[2] * np.cos(p) - yaw[1] * v * np.sin(p)])
     for j, name in enumerate(plan.joint_names):
         joint = model.joint(name)
         qpos[:, joint.qposadr[0]] = samples.joint_position[:, j]

@@ -8,9 +8,8 @@ a body other than a foot touches the ground, the pelvis drops more than ``FALL_D
 the planned hip, pitches or rolls more than ``FALL_PITCH_RAD`` / ``FALL_ROLL_RAD``, or both
 feet are off the ground for ``FALL_AIRBORNE_S``.
 
-The legs have no hip yaw: nothing turns the robot about the vertical but the ground, and a
-foot pitched over its toe or heel with a rolled leg turns slightly about z (:mod:`..core.
-legs3d`). The soles' contacts therefore carry torsional friction (``condim`` 4; SPEC 16's
+Nothing turns the robot about the vertical but the ground, which the soles hold by friction:
+their contacts carry torsional friction (``condim`` 4; SPEC 16's
 0.02 m by default, :mod:`.settings`). With MuJoCo's default three-dimensional contacts the
 stance foot turned on the ground by up to 0.06 rad a step and the robot drifted 60 mm off the
 plan (second release, kp 5000); MuJoCo's no-slip solver cut the drift on level ground too, but
@@ -54,10 +53,10 @@ class SimReport3D:
     ``kv_nm_s_per_rad`` the servo damping of each joint. ``base_*_error`` are max |simulated -
     planned| pelvis position (m) and roll and pitch (rad; the plan's are 0 and hip_pitch);
     ``end_base_error_m`` the pelvis's distance from the planned one at the last sample;
-    ``max_yaw_rad`` the largest pelvis yaw (the plan
-    has none). ``max_slip_m`` is the largest horizontal drift of a foot against its planned
-    track within one contact phase; ``max_foot_roll_rad`` and ``max_foot_pitch_rad`` the
-    largest unplanned foot roll and pitch in contact. ``cop_error_x_m`` / ``cop_error_y_m``:
+    ``max_yaw_rad`` the largest pelvis yaw off the planned ``hip_yaw``. ``max_slip_m`` is the
+    largest horizontal drift of a foot against its planned track within one contact phase;
+    ``max_foot_roll_rad`` and ``max_foot_pitch_rad`` the largest unplanned foot roll and pitch
+    in contact. ``cop_error_x_m`` / ``cop_error_y_m``:
     max (and RMS, ``cop_rms_error_*``) |CoP - planned ZMP| in single support (the CoP of
     the simulated ground reaction on the planned support, where it carries
     MIN_LOAD_FRACTION of the weight and only the stance sole touches, as planned).
@@ -222,7 +221,7 @@ def _report(plan: WalkPlan, m: mujoco.MjModel, s: Samples, count: int, series: t
     errors = [worst(base[:, i] - pos[:, col[f'hip_{axis}']]) for i, axis in enumerate('xyz')]
     roll, pitch = _roll_pitch(base_rot)
     r = base_rot.reshape(-1, 3, 3)
-    yaw = np.arctan2(r[:, 1, 0], r[:, 0, 0])
+    yaw = np.angle(np.exp(1j * (np.arctan2(r[:, 1, 0], r[:, 0, 0]) - pos[:, col['hip_yaw']])))
     points = contact_points(plan, s.t_s, s.position)
     slip = foot_roll = foot_pitch = 0.0
     for foot, side in enumerate(FEET):

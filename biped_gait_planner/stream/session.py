@@ -19,6 +19,8 @@ from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
+from .goals import (check_facing, check_goal, lateral_change, planner_arguments, RequestError,
+                    sideways, standing_hip_y)
 from .streamer import HEAD_SAMPLES, Segment
 from ..bag.convert import JointStateTemplate, OdometryTemplate
 from ..core.errors import ParameterError, PlanningError
@@ -50,10 +52,6 @@ LONG_WALK_BACKLOG = 2
 MAX_PLAN_WAITERS = 10
 #: While the node is busy, up to MAX_PLAN_WAITERS requests wait this long before refusal.
 ADMIT_WAIT_S = 2.0
-
-
-class RequestError(ValueError):
-    """A plan request that cannot be planned (the message names field or rule)."""
 
 
 class BusyError(RequestError):
@@ -122,6 +120,7 @@ class WalkInfo:
     continuity: dict = None   # the jumps at its takeover (made by the finisher)
     discarded: str = None     # why it was never streamed
     goal_y_m: float = None    # a 3D walk's goal y when it side-steps (None: it keeps its y)
+    goal_yaw_rad: float = 0.0   # the heading a 3D walk turns to at its goal
 
 
 class WalkSession:
@@ -288,13 +287,13 @@ class WalkSession:
 
     # -- planning (under the lock) ---------------------------------------------------------
     def plan(self, request_start_x, goal_x, params, autostart=True, max_steps=None,
-             side=(None, None)):
+             side=(None, None, 0.0)):
         """
         Run on a service thread: plan a walk from the streamed state, stream or hold it.
 
-        ``side``: the request's start y (None: empty) and goal y (None: the walk keeps its
-        y), read by a 3D walk. Returns the new Segment. Raises RequestError, ParameterError
-        or PlanningError and then changes nothing.
+        ``side``: the request's start y (None: empty), goal y (None: the walk keeps its y)
+        and goal yaw (the heading a 3D walk turns to at its goal). Returns the new Segment.
+        Raises RequestError, ParameterError or PlanningError and then changes nothing.
         """
         with self.lock:
             for attempt in range(4):
@@ -311,17 +310,18 @@ class WalkSession:
             raise PlanningError('the takeover boundary passed while planning (4 attempts)')
 
     def _plan_from(self, base, next_k, running, request_start_x, goal_x, params, autostart,
-                   lead_s, max_steps, replaces=None, side=(None, None)):
+                   lead_s, max_steps, replaces=None, side=(None, None, 0.0)):
         """Plan from ``base`` (None: from rest), then stream, schedule or hold the walk."""
         t0 = time.monotonic()
         offset_ns, continuity_of = None, None
         goal_y = side[1] if params.walk.lateral else None
+        yaw = (side[2] if len(side) > 2 else 0.0) if params.walk.lateral else 0.0
         if base is None:
             start_x = 0.0 if request_start_x is None else request_start_x
             start_y = (side[0] or 0.0) if params.walk.lateral else 0.0
-            goal_x = _check_goal(start_x, goal_x, params, max_steps,
-                                 _sideways(start_y, goal_y))
-            side_kw = _side(start_y, goal_y)
+            goal_x = check_goal(start_x, goal_x, params, max_steps,
+                                sideways(start_y, goal_y) or bool(yaw))
+            side_kw = planner_arguments(start_y, goal_y, yaw=yaw)
             plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
             kind = 'fresh'
         else:
@@ -332,7 +332,7 @@ class WalkSession:
                 t_ref = base.time_s(next_k)
             boundary = (base.plan.boundary_state(t_ref)
                         if t_ref < base.plan.duration_s else None)
-            across = _lateral_change(base.plan, params)
+            across = lateral_change(base.plan, params)
             if boundary is not None and across:
                 if not running:
                     raise RequestError(
@@ -344,6 +344,7 @@ class WalkSession:
                     self._logger.warning, f'{across}: no takeover across the change (the '
                     'channels and joints differ); the new walk starts from the standing pose')
                 boundary = None
+            check_facing(base.plan, boundary, running)
             if boundary is not None:
                 start_x = float(boundary.hip_x[0])
                 kind = 'takeover'
@@ -351,9 +352,9 @@ class WalkSession:
                                          f'walking (takeover at t = {boundary.time_s:.3f} s)')
                 feet_y = (boundary.rear.y_m, boundary.front.y_m)
                 middle = 0.0 if None in feet_y else 0.5 * (feet_y[0] + feet_y[1])
-                goal_x = _check_goal(start_x, goal_x, params, max_steps,
-                                     _sideways(middle, goal_y))
-                side_kw = _side(middle, goal_y, takeover=True)
+                goal_x = check_goal(start_x, goal_x, params, max_steps,
+                                    sideways(middle, goal_y) or bool(yaw))
+                side_kw = planner_arguments(middle, goal_y, takeover=True, yaw=yaw)
                 try:
                     plan = self._plan_walk(params, start=boundary, goal_x_m=goal_x, **side_kw)
                 except PlanningError as exc:
@@ -373,9 +374,9 @@ class WalkSession:
                 start_y = standing_hip_y(base) if params.walk.lateral else 0.0
                 kind = 'standing'
                 self._log_start_mismatch(request_start_x, start_x, 'standing')
-                goal_x = _check_goal(start_x, goal_x, params, max_steps,
-                                     _sideways(start_y, goal_y))
-                side_kw = _side(start_y, goal_y)
+                goal_x = check_goal(start_x, goal_x, params, max_steps,
+                                    sideways(start_y, goal_y) or bool(yaw))
+                side_kw = planner_arguments(start_y, goal_y, yaw=yaw)
                 plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
                 if running:
                     end_offset = max(int(round(base.plan.duration_s * 1e9)),
@@ -400,7 +401,8 @@ class WalkSession:
         seg.info = WalkInfo(walk=self._walks, kind=kind, start_x_m=start_x, goal_x_m=goal_x,
                             frame_id=params.stream.frame_id, record=params.record.enabled,
                             params=params, offset_ns=offset_ns, continuity_of=continuity_of,
-                            goal_y_m=side_kw.get('goal_y_m'))
+                            goal_y_m=side_kw.get('goal_y_m'),
+                            goal_yaw_rad=side_kw.get('goal_yaw_rad', 0.0))
         self._last_plan_s = time.monotonic() - t0
         if not autostart:
             self._queued = seg
@@ -479,7 +481,8 @@ class WalkSession:
             if running:
                 try:
                     seg = self.plan(None, queued.info.goal_x_m, queued.info.params,
-                                    autostart=True, side=(None, queued.info.goal_y_m))
+                                    autostart=True, side=(None, queued.info.goal_y_m,
+                                                          queued.info.goal_yaw_rad))
                 except PLAN_ERRORS as exc:
                     self._queued = queued  # still held: ~/start again, or a new ~/plan
                     return False, ('cannot start the planned walk (it stays held): '
@@ -519,63 +522,6 @@ class WalkSession:
                       f'{min(t, active.plan.duration_s):.3f} s; last stamp '
                       f'{active.stamp_ns(next_k - 1) if next_k else "-"}; '
                       f'{self.streamer.stats.published} samples published')
-
-
-def standing_hip_y(base) -> float:
-    """Return the hip y a walk (a Segment) ends standing at (0 for a planar walk)."""
-    channels = base.plan.channels
-    return float(base.final_row[0][channels.index('hip_y')]) if 'hip_y' in channels else 0.0
-
-
-def _sideways(start_y, goal_y) -> bool:
-    """Return whether a 3D walk from ``start_y`` (None: 0) must side-step to ``goal_y``."""
-    return goal_y is not None and abs(goal_y - (start_y or 0.0)) > 1e-9
-
-
-def _side(start_y, goal_y, takeover=False) -> dict:
-    """Return the planner's y arguments: none for a walk along x (its requests unchanged)."""
-    return ({} if takeover or abs(start_y or 0.0) <= 1e-9 else {'start_y_m': start_y}) | (
-        {'goal_y_m': goal_y} if _sideways(start_y, goal_y) else {})
-
-
-def _check_goal(start_x, goal_x, params, max_steps=None, sideways=False):
-    """Return the goal x to plan (None: walk.num_steps steps), or raise RequestError."""
-    limit = MAX_STEPS if max_steps is None else min(max_steps, MAX_STEPS)
-    if sideways and (goal_x is None or abs(goal_x - start_x) <= 1e-9):
-        return start_x   # a walk to the side (the goal's x is the start's)
-    if goal_x is None or abs(goal_x - start_x) <= 1e-9:
-        if params.walk.num_steps > limit:
-            raise RequestError(
-                f'walk.num_steps = {params.walk.num_steps}: a request may need at most '
-                f'{MAX_REQUEST_STEPS} = {limit} steps (planning more would hold the '
-                'answer for seconds)')
-        return None
-    back = goal_x < start_x - 1e-9
-    if back and not params.walk.lateral:
-        raise RequestError(f'goal.pose.position.x = {goal_x!r}: is behind the start '
-                           f'x = {start_x:.6g} (the planar robot, walk.lateral false, walks '
-                           'forward only)')
-    name, length = ('step.max_back_m', params.step.max_back_m) if back else (
-        'step.length_m', params.step.length_m)
-    ratio = abs(goal_x - start_x) / length if length > 0.0 else math.inf
-    steps = math.ceil(ratio - 1e-9) if math.isfinite(ratio) else math.inf
-    if steps > limit:
-        which = (f'the maximum {MAX_STEPS}' if steps > MAX_STEPS else
-                 f'{MAX_REQUEST_STEPS} = {limit}, the most a request may need')
-        raise RequestError(f'goal.pose.position.x = {goal_x!r}: needs {steps:g} steps of '
-                           f'{name} = {length:g} from x = {start_x:.6g}'
-                           + (' (behind: walked backwards)' if back else '')
-                           + f', more than {which}')
-    return goal_x
-
-
-def _lateral_change(plan, params):
-    """Return how walk.lateral differs between a streamed plan and the next one, or None."""
-    was = getattr(plan, 'lateral', None) is not None
-    if was == params.walk.lateral:
-        return None
-    return (f'walk.lateral = {str(params.walk.lateral).lower()}: the walk streamed was planned '
-            f'with walk.lateral = {str(was).lower()}')
 
 
 def _continuity_of(old_plan, t_s, new_plan):
