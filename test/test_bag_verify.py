@@ -341,28 +341,30 @@ def test_verify_passes_an_honest_3d_bag(tmp_path, plan3d):
     assert result.largest_by_topic[JOINTS] < 1e-12   # efforts of ~20 N m: a few ulps
 
 
-@pytest.mark.parametrize('goal', [(0.5, 0.2), (-0.3, 0.0)])
-def test_a_bag_of_a_side_walk_or_a_walk_back_verifies_and_a_1_mm_change_does_not(
+@pytest.mark.parametrize('goal', [(0.5, 0.2, 0.0), (-0.3, 0.0, 0.0), (0.0, 0.0, 1.0)])
+def test_a_bag_of_a_side_walk_a_walk_back_or_a_turn_verifies_and_a_1_mm_change_does_not(
         tmp_path, goal):
-    # The request holds the goal's y: verify re-plans the same walk, bit for bit.
+    # The request holds the goal's y and yaw: verify re-plans the same walk, bit for bit.
     side = plan_walk(load_params(None, ['walk.num_steps:=2']), goal_x_m=goal[0],
-                     goal_y_m=goal[1])
+                     goal_y_m=goal[1], goal_yaw_rad=goal[2])
     for name in ('honest', 'moved'):
         (tmp_path / name).mkdir()
     honest = verify_bag(record_walk(tmp_path / 'honest', side)[0])
     assert honest.ok, honest.describe()
     assert honest.largest_by_topic[SETPOINTS] < 1e-14
-    col = side.channels.index('left_ankle_y')
+    channel = 'left_foot_yaw' if goal[2] else 'left_ankle_y'
+    col = side.channels.index(channel)
+    k = 750 if goal[2] else 300   # (a turn: at 3 s, while the feet turn; 250 Hz)
+    assert not goal[2] or 0.0 < side.sample(np.array([k / 250.0])).position[0, col] < goal[2]
 
     def alter(t, i, stamp, pos, vel, effort=None):
-        if t == SETPOINTS and i == 300:
+        if t == SETPOINTS and i == k:
             pos[col] += 1e-3
         return stamp
 
     result = verify_bag(record_walk(tmp_path / 'moved', side, alter=alter)[0])
     assert not result.ok and result.differing_values == 1
-    assert (result.first_difference.index, result.first_difference.channel) == (
-        300, 'left_ankle_y')
+    assert (result.first_difference.index, result.first_difference.channel) == (k, channel)
 
 
 @pytest.mark.parametrize('topic, k, channel, which', [
@@ -560,3 +562,20 @@ def test_verify_usage_errors_exit_2():
     res = _verify_cli('x', '--json', '/no/such/folder/summary.json')
     assert res.returncode == 2 and res.stdout == ''
     assert "--json = '/no/such/folder/summary.json': cannot be written" in res.stderr
+
+
+def test_a_3d_bag_recorded_before_the_headings_verifies_on_its_twelve_channels(tmp_path,
+                                                                                plan3d):
+    # A bag of the second release: the setpoints without the three ..._yaw channels.
+    width = len(plan3d.channels) - 3
+
+    def old_release(t, i, stamp, pos, vel, effort=None):
+        if t == SETPOINTS:
+            del pos[width:], vel[width:]
+        return stamp
+
+    bag, total = record_walk(tmp_path, plan3d, alter=old_release, extra_s=0.0,
+                             channels=plan3d.channels[:width])
+    result = verify_bag(bag)
+    assert result.ok, result.describe()
+    assert result.samples_by_topic[SETPOINTS] == total

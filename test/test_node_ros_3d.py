@@ -6,6 +6,7 @@ order and each leaves the node streaming. What is received is compared with the 
 the same request; the bags are checked with ``biped_gait verify`` as a user runs it.
 """
 
+import math
 import os
 import subprocess
 import sys
@@ -22,7 +23,7 @@ from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 from diagnostic_msgs.msg import DiagnosticArray
 from harness.node import Client, qos, stamp_ns, start_node, stop_node, TABLE1, wait_for
 from harness.reliability import param_msg
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
@@ -37,8 +38,9 @@ import yaml
 RATE_HZ = 1000.0
 PERIOD_NS = 1_000_000
 NODE = '/gait_planner'
-CHANNELS_3D = CARTESIAN_CHANNELS + ('left_ankle_y', 'right_ankle_y', 'hip_y')
-HIP_X, HIP_Y = CHANNELS_3D.index('hip_x'), CHANNELS_3D.index('hip_y')
+CHANNELS_3D = CARTESIAN_CHANNELS + ('left_ankle_y', 'right_ankle_y', 'hip_y', 'left_foot_yaw',
+                                    'right_foot_yaw', 'hip_yaw')
+HIP_X, HIP_Y, HIP_YAW = (CHANNELS_3D.index(f'hip_{c}') for c in ('x', 'y', 'yaw'))
 _TABLE1 = load_params(TABLE1)
 _SPEED_M_S = _TABLE1.step.length_m / _TABLE1.timing.step_period_s
 CORE = {'walk.lateral': True, 'walk.num_steps': 2}
@@ -283,7 +285,7 @@ def test_takeover_mid_walk_in_3d_has_no_jump(running):
     # What was streamed across the switch, sample for sample: the old walk's bag up to the
     # boundary, the new walk's from it (the subscriber received the same values).
     old, new = (_bag_streams(_bag_of_walk(running, stamp_ns(x))) for x in (first, second))
-    for topic, width in ((f'{NODE}/setpoints', 12), (f'{NODE}/joint_setpoints', 12)):
+    for topic, width in ((f'{NODE}/setpoints', 15), (f'{NODE}/joint_setpoints', 12)):
         before, after = old[topic], new[topic]
         keep = before[0] < at
         stamps = np.concatenate([before[0][keep], after[0]])
@@ -465,7 +467,7 @@ def test_replay_of_a_3d_bag_republishes_its_twelve_channels(running, ros_env):
         client.close()
 
 
-def test_a_goal_to_the_side_is_walked_to_side_stepping_and_a_turned_one_refused(running):
+def test_a_goal_to_the_side_is_walked_to_and_a_turned_one_turned_to(running):
     # The 3D robot walks to the goal's x and y facing +x, and backwards to a goal behind:
     # what another process receives ends standing there, feet side by side about it.
     req = GetPlan.Request()
@@ -500,9 +502,36 @@ def test_a_goal_to_the_side_is_walked_to_side_stepping_and_a_turned_one_refused(
                     and abs(box[-1].position[HIP_Y] - 0.3) < 1e-9, 90.0)
     done = f'done: standing at x = {back_x:.3f} m, y = 0.300 m'
     assert wait_for(lambda: done in running['log'].read_text(), 10.0)
-    # A turned goal is refused, naming the field (headings come with turning).
-    req.goal.pose.orientation.z, req.goal.pose.orientation.w = 2 ** -0.5, 2 ** -0.5
-    says = 'must be the identity rotation (x = y = z = 0; the walk faces +x'
+    # A rotation that is not about z is refused, naming the field.
+    req.goal.pose.orientation.x, req.goal.pose.orientation.w = 2 ** -0.5, 2 ** -0.5
+    says = (f'goal.pose.orientation = ({2 ** -0.5!r}, 0.0, 0.0, {2 ** -0.5!r}): must be a '
+            'rotation about z')
+    n = running['log'].read_text().count(says)
+    assert len(running['client'].call(GetPlan, f'{NODE}/plan', req).plan.poses) == 0
+    assert wait_for(lambda: running['log'].read_text().count(says) > n, 5.0)
+    # A goal turned by a quarter about z is walked to: the robot turns in place to it, and
+    # what another process receives (setpoints, odometry, the answer's path) ends turned.
+    odom = running['client'].subscribe(Odometry, f'{NODE}/odom', 100)
+    req.goal.pose.orientation.x = 0.0
+    req.goal.pose.orientation.z = req.goal.pose.orientation.w = 2 ** -0.5
+    plan = running['client'].call(GetPlan, f'{NODE}/plan', req).plan
+    assert plan.poses, running['log'].read_text()[-3000:]
+    q = plan.poses[-1].pose.orientation
+    assert (q.x, q.y, q.z, q.w) == pytest.approx((0.0, 0.0, 2 ** -0.5, 2 ** -0.5), abs=1e-9)
+    assert wait_for(lambda: abs(box[-1].position[HIP_YAW] - math.pi / 2) < 1e-9
+                    and abs(box[-1].position[HIP_X] - back_x) < 1e-9
+                    and abs(box[-1].position[HIP_Y] - 0.3) < 1e-9, 90.0), \
+        running['log'].read_text()[-3000:]
+    last = box[-1].position
+    feet = [last[CHANNELS_3D.index(f'{side}_foot_yaw')] for side in ('left', 'right')]
+    assert feet == pytest.approx([math.pi / 2] * 2, abs=1e-9)
+    assert (last[HIP_X], last[HIP_Y]) == pytest.approx((back_x, 0.3), abs=1e-9)
+    assert wait_for(lambda: odom and abs(odom[-1].pose.pose.orientation.z - 2 ** -0.5) < 1e-9,
+                    10.0)
+    assert f'yaw = {math.pi / 2:.4g} rad' in running['log'].read_text()
+    # From there, a walk would start turned: refused (walks start facing +x), naming why.
+    req.goal.pose.orientation.z, req.goal.pose.orientation.w = 0.0, 1.0
+    says = 'turned by 1.571 rad from +x: a walk starts facing +x'
     n = running['log'].read_text().count(says)
     assert len(running['client'].call(GetPlan, f'{NODE}/plan', req).plan.poses) == 0
     assert wait_for(lambda: running['log'].read_text().count(says) > n, 5.0)

@@ -11,9 +11,10 @@ them twice (the old recorder's keys too) or only under the old keys verify alike
 What is compared, for every message (``t = (header.stamp - walk_start) * 1e-9``):
 
 - topics named ``.../setpoints`` (sensor_msgs/JointState): ``name`` must equal the re-planned
-  walk's ``plan.channels`` (the nine sagittal channels, or twelve with the lateral ``..._y``
-  of a 3D walk, ``walk.lateral``); ``position`` and ``velocity`` against
-  ``plan.sample(t).position`` and ``.velocity``;
+  walk's ``plan.channels`` (the nine sagittal channels, or fifteen with the lateral ``..._y``
+  and the headings ``..._yaw`` of a 3D walk, ``walk.lateral``; a 3D bag recorded before the
+  headings, with twelve, of a walk that does not turn, is compared on those); ``position``
+  and ``velocity`` against ``plan.sample(t).position`` and ``.velocity``;
 - topics named ``.../joint_setpoints``: ``name`` = ``plan.joint_names`` (six joints, or the twelve
   of a 3D walk); ``position``, ``velocity`` and ``effort`` against ``.joint_position``,
   ``.joint_velocity`` and ``.joint_effort`` (a message with an empty ``effort``, as bags
@@ -373,6 +374,8 @@ class _StreamChecker:
         self.channels, self.plan, self.start_ns, self.rate = channels, plan, start_ns, rate
         self.names = list(channels)
         from ..core.walk import LEGACY_CHANNEL_NAMES   # bags of the first release verify too
+        from ..core.lateral import YAW_CHANNELS
+        self.yaw = list(YAW_CHANNELS)
         self.legacy = LEGACY_CHANNEL_NAMES if kind == 'cartesian' else {}
         self.width = len(channels)
         self.count = 0
@@ -390,6 +393,11 @@ class _StreamChecker:
         stamp = _stamp(msg.header.stamp)
         t_s = (stamp - self.start_ns) * 1e-9
         names = [self.legacy.get(n, n) for n in msg.name]
+        if names != self.names and self.kind == 'cartesian' and not i and \
+                names == self.names[:-3] and self.names[-3:] == self.yaw and \
+                not self.plan.request.get('goal_yaw_rad'):
+            # A 3D bag recorded before the headings: twelve channels, facing +x throughout.
+            self.names, self.channels, self.width = names, tuple(names), len(names)
         if names != self.names:
             self.cmp.structural(self.order, Difference(self.topic, i, stamp, t_s, 'name', 'name',
                                                        names, self.names, np.inf))
@@ -426,9 +434,9 @@ class _StreamChecker:
         samples = self.plan.sample(t_s)
         zero = np.zeros_like(positions)
         cmp.compare(order, topic, index, stamps, t_s, self.channels, 'position', positions,
-                    getattr(samples, pos_key), zero)
+                    getattr(samples, pos_key)[:, :width], zero)
         cmp.compare(order, topic, index, stamps, t_s, self.channels, 'velocity', velocities,
-                    getattr(samples, vel_key), zero)
+                    getattr(samples, vel_key)[:, :width], zero)
         rows = ~np.isnan(efforts[:, 0])   # recorded with efforts (the joints, since SPEC 16)
         if rows.any():
             cmp.compare(order, topic, index[rows], stamps[rows], t_s[rows], self.channels,

@@ -24,8 +24,8 @@ from .stability import contact_points, Support, support
 
 #: The lateral channels, in the columns after the nine sagittal ones (9 to 14): the y, then
 #: the headings (rad, about +z; the pelvis's is ``hip_yaw``).
-LATERAL_CHANNELS = ('left_ankle_y', 'right_ankle_y', 'hip_y', 'left_foot_yaw', 'right_foot_yaw',
-                    'hip_yaw')
+YAW_CHANNELS = ('left_foot_yaw', 'right_foot_yaw', 'hip_yaw')
+LATERAL_CHANNELS = ('left_ankle_y', 'right_ankle_y', 'hip_y') + YAW_CHANNELS
 #: A 3D walk from rest stands this long on both feet before the first swing: the hip sways
 #: over the first stance foot (the lateral ZMP first moves to the swing foot), as the hip of
 #: a running walk does in every double support. Without it the ZMP would have to cross from

@@ -125,8 +125,9 @@ class PlanTopics:
             self._logger.info(
                 f'walk {seg.info.walk} ({seg.info.kind}): {plan.num_steps} steps, '
                 f'{plan.duration_s:.3f} s from x = {seg.info.start_x_m:.4g} to '
-                f'{plan.footholds[-1].x_m:.4g} m, '
+                f'{plan.goal_x_m:.4g} m, '
                 + ('' if seg.info.goal_y_m is None else f'y = {seg.info.goal_y_m:.4g} m, ')
+                + (f'yaw = {seg.info.goal_yaw_rad:.4g} rad, ' if seg.info.goal_yaw_rad else '')
                 + f'ZMP margin {plan.min_margin_m * 1e3:.1f} mm '
                 f'(single support {st.margin_m * 1e3:.1f} mm, double support '
                 f'{st.double_support_margin_m * 1e3:.1f} mm), first sample at '
