@@ -564,8 +564,8 @@ def test_verify_usage_errors_exit_2():
     assert "--json = '/no/such/folder/summary.json': cannot be written" in res.stderr
 
 
-def test_a_3d_bag_recorded_before_the_headings_verifies_on_its_twelve_channels(tmp_path,
-                                                                                plan3d):
+def test_a_3d_bag_recorded_before_the_headings_verifies_on_its_twelve_channels(
+        tmp_path, plan3d):
     # A bag of the second release: the setpoints without the three ..._yaw channels.
     width = len(plan3d.channels) - 3
 
