@@ -529,9 +529,13 @@ def test_a_goal_to_the_side_is_walked_to_and_a_turned_one_turned_to(running):
     assert wait_for(lambda: odom and abs(odom[-1].pose.pose.orientation.z - 2 ** -0.5) < 1e-9,
                     10.0)
     assert f'yaw = {math.pi / 2:.4g} rad' in running['log'].read_text()
-    # From there, a walk would start turned: refused (walks start facing +x), naming why.
-    req.goal.pose.orientation.z, req.goal.pose.orientation.w = 0.0, 1.0
-    says = 'turned by 1.571 rad from +x: a walk starts facing +x'
-    n = running['log'].read_text().count(says)
-    assert len(running['client'].call(GetPlan, f'{NODE}/plan', req).plan.poses) == 0
-    assert wait_for(lambda: running['log'].read_text().count(says) > n, 5.0)
+    # From there the robot walks on along its heading: 0.5 m ahead of it is +y in the world.
+    req.goal.pose.position.y = 0.8
+    assert running['client'].call(GetPlan, f'{NODE}/plan', req).plan.poses, \
+        running['log'].read_text()[-3000:]
+    assert wait_for(lambda: abs(box[-1].position[HIP_Y] - 0.8) < 1e-9, 90.0), \
+        running['log'].read_text()[-3000:]
+    last = box[-1].position
+    assert (last[HIP_X], last[HIP_YAW]) == pytest.approx((back_x, math.pi / 2), abs=1e-9)
+    done = f'done: standing at x = {back_x:.3f} m, y = 0.800 m'
+    assert wait_for(lambda: done in running['log'].read_text(), 10.0)

@@ -189,3 +189,77 @@ def test_a_turning_walk_keeps_its_exact_margin_and_walks_in_simulation(name):
     assert report.simulated_until_s >= report.walk_duration_s
     assert report.base_x_error_m <= 0.030 and report.base_y_error_m <= 0.030
     assert report.end_base_error_m <= 0.030 and report.max_yaw_rad <= math.radians(3.0)
+
+
+def _turned_copy(heading, origin, x, y):
+    c, s = math.cos(heading), math.sin(heading)
+    return origin[0] + c * x - s * y, origin[1] + s * x + c * y
+
+
+@pytest.mark.parametrize('heading', [math.pi / 2, -2.5])
+def test_a_walk_from_a_turned_start_is_the_walk_facing_x_turned(heading):
+    # The same walk (1 m ahead, 0.3 m to the left, turning by 0.5 rad), from a robot that
+    # stands at (0.2, -0.4) turned by the heading: every pose turned, joints and efforts
+    # and margins the same, the ZMP turned with it.
+    origin = (0.2, -0.4)
+    facing_x = plan_walk(PARAMS, goal_x_m=1.0, goal_y_m=0.3, goal_yaw_rad=0.5)
+    gx, gy = _turned_copy(heading, origin, 1.0, 0.3)
+    turned = plan_walk(PARAMS, start_x_m=origin[0], start_y_m=origin[1], start_yaw_rad=heading,
+                       goal_x_m=gx, goal_y_m=gy, goal_yaw_rad=0.5 + heading)
+    assert turned.num_swings == facing_x.num_swings and turned.heading_rad == heading
+    assert turned.min_margin_m == pytest.approx(facing_x.min_margin_m, abs=1e-6)
+    t = facing_x.grid(100.0)
+    a, b = facing_x.sample(t), turned.sample(t)
+    col = {name: i for i, name in enumerate(facing_x.channels)}
+    for name in ('hip', 'left_ankle', 'right_ankle'):
+        x, y = _turned_copy(heading, origin, a.position[:, col[f'{name}_x']],
+                            a.position[:, col[f'{name}_y']])
+        np.testing.assert_allclose(b.position[:, col[f'{name}_x']], x, atol=1e-9)
+        np.testing.assert_allclose(b.position[:, col[f'{name}_y']], y, atol=1e-9)
+    for name in ('left_foot_yaw', 'right_foot_yaw', 'hip_yaw'):
+        np.testing.assert_allclose(b.position[:, col[name]], a.position[:, col[name]] + heading,
+                                   atol=1e-12)
+    np.testing.assert_allclose(b.joint_position, a.joint_position, atol=1e-8)
+    np.testing.assert_allclose(b.joint_effort, a.joint_effort, atol=1e-6)
+    zmp = _turned_copy(heading, origin, a.zmp_x_m, a.zmp_y_m)
+    np.testing.assert_allclose(np.column_stack([b.zmp_x_m, b.zmp_y_m]), np.column_stack(zmp),
+                               atol=1e-8)
+    assert facing_x.channels == turned.channels
+    end = turned.sample(np.array([turned.duration_s])).position[0]
+    assert (end[col['hip_x']], end[col['hip_y']]) == pytest.approx((gx, gy), abs=1e-9)
+    assert turned.goal_x_m == pytest.approx(gx, abs=1e-9)
+    again = plan_from_request(turned.request)
+    np.testing.assert_array_equal(again.sample(t).position, b.position)
+
+
+def test_a_takeover_of_a_walk_from_a_turned_start_stays_in_its_frame():
+    heading = 1.0
+    walk = plan_walk(PARAMS, start_yaw_rad=heading)   # walk.num_steps ahead, along the heading
+    end = walk.sample(np.array([walk.duration_s])).position[0]
+    col = {name: i for i, name in enumerate(walk.channels)}
+    ahead = walk.params.walk.num_steps * walk.params.step.length_m
+    assert (end[col['hip_x']], end[col['hip_y']]) == pytest.approx(
+        (math.cos(heading) * ahead, math.sin(heading) * ahead), abs=1e-9)
+    boundary = walk.boundary_state(walk.boundary_times_s()[1])
+    assert boundary.heading_rad == heading
+    gx, gy = _turned_copy(heading, (0.0, 0.0), 2.0, 0.0)
+    new = plan_walk(PARAMS, start=boundary, goal_x_m=gx, goal_y_m=gy, goal_yaw_rad=heading)
+    t = boundary.time_s
+    assert new.heading_rad == heading
+    before, after = walk.sample(np.array([t])), new.sample(np.array([0.0]))
+    np.testing.assert_allclose(after.position, before.position, atol=1e-9)
+    np.testing.assert_allclose(after.velocity, before.velocity, atol=1e-9)
+    stop = new.sample(np.array([new.duration_s])).position[0]
+    assert (stop[col['hip_x']], stop[col['hip_y']]) == pytest.approx((gx, gy), abs=1e-9)
+    again = plan_from_request(new.request)
+    np.testing.assert_array_equal(again.sample(new.grid(50.0)).position,
+                                  new.sample(new.grid(50.0)).position)
+
+
+def test_a_turned_start_needs_the_goal_y_and_level_ground():
+    with pytest.raises(ParameterError, match='must be given with goal_x_m') as info:
+        plan_walk(PARAMS, goal_x_m=1.0, start_yaw_rad=0.5)
+    assert info.value.name == 'goal_y_m'
+    with pytest.raises(ParameterError, match='turns on level ground only') as info:
+        plan_walk(PARAMS.with_overrides({'terrain.type': 'rough'}), start_yaw_rad=0.5)
+    assert info.value.name == 'start_yaw_rad'

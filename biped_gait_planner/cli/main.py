@@ -69,9 +69,9 @@ def _plan(args):
     """
     Plan the walk of ``args``: from ``--start`` to ``--goal`` (x m, y m, yaw rad).
 
-    Without ``--goal``, ``walk.num_steps`` steps ahead. The goal's yaw is the heading the 3D
-    robot turns to at the goal; a start yaw other than 0 is refused (walks start facing +x),
-    and so are a y and a yaw other than 0 when ``walk.lateral`` is false.
+    Without ``--goal``, ``walk.num_steps`` steps ahead (along the start's heading). The 3D
+    robot walks from the start's heading and turns to the goal's at the goal; a y and a yaw
+    other than 0 are refused when ``walk.lateral`` is false.
     """
     params = _params(args)
     for option, pose in (('--start', args.start), ('--goal', args.goal)):
@@ -80,8 +80,6 @@ def _plan(args):
         text = ' '.join(f'{v:g}' for v in pose)
         if not all(math.isfinite(v) for v in pose):
             raise ParameterError(option, text, 'must be three finite numbers: X Y YAW')
-        if pose[2] != 0.0 and option == '--start':
-            raise ParameterError(option, text, 'YAW must be 0 (a walk starts facing +x)')
         if (pose[1] != 0.0 or pose[2] != 0.0) and not params.walk.lateral:
             raise ParameterError(option, text, 'Y and YAW must be 0 (walk.lateral is false: '
                                  'the planar robot walks along x only)')
@@ -89,7 +87,7 @@ def _plan(args):
     goal = args.goal
     return plan_walk(params, start_x_m=start[0], goal_x_m=None if goal is None else goal[0],
                      start_y_m=start[1], goal_y_m=None if goal is None else goal[1],
-                     goal_yaw_rad=0.0 if goal is None else goal[2])
+                     goal_yaw_rad=0.0 if goal is None else goal[2], start_yaw_rad=start[2])
 
 
 def _mm(value_m):

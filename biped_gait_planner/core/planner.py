@@ -25,6 +25,7 @@ from .body import shipped_body
 from .errors import ParameterError, PlanningError
 from .feasibility import check_reach, feasibility, step_at
 from .footsteps import side_landings, step_sequences, step_to, StepRules
+from .frame import to_local
 from .lateral import LateralTracks, lead_in, LEAD_IN_S, TIME_DIGITS
 from .params import GaitParams, MAX_STEPS
 from .phases import StepTimes
@@ -160,7 +161,8 @@ def _end_x(footholds, num_swings: int) -> float:
 
 def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None = None,
               start: BoundaryState | None = None, *, start_y_m: float = 0.0,
-              goal_y_m: float | None = None, goal_yaw_rad: float = 0.0) -> WalkPlan:
+              goal_y_m: float | None = None, goal_yaw_rad: float = 0.0,
+              start_yaw_rad: float = 0.0) -> WalkPlan:
     """
     Plan a walk that ends standing at rest with the hip at ``goal_x_m`` (and ``goal_y_m``).
 
@@ -183,6 +185,11 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
     goal_yaw_rad : float
         A 3D walk's final heading on level ground (rad, about +z): at the goal it turns in
         place (:mod:`.turns`), at most ``step.max_turn_rad`` a step.
+    start_yaw_rad : float
+        A 3D walk's start heading on level ground (ignored with ``start``, whose
+        ``heading_rad`` it is): the walk is planned facing +x in the frame turned by it
+        (:mod:`.frame`) and shown turned back. With it, ``goal_x_m`` needs ``goal_y_m``.
+        All positions and headings given are the world's.
 
     Raises
     ------
@@ -193,23 +200,33 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
 
     """
     given = {'start_x_m': start_x_m, 'goal_x_m': goal_x_m, 'start_y_m': start_y_m,
-             'goal_y_m': goal_y_m, 'goal_yaw_rad': goal_yaw_rad}
+             'goal_y_m': goal_y_m, 'goal_yaw_rad': goal_yaw_rad, 'start_yaw_rad': start_yaw_rad}
     for name, value in given.items():
         if value is not None and not math.isfinite(value):
             raise ParameterError(name, value, 'must be a finite number')
-    if not params.walk.lateral and (start_y_m or goal_y_m or goal_yaw_rad):
-        name = 'start_y_m' if start_y_m else 'goal_y_m' if goal_y_m else 'goal_yaw_rad'
-        raise ParameterError(name, given[name], 'must be 0 (walk.lateral is false: the planar '
-                             'robot walks along x only)')
-    if goal_yaw_rad and params.terrain.type != 'level':
-        raise ParameterError('goal_yaw_rad', goal_yaw_rad, 'must be 0: the robot turns on level '
-                             f'ground only (terrain.type {params.terrain.type})')
+    for name in ('start_y_m', 'goal_y_m', 'goal_yaw_rad', 'start_yaw_rad'):
+        if given[name] and not params.walk.lateral:
+            raise ParameterError(name, given[name], 'must be 0 (walk.lateral is false: the '
+                                 'planar robot walks along x only)')
+        if given[name] and 'yaw' in name and params.terrain.type != 'level':
+            raise ParameterError(name, given[name], 'must be 0: the robot turns on level '
+                                 f'ground only (terrain.type {params.terrain.type})')
+    heading = float(start_yaw_rad) if start is None else start.heading_rad
+    if heading and goal_x_m is not None and goal_y_m is None:
+        raise ParameterError('goal_y_m', goal_y_m, 'must be given with goal_x_m for a walk '
+                             f'that starts turned (start heading {heading:g} rad)')
     request = {'params': params.to_mapping(), 'start_x_m': float(start_x_m),
                'goal_x_m': None if goal_x_m is None else float(goal_x_m),
                'start': None if start is None else start.to_mapping()}
     request |= {k: float(v) for k, v in (('start_y_m', start_y_m), ('goal_y_m', goal_y_m),
-                                         ('goal_yaw_rad', goal_yaw_rad))
+                                         ('goal_yaw_rad', goal_yaw_rad),
+                                         ('start_yaw_rad', start_yaw_rad if start is None else 0))
                 if v is not None and (v or k == 'goal_y_m')}
+    if heading:   # planned in the walk's frame (.frame), where it starts facing +x
+        start_x_m, start_y_m = to_local(heading, start_x_m, start_y_m)
+        if goal_x_m is not None:   # (with its y: checked above)
+            goal_x_m, goal_y_m = to_local(heading, goal_x_m, float(goal_y_m or 0.0))
+        goal_yaw_rad = math.remainder(goal_yaw_rad - heading, 2.0 * math.pi)
     side = (float(start_y_m), None if goal_y_m is None else float(goal_y_m),
             float(goal_yaw_rad))
     chosen = params
@@ -239,9 +256,11 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
                 raise
         else:
             if (plan.min_margin_m or 0.0) >= target:
-                return plan
+                best = plan
+                break
             best = max(([best] if best else []) + [plan], key=lambda p: p.min_margin_m or 0.0)
     if best is not None:
+        best.heading_rad = heading   # shown in the world (.frame)
         return best
     raise first_error  # type: ignore[misc]  # set: choices is never empty
 
@@ -488,7 +507,8 @@ def plan_from_request(request: dict) -> WalkPlan:
     request : dict
         ``params`` (a flat mapping of the parameters), ``start_x_m``, ``goal_x_m`` and
         ``start`` (a :meth:`BoundaryState.to_mapping`, or None); a side walk's
-        ``start_y_m`` and ``goal_y_m``; a turning walk's ``goal_yaw_rad``.
+        ``start_y_m`` and ``goal_y_m``; a turning walk's ``goal_yaw_rad``, a turned start's
+        ``start_yaw_rad``.
 
     Returns
     -------
@@ -507,7 +527,8 @@ def plan_from_request(request: dict) -> WalkPlan:
                      start=None if start is None else BoundaryState.from_mapping(start),
                      start_y_m=float(request.get('start_y_m', 0.0)),
                      goal_y_m=request.get('goal_y_m'),
-                     goal_yaw_rad=float(request.get('goal_yaw_rad', 0.0)))
+                     goal_yaw_rad=float(request.get('goal_yaw_rad', 0.0)),
+                     start_yaw_rad=float(request.get('start_yaw_rad', 0.0)))
 
 
 @dataclass(frozen=True)

@@ -16,15 +16,16 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from . import interpolation as ip
+from .boundary import BoundaryState
 from .efforts import joint_efforts
 from .foot import Pivot, pivot_state
+from .frame import to_world, to_world_xy
 from .lateral import channels_3d, lateral_margins, lateral_samples, support_3d, TIME_DIGITS
 from .legs import JOINT_NAMES, leg_ik_derivatives
 from .legs3d import JOINT_NAMES_3D
 from .params import GaitParams
 from .phases import StepTimes
 from .stability import contact_intervals, contact_points, Stability, stability, support, zmp_x
-from .step import Foothold
 
 CARTESIAN_CHANNELS = ('left_ankle_x', 'left_ankle_z', 'left_foot_pitch', 'right_ankle_x',
                       'right_ankle_z', 'right_foot_pitch', 'hip_x', 'hip_z', 'hip_pitch')
@@ -36,88 +37,6 @@ FEET = ('left', 'right')
 WALK_CHECK_INTERVAL_S = 0.005
 #: Names of the paths of :meth:`WalkPlan.paths`: (name, position column, lateral offset sign).
 PATHS = (('hip', 6, 0.0), ('left_ankle', 0, 1.0), ('right_ankle', 3, -1.0))
-
-
-def _pp_to_mapping(pp: PPoly) -> dict:
-    return {'x': pp.x.tolist(), 'c': pp.c.tolist()}
-
-
-def _foothold_floats(f: Foothold) -> list:
-    return [float(v) for v in (f.x_m, f.height_m, f.slope_rad, f.y_m) if v is not None]
-
-
-def _pp_from_mapping(m) -> PPoly:
-    return PPoly(np.asarray(m['c'], dtype=float), np.asarray(m['x'], dtype=float),
-                 extrapolate=False)
-
-
-@dataclass(frozen=True)
-class BoundaryState:
-    """
-    The state of a running walk at a step boundary, where a new plan may take over.
-
-    The rear foot is flat and about to swing; the front foot is finishing its heel strike,
-    whose remaining motion (``front_*`` on ``[0, front_tail_s]``) the new plan inherits, flat
-    from ``front_flat_s`` (None: at its end) on.
-    """
-
-    time_s: float
-    rear_foot: str
-    rear: Foothold
-    front: Foothold
-    hip_x: tuple
-    hip_z: tuple
-    front_x: PPoly
-    front_z: PPoly
-    front_pitch: PPoly
-    front_pivot: Pivot | None = None
-    origin_x_m: float = 0.0
-    front_index: int = 0
-    hip_y: tuple | None = None
-    front_flat_s: float | None = None
-
-    @property
-    def front_tail_s(self) -> float:
-        """Return how long the front foot's swing window lasts after the boundary."""
-        return float(self.front_x.x[-1])
-
-    @property
-    def front_pivot_end_s(self) -> float:
-        """Return when, after the boundary, the front foot is flat (its heel strike ends)."""
-        return self.front_tail_s if self.front_flat_s is None else self.front_flat_s
-
-    def to_mapping(self) -> dict:
-        """Return a YAML/JSON-able mapping (see :meth:`from_mapping`)."""
-        def floats(values):
-            return [float(v) for v in values]  # plain floats: yaml.safe_dump refuses numpy's
-
-        p = self.front_pivot
-        return {
-            'time_s': float(self.time_s), 'rear_foot': self.rear_foot,
-            'rear': _foothold_floats(self.rear), 'front': _foothold_floats(self.front),
-            'hip_x': floats(self.hip_x), 'hip_z': floats(self.hip_z),
-            'front_x': _pp_to_mapping(self.front_x), 'front_z': _pp_to_mapping(self.front_z),
-            'front_pitch': _pp_to_mapping(self.front_pitch),
-            'front_pivot': None if p is None else floats(
-                [p.center_x_m, p.center_z_m, p.ankle_ref_x_m, p.ankle_ref_z_m, p.pitch_ref_rad]),
-            'origin_x_m': float(self.origin_x_m), 'front_index': int(self.front_index),
-        } | ({} if self.hip_y is None else {'hip_y': floats(self.hip_y)}) | (
-            {} if self.front_flat_s is None else {'front_flat_s': float(self.front_flat_s)})
-
-    @classmethod
-    def from_mapping(cls, m) -> 'BoundaryState':
-        """Rebuild a state written by :meth:`to_mapping`."""
-        return cls(time_s=float(m['time_s']), rear_foot=m['rear_foot'],
-                   rear=Foothold(*map(float, m['rear'])), front=Foothold(*map(float, m['front'])),
-                   hip_x=tuple(map(float, m['hip_x'])), hip_z=tuple(map(float, m['hip_z'])),
-                   front_x=_pp_from_mapping(m['front_x']), front_z=_pp_from_mapping(m['front_z']),
-                   front_pitch=_pp_from_mapping(m['front_pitch']),
-                   front_pivot=None if m['front_pivot'] is None else Pivot(
-                       *map(float, m['front_pivot'])),
-                   origin_x_m=float(m['origin_x_m']), front_index=int(m['front_index']),
-                   hip_y=None if m.get('hip_y') is None else tuple(map(float, m['hip_y'])),
-                   front_flat_s=None if m.get('front_flat_s') is None else float(
-                       m['front_flat_s']))
 
 
 @dataclass(frozen=True)
@@ -248,6 +167,8 @@ class WalkPlan:
         self._stability: Stability = None
         self._summary: dict = None
         self._lazy_lock = threading.Lock()
+        #: The walk's frame (:mod:`.frame`): its start heading; what it shows is turned by it.
+        self.heading_rad = 0.0
 
     def __getstate__(self):
         """Return the plan's state to pickle (a plan crosses from a planning process)."""
@@ -284,7 +205,7 @@ class WalkPlan:
             if self._summary is None:
                 checks, self._check_samples = self._check_samples, None
                 if checks is None:
-                    checks = self.sample(self.check_times_s(), efforts=False)
+                    checks = self.sample(self.check_times_s(), efforts=False, local=True)
                 st = stability(self, checks)
                 if self._initial_margin_m is not None:
                     st = replace(st, initial_margin_m=self._initial_margin_m)
@@ -334,20 +255,26 @@ class WalkPlan:
 
     @property
     def start_x_m(self) -> float:
-        """Return where the hip starts."""
-        return float(self._hip[0](0.0))
+        """Return where the hip starts (x, in the world)."""
+        return self._hip_xy(0.0)[0]
 
     @property
     def goal_x_m(self) -> float:
-        """Return where the hip ends (feet side by side under it)."""
-        return float(self._hip[0](self.duration_s))
+        """Return where the hip ends (feet side by side under it; x, in the world)."""
+        return self._hip_xy(self.duration_s)[0]
+
+    def _hip_xy(self, t_s: float) -> tuple:
+        """Return the hip's world (x, y) at ``t_s`` (y 0 for a sagittal walk)."""
+        y = 0.0 if self.lateral is None else float(self.lateral.hip_y(t_s))
+        return tuple(float(v) for v in to_world_xy(self.heading_rad, self._hip[0](t_s), y))
 
     # -- sampling -----------------------------------------------------------------------
-    def sample_cartesian(self, t_s):
+    def sample_cartesian(self, t_s, local: bool = False):
         """
-        Return position, velocity, acceleration (n, 9) of CARTESIAN_CHANNELS at ``t_s``.
+        Return position, velocity, acceleration (n, channels) of :attr:`channels` at ``t_s``.
 
-        Times are clamped to [0, duration]; after the end the robot stands still.
+        Times are clamped to [0, duration]; after the end the robot stands still. ``local``:
+        in the walk's frame (:attr:`heading_rad`), not turned into the world.
         """
         t_in = np.atleast_1d(np.asarray(t_s, dtype=float))
         t = np.clip(t_in, 0.0, self.duration_s)
@@ -358,17 +285,21 @@ class WalkPlan:
         after = t_in > self.duration_s
         vel[after] = 0.0
         acc[after] = 0.0
+        if self.heading_rad and not local:
+            return tuple(to_world(self.heading_rad, v, order == 0)
+                         for order, v in enumerate((pos, vel, acc)))
         return pos, vel, acc
 
-    def positions(self, t_s) -> np.ndarray:
+    def positions(self, t_s, local: bool = False) -> np.ndarray:
         """
-        Return the Cartesian positions, shape (n, 9), at ``t_s`` (clamped to the walk).
+        Return the Cartesian positions, shape (n, channels), at ``t_s`` (clamped to the walk).
 
         The position part of :meth:`sample_cartesian`, at a third of its cost.
         """
         t = np.clip(np.atleast_1d(np.asarray(t_s, dtype=float)), 0.0, self.duration_s)
         pos = self._pivoting(t, (self._merged(t),))[0]
-        return pos if self.lateral is None else np.hstack([pos, self._lateral_pp[0](t)])
+        pos = pos if self.lateral is None else np.hstack([pos, self._lateral_pp[0](t)])
+        return to_world(self.heading_rad, pos, True) if self.heading_rad and not local else pos
 
     def _pivoting(self, t, values):
         """
@@ -394,18 +325,26 @@ class WalkPlan:
                 v[inside, col], v[inside, col + 1] = x[order], z[order]
         return values
 
-    def sample(self, t_s, efforts: bool = True) -> Samples:
+    def sample(self, t_s, efforts: bool = True, local: bool = False) -> Samples:
         """
         Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration]).
 
-        ``efforts``: the joints' feedforward torques too (the planner's checks need none).
+        ``efforts``: the joints' feedforward torques too (the planner's checks need none);
+        ``local``: in the walk's frame (joints and efforts are the same in both).
         """
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
-        pos, vel, acc = self.sample_cartesian(t)
+        pos, vel, acc = self.sample_cartesian(t, local=True)
         if self.lateral is not None:
             points = contact_points(self, t, pos)
-            return lateral_samples(self, t, pos, vel, acc, points, support_3d(self, points, pos),
-                                   Samples, efforts)
+            s = lateral_samples(self, t, pos, vel, acc, points, support_3d(self, points, pos),
+                                Samples, efforts)
+            if not self.heading_rad or local:
+                return s
+            zmp = to_world_xy(self.heading_rad, s.zmp_x_m, s.zmp_y_m)
+            return replace(s, position=to_world(self.heading_rad, pos, True),
+                           velocity=to_world(self.heading_rad, vel, False),
+                           acceleration=to_world(self.heading_rad, acc, False),
+                           zmp_x_m=zmp[0], zmp_y_m=zmp[1])
         states = leg_states(self.params, pos, vel, acc)
         joints = [np.empty((len(t), 6)) for _ in range(3)]
         for foot, state in enumerate(states):
@@ -448,7 +387,7 @@ class WalkPlan:
 
     def contacts(self, t_s):
         """Return, per foot, arrays (lo, hi) of the contact interval in x (NaN: in the air)."""
-        s = self.sample(t_s, efforts=False)
+        s = self.sample(t_s, efforts=False, local=True)
         return contact_intervals(self, s)
 
     def paths(self, max_poses: int = 2000, interval_s: float = 0.05, names=None) -> dict:
@@ -502,7 +441,7 @@ class WalkPlan:
         if len(hit):
             r = rows[hit[0]]
             pivot = Pivot(r[2], r[3], r[2] + r[4], r[3] + r[5], r[6])
-        state = self.sample_cartesian(np.array([t_b]))
+        state = self.sample_cartesian(np.array([t_b]), local=True)
         hip_x = tuple(float(v[0, 6]) for v in state)
         hip_z = tuple(float(v[0, 7]) for v in state)
         hip_y = None if self.lateral is None else tuple(float(v[0, 11]) for v in state)
@@ -511,7 +450,7 @@ class WalkPlan:
             hip_x=hip_x, hip_z=hip_z, front_x=cut(track.x), front_z=cut(track.z),
             front_pitch=cut(track.pitch), front_pivot=pivot, origin_x_m=self.ground.origin_x_m,
             front_index=self._foothold_index(s + 1), hip_y=hip_y,
-            front_flat_s=flat if phases.heel_off_s else None)
+            front_flat_s=flat if phases.heel_off_s else None, heading_rad=self.heading_rad)
 
     def with_hip_x(self, hip_x: PPoly) -> 'WalkPlan':
         """

@@ -265,7 +265,7 @@ class GaitPlannerNode(RefusalLoggingNode):
                 seg = session.plan(asked.start_x_m, asked.goal_x_m, params,
                                    autostart=params.stream.autostart,
                                    max_steps=self._max_request_steps,
-                                   side=(asked.start_y_m, asked.goal_y_m, asked.goal_yaw_rad))
+                                   side=asked.side)
         except PLAN_ERRORS as exc:
             refusal = f'~/plan ({request_text(request)}) rejected: {plan_error_text(exc)}'
             if isinstance(exc, BusyError):

@@ -3,10 +3,10 @@ The ~/plan request as the node reads it: which start, which goal, and how the lo
 
 An empty start (no frame, position zero) means "from where the robot is"; a start or goal
 in another frame than ``stream.frame_id``, or not finite, is refused naming the field. The 3D
-robot walks to the goal's x and y, side-stepping, facing +x, and there turns in place to the
-goal's heading (its yaw: the orientation must be a unit rotation about z). A start turned
-from +x is refused naming the field (a walk starts facing +x), and so is a goal rotation not
-about z. The planar robot (``walk.lateral`` false) refuses a pose off the x axis or turned.
+robot walks from the start's heading to the goal's x and y, side-stepping, and there turns in
+place to the goal's heading (the yaws: each orientation must be a unit rotation about z; a
+rotation not about z is refused naming the field). The planar robot (``walk.lateral`` false)
+refuses a pose off the x axis or turned.
 ``position.z`` is not read: the terrain sets the height.
 """
 
@@ -39,11 +39,10 @@ def _check_on_axis(label: str, pose_stamped, lateral: bool) -> None:
         raise RequestError(f'{label}.pose.position.y = {p.y!r}: must be 0 (walk.lateral is '
                            'false: the planar robot walks along x only)')
     turned = abs(o.z) > AXIS_TOLERANCE
-    if max(abs(o.x), abs(o.y)) > AXIS_TOLERANCE or (turned and (label == 'start' or not lateral)):
+    if max(abs(o.x), abs(o.y)) > AXIS_TOLERANCE or (turned and not lateral):
         why = ('walk.lateral is false: the planar robot faces +x' if not lateral else
-               'a walk starts facing +x' if label == 'start' else
                'the robot turns about z only')
-        rule = ('the identity rotation (x = y = z = 0' if label == 'start' or not lateral else
+        rule = ('the identity rotation (x = y = z = 0' if not lateral else
                 'a rotation about z (x = y = 0')
         raise RequestError(f'{label}.pose.orientation = ({o.x!r}, {o.y!r}, {o.z!r}, {o.w!r}): '
                            f'must be {rule}; {why})')
@@ -68,7 +67,8 @@ class PlanRequest:
 
     ``start_x_m`` / ``start_y_m``: None when the start is left empty (from where the robot
     is); ``goal_x_m``: None to plan ``walk.num_steps`` steps ahead (``goal_y_m`` is then None
-    too: the walk keeps its y); ``goal_yaw_rad`` the heading to turn to at the goal.
+    too: the walk keeps its y); ``goal_yaw_rad`` the heading to turn to at the goal,
+    ``start_yaw_rad`` the start's (read when the robot starts from rest).
     """
 
     start_x_m: float | None
@@ -76,6 +76,12 @@ class PlanRequest:
     start_y_m: float | None = None
     goal_y_m: float | None = None
     goal_yaw_rad: float = 0.0
+    start_yaw_rad: float = 0.0
+
+    @property
+    def side(self) -> tuple:
+        """Return what the session reads besides the x's: start y, goal y, goal and start yaw."""
+        return self.start_y_m, self.goal_y_m, self.goal_yaw_rad, self.start_yaw_rad
 
 
 def start_and_goal(request, frame_id: str, lateral: bool = True) -> PlanRequest:
@@ -98,11 +104,11 @@ def start_and_goal(request, frame_id: str, lateral: bool = True) -> PlanRequest:
     start = None if is_empty(request.start) else request.start.pose.position
     goal = request.goal.pose.position
     start_x, start_y = (None, None) if start is None else (float(start.x), float(start.y))
-    yaw = yaw_of(request.goal)
-    if not yaw and (start_x is None and is_empty(request.goal)
-                    or (goal.x, goal.y) == (start_x, start_y)):
-        return PlanRequest(start_x, None, start_y)
-    return PlanRequest(start_x, float(goal.x), start_y, float(goal.y), yaw)
+    yaw, start_yaw = yaw_of(request.goal), (0.0 if start is None else yaw_of(request.start))
+    if yaw == start_yaw and (start_x is None and is_empty(request.goal)
+                             or (goal.x, goal.y) == (start_x, start_y)):
+        return PlanRequest(start_x, None, start_y, start_yaw_rad=start_yaw)
+    return PlanRequest(start_x, float(goal.x), start_y, float(goal.y), yaw, start_yaw)
 
 
 def request_text(request) -> str:

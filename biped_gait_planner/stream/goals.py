@@ -4,10 +4,12 @@ What a ~/plan request may ask of the walk session: the goal's rules and the plan
 :class:`RequestError` is a request the session cannot plan (its message names the field or
 the rule); :func:`check_goal` the goal x to plan, :func:`planner_arguments` the y and yaw
 arguments of :func:`~..core.planner.plan_walk` (none for a walk along x, whose requests stay
-as they were), :func:`check_facing` the refusal of a walk from a turned robot.
+as they were), :func:`check_facing` the refusal of a takeover while the feet are turned.
 """
 
 import math
+
+from ..core.frame import to_world_xy
 
 from ..core.params import MAX_REQUEST_STEPS, MAX_STEPS
 
@@ -27,31 +29,50 @@ def sideways(start_y, goal_y) -> bool:
     return goal_y is not None and abs(goal_y - (start_y or 0.0)) > 1e-9
 
 
-def planner_arguments(start_y, goal_y, takeover=False, yaw=0.0) -> dict:
-    """Return the planner's y and yaw arguments: none for a walk along x (requests as before)."""
+def planner_arguments(start_y, goal_y, takeover=False, yaw=0.0, heading=0.0,
+                      goal_x=None) -> dict:
+    """
+    Return the planner's y and yaw arguments: none for a walk along x (requests as before).
+
+    ``yaw``: the goal heading, ``heading``: the start's (the standing robot's, or the running
+    walk's frame at a takeover); a walk that starts turned is given its goal's y always.
+    """
+    if heading and goal_x is not None and goal_y is None:
+        goal_y = start_y or 0.0
     return ({} if takeover or abs(start_y or 0.0) <= 1e-9 else {'start_y_m': start_y}) | (
-        {'goal_y_m': goal_y} if sideways(start_y, goal_y) else {}) | (
-        {'goal_yaw_rad': float(yaw)} if yaw else {})
+        {'goal_y_m': goal_y} if sideways(start_y, goal_y) or (heading and goal_x is not None)
+        else {}) | ({'goal_yaw_rad': float(yaw)} if yaw or heading and goal_x is not None
+                    else {}) | (
+        {'start_yaw_rad': float(heading)} if heading and not takeover else {})
 
 
-def check_facing(plan, boundary, running) -> None:
+def standing_pose(base) -> tuple:
+    """Return the hip's (x, y, heading) a walk (a Segment) ends standing at (world)."""
+    row, channels = base.final_row[0], base.plan.channels
+    return tuple(float(row[channels.index(n)]) if n in channels else 0.0
+                 for n in ('hip_x', 'hip_y', 'hip_yaw'))
+
+
+def takeover_start(boundary) -> tuple:
+    """Return the hip x and the feet's middle y (world) of a takeover state."""
+    feet_y = (boundary.rear.y_m, boundary.front.y_m)
+    middle = 0.0 if None in feet_y else 0.5 * (feet_y[0] + feet_y[1])
+    x, y = to_world_xy(boundary.heading_rad, float(boundary.hip_x[0]), middle)
+    return float(x), float(y)
+
+
+def check_facing(boundary) -> None:
     """
-    Refuse a walk from a turned robot: walks start facing +x (RequestError, naming it).
+    Refuse a takeover while the feet are turned in place (RequestError, naming it).
 
-    ``boundary``: the running walk's takeover state (None: from its standing pose).
+    A walk turns at its goal; a new walk may take it over before the turn or start from
+    where it stands after it, not from the middle of it.
     """
-    if boundary is not None:
-        yaw = max(abs(f.yaw_rad or 0.0) for f in (boundary.rear, boundary.front))
-        where = f'its feet are turned at the takeover t = {boundary.time_s:.3f} s'
-    else:
-        channels = plan.channels
-        yaw = abs(float(plan.at_time(plan.duration_s).position[0, channels.index('hip_yaw')])) \
-            if 'hip_yaw' in channels else 0.0
-        where = 'it ' + ('will stand' if running else 'stands')
+    yaw = max(abs(f.yaw_rad or 0.0) for f in (boundary.rear, boundary.front))
     if yaw > 1e-9:
-        raise RequestError(f'{where} turned by {yaw:.4g} rad from +x: a walk starts facing +x '
-                           '(walks from a turned pose are not planned yet); the robot stays '
-                           'where it is')
+        raise RequestError(f'its feet are turned by up to {yaw:.4g} rad at the takeover t = '
+                           f'{boundary.time_s:.3f} s: a walk takes over a walk before it turns '
+                           'in place, not while it does; ask again when it stands')
 
 
 def check_goal(start_x, goal_x, params, max_steps=None, sideways=False):

@@ -20,7 +20,7 @@ from typing import NamedTuple, Optional, Sequence
 import numpy as np
 
 from .goals import (check_facing, check_goal, lateral_change, planner_arguments, RequestError,
-                    sideways, standing_hip_y)
+                    sideways, standing_pose, takeover_start)
 from .streamer import HEAD_SAMPLES, Segment
 from ..bag.convert import JointStateTemplate, OdometryTemplate
 from ..core.errors import ParameterError, PlanningError
@@ -291,8 +291,9 @@ class WalkSession:
         """
         Run on a service thread: plan a walk from the streamed state, stream or hold it.
 
-        ``side``: the request's start y (None: empty), goal y (None: the walk keeps its y)
-        and goal yaw (the heading a 3D walk turns to at its goal). Returns the new Segment.
+        ``side``: the request's start y (None: empty), goal y (None: the walk keeps its y),
+        goal yaw (the heading a 3D walk turns to at its goal) and start yaw (read from rest
+        only: else the robot's own heading is the start's). Returns the new Segment.
         Raises RequestError, ParameterError or PlanningError and then changes nothing.
         """
         with self.lock:
@@ -315,13 +316,14 @@ class WalkSession:
         t0 = time.monotonic()
         offset_ns, continuity_of = None, None
         goal_y = side[1] if params.walk.lateral else None
-        yaw = (side[2] if len(side) > 2 else 0.0) if params.walk.lateral else 0.0
+        yaw, heading = ((tuple(side[2:]) + (0.0, 0.0))[:2] if params.walk.lateral
+                        else (0.0, 0.0))
         if base is None:
             start_x = 0.0 if request_start_x is None else request_start_x
             start_y = (side[0] or 0.0) if params.walk.lateral else 0.0
             goal_x = check_goal(start_x, goal_x, params, max_steps,
-                                sideways(start_y, goal_y) or bool(yaw))
-            side_kw = planner_arguments(start_y, goal_y, yaw=yaw)
+                                sideways(start_y, goal_y) or _turns(yaw, heading))
+            side_kw = planner_arguments(start_y, goal_y, yaw=yaw, heading=heading, goal_x=goal_x)
             plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
             kind = 'fresh'
         else:
@@ -344,17 +346,17 @@ class WalkSession:
                     self._logger.warning, f'{across}: no takeover across the change (the '
                     'channels and joints differ); the new walk starts from the standing pose')
                 boundary = None
-            check_facing(base.plan, boundary, running)
             if boundary is not None:
-                start_x = float(boundary.hip_x[0])
+                check_facing(boundary)
+                start_x, middle = takeover_start(boundary)
                 kind = 'takeover'
                 self._log_start_mismatch(request_start_x, start_x,
                                          f'walking (takeover at t = {boundary.time_s:.3f} s)')
-                feet_y = (boundary.rear.y_m, boundary.front.y_m)
-                middle = 0.0 if None in feet_y else 0.5 * (feet_y[0] + feet_y[1])
+                heading = boundary.heading_rad
                 goal_x = check_goal(start_x, goal_x, params, max_steps,
-                                    sideways(middle, goal_y) or bool(yaw))
-                side_kw = planner_arguments(middle, goal_y, takeover=True, yaw=yaw)
+                                    sideways(middle, goal_y) or _turns(yaw, heading))
+                side_kw = planner_arguments(middle, goal_y, takeover=True, yaw=yaw,
+                                            heading=heading, goal_x=goal_x)
                 try:
                     plan = self._plan_walk(params, start=boundary, goal_x_m=goal_x, **side_kw)
                 except PlanningError as exc:
@@ -370,13 +372,14 @@ class WalkSession:
                     offset_ns = int(round(boundary.time_s * 1e9))
                     continuity_of = (base.plan, boundary.time_s)
             if boundary is None:
-                start_x = float(base.final_row[0][HIP_X])
-                start_y = standing_hip_y(base) if params.walk.lateral else 0.0
+                start_x, start_y, heading = standing_pose(base)
+                start_y = start_y if params.walk.lateral else 0.0
                 kind = 'standing'
                 self._log_start_mismatch(request_start_x, start_x, 'standing')
                 goal_x = check_goal(start_x, goal_x, params, max_steps,
-                                    sideways(start_y, goal_y) or bool(yaw))
-                side_kw = planner_arguments(start_y, goal_y, yaw=yaw)
+                                    sideways(start_y, goal_y) or _turns(yaw, heading))
+                side_kw = planner_arguments(start_y, goal_y, yaw=yaw, heading=heading,
+                                            goal_x=goal_x)
                 plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
                 if running:
                     end_offset = max(int(round(base.plan.duration_s * 1e9)),
@@ -536,3 +539,8 @@ def _continuity_of(old_plan, t_s, new_plan):
         'joint_velocity_jump': float(np.max(np.abs(a.joint_velocity - b.joint_velocity))),
         'takeover_time_s': float(t_s),
     }
+
+
+def _turns(yaw: float, heading: float) -> bool:
+    """Return whether a walk that starts at ``heading`` turns to the goal heading ``yaw``."""
+    return abs(math.remainder(yaw - heading, 2.0 * math.pi)) > 1e-9

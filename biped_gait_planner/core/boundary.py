@@ -1,0 +1,100 @@
+"""
+The state of a running walk at a step boundary, where a new plan takes over (SPEC 11).
+
+:class:`BoundaryState` is what :meth:`~.walk.WalkPlan.boundary_state` returns and
+:func:`~.planner.plan_walk` starts from; it is written into the new walk's request (a YAML/JSON
+mapping) so that a bag's walk can be planned again.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from .foot import Pivot
+from .step import Foothold
+
+
+def _pp_to_mapping(pp: PPoly) -> dict:
+    return {'x': pp.x.tolist(), 'c': pp.c.tolist()}
+
+
+def _foothold_floats(f: Foothold) -> list:
+    return [float(v) for v in (f.x_m, f.height_m, f.slope_rad, f.y_m) if v is not None]
+
+
+def _pp_from_mapping(m) -> PPoly:
+    return PPoly(np.asarray(m['c'], dtype=float), np.asarray(m['x'], dtype=float),
+                 extrapolate=False)
+
+
+@dataclass(frozen=True)
+class BoundaryState:
+    """
+    The state of a running walk at a step boundary, where a new plan may take over.
+
+    The rear foot is flat and about to swing; the front foot is finishing its heel strike,
+    whose remaining motion (``front_*`` on ``[0, front_tail_s]``) the new plan inherits, flat
+    from ``front_flat_s`` (None: at its end) on.
+    """
+
+    time_s: float
+    rear_foot: str
+    rear: Foothold
+    front: Foothold
+    hip_x: tuple
+    hip_z: tuple
+    front_x: PPoly
+    front_z: PPoly
+    front_pitch: PPoly
+    front_pivot: Pivot | None = None
+    origin_x_m: float = 0.0
+    front_index: int = 0
+    hip_y: tuple | None = None
+    front_flat_s: float | None = None
+    #: The running walk's frame (:mod:`.frame`): the state is in it; the new walk is too.
+    heading_rad: float = 0.0
+
+    @property
+    def front_tail_s(self) -> float:
+        """Return how long the front foot's swing window lasts after the boundary."""
+        return float(self.front_x.x[-1])
+
+    @property
+    def front_pivot_end_s(self) -> float:
+        """Return when, after the boundary, the front foot is flat (its heel strike ends)."""
+        return self.front_tail_s if self.front_flat_s is None else self.front_flat_s
+
+    def to_mapping(self) -> dict:
+        """Return a YAML/JSON-able mapping (see :meth:`from_mapping`)."""
+        def floats(values):
+            return [float(v) for v in values]  # plain floats: yaml.safe_dump refuses numpy's
+
+        p = self.front_pivot
+        return {
+            'time_s': float(self.time_s), 'rear_foot': self.rear_foot,
+            'rear': _foothold_floats(self.rear), 'front': _foothold_floats(self.front),
+            'hip_x': floats(self.hip_x), 'hip_z': floats(self.hip_z),
+            'front_x': _pp_to_mapping(self.front_x), 'front_z': _pp_to_mapping(self.front_z),
+            'front_pitch': _pp_to_mapping(self.front_pitch),
+            'front_pivot': None if p is None else floats(
+                [p.center_x_m, p.center_z_m, p.ankle_ref_x_m, p.ankle_ref_z_m, p.pitch_ref_rad]),
+            'origin_x_m': float(self.origin_x_m), 'front_index': int(self.front_index),
+        } | ({} if self.hip_y is None else {'hip_y': floats(self.hip_y)}) | (
+            {} if self.front_flat_s is None else {'front_flat_s': float(self.front_flat_s)}) | (
+            {'heading_rad': float(self.heading_rad)} if self.heading_rad else {})
+
+    @classmethod
+    def from_mapping(cls, m) -> 'BoundaryState':
+        """Rebuild a state written by :meth:`to_mapping`."""
+        return cls(time_s=float(m['time_s']), rear_foot=m['rear_foot'],
+                   rear=Foothold(*map(float, m['rear'])), front=Foothold(*map(float, m['front'])),
+                   hip_x=tuple(map(float, m['hip_x'])), hip_z=tuple(map(float, m['hip_z'])),
+                   front_x=_pp_from_mapping(m['front_x']), front_z=_pp_from_mapping(m['front_z']),
+                   front_pitch=_pp_from_mapping(m['front_pitch']),
+                   front_pivot=None if m['front_pivot'] is None else Pivot(
+                       *map(float, m['front_pivot'])),
+                   origin_x_m=float(m['origin_x_m']), front_index=int(m['front_index']),
+                   hip_y=None if m.get('hip_y') is None else tuple(map(float, m['hip_y'])),
+                   front_flat_s=None if m.get('front_flat_s') is None else float(
+                       m['front_flat_s']), heading_rad=float(m.get('heading_rad', 0.0)))
