@@ -205,7 +205,8 @@ def test_figures_writes_the_paper_figures_and_the_animation(tmp_path):
             'fig12a_hip_x.png', 'fig12b_hip_z.png', 'walk_channels.png', 'walk_joints.png',
             'walk_zmp.png', 'walk.gif', 'walk_physics.png', 'walk_physics_offsets.png',
             'walk3d_top.png', 'walk3d_hip_y.png', 'walk3d_front.gif', 'walk3d_stairs_top.png',
-            'walk3d_stairs_hip_y.png', 'walk3d_side_top.png', 'walk3d_side_hip_y.png'} <= names
+            'walk3d_stairs_hip_y.png', 'walk3d_side_top.png', 'walk3d_side_hip_y.png',
+            'walk3d_turn_top.png', 'walk3d_turn_hip_y.png'} <= names
     assert (tmp_path / 'walk.gif').read_bytes()[:3] == b'GIF'
     assert (tmp_path / 'walk3d_front.gif').read_bytes()[:3] == b'GIF'
     assert 'no 3D figures' not in result.stderr

@@ -202,11 +202,10 @@ def test_bad_input_exits_2_naming_the_argument(argv, named):
     assert len(lines) == 1 and lines[0].startswith('biped_gait: error: ') and named in lines[0]
 
 
-@pytest.mark.parametrize('goal', [('1.0', '0.5'), ('-0.5', '0')])
-def test_quick_passes_for_a_walk_to_the_side_and_one_back(goal):
-    # The robustness of the walk in the plane as far as it goes: side steps and steps back
-    # (SPEC 16 asks it of the first walk of the plane, a turning one: not walked yet).
-    status, stdout, stderr = _run(['robustness', '--quick', '--goal', *goal, '0', '--jobs',
-                                   '2'])
+@pytest.mark.parametrize('goal', [('1.0', '0.5', '1.5707963267948966'), ('-0.5', '0', '0')])
+def test_quick_passes_for_a_walk_in_the_plane_that_turns_and_one_back(goal):
+    # The first walk of the plane: side steps to (1.0, 0.5), then a quarter turn in place;
+    # and steps back.
+    status, stdout, stderr = _run(['robustness', '--quick', '--goal', *goal, '--jobs', '2'])
     assert status == 0, stdout + stderr
     assert f'{len(QUICK_CELLS)} of {len(QUICK_CELLS)} cells passed, 0 fell' in stdout

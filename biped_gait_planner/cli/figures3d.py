@@ -11,6 +11,7 @@ ZMP and the lateral support (:func:`~..core.lateral.lateral_support`) over time.
 The walks are planned with ``walk.lateral`` on, whatever its default.
 """
 
+import math
 from pathlib import Path
 import sys
 
@@ -25,7 +26,7 @@ import numpy as np  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
 from ..core.errors import ParameterError, PlanningError  # noqa: E402
-from ..core.lateral import columns_of, lateral_support  # noqa: E402
+from ..core.lateral import columns_of, lateral_support, sole_corners  # noqa: E402
 from ..core.legs3d import FEET, KINDS  # noqa: E402
 from ..core.planner import plan_walk  # noqa: E402
 from ..core.stability import contact_points  # noqa: E402
@@ -39,10 +40,14 @@ WALKS_3D = (
     ('walk3d_stairs', {'terrain.type': 'stairs', 'terrain.stair_height_m': 0.04,
                        'terrain.num_stairs': 4}, 'stairs of 4 x 4 cm'),
     ('walk3d_side', {}, 'a walk 1 m ahead and 0.3 m to the left', (1.0, 0.3)),
+    ('walk3d_turn', {}, 'a walk 1 m ahead and 0.5 m left, then a quarter turn',
+     (1.0, 0.5, 0.5 * math.pi)),
 )
 #: The swings whose single support (its middle) and double support (the middle of its
-#: toe-off) the top view shows as support polygons.
+#: toe-off) the top view shows as support polygons (and, in a walk that turns, the first
+#: TURN_POLYGON_SWINGS of its turn).
 POLYGON_SWINGS = (0, 1, 2)
+TURN_POLYGON_SWINGS = 3
 #: The sample rate of the paths and series drawn.
 RATE_HZ = 200.0
 FOOT_COLORS = ('tab:blue', 'tab:red')
@@ -51,9 +56,10 @@ SUPPORT_COLORS = {'single': 'tab:green', 'double': 'tab:orange'}
 
 def footprints(plan) -> list:
     """
-    Return every rest of a foot: (foot, heel_x, toe_x, centre y), foot 0 left, 1 right.
+    Return every rest of a foot: (foot, heel_x, toe_x, centre y, yaw), foot 0 left, 1 right.
 
-    A foot rests at the start and after each of its swings (heel strike over, flat).
+    A foot rests at the start and after each of its swings (heel strike over, flat); heel and
+    toe are along its heading ``yaw`` (the sole turns about the ankle).
     """
     end = plan.step_times.end_s
     rests = [(f, 0.0) for f in range(2)] + [
@@ -64,7 +70,7 @@ def footprints(plan) -> list:
     for row, (f, _) in zip(pos, rests):
         x, z, p = row[3 * f:3 * f + 3]
         out.append((f, float(g.heel(x, z, p)[0]), float(g.toe(x, z, p)[0]),
-                    float(row[col[f'{FEET[f]}_ankle_y']])))
+                    float(row[col[f'{FEET[f]}_ankle_y']]), float(row[col[f'{FEET[f]}_foot_yaw']])))
     return out
 
 
@@ -72,11 +78,8 @@ def support_polygon(plan, t_s) -> np.ndarray:
     """Return the support polygon's corners (k, 2) in (x, y) at ``t_s``, counter-clockwise."""
     t = np.array([float(t_s)])
     pos = plan.sample_cartesian(t)[0]
-    half, col = 0.5 * plan.params.foot.width_m, columns_of(plan.channels)
-    corners = [(x[0], pos[0, col[f'{side}_ankle_y']] + dy)
-               for (lo_x, _, hi_x, _), side in zip(contact_points(plan, t, pos), FEET)
-               for x in (lo_x, hi_x) for dy in (-half, half) if not np.isnan(x[0])]
-    corners = np.array(corners)
+    corners = sole_corners(plan, contact_points(plan, t, pos), pos)[0]
+    corners = corners[~np.isnan(corners[:, 0])]
     return corners[ConvexHull(corners).vertices]
 
 
@@ -85,7 +88,9 @@ def polygon_instants(plan) -> list:
     times = plan.step_times
     td, tc = times.double_support_end_s, times.period_s
     phases = (('double', 0.5 * td), ('single', 0.5 * (td + tc)))
-    return [(kind, float(plan.swing_start_s[s] + dt)) for s in POLYGON_SWINGS
+    turning = [s for s in range(plan.num_swings) if plan.footholds[
+        min(s + 2, len(plan.footholds) - 1)].yaw_rad][:TURN_POLYGON_SWINGS]
+    return [(kind, float(plan.swing_start_s[s] + dt)) for s in POLYGON_SWINGS + tuple(turning)
             if s < plan.num_swings for kind, dt in phases]
 
 
@@ -102,11 +107,16 @@ def top_view(plan, what: str):
     s = plan.sample(t)
     col = columns_of(plan.channels)
     w = plan.params.foot.width_m
-    fig, ax = plt.subplots(figsize=(12, 3.3))
     prints = footprints(plan)
-    for f, heel, toe, y in prints:
+    # Taller for a walk that leaves the x axis (a walk along x: 12 x 3.3 in)
+    spread = max(np.ptp([p[3] for p in prints]) - plan.params.leg.hip_width_m, 0.0) / max(
+        np.ptp([p[1] for p in prints]), 0.5)
+    fig, ax = plt.subplots(figsize=(12, float(np.clip(3.3 + 10.0 * spread, 3.3, 8.0))))
+    heel_m = plan.params.foot.heel_length_m
+    for f, heel, toe, y, yaw in prints:
         first = not any(p.get_gid() == f'footprint {FEET[f]}' for p in ax.patches)
-        ax.add_patch(Rectangle((heel, y - 0.5 * w), toe - heel, w, fill=False,
+        ax.add_patch(Rectangle((heel, y - 0.5 * w), toe - heel, w, angle=math.degrees(yaw),
+                               rotation_point=(heel + heel_m, y), fill=False,
                                ec=FOOT_COLORS[f], lw=1.3, gid=f'footprint {FEET[f]}',
                                label=f'{FEET[f]} footprints' if first else None))
     for kind, tk in polygon_instants(plan):
@@ -122,8 +132,8 @@ def top_view(plan, what: str):
     ax.plot(s.zmp_x_m, s.zmp_y_m, 'k-', lw=1.1, gid='zmp', label='planned ZMP (x, y)')
     ax.plot(s.position[:, col['hip_x']], s.position[:, col['hip_y']], '--',
             color='tab:purple', lw=1.1, gid='hip', label='hip (x, y)')
-    x_lo = min(p[1] for p in prints) - 0.05
-    x_hi = max(p[2] for p in prints) + 0.05
+    x_lo = min(p[1] for p in prints) - 0.05 - (0.05 if plan.footholds[-1].yaw_rad else 0.0)
+    x_hi = max(p[2] for p in prints) + 0.05 + (0.05 if plan.footholds[-1].yaw_rad else 0.0)
     _stair_edges(ax, plan, x_lo, x_hi)
     ax.set_xlim(x_lo, x_hi)
     ax.set_aspect('equal')
@@ -136,7 +146,8 @@ def top_view(plan, what: str):
                  f"at the polygons' instants", fontsize=9)
     ax.grid(True, alpha=0.3)
     y = [p[3] for p in prints]
-    ax.set_ylim(min(y) - w, max(y) + 1.8 * w)    # room for the legend above the feet
+    reach = 1.5 * w if plan.footholds[-1].yaw_rad else w   # a turned sole reaches further
+    ax.set_ylim(min(y) - reach, max(y) + 1.8 * reach)    # room for the legend above the feet
     ax.legend(fontsize=7, loc='upper center', ncol=6)
     fig.tight_layout()
     return fig
@@ -253,7 +264,7 @@ def write_figures_3d(params, out: Path, paths, walks=WALKS_3D, fps: float = 20.0
     given parameters (a ParameterError or PlanningError) is skipped with a warning.
     """
     for k, (name, overrides, what, *goal) in enumerate(walks):
-        to = {'goal_x_m': goal[0][0], 'goal_y_m': goal[0][1]} if goal else {}
+        to = dict(zip(('goal_x_m', 'goal_y_m', 'goal_yaw_rad'), goal[0])) if goal else {}
         try:
             plan = plan_walk(params.with_overrides({**overrides, 'walk.lateral': True}), **to)
         except (ParameterError, PlanningError) as exc:
