@@ -154,3 +154,27 @@ def test_write_figures_3d_plans_in_3d_whatever_walk_lateral_says(tmp_path, capsy
     with Image.open(tmp_path / 'w3d_top.png') as top, \
             Image.open(tmp_path / 'w3d_hip_y.png') as hip:
         assert top.size == (1320, 363) and hip.size == (990, 440)
+
+
+def test_a_turning_walk_draws_turned_soles_and_the_polygons_the_planner_checks():
+    import math
+    turn = plan_walk(GaitParams(), goal_x_m=0.0, goal_yaw_rad=math.pi / 2)
+    instants = polygon_instants(turn)
+    assert len(instants) == 2 * (3 + 3)   # the first three swings, and three of the turn
+    for _, tk in instants:
+        t = np.array([tk])
+        s = turn.sample(t)
+        corners = support_polygon(turn, tk)
+        core = polygon_outside(turn, contact_points(turn, t, s.position), s.position,
+                               s.zmp_x_m, s.zmp_y_m)[0]
+        eq = ConvexHull(corners).equations
+        drawn = np.max(eq[:, :2] @ [s.zmp_x_m[0], s.zmp_y_m[0]] + eq[:, 2])
+        assert drawn == pytest.approx(core, abs=1e-12) and drawn < 0.0
+    fig = top_view(turn, 'a quarter turn')
+    try:
+        prints = [p for p in fig.axes[0].patches if p.get_gid().startswith('footprint')]
+        angles = sorted({round(p.get_angle(), 6) for p in prints})
+        assert angles[0] == 0.0 and angles[-1] == pytest.approx(90.0)
+        assert len(angles) > 3   # each share of the turn
+    finally:
+        plt.close(fig)

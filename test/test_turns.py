@@ -263,3 +263,15 @@ def test_a_turned_start_needs_the_goal_y_and_level_ground():
     with pytest.raises(ParameterError, match='turns on level ground only') as info:
         plan_walk(PARAMS.with_overrides({'terrain.type': 'rough'}), start_yaw_rad=0.5)
     assert info.value.name == 'start_yaw_rad'
+
+
+def test_a_takeover_in_the_middle_of_a_turn_is_refused_and_one_before_it_is_not():
+    from biped_gait_planner.stream.goals import check_facing, RequestError
+    plan = _plan(TURNS['walk, then turn'])
+    turning = [s for s in range(plan.num_swings) if plan.footholds[s + 2].yaw_rad]
+    before = plan.boundary_state(plan.swing_start_s[turning[0] - 2])
+    check_facing(before)   # both feet still face +x: the new walk takes over there
+    during = plan.boundary_state(plan.swing_start_s[turning[0] + 2])
+    with pytest.raises(RequestError, match='its feet are turned by up to .* ask again when it '
+                                           'stands'):
+        check_facing(during)
