@@ -275,3 +275,22 @@ def test_a_takeover_in_the_middle_of_a_turn_is_refused_and_one_before_it_is_not(
     with pytest.raises(RequestError, match='its feet are turned by up to .* ask again when it '
                                            'stands'):
         check_facing(during)
+
+
+def test_a_turn_to_the_right_is_the_mirror_of_one_to_the_left():
+    # In place from rest the foot on the side of the turn leads: no swing before the turn.
+    left, right = (plan_walk(PARAMS, goal_x_m=0.0, goal_yaw_rad=sign * 2.0) for sign in (1, -1))
+    delta = largest_turn_rad(PARAMS.step.max_turn_rad, PARAMS.foot.min_gap_m, WIDTH, SOLE)
+    assert left.num_swings == right.num_swings == math.ceil(2.0 / delta) + 1
+    assert left.swing_feet[0] == 0 and right.swing_feet[0] == 1
+    t = left.grid(100.0)
+    a, b = left.sample(t), right.sample(t)
+    col = {name: i for i, name in enumerate(left.channels)}
+    for name, sign in (('hip_x', 1), ('hip_y', -1), ('hip_yaw', -1)):
+        np.testing.assert_allclose(b.position[:, col[name]], sign * a.position[:, col[name]],
+                                   atol=1e-9)
+    for one, other in (('left', 'right'), ('right', 'left')):
+        for axis, sign in (('ankle_x', 1), ('ankle_y', -1), ('foot_yaw', -1)):
+            np.testing.assert_allclose(b.position[:, col[f'{other}_{axis}']],
+                                       sign * a.position[:, col[f'{one}_{axis}']], atol=1e-9)
+    assert right.min_margin_m == pytest.approx(left.min_margin_m, abs=1e-9)

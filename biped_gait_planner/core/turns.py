@@ -120,10 +120,13 @@ def turn_footholds(params: GaitParams, footholds: Sequence[Foothold],
     """
     Return the footholds and swing feet of a 3D walk that ends turning to ``goal_yaw_rad``.
 
-    The walk's last swing, which would bring its foot beside the other, turns it instead
-    (:func:`turn_headings`) about the feet's middle; then the feet turn in turn. Every
-    swing's landing is then a foothold (one more than a walk that does not turn). A walk
-    that does not turn is returned as it is.
+    After the walk's last swing has brought its foot beside the other, the feet turn in turn
+    about their middle (:func:`turn_headings`), the other foot first. A turn from rest with
+    no step to make has no such swing: the foot on the side it turns to leads (so a turn to
+    the right is the mirror of one to the left). Every swing's landing is then a foothold
+    (one more than a walk that does not turn). A walk that does not turn is returned as it
+    is. (Turning the last swing's foot as it lands would save a step, but leaves the double
+    support before it, from a flat rear foot to the front heel, 14 mm of room.)
 
     Raises
     ------
@@ -144,8 +147,15 @@ def turn_footholds(params: GaitParams, footholds: Sequence[Foothold],
     centre = (last.x_m, 0.5 * (landings_y[-1] + float(last.y_m or 0.0)))
     holds = list(footholds) + [replace(last, y_m=float(landings_y[-1]))]
     feet = list(swing_feet)
+    foot_next = 1 - feet[-1]
+    if len(feet) == 1 and footholds[0].x_m == last.x_m and landings_y[0] == footholds[0].y_m:
+        # From rest, in place: no swing before the turn; footholds[0] is the first swing's.
+        foot_next = 0 if goal_yaw_rad > 0.0 else 1
+        holds = list(footholds[:2]) if foot_next == feet[0] else [footholds[1], footholds[0]]
+        feet = []
     for heading in turn_headings(0.0, goal_yaw_rad, delta):
-        feet.append(1 - feet[-1])
+        feet.append(foot_next)
+        foot_next = 1 - foot_next
         x, y, yaw = around(centre, heading, feet[-1], width)
         holds.append(replace(last, x_m=x, y_m=y, yaw_rad=yaw))
     return holds, feet
