@@ -11,9 +11,13 @@ nothing is computed.
 """
 
 import math
-from typing import Tuple
+from typing import Tuple, TypeVar
 
 import numpy as np
+import numpy.typing as npt
+
+#: A coordinate: a float, or an array of them (the same arithmetic for both).
+Value = TypeVar('Value', float, npt.NDArray[np.float64])
 
 #: The (x, y) column pairs turned, in a 3D walk's channels: left ankle, right ankle, hip.
 XY_COLUMNS = ((0, 9), (3, 10), (6, 11))
@@ -29,7 +33,7 @@ def to_local(heading_rad: float, x: float, y: float) -> Tuple[float, float]:
     return c * x + s * y, c * y - s * x
 
 
-def to_world_xy(heading_rad: float, x, y) -> tuple:
+def to_world_xy(heading_rad: float, x: Value, y: Value) -> Tuple[Value, Value]:
     """Return the frame's point(s) (x, y) in the world (floats or arrays)."""
     if not heading_rad:
         return x, y
@@ -37,7 +41,8 @@ def to_world_xy(heading_rad: float, x, y) -> tuple:
     return c * x - s * y, s * x + c * y
 
 
-def to_world(heading_rad: float, values: np.ndarray, position: bool) -> np.ndarray:
+def to_world(heading_rad: float, values: npt.NDArray[np.float64],
+             position: bool) -> npt.NDArray[np.float64]:
     """
     Return Cartesian samples (n, 15) of the frame in the world (a new array).
 
