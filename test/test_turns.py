@@ -294,3 +294,13 @@ def test_a_turn_to_the_right_is_the_mirror_of_one_to_the_left():
             np.testing.assert_allclose(b.position[:, col[f'{other}_{axis}']],
                                        sign * a.position[:, col[f'{one}_{axis}']], atol=1e-9)
     assert right.min_margin_m == pytest.approx(left.min_margin_m, abs=1e-9)
+
+
+def test_a_boundary_state_keeps_the_headings_and_the_frame_through_its_mapping():
+    plan = plan_walk(PARAMS, goal_x_m=0.0, goal_y_m=0.0, goal_yaw_rad=1.0, start_yaw_rad=0.5)
+    state = plan.boundary_state(plan.swing_start_s[3])
+    assert state.heading_rad == 0.5 and state.rear.yaw_rad and state.front.yaw_rad
+    back = type(state).from_mapping(state.to_mapping())
+    assert (back.rear, back.front, back.heading_rad) == (state.rear, state.front, 0.5)
+    straight = plan_walk(PARAMS).boundary_state(2.0)   # facing +x: no yaw written
+    assert len(straight.to_mapping()['rear']) == 4 and 'heading_rad' not in straight.to_mapping()

@@ -7,6 +7,7 @@ mapping) so that a bag's walk can be planned again.
 """
 
 from dataclasses import dataclass
+from typing import Any, Dict, Iterable, List, Mapping, Tuple
 
 import numpy as np
 from scipy.interpolate import PPoly
@@ -15,17 +16,26 @@ from .foot import Pivot
 from .step import Foothold
 
 
-def _pp_to_mapping(pp: PPoly) -> dict:
+def _pp_to_mapping(pp: Any) -> Dict[str, Any]:
     return {'x': pp.x.tolist(), 'c': pp.c.tolist()}
 
 
-def _foothold_floats(f: Foothold) -> list:
-    return [float(v) for v in (f.x_m, f.height_m, f.slope_rad, f.y_m) if v is not None]
+def _foothold_floats(f: Foothold) -> List[float]:
+    """Return x, height, slope[, y[, yaw]] (a yaw only with a y, and only when turned)."""
+    values = [f.x_m, f.height_m, f.slope_rad, f.y_m, f.yaw_rad or None]
+    while values[-1] is None:
+        values.pop()
+    return [float(v) for v in values if v is not None]
 
 
-def _pp_from_mapping(m) -> PPoly:
+def _pp_from_mapping(m: Mapping[str, Any]) -> Any:
     return PPoly(np.asarray(m['c'], dtype=float), np.asarray(m['x'], dtype=float),
                  extrapolate=False)
+
+
+def _floats(values: Iterable[Any]) -> List[float]:
+    """Return plain floats (yaml.safe_dump refuses numpy's)."""
+    return [float(v) for v in values]
 
 
 @dataclass(frozen=True)
@@ -42,15 +52,15 @@ class BoundaryState:
     rear_foot: str
     rear: Foothold
     front: Foothold
-    hip_x: tuple
-    hip_z: tuple
+    hip_x: Tuple[float, ...]
+    hip_z: Tuple[float, ...]
     front_x: PPoly
     front_z: PPoly
     front_pitch: PPoly
     front_pivot: Pivot | None = None
     origin_x_m: float = 0.0
     front_index: int = 0
-    hip_y: tuple | None = None
+    hip_y: Tuple[float, ...] | None = None
     front_flat_s: float | None = None
     #: The running walk's frame (:mod:`.frame`): the state is in it; the new walk is too.
     heading_rad: float = 0.0
@@ -65,11 +75,9 @@ class BoundaryState:
         """Return when, after the boundary, the front foot is flat (its heel strike ends)."""
         return self.front_tail_s if self.front_flat_s is None else self.front_flat_s
 
-    def to_mapping(self) -> dict:
+    def to_mapping(self) -> Dict[str, Any]:
         """Return a YAML/JSON-able mapping (see :meth:`from_mapping`)."""
-        def floats(values):
-            return [float(v) for v in values]  # plain floats: yaml.safe_dump refuses numpy's
-
+        floats = _floats
         p = self.front_pivot
         return {
             'time_s': float(self.time_s), 'rear_foot': self.rear_foot,
@@ -85,7 +93,7 @@ class BoundaryState:
             {'heading_rad': float(self.heading_rad)} if self.heading_rad else {})
 
     @classmethod
-    def from_mapping(cls, m) -> 'BoundaryState':
+    def from_mapping(cls, m: Mapping[str, Any]) -> 'BoundaryState':
         """Rebuild a state written by :meth:`to_mapping`."""
         return cls(time_s=float(m['time_s']), rear_foot=m['rear_foot'],
                    rear=Foothold(*map(float, m['rear'])), front=Foothold(*map(float, m['front'])),
