@@ -161,7 +161,8 @@ def _check_swing(params, ground, footholds, swing, x0_m, t0, s, contact):
             what = 'riser' if ground.terrain.type == 'stairs' else 'obstacle'
             raise PlanningError(
                 f'step {s + 1}: the sole passes {1000 * gap[i]:.1f} mm from the {what} {k} at '
-                f'{x0:.3f} m (terrain.clearance_m = {c:g}) at t = {t0 + t[i[0]]:.3f} s',
+                f'{x0:.3f} m (it must keep terrain.clearance_m = {c:g} + '
+                f'{1000 * CLEARANCE_MARGIN_M:g} mm) at t = {t0 + t[i[0]]:.3f} s',
                 name='terrain.clearance_m', step=s + 1, time_s=t0 + t[i[0]])
     slip = 0.0
     if contact == 'knots':
