@@ -10,7 +10,7 @@ result into a DiagnosticStatus.
 import time
 
 from ..core.walk import CARTESIAN_CHANNELS
-from ..stream.goals import standing_hip_y
+from ..stream.goals import standing_pose
 
 OK, WARN, ERROR = 0, 1, 2
 HIP_X = CARTESIAN_CHANNELS.index('hip_x')
@@ -182,7 +182,7 @@ class Judge:
             problems += plan_problems(active.plan)
             if values['state'] == 'standing' and active.info.walk != self._done_walk:
                 self._done_walk = active.info.walk
-                y = standing_hip_y(active)
+                y = standing_pose(active)[1]
                 done = (f'walk {active.info.walk} done: standing at x = '
                         f'{active.final_row[0][HIP_X]:.3f} m'
                         + (f', y = {y:.3f} m' if abs(y) >= 5e-4 else ''))

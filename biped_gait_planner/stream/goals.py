@@ -2,7 +2,7 @@
 What a ~/plan request may ask of the walk session: the goal's rules and the planner's arguments.
 
 :class:`RequestError` is a request the session cannot plan (its message names the field or
-the rule); :func:`check_goal` the goal x to plan, :func:`planner_arguments` the y and yaw
+the rule); :func:`plan_arguments` the goal x to plan (:func:`check_goal`) and the y and yaw
 arguments of :func:`~..core.planner.plan_walk` (none for a walk along x, whose requests stay
 as they were), :func:`check_facing` the refusal of a takeover while the feet are turned.
 """
@@ -10,7 +10,6 @@ as they were), :func:`check_facing` the refusal of a takeover while the feet are
 import math
 
 from ..core.frame import to_world_xy
-
 from ..core.params import MAX_REQUEST_STEPS, MAX_STEPS
 
 
@@ -18,32 +17,35 @@ class RequestError(ValueError):
     """A plan request that cannot be planned (the message names field or rule)."""
 
 
-def standing_hip_y(base) -> float:
-    """Return the hip y a walk (a Segment) ends standing at (0 for a planar walk)."""
-    channels = base.plan.channels
-    return float(base.final_row[0][channels.index('hip_y')]) if 'hip_y' in channels else 0.0
-
-
 def sideways(start_y, goal_y) -> bool:
     """Return whether a 3D walk from ``start_y`` (None: 0) must side-step to ``goal_y``."""
     return goal_y is not None and abs(goal_y - (start_y or 0.0)) > 1e-9
 
 
-def planner_arguments(start_y, goal_y, takeover=False, yaw=0.0, heading=0.0,
-                      goal_x=None) -> dict:
+def plan_arguments(start, goal_x, goal_y, yaw, params, max_steps=None,
+                   takeover=False) -> tuple:
     """
-    Return the planner's y and yaw arguments: none for a walk along x (requests as before).
+    Return the goal x to plan (:func:`check_goal`) and the planner's y and yaw arguments.
 
-    ``yaw``: the goal heading, ``heading``: the start's (the standing robot's, or the running
-    walk's frame at a takeover); a walk that starts turned is given its goal's y always.
+    ``start``: the world (x, y, heading) the walk starts from (the request's from rest, the
+    standing robot's, or at a takeover the hip x, the feet's middle y and the running walk's
+    frame); ``goal_y`` None keeps the start's y; ``yaw`` the goal heading. A walk along x gets
+    no y or yaw arguments (its requests as before); one that starts turned always gets its
+    goal's y and yaw. ``takeover``: the start's y and heading are the boundary's, not passed.
     """
-    if heading and goal_x is not None and goal_y is None:
-        goal_y = start_y or 0.0
-    return ({} if takeover or abs(start_y or 0.0) <= 1e-9 else {'start_y_m': start_y}) | (
-        {'goal_y_m': goal_y} if sideways(start_y, goal_y) or (heading and goal_x is not None)
-        else {}) | ({'goal_yaw_rad': float(yaw)} if yaw or heading and goal_x is not None
-                    else {}) | (
-        {'start_yaw_rad': float(heading)} if heading and not takeover else {})
+    start_x, start_y, heading = start
+    turns = abs(math.remainder(yaw - heading, 2.0 * math.pi)) > 1e-9
+    goal_x = check_goal(start_x, goal_x, params, max_steps, sideways(start_y, goal_y) or turns)
+    kwargs = {} if takeover or abs(start_y) <= 1e-9 else {'start_y_m': start_y}
+    if heading and goal_x is not None:
+        kwargs |= {'goal_y_m': start_y if goal_y is None else goal_y, 'goal_yaw_rad': yaw}
+    elif sideways(start_y, goal_y):
+        kwargs['goal_y_m'] = goal_y
+    if yaw:
+        kwargs['goal_yaw_rad'] = float(yaw)
+    if heading and not takeover:
+        kwargs['start_yaw_rad'] = float(heading)
+    return goal_x, kwargs
 
 
 def standing_pose(base) -> tuple:

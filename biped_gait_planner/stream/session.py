@@ -19,8 +19,8 @@ from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
-from .goals import (check_facing, check_goal, lateral_change, planner_arguments, RequestError,
-                    sideways, standing_pose, takeover_start)
+from .goals import (check_facing, lateral_change, plan_arguments, RequestError, standing_pose,
+                    takeover_start)
 from .streamer import HEAD_SAMPLES, Segment
 from ..bag.convert import JointStateTemplate, OdometryTemplate
 from ..core.errors import ParameterError, PlanningError
@@ -287,7 +287,7 @@ class WalkSession:
 
     # -- planning (under the lock) ---------------------------------------------------------
     def plan(self, request_start_x, goal_x, params, autostart=True, max_steps=None,
-             side=(None, None, 0.0)):
+             side=(None, None, 0.0, 0.0)):
         """
         Run on a service thread: plan a walk from the streamed state, stream or hold it.
 
@@ -311,19 +311,16 @@ class WalkSession:
             raise PlanningError('the takeover boundary passed while planning (4 attempts)')
 
     def _plan_from(self, base, next_k, running, request_start_x, goal_x, params, autostart,
-                   lead_s, max_steps, replaces=None, side=(None, None, 0.0)):
+                   lead_s, max_steps, replaces=None, side=(None, None, 0.0, 0.0)):
         """Plan from ``base`` (None: from rest), then stream, schedule or hold the walk."""
         t0 = time.monotonic()
         offset_ns, continuity_of = None, None
-        goal_y = side[1] if params.walk.lateral else None
-        yaw, heading = ((tuple(side[2:]) + (0.0, 0.0))[:2] if params.walk.lateral
-                        else (0.0, 0.0))
+        lateral = params.walk.lateral
+        goal_y, yaw = (side[1], side[2]) if lateral else (None, 0.0)
         if base is None:
             start_x = 0.0 if request_start_x is None else request_start_x
-            start_y = (side[0] or 0.0) if params.walk.lateral else 0.0
-            goal_x = check_goal(start_x, goal_x, params, max_steps,
-                                sideways(start_y, goal_y) or _turns(yaw, heading))
-            side_kw = planner_arguments(start_y, goal_y, yaw=yaw, heading=heading, goal_x=goal_x)
+            start = (start_x, side[0] or 0.0, side[3]) if lateral else (start_x, 0.0, 0.0)
+            goal_x, side_kw = plan_arguments(start, goal_x, goal_y, yaw, params, max_steps)
             plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
             kind = 'fresh'
         else:
@@ -352,11 +349,9 @@ class WalkSession:
                 kind = 'takeover'
                 self._log_start_mismatch(request_start_x, start_x,
                                          f'walking (takeover at t = {boundary.time_s:.3f} s)')
-                heading = boundary.heading_rad
-                goal_x = check_goal(start_x, goal_x, params, max_steps,
-                                    sideways(middle, goal_y) or _turns(yaw, heading))
-                side_kw = planner_arguments(middle, goal_y, takeover=True, yaw=yaw,
-                                            heading=heading, goal_x=goal_x)
+                goal_x, side_kw = plan_arguments((start_x, middle, boundary.heading_rad),
+                                                 goal_x, goal_y, yaw, params, max_steps,
+                                                 takeover=True)
                 try:
                     plan = self._plan_walk(params, start=boundary, goal_x_m=goal_x, **side_kw)
                 except PlanningError as exc:
@@ -372,14 +367,11 @@ class WalkSession:
                     offset_ns = int(round(boundary.time_s * 1e9))
                     continuity_of = (base.plan, boundary.time_s)
             if boundary is None:
-                start_x, start_y, heading = standing_pose(base)
-                start_y = start_y if params.walk.lateral else 0.0
+                start = standing_pose(base) if lateral else (standing_pose(base)[0], 0.0, 0.0)
+                start_x = start[0]
                 kind = 'standing'
                 self._log_start_mismatch(request_start_x, start_x, 'standing')
-                goal_x = check_goal(start_x, goal_x, params, max_steps,
-                                    sideways(start_y, goal_y) or _turns(yaw, heading))
-                side_kw = planner_arguments(start_y, goal_y, yaw=yaw, heading=heading,
-                                            goal_x=goal_x)
+                goal_x, side_kw = plan_arguments(start, goal_x, goal_y, yaw, params, max_steps)
                 plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
                 if running:
                     end_offset = max(int(round(base.plan.duration_s * 1e9)),
@@ -485,7 +477,7 @@ class WalkSession:
                 try:
                     seg = self.plan(None, queued.info.goal_x_m, queued.info.params,
                                     autostart=True, side=(None, queued.info.goal_y_m,
-                                                          queued.info.goal_yaw_rad))
+                                                          queued.info.goal_yaw_rad, 0.0))
                 except PLAN_ERRORS as exc:
                     self._queued = queued  # still held: ~/start again, or a new ~/plan
                     return False, ('cannot start the planned walk (it stays held): '
@@ -539,8 +531,3 @@ def _continuity_of(old_plan, t_s, new_plan):
         'joint_velocity_jump': float(np.max(np.abs(a.joint_velocity - b.joint_velocity))),
         'takeover_time_s': float(t_s),
     }
-
-
-def _turns(yaw: float, heading: float) -> bool:
-    """Return whether a walk that starts at ``heading`` turns to the goal heading ``yaw``."""
-    return abs(math.remainder(yaw - heading, 2.0 * math.pi)) > 1e-9
