@@ -168,15 +168,26 @@ def test_a_goal_behind_is_refused_where_no_walk_back_is_planned(overrides, says)
     assert info.value.name == 'goal_x_m'
 
 
-@pytest.mark.parametrize('goal', [(0.0, 0.3), (1.0, 0.5), (-0.5, 0.0)])
-def test_a_side_walk_keeps_its_exact_margin_and_walks_in_simulation(goal):
+def check_exact_margin_and_simulation(plan, label):
+    """
+    Assert the exact ZMP keeps 15 mm and the walk walks in MuJoCo within 30 mm of the plan.
+
+    Returns the :class:`~biped_gait_planner.sim.simulate3d.SimReport3D` (``label`` names the
+    walk in the printed figures).
+    """
     from biped_gait_planner.sim.simulate3d import simulate_3d
     from test_contact_overlap import _exact_margin_m
-    plan = plan_walk(PARAMS, goal_x_m=goal[0], goal_y_m=goal[1])
     margin = _exact_margin_m(plan).min()
     report = simulate_3d(plan)
-    print(f'[side steps] goal {goal}: exact margin {1e3 * margin:.1f} mm; {report.describe()}')
+    print(f'[{label}]: exact margin {1e3 * margin:.1f} mm; {report.describe()}')
     assert margin >= 0.015
     assert not report.fell, report.describe()
     assert report.simulated_until_s >= report.walk_duration_s
     assert report.base_x_error_m <= 0.030 and report.base_y_error_m <= 0.030
+    return report
+
+
+@pytest.mark.parametrize('goal', [(0.0, 0.3), (1.0, 0.5), (-0.5, 0.0)])
+def test_a_side_walk_keeps_its_exact_margin_and_walks_in_simulation(goal):
+    check_exact_margin_and_simulation(plan_walk(PARAMS, goal_x_m=goal[0], goal_y_m=goal[1]),
+                                      f'side steps to {goal}')

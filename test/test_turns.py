@@ -178,16 +178,8 @@ def test_a_turn_the_walk_cannot_make_is_refused_naming_why(overrides, name, says
 
 @pytest.mark.parametrize('name', ['half turn in place', 'walk, then turn'])
 def test_a_turning_walk_keeps_its_exact_margin_and_walks_in_simulation(name):
-    from biped_gait_planner.sim.simulate3d import simulate_3d
-    from test_contact_overlap import _exact_margin_m
-    plan = _plan(TURNS[name])
-    margin = _exact_margin_m(plan).min()
-    report = simulate_3d(plan)
-    print(f'[turn] {name}: exact margin {1e3 * margin:.1f} mm; {report.describe()}')
-    assert margin >= 0.015
-    assert not report.fell, report.describe()
-    assert report.simulated_until_s >= report.walk_duration_s
-    assert report.base_x_error_m <= 0.030 and report.base_y_error_m <= 0.030
+    from test_side_steps import check_exact_margin_and_simulation
+    report = check_exact_margin_and_simulation(_plan(TURNS[name]), f'turn: {name}')
     assert report.end_base_error_m <= 0.030 and report.max_yaw_rad <= math.radians(3.0)
 
 
