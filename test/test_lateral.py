@@ -106,8 +106,7 @@ def test_hip_sways_over_the_stance_foot_and_rests_centred(walk3d):
 def test_lateral_zmp_stays_over_the_feet_and_is_reported(walk3d):
     t = walk3d.check_times_s()
     s = walk3d.sample(t)
-    lo, hi, _ = lateral_support(walk3d, contact_points(walk3d, t, s.position), s.position,
-                                walk3d.channels)
+    lo, hi, _ = lateral_support(walk3d, contact_points(walk3d, t, s.position), s.position)
     inside = np.minimum(s.zmp_y_m - lo, hi - s.zmp_y_m)
     assert inside.min() > walk3d.params.zmp.margin_y_m  # the reference's margin, kept
     summary = walk3d.summary

@@ -159,7 +159,7 @@ def hip_y_figure(plan, what: str):
     s = plan.sample(t)
     col = columns_of(plan.channels)
     lo, hi, (left, right) = lateral_support(plan, contact_points(plan, t, s.position),
-                                            s.position, plan.channels)
+                                            s.position)
     single = left ^ right
     fig, ax = plt.subplots(figsize=(9, 4))
     ax.fill_between(t, lo, hi, where=single, color='tab:green', alpha=0.3, lw=0,

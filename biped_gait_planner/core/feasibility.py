@@ -111,7 +111,7 @@ def _lateral_feasibility(plan, samples, points):
     support polygon, and why the walk is infeasible (None: it is not).
     """
     t, allowed = samples.t_s, -plan.params.zmp.min_margin_m
-    lo, hi, (left, right) = lateral_support(plan, points, samples.position, plan.channels)
+    lo, hi, (left, right) = lateral_support(plan, points, samples.position)
     beside = np.maximum(lo - samples.zmp_y_m, samples.zmp_y_m - hi)
     polygon = polygon_outside(plan, points, samples.position, samples.zmp_x_m, samples.zmp_y_m)
     i, k = int(np.argmax(beside)), int(np.argmax(polygon))

@@ -251,7 +251,7 @@ def reference_extents(plan, points, pos) -> tuple:
                      for f, v in ((np.fmin.reduce, lows[i]), (np.fmax.reduce, highs[i])))
 
 
-def lateral_support(plan, points, pos, channels):
+def lateral_support(plan, points, pos):
     """
     Return the lateral support (lo_y, hi_y) at each sample and whether each foot touches.
 
@@ -342,7 +342,7 @@ def lateral_margins(plan, samples) -> dict:
     double support.
     """
     points = contact_points(plan, samples.t_s, samples.position)
-    lo, hi, (left, right) = lateral_support(plan, points, samples.position, plan.channels)
+    lo, hi, (left, right) = lateral_support(plan, points, samples.position)
     inside = np.minimum(samples.zmp_y_m - lo, hi - samples.zmp_y_m)
     single, double = left ^ right, left & right
     return {'lateral_margin_m': float(inside[single].min()) if single.any() else float('nan'),
