@@ -11,8 +11,8 @@ import subprocess
 import sys
 
 from biped_gait_planner.cli.main import build_parser, STEP_CHANNELS
+from biped_gait_planner.core.assembly import STOP_SETTLE_S
 from biped_gait_planner.core.legs import JOINT_NAMES
-from biped_gait_planner.core.planner import STOP_SETTLE_S
 from biped_gait_planner.core.walk import CARTESIAN_CHANNELS
 import numpy as np
 import pytest

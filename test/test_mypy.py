@@ -19,7 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CORE = ROOT / 'biped_gait_planner' / 'core'
 CONFIG = ROOT / 'setup.cfg'
 #: Modules held to ``mypy --strict`` (those the issue that added this test wrote).
-STRICT_MODULES = ('footsteps.py', 'terrain.py', 'turns.py', 'frame.py', 'boundary.py')
+STRICT_MODULES = ('footsteps.py', 'terrain.py', 'turns.py', 'frame.py', 'boundary.py',
+                  'strides.py', 'velocity.py')
 
 
 def run_mypy(cache_dir: Path, *args: str) -> subprocess.CompletedProcess:

@@ -3,10 +3,11 @@
 import json
 
 from biped_gait_planner.core import swings
+from biped_gait_planner.core.assembly import STOP_SETTLE_S
 from biped_gait_planner.core.errors import ParameterError, PlanningError
 from biped_gait_planner.core.legs import leg_fk
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.planner import plan_from_request, plan_walk, STOP_SETTLE_S
+from biped_gait_planner.core.planner import plan_from_request, plan_walk
 from biped_gait_planner.core.step import foot_geometry
 import numpy as np
 import pytest

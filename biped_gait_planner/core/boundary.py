@@ -21,8 +21,8 @@ def _pp_to_mapping(pp: Any) -> Dict[str, Any]:
 
 
 def _foothold_floats(f: Foothold) -> List[float]:
-    """Return x, height, slope[, y[, yaw]] (a yaw only with a y, and only when turned)."""
-    values = [f.x_m, f.height_m, f.slope_rad, f.y_m, f.yaw_rad or None]
+    """Return x, height, slope[, y[, yaw]] (a yaw only with a y, and only when it has one)."""
+    values = [f.x_m, f.height_m, f.slope_rad, f.y_m, f.yaw_rad]
     while values[-1] is None:
         values.pop()
     return [float(v) for v in values if v is not None]
@@ -74,6 +74,12 @@ class BoundaryState:
     def front_pivot_end_s(self) -> float:
         """Return when, after the boundary, the front foot is flat (its heel strike ends)."""
         return self.front_tail_s if self.front_flat_s is None else self.front_flat_s
+
+    def feet_y(self, hip_width_m: float) -> Tuple[float, float]:
+        """Return the rear and the front foot's y (a state without them: +-hip_width / 2)."""
+        half = 0.5 * hip_width_m if self.rear_foot == 'left' else -0.5 * hip_width_m
+        return (half if self.rear.y_m is None else self.rear.y_m,
+                -half if self.front.y_m is None else self.front.y_m)
 
     def to_mapping(self) -> Dict[str, Any]:
         """Return a YAML/JSON-able mapping (see :meth:`from_mapping`)."""

@@ -17,33 +17,21 @@ from dataclasses import dataclass, replace
 import math
 
 import numpy as np
-from scipy.interpolate import PPoly
 from scipy.optimize import minimize
 
-from . import interpolation as ip
-from .body import shipped_body
+from .assembly import assemble
 from .errors import ParameterError, PlanningError
-from .feasibility import check_reach, feasibility, step_at
 from .footsteps import side_landings, step_sequences, step_to, StepRules
 from .frame import to_local
-from .lateral import LateralTracks, lead_in, LEAD_IN_S, TIME_DIGITS
 from .params import GaitParams, MAX_STEPS
-from .phases import StepTimes
-from .step import foot_geometry, Foothold, periodic_hip
-from .swings import plan_swing
+from .step import Foothold
 from .terrain import box_step_choices, Ground
 from .turns import turn_footholds
-from .walk import BoundaryState, FEET, FootTrack, WalkPlan
-from .zmp_hip import fit_hip
+from .velocity import plan_velocity_walk
+from .walk import BoundaryState, FEET, WalkPlan
 
 #: What a request of the first release (no hip.mode) was planned with.
 FIRST_RELEASE_PARAMS = {'hip.mode': 'offsets', 'walk.allow_infeasible': True}
-#: hip.mode zmp: the hip comes to rest this long after the last foot is flat (it decelerates
-#: with the ZMP inside the feet side by side).
-STOP_SETTLE_S = 0.5
-#: The feasibility check's samples are kept for the figures up to this many (20 s of walk):
-#: a 500-step walk's would hold 30 MB for as long as the plan lives.
-KEEP_CHECK_SAMPLES = 4000
 # A walk to a goal of at most this many steps whose plan is infeasible is planned again with
 # one step fewer (longer, within step.max_length_m), then up to EXTRA_STEPS more (shorter):
 # other steps move every contact change (:func:`_step_choices`; one of 130 random requests
@@ -60,103 +48,6 @@ ROOM_MARGIN_M = 0.015
 def _steps_for(distance_m, step_length_m):
     n = int(math.ceil(distance_m / step_length_m - 1e-9))
     return max(n, 0)
-
-
-def _feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
-    """Assemble both feet over [0, duration] from ``swings`` ((swing, x0_m) each)."""
-    g = foot_geometry(params)
-    times = StepTimes.of(params.timing)
-    tracks = []
-    for foot in range(2):
-        pieces, pivots = [], []
-        t = 0.0
-        if start is not None and FEET[foot] != start.rear_foot:
-            tail = start.front_tail_s
-            pieces.append((start.front_x, start.front_z, start.front_pitch))
-            if start.front_pivot is not None:
-                pivots.append(FootTrack.pivot_row(0.0, start.front_pivot_end_s,
-                                                  start.front_pivot))
-            t = tail
-            hold = start.front
-        else:
-            hold = footholds[0] if foot == swing_feet[0] else footholds[1]
-        for s, (swing, x0) in enumerate(swings):
-            if swing_feet[s] != foot:
-                continue
-            t0 = times.start_s(s)
-            if t0 > t:
-                ax, az = g.flat_ankle(hold.x_m, hold.height_m, hold.slope_rad)
-                pieces.append((ip.constant(t, t0, ax), ip.constant(t, t0, az),
-                               ip.constant(t, t0, hold.slope_rad)))
-            pieces.append((ip.shifted(swing.x, t0, x0), ip.shifted(swing.z, t0),
-                           ip.shifted(swing.pitch, t0)))
-            for a, b, pivot in swing.pivots:
-                pivots.append(FootTrack.pivot_row(t0 + a, t0 + b, pivot, x0))
-            t = t0 + swing.knots.window_end_s
-            hold = footholds[min(s + 2, len(footholds) - 1)]
-        if duration_s > t + 1e-12:
-            ax, az = g.flat_ankle(hold.x_m, hold.height_m, hold.slope_rad)
-            pieces.append((ip.constant(t, duration_s, ax), ip.constant(t, duration_s, az),
-                           ip.constant(t, duration_s, hold.slope_rad)))
-        tracks.append(FootTrack.from_pieces(pieces, pivots))
-    return tracks
-
-
-def _hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
-    """Hip x, z, pitch over the walk: start join, periodic steps, end join (SPEC 6)."""
-    t = StepTimes.of(params.timing)
-    # The ZMP hip needs a C2 hip z (its acceleration is in the ZMP); its x is replaced.
-    zmp = params.hip.mode == 'zmp' and not params.hip.optimize_offsets
-    method = 3 if zmp else params.walk.method
-    if zmp:   # only the hip z is used; offsets inside (0, D/2) keep the periodic x defined
-        half = 0.5 * params.step.length_m
-        params = params.with_overrides({
-            'walk.method': 3, 'hip.liftoff_offset_m': min(params.hip.liftoff_offset_m, 0.8 * half),
-            'hip.touchdown_offset_m': min(params.hip.touchdown_offset_m, 0.8 * half)})
-    per = periodic_hip(params, step_length_m)
-    anchor_t, anchor_x = t.period_s, footholds[1].x_m
-    t_a = t.period_s
-    # The last swing keeps the periodic hip through its toe-off, then the hip comes to rest.
-    t_b = t.start_s(num_swings - 1) + t.double_support_end_s
-    # Terrain: the hip rises with the support foot (zero on level ground).
-    base_t = [0.0] + [t.start_s(s) + t.single_support_middle_s
-                      for s in range(num_swings)] + [duration_s]
-    base_h = [0.5 * (footholds[0].height_m + footholds[1].height_m)] + \
-        [footholds[s + 1].height_m for s in range(num_swings)] + [footholds[-1].height_m]
-    if any(base_h):
-        baseline = ip.interpolate(base_t, base_h, 3 if method == 3 else 2, 'rest')
-    else:
-        baseline = ip.constant(0.0, duration_s, 0.0)
-    z_rest = params.hip.min_height_m
-    x_end = (_end_x(footholds, num_swings), 0.0, 0.0)
-    z_end = (z_rest, 0.0, 0.0)
-    b0 = [float(baseline(0.0, n)) for n in range(3)]
-    x0, z0 = hip_start
-    z0 = tuple(z0[n] - b0[n] for n in range(3))
-    if num_swings >= 2:
-        xa, za = per.state(t_a, anchor_t, anchor_x)
-        xb, zb = per.state(t_b, anchor_t, anchor_x)
-        x_pieces = [ip.join(0.0, x0, t_a, xa, method)]
-        z_pieces = [ip.join(0.0, z0, t_a, za, method)]
-        if t_b > t_a:
-            x_pieces.append(per.x(t_a, t_b, anchor_t, anchor_x))
-            z_pieces.append(per.z(t_a, t_b, anchor_t))
-        x_pieces.append(ip.join(t_b, xb, duration_s, x_end, method))
-        z_pieces.append(ip.join(t_b, zb, duration_s, z_end, method))
-        hip_x, hip_z = ip.concatenate(x_pieces), ip.concatenate(z_pieces)
-    else:
-        hip_x = ip.join(0.0, x0, duration_s, x_end, method)
-        hip_z = ip.join(0.0, z0, duration_s, z_end, method)
-    hip_z = ip.merge([hip_z, baseline])
-    hip_z = PPoly.construct_fast(hip_z.c.sum(axis=-1), hip_z.x, extrapolate=False)
-    return hip_x, hip_z, ip.constant(0.0, duration_s, 0.0)
-
-
-def _end_x(footholds, num_swings: int) -> float:
-    """Return the x of the feet's middle at the end: the last foothold's, side by side."""
-    if len(footholds) <= num_swings + 1:
-        return footholds[-1].x_m
-    return 0.5 * (footholds[-1].x_m + footholds[-2].x_m)   # every landing a foothold
 
 
 def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None = None,
@@ -367,11 +258,8 @@ def _start_feet_y(params, start, side) -> tuple:
     if start is None:
         feet = (side[0] + half, side[0] - half)
     else:
-        rear, front = (f.y_m for f in (start.rear, start.front))
-        rear_left = start.rear_foot == FEET[0]
-        sides = (half, -half) if rear_left else (-half, half)
-        rear, front = (sides[0] if rear is None else rear), (sides[1] if front is None else front)
-        feet = (rear, front) if rear_left else (front, rear)
+        rear, front = start.feet_y(params.leg.hip_width_m)
+        feet = (rear, front) if start.rear_foot == FEET[0] else (front, rear)
     return feet, (0.5 * (feet[0] + feet[1]) if side[1] is None else side[1])
 
 
@@ -398,7 +286,6 @@ def _build(params, request, start_x_m, side, start, initial_margin_m,
            steps_m) -> WalkPlan:
     """Assemble and check the walk of the steps ``steps_m`` (lengths, m)."""
     length = params.step.length_m
-    geometry = foot_geometry(params)
     if start is None:
         origin = float(start_x_m)
         front_x = origin
@@ -433,64 +320,8 @@ def _build(params, request, start_x_m, side, start, initial_margin_m,
         num_swings = len(swing_feet)
         landings = footholds[2:] if len(footholds) == num_swings + 2 else (
             footholds[2:] + [replace(footholds[-1], y_m=landings_y[-1])])
-    duration = StepTimes.of(params.timing).walk_duration_s(num_swings)
-    if params.hip.mode == 'zmp':
-        duration += STOP_SETTLE_S
-    swings, sinks, slips = [], [], []
-    for s in range(num_swings):
-        swing, (sink, slip) = plan_swing(params, ground, footholds, s, geometry)
-        swings.append(swing)
-        sinks.append(sink)
-        slips.append(slip)
-    tracks = _feet_tracks(params, footholds, swings, swing_feet, duration, start)
-    hip = _hip(params, footholds, num_swings, step, duration, hip_start)
-    lateral = None
-    if params.walk.lateral:
-        lead = LEAD_IN_S if start is None else 0.0
-        if lead:
-            tracks, hip = lead_in(tracks, hip, lead)
-            duration = round(duration + lead, TIME_DIGITS)   # as the delayed tracks' end
-        lateral = LateralTracks.of(params, footholds, swing_feet, landings, duration, lead)
-    report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
-    plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
-                    tracks=tracks, hip=hip, duration_s=duration, num_steps=n, ground=ground,
-                    check_report=report, initial_margin_m=initial_margin_m, lateral=lateral)
-    if params.walk.lateral:
-        plan = _lateral(plan, start, hip_start, footholds)
-    elif params.hip.mode == 'zmp' and not params.hip.optimize_offsets:
-        hip_x, = fit_hip(plan, hip_start[0], footholds[-1].x_m, shipped_body(),
-                         params.zmp.model == 'multibody')
-        plan = plan.with_hip_x(hip_x)
-    t_check = plan.check_times_s()
-    plan.max_reach_m = check_reach(plan, t_check, plan.positions(t_check))
-    samples = plan.sample(t_check, efforts=False)
-    bad = np.argwhere(~np.isfinite(samples.joint_position))
-    if len(bad):   # NaN joints: a guard (the reach check above refuses what no leg reaches)
-        k, j = bad[0]
-        raise PlanningError(f'step {step_at(plan, t_check[k])}: no {plan.joint_names[j]} '
-                            f'angle holds the planned foot pose at t = {t_check[k]:.3f} s '
-                            "(the leg's inverse kinematics has no answer there)")
-    if len(t_check) <= KEEP_CHECK_SAMPLES:   # for the figures (dropped once they are made)
-        plan._check_samples = samples
-    plan.feasibility = feasibility(plan, samples)
-    plan.infeasibility = plan.feasibility.reason
-    if plan.infeasibility is not None and not params.walk.allow_infeasible:
-        raise PlanningError(plan.infeasibility + ' (walk.allow_infeasible:=true plans it anyway)')
-    return plan
-
-
-def _lateral(plan, start, hip_start, footholds):
-    """Return the 3D walk of a planned sagittal one: its hip x and y fitted together."""
-    params = plan.params
-    rest = plan.lateral
-    y0 = (float(rest.hip_y(0.0)), 0.0, 0.0) if start is None or start.hip_y is None \
-        else start.hip_y
-    end_y = float(rest.feet_y[0](plan.duration_s) + rest.feet_y[1](plan.duration_s)) * 0.5
-    guess = ip.join(0.0, y0, plan.duration_s, (end_y, 0.0, 0.0), 3)
-    plan = plan.with_lateral(rest.with_hip_y(guess))
-    hip_x, hip_y = fit_hip(plan, hip_start[0], _end_x(footholds, plan.num_swings), shipped_body(),
-                           params.zmp.model == 'multibody', lateral=(y0, end_y))
-    return plan.with_hip_x(hip_x).with_lateral(rest.with_hip_y(hip_y))
+    return assemble(params, request, start, hip_start, ground, footholds, swing_feet, landings,
+                    n, step, initial_margin_m)
 
 
 def plan_from_request(request: dict) -> WalkPlan:
@@ -508,7 +339,8 @@ def plan_from_request(request: dict) -> WalkPlan:
         ``params`` (a flat mapping of the parameters), ``start_x_m``, ``goal_x_m`` and
         ``start`` (a :meth:`BoundaryState.to_mapping`, or None); a side walk's
         ``start_y_m`` and ``goal_y_m``; a turning walk's ``goal_yaw_rad``, a turned start's
-        ``start_yaw_rad``.
+        ``start_yaw_rad``; a velocity walk's ``strides`` (each step's command,
+        :func:`~.velocity.plan_velocity_walk`) instead of a goal.
 
     Returns
     -------
@@ -522,6 +354,13 @@ def plan_from_request(request: dict) -> WalkPlan:
     values.setdefault('timing.contact_overlap_s', 0.0)   # the schedule before the third release
     params = GaitParams.from_mapping(values)
     start = request.get('start')
+    if 'strides' in request:   # a velocity walk
+        return plan_velocity_walk(
+            params, [tuple(c) for c in request['strides']],
+            None if start is None else BoundaryState.from_mapping(start),
+            start_x_m=float(request.get('start_x_m', 0.0)),
+            start_y_m=float(request.get('start_y_m', 0.0)),
+            start_yaw_rad=float(request.get('start_yaw_rad', 0.0)))
     return plan_walk(params, start_x_m=float(request.get('start_x_m', 0.0)),
                      goal_x_m=request.get('goal_x_m'),
                      start=None if start is None else BoundaryState.from_mapping(start),

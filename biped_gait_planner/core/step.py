@@ -47,6 +47,16 @@ class Foothold:
     yaw_rad: float | None = None
 
 
+def in_plane(foothold: Foothold | None) -> bool:
+    """
+    Return whether ``foothold`` is a pose of a walk in the plane: it has a heading.
+
+    Such a foot touches flat (it turns, or steps along its heading, which the pivots along x
+    do not follow); a foothold of a walk along x has none (``yaw_rad`` None).
+    """
+    return foothold is not None and foothold.yaw_rad is not None
+
+
 def rolls(start: Foothold, end: Foothold,
           after: Foothold | None = None) -> Tuple[bool, bool]:
     """
@@ -54,12 +64,12 @@ def rolls(start: Foothold, end: Foothold,
 
     Facing +x, a step ahead or in place does both (in place by no angle: the contact model
     keeps the toe and heel edges); a step back neither: it lifts and lands its foot flat. A
-    turned foot touches flat (the pivots roll along x only); so does a foot landing where
-    the next swing (landing on ``after``) turns the other foot, so that the turn's first
-    double support has this foot's whole sole.
+    foot with a heading (:func:`in_plane`: turned, or a stride of a velocity walk) touches
+    flat; so does a foot landing where the next swing (landing on ``after``) has one, so
+    that a turn's first double support has this foot's whole sole.
     """
-    ahead = end.x_m - start.x_m >= 0.0 and not start.yaw_rad and not end.yaw_rad
-    return ahead, ahead and not (after is not None and after.yaw_rad)
+    ahead = end.x_m - start.x_m >= 0.0 and not in_plane(start) and not in_plane(end)
+    return ahead, ahead and not in_plane(after)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import PlanningError
 from .phases import StepTimes
-from .step import foot_geometry, Foothold, swing_knots, swing_trajectory
+from .step import foot_geometry, Foothold, in_plane, swing_knots, swing_trajectory
 
 #: The swing check, sampled every CHECK_INTERVAL_S, asks this much more than
 #: terrain.clearance_m, so that the sole keeps the clearance between the samples too.
@@ -293,8 +293,8 @@ def plan_swing(params, ground, footholds, s, geometry):
         shape = tuple(round(v, SWING_KEY_DIGITS) for v in (
             end.x_m - x0, start.height_m, start.slope_rad, end.height_m, end.slope_rad,
             apex_x - x0, apex_z))
-        # Whether the feet are turned decides whether the swing rolls them (step.rolls).
-        turned = tuple(bool(f is not None and f.yaw_rad) for f in (start, end, after))
+        # Whether the feet have headings decides whether the swing rolls them (step.rolls).
+        turned = tuple(in_plane(f) for f in (start, end, after))
         key = (params_key,) + shape + (turned if any(turned) else ())
         cached = SWINGS.get(key)
         if cached is None:

@@ -169,6 +169,8 @@ class WalkPlan:
         self._lazy_lock = threading.Lock()
         #: The walk's frame (:mod:`.frame`): its start heading; what it shows is turned by it.
         self.heading_rad = 0.0
+        #: A velocity walk's limits that cut its commands (names, :mod:`.strides`).
+        self.limited: tuple = ()
 
     def __getstate__(self):
         """Return the plan's state to pickle (a plan crosses from a planning process)."""
