@@ -64,6 +64,9 @@ class BoundaryState:
     front_flat_s: float | None = None
     #: The running walk's frame (:mod:`.frame`): the state is in it; the new walk is too.
     heading_rad: float = 0.0
+    #: Whether the front foot lands over its heel (False: flat, its whole sole down from the
+    #: boundary on; :func:`~.step.rolls`).
+    front_rolls: bool = True
 
     @property
     def front_tail_s(self) -> float:
@@ -96,7 +99,8 @@ class BoundaryState:
             'origin_x_m': float(self.origin_x_m), 'front_index': int(self.front_index),
         } | ({} if self.hip_y is None else {'hip_y': floats(self.hip_y)}) | (
             {} if self.front_flat_s is None else {'front_flat_s': float(self.front_flat_s)}) | (
-            {'heading_rad': float(self.heading_rad)} if self.heading_rad else {})
+            {'heading_rad': float(self.heading_rad)} if self.heading_rad else {}) | (
+            {} if self.front_rolls else {'front_rolls': False})
 
     @classmethod
     def from_mapping(cls, m: Mapping[str, Any]) -> 'BoundaryState':
@@ -111,4 +115,5 @@ class BoundaryState:
                    origin_x_m=float(m['origin_x_m']), front_index=int(m['front_index']),
                    hip_y=None if m.get('hip_y') is None else tuple(map(float, m['hip_y'])),
                    front_flat_s=None if m.get('front_flat_s') is None else float(
-                       m['front_flat_s']), heading_rad=float(m.get('heading_rad', 0.0)))
+                       m['front_flat_s']), heading_rad=float(m.get('heading_rad', 0.0)),
+                   front_rolls=bool(m.get('front_rolls', True)))

@@ -150,18 +150,18 @@ class Walk:
 
     method: int = _p(3, "the paper's interpolation method", '1, 2, 3', choices=METHODS)
     boundary: str = _p('rest', 'end conditions of method 3', choices=BOUNDARIES)
-    contact: str = _p('pivot', 'contact model: pivot (no slip) or knots (the paper)',
-                      choices=CONTACTS)
+    contact: str = _p('pivot', 'contact model: pivot (no slip) or knots', choices=CONTACTS)
     num_steps: int = _p(6, 'number of steps of a walk', low=1, high=MAX_STEPS)
     via_velocities: tuple = _p([0.0] * 8, 'method 1 via velocities: ankle x at T_d, T_m, T_c; '
                                'ankle z at T_d, T_m, T_c; pitch at T_d, T_c', 'v_xd ...',
                                'm/s, rad/s')
     plan_on_startup: bool = _p(True, 'the node plans walk.num_steps from x = 0 when it starts')
-    allow_infeasible: bool = _p(False, 'plan a walk the robot cannot execute (ZMP outside the '
-                                'support, a joint limit exceeded) with a warning instead of '
-                                'refusing it')
+    allow_infeasible: bool = _p(False, 'plan a walk the robot cannot execute (ZMP outside '
+                                'the support, a joint limit exceeded), warning, not refusing')
     lateral: bool = _p(True, 'plan in 3D: the hip sways (hip_y) to keep the lateral ZMP over '
                        'the feet, twelve joints (hip yaw and roll, ankle roll); false: sagittal')
+    cmd_vel_timeout_s: float = _p(0.5, '~/cmd_vel: no twist for this long stops the velocity '
+                                  'walk', unit='s', low=0.0)
 
 
 @dataclass(frozen=True)

@@ -53,7 +53,7 @@ def _steps_for(distance_m, step_length_m):
 def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None = None,
               start: BoundaryState | None = None, *, start_y_m: float = 0.0,
               goal_y_m: float | None = None, goal_yaw_rad: float = 0.0,
-              start_yaw_rad: float = 0.0) -> WalkPlan:
+              start_yaw_rad: float = 0.0, strides=None) -> WalkPlan:
     """
     Plan a walk that ends standing at rest with the hip at ``goal_x_m`` (and ``goal_y_m``).
 
@@ -81,6 +81,9 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
         ``heading_rad`` it is): the walk is planned facing +x in the frame turned by it
         (:mod:`.frame`) and shown turned back. With it, ``goal_x_m`` needs ``goal_y_m``.
         All positions and headings given are the world's.
+    strides : sequence of (vx, vy, wz), optional
+        A velocity walk instead of a goal: one stride per command, then the feet side by
+        side (:func:`~.velocity.plan_velocity_walk`; no goal argument may be given).
 
     Raises
     ------
@@ -90,6 +93,14 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
         When the terrain or the foot geometry makes a step impossible (names the step).
 
     """
+    if strides is not None:
+        goals = {'goal_x_m': goal_x_m, 'goal_y_m': goal_y_m, 'goal_yaw_rad': goal_yaw_rad}
+        for name, value in goals.items():
+            if value:
+                raise ParameterError(name, value, 'must not be given with strides (a velocity '
+                                     'walk has no goal)')
+        return plan_velocity_walk(params, strides, start, start_x_m=start_x_m,
+                                  start_y_m=start_y_m, start_yaw_rad=start_yaw_rad)
     given = {'start_x_m': start_x_m, 'goal_x_m': goal_x_m, 'start_y_m': start_y_m,
              'goal_y_m': goal_y_m, 'goal_yaw_rad': goal_yaw_rad, 'start_yaw_rad': start_yaw_rad}
     for name, value in given.items():
@@ -354,20 +365,15 @@ def plan_from_request(request: dict) -> WalkPlan:
     values.setdefault('timing.contact_overlap_s', 0.0)   # the schedule before the third release
     params = GaitParams.from_mapping(values)
     start = request.get('start')
-    if 'strides' in request:   # a velocity walk
-        return plan_velocity_walk(
-            params, [tuple(c) for c in request['strides']],
-            None if start is None else BoundaryState.from_mapping(start),
-            start_x_m=float(request.get('start_x_m', 0.0)),
-            start_y_m=float(request.get('start_y_m', 0.0)),
-            start_yaw_rad=float(request.get('start_yaw_rad', 0.0)))
+    strides = request.get('strides')
     return plan_walk(params, start_x_m=float(request.get('start_x_m', 0.0)),
                      goal_x_m=request.get('goal_x_m'),
                      start=None if start is None else BoundaryState.from_mapping(start),
                      start_y_m=float(request.get('start_y_m', 0.0)),
                      goal_y_m=request.get('goal_y_m'),
                      goal_yaw_rad=float(request.get('goal_yaw_rad', 0.0)),
-                     start_yaw_rad=float(request.get('start_yaw_rad', 0.0)))
+                     start_yaw_rad=float(request.get('start_yaw_rad', 0.0)),
+                     strides=None if strides is None else [tuple(c) for c in strides])
 
 
 @dataclass(frozen=True)

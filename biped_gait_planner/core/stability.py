@@ -105,7 +105,8 @@ def contact_points(plan, t_s, position):
             rolling = np.array([foot_rolls(plan, s) for s in own]).reshape(-1, 2)
             toe_off &= rolling[np.maximum(idx, 0), 0] | (idx < 0)
             strike &= rolling[np.maximum(idx, 0), 1] | (idx < 0)
-        if start is not None and ('left', 'right')[foot] != start['rear_foot']:
+        if start is not None and ('left', 'right')[foot] != start['rear_foot'] and \
+                start.get('front_rolls', True):   # (a flat landing is down whole)
             tail = float(start.get('front_flat_s') or start['front_x']['x'][-1])
             strike |= (idx < 0) & (t <= tail)
         for i in range(2):

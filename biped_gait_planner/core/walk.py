@@ -26,6 +26,7 @@ from .legs3d import JOINT_NAMES_3D
 from .params import GaitParams
 from .phases import StepTimes
 from .stability import contact_intervals, contact_points, Stability, stability, support, zmp_x
+from .step import rolls
 
 CARTESIAN_CHANNELS = ('left_ankle_x', 'left_ankle_z', 'left_foot_pitch', 'right_ankle_x',
                       'right_ankle_z', 'right_foot_pitch', 'hip_x', 'hip_z', 'hip_pitch')
@@ -440,7 +441,9 @@ class WalkPlan:
         pivot = None
         rows = track.pivots
         hit = np.nonzero((rows[:, 0] <= t_b + 1e-12) & (rows[:, 1] >= t_b + flat - 1e-12))[0]
-        if len(hit):
+        holds = self.footholds
+        heel = rolls(holds[s - 1], holds[s + 1], holds[s + 2] if s + 2 < len(holds) else None)[1]
+        if len(hit) and heel:
             r = rows[hit[0]]
             pivot = Pivot(r[2], r[3], r[2] + r[4], r[3] + r[5], r[6])
         state = self.sample_cartesian(np.array([t_b]), local=True)
@@ -452,7 +455,8 @@ class WalkPlan:
             hip_x=hip_x, hip_z=hip_z, front_x=cut(track.x), front_z=cut(track.z),
             front_pitch=cut(track.pitch), front_pivot=pivot, origin_x_m=self.ground.origin_x_m,
             front_index=self._foothold_index(s + 1), hip_y=hip_y,
-            front_flat_s=flat if phases.heel_off_s else None, heading_rad=self.heading_rad)
+            front_flat_s=flat if phases.heel_off_s else None, heading_rad=self.heading_rad,
+            front_rolls=heel)
 
     def with_hip_x(self, hip_x: PPoly) -> 'WalkPlan':
         """

@@ -5,8 +5,8 @@ The node only wires and converts: planning is the core's (:func:`plan_walk`), th
 machine the session's (:class:`WalkSession`), the bags :class:`Recording`'s. Threads, and what
 each runs:
 
-- the executor threads (``MultiThreadedExecutor``): the services, the parameter callbacks, the 1 Hz
-  diagnostics timer and the TF timer;
+- the executor threads (``MultiThreadedExecutor``): the services, the parameter callbacks,
+  ``~/cmd_vel`` and its driver's timer (:class:`CmdVelInput`), the diagnostics and TF timers;
 - the streaming thread (:class:`Streamer`): :meth:`GaitPlannerNode._prepare` packs a sample
   before its absolute deadline, :meth:`GaitPlannerNode._send` publishes it at the deadline and
   records the same bytes (non-blocking); at a takeover it calls :meth:`WalkSession.on_switch`;
@@ -15,8 +15,8 @@ each runs:
 - the finisher (:class:`Finisher`), after the ~/plan answer is sent: the plan topics
   (:class:`PlanTopics`), opening the bags, the continuity figures and deferred log lines;
 - the closer (:class:`Recording`): a walk's bag closes off the stream's path, ``record.tail_s``
-  after the walk reaches its final pose, or when it is replaced or stopped;
-- each bag's writer thread (:class:`BagRecorder`).
+  after the walk reaches its final pose, or when it is replaced or stopped; each bag's writer
+  thread (:class:`BagRecorder`).
 """
 
 import functools
@@ -39,6 +39,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from . import diagnostics, process
+from .cmd_vel import CmdVelInput
 from .command_line import help_text, init_error_text, params_file_error, wants_help
 from .convert import path_msg, status_msg
 from .parameters import (checked_update, coerce_updates, declare_all, node_values,
@@ -97,18 +98,16 @@ class GaitPlannerNode(RefusalLoggingNode):
 
         self._topics = {}  # name -> (topic, type, QosSpec): what is published and recorded
         publisher = self._publisher
-        self._pub_setpoints = publisher('setpoints', JointState, SETPOINT_DEPTH)
-        self._pub_joints = publisher('joint_setpoints', JointState, SETPOINT_DEPTH)
-        self._pub_odom = publisher('odom', Odometry, SETPOINT_DEPTH)
+        self._pub_setpoints, self._pub_joints, self._pub_odom = (
+            publisher(n, t, SETPOINT_DEPTH) for n, t in (
+                ('setpoints', JointState), ('joint_setpoints', JointState), ('odom', Odometry)))
         self._pub_paths = {name: publisher(name, Path, 1, transient=True)
                            for name in ('hip_path', 'left_ankle_path', 'right_ankle_path')}
         self._pub_trajectory = publisher('trajectory', JointTrajectory, 1, transient=True)
-        self._pub_diagnostics = publisher('diagnostics', DiagnosticArray, 10,
-                                          topic='/diagnostics')
+        self._pub_diagnostics = publisher('diagnostics', DiagnosticArray, 10, topic='/diagnostics')
         # Read by the streaming thread for every sample: looked up once here.
-        self._setpoints_topic = self._pub_setpoints.topic_name
-        self._joints_topic = self._pub_joints.topic_name
-        self._odom_topic = self._pub_odom.topic_name
+        self._setpoints_topic, self._joints_topic, self._odom_topic = (
+            p.topic_name for p in (self._pub_setpoints, self._pub_joints, self._pub_odom))
 
         logger = self.get_logger()
         self._gate = AnswerGate()
@@ -128,6 +127,7 @@ class GaitPlannerNode(RefusalLoggingNode):
         self._plan_topics = PlanTopics(dict(self._pub_paths, trajectory=self._pub_trajectory),
                                        self._topics, self._finisher, self._session, logger,
                                        compute=self._planner.run)
+        self._cmd_vel = CmdVelInput(self, self._session, lambda: self._params)
         self._streamer.start()
         self._streamer.shield()  # the other threads cannot hold the GIL while preempted
         self._destroyed = False
@@ -142,8 +142,8 @@ class GaitPlannerNode(RefusalLoggingNode):
                                            callback_group=ReentrantCallbackGroup())
         self._release_after_send(plan_service)
         triggers = ReentrantCallbackGroup()
-        self.create_service(Trigger, '~/start', self._on_start, callback_group=triggers)
-        self.create_service(Trigger, '~/stop', self._on_stop, callback_group=triggers)
+        for name, callback in (('~/start', self._on_start), ('~/stop', self._on_stop)):
+            self.create_service(Trigger, name, callback, callback_group=triggers)
         self.create_timer(1.0, self._publish_diagnostics)
         start_pelvis_tf(self, self._streamer)
 
@@ -264,8 +264,8 @@ class GaitPlannerNode(RefusalLoggingNode):
                 self._gate.begins()
                 seg = session.plan(asked.start_x_m, asked.goal_x_m, params,
                                    autostart=params.stream.autostart,
-                                   max_steps=self._max_request_steps,
-                                   side=asked.side)
+                                   max_steps=self._max_request_steps, side=asked.side)
+                self._cmd_vel.driver.on_plan()   # it replaces a velocity walk
         except PLAN_ERRORS as exc:
             refusal = f'~/plan ({request_text(request)}) rejected: {plan_error_text(exc)}'
             if isinstance(exc, BusyError):
@@ -296,10 +296,11 @@ class GaitPlannerNode(RefusalLoggingNode):
         return self._trigger(response, self._session.start, PLAN_WAIT_S)
 
     def _on_stop(self, request, response):
-        """Run on an executor thread: ~/stop."""
+        """Run on an executor thread: ~/stop (it ends a velocity walk too)."""
+        self._cmd_vel.driver.on_plan()
         return self._trigger(response, self._session.stop, STOP_WAIT_S)
 
-    # ------------------------------------------------------------------ diagnostics and TF
+    # ------------------------------------------------------------------ diagnostics, TF and shutdown
     def diagnostics(self) -> dict:
         """Return the node's state as a flat dict (also published on /diagnostics)."""
         with self._counts_lock:
@@ -332,7 +333,6 @@ class GaitPlannerNode(RefusalLoggingNode):
             self._last_trim = now
             process.trim_heap()
 
-    # ------------------------------------------------------------------ shutdown
     def stop_streaming(self):
         """Stop the streaming thread after the sample it is publishing (idempotent)."""
         self._streamer.shutdown()

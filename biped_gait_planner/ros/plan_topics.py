@@ -126,6 +126,8 @@ class PlanTopics:
                 f'walk {seg.info.walk} ({seg.info.kind}): {plan.num_steps} steps, '
                 f'{plan.duration_s:.3f} s from x = {seg.info.start_x_m:.4g} to '
                 f'{plan.goal_x_m:.4g} m, '
+                + ('' if seg.info.strides is None else 'velocity walk: (vx, vy, wz) = '
+                   f'{_command_text(seg.info.strides)}, ')
                 + ('' if seg.info.goal_y_m is None else f'y = {seg.info.goal_y_m:.4g} m, ')
                 + (f'yaw = {seg.info.goal_yaw_rad:.4g} rad, ' if seg.info.goal_yaw_rad else '')
                 + f'ZMP margin {plan.min_margin_m * 1e3:.1f} mm '
@@ -133,6 +135,11 @@ class PlanTopics:
                 f'{st.double_support_margin_m * 1e3:.1f} mm), first sample at '
                 f'{_clock_text(start_ns)} (stamp {start_ns}) at {seg.rate_hz:g} Hz (plan topics '
                 f'done {time.monotonic() - t0:.3f} s later)')
+
+
+def _command_text(strides):
+    """Return a velocity walk's first command, ``(0.15, 0, 0.3)`` (``stop`` when none)."""
+    return 'stop' if not strides else '(' + ', '.join(f'{v:.4g}' for v in strides[0]) + ')'
 
 
 def _clock_text(stamp_ns):

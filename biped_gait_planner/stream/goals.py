@@ -23,7 +23,7 @@ def sideways(start_y, goal_y) -> bool:
 
 
 def plan_arguments(start, goal_x, goal_y, yaw, params, max_steps=None,
-                   takeover=False) -> tuple:
+                   takeover=False, strides=None) -> tuple:
     """
     Return the goal x to plan (:func:`check_goal`) and the planner's y and yaw arguments.
 
@@ -32,8 +32,13 @@ def plan_arguments(start, goal_x, goal_y, yaw, params, max_steps=None,
     frame); ``goal_y`` None keeps the start's y; ``yaw`` the goal heading. A walk along x gets
     no y or yaw arguments (its requests as before); one that starts turned always gets its
     goal's y and yaw. ``takeover``: the start's y and heading are the boundary's, not passed.
+    ``strides``: a velocity walk's commands (:func:`~..core.velocity.plan_velocity_walk`),
+    which has no goal: the goal x is None and only the start pose is passed.
     """
     start_x, start_y, heading = start
+    if strides is not None:
+        pose = {} if takeover else {'start_y_m': start_y, 'start_yaw_rad': heading}
+        return None, {'strides': list(strides)} | {k: float(v) for k, v in pose.items() if v}
     turns = abs(math.remainder(yaw - heading, 2.0 * math.pi)) > 1e-9
     goal_x = check_goal(start_x, goal_x, params, max_steps, sideways(start_y, goal_y) or turns)
     kwargs = {} if takeover or abs(start_y) <= 1e-9 else {'start_y_m': start_y}

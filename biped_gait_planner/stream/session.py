@@ -121,6 +121,7 @@ class WalkInfo:
     discarded: str = None     # why it was never streamed
     goal_y_m: float = None    # a 3D walk's goal y when it side-steps (None: it keeps its y)
     goal_yaw_rad: float = 0.0   # the heading a 3D walk turns to at its goal
+    strides: list = None      # a velocity walk's commands (vx, vy, wz) a step (None: a goal)
 
 
 class WalkSession:
@@ -287,13 +288,14 @@ class WalkSession:
 
     # -- planning (under the lock) ---------------------------------------------------------
     def plan(self, request_start_x, goal_x, params, autostart=True, max_steps=None,
-             side=(None, None, 0.0, 0.0)):
+             side=(None, None, 0.0, 0.0), strides=None):
         """
         Run on a service thread: plan a walk from the streamed state, stream or hold it.
 
         ``side``: the request's start y (None: empty), goal y (None: the walk keeps its y),
         goal yaw (the heading a 3D walk turns to at its goal) and start yaw (read from rest
-        only: else the robot's own heading is the start's). Returns the new Segment.
+        only: else the robot's own heading is the start's). ``strides``: a velocity walk's
+        commands instead of a goal (:mod:`.velocity`). Returns the new Segment.
         Raises RequestError, ParameterError or PlanningError and then changes nothing.
         """
         with self.lock:
@@ -305,13 +307,14 @@ class WalkSession:
                 seg = self._plan_from(base, next_k, running, request_start_x, goal_x, params,
                                       autostart, LEAD_S * (2 ** attempt) + 2.0 * self._last_plan_s,
                                       max_steps, replaces=pending if autostart else None,
-                                      side=side)
+                                      side=side, strides=strides)
                 if seg is not None:
                     return seg
             raise PlanningError('the takeover boundary passed while planning (4 attempts)')
 
     def _plan_from(self, base, next_k, running, request_start_x, goal_x, params, autostart,
-                   lead_s, max_steps, replaces=None, side=(None, None, 0.0, 0.0)):
+                   lead_s, max_steps, replaces=None, side=(None, None, 0.0, 0.0),
+                   strides=None):
         """Plan from ``base`` (None: from rest), then stream, schedule or hold the walk."""
         t0 = time.monotonic()
         offset_ns, continuity_of = None, None
@@ -320,7 +323,8 @@ class WalkSession:
         if base is None:
             start_x = 0.0 if request_start_x is None else request_start_x
             start = (start_x, side[0] or 0.0, side[3]) if lateral else (start_x, 0.0, 0.0)
-            goal_x, side_kw = plan_arguments(start, goal_x, goal_y, yaw, params, max_steps)
+            goal_x, side_kw = plan_arguments(start, goal_x, goal_y, yaw, params, max_steps,
+                                             strides=strides)
             plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
             kind = 'fresh'
         else:
@@ -344,14 +348,15 @@ class WalkSession:
                     'channels and joints differ); the new walk starts from the standing pose')
                 boundary = None
             if boundary is not None:
-                check_facing(boundary)
+                if strides is None:   # (a velocity walk takes over any heading)
+                    check_facing(boundary)
                 start_x, middle = takeover_start(boundary)
                 kind = 'takeover'
                 self._log_start_mismatch(request_start_x, start_x,
                                          f'walking (takeover at t = {boundary.time_s:.3f} s)')
                 goal_x, side_kw = plan_arguments((start_x, middle, boundary.heading_rad),
                                                  goal_x, goal_y, yaw, params, max_steps,
-                                                 takeover=True)
+                                                 takeover=True, strides=strides)
                 try:
                     plan = self._plan_walk(params, start=boundary, goal_x_m=goal_x, **side_kw)
                 except PlanningError as exc:
@@ -371,7 +376,8 @@ class WalkSession:
                 start_x = start[0]
                 kind = 'standing'
                 self._log_start_mismatch(request_start_x, start_x, 'standing')
-                goal_x, side_kw = plan_arguments(start, goal_x, goal_y, yaw, params, max_steps)
+                goal_x, side_kw = plan_arguments(start, goal_x, goal_y, yaw, params, max_steps,
+                                                 strides=strides)
                 plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
                 if running:
                     end_offset = max(int(round(base.plan.duration_s * 1e9)),
@@ -397,7 +403,8 @@ class WalkSession:
                             frame_id=params.stream.frame_id, record=params.record.enabled,
                             params=params, offset_ns=offset_ns, continuity_of=continuity_of,
                             goal_y_m=side_kw.get('goal_y_m'),
-                            goal_yaw_rad=side_kw.get('goal_yaw_rad', 0.0))
+                            goal_yaw_rad=side_kw.get('goal_yaw_rad', 0.0),
+                            strides=side_kw.get('strides'))
         self._last_plan_s = time.monotonic() - t0
         if not autostart:
             self._queued = seg

@@ -1,0 +1,249 @@
+"""
+``~/cmd_vel`` of the node, as its own process, driven over DDS from this process.
+
+One node (3D walk, 250 Hz, odom at 125 Hz, bags in a temporary folder); the tests run in file
+order. A publisher here plays the velocity walk a navigation stack would send: vx 0.15 m/s
+with wz 0.3 rad/s for 10 s, then vy 0.05 m/s for 4 s, then zero. What is received must be one
+stream without a gap across every step's takeover, each step's plan the core's velocity walk
+of the command in force, odometry equal to the streamed hip at every odom sample, the walk
+ending at rest with the feet side by side, and one WARN naming the limit that cut vy. No
+twist for ``walk.cmd_vel_timeout_s`` stops the walk; a twist that is not finite is ignored
+(at most one WARN a second); a ``~/plan`` replaces a velocity walk and a twist a planned one.
+"""
+
+import math
+import threading
+import time
+
+from biped_gait_planner.bag.reader import BagReader
+from biped_gait_planner.bag.verify import KEY_REQUEST, verify_bag
+from biped_gait_planner.core.params import GaitParams
+from geometry_msgs.msg import Twist
+from harness.node import Client, stamp_ns, start_node, stop_node, wait_for
+from nav_msgs.msg import Odometry
+from nav_msgs.srv import GetPlan
+import numpy as np
+import pytest
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+import yaml
+
+NODE = '/gait_planner'
+SETPOINTS, ODOM, CMD_VEL = f'{NODE}/setpoints', f'{NODE}/odom', f'{NODE}/cmd_vel'
+RATE_HZ, ODOM_RATE_HZ = 250.0, 125.0
+PERIOD_NS = int(round(1e9 / RATE_HZ))
+PARAMS = GaitParams()
+EXACT = 1e-9
+
+
+class Pilot:
+    """Publish twists at a rate from a thread of this process (a teleop or nav stack)."""
+
+    def __init__(self, client, rate_hz=20.0):
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE)
+        self._pub = client.node.create_publisher(Twist, CMD_VEL, qos)
+        self._period = 1.0 / rate_hz
+        self.command = None   # (vx, vy, wz) or None: nothing published
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop:
+            command = self.command
+            if command is not None:
+                msg = Twist()
+                msg.linear.x, msg.linear.y, msg.angular.z = (float(v) for v in command)
+                self._pub.publish(msg)
+            time.sleep(self._period)
+
+    def close(self):
+        self._stop = True
+        self._thread.join(5.0)
+
+
+def _standing(samples, names, count=40):
+    """Return whether the last ``count`` samples have every velocity zero."""
+    return len(samples) >= count and all(
+        max(abs(v) for v in m.velocity) < 1e-9 for m in samples[-count:])
+
+
+@pytest.fixture(scope='module')
+def node(ros_env_module, tmp_path_factory):
+    """Start the node (no walk on start-up); yield the client, its boxes and the log."""
+    bags = tmp_path_factory.mktemp('bags')
+    log = tmp_path_factory.mktemp('node_log') / 'node.log'
+    proc = start_node(ros_env_module, {
+        'walk.lateral': True, 'stream.rate_hz': RATE_HZ, 'stream.odom_rate_hz': ODOM_RATE_HZ,
+        'walk.plan_on_startup': False, 'record.tail_s': 0.3, 'record.directory': str(bags)},
+        log)
+    client = Client(ros_env_module, 'cmd_vel_client')
+    pilot = Pilot(client)
+    try:
+        cart = client.subscribe(JointState, SETPOINTS, 20000)
+        odom = client.subscribe(Odometry, ODOM, 20000)
+        if not client.wait_for_publishers((SETPOINTS, ODOM)):
+            pytest.fail('node did not start: ' + log.read_text()[-3000:])
+        assert wait_for(lambda: client.node.count_subscribers(CMD_VEL) > 0, 30.0)
+        yield {'client': client, 'pilot': pilot, 'cart': cart, 'odom': odom, 'log': log,
+               'bags': bags}
+    finally:
+        pilot.close()
+        stop_node(proc, client)
+
+
+def _play(node, schedule):
+    """Publish each (seconds, command) of ``schedule`` in turn; then publish nothing."""
+    for seconds, command in schedule:
+        node['pilot'].command = command
+        time.sleep(seconds)
+    node['pilot'].command = None
+
+
+def _walk_received(node, since_ns):
+    """Wait until the robot stands; return the setpoints and odom from ``since_ns`` on."""
+    cart, log = node['cart'], node['log']
+    assert wait_for(lambda: _standing(cart, None) and stamp_ns(cart[-1]) > since_ns, 60.0,
+                    step=0.2), log.read_text()[-3000:]
+    with node['client'].lock:
+        cart_got, odom_got = list(cart), list(node['odom'])
+    odom_got = [m for m in odom_got if stamp_ns(m) >= since_ns]
+    return [m for m in cart_got if stamp_ns(m) >= since_ns], odom_got
+
+
+def test_a_velocity_walk_turns_side_steps_and_stops_at_rest(node):
+    log = node['log']
+    before = time.time_ns()
+    _play(node, [(10.0, (0.15, 0.0, 0.3)), (4.0, (0.0, 0.05, 0.0)), (1.5, (0.0, 0.0, 0.0))])
+    cart, odom = _walk_received(node, before)
+    names = list(cart[0].name)
+    col = {n: names.index(n) for n in names}
+    pos = np.array([m.position for m in cart])
+    vel = np.array([m.velocity for m in cart])
+    stamps = np.array([stamp_ns(m) for m in cart])
+    # One stream: every sample, on the grid, through every step's takeover.
+    moving = np.nonzero(np.abs(vel).max(axis=1) > 1e-9)[0]
+    first, last = moving[0], moving[-1]
+    assert set(np.diff(stamps[first:last + 2]).tolist()) == {PERIOD_NS}
+    takeovers = log.read_text().count('(takeover)')
+    assert takeovers >= 10, log.read_text()[-3000:]
+    # Continuous: no sample moves a channel more than its speed allows between two samples.
+    step = np.abs(np.diff(pos[first:last + 2], axis=0)).max()
+    assert step < 0.01
+    # It turned and walked: about 10 s at 0.3 rad/s (less where the soles' gap cut a turn).
+    yaw = pos[-1, col['hip_yaw']]
+    assert 2.0 < yaw < 3.1
+    travelled = math.hypot(pos[-1, col['hip_x']] - pos[first, col['hip_x']],
+                           pos[-1, col['hip_y']] - pos[first, col['hip_y']])
+    assert travelled > 0.5
+    # At rest, the feet side by side across the pelvis heading, hip_width apart.
+    end = pos[-1]
+    assert end[col['left_foot_yaw']] == pytest.approx(end[col['right_foot_yaw']], abs=1e-9)
+    dx = end[col['left_ankle_x']] - end[col['right_ankle_x']]
+    dy = end[col['left_ankle_y']] - end[col['right_ankle_y']]
+    assert math.hypot(dx, dy) == pytest.approx(PARAMS.leg.hip_width_m, abs=1e-6)
+    assert math.remainder(math.atan2(dy, dx) - yaw - math.pi / 2, 2 * math.pi) == \
+        pytest.approx(0.0, abs=1e-6)
+    # Odometry is the streamed hip at every odom sample.
+    by_stamp = {stamp_ns(m): m for m in cart}
+    checked = 0
+    for msg in odom:
+        sample = by_stamp.get(stamp_ns(msg))
+        if sample is None:
+            continue
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        assert (p.x, p.y, p.z) == pytest.approx(
+            tuple(sample.position[col[f'hip_{a}']] for a in 'xyz'), abs=EXACT)
+        heading = 2.0 * math.atan2(q.z, q.w) if abs(q.x) < 1e-12 else None
+        assert heading is not None
+        assert math.remainder(heading - sample.position[col['hip_yaw']], 2 * math.pi) == \
+            pytest.approx(0.0, abs=1e-6)
+        checked += 1
+    assert checked > 0.9 * ODOM_RATE_HZ * 14.0
+    # One WARN names the limit that cut vy 0.05 m/s (2 x 0.05 x 0.9 > step.max_side_m).
+    text = log.read_text()
+    warns = [line for line in text.splitlines() if 'limited to the step limits' in line]
+    assert any('step.max_side_m' in line and '0.05' in line for line in warns), text[-3000:]
+    assert len([w for w in warns if 'step.max_side_m' in w]) == 1
+
+
+def test_each_bag_of_the_velocity_walk_verifies(node):
+    bags = node['bags']
+    assert wait_for(lambda: all((p / 'metadata.yaml').exists() for p in bags.iterdir()),
+                    60.0, step=0.2)
+    folders = sorted(bags.iterdir())
+    assert len(folders) >= 10
+    velocity = 0
+    for folder in folders:
+        report = verify_bag(folder)
+        assert report.ok and report.samples_compared > 0, report
+        with BagReader(folder) as bag:
+            velocity += 'strides' in yaml.safe_load(bag.custom_data[KEY_REQUEST])
+    assert velocity >= 10
+
+
+def test_no_twist_for_the_timeout_stops_the_walk(node):
+    before = time.time_ns()
+    _play(node, [(2.5, (0.2, 0.0, 0.0))])
+    stopped_at = time.time_ns()
+    cart, _ = _walk_received(node, before)
+    pos = np.array([m.position for m in cart])
+    names = list(cart[0].name)
+    assert pos[-1, names.index('hip_x')] - pos[0, names.index('hip_x')] != pytest.approx(0.0)
+    # It stands within the timeout, the swing under way, the stop step and the hip's settling.
+    still = [stamp_ns(m) for m in cart if max(abs(v) for v in m.velocity) > 1e-9]
+    assert (still[-1] - stopped_at) * 1e-9 < PARAMS.walk.cmd_vel_timeout_s + 3 * 0.9 + 0.6 + 0.5
+
+
+def test_a_twist_that_is_not_finite_is_ignored_with_at_most_a_warn_a_second(node):
+    log = node['log']
+    warned_before = log.read_text().count('not finite')
+    count = len(node['cart'])
+    _play(node, [(2.5, (math.nan, 0.0, 0.0)), (0.5, (0.1, math.inf, 0.0))])
+    time.sleep(1.0)
+    warned = log.read_text().count('not finite') - warned_before
+    assert 1 <= warned <= 4
+    recent = list(node['cart'])[count:]
+    assert recent and all(max(abs(v) for v in m.velocity) < 1e-9 for m in recent)
+
+
+def _plan(client, goal_x, goal_y, goal_yaw):
+    req = GetPlan.Request()
+    req.start.header.frame_id = req.goal.header.frame_id = 'odom'
+    req.goal.pose.position.x, req.goal.pose.position.y = goal_x, goal_y
+    req.start.pose.orientation.w = 1.0
+    req.goal.pose.orientation.z = math.sin(0.5 * goal_yaw)
+    req.goal.pose.orientation.w = math.cos(0.5 * goal_yaw)
+    return client.call(GetPlan, f'{NODE}/plan', req).plan
+
+
+def test_a_plan_replaces_a_velocity_walk_and_a_twist_a_planned_walk(node):
+    client, cart, log = node['client'], node['cart'], node['log']
+    cart_now = list(cart)
+    names = list(cart_now[0].name)
+    x0, y0, yaw0 = (cart_now[-1].position[names.index(n)] for n in ('hip_x', 'hip_y', 'hip_yaw'))
+    before = time.time_ns()
+    node['pilot'].command = (0.15, 0.0, 0.0)   # straight ahead along its heading
+    time.sleep(2.0)
+    # The goal 1.5 m ahead of where it stood, along its heading.
+    gx, gy = x0 + 1.5 * math.cos(yaw0), y0 + 1.5 * math.sin(yaw0)
+    path = _plan(client, gx, gy, yaw0)
+    node['pilot'].command = None
+    assert path.poses, log.read_text()[-3000:]
+    got, _ = _walk_received(node, before)
+    end = got[-1].position
+    assert (end[names.index('hip_x')], end[names.index('hip_y')]) == pytest.approx(
+        (gx, gy), abs=1e-6), log.read_text()[-3000:]
+    assert end[names.index('hip_yaw')] == pytest.approx(yaw0, abs=1e-6)
+    # A twist takes over a planned walk at its next step boundary, and stops it short.
+    far = (gx + 1.5 * math.cos(yaw0), gy + 1.5 * math.sin(yaw0))
+    assert _plan(client, *far, yaw0).poses
+    velocity = log.read_text().count('velocity walk')
+    before = time.time_ns()
+    _play(node, [(1.0, (0.0, 0.0, 0.0))])
+    got, _ = _walk_received(node, before)
+    assert log.read_text().count('velocity walk') == velocity + 1   # one stop step
+    end = got[-1].position
+    assert math.hypot(end[names.index('hip_x')] - far[0],
+                      end[names.index('hip_y')] - far[1]) > 0.5
