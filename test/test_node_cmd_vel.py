@@ -71,7 +71,7 @@ def _standing(samples, names, count=40):
 
 @pytest.fixture(scope='module')
 def node(ros_env_module, tmp_path_factory):
-    """Start the node (no walk on start-up); yield the client, its boxes and the log."""
+    """Yield the started node's client, the pilot, what it receives and its log."""
     bags = tmp_path_factory.mktemp('bags')
     log = tmp_path_factory.mktemp('node_log') / 'node.log'
     proc = start_node(ros_env_module, {

@@ -20,6 +20,7 @@ from ..core.errors import ParameterError, PlanningError
 from ..core.params import load_params, NODE_NAME
 from ..core.planner import optimize_offsets, plan_walk
 from ..core.step import plan_step
+from ..core.velocity import commands_at_steps
 
 STEP_CHANNELS = ('ankle_x', 'ankle_z', 'ankle_pitch', 'hip_x', 'hip_z', 'hip_pitch')
 MAX_RATE_HZ = 100000.0
@@ -85,9 +86,30 @@ def _plan(args):
                                  'the planar robot walks along x only)')
     start = args.start or (0.0, 0.0, 0.0)
     goal = args.goal
+    if getattr(args, 'cmd_vel', None) is not None:
+        if goal is not None:
+            raise ParameterError('--cmd-vel', args.cmd_vel, 'takes no --goal (a velocity walk '
+                                 'goes where its commands take it)')
+        return plan_walk(params, start_x_m=start[0], start_y_m=start[1], start_yaw_rad=start[2],
+                         strides=commands_at_steps(_schedule(args.cmd_vel), params))
     return plan_walk(params, start_x_m=start[0], goal_x_m=None if goal is None else goal[0],
                      start_y_m=start[1], goal_y_m=None if goal is None else goal[1],
                      goal_yaw_rad=0.0 if goal is None else goal[2], start_yaw_rad=start[2])
+
+
+def _schedule(text: str) -> list:
+    """Return the commands of ``--cmd-vel "T VX VY WZ; ..."`` as (t, vx, vy, wz) tuples."""
+    out = []
+    for part in filter(None, (p.strip() for p in text.split(';'))):
+        try:
+            values = tuple(float(v) for v in part.split())
+        except ValueError:
+            values = ()
+        if len(values) != 4:
+            raise ParameterError('--cmd-vel', part, 'each command is "T VX VY WZ" (s, m/s, '
+                                 'm/s, rad/s), commands separated by ";"')
+        out.append(values)
+    return out
 
 
 def _mm(value_m):
@@ -347,6 +369,9 @@ def build_parser() -> argparse.ArgumentParser:
                           'steps ahead)')):
         poses.add_argument(option, type=float, nargs=3, default=None,
                            metavar=('X', 'Y', 'YAW'), help=f'{what}: m, m, rad')
+    poses.add_argument('--cmd-vel', metavar='"T VX VY WZ; ..."', default=None,
+                       help='a velocity walk instead of a goal: each command (m/s, m/s, '
+                       'rad/s) holds from time T (s) to the next; the last must be 0 0 0')
     common = _Parser(add_help=False, parents=[plan_options])
     common.add_argument('--rate', type=float, default=1000.0, metavar='HZ',
                         help='CSV sampling rate (default 1000, at most 100000)')

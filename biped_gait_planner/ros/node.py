@@ -300,7 +300,7 @@ class GaitPlannerNode(RefusalLoggingNode):
         self._cmd_vel.driver.on_plan()
         return self._trigger(response, self._session.stop, STOP_WAIT_S)
 
-    # ------------------------------------------------------------------ diagnostics, TF and shutdown
+    # ---------------------------------------------------------- diagnostics, TF and shutdown
     def diagnostics(self) -> dict:
         """Return the node's state as a flat dict (also published on /diagnostics)."""
         with self._counts_lock:

@@ -23,7 +23,7 @@ import math
 import threading
 import time
 
-from .session import PLAN_ERRORS, plan_error_text
+from .session import plan_error_text, PLAN_ERRORS
 
 #: Strides of the latest command in each plan (the first is walked, the others preview).
 PREVIEW_STEPS = 3
