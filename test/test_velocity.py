@@ -5,8 +5,9 @@ A command held walks an arc with the feet hip_width apart across it; each stride
 step limits and names those that cut it; no two soles come closer than ``foot.min_gap_m``
 while both are down (in the air the outline may pass closer); the walk ends at rest with the
 feet side by side; it keeps the exact ZMP 15 mm inside the support (MuJoCo inverse
-dynamics, 1 kHz) and walks free-standing in MuJoCo; a takeover of one velocity walk by the next is continuous; the request re-plans it bit for
-bit; the CLI's ``--cmd-vel`` plans a schedule.
+dynamics, 1 kHz) and walks free-standing in MuJoCo; a takeover of one velocity walk by the
+next is continuous; the request re-plans it bit for bit; the CLI's ``--cmd-vel`` plans a
+schedule.
 """
 
 import math
