@@ -3,7 +3,7 @@ The velocity walk: one stride a command (vx, vy, wz), walked from rest or from a
 
 A command held walks an arc with the feet hip_width apart across it; each stride keeps the
 step limits and names those that cut it; no two soles come closer than ``foot.min_gap_m``
-while both are down (in the air the outline may pass closer); the walk ends at rest with the
+(swing included: it goes around the stance foot); the walk ends at rest with the
 feet side by side; it keeps the exact ZMP 15 mm inside the support (MuJoCo inverse
 dynamics, 1 kHz) and walks free-standing in MuJoCo; a takeover of one velocity walk by the
 next is continuous; the request re-plans it bit for bit; the CLI's ``--cmd-vel`` plans a
@@ -49,10 +49,9 @@ def test_a_straight_stride_lands_one_stride_ahead_across_the_walk():
 
 def test_each_limit_that_cuts_a_command_is_named_once():
     strides = plan_strides(RIGHT, 0, [(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0)], LIMITS)
-    assert strides.landings[0][0] == pytest.approx(PARAMS.step.max_length_m)
-    assert strides.landings[1][0] == pytest.approx(PARAMS.step.max_length_m
-                                                   - PARAMS.step.max_back_m)
-    assert strides.limited == ('step.max_length_m', 'step.max_back_m')
+    assert strides.landings[0][0] == pytest.approx(PARAMS.step.length_m)
+    assert strides.landings[1][0] == pytest.approx(PARAMS.step.length_m - PARAMS.step.max_back_m)
+    assert strides.limited == ('step.length_m', 'step.max_back_m')
     side = plan_strides(RIGHT, 0, [(0.0, 0.05, 0.0)] * 4, LIMITS)
     assert side.limited == ('step.max_side_m',)
     y = [p[1] for p in side.landings]   # left, right, left, right, then the stop (left)
@@ -103,12 +102,9 @@ def test_the_velocity_walk_ends_at_rest_side_by_side_and_keeps_the_soles_apart(w
     points = contact_points(walk, t, walk.positions(t, local=True))
     both = ~np.isnan(points[0][0]) & ~np.isnan(points[1][0])
     assert gaps[both].min() >= PARAMS.foot.min_gap_m - 1e-9
-    # In the air the swing's outline passes closer (not yet routed around the stance foot):
-    # it never overlaps the stance sole, and where it is closest it is well off the ground.
-    assert gaps.min() > 0.0
-    k = int(np.argmin(gaps))
-    lifted = max(pos[k, col['left_ankle_z']], pos[k, col['right_ankle_z']])
-    assert lifted - PARAMS.foot.ankle_height_m > 0.02
+    # In the air the swing goes around the stance foot (.detour): its outline keeps the gap
+    # too, to 10 um where the foot has just lifted (the detour starts from rest there).
+    assert gaps.min() >= PARAMS.foot.min_gap_m - 1e-5
     assert set(walk.limited) == {'foot.min_gap_m', 'step.max_side_m'}
     jumps = walk.jumps(walk.event_times())
     assert jumps['position'] < 1e-6 and jumps['velocity'] < 1e-5

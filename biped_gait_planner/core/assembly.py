@@ -14,6 +14,7 @@ from scipy.interpolate import PPoly
 
 from . import interpolation as ip
 from .body import shipped_body
+from .detour import around_stance
 from .errors import PlanningError
 from .feasibility import check_reach, feasibility, step_at
 from .lateral import LateralTracks, lead_in, LEAD_IN_S, TIME_DIGITS
@@ -165,6 +166,7 @@ def assemble(params, request, start, hip_start, ground, footholds, swing_feet, l
             tracks, hip = lead_in(tracks, hip, lead)
             duration = round(duration + lead, TIME_DIGITS)   # as the delayed tracks' end
         lateral = LateralTracks.of(params, footholds, swing_feet, landings, duration, lead)
+        tracks, lateral = around_stance(params, tracks, lateral, footholds, swing_feet, lead)
     report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=num_steps,

@@ -91,6 +91,10 @@ class LateralTracks:
         """Return these feet with another hip y."""
         return replace(self, hip_y=hip_y)
 
+    def with_feet_y(self, feet_y: tuple) -> 'LateralTracks':
+        """Return these tracks with other feet y (left, right PPolys)."""
+        return replace(self, feet_y=feet_y)
+
 
 def _air_moves(params, start, swing_feet, landings, duration_s, lead_s) -> tuple:
     """

@@ -6,6 +6,7 @@ timing parameters.
 """
 
 from dataclasses import dataclass
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,7 @@ class StepTimes:
         """Return the middle of the swing's single support, (T_d + T_c) / 2."""
         return 0.5 * self.end_s
 
-    def start_s(self, swing):
+    def start_s(self, swing: Any) -> Any:
         """Return the walk time swing ``swing`` (0-based; int or array) starts at: s T_c."""
         return swing * self.period_s
 

@@ -9,7 +9,8 @@ lands across that point, so a command held for many steps walks an arc, the feet
 
 The limits of a stride (:class:`StrideLimits`):
 
-- forward at most ``step.max_length_m``, back at most ``step.max_back_m``;
+- forward at most ``step.length_m`` (a flat-footed stride: longer ones that turn leave the
+  legs' reach), back at most ``step.max_back_m``;
 - sideways: only the foot on the side the command goes moves out, by twice the stride's share
   and at most ``step.max_side_m``; the other foot closes up to ``hip_width_m`` (so feet never
   stand closer than that);
@@ -25,6 +26,7 @@ import math
 from typing import List, Sequence, Tuple
 
 from .params import GaitParams
+from .phases import StepTimes
 from .turns import Pose, Sole, sole_gap_m
 
 #: A velocity command in the robot's frame: vx (m/s), vy (m/s), wz (rad/s).
@@ -43,7 +45,7 @@ class StrideLimits:
     period_s : float
         ``timing.step_period_s``: a command's stride is the command times this.
     max_forward_m, max_back_m, max_side_m, max_turn_rad : float
-        ``step.max_length_m``, ``step.max_back_m``, ``step.max_side_m``, ``step.max_turn_rad``.
+        ``step.length_m``, ``step.max_back_m``, ``step.max_side_m``, ``step.max_turn_rad``.
     min_gap_m : float
         ``foot.min_gap_m``.
     hip_width_m : float
@@ -66,7 +68,7 @@ class StrideLimits:
     def of(cls, params: GaitParams) -> 'StrideLimits':
         """Return the limits of ``params``."""
         foot, step = params.foot, params.step
-        return cls(period_s=params.timing.step_period_s, max_forward_m=step.max_length_m,
+        return cls(period_s=StepTimes.of(params.timing).period_s, max_forward_m=step.length_m,
                    max_back_m=step.max_back_m, max_side_m=step.max_side_m,
                    max_turn_rad=step.max_turn_rad, min_gap_m=foot.min_gap_m,
                    hip_width_m=params.leg.hip_width_m,
@@ -127,7 +129,7 @@ def stride(stance: Pose, swing_foot: int, command: Command, limits: StrideLimits
     vx, vy, wz = command
     t = limits.period_s
     forward = _clamp(vx * t, -limits.max_back_m, limits.max_forward_m,
-                     'step.max_back_m' if vx < 0.0 else 'step.max_length_m', limited)
+                     'step.max_back_m' if vx < 0.0 else 'step.length_m', limited)
     outward = 1.0 if swing_foot == 0 else -1.0
     side = 0.0
     if vy * outward > 0.0:   # this foot leads the way; the other one closes up

@@ -29,6 +29,8 @@ from .session import plan_error_text, PLAN_ERRORS
 PREVIEW_STEPS = 3
 #: A zero command: the feet come side by side and the walk stops.
 STOP = (0.0, 0.0, 0.0)
+#: After a step that cannot be planned, the next try waits this long (s): a later boundary.
+RETRY_S = 0.5
 
 
 class VelocityDriver:
@@ -57,7 +59,9 @@ class VelocityDriver:
         self._command = STOP
         self._received_s = -math.inf
         self._driving = False      # a twist came after the last ~/plan or ~/stop
-        self._followed = None      # the segment whose next step is planned (or failed)
+        self._followed = None      # the segment whose next step is planned
+        self._failed = None        # the segment whose next step could not be planned,
+        self._retry_s = -math.inf  # tried again from then on (its next boundary)
         self._warned = None        # (command, limits) of the last limits WARN
         self.twists = 0            # finite twists received
         self.ignored = 0           # non-finite twists ignored
@@ -101,24 +105,35 @@ class VelocityDriver:
             if not moving:
                 self._rest()
                 return
-        elif base is self._followed or (not moving and base.info.strides == []):
+        elif base is self._followed or (not moving and _stops(base.info.strides)):
             if not moving:
                 self._rest()
             return
-        strides = [command] * PREVIEW_STEPS if moving else []
         params = self._params_of()
         with self._session.lock:
             with self._lock:
                 if not self._driving:
                     return   # a ~/plan came meanwhile: it wins
-            self._followed = base if running else None
-            try:
-                seg = self._session.plan(None, None, params, strides=strides)
-            except PLAN_ERRORS as exc:
-                self._logger.warning(f'~/cmd_vel {_text(command)}: the next step cannot be '
-                                     f'planned: {plan_error_text(exc)}; the walk streamed '
-                                     'goes on')
+            if self._clock() < self._retry_s and base is self._failed:
                 return
+            seg, errors = None, []
+            for strides in _candidates(command):
+                try:
+                    seg = self._session.plan(None, None, params, strides=strides)
+                    break
+                except PLAN_ERRORS as exc:
+                    errors.append(f'{_text(strides[0] if strides else STOP)}: '
+                                  f'{plan_error_text(exc)}')
+            if seg is None:   # the walk streamed goes on (its preview, then it stops)
+                self._failed, self._retry_s = base, self._clock() + RETRY_S
+                self._logger.warning(f'~/cmd_vel {_text(command)}: the next step cannot be '
+                                     f'planned ({"; ".join(errors)}); the walk streamed goes '
+                                     'on, and the next boundary is tried')
+                return
+            self._followed = base if running else None
+        if errors:
+            self._logger.warning(f'~/cmd_vel {_text(command)}: planned the next step as '
+                                 f'{_describe(seg)} ({"; ".join(errors)})')
         limited = tuple(seg.plan.limited)
         if limited and self._warned != (command, limited):
             self._warned = (command, limited)
@@ -130,6 +145,30 @@ class VelocityDriver:
         with self._lock:
             if self._clock() - self._received_s > self._params_of().walk.cmd_vel_timeout_s:
                 self._driving = False
+
+
+def _candidates(command) -> list:
+    """
+    Return the velocity walks to try for ``command``, best first.
+
+    Moving: PREVIEW_STEPS strides of it, then of half of it (a stride the legs or the margin
+    cannot take at once), then a stop. A stop: the feet side by side at the next step, then
+    with one more step in place (the hip has longer to come to rest over the feet).
+    """
+    if any(command):
+        half = tuple(0.5 * v for v in command)
+        return [[command] * PREVIEW_STEPS, [half] * PREVIEW_STEPS, [], [STOP, STOP]]
+    return [[], [STOP, STOP]]
+
+
+def _stops(strides) -> bool:
+    """Return whether a walk's ``strides`` (None: a walk to a goal) only stop it."""
+    return strides is not None and not any(any(c) for c in strides)
+
+
+def _describe(seg) -> str:
+    strides = seg.info.strides
+    return 'a stop' if _stops(strides) else f'strides of {_text(strides[0])}'
 
 
 def _text(command) -> str:
