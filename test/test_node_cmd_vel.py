@@ -8,16 +8,19 @@ stream without a gap across every step's takeover, each step's plan the core's v
 of the command in force, odometry equal to the streamed hip at every odom sample, the walk
 ending at rest with the feet side by side, and one WARN naming the limit that cut vy. No
 twist for ``walk.cmd_vel_timeout_s`` stops the walk; a twist that is not finite is ignored
-(at most one WARN a second); a ``~/plan`` replaces a velocity walk and a twist a planned one.
+(at most one WARN a second); a ``~/plan`` replaces a velocity walk and a twist a planned one;
+a flood of hostile twists from four publishers leaves the stream whole and within the limits.
 """
 
 import math
+import os
 import threading
 import time
 
 from biped_gait_planner.bag.reader import BagReader
 from biped_gait_planner.bag.verify import KEY_REQUEST, verify_bag
 from biped_gait_planner.core.params import GaitParams
+from biped_gait_planner.core.turns import sole_gap_m
 from geometry_msgs.msg import Twist
 from harness.node import Client, stamp_ns, start_node, stop_node, wait_for
 from nav_msgs.msg import Odometry
@@ -87,7 +90,7 @@ def node(ros_env_module, tmp_path_factory):
             pytest.fail('node did not start: ' + log.read_text()[-3000:])
         assert wait_for(lambda: client.node.count_subscribers(CMD_VEL) > 0, 30.0)
         yield {'client': client, 'pilot': pilot, 'cart': cart, 'odom': odom, 'log': log,
-               'bags': bags}
+               'bags': bags, 'pid': proc.pid}
     finally:
         pilot.close()
         stop_node(proc, client)
@@ -249,3 +252,92 @@ def test_a_plan_replaces_a_velocity_walk_and_a_twist_a_planned_walk(node):
     end = got[-1].position
     assert math.hypot(end[names.index('hip_x')] - far[0],
                       end[names.index('hip_y')] - far[1]) > 0.5
+
+
+#: How long the hostile flood lasts (s); the suite's run is shorter than the 60 s one of the
+#: issue's check (HOSTILE_S=60 runs that).
+HOSTILE_S = float(os.environ.get('HOSTILE_S', '20'))
+
+
+def _hostile(node, stop, seed):
+    """Publish twists as fast as this thread can (up to 1 kHz): random, huge, NaN, inf."""
+    rng = np.random.default_rng(seed)
+    pub = node['client'].node.create_publisher(Twist, CMD_VEL, QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    specials = (math.nan, math.inf, -math.inf, 1e300, -1e6, 1e6)
+    sign = 1.0
+    while not stop.is_set():
+        values = rng.uniform(-0.6, 0.6, 3)
+        if rng.random() < 0.3:
+            values[rng.integers(0, 3)] = specials[rng.integers(0, len(specials))]
+        sign = -sign
+        msg = Twist()
+        msg.linear.x, msg.linear.y, msg.angular.z = (float(sign * v) for v in values)
+        pub.publish(msg)
+        time.sleep(0.001)
+
+
+def _rss_kb(pid):
+    with open(f'/proc/{pid}/status') as f:
+        return next(int(line.split()[1]) for line in f if line.startswith('VmRSS:'))
+
+
+def test_a_hostile_flood_of_twists_keeps_the_stream_and_the_limits(node):
+    log, cart = node['log'], node['cart']
+    warned_before = log.read_text().count('not finite')
+    count = len(cart)
+    stop = threading.Event()
+    threads = [threading.Thread(target=_hostile, args=(node, stop, seed), daemon=True)
+               for seed in range(4)]
+    for thread in threads:
+        thread.start()
+    rss = []
+    start = time.monotonic()
+    try:
+        while time.monotonic() - start < HOSTILE_S:
+            time.sleep(HOSTILE_S / 10.0)
+            rss.append(_rss_kb(node['pid']))
+    finally:
+        stop.set()
+        for thread in threads:
+            thread.join(5.0)
+    flood_s = time.monotonic() - start
+    assert wait_for(lambda: _standing(cart, None), 60.0, step=0.2), log.read_text()[-3000:]
+    with node['client'].lock:
+        got = list(cart)[count:]
+    stamps = np.array([stamp_ns(m) for m in got])
+    # No sample missed, through every takeover the flood caused.
+    assert set(np.diff(stamps).tolist()) == {PERIOD_NS}
+    names = list(got[0].name)
+    col = {n: names.index(n) for n in names}
+    pos = np.array([m.position for m in got])
+    assert np.all(np.isfinite(pos))
+    assert log.read_text().count('(takeover)') > 0
+    # Within the limits: the feet at most step.max_turn_rad apart in heading, the soles never
+    # closer than foot.min_gap_m, the hip no faster than a stride of step.length_m a step.
+    yaw_apart = np.abs(pos[:, col['left_foot_yaw']] - pos[:, col['right_foot_yaw']])
+    assert yaw_apart.max() <= PARAMS.step.max_turn_rad + 1e-9
+    sole = (PARAMS.foot.heel_length_m, PARAMS.foot.toe_length_m, PARAMS.foot.width_m)
+    gaps = [sole_gap_m((a[col['left_ankle_x']], a[col['left_ankle_y']], a[col['left_foot_yaw']]),
+                       (a[col['right_ankle_x']], a[col['right_ankle_y']],
+                        a[col['right_foot_yaw']]), sole) for a in pos[::5]]
+    assert min(gaps) >= PARAMS.foot.min_gap_m - 1e-5
+    # Each landing within a stride of the stance foot: step.length_m ahead (or max_back_m
+    # behind) of the point beside it, hip_width + step.max_side_m across at most.
+    vel = np.array([m.velocity for m in got])
+    landings = 0
+    reach = math.hypot(PARAMS.step.length_m, PARAMS.leg.hip_width_m + PARAMS.step.max_side_m)
+    for side, other in (('left', 'right'), ('right', 'left')):
+        still = np.all(vel[:, [col[f'{side}_ankle_{a}'] for a in 'xyz']] == 0.0, axis=1)
+        for k in np.nonzero(still[1:] & ~still[:-1])[0] + 1:
+            d = math.hypot(pos[k, col[f'{side}_ankle_x']] - pos[k, col[f'{other}_ankle_x']],
+                           pos[k, col[f'{side}_ankle_y']] - pos[k, col[f'{other}_ankle_y']])
+            assert d <= reach + 1e-6
+            landings += 1
+    assert landings >= HOSTILE_S / PARAMS.timing.step_period_s / 2
+    # Non-finite twists ignored, at most one WARN a second.
+    warned = log.read_text().count('not finite') - warned_before
+    assert 1 <= warned <= flood_s + 2
+    # Memory stays flat: the second half of the flood grows the node by less than 20 MB.
+    half = len(rss) // 2
+    assert max(rss[half:]) - rss[half] < 20_000, rss
