@@ -225,15 +225,15 @@ def _plan(client, goal_x, goal_y, goal_yaw):
 
 def test_a_plan_replaces_a_velocity_walk_and_a_twist_a_planned_walk(node):
     client, cart, log = node['client'], node['cart'], node['log']
-    cart_now = list(cart)
-    names = list(cart_now[0].name)
-    x0, y0, yaw0 = (cart_now[-1].position[names.index(n)] for n in ('hip_x', 'hip_y', 'hip_yaw'))
+    names = list(cart[0].name)
     before = time.time_ns()
-    node['pilot'].command = (0.15, 0.0, 0.0)   # straight ahead along its heading
-    time.sleep(2.0)
-    # The goal 1.5 m ahead of where it stood, along its heading.
+    # It turns as it walks, then walks straight on: a ~/plan takes over from there.
+    _play(node, [(2.0, (0.15, 0.0, 0.3)), (2.7, (0.15, 0.0, 0.0))])
+    with client.lock:
+        now = cart[-1].position
+    x0, y0, yaw0 = (now[names.index(n)] for n in ('hip_x', 'hip_y', 'hip_yaw'))
+    # The goal 1.5 m ahead of the streamed hip, along its heading.
     gx, gy = x0 + 1.5 * math.cos(yaw0), y0 + 1.5 * math.sin(yaw0)
-    node['pilot'].command = None   # (a twist after the ~/plan would take over again)
     path = _plan(client, gx, gy, yaw0)
     assert path.poses, log.read_text()[-3000:]
     got, _ = _walk_received(node, before)

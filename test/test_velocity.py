@@ -158,3 +158,32 @@ def test_the_cli_plans_a_velocity_walk(tmp_path):
         [(0.0, 0.2, 0.0, 0.2), (2.0, 0.0, 0.0, 0.0)], PARAMS)), abs=1e-9)
     bad = subprocess.run(cmd[:5] + ['0 0.2 0 0.2'] + cmd[6:], capture_output=True, text=True)
     assert bad.returncode == 2 and 'the last command must be zero' in bad.stderr
+
+
+def test_a_walk_to_a_goal_takes_over_a_velocity_walk_that_has_turned():
+    turned = plan_walk(PARAMS, strides=[(0.15, 0.0, 0.3)] * 4 + [(0.15, 0.0, 0.0)] * 3)
+    taken = 0
+    for t_b in turned.boundary_times_s():
+        state = turned.boundary_state(t_b)
+        facing = state.facing()
+        if state.rear.yaw_rad != state.front.yaw_rad:
+            assert facing is state   # turned apart: kept (the walk to a goal refuses it)
+            continue
+        assert facing.heading_rad == pytest.approx(state.rear.yaw_rad)
+        assert facing.rear.yaw_rad == facing.front.yaw_rad == 0.0
+        x, y = (float(v) for v in turned.sample_cartesian(np.array([t_b]))[0][0][[6, 11]])
+        h = facing.heading_rad
+        goal = plan_walk(PARAMS, start=facing, goal_x_m=x + math.cos(h), goal_y_m=y + math.sin(h),
+                         goal_yaw_rad=h)
+        assert goal.min_margin_m >= PARAMS.zmp.min_margin_m
+        a, b = turned.sample(np.array([t_b])), goal.sample(np.array([0.0]))
+        assert np.abs(a.position - b.position).max() < 1e-9
+        assert np.abs(a.velocity - b.velocity).max() < 1e-9
+        assert np.abs(a.joint_position - b.joint_position).max() < 1e-9
+        end = goal.sample_cartesian(np.array([goal.duration_s]))[0][0]
+        assert (end[6], end[11]) == pytest.approx((x + math.cos(h), y + math.sin(h)), abs=1e-9)
+        again = plan_from_request(goal.request)
+        assert np.array_equal(again.sample(goal.check_times_s()).position,
+                              goal.sample(goal.check_times_s()).position)
+        taken += 1
+    assert taken >= 2

@@ -6,7 +6,8 @@ The state of a running walk at a step boundary, where a new plan takes over (SPE
 mapping) so that a bag's walk can be planned again.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+import math
 from typing import Any, Dict, Iterable, List, Mapping, Tuple
 
 import numpy as np
@@ -31,6 +32,13 @@ def _foothold_floats(f: Foothold) -> List[float]:
 def _pp_from_mapping(m: Mapping[str, Any]) -> Any:
     return PPoly(np.asarray(m['c'], dtype=float), np.asarray(m['x'], dtype=float),
                  extrapolate=False)
+
+
+def _constant(duration_s: float, value: float) -> Any:
+    """Return ``value`` on [0, duration] as a cubic PPoly."""
+    c = np.zeros((4, 1))
+    c[3, 0] = value
+    return PPoly.construct_fast(c, np.array([0.0, duration_s]), extrapolate=False)
 
 
 def _floats(values: Iterable[Any]) -> List[float]:
@@ -83,6 +91,40 @@ class BoundaryState:
         half = 0.5 * hip_width_m if self.rear_foot == 'left' else -0.5 * hip_width_m
         return (half if self.rear.y_m is None else self.rear.y_m,
                 -half if self.front.y_m is None else self.front.y_m)
+
+    def facing(self) -> 'BoundaryState':
+        """
+        Return this state in the frame its feet face, when they face one heading.
+
+        A velocity walk turns while it walks, in the frame it started in; a walk to a goal
+        takes over facing +x in its own frame (:mod:`.frame`). When both feet have one
+        heading and the front foot is down flat (no pivot, its tail at rest), the same state
+        is returned in the frame turned by that heading: the positions, the hip's x and y
+        states and the front foot's tail turned back, the feet facing +x, ``heading_rad``
+        gaining the heading (not wrapped: the streamed headings stay continuous). Otherwise
+        (feet turned apart, or a rolling landing) the state itself: the walk to a goal
+        refuses it while the feet are turned.
+        """
+        yaws = [f.yaw_rad or 0.0 for f in (self.rear, self.front)]
+        turn = yaws[0]
+        still = all(not np.any(pp.c[:-1]) for pp in (self.front_x, self.front_z))
+        if not turn or abs(yaws[1] - turn) > 1e-12 or self.front_pivot is not None \
+                or not still or self.hip_y is None or None in (self.rear.y_m, self.front.y_m):
+            return self
+        c, s = math.cos(turn), math.sin(turn)
+
+        def back(f: Foothold) -> Foothold:
+            x, y = c * f.x_m + s * float(f.y_m or 0.0), c * float(f.y_m or 0.0) - s * f.x_m
+            return replace(f, x_m=x, y_m=y, yaw_rad=0.0)
+
+        hx, hy = self.hip_x, self.hip_y
+        hip_x = tuple(c * a + s * b for a, b in zip(hx, hy))
+        hip_y = tuple(c * b - s * a for a, b in zip(hx, hy))
+        rear, front = back(self.rear), back(self.front)
+        tail = self.front_tail_s
+        return replace(self, rear=rear, front=front, hip_x=hip_x, hip_y=hip_y,
+                       front_x=_constant(tail, front.x_m),
+                       heading_rad=self.heading_rad + turn)
 
     def to_mapping(self) -> Dict[str, Any]:
         """Return a YAML/JSON-able mapping (see :meth:`from_mapping`)."""

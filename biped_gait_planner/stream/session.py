@@ -349,6 +349,7 @@ class WalkSession:
                 boundary = None
             if boundary is not None:
                 if strides is None:   # (a velocity walk takes over any heading)
+                    boundary = boundary.facing()   # a velocity walk that has turned
                     check_facing(boundary)
                 start_x, middle = takeover_start(boundary)
                 kind = 'takeover'
