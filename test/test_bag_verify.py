@@ -341,12 +341,17 @@ def test_verify_passes_an_honest_3d_bag(tmp_path, plan3d):
     assert result.largest_by_topic[JOINTS] < 1e-12   # efforts of ~20 N m: a few ulps
 
 
-@pytest.mark.parametrize('goal', [(0.5, 0.2, 0.0), (-0.3, 0.0, 0.0), (0.0, 0.0, 1.0)])
+@pytest.mark.parametrize('goal', [(0.5, 0.2, 0.0), (-0.3, 0.0, 0.0), (0.0, 0.0, 1.0),
+                                  'velocity'])
 def test_a_bag_of_a_side_walk_a_walk_back_or_a_turn_verifies_and_a_1_mm_change_does_not(
         tmp_path, goal):
-    # The request holds the goal's y and yaw: verify re-plans the same walk, bit for bit.
-    side = plan_walk(load_params(None, ['walk.num_steps:=2']), goal_x_m=goal[0],
-                     goal_y_m=goal[1], goal_yaw_rad=goal[2])
+    # The request holds the goal's y and yaw (a velocity walk: its strides): verify re-plans
+    # the same walk, bit for bit.
+    params = load_params(None, ['walk.num_steps:=2'])
+    if goal == 'velocity':   # an arc of three strides, then the feet side by side
+        side, goal = plan_walk(params, strides=[(0.15, 0.0, 0.3)] * 3), (0.0, 0.0, 0.8)
+    else:
+        side = plan_walk(params, goal_x_m=goal[0], goal_y_m=goal[1], goal_yaw_rad=goal[2])
     for name in ('honest', 'moved'):
         (tmp_path / name).mkdir()
     honest = verify_bag(record_walk(tmp_path / 'honest', side)[0])
