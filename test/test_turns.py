@@ -16,7 +16,7 @@ from biped_gait_planner.core.pelvis import hip_columns, pelvis_odometry
 from biped_gait_planner.core.planner import plan_from_request, plan_walk
 from biped_gait_planner.core.stability import contact_points
 from biped_gait_planner.core.turns import (around, largest_turn_rad, sole_corners, sole_gap_m,
-                                           turn_headings)
+                                           sole_gaps_m, turn_headings)
 import numpy as np
 import pytest
 
@@ -296,3 +296,14 @@ def test_a_boundary_state_keeps_the_headings_and_the_frame_through_its_mapping()
     assert (back.rear, back.front, back.heading_rad) == (state.rear, state.front, 0.5)
     straight = plan_walk(PARAMS).boundary_state(2.0)   # facing +x: no yaw written
     assert len(straight.to_mapping()['rear']) == 4 and 'heading_rad' not in straight.to_mapping()
+
+
+def test_the_gaps_of_many_poses_at_once_are_those_of_each_pair():
+    rng = np.random.default_rng(5)
+    poses = np.column_stack([rng.uniform(-0.3, 0.3, 400), rng.uniform(-0.2, 0.2, 400),
+                             rng.uniform(-math.pi, math.pi, 400)])
+    other = (0.02, -0.03, 0.4)
+    many = sole_gaps_m(poses, other, SOLE)
+    each = [sole_gap_m(tuple(p), other, SOLE) for p in poses]
+    np.testing.assert_allclose(many, each, atol=1e-12)
+    assert 0 < np.count_nonzero(many == 0.0) < len(many)   # overlapping ones among them

@@ -21,7 +21,7 @@ from . import interpolation as ip
 from .params import GaitParams
 from .phases import StepTimes
 from .step import Foothold, in_plane
-from .turns import Pose, sole_gap_m
+from .turns import Pose, sole_gaps_m
 
 #: Samples of each swing's air phase the gap is checked at.
 SAMPLES = 61
@@ -83,7 +83,7 @@ def around_stance(params: GaitParams, tracks: Sequence[Any], lateral: Any,
         t = np.linspace(t0, t1, SAMPLES)
         x, y, yaw = tracks[f].x(t), feet_y[f](t), lateral.feet_yaw[f](t)
         stance = _pose(footholds[s + 1])
-        gaps = np.array([sole_gap_m((a, b, c), stance, sole) for a, b, c in zip(x, y, yaw)])
+        gaps = sole_gaps_m(np.column_stack([x, y, yaw]), stance, sole)
         if gaps.min() >= foot.min_gap_m - 1e-9:
             continue
         side = 1.0 if f == 0 else -1.0   # the left foot passes on the stance foot's left
@@ -98,8 +98,8 @@ def around_stance(params: GaitParams, tracks: Sequence[Any], lateral: Any,
             if not need.max() > 0.0:
                 break
             amount += float(need.max())
-            moved = zip(x + amount * nx * phi, y + amount * ny * phi, yaw)
-            gaps = np.array([sole_gap_m((a, b, c), stance, sole) for a, b, c in moved])
+            gaps = sole_gaps_m(np.column_stack([x + amount * nx * phi, y + amount * ny * phi,
+                                                yaw]), stance, sole)
         track = tracks[f]
         tracks[f] = type(track)(x=_added(track.x, shape, amount * nx), z=track.z,
                                 pitch=track.pitch, pivots=track.pivots)

@@ -16,6 +16,9 @@ from dataclasses import replace
 import math
 from typing import List, Sequence, Tuple
 
+import numpy as np
+import numpy.typing as npt
+
 from .errors import ParameterError
 from .params import GaitParams
 from .step import Foothold
@@ -38,6 +41,49 @@ def sole_corners(pose: Pose, sole: Sole) -> List[Tuple[float, float]]:
             for a, b in ((-heel, -half), (toe, -half), (toe, half), (-heel, half))]
 
 
+def _corner_arrays(poses: npt.NDArray[np.float64], sole: Sole) -> npt.NDArray[np.float64]:
+    """Return the corners (n, 4, 2) of soles at ``poses`` (n, 3), counter-clockwise."""
+    heel, toe, width = sole
+    along = np.array([-heel, toe, toe, -heel])
+    across = 0.5 * width * np.array([-1.0, -1.0, 1.0, 1.0])
+    c, s = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])
+    return np.stack([poses[:, 0:1] + c * along - s * across,
+                     poses[:, 1:2] + s * along + c * across], axis=-1)
+
+
+def _any_inside(points: npt.NDArray[np.float64],
+                polygons: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+    """Return per row whether a point of ``points`` (n, m, 2) is inside its polygon (n, 4, 2)."""
+    a, b = polygons[:, None, :, :], np.roll(polygons, -1, axis=1)[:, None, :, :]
+    p = points[:, :, None, :]
+    cross = (b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) \
+        - (b[..., 1] - a[..., 1]) * (p[..., 0] - a[..., 0])
+    inside: npt.NDArray[np.bool_] = np.any(np.all(cross >= 0.0, axis=2), axis=1)
+    return inside
+
+
+def _nearest_edge_m(points: npt.NDArray[np.float64],
+                    polygons: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Return per row the least distance from ``points`` (n, m, 2) to its polygon's edges."""
+    a, b = polygons[:, None, :, :], np.roll(polygons, -1, axis=1)[:, None, :, :]
+    p = points[:, :, None, :]
+    d = b - a
+    length2 = np.sum(d * d, axis=-1)
+    along = np.sum((p - a) * d, axis=-1) / np.where(length2 > 0.0, length2, 1.0)
+    u = np.clip(along, 0.0, 1.0)[..., None]
+    gap: npt.NDArray[np.float64] = np.linalg.norm(p - a - u * d, axis=-1).min(axis=(1, 2))
+    return gap
+
+
+def sole_gaps_m(poses: npt.NDArray[np.float64], other: Pose,
+                sole: Sole) -> npt.NDArray[np.float64]:
+    """Return the distance of the sole at each of ``poses`` (n, 3) to the one at ``other``."""
+    mine = _corner_arrays(np.asarray(poses, dtype=float).reshape(-1, 3), sole)
+    theirs = np.broadcast_to(_corner_arrays(np.array([other], dtype=float), sole), mine.shape)
+    gap = np.minimum(_nearest_edge_m(mine, theirs), _nearest_edge_m(theirs, mine))
+    return np.where(_any_inside(mine, theirs) | _any_inside(theirs, mine), 0.0, gap)
+
+
 def _point_segment_m(p: Tuple[float, float], a: Tuple[float, float],
                      b: Tuple[float, float]) -> float:
     dx, dy = b[0] - a[0], b[1] - a[1]
@@ -56,7 +102,12 @@ def _inside(p: Tuple[float, float], corners: Sequence[Tuple[float, float]]) -> b
 
 
 def sole_gap_m(a: Pose, b: Pose, sole: Sole) -> float:
-    """Return the distance between the soles at poses ``a`` and ``b`` (0 when they overlap)."""
+    """
+    Return the distance between the soles at poses ``a`` and ``b`` (0 when they overlap).
+
+    One pair in plain Python (a tenth of :func:`sole_gaps_m`'s cost for one pose: the turn
+    and stride bisections call it hundreds of times); test_turns checks both agree.
+    """
     ca, cb = sole_corners(a, sole), sole_corners(b, sole)
     if any(_inside(p, cb) for p in ca) or any(_inside(p, ca) for p in cb):
         return 0.0
