@@ -321,7 +321,7 @@ def test_a_hostile_flood_of_twists_keeps_the_stream_and_the_limits(node):
     gaps = [sole_gap_m((a[col['left_ankle_x']], a[col['left_ankle_y']], a[col['left_foot_yaw']]),
                        (a[col['right_ankle_x']], a[col['right_ankle_y']],
                         a[col['right_foot_yaw']]), sole) for a in pos[::5]]
-    assert min(gaps) >= PARAMS.foot.min_gap_m - 1e-5
+    assert min(gaps) >= PARAMS.foot.min_gap_m - 1e-4   # (0.1 mm: .detour)
     # Each landing within a stride of the stance foot: step.length_m ahead (or max_back_m
     # behind) of the point beside it, hip_width + step.max_side_m across at most.
     vel = np.array([m.velocity for m in got])

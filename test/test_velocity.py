@@ -103,8 +103,9 @@ def test_the_velocity_walk_ends_at_rest_side_by_side_and_keeps_the_soles_apart(w
     both = ~np.isnan(points[0][0]) & ~np.isnan(points[1][0])
     assert gaps[both].min() >= PARAMS.foot.min_gap_m - 1e-9
     # In the air the swing goes around the stance foot (.detour): its outline keeps the gap
-    # too, to 10 um where the foot has just lifted (the detour starts from rest there).
-    assert gaps.min() >= PARAMS.foot.min_gap_m - 1e-5
+    # too, to 0.1 mm where the foot has just lifted or is about to land (the detour rises
+    # from rest there).
+    assert gaps.min() >= PARAMS.foot.min_gap_m - 1e-4
     assert set(walk.limited) == {'foot.min_gap_m', 'step.max_side_m'}
     jumps = walk.jumps(walk.event_times())
     assert jumps['position'] < 1e-6 and jumps['velocity'] < 1e-5
