@@ -322,11 +322,14 @@ def test_a_hostile_flood_of_twists_keeps_the_stream_and_the_limits(node):
                        (a[col['right_ankle_x']], a[col['right_ankle_y']],
                         a[col['right_foot_yaw']]), sole) for a in pos[::5]]
     assert min(gaps) >= PARAMS.foot.min_gap_m - 1e-4   # (0.1 mm: .detour)
-    # Each landing within a stride of the stance foot: step.length_m ahead (or max_back_m
-    # behind) of the point beside it, hip_width + step.max_side_m across at most.
+    # Each landing within a stride of the stance foot: step.length_m ahead of the point beside
+    # it (and half the hip width turned by at most step.max_turn_rad), hip_width +
+    # step.max_side_m across at most.
     vel = np.array([m.velocity for m in got])
     landings = 0
-    reach = math.hypot(PARAMS.step.length_m, PARAMS.leg.hip_width_m + PARAMS.step.max_side_m)
+    half = 0.5 * PARAMS.leg.hip_width_m
+    reach = math.hypot(PARAMS.step.length_m + half * math.sin(PARAMS.step.max_turn_rad),
+                       PARAMS.leg.hip_width_m + PARAMS.step.max_side_m)
     for side, other in (('left', 'right'), ('right', 'left')):
         still = np.all(vel[:, [col[f'{side}_ankle_{a}'] for a in 'xyz']] == 0.0, axis=1)
         for k in np.nonzero(still[1:] & ~still[:-1])[0] + 1:
