@@ -122,6 +122,11 @@ def run(runs: int = RUNS, runs_1000: int = RUNS_1000_STEPS) -> dict:
     put('core_plan_1000_steps', lambda: plan_walk(p1000), runs_1000, cold=False)
     put('core_plan_sample_10_steps_offsets', lambda: plan_walk(offsets).sample(grid10s), runs,
         cold=False)
+    # The plan ~/cmd_vel makes at every step: three strides of an arc, from a boundary of one.
+    arc = plan_walk(p10, strides=[(0.15, 0.0, 0.3)] * 4)
+    boundary = arc.boundary_state(arc.boundary_times_s()[1])
+    put('core_plan_velocity_step',
+        lambda: plan_walk(p10, start=boundary, strides=[(0.15, 0.0, 0.3)] * 3), runs)
     plan100 = plan_walk(s10.with_overrides({'walk.num_steps': 100}))
     grid100 = plan100.grid(1000.0)
     put('core_sample_cartesian_100_steps_1khz', lambda: plan100.sample_cartesian(grid100),

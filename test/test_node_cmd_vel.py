@@ -259,7 +259,7 @@ def test_a_plan_replaces_a_velocity_walk_and_a_twist_a_planned_walk(node):
 HOSTILE_S = float(os.environ.get('HOSTILE_S', '20'))
 
 
-def _hostile(node, stop, seed):
+def _hostile(node, stop, seed, sent):
     """Publish twists as fast as this thread can (up to 1 kHz): random, huge, NaN, inf."""
     rng = np.random.default_rng(seed)
     pub = node['client'].node.create_publisher(Twist, CMD_VEL, QoSProfile(
@@ -274,6 +274,7 @@ def _hostile(node, stop, seed):
         msg = Twist()
         msg.linear.x, msg.linear.y, msg.angular.z = (float(sign * v) for v in values)
         pub.publish(msg)
+        sent[seed] += 1
         time.sleep(0.001)
 
 
@@ -286,8 +287,8 @@ def test_a_hostile_flood_of_twists_keeps_the_stream_and_the_limits(node):
     log, cart = node['log'], node['cart']
     warned_before = log.read_text().count('not finite')
     count = len(cart)
-    stop = threading.Event()
-    threads = [threading.Thread(target=_hostile, args=(node, stop, seed), daemon=True)
+    stop, sent = threading.Event(), [0] * 4
+    threads = [threading.Thread(target=_hostile, args=(node, stop, seed, sent), daemon=True)
                for seed in range(4)]
     for thread in threads:
         thread.start()
@@ -343,4 +344,8 @@ def test_a_hostile_flood_of_twists_keeps_the_stream_and_the_limits(node):
     assert 1 <= warned <= flood_s + 2
     # Memory stays flat: the second half of the flood grows the node by less than 20 MB.
     half = len(rss) // 2
+    print(f'\nhostile ~/cmd_vel: {sum(sent)} twists in {flood_s:.1f} s from 4 publishers '
+          f'({sum(sent) / flood_s:.0f}/s); {len(got)} samples, none missed; {landings} '
+          f'landings; {warned} non-finite WARNs; node RSS {rss[0] / 1024:.1f} -> '
+          f'{rss[-1] / 1024:.1f} MB')
     assert max(rss[half:]) - rss[half] < 20_000, rss
