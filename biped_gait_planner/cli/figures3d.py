@@ -31,10 +31,12 @@ from ..core.legs3d import FEET, KINDS  # noqa: E402
 from ..core.planner import plan_walk  # noqa: E402
 from ..core.stability import contact_points  # noqa: E402
 from ..core.step import foot_geometry  # noqa: E402
+from ..core.velocity import commands_at_steps  # noqa: E402
 from ..core.walk import Samples, WalkPlan  # noqa: E402
 
 #: The 3D walks drawn: file prefix, overrides of the given parameters, the walk in words,
-#: and optionally its goal (x, y) (else ``walk.num_steps`` steps ahead).
+#: and optionally its goal (x, y[, yaw]) (else ``walk.num_steps`` steps ahead) or a velocity
+#: walk's schedule (``{'cmd_vel': ((t, vx, vy, wz), ...)}``, as ``--cmd-vel``).
 WALKS_3D = (
     ('walk3d', {}, 'the walk'),
     ('walk3d_stairs', {'terrain.type': 'stairs', 'terrain.stair_height_m': 0.04,
@@ -42,6 +44,8 @@ WALKS_3D = (
     ('walk3d_side', {}, 'a walk 1 m ahead and 0.3 m to the left', (1.0, 0.3)),
     ('walk3d_turn', {}, 'a walk 1 m ahead and 0.5 m left, then a quarter turn',
      (1.0, 0.5, 0.5 * math.pi)),
+    ('walk3d_arc', {}, 'a velocity walk: 0.15 m/s turning at 0.3 rad/s for 5 s',
+     {'cmd_vel': ((0.0, 0.15, 0.0, 0.3), (5.0, 0.0, 0.0, 0.0))}),
 )
 #: The swings whose single support (its middle) and double support (the middle of its
 #: toe-off) the top view shows as support polygons (and, in a walk that turns, the first
@@ -266,7 +270,10 @@ def write_figures_3d(params, out: Path, paths, walks=WALKS_3D, fps: float = 20.0
     for k, (name, overrides, what, *goal) in enumerate(walks):
         to = dict(zip(('goal_x_m', 'goal_y_m', 'goal_yaw_rad'), goal[0])) if goal else {}
         try:
-            plan = plan_walk(params.with_overrides({**overrides, 'walk.lateral': True}), **to)
+            walk_params = params.with_overrides({**overrides, 'walk.lateral': True})
+            if isinstance(goal[0] if goal else None, dict):
+                to = {'strides': commands_at_steps(goal[0]['cmd_vel'], walk_params)}
+            plan = plan_walk(walk_params, **to)
         except (ParameterError, PlanningError) as exc:
             print(f'biped_gait: warning: no 3D figures of {what} ({exc})', file=sys.stderr)
             continue
