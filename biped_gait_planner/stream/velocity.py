@@ -31,6 +31,9 @@ PREVIEW_STEPS = 3
 STOP = (0.0, 0.0, 0.0)
 #: After a step that cannot be planned, the next try waits this long (s): a later boundary.
 RETRY_S = 0.5
+#: The same failure (e.g. the planar robot, which refuses every velocity walk) is warned at
+#: most this often (s).
+REPEAT_WARN_S = 5.0
 
 
 class VelocityDriver:
@@ -63,6 +66,7 @@ class VelocityDriver:
         self._failed = None        # the segment whose next step could not be planned,
         self._retry_s = -math.inf  # tried again from then on (its next boundary)
         self._warned = None        # (command, limits) of the last limits WARN
+        self._last_warning = ('', -math.inf)   # (text, time) of the last failure WARN
         self.twists = 0            # finite twists received
         self.ignored = 0           # non-finite twists ignored
 
@@ -126,9 +130,9 @@ class VelocityDriver:
                                   f'{plan_error_text(exc)}')
             if seg is None:   # the walk streamed goes on (its preview, then it stops)
                 self._failed, self._retry_s = base, self._clock() + RETRY_S
-                self._logger.warning(f'~/cmd_vel {_text(command)}: the next step cannot be '
-                                     f'planned ({"; ".join(errors)}); the walk streamed goes '
-                                     'on, and the next boundary is tried')
+                self._warn_once(f'~/cmd_vel {_text(command)}: the next step cannot be '
+                                f'planned ({"; ".join(errors)}); the walk streamed goes on, '
+                                'and the next boundary is tried')
                 return
             self._followed = base if running else None
         if errors:
@@ -139,6 +143,13 @@ class VelocityDriver:
             self._warned = (command, limited)
             self._logger.warning(f'~/cmd_vel {_text(command)}: limited to the step limits '
                                  f'({", ".join(limited)})')
+
+    def _warn_once(self, text: str) -> None:
+        """Warn ``text``, but not again within REPEAT_WARN_S (a twist the node cannot walk)."""
+        now = self._clock()
+        if text != self._last_warning[0] or now - self._last_warning[1] >= REPEAT_WARN_S:
+            self._last_warning = (text, now)
+            self._logger.warning(text)
 
     def _rest(self) -> None:
         """After a timeout, wait for the next twist (the walk stops or stands)."""
