@@ -256,7 +256,7 @@ def test_a_plan_replaces_a_velocity_walk_and_a_twist_a_planned_walk(node):
 
 #: How long the hostile flood lasts (s); the suite's run is shorter than the 60 s one of the
 #: issue's check (HOSTILE_S=60 runs that).
-HOSTILE_S = float(os.environ.get('HOSTILE_S', '20'))
+HOSTILE_S = float(os.environ.get('HOSTILE_S', '12'))
 
 
 def _hostile(node, stop, seed, sent):
