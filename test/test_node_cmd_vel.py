@@ -244,6 +244,8 @@ def test_a_plan_replaces_a_velocity_walk_and_a_twist_a_planned_walk(node):
     # A twist takes over a planned walk at its next step boundary, and stops it short.
     far = (gx + 1.5 * math.cos(yaw0), gy + 1.5 * math.sin(yaw0))
     assert _plan(client, *far, yaw0).poses
+    # (it starts a lead after the answer: the twist comes once it walks)
+    assert wait_for(lambda: max(abs(v) for v in cart[-1].velocity) > 1e-9, 10.0)
     velocity = log.read_text().count('velocity walk')
     before = time.time_ns()
     _play(node, [(1.0, (0.0, 0.0, 0.0))])

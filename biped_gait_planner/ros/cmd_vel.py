@@ -46,8 +46,19 @@ class CmdVelInput:
                          reliability=ReliabilityPolicy.BEST_EFFORT)
         node.create_subscription(Twist, '~/cmd_vel', self._on_twist, qos, raw=True,
                                  callback_group=MutuallyExclusiveCallbackGroup())
-        node.create_timer(1.0 / TICK_HZ, self.driver.tick,
+        node.create_timer(1.0 / TICK_HZ, self._tick,
                           callback_group=MutuallyExclusiveCallbackGroup())
+        self._last_error_s = -WARN_EVERY_S
+
+    def _tick(self) -> None:
+        """Run on the timer: the driver's tick; an error is logged (rclpy would drop it)."""
+        try:
+            self.driver.tick()
+        except Exception as exc:  # noqa: B902 - a bug must not stop the velocity walk silently
+            now = time.monotonic()
+            if now - self._last_error_s >= WARN_EVERY_S:
+                self._last_error_s = now
+                self._logger.error(f'~/cmd_vel: the velocity walk failed to plan: {exc!r}')
 
     def _on_twist(self, data: bytes) -> None:
         """Run on an executor thread: keep the twist, or warn (at most 1/s) it is ignored."""

@@ -307,15 +307,20 @@ class WalkSession:
                 seg = self._plan_from(base, next_k, running, request_start_x, goal_x, params,
                                       autostart, LEAD_S * (2 ** attempt) + 2.0 * self._last_plan_s,
                                       max_steps, replaces=pending if autostart else None,
-                                      side=side, strides=strides)
+                                      side=side, strides=strides, log_start=attempt == 0)
                 if seg is not None:
                     return seg
             raise PlanningError('the takeover boundary passed while planning (4 attempts)')
 
     def _plan_from(self, base, next_k, running, request_start_x, goal_x, params, autostart,
                    lead_s, max_steps, replaces=None, side=(None, None, 0.0, 0.0),
-                   strides=None):
-        """Plan from ``base`` (None: from rest), then stream, schedule or hold the walk."""
+                   strides=None, log_start=True):
+        """
+        Plan from ``base`` (None: from rest), then stream, schedule or hold the walk.
+
+        ``log_start``: log a request's start that disagrees with the streamed state (once a
+        request: not again when a passed boundary makes it plan again).
+        """
         t0 = time.monotonic()
         offset_ns, continuity_of = None, None
         lateral = params.walk.lateral
@@ -353,7 +358,7 @@ class WalkSession:
                     check_facing(boundary)
                 start_x, middle = takeover_start(boundary)
                 kind = 'takeover'
-                self._log_start_mismatch(request_start_x, start_x,
+                self._log_start_mismatch(request_start_x if log_start else None, start_x,
                                          f'walking (takeover at t = {boundary.time_s:.3f} s)')
                 goal_x, side_kw = plan_arguments((start_x, middle, boundary.heading_rad),
                                                  goal_x, goal_y, yaw, params, max_steps,
@@ -376,7 +381,8 @@ class WalkSession:
                 start = standing_pose(base) if lateral else (standing_pose(base)[0], 0.0, 0.0)
                 start_x = start[0]
                 kind = 'standing'
-                self._log_start_mismatch(request_start_x, start_x, 'standing')
+                self._log_start_mismatch(request_start_x if log_start else None, start_x,
+                                         'standing')
                 goal_x, side_kw = plan_arguments(start, goal_x, goal_y, yaw, params, max_steps,
                                                  strides=strides)
                 plan = self._plan_walk(params, start_x_m=start_x, goal_x_m=goal_x, **side_kw)
