@@ -196,9 +196,11 @@ def test_no_twist_for_the_timeout_stops_the_walk(node):
     pos = np.array([m.position for m in cart])
     names = list(cart[0].name)
     assert pos[-1, names.index('hip_x')] - pos[0, names.index('hip_x')] != pytest.approx(0.0)
-    # It stands within the timeout, the swing under way, the stop step and the hip's settling.
+    # It stands within the timeout, then at most the last plan's preview (its three strides
+    # and the stop; idle, the stop takes over at the next boundary: about 2.5 s in all).
     still = [stamp_ns(m) for m in cart if max(abs(v) for v in m.velocity) > 1e-9]
-    assert (still[-1] - stopped_at) * 1e-9 < PARAMS.walk.cmd_vel_timeout_s + 3 * 0.9 + 0.6 + 0.5
+    preview_s = 4 * PARAMS.timing.step_period_s + PARAMS.timing.double_support_s + 0.5
+    assert (still[-1] - stopped_at) * 1e-9 < PARAMS.walk.cmd_vel_timeout_s + preview_s + 0.5
 
 
 def test_a_twist_that_is_not_finite_is_ignored_with_at_most_a_warn_a_second(node):
