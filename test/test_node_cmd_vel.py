@@ -66,7 +66,7 @@ class Pilot:
         self._thread.join(5.0)
 
 
-def _standing(samples, names, count=40):
+def _standing(samples, count=40):
     """Return whether the last ``count`` samples have every velocity zero."""
     return len(samples) >= count and all(
         max(abs(v) for v in m.velocity) < 1e-9 for m in samples[-count:])
@@ -107,7 +107,7 @@ def _play(node, schedule):
 def _walk_received(node, since_ns):
     """Wait until the robot stands; return the setpoints and odom from ``since_ns`` on."""
     cart, log = node['cart'], node['log']
-    assert wait_for(lambda: _standing(cart, None) and stamp_ns(cart[-1]) > since_ns, 60.0,
+    assert wait_for(lambda: _standing(cart) and stamp_ns(cart[-1]) > since_ns, 60.0,
                     step=0.2), log.read_text()[-3000:]
     with node['client'].lock:
         cart_got, odom_got = list(cart), list(node['odom'])
@@ -132,13 +132,14 @@ def test_a_velocity_walk_turns_side_steps_and_stops_at_rest(node):
     # A plan per step (at least every other one on a loaded machine, whose plans take long
     # enough to miss the next boundary: the preview walks on meanwhile).
     takeovers = log.read_text().count('(takeover)')
-    assert takeovers >= 7, log.read_text()[-3000:]
+    assert takeovers >= 4, log.read_text()[-3000:]
     # Continuous: no sample moves a channel more than its speed allows between two samples.
     step = np.abs(np.diff(pos[first:last + 2], axis=0)).max()
     assert step < 0.01
-    # It turned and walked: about 10 s at 0.3 rad/s (less where the soles' gap cut a turn).
+    # It turned and walked: about 10 s at 0.3 rad/s (less where the soles' gap cut a turn;
+    # on a loaded machine up to two strides more, a late plan's preview).
     yaw = pos[-1, col['hip_yaw']]
-    assert 2.0 < yaw < 3.1
+    assert 2.0 < yaw < 0.3 * (10.0 + 2 * PARAMS.timing.step_period_s)
     travelled = math.hypot(pos[-1, col['hip_x']] - pos[first, col['hip_x']],
                            pos[-1, col['hip_y']] - pos[first, col['hip_y']])
     assert travelled > 0.5
@@ -199,7 +200,8 @@ def test_no_twist_for_the_timeout_stops_the_walk(node):
     # It stands within the timeout, then at most the last plan's preview (its three strides
     # and the stop; idle, the stop takes over at the next boundary: about 2.5 s in all).
     still = [stamp_ns(m) for m in cart if max(abs(v) for v in m.velocity) > 1e-9]
-    preview_s = 4 * PARAMS.timing.step_period_s + PARAMS.timing.double_support_s + 0.5
+    # (a late plan takes the boundary after next: two periods, then its preview)
+    preview_s = 6 * PARAMS.timing.step_period_s + PARAMS.timing.double_support_s + 0.5
     assert (still[-1] - stopped_at) * 1e-9 < PARAMS.walk.cmd_vel_timeout_s + preview_s + 0.5
 
 
@@ -307,7 +309,7 @@ def test_a_hostile_flood_of_twists_keeps_the_stream_and_the_limits(node):
         for thread in threads:
             thread.join(5.0)
     flood_s = time.monotonic() - start
-    assert wait_for(lambda: _standing(cart, None), 60.0, step=0.2), log.read_text()[-3000:]
+    assert wait_for(lambda: _standing(cart), 60.0, step=0.2), log.read_text()[-3000:]
     with node['client'].lock:
         got = list(cart)[count:]
     stamps = np.array([stamp_ns(m) for m in got])

@@ -25,8 +25,8 @@ from .legs import JOINT_NAMES, leg_ik_derivatives
 from .legs3d import JOINT_NAMES_3D
 from .params import GaitParams
 from .phases import StepTimes
-from .stability import contact_intervals, contact_points, Stability, stability, support, zmp_x
-from .step import rolls
+from .stability import (contact_intervals, contact_points, foot_rolls, Stability, stability,
+                        support, zmp_x)
 
 CARTESIAN_CHANNELS = ('left_ankle_x', 'left_ankle_z', 'left_foot_pitch', 'right_ankle_x',
                       'right_ankle_z', 'right_foot_pitch', 'hip_x', 'hip_z', 'hip_pitch')
@@ -441,8 +441,7 @@ class WalkPlan:
         pivot = None
         rows = track.pivots
         hit = np.nonzero((rows[:, 0] <= t_b + 1e-12) & (rows[:, 1] >= t_b + flat - 1e-12))[0]
-        holds = self.footholds
-        heel = rolls(holds[s - 1], holds[s + 1], holds[s + 2] if s + 2 < len(holds) else None)[1]
+        heel = foot_rolls(self, s - 1)[1]   # (the swing that landed the front foot)
         if len(hit) and heel:
             r = rows[hit[0]]
             pivot = Pivot(r[2], r[3], r[2] + r[4], r[3] + r[5], r[6])

@@ -67,7 +67,6 @@ class VelocityDriver:
         self._retry_s = -math.inf  # tried again from then on (its next boundary)
         self._warned = None        # (command, limits) of the last limits WARN
         self._last_warning = ('', -math.inf)   # (text, time) of the last failure WARN
-        self.twists = 0            # finite twists received
         self.ignored = 0           # non-finite twists ignored
 
     def on_twist(self, vx: float, vy: float, wz: float) -> bool:
@@ -79,7 +78,6 @@ class VelocityDriver:
             self._command = (float(vx), float(vy), float(wz))
             self._received_s = self._clock()
             self._driving = True
-            self.twists += 1
         return True
 
     def on_plan(self) -> None:
@@ -87,13 +85,14 @@ class VelocityDriver:
         with self._lock:
             self._driving = False
 
+    def _timed_out(self) -> bool:
+        """Return whether no twist came for ``walk.cmd_vel_timeout_s`` (under the lock)."""
+        return self._clock() - self._received_s > self._params_of().walk.cmd_vel_timeout_s
+
     def command(self) -> tuple:
         """Return the command in force now: the latest twist, or zero after the timeout."""
         with self._lock:
-            timeout = self._params_of().walk.cmd_vel_timeout_s
-            if self._clock() - self._received_s > timeout:
-                return STOP
-            return self._command
+            return STOP if self._timed_out() else self._command
 
     def tick(self) -> None:
         """Run on the node's timer: plan the next step of the velocity walk, if it is due."""
@@ -154,7 +153,7 @@ class VelocityDriver:
     def _rest(self) -> None:
         """After a timeout, wait for the next twist (the walk stops or stands)."""
         with self._lock:
-            if self._clock() - self._received_s > self._params_of().walk.cmd_vel_timeout_s:
+            if self._timed_out():
                 self._driving = False
 
 
