@@ -240,6 +240,11 @@ def test_a_plan_replaces_a_velocity_walk_and_a_twist_a_planned_walk(node):
     gx, gy = x0 + 1.5 * math.cos(yaw0), y0 + 1.5 * math.sin(yaw0)
     path = _plan(client, gx, gy, yaw0)
     assert path.poses, log.read_text()[-3000:]
+    # (a loaded machine may start the walk to the goal from the standing pose the velocity
+    # walk's preview ends in: the robot stands for a moment between the two)
+    at_goal = [names.index('hip_x'), names.index('hip_y')]
+    wait_for(lambda: _standing(cart) and np.hypot(*(np.array(cart[-1].position)[at_goal]
+                                                     - (gx, gy))) < 1e-3, 60.0, step=0.2)
     got, _ = _walk_received(node, before)
     end = got[-1].position
     assert (end[names.index('hip_x')], end[names.index('hip_y')]) == pytest.approx(
