@@ -242,9 +242,11 @@ def test_a_plan_replaces_a_velocity_walk_and_a_twist_a_planned_walk(node):
     assert path.poses, log.read_text()[-3000:]
     # (a loaded machine may start the walk to the goal from the standing pose the velocity
     # walk's preview ends in: the robot stands for a moment between the two)
-    at_goal = [names.index('hip_x'), names.index('hip_y')]
-    wait_for(lambda: _standing(cart) and np.hypot(*(np.array(cart[-1].position)[at_goal]
-                                                     - (gx, gy))) < 1e-3, 60.0, step=0.2)
+    ix, iy = names.index('hip_x'), names.index('hip_y')
+
+    def at_goal():
+        return math.hypot(cart[-1].position[ix] - gx, cart[-1].position[iy] - gy) < 1e-3
+    wait_for(lambda: _standing(cart) and at_goal(), 60.0, step=0.2)
     got, _ = _walk_received(node, before)
     end = got[-1].position
     assert (end[names.index('hip_x')], end[names.index('hip_y')]) == pytest.approx(
