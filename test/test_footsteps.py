@@ -3,13 +3,15 @@
 import random
 
 from biped_gait_planner.core.errors import PlanningError
-from biped_gait_planner.core.footsteps import (leaves_room, PINCH_ROOM_M, step_sequences,
+from biped_gait_planner.core.footsteps import (leaves_room, PINCH_HEADROOM_M, PINCH_ROOM_M,
+                                               pinch_room_m, ROOM_MARGIN_M, step_sequences,
                                                StepRules)
 from biped_gait_planner.core.params import GaitParams
 from biped_gait_planner.core.planner import plan_walk
 from biped_gait_planner.core.step import foot_angles
 import numpy as np
 import pytest
+from scipy.spatial import ConvexHull
 
 PARAMS = GaitParams()
 RULES = StepRules.of(PARAMS)
@@ -30,19 +32,49 @@ def test_sequences_reach_the_goal_clear_of_the_pinch():
         count = int(np.ceil(distance / 0.25))
         for steps in step_sequences(distance, RULES, [count, count + 1, count + 2]):
             assert sum(steps) == pytest.approx(distance)
-            assert all(0.0 <= s <= RULES.max_step_m and abs(s - 0.16) >= PINCH_ROOM_M - 1e-9
-                       for s in steps)
+            assert all(0.0 <= s <= RULES.max_step_m
+                       and abs(s - 0.16) >= RULES.pinch_room_m - 1e-9 for s in steps)
 
 
 def test_equal_steps_come_first_and_one_step_is_set_apart_only_when_needed():
     assert step_sequences(0.75, RULES, [3])[0] == pytest.approx((0.25, 0.25, 0.25))
     # 0.15 m in one step pinches the support (heel + toe = 0.16 m): two steps of 0.075
     assert step_sequences(0.15, RULES, [1, 2])[0] == pytest.approx((0.075, 0.075))
-    # 0.32 m in two equal steps of 0.16 pinch too: one 0.11 m step and one of 0.21 m
+    # 0.32 m in two equal steps of 0.16 pinch too: one step heel + toe - room long, the
+    # other heel + toe + room
+    room = RULES.pinch_room_m
     first = step_sequences(0.32, RULES, [2])[0]
-    assert sorted(first) == pytest.approx([0.11, 0.21])
+    assert sorted(first) == pytest.approx([0.16 - room, 0.16 + room])
     assert not leaves_room(0.16, 0.16) and leaves_room(0.21, 0.16)
+    assert not leaves_room(0.21, 0.16, room) and leaves_room(0.16 + room, 0.16, room)
     assert step_sequences(0.16, RULES, [1]) == []
+
+
+def _middle_inside_m(gap_m, width_m, hip_width_m):
+    """Return how far the middle of the hull of a rear toe and a front heel edge is inside."""
+    ys = [-0.5 * width_m, 0.5 * width_m]
+    corners = [(0.0, y - 0.5 * hip_width_m) for y in ys] + [
+        (gap_m, y + 0.5 * hip_width_m) for y in ys]
+    hull = ConvexHull(np.array(corners))
+    middle = np.array([0.5 * gap_m, 0.0])
+    return float(-(hull.equations[:, :2] @ middle + hull.equations[:, 2]).max())
+
+
+def test_the_pinch_room_leaves_the_3d_double_support_its_margin_mid_way():
+    sagittal = PARAMS.with_overrides({'walk.lateral': False})
+    assert pinch_room_m(sagittal) == PINCH_ROOM_M
+    room = pinch_room_m(PARAMS)
+    assert room == RULES.pinch_room_m and room > PINCH_ROOM_M
+    width, hip_width = PARAMS.foot.width_m, PARAMS.leg.hip_width_m
+    assert _middle_inside_m(room, width, hip_width) == pytest.approx(
+        ROOM_MARGIN_M + PINCH_HEADROOM_M, abs=1e-9)
+    assert _middle_inside_m(PINCH_ROOM_M, width, hip_width) < ROOM_MARGIN_M + PINCH_HEADROOM_M
+    # feet wider apart pinch more; feet too narrow for the margin keep as far as they can
+    wide = PARAMS.with_overrides({'leg.hip_width_m': 0.2})
+    assert _middle_inside_m(pinch_room_m(wide), width, 0.2) == pytest.approx(
+        ROOM_MARGIN_M + PINCH_HEADROOM_M, abs=1e-9)
+    narrow = PARAMS.with_overrides({'foot.width_m': 0.03, 'zmp.margin_y_m': 0.01})
+    assert pinch_room_m(narrow) == float('inf')
 
 
 def test_foot_angles_shrink_below_the_shortest_swing_only():

@@ -83,7 +83,7 @@ def test_channels_and_joints_of_a_3d_walk(walk3d):
 
 def test_hip_sways_over_the_stance_foot_and_rests_centred(walk3d):
     p = walk3d.params
-    assert walk3d.lateral.lead_s == LEAD_IN_S
+    assert walk3d.lead_s == LEAD_IN_S
     assert walk3d.swing_start_s[0] == LEAD_IN_S
     ends = walk3d.sample(np.array([0.0, walk3d.duration_s]))
     for row in range(2):  # at rest, centred between the feet
@@ -138,7 +138,7 @@ def test_takeover_continues_the_sway(walk3d):
     again = type(state).from_mapping(state.to_mapping())
     assert again.hip_y == state.hip_y
     new = plan_walk(walk3d.params, goal_x_m=1.5, start=again)
-    assert new.lateral.lead_s == 0.0  # a running walk needs no lead-in
+    assert new.lead_s == 0.0  # a running walk needs no lead-in
     old = walk3d.sample(np.array([state.time_s]))
     first = new.sample(np.array([0.0]))
     for name in ('position', 'velocity', 'acceleration'):
@@ -172,7 +172,7 @@ def test_a_3d_plan_crosses_processes_as_it_is(walk3d):
     a, b = walk3d.sample(t), again.sample(t)
     for name in FIELDS + ('zmp_y_m',):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
-    assert again.summary == walk3d.summary and again.lateral.lead_s == LEAD_IN_S
+    assert again.summary == walk3d.summary and again.lead_s == LEAD_IN_S
 
 
 def test_the_planner_checks_the_support_polygon(walk3d, monkeypatch):

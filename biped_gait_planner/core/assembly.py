@@ -130,14 +130,19 @@ def end_x(footholds, num_swings: int) -> float:
 
 
 def assemble(params, request, start, hip_start, ground, footholds, swing_feet, landings,
-             num_steps: int, step_length_m: float, initial_margin_m=None) -> WalkPlan:
+             num_steps: int, step_length_m: float, initial_margin_m=None,
+             leads_in: bool | None = None) -> WalkPlan:
     """
     Return the checked walk on ``footholds`` (each swing's foot in ``swing_feet``).
 
     ``start`` is the BoundaryState taken over (None: from rest), ``hip_start`` the hip's
     (x, z) states at t = 0, ``ground`` the walk's :class:`~.terrain.Ground`; ``landings``
     each swing's landing foothold (its y and heading in a 3D walk); ``step_length_m`` the
-    mean step, for the periodic hip the ZMP fit starts from.
+    mean step, for the periodic hip the ZMP fit starts from. A walk from rest stands
+    :data:`~.lateral.LEAD_IN_S` before its first swing if ``leads_in`` (None: a 3D walk does,
+    shifting its weight over the stance foot; the sagittal walk starts at once, as the
+    paper's): the hip fit then has the time to bring the ZMP where the first single support
+    needs it.
 
     Raises
     ------
@@ -160,18 +165,19 @@ def assemble(params, request, start, hip_start, ground, footholds, swing_feet, l
     tracks = feet_tracks(params, footholds, swings, swing_feet, duration, start)
     hip = sagittal_hip(params, footholds, num_swings, step_length_m, duration, hip_start)
     lateral = None
+    lead = LEAD_IN_S if start is None and (params.walk.lateral if leads_in is None else
+                                           leads_in) else 0.0
+    if lead:
+        tracks, hip = lead_in(tracks, hip, lead)
+        duration = round(duration + lead, TIME_DIGITS)   # as the delayed tracks' end
     if params.walk.lateral:
-        lead = LEAD_IN_S if start is None else 0.0
-        if lead:
-            tracks, hip = lead_in(tracks, hip, lead)
-            duration = round(duration + lead, TIME_DIGITS)   # as the delayed tracks' end
         lateral = LateralTracks.of(params, footholds, swing_feet, landings, duration, lead)
         tracks, lateral = around_stance(params, tracks, lateral, footholds, swing_feet, lead)
     report = {'max_sink_m': float(max(sinks)), 'max_slip_m': float(max(slips))}
     plan = WalkPlan(params=params, request=request, footholds=footholds, swing_feet=swing_feet,
                     tracks=tracks, hip=hip, duration_s=duration, num_steps=num_steps,
                     ground=ground, check_report=report, initial_margin_m=initial_margin_m,
-                    lateral=lateral)
+                    lateral=lateral, lead_s=lead)
     if params.walk.lateral:
         plan = _fit_lateral(plan, start, hip_start, footholds)
     elif params.hip.mode == 'zmp' and not params.hip.optimize_offsets:

@@ -3,8 +3,8 @@ Step lengths that leave the walk room: the planner's choice of steps to a goal.
 
 A step of length ``s`` leaves the double support between the rear toe and the front heel
 ``|s - (heel + toe)|`` long (the feet overlap when ``s`` is shorter): a step within
-PINCH_ROOM_M of heel + toe pinches the support to a few millimetres, too thin to carry the
-ZMP with its margin. :func:`step_sequences` returns the sequences of step lengths to a goal
+:func:`pinch_room_m` of heel + toe pinches the support to a few millimetres, too thin to carry
+the ZMP with its margin. :func:`step_sequences` returns the sequences of step lengths to a goal
 that keep clear of it, the equal steps of the preferred counts first, then those with one
 step set apart.
 
@@ -21,15 +21,43 @@ from typing import List, Sequence, Tuple
 
 from .params import GaitParams
 
-#: Steps this close to heel + toe long (m) leave the double support too thin.
+#: Steps this close to heel + toe long (m) leave the double support too thin: the sagittal
+#: robot's room, and the least of a 3D robot's (:func:`pinch_room_m`).
 PINCH_ROOM_M = 0.05
+#: A walk over boxes, with side steps or turning tries other ways while its margin is below
+#: this, and keeps the best.
+ROOM_MARGIN_M = 0.015
+#: A 3D walk's pinch room leaves the ZMP this much more than ROOM_MARGIN_M mid-way (m): the
+#: fitted ZMP passes the middle of a double support within about a millimetre.
+PINCH_HEADROOM_M = 0.002
 #: A swing is at least this many times the shortest the foot angles allow.
 SWING_SLACK = 1.1
 
 
-def leaves_room(step_m: float, pinch_m: float) -> bool:
-    """Return whether a step of ``step_m`` is PINCH_ROOM_M or more from ``pinch_m``."""
-    return abs(step_m - pinch_m) >= PINCH_ROOM_M - 1e-9
+def leaves_room(step_m: float, pinch_m: float, room_m: float = PINCH_ROOM_M) -> bool:
+    """Return whether a step of ``step_m`` is ``room_m`` or more from ``pinch_m``."""
+    return abs(step_m - pinch_m) >= room_m - 1e-9
+
+
+def pinch_room_m(params: GaitParams) -> float:
+    """
+    Return how far from heel + toe long a step of ``params``' robot keeps.
+
+    The sagittal robot: PINCH_ROOM_M (its support is the line from the rear toe to the front
+    heel, ``g`` long, and the ZMP passes its middle ``g / 2`` inside). A 3D robot's feet stand
+    ``leg.hip_width_m`` apart: the double support of a rear foot on its toe and a front foot
+    on its heel is the hull of two edges ``foot.width_m`` wide, ``g`` apart along x. Its
+    middle, where the ZMP passes the centre line, lies ``(w / 2) g / sqrt(g^2 + hip_width^2)``
+    inside the slanted sides. The room is the ``g`` that leaves ROOM_MARGIN_M +
+    PINCH_HEADROOM_M there, and at least PINCH_ROOM_M.
+    """
+    if not params.walk.lateral:
+        return PINCH_ROOM_M
+    margin, half_width = ROOM_MARGIN_M + PINCH_HEADROOM_M, 0.5 * params.foot.width_m
+    if margin >= half_width:   # no gap leaves it: the steps keep as far as they can
+        return math.inf
+    room = params.leg.hip_width_m * margin / math.sqrt(half_width ** 2 - margin ** 2)
+    return max(PINCH_ROOM_M, room)
 
 
 @dataclass(frozen=True)
@@ -48,6 +76,8 @@ class StepRules:
         The shortest swing the foot angles and the apex allow, times SWING_SLACK.
     max_back_m : float
         ``step.max_back_m``: the longest step back (its foot does not roll: no pinch).
+    pinch_room_m : float
+        How far a step keeps from ``pinch_m`` (:func:`pinch_room_m`).
 
     """
 
@@ -55,6 +85,7 @@ class StepRules:
     pinch_m: float
     shortest_swing_m: float
     max_back_m: float = 0.0
+    pinch_room_m: float = PINCH_ROOM_M
 
     @classmethod
     def of(cls, params: GaitParams) -> 'StepRules':
@@ -69,11 +100,12 @@ class StepRules:
         return cls(max_step_m=params.step.max_length_m,
                    pinch_m=f.heel_length_m + f.toe_length_m,
                    shortest_swing_m=SWING_SLACK * max(toe_off / share, strike / (1.0 - share)),
-                   max_back_m=params.step.max_back_m)
+                   max_back_m=params.step.max_back_m, pinch_room_m=pinch_room_m(params))
 
     def allows(self, steps_m: Sequence[float]) -> bool:
         """Return whether each step of ``steps_m`` keeps its limit (ahead: clear of the pinch)."""
-        return all(0.0 <= s <= self.max_step_m + 1e-12 and leaves_room(s, self.pinch_m)
+        return all(0.0 <= s <= self.max_step_m + 1e-12
+                   and leaves_room(s, self.pinch_m, self.pinch_room_m)
                    or -self.max_back_m - 1e-12 <= s < 0.0 for s in steps_m)
 
 
@@ -88,7 +120,7 @@ def step_sequences(distance_m: float, rules: StepRules,
     the equal steps of ``counts[0]`` and reports what fails).
     """
     out: List[Tuple[float, ...]] = []
-    special = (rules.pinch_m - PINCH_ROOM_M, rules.pinch_m + PINCH_ROOM_M) \
+    special = (rules.pinch_m - rules.pinch_room_m, rules.pinch_m + rules.pinch_room_m) \
         if distance_m > 0.0 else ()   # (steps back are equal)
     for n in counts:
         if n <= 0:

@@ -49,13 +49,10 @@ class LateralTracks:
     :attr:`~.step.Foothold.yaw_rad`) while it touches the ground; a side step or a turn
     moves them between toe-off and heel strike, from rest to rest (C2). The pelvis heading
     is the feet's mean, so each hip yaw joint turns half the feet's difference.
-    ``lead_s``: how long the walk stands before its first swing (:data:`LEAD_IN_S` from
-    rest, 0 at a takeover).
     """
 
     feet_y: tuple
     hip_y: PPoly
-    lead_s: float = 0.0
     feet_yaw: tuple = ()
 
     @classmethod
@@ -66,14 +63,15 @@ class LateralTracks:
 
         ``footholds`` are the walk's (rear, front, ...: the first two give the feet's pose at
         the start), ``swing_feet`` each swing's foot and ``landings`` the footholds it lands
-        on; the hip y is a placeholder the planner's fit replaces.
+        on; the hip y is a placeholder the planner's fit replaces. ``lead_s``: how long the
+        walk stands before its first swing (:attr:`~.walk.WalkPlan.lead_s`).
         """
         def track(value):
             return _air_moves(params, [value(f) for f in footholds[:2]], swing_feet,
                               [value(f) for f in landings], duration_s, lead_s)
 
         middle = 0.5 * (footholds[0].y_m + footholds[1].y_m)
-        return cls(track(lambda f: f.y_m), ip.constant(0.0, duration_s, middle), float(lead_s),
+        return cls(track(lambda f: f.y_m), ip.constant(0.0, duration_s, middle),
                    track(lambda f: f.yaw_rad or 0.0))
 
     @property

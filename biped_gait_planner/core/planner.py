@@ -21,7 +21,7 @@ from scipy.optimize import minimize
 
 from .assembly import assemble
 from .errors import ParameterError, PlanningError
-from .footsteps import side_landings, step_sequences, step_to, StepRules
+from .footsteps import ROOM_MARGIN_M, side_landings, step_sequences, step_to, StepRules
 from .frame import to_local
 from .params import GaitParams, MAX_STEPS
 from .step import Foothold
@@ -40,9 +40,6 @@ RETRY_MAX_STEPS = 40
 EXTRA_STEPS = 2
 #: At most this many step sequences are planned before a walk to a goal is refused.
 MAX_TRIES = 4
-#: A walk over boxes or with side steps tries other ways while its margin is below this,
-#: and keeps the best.
-ROOM_MARGIN_M = 0.015
 
 
 def _steps_for(distance_m, step_length_m):
@@ -150,7 +147,8 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
         target = ROOM_MARGIN_M
     for steps in choices[:2 * MAX_TRIES]:
         try:
-            plan = _build(chosen, request, start_x_m, side, start, initial_margin, steps)
+            plan = _build_roomy(chosen, request, start_x_m, side, start, initial_margin, steps,
+                                target)
         except PlanningError as exc:
             first_error = first_error or exc
         except ParameterError:   # other steps than the preferred ones the legs cannot reach
@@ -293,9 +291,38 @@ def _side_footholds(params, start, side, footholds, swing_feet) -> tuple:
     return [replace(f, y_m=float(v)) for f, v in zip(footholds, y)], landings
 
 
+def _build_roomy(params, request, start_x_m, side, start, initial_margin_m, steps_m,
+                 target_m: float) -> WalkPlan:
+    """
+    Return :func:`_build`'s walk; a sagittal walk over boxes from rest also leads in.
+
+    Planned as the paper's walk (no lead-in) first: where that is refused or keeps less than
+    ``target_m`` (a box near the start: the first single support needs the hip moved before
+    the first swing), the walk that stands :data:`~.lateral.LEAD_IN_S` first is planned too,
+    and the one with the larger margin kept (the first error raised if both are refused).
+    """
+    arguments = (params, request, start_x_m, side, start, initial_margin_m, steps_m)
+    if start is not None or params.walk.lateral or params.terrain.type != 'obstacles':
+        return _build(*arguments)
+    try:
+        plan = _build(*arguments)
+    except PlanningError as exc:
+        try:
+            return _build(*arguments, leads_in=True)
+        except PlanningError:
+            raise exc from None
+    if (plan.min_margin_m or 0.0) >= target_m:
+        return plan
+    try:
+        led = _build(*arguments, leads_in=True)
+    except PlanningError:
+        return plan
+    return max((plan, led), key=lambda p: p.min_margin_m or 0.0)
+
+
 def _build(params, request, start_x_m, side, start, initial_margin_m,
-           steps_m) -> WalkPlan:
-    """Assemble and check the walk of the steps ``steps_m`` (lengths, m)."""
+           steps_m, leads_in: bool | None = None) -> WalkPlan:
+    """Assemble and check the walk of ``steps_m`` (lengths, m); ``leads_in``: assemble's."""
     length = params.step.length_m
     if start is None:
         origin = float(start_x_m)
@@ -332,7 +359,7 @@ def _build(params, request, start_x_m, side, start, initial_margin_m,
         landings = footholds[2:] if len(footholds) == num_swings + 2 else (
             footholds[2:] + [replace(footholds[-1], y_m=landings_y[-1])])
     return assemble(params, request, start, hip_start, ground, footholds, swing_feet, landings,
-                    n, step, initial_margin_m)
+                    n, step, initial_margin_m, leads_in)
 
 
 def plan_from_request(request: dict) -> WalkPlan:

@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .errors import PlanningError
-from .footsteps import leaves_room, PINCH_ROOM_M
+from .footsteps import leaves_room, PINCH_ROOM_M, pinch_room_m
 from .params import GaitParams, Terrain
 
 #: A box's approach: its kind (0 clear and not short, 1 short, 2 in the pinch) and footholds.
@@ -96,7 +96,8 @@ APPROACHES_PER_BOX = 3
 
 def place_footholds(front_x_m: float, goal_x_m: float, step_m: float,
                     boxes: npt.NDArray[np.float64], heel_m: float, toe_m: float,
-                    clearance_m: float, max_step_m: float, goal_fixed: bool) -> List[List[float]]:
+                    clearance_m: float, max_step_m: float, goal_fixed: bool,
+                    room_m: float = PINCH_ROOM_M) -> List[List[float]]:
     """
     Return the ways to land every step from ``front_x_m`` to the goal off every box, best first.
 
@@ -104,9 +105,9 @@ def place_footholds(front_x_m: float, goal_x_m: float, step_m: float,
     (x_start - c - toe - s, x_end + c + heel + s), the slack s each of CROSSING_SLACKS_M in
     turn. Each interval is crossed by one step from the foothold before it to its far end,
     <= ``max_step_m``; that foothold lies anywhere from the far end less ``max_step_m`` to the
-    near end, reached by equal steps (:func:`_approaches`: steps clear of the pinch of heel +
-    toe first, and near ``step_m``). After the last box the footholds are spread evenly
-    (:func:`_even`). Unless ``goal_fixed`` (a goal the hip must reach), the goal moves to
+    near end, reached by equal steps (:func:`_approaches`: steps ``room_m`` clear of the pinch
+    of heel + toe first, and near ``step_m``). After the last box the footholds are spread
+    evenly (:func:`_even`). Unless ``goal_fixed`` (a goal the hip must reach), the goal moves to
     whole steps of ``step_m`` past the last box crossed (at least one); a fixed goal inside an
     interval is refused.
 
@@ -131,7 +132,7 @@ def place_footholds(front_x_m: float, goal_x_m: float, step_m: float,
         try:
             ranked += [((kind, order), xs) for kind, xs in _placements(
                 front_x_m, goal_x_m, step_m, boxes, heel_m, toe_m, clearance_m, max_step_m,
-                goal_fixed, slack)]
+                goal_fixed, slack, room_m)]
         except PlanningError as exc:
             first_error = first_error or exc
     if not ranked:
@@ -156,13 +157,13 @@ def box_step_choices(params: GaitParams, front_x_m: float, origin_x_m: float,
     return [tuple(np.diff([front_x_m] + xs).tolist()) for xs in place_footholds(
         front_x_m, front_x_m + sum(steps_m), params.step.length_m, ground.boxes(),
         foot.heel_length_m, foot.toe_length_m, params.terrain.clearance_m,
-        params.step.max_length_m, goal_fixed)]
+        params.step.max_length_m, goal_fixed, pinch_room_m(params))]
 
 
 def _placements(front_x_m: float, goal_x_m: float, step_m: float,
                 boxes: npt.NDArray[np.float64], heel_m: float, toe_m: float, clearance_m: float,
-                max_step_m: float, goal_fixed: bool,
-                slack_m: float) -> List[Tuple[int, List[float]]]:
+                max_step_m: float, goal_fixed: bool, slack_m: float,
+                room_m: float) -> List[Tuple[int, List[float]]]:
     """Return :func:`place_footholds`' choices with the slack ``slack_m``, as (kind, xs)."""
     zones: List[Tuple[float, float, List[int]]] = []
     for k, (x0, x1, h) in sorted(enumerate(boxes, 1), key=lambda kb: kb[1][0]):
@@ -217,7 +218,7 @@ def _placements(front_x_m: float, goal_x_m: float, step_m: float,
         if hi - lo > max_step_m + 1e-12:
             _too_long(landed + 2, f'{name(ks)} cannot be stepped over: the step across it (box, '
                       f'2 x terrain.clearance_m and the foot) is', hi - lo, max_step_m)
-        ways = _approaches(anchor, lo, hi, step_m, max_step_m, heel_m + toe_m)
+        ways = _approaches(anchor, lo, hi, step_m, max_step_m, heel_m + toe_m, room_m)
         if not ways:
             _too_long(landed + 1, f'{name(ks)} is too near the foothold at {anchor:.3f} m for a '
                       f'step before it and too far for one across it:', hi - anchor, max_step_m)
@@ -237,13 +238,13 @@ def _placements(front_x_m: float, goal_x_m: float, step_m: float,
         if goal - anchor < MIN_STEP_M and xs:
             xs[-1] = goal if goal > xs[-1] else xs[-1]
         elif goal > anchor + 1e-12:
-            xs += _even(anchor, goal, step_m, max_step_m, heel_m + toe_m)[:-1] + [goal]
+            xs += _even(anchor, goal, step_m, max_step_m, heel_m + toe_m, room_m)[:-1] + [goal]
         out.append((kind, xs))
     return out
 
 
 def _approaches(anchor_m: float, lo_m: float, hi_m: float, step_m: float, max_step_m: float,
-                pinch_m: float) -> List[Approach]:
+                pinch_m: float, room_m: float) -> List[Approach]:
     """
     Return the footholds from ``anchor_m`` up to a box crossed from ``lo_m`` to ``hi_m``.
 
@@ -260,14 +261,15 @@ def _approaches(anchor_m: float, lo_m: float, hi_m: float, step_m: float, max_st
     for m in range(1, int(near / 1e-3) + 1 if near >= far - 1e-12 else 1):
         # the length within [far, near] / m nearest step_m, clear of the pinch if it can be
         lengths = [min(max(step_m, far / m), near / m)]
-        for edge in (pinch_m - PINCH_ROOM_M, pinch_m + PINCH_ROOM_M):
+        for edge in (pinch_m - room_m, pinch_m + room_m):
             if far / m - 1e-12 <= edge <= near / m + 1e-12:
                 lengths.append(edge)
         for s in lengths:
             if s <= 1e-3 or s > max_step_m + 1e-12:
                 continue
-            rank = (0 if leaves_room(s, pinch_m) and s >= MIN_STEP_M - 1e-12 else
-                    1 if leaves_room(s, pinch_m) else 2, abs(s - step_m), m)
+            clear = leaves_room(s, pinch_m, room_m)
+            rank = (0 if clear and s >= MIN_STEP_M - 1e-12 else 1 if clear else 2,
+                    abs(s - step_m), m)
             ranked.append((rank, tuple(anchor_m + s * j for j in range(1, m + 1))))
         if near / m < MIN_STEP_M / 2:
             break
@@ -291,22 +293,24 @@ def _too_long(step: int, what: str, length_m: float, max_step_m: float) -> NoRet
                         f'{max_step_m:g}', name='step.max_length_m', step=step)
 
 
-def _even(a: float, b: float, step_m: float, max_step_m: float, pinch_m: float) -> List[float]:
+def _even(a: float, b: float, step_m: float, max_step_m: float, pinch_m: float,
+          room_m: float) -> List[float]:
     """
     Return the footholds after ``a`` up to ``b``, evenly spaced.
 
     As many steps as ``step_m`` makes nearest, none longer than ``max_step_m``: a much shorter
     step would leave almost no double support between the rear toe and the front heel. A step
     that does not :func:`~.footsteps.leaves_room` about ``pinch_m`` (heel + toe, where the rear
-    toe meets the front heel) leaves the double support too thin for the ZMP's margin: one
-    step fewer, or one or two more, are taken instead where their steps are clear of it.
+    toe meets the front heel) by ``room_m`` leaves the double support too thin for the ZMP's
+    margin: one step fewer, or one to three more, are taken instead where their steps are
+    clear of it.
     """
     if b <= a:
         return []
     shortest = max(int(np.ceil((b - a) / max_step_m - 1e-9)), 1)
     n = max(shortest, int(round((b - a) / step_m)))
-    for m in (n, n - 1, n + 1, n + 2):
-        if m >= shortest and leaves_room((b - a) / m, pinch_m):
+    for m in (n, n - 1, n + 1, n + 2, n + 3):
+        if m >= shortest and leaves_room((b - a) / m, pinch_m, room_m):
             n = m
             break
     return [a + (b - a) * j / n for j in range(1, n + 1)]

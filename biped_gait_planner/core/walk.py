@@ -133,7 +133,8 @@ class WalkPlan:
     """
 
     def __init__(self, *, params, request, footholds, swing_feet, tracks, hip, duration_s,
-                 num_steps, ground, check_report, initial_margin_m=None, lateral=None):
+                 num_steps, ground, check_report, initial_margin_m=None, lateral=None,
+                 lead_s=0.0):
         self.params: GaitParams = params
         self.request: dict = request
         self.footholds = tuple(footholds)
@@ -151,6 +152,9 @@ class WalkPlan:
         self._d2 = self._merged.derivative(2)
         #: The lateral tracks of a 3D walk (a :class:`~.lateral.LateralTracks`; None: sagittal).
         self.lateral = lateral
+        #: How long the walk stands before its first swing (s): a walk from rest leads in
+        #: (:data:`~.lateral.LEAD_IN_S`, :func:`~.assembly.assemble`), a takeover does not.
+        self.lead_s = float(lead_s)
         if lateral is not None:
             y = lateral.merged()
             self._lateral_pp = (y, y.derivative(1), y.derivative(2))
@@ -252,9 +256,9 @@ class WalkPlan:
     def swing_start_s(self) -> np.ndarray:
         """Return the start time of every swing."""
         starts = self.step_times.start_s(np.arange(self.num_swings))
-        if self.lateral is None or not self.lateral.lead_s:
+        if not self.lead_s:
             return starts
-        return np.round(starts + self.lateral.lead_s, TIME_DIGITS)  # as the delayed tracks
+        return np.round(starts + self.lead_s, TIME_DIGITS)  # as the delayed tracks
 
     @property
     def start_x_m(self) -> float:
@@ -376,7 +380,7 @@ class WalkPlan:
         starts = self.swing_start_s
         times = np.concatenate([starts + dt for dt in self.step_times.knots_s]
                                + [self._merged.x])
-        if self.lateral is not None and self.lateral.lead_s:
+        if self.lead_s:
             times = np.round(times, TIME_DIGITS)   # the delayed tracks' times
         return np.unique(times[(times > 1e-9) & (times < self.duration_s - 1e-9)])
 
@@ -477,7 +481,8 @@ class WalkPlan:
                         hip=(hip_x, self._hip[1], self._hip[2]), duration_s=self.duration_s,
                         num_steps=self.num_steps, ground=self.ground,
                         check_report=self.contact_report,
-                        initial_margin_m=self._initial_margin_m, lateral=self.lateral)
+                        initial_margin_m=self._initial_margin_m, lateral=self.lateral,
+                        lead_s=self.lead_s)
 
     def with_lateral(self, lateral) -> 'WalkPlan':
         """Return this walk with other lateral tracks (None: the sagittal walk)."""
@@ -485,7 +490,8 @@ class WalkPlan:
                         swing_feet=self.swing_feet, tracks=self._tracks, hip=self._hip,
                         duration_s=self.duration_s, num_steps=self.num_steps,
                         ground=self.ground, check_report=self.contact_report,
-                        initial_margin_m=self._initial_margin_m, lateral=lateral)
+                        initial_margin_m=self._initial_margin_m, lateral=lateral,
+                        lead_s=self.lead_s)
 
     def _foothold_index(self, j):
         start = self.request.get('start')

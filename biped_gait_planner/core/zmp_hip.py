@@ -383,7 +383,7 @@ def _lead_pin(plan):
     that rolls over its toe (its toe edge is all of that foot's support) from its heel-off
     (``timing.contact_overlap_s`` after the lead-in). None pinned else.
     """
-    lead = 0.0 if plan.lateral is None else plan.lateral.lead_s
+    lead = plan.lead_s
     if lead <= 0.0 or not foot_rolls(plan, 0)[0]:   # (a flat foot: its whole sole supports)
         return []
     lead += plan.step_times.heel_off_s
@@ -535,7 +535,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
         fixed_y = _end_coefficients(knots, lateral[0], lateral[1])
         zmp_y = plan.sample(np.array([0.0, duration]), efforts=False).zmp_y_m
         # After a lead-in the first swing starts as in a running walk: the ZMP on its foot.
-        lead = plan.lateral.lead_s
+        lead = plan.lead_s
         pinned = [(lead + plan.step_times.heel_off_s,
                    plan.footholds[0].y_m)] if lead > 0.0 else []
         if Shape.of(plan).spine:
