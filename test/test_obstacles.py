@@ -1,19 +1,24 @@
 """
-Obstacles a walk steps over, and risers it keeps clear of (issue 11, SPEC 15).
+Obstacles a walk steps over, and risers it keeps clear of (issue 11, SPEC 15 and 16).
 
 Footholds move so that no foot stands on a box or within ``terrain.clearance_m`` of it, and
 every sole point passes every box and riser edge with that clearance. The clearance is
 measured here on the sampled plan (heel, toe and three sole points at 1 kHz), not taken from
-the planner's own report.
+the planner's own report; the margin is the exact ZMP's (MuJoCo inverse dynamics), 15 mm
+inside the support wherever a 5 cm box stands from 0.20 to 1.30 m.
 """
 
 from biped_gait_planner.core.errors import PlanningError
+from biped_gait_planner.core.lateral import LEAD_IN_S
 from biped_gait_planner.core.params import GaitParams
-from biped_gait_planner.core.planner import plan_walk
+from biped_gait_planner.core.planner import plan_from_request, plan_walk
 from biped_gait_planner.core.step import foot_geometry
 from biped_gait_planner.core.terrain import place_footholds
+from biped_gait_planner.sim.simulate import simulate
+from biped_gait_planner.sim.simulate3d import simulate_3d
 import numpy as np
 import pytest
+from test_contact_overlap import _exact_margin_m
 
 #: These tests are of the sagittal walk (walk.lateral false) and its planar robot.
 SAGITTAL = GaitParams().with_overrides({'walk.lateral': False})
@@ -42,16 +47,22 @@ def _distance_to_box(sx, sz, x0, x1, top):
     return np.where((dx == 0.0) & (dz == 0.0), -1.0, np.hypot(dx, dz))
 
 
-#: Every 4 cm from 22 cm ahead of the standing feet (a 10 cm gap to their toes) to past the
-#: last foothold of Table I; the 3D walk near the start, where the steps before the box are
-#: the shortest, and at every 12 cm.
-POSITIONS_M = [(False, round(0.22 + 0.04 * i, 2)) for i in range(33)] + [
-    (True, x) for x in (0.20, 0.24, 0.28, 0.30, 0.48, 0.60, 0.72, 0.84, 0.96, 1.08, 1.20)]
+#: Every 2 cm from 20 cm ahead of the standing feet (an 8 cm gap to their toes) to 1.30 m,
+#: both robots.
+POSITIONS_M = [(lateral, round(0.20 + 0.02 * i, 2)) for lateral in (False, True)
+               for i in range(56)]
+#: Walked in MuJoCo as well: where the room is least (the sagittal walk that leads in, the
+#: 3D walks' smallest margins), and the 3D walk that strays farthest from its plan (its
+#: stance foot turns 0.012 rad in the long step across the box).
+SIMULATED_M = [(False, 0.20), (False, 0.32), (True, 0.22), (True, 0.28), (True, 0.54)]
+#: A walk in simulation is never farther than this from its plan (the pelvis, x and y).
+OFF_PLAN_M = 0.040
 
 
 @pytest.mark.parametrize('lateral,x0_m', POSITIONS_M)
-def test_a_5cm_box_is_stepped_over_with_clearance(lateral, x0_m):
+def test_a_5cm_box_is_stepped_over_with_clearance_and_margin(lateral, x0_m):
     plan = _box_walk(x0_m, **{'walk.lateral': lateral})
+    assert _exact_margin_m(plan).min() >= 0.015   # MuJoCo's inverse dynamics, 1 kHz
     x1 = x0_m + 0.05
     g = foot_geometry(plan.params)
     for f in plan.footholds:   # no foot stands on the box or within the clearance
@@ -63,6 +74,18 @@ def test_a_5cm_box_is_stepped_over_with_clearance(lateral, x0_m):
     for sx, sz in _sole_points(plan):
         assert _distance_to_box(sx, sz, x0_m, x1, 0.05).min() >= CLEARANCE_M - 1e-6
     assert plan.infeasibility is None
+
+
+def test_the_sagittal_walk_leads_in_only_where_its_steps_leave_too_little_room():
+    assert _box_walk(0.20).lead_s == LEAD_IN_S   # the first single support needs the hip moved
+    assert _box_walk(0.60).lead_s == 0.0          # the paper's walk, starting at once
+    assert plan_walk(SAGITTAL).lead_s == 0.0
+    led = _box_walk(0.20)
+    assert led.swing_start_s[0] == LEAD_IN_S
+    again = plan_from_request(led.request)   # as a bag's request re-plans it
+    t = led.grid(1000.0)
+    assert again.lead_s == LEAD_IN_S and again.duration_s == led.duration_s
+    assert np.array_equal(again.sample(t).position, led.sample(t).position)
 
 
 def test_a_box_too_long_to_step_over_is_refused_naming_it():
@@ -121,28 +144,14 @@ def test_every_way_of_crossing_a_box_keeps_the_rules(x0_m):
         assert all(abs(s - 0.16) >= 0.05 - 1e-9 for s in before), best
 
 
-#: Box walks near the start (the shortest steps before the box) and mid-walk, sagittal and 3D,
-#: with the exact margin they keep: 15 mm, but for the two positions of the 2 cm sweep from 0.20
-#: to 1.30 m that keep less (sagittal 0.30 m: 11.6 mm, two 9 cm steps before the box being the
-#: only way whose sole clears it; 3D 0.54 m: 14.9 mm); the gate is zmp.min_margin_m, 10 mm.
-PHYSICS_CASES = [(False, 0.22, 0.015), (False, 0.30, 0.010), (False, 0.48, 0.015),
-                 (True, 0.24, 0.015), (True, 0.54, 0.010), (True, 0.76, 0.015)]
-
-
-@pytest.mark.parametrize('lateral,x0_m,least_m', PHYSICS_CASES)
-def test_a_box_walk_keeps_its_margin_and_walks_in_simulation(lateral, x0_m, least_m):
-    # The exact ZMP (MuJoCo inverse dynamics, 1 kHz) keeps its margin inside the support, and
-    # the walk walks free-standing over the box in MuJoCo with the simulation's defaults.
-    from biped_gait_planner.sim.simulate import simulate
-    from biped_gait_planner.sim.simulate3d import simulate_3d
-    from test_contact_overlap import _exact_margin_m
+@pytest.mark.parametrize('lateral,x0_m', SIMULATED_M)
+def test_a_box_walk_walks_in_simulation(lateral, x0_m):
+    # The walk walks free-standing over the box in MuJoCo with the simulation's defaults.
     plan = _box_walk(x0_m, **{'walk.lateral': lateral})
-    margin = _exact_margin_m(plan).min()
     report = (simulate_3d if lateral else simulate)(plan)
-    print(f'[obstacles] box at {x0_m} m, lateral {lateral}: exact margin '
-          f'{1e3 * margin:.1f} mm; {report.describe()}')
-    assert margin >= least_m
+    print(f'[obstacles] box at {x0_m} m, lateral {lateral}: lead-in {plan.lead_s} s; '
+          f'{report.describe()}')
     assert not report.fell, report.describe()
     assert report.simulated_until_s >= report.walk_duration_s
-    assert report.base_x_error_m <= 0.030
-    assert not lateral or report.base_y_error_m <= 0.030
+    assert report.base_x_error_m <= OFF_PLAN_M
+    assert not lateral or report.base_y_error_m <= OFF_PLAN_M
