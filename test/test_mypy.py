@@ -20,7 +20,7 @@ CORE = ROOT / 'biped_gait_planner' / 'core'
 CONFIG = ROOT / 'setup.cfg'
 #: Modules held to ``mypy --strict`` (those the issue that added this test wrote).
 STRICT_MODULES = ('footsteps.py', 'terrain.py', 'turns.py', 'frame.py', 'boundary.py',
-                  'strides.py', 'velocity.py', 'detour.py')
+                  'strides.py', 'velocity.py', 'detour.py', 'assembly.py')
 
 
 def run_mypy(cache_dir: Path, *args: str) -> subprocess.CompletedProcess:

@@ -9,18 +9,23 @@ instead: ``landings`` names each swing's). :func:`assemble` plans each swing
 (:mod:`.zmp_hip`), then checks reach, the inverse kinematics and feasibility.
 """
 
+from typing import Any, List, Sequence, Tuple
+
 import numpy as np
 from scipy.interpolate import PPoly
 
 from . import interpolation as ip
 from .body import shipped_body
+from .boundary import BoundaryState
 from .detour import around_stance
 from .errors import PlanningError
 from .feasibility import check_reach, feasibility, step_at
 from .lateral import LateralTracks, lead_in, LEAD_IN_S, TIME_DIGITS
+from .params import GaitParams
 from .phases import StepTimes
-from .step import foot_geometry, periodic_hip
+from .step import foot_geometry, Foothold, periodic_hip
 from .swings import plan_swing
+from .terrain import Ground
 from .walk import FEET, FootTrack, WalkPlan
 from .zmp_hip import fit_hip
 
@@ -30,9 +35,13 @@ STOP_SETTLE_S = 0.5
 #: The feasibility check's samples are kept for the figures up to this many (20 s of walk):
 #: a 500-step walk's would hold 30 MB for as long as the plan lives.
 KEEP_CHECK_SAMPLES = 4000
+#: The hip's (x, z) states at t = 0: each (position, velocity, acceleration).
+HipStart = Tuple[Sequence[float], Sequence[float]]
 
 
-def feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
+def feet_tracks(params: GaitParams, footholds: Sequence[Foothold],
+                swings: Sequence[Tuple[Any, float]], swing_feet: Sequence[int], duration_s: float,
+                start: BoundaryState | None) -> List[FootTrack]:
     """Assemble both feet over [0, duration] from ``swings`` ((swing, x0_m) each)."""
     g = foot_geometry(params)
     times = StepTimes.of(params.timing)
@@ -72,7 +81,9 @@ def feet_tracks(params, footholds, swings, swing_feet, duration_s, start):
     return tracks
 
 
-def sagittal_hip(params, footholds, num_swings, step_length_m, duration_s, hip_start):
+def sagittal_hip(params: GaitParams, footholds: Sequence[Foothold], num_swings: int,
+                 step_length_m: float, duration_s: float,
+                 hip_start: HipStart) -> Tuple[PPoly, PPoly, PPoly]:
     """Hip x, z, pitch over the walk: start join, periodic steps, end join (SPEC 6)."""
     t = StepTimes.of(params.timing)
     # The ZMP hip needs a C2 hip z (its acceleration is in the ZMP); its x is replaced.
@@ -122,15 +133,17 @@ def sagittal_hip(params, footholds, num_swings, step_length_m, duration_s, hip_s
     return hip_x, hip_z, ip.constant(0.0, duration_s, 0.0)
 
 
-def end_x(footholds, num_swings: int) -> float:
+def end_x(footholds: Sequence[Foothold], num_swings: int) -> float:
     """Return the x of the feet's middle at the end: the last foothold's, side by side."""
     if len(footholds) <= num_swings + 1:
         return footholds[-1].x_m
     return 0.5 * (footholds[-1].x_m + footholds[-2].x_m)   # every landing a foothold
 
 
-def assemble(params, request, start, hip_start, ground, footholds, swing_feet, landings,
-             num_steps: int, step_length_m: float, initial_margin_m=None,
+def assemble(params: GaitParams, request: dict[str, Any], start: BoundaryState | None,
+             hip_start: HipStart, ground: Ground, footholds: Sequence[Foothold],
+             swing_feet: Sequence[int], landings: Sequence[Foothold], num_steps: int,
+             step_length_m: float, initial_margin_m: float | None = None,
              leads_in: bool | None = None) -> WalkPlan:
     """
     Return the checked walk on ``footholds`` (each swing's foot in ``swing_feet``).
@@ -202,7 +215,8 @@ def assemble(params, request, start, hip_start, ground, footholds, swing_feet, l
     return plan
 
 
-def _fit_lateral(plan, start, hip_start, footholds):
+def _fit_lateral(plan: WalkPlan, start: BoundaryState | None, hip_start: HipStart,
+                 footholds: Sequence[Foothold]) -> WalkPlan:
     """Return the 3D walk of a planned sagittal one: its hip x and y fitted together."""
     params = plan.params
     rest = plan.lateral

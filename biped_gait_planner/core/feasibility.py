@@ -9,6 +9,7 @@ the walk breaks first (:class:`Feasibility`, the gate of ``zmp.min_margin_m``).
 
 from dataclasses import dataclass
 import math
+from typing import Any
 
 import numpy as np
 
@@ -144,7 +145,7 @@ def _gate_text(plan) -> str:
     return text + ')'
 
 
-def check_reach(plan, t, pos):
+def check_reach(plan: Any, t: np.ndarray, pos: np.ndarray) -> float:
     """Raise ParameterError when a leg cannot reach a pose; return the longest distance."""
     leg = plan.params.leg
     farthest_m = 0.0

@@ -6,6 +6,7 @@ angle d becomes (x cos d + z sin d, -x sin d + z cos d).
 """
 
 from dataclasses import dataclass
+from typing import Tuple
 
 import numpy as np
 
@@ -32,7 +33,7 @@ class FootGeometry:
         """Return the heel point (SPEC 3 erratum 1)."""
         return self.sole_point(x_a, z_a, pitch, -self.heel_length_m)
 
-    def flat_ankle(self, x_ground, h_ground, slope):
+    def flat_ankle(self, x_ground: float, h_ground: float, slope: float) -> Tuple[float, float]:
         """
         Return the ankle (x, z) of a foot resting flat on the ground.
 

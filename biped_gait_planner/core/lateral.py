@@ -10,7 +10,7 @@ y extent of the soles in contact (each ``foot.width_m`` wide about its centre li
 """
 
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, List, Sequence, Tuple
 
 import numpy as np
 from scipy.interpolate import PPoly
@@ -122,7 +122,8 @@ def _air_moves(params, start, swing_feet, landings, duration_s, lead_s) -> tuple
                  for f in range(2))
 
 
-def lead_in(tracks, hip, lead_s):
+def lead_in(tracks: Sequence[Any], hip: Sequence[PPoly],
+            lead_s: float) -> Tuple[List[Any], Tuple[PPoly, ...]]:
     """
     Return feet tracks and hip (x, z, pitch) delayed by ``lead_s``, standing still before.
 

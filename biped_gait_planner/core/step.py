@@ -20,6 +20,9 @@ from .footsteps import StepRules
 from .params import GaitParams
 from .phases import StepTimes
 
+#: A quantity's (position, velocity, acceleration).
+Jet3 = Tuple[float, float, float]
+
 #: An in-air knot closer than this (s) before the landing knot drops the landing knot.
 MIN_VIA_GAP_S = 0.02
 
@@ -312,7 +315,7 @@ class PeriodicHip:
         """Return z on ``[t0, t1]`` (walk time) for a periodic phase starting at ``dt``."""
         return ip.shifted(self.z_periodic, dt, 0.0, t0, t1)
 
-    def state(self, t, dt, anchor_x_m):
+    def state(self, t: float, dt: float, anchor_x_m: float) -> Tuple[Jet3, Jet3]:
         """Return ((x, x', x''), (z, z', z'')) at walk time ``t``."""
         tau = t - dt
         x = self.x_periodic

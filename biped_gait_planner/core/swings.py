@@ -13,12 +13,16 @@ from collections import OrderedDict
 from dataclasses import replace
 import math
 import threading
+from typing import Any, cast, Sequence, Tuple
 
 import numpy as np
 
 from .errors import PlanningError
+from .foot import FootGeometry
+from .params import GaitParams
 from .phases import StepTimes
 from .step import foot_geometry, Foothold, in_plane, swing_knots, swing_trajectory
+from .terrain import Ground
 
 #: The swing check, sampled every CHECK_INTERVAL_S, asks this much more than
 #: terrain.clearance_m, so that the sole keeps the clearance between the samples too.
@@ -244,7 +248,8 @@ def _swing_key(params):
             walk.boundary, walk.contact, walk.via_velocities)
 
 
-def plan_swing(params, ground, footholds, s, geometry):
+def plan_swing(params: GaitParams, ground: Ground, footholds: Sequence[Foothold], s: int,
+               geometry: FootGeometry) -> Tuple[Any, Tuple[float, float]]:
     """
     Plan swing ``s``, raising or moving its apex until every sole point clears the terrain.
 
@@ -284,7 +289,7 @@ def plan_swing(params, ground, footholds, s, geometry):
     apex_x, apex_z = _apex(params, ground, start, support, end, s, geometry)
     x0 = start.x_m
     level = ground.terrain.type == 'level'
-    first_error = None
+    first_error: PlanningError | None = None
     params_key = _swing_key(params)
     t0 = StepTimes.of(params.timing).start_s(s)
     for apex_x, apex_z in _apex_candidates(params, start, end, apex_x, apex_z, level):
@@ -323,7 +328,7 @@ def plan_swing(params, ground, footholds, s, geometry):
             SWINGS.put(key, swing, report)
         return (swing, x0), report
     if level:
-        raise first_error
+        raise cast(PlanningError, first_error)
     for via, apex_z in _corner_candidates(params, ground, start, end, apex_z, geometry):
         apex_x = 0.5 * (via[0][0] + via[1][0])
         try:
@@ -336,9 +341,10 @@ def plan_swing(params, ground, footholds, s, geometry):
         except PlanningError:
             continue
         return (swing, x0), report
-    raise PlanningError(f'{first_error}; no apex up to {APEX_RAISES_M[-1]:.2f} m higher, '
+    error = cast(PlanningError, first_error)
+    raise PlanningError(f'{error}; no apex up to {APEX_RAISES_M[-1]:.2f} m higher, '
                         f'shifted along the swing or with knots above the edges clears it',
-                        name=first_error.name, step=first_error.step, time_s=first_error.time_s)
+                        name=error.name, step=error.step, time_s=error.time_s)
 
 
 def _corner_candidates(params, ground, start, end, apex_z, geometry):

@@ -11,6 +11,7 @@ at a step boundary, where a new plan takes over. :func:`~.planner.plan_walk` bui
 from dataclasses import dataclass, replace
 import math
 import threading
+from typing import Any, Sequence
 
 import numpy as np
 from scipy.interpolate import PPoly
@@ -132,9 +133,11 @@ class WalkPlan:
     Built by :func:`~.planner.plan_walk`; immutable once built.
     """
 
-    def __init__(self, *, params, request, footholds, swing_feet, tracks, hip, duration_s,
-                 num_steps, ground, check_report, initial_margin_m=None, lateral=None,
-                 lead_s=0.0):
+    def __init__(self, *, params: GaitParams, request: dict, footholds: Sequence[Any],
+                 swing_feet: Sequence[int], tracks: Sequence[FootTrack],
+                 hip: Sequence[PPoly], duration_s: float, num_steps: int, ground: Any,
+                 check_report: dict, initial_margin_m: float | None = None,
+                 lateral: Any = None, lead_s: float = 0.0) -> None:
         self.params: GaitParams = params
         self.request: dict = request
         self.footholds = tuple(footholds)
@@ -161,16 +164,16 @@ class WalkPlan:
         self.contact_report = check_report
         #: The longest hip-ankle distance of either leg on the check grid (set by the planner's
         #: reach check, which refuses a walk that reaches thigh + shank).
-        self.max_reach_m: float = None
+        self.max_reach_m: float | None = None
         self._initial_margin_m = initial_margin_m
         #: Why the robot could not execute the walk (None: feasible; set by the planner's
         #: feasibility check, which refuses such a walk unless walk.allow_infeasible).
-        self.infeasibility: str = None
+        self.infeasibility: str | None = None
         #: The figures of that check (a :class:`~.planner.Feasibility`).
-        self.feasibility = None
-        self._check_samples: Samples = None
-        self._stability: Stability = None
-        self._summary: dict = None
+        self.feasibility: Any = None
+        self._check_samples: Samples | None = None
+        self._stability: Stability | None = None
+        self._summary: dict | None = None
         self._lazy_lock = threading.Lock()
         #: The walk's frame (:mod:`.frame`): its start heading; what it shows is turned by it.
         self.heading_rad = 0.0
@@ -227,6 +230,7 @@ class WalkPlan:
         """Return the ZMP stability figures of the walk (SPEC 8)."""
         if self._stability is None:
             self._figures()
+        assert self._stability is not None   # (set by _figures)
         return self._stability
 
     @property
@@ -234,6 +238,7 @@ class WalkPlan:
         """Return the summary of the walk: duration, steps, margins, maxima."""
         if self._summary is None:
             self._figures()
+        assert self._summary is not None   # (set by _figures)
         return self._summary
 
     @property
@@ -436,6 +441,7 @@ class WalkPlan:
         front = 1 - rear
         phases = self.step_times
         tail = phases.double_support_end_s
+        assert phases.foot_flat_s is not None   # (set by StepTimes)
         flat = phases.foot_flat_s - phases.period_s   # the heel strike's end after t_b
         track = self._tracks[front]
 

@@ -23,6 +23,7 @@ fits take the legs' 3D reaction (:func:`~.lateral.legs_reaction_3d`) from the fi
 
 from dataclasses import dataclass
 import functools
+from typing import Any, Sequence, Tuple
 
 import numpy as np
 from scipy import sparse
@@ -450,7 +451,8 @@ def _spline(knots, coefficients, duration):
                                 extrapolate=False)
 
 
-def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
+def fit_hip(plan: Any, hip_start: Sequence[float], end_x_m: float, body: Any, multibody: bool,
+            lateral: Tuple[Sequence[float], float] | None = None) -> Tuple[PPoly, ...]:
     """
     Return the hip x and, for a 3D walk, y (PPolys) whose ZMP follows the support reference.
 
@@ -548,7 +550,7 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
     # The moving mass's centre, cx ahead of the hip: along the pelvis heading (3D).
     yaw = position[:, plan.channels.index('hip_yaw')] if lateral is not None else 0.0
     com_x, com_y = cx * np.cos(yaw), cx * np.sin(yaw)
-    legs = (0.0, 0.0, 0.0)
+    legs: Any = (0.0, 0.0, 0.0)
     coefficients = fixed
     for iteration in range(Shape.of(plan).iterations if multibody else 1):
         if iteration:
@@ -572,5 +574,5 @@ def fit_hip(plan, hip_start, end_x_m, body, multibody, lateral=None):
             legs_fy, legs_fz, legs_mx = legs_y
             coefficients_y = solve(fixed_y, weight * (
                 ref_y + (ref_y * legs_fz - legs_mx - plane * legs_fy) / (mass * g_z) - com_y))
-    out = [_spline(knots, coefficients, duration)]
-    return out if lateral is None else out + [_spline(knots, coefficients_y, duration)]
+    out = (_spline(knots, coefficients, duration),)
+    return out if lateral is None else out + (_spline(knots, coefficients_y, duration),)
