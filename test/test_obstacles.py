@@ -51,10 +51,10 @@ def _distance_to_box(sx, sz, x0, x1, top):
 #: both robots.
 POSITIONS_M = [(lateral, round(0.20 + 0.02 * i, 2)) for lateral in (False, True)
                for i in range(56)]
-#: Walked in MuJoCo as well: where the room is least (the sagittal walk that leads in, the
-#: 3D walks' smallest margins), and the 3D walk that strays farthest from its plan (its
-#: stance foot turns 0.012 rad in the long step across the box).
-SIMULATED_M = [(False, 0.20), (False, 0.32), (True, 0.22), (True, 0.28), (True, 0.54)]
+#: Walked in MuJoCo as well: sagittal walks that lead in, the 3D walk of the least margin
+#: (16.6 mm) and the one that strays farthest from its plan (22 mm in y: its stance foot turns
+#: in the long step across the box).
+SIMULATED_M = [(False, 0.20), (False, 0.32), (True, 0.56), (True, 0.42)]
 #: A walk in simulation is never farther than this from its plan (the pelvis, x and y).
 OFF_PLAN_M = 0.040
 

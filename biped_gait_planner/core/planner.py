@@ -40,6 +40,11 @@ RETRY_MAX_STEPS = 40
 EXTRA_STEPS = 2
 #: At most this many step sequences are planned before a walk to a goal is refused.
 MAX_TRIES = 4
+#: A walk over boxes tries other ways while its margin is below this (ROOM_MARGIN_M and 3 mm
+#: more), and keeps the best: the first way that keeps just 15 mm is often the one with the
+#: longest step across the box (0.34 m after one of 0.10 m, where two short steps leave a
+#: 0.28 m crossing and 19.4 mm).
+BOX_ROOM_MARGIN_M = ROOM_MARGIN_M + 0.003
 
 
 def _steps_for(distance_m, step_length_m):
@@ -144,7 +149,7 @@ def plan_walk(params: GaitParams, start_x_m: float = 0.0, goal_x_m: float | None
         front_x, origin = ((start_x_m, start_x_m) if start is None else
                            (start.front.x_m, start.origin_x_m))
         choices = box_step_choices(params, front_x, origin, choices[0], goal_x_m is not None)
-        target = ROOM_MARGIN_M
+        target = BOX_ROOM_MARGIN_M
     for steps in choices[:2 * MAX_TRIES]:
         try:
             plan = _build_roomy(chosen, request, start_x_m, side, start, initial_margin, steps,
