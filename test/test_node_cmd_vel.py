@@ -267,6 +267,48 @@ def test_a_plan_replaces_a_velocity_walk_and_a_twist_a_planned_walk(node):
                       end[names.index('hip_y')] - far[1]) > 0.5
 
 
+def test_a_plan_takes_over_a_velocity_walk_in_the_middle_of_its_turn(node):
+    client, cart, log = node['client'], node['cart'], node['log']
+    names = list(cart[0].name)
+    col = {n: names.index(n) for n in names}
+    before = time.time_ns()
+    refused = log.read_text().count('is turned by')
+    # It turns as it walks; the twists end and a ~/plan comes at once: the velocity walk's
+    # preview still turns, so the walk to the goal takes over with the feet turned apart.
+    node['pilot'].command = (0.15, 0.0, 0.3)
+    time.sleep(3.0)
+    node['pilot'].command = None
+    with client.lock:
+        now = cart[-1].position
+    x0, y0, yaw0 = (now[col[n]] for n in ('hip_x', 'hip_y', 'hip_yaw'))
+    gx, gy = x0 + 1.5 * math.cos(yaw0), y0 + 1.5 * math.sin(yaw0)
+    path = _plan(client, gx, gy, yaw0)
+    assert path.poses, log.read_text()[-3000:]
+
+    def at_goal():
+        return math.hypot(cart[-1].position[col['hip_x']] - gx,
+                          cart[-1].position[col['hip_y']] - gy) < 1e-3
+    assert wait_for(lambda: _standing(cart) and at_goal(), 60.0, step=0.2), \
+        log.read_text()[-3000:]
+    got, _ = _walk_received(node, before)
+    assert log.read_text().count('is turned by') == refused
+    pos = np.array([m.position for m in got])
+    vel = np.array([m.velocity for m in got])
+    stamps = np.array([stamp_ns(m) for m in got])
+    moving = np.nonzero(np.abs(vel).max(axis=1) > 1e-9)[0]
+    first, last = moving[0], moving[-1]
+    assert set(np.diff(stamps[first:last + 2]).tolist()) == {PERIOD_NS}
+    assert np.abs(np.diff(pos[first:last + 2], axis=0)).max() < 0.01   # continuous
+    # Taken over while turning: the feet were turned apart at some sample before the goal's
+    # walk, and it ends at the goal facing the heading asked for.
+    apart = np.abs(pos[:, col['left_foot_yaw']] - pos[:, col['right_foot_yaw']]).max()
+    assert apart > 0.1
+    end = pos[-1]
+    assert (end[col['hip_x']], end[col['hip_y']]) == pytest.approx((gx, gy), abs=1e-6)
+    turned = math.remainder(end[col['hip_yaw']] - yaw0, 2 * math.pi)
+    assert turned == pytest.approx(0.0, abs=1e-6)
+
+
 #: How long the hostile flood lasts (s); the suite's run is shorter than the 60 s one of the
 #: issue's check (HOSTILE_S=60 runs that).
 HOSTILE_S = float(os.environ.get('HOSTILE_S', '12'))

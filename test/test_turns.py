@@ -257,16 +257,28 @@ def test_a_turned_start_needs_the_goal_y_and_level_ground():
     assert info.value.name == 'start_yaw_rad'
 
 
-def test_a_takeover_in_the_middle_of_a_turn_is_refused_and_one_before_it_is_not():
+def test_a_takeover_in_the_middle_of_a_turn_walks_on_from_the_feet_as_they_stand():
     from biped_gait_planner.stream.goals import check_facing, RequestError
     plan = _plan(TURNS['walk, then turn'])
     turning = [s for s in range(plan.num_swings) if plan.footholds[s + 2].yaw_rad]
     before = plan.boundary_state(plan.swing_start_s[turning[0] - 2])
-    check_facing(before)   # both feet still face +x: the new walk takes over there
+    check_facing(before.facing())   # both feet still face +x: the new walk takes over there
     during = plan.boundary_state(plan.swing_start_s[turning[0] + 2])
-    with pytest.raises(RequestError, match='its feet are turned by up to .* ask again when it '
-                                           'stands'):
-        check_facing(during)
+    assert during.rear.yaw_rad != during.front.yaw_rad   # turned apart
+    with pytest.raises(RequestError, match='its front foot is turned by .* not yet flat'):
+        check_facing(during)   # (not in the front foot's frame)
+    facing = during.facing()
+    check_facing(facing)
+    t_b, h = during.time_s, facing.heading_rad
+    x, y = (float(v) for v in plan.sample_cartesian(np.array([t_b]))[0][0][[6, 11]])
+    new = plan_walk(PARAMS, start=facing, goal_x_m=x + math.cos(h), goal_y_m=y + math.sin(h),
+                    goal_yaw_rad=h)
+    assert new.min_margin_m >= 0.015
+    a, b = plan.sample(np.array([t_b])), new.sample(np.array([0.0]))
+    for name in ('position', 'velocity', 'acceleration', 'joint_position'):
+        assert np.abs(getattr(a, name) - getattr(b, name)).max() < 1e-9, name
+    end = new.sample_cartesian(np.array([new.duration_s]))[0][0]
+    assert (end[6], end[11]) == pytest.approx((x + math.cos(h), y + math.sin(h)), abs=1e-9)
 
 
 def test_a_turn_to_the_right_is_the_mirror_of_one_to_the_left():

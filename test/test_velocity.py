@@ -162,21 +162,22 @@ def test_the_cli_plans_a_velocity_walk(tmp_path):
 
 
 def test_a_walk_to_a_goal_takes_over_a_velocity_walk_that_has_turned():
+    # at every boundary: mid-turn (the feet turned apart) and after the turn
     turned = plan_walk(PARAMS, strides=[(0.15, 0.0, 0.3)] * 4 + [(0.15, 0.0, 0.0)] * 3)
-    taken = 0
-    for t_b in turned.boundary_times_s():
+    taken = apart = 0
+    for t_b in turned.boundary_times_s()[:-1]:
         state = turned.boundary_state(t_b)
         facing = state.facing()
-        if state.rear.yaw_rad != state.front.yaw_rad:
-            assert facing is state   # turned apart: kept (the walk to a goal refuses it)
-            continue
-        assert facing.heading_rad == pytest.approx(state.rear.yaw_rad)
-        assert facing.rear.yaw_rad == facing.front.yaw_rad == 0.0
+        front, rear = (float(f.yaw_rad or 0.0) for f in (state.front, state.rear))
+        assert facing.heading_rad == pytest.approx(front)   # the frame of the front foot
+        assert facing.front.yaw_rad == 0.0
+        assert facing.rear.yaw_rad == pytest.approx(rear - front)
+        apart += abs(rear - front) > 0.1
         x, y = (float(v) for v in turned.sample_cartesian(np.array([t_b]))[0][0][[6, 11]])
         h = facing.heading_rad
         goal = plan_walk(PARAMS, start=facing, goal_x_m=x + math.cos(h), goal_y_m=y + math.sin(h),
                          goal_yaw_rad=h)
-        assert goal.min_margin_m >= PARAMS.zmp.min_margin_m
+        assert goal.min_margin_m >= 0.015
         a, b = turned.sample(np.array([t_b])), goal.sample(np.array([0.0]))
         assert np.abs(a.position - b.position).max() < 1e-9
         assert np.abs(a.velocity - b.velocity).max() < 1e-9
@@ -187,4 +188,4 @@ def test_a_walk_to_a_goal_takes_over_a_velocity_walk_that_has_turned():
         assert np.array_equal(again.sample(goal.check_times_s()).position,
                               goal.sample(goal.check_times_s()).position)
         taken += 1
-    assert taken >= 2
+    assert taken == len(turned.boundary_times_s()) - 1 and apart >= 3

@@ -94,28 +94,30 @@ class BoundaryState:
 
     def facing(self) -> 'BoundaryState':
         """
-        Return this state in the frame its feet face, when they face one heading.
+        Return this state in the frame its front foot faces.
 
-        A velocity walk turns while it walks, in the frame it started in; a walk to a goal
-        takes over facing +x in its own frame (:mod:`.frame`). When both feet have one
-        heading and the front foot is down flat (no pivot, its tail at rest), the same state
-        is returned in the frame turned by that heading: the positions, the hip's x and y
-        states and the front foot's tail turned back, the feet facing +x, ``heading_rad``
-        gaining the heading (not wrapped: the streamed headings stay continuous). Otherwise
-        (feet turned apart, or a rolling landing) the state itself: the walk to a goal
-        refuses it while the feet are turned.
+        A velocity walk turns while it walks, in the frame it started in, and a walk to a
+        goal turns in place at its end; a walk to a goal takes over facing +x in its own
+        frame (:mod:`.frame`). When the front foot (the stance foot of the new walk's first
+        swing) is turned and down flat (no pivot, its tail at rest), the same state is
+        returned in the frame turned by its heading: the positions, the hip's x and y states
+        and the front foot's tail turned back, the front foot facing +x and the rear foot
+        keeping its own heading in that frame (the first swing turns it in the air),
+        ``heading_rad`` gaining the heading (not wrapped: the streamed headings stay
+        continuous). Otherwise (the front foot faces +x, or it still rolls onto its sole)
+        the state itself: the walk to a goal refuses a front foot still turned.
         """
         yaws = [f.yaw_rad or 0.0 for f in (self.rear, self.front)]
-        turn = yaws[0]
+        turn = yaws[1]
         still = all(not np.any(pp.c[:-1]) for pp in (self.front_x, self.front_z))
-        if not turn or abs(yaws[1] - turn) > 1e-12 or self.front_pivot is not None \
+        if not turn or self.front_pivot is not None \
                 or not still or self.hip_y is None or None in (self.rear.y_m, self.front.y_m):
             return self
         c, s = math.cos(turn), math.sin(turn)
 
         def back(f: Foothold) -> Foothold:
             x, y = c * f.x_m + s * float(f.y_m or 0.0), c * float(f.y_m or 0.0) - s * f.x_m
-            return replace(f, x_m=x, y_m=y, yaw_rad=0.0)
+            return replace(f, x_m=x, y_m=y, yaw_rad=(f.yaw_rad or 0.0) - turn)
 
         hx, hy = self.hip_x, self.hip_y
         hip_x = tuple(c * a + s * b for a, b in zip(hx, hy))

@@ -4,7 +4,8 @@ What a ~/plan request may ask of the walk session: the goal's rules and the plan
 :class:`RequestError` is a request the session cannot plan (its message names the field or
 the rule); :func:`plan_arguments` the goal x to plan (:func:`check_goal`) and the y and yaw
 arguments of :func:`~..core.planner.plan_walk` (none for a walk along x, whose requests stay
-as they were), :func:`check_facing` the refusal of a takeover while the feet are turned.
+as they were), :func:`check_facing` the refusal of a takeover while the front foot lands
+turned.
 """
 
 import math
@@ -70,16 +71,18 @@ def takeover_start(boundary) -> tuple:
 
 def check_facing(boundary) -> None:
     """
-    Refuse a takeover while the feet are turned in place (RequestError, naming it).
+    Refuse a takeover whose front foot is still turned (RequestError, naming it).
 
-    A walk turns at its goal; a new walk may take it over before the turn or start from
-    where it stands after it, not from the middle of it.
+    :meth:`~biped_gait_planner.core.boundary.BoundaryState.facing` turns a state into the
+    frame of its front foot once that foot stands flat (the rear foot may be turned in it:
+    the new walk's first swing turns it); a front foot still rolling onto its sole keeps
+    its heading, and a walk to a goal cannot start facing +x from it.
     """
-    yaw = max(abs(f.yaw_rad or 0.0) for f in (boundary.rear, boundary.front))
+    yaw = abs(boundary.front.yaw_rad or 0.0)
     if yaw > 1e-9:
-        raise RequestError(f'its feet are turned by up to {yaw:.4g} rad at the takeover t = '
-                           f'{boundary.time_s:.3f} s: a walk takes over a walk before it turns '
-                           'in place, not while it does; ask again when it stands')
+        raise RequestError(f'its front foot is turned by {yaw:.4g} rad and not yet flat at the '
+                           f'takeover t = {boundary.time_s:.3f} s: a walk takes over from a '
+                           'front foot that stands flat; ask again at the next step')
 
 
 def check_goal(start_x, goal_x, params, max_steps=None, sideways=False):
