@@ -285,3 +285,21 @@ def test_max_reach_is_the_longest_hip_ankle_distance(table1_walk):
     dense = max(np.hypot(pos[:, col] - pos[:, 6], pos[:, col + 1] - pos[:, 7]).max()
                 for col in (0, 3))
     assert plan.max_reach_m == pytest.approx(dense, abs=1e-4)
+
+
+@pytest.mark.parametrize('lateral', [False, True])
+def test_sampling_a_block_at_a_time_gives_each_sample_as_alone(monkeypatch, lateral):
+    import biped_gait_planner.core.walk as walk_module
+    plan = plan_walk(GaitParams().with_overrides({'walk.lateral': lateral}), goal_x_m=1.0,
+                     **({'goal_y_m': 0.3, 'goal_yaw_rad': 1.0} if lateral else {}))
+    t = plan.grid(1000.0)
+    monkeypatch.setattr(walk_module, 'SAMPLE_BLOCK', len(t))
+    whole = plan.sample(t)   # one block
+    monkeypatch.setattr(walk_module, 'SAMPLE_BLOCK', 777)
+    blocks = plan.sample(t)
+    for name in ('t_s', 'position', 'velocity', 'acceleration', 'joint_position',
+                 'joint_velocity', 'joint_acceleration', 'joint_effort', 'zmp_x_m', 'zmp_y_m'):
+        a, b = getattr(whole, name), getattr(blocks, name)
+        assert (a is None) == (b is None) == (name == 'zmp_y_m' and not lateral), name
+        assert a is None or np.array_equal(a, b), name
+    assert plan.sample(t, efforts=False).joint_effort is None

@@ -8,7 +8,7 @@ and summary are computed on first use. :class:`BoundaryState` is the state of a 
 at a step boundary, where a new plan takes over. :func:`~.planner.plan_walk` builds plans.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 import math
 import threading
 from typing import Any, Sequence
@@ -39,6 +39,10 @@ FEET = ('left', 'right')
 WALK_CHECK_INTERVAL_S = 0.005
 #: Names of the paths of :meth:`WalkPlan.paths`: (name, position column, lateral offset sign).
 PATHS = (('hip', 6, 0.0), ('left_ankle', 0, 1.0), ('right_ankle', 3, -1.0))
+#: :meth:`WalkPlan.sample` takes at most this many times at once (16 s at 1 kHz): the whole
+#: body's intermediate arrays stay in the cache (100 steps at 1 kHz, 91 551 samples, in 0.33 s
+#: against 0.53 s at once).
+SAMPLE_BLOCK = 16384
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,14 @@ class Samples:
     zmp_y_m: np.ndarray | None = None
     #: Each joint's feedforward torque (n, joints) (N m; :mod:`.efforts`).
     joint_effort: np.ndarray | None = None
+
+    @classmethod
+    def concatenate(cls, parts: Sequence['Samples']) -> 'Samples':
+        """Return the samples of ``parts`` one after the other (rows in their order)."""
+        def joined(name: str) -> np.ndarray | None:
+            arrays = [getattr(p, name) for p in parts]
+            return None if arrays[0] is None else np.concatenate(arrays)
+        return cls(**{f.name: joined(f.name) for f in fields(cls)})
 
 
 @dataclass(frozen=True)
@@ -342,9 +354,17 @@ class WalkPlan:
         Sample every channel, joint and the ZMP at ``t_s`` (clamped to [0, duration]).
 
         ``efforts``: the joints' feedforward torques too (the planner's checks need none);
-        ``local``: in the walk's frame (joints and efforts are the same in both).
+        ``local``: in the walk's frame (joints and efforts are the same in both). More than
+        :data:`SAMPLE_BLOCK` times are sampled a block at a time, each sample as alone.
         """
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        if len(t) <= SAMPLE_BLOCK:
+            return self._sample_block(t, efforts, local)
+        return Samples.concatenate([self._sample_block(t[i:i + SAMPLE_BLOCK], efforts, local)
+                                    for i in range(0, len(t), SAMPLE_BLOCK)])
+
+    def _sample_block(self, t: np.ndarray, efforts: bool, local: bool) -> Samples:
+        """Return :meth:`sample` at the times ``t`` (one block)."""
         pos, vel, acc = self.sample_cartesian(t, local=True)
         if self.lateral is not None:
             points = contact_points(self, t, pos)
