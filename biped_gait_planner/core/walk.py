@@ -69,7 +69,7 @@ class Samples:
     @classmethod
     def concatenate(cls, parts: Sequence['Samples']) -> 'Samples':
         """Return the samples of ``parts`` one after the other (rows in their order)."""
-        def joined(name: str) -> np.ndarray | None:
+        def joined(name: str) -> Any:
             arrays = [getattr(p, name) for p in parts]
             return None if arrays[0] is None else np.concatenate(arrays)
         return cls(**{f.name: joined(f.name) for f in fields(cls)})
