@@ -72,6 +72,26 @@ def _standing(samples, count=40):
         max(abs(v) for v in m.velocity) < 1e-9 for m in samples[-count:])
 
 
+def _one_stream(samples):
+    """
+    Assert that ``samples`` are one stream; return their positions and the first moving row.
+
+    Every sample is on the grid through every step's takeover, and each channel moves from
+    one sample to the next as its streamed velocities say (the trapezoid rule, within 1 mm or
+    mrad): no jump of a position or a velocity.
+    """
+    pos = np.array([m.position for m in samples])
+    vel = np.array([m.velocity for m in samples])
+    stamps = np.array([stamp_ns(m) for m in samples])
+    moving = np.nonzero(np.abs(vel).max(axis=1) > 1e-9)[0]
+    first, last = moving[0], moving[-1]
+    rows = slice(first, last + 2)
+    assert set(np.diff(stamps[rows]).tolist()) == {PERIOD_NS}
+    moved = np.diff(pos[rows], axis=0) - 0.5 * (vel[rows][1:] + vel[rows][:-1]) * PERIOD_NS * 1e-9
+    assert np.abs(moved).max() < 1e-3
+    return pos, first
+
+
 @pytest.fixture(scope='module')
 def node(ros_env_module, tmp_path_factory):
     """Yield the started node's client, the pilot, what it receives and its log."""
@@ -122,20 +142,11 @@ def test_a_velocity_walk_turns_side_steps_and_stops_at_rest(node):
     cart, odom = _walk_received(node, before)
     names = list(cart[0].name)
     col = {n: names.index(n) for n in names}
-    pos = np.array([m.position for m in cart])
-    vel = np.array([m.velocity for m in cart])
-    stamps = np.array([stamp_ns(m) for m in cart])
-    # One stream: every sample, on the grid, through every step's takeover.
-    moving = np.nonzero(np.abs(vel).max(axis=1) > 1e-9)[0]
-    first, last = moving[0], moving[-1]
-    assert set(np.diff(stamps[first:last + 2]).tolist()) == {PERIOD_NS}
+    pos, first = _one_stream(cart)
     # A plan per step (at least every other one on a loaded machine, whose plans take long
     # enough to miss the next boundary: the preview walks on meanwhile).
     takeovers = log.read_text().count('(takeover)')
     assert takeovers >= 4, log.read_text()[-3000:]
-    # Continuous: no sample moves a channel more than its speed allows between two samples.
-    step = np.abs(np.diff(pos[first:last + 2], axis=0)).max()
-    assert step < 0.01
     # It turned and walked: about 10 s at 0.3 rad/s (less where the soles' gap cut a turn;
     # on a loaded machine up to two strides more, a late plan's preview).
     yaw = pos[-1, col['hip_yaw']]
@@ -281,7 +292,10 @@ def test_a_plan_takes_over_a_velocity_walk_in_the_middle_of_its_turn(node):
     with client.lock:
         now = cart[-1].position
     x0, y0, yaw0 = (now[col[n]] for n in ('hip_x', 'hip_y', 'hip_yaw'))
-    gx, gy = x0 + 1.5 * math.cos(yaw0), y0 + 1.5 * math.sin(yaw0)
+    # The goal 2 m ahead, facing about where the front foot will at the next boundary (the
+    # feet lead the pelvis in a turn): the walk goes on along its arc.
+    yaw0 += 0.4
+    gx, gy = x0 + 2.0 * math.cos(yaw0), y0 + 2.0 * math.sin(yaw0)
     path = _plan(client, gx, gy, yaw0)
     assert path.poses, log.read_text()[-3000:]
 
@@ -292,13 +306,7 @@ def test_a_plan_takes_over_a_velocity_walk_in_the_middle_of_its_turn(node):
         log.read_text()[-3000:]
     got, _ = _walk_received(node, before)
     assert log.read_text().count('is turned by') == refused
-    pos = np.array([m.position for m in got])
-    vel = np.array([m.velocity for m in got])
-    stamps = np.array([stamp_ns(m) for m in got])
-    moving = np.nonzero(np.abs(vel).max(axis=1) > 1e-9)[0]
-    first, last = moving[0], moving[-1]
-    assert set(np.diff(stamps[first:last + 2]).tolist()) == {PERIOD_NS}
-    assert np.abs(np.diff(pos[first:last + 2], axis=0)).max() < 0.01   # continuous
+    pos, _ = _one_stream(got)
     # Taken over while turning: the feet were turned apart at some sample before the goal's
     # walk, and it ends at the goal facing the heading asked for.
     apart = np.abs(pos[:, col['left_foot_yaw']] - pos[:, col['right_foot_yaw']]).max()

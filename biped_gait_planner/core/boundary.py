@@ -109,7 +109,9 @@ class BoundaryState:
         """
         yaws = [f.yaw_rad or 0.0 for f in (self.rear, self.front)]
         turn = yaws[1]
-        still = all(not np.any(pp.c[:-1]) for pp in (self.front_x, self.front_z))
+        # (a piece 1e-15 s long, where the boundary time and a knot round apart, is no motion)
+        still = all(not np.any(pp.c[:-1][:, np.diff(pp.x) > 1e-9])
+                    for pp in (self.front_x, self.front_z))
         if not turn or self.front_pivot is not None \
                 or not still or self.hip_y is None or None in (self.rear.y_m, self.front.y_m):
             return self
