@@ -6,9 +6,7 @@ The velocity walk of ``~/cmd_vel``: the latest twist, its timeout, one plan per 
 PREVIEW_STEPS strides of the latest command that takes over at the next step boundary
 (:meth:`~.session.WalkSession.plan` with ``strides``), so each step takes the command in
 force when it is planned and the walk is as continuous as every takeover. The strides that
-follow the first are a preview for the hip's ZMP fit; the plan after replaces them. A newer
-command plans the next step again, in place of the one waiting for its boundary (at most
-every REPLAN_S): a change reaches the next boundary unless it comes too late to plan for it.
+follow the first are a preview for the hip's ZMP fit; the plan after replaces them.
 
 - A zero command plans one stride that brings the feet side by side: the walk stops at rest
   at the next step.
@@ -36,9 +34,6 @@ RETRY_S = 0.5
 #: The same failure (e.g. the planar robot, which refuses every velocity walk) is warned at
 #: most this often (s).
 REPEAT_WARN_S = 5.0
-#: A step waiting for its boundary is planned again for a newer command at most this often
-#: (s): a flood of changing twists plans a few times a step, not at every tick.
-REPLAN_S = 0.25
 
 
 class VelocityDriver:
@@ -70,7 +65,6 @@ class VelocityDriver:
         self._followed = None      # the segment whose next step is planned
         self._failed = None        # the segment whose next step could not be planned,
         self._retry_s = -math.inf  # tried again from then on (its next boundary)
-        self._planned = (None, STOP, -math.inf)   # (segment, command, time) of the last plan
         self._warned = None        # (command, limits) of the last limits WARN
         self._last_warning = ('', -math.inf)   # (text, time) of the last failure WARN
         self.ignored = 0           # non-finite twists ignored
@@ -109,9 +103,8 @@ class VelocityDriver:
         moving = any(command)
         base, _, pending, running = self._session.state()
         if pending is not None:
-            if not self._newer(pending, command):
-                return   # the next step is planned already
-        elif not running or base is None:
+            return   # the next step is planned already
+        if not running or base is None:
             if not moving:
                 self._rest()
                 return
@@ -141,7 +134,6 @@ class VelocityDriver:
                                 'and the next boundary is tried')
                 return
             self._followed = base if running else None
-            self._planned = (seg, command, self._clock())
         if errors:
             self._logger.warning(f'~/cmd_vel {_text(command)}: planned the next step as '
                                  f'{_describe(seg)} ({"; ".join(errors)})')
@@ -150,11 +142,6 @@ class VelocityDriver:
             self._warned = (command, limited)
             self._logger.warning(f'~/cmd_vel {_text(command)}: limited to the step limits '
                                  f'({", ".join(limited)})')
-
-    def _newer(self, pending, command) -> bool:
-        """Return whether ``pending`` is this driver's step, planned for an older command."""
-        seg, planned, at_s = self._planned
-        return pending is seg and command != planned and self._clock() - at_s >= REPLAN_S
 
     def _warn_once(self, text: str) -> None:
         """Warn ``text``, but not again within REPEAT_WARN_S (a twist the node cannot walk)."""
