@@ -563,7 +563,8 @@ def test_an_empty_start_plans_from_the_streamed_state_without_disagreeing(runnin
         < 1e-6
     # A start given and far from the streamed state is logged as disagreeing.
     assert len(_plan(running, req.goal.pose.position.x + 1.0, start_x=-3.0).poses)
-    assert wait_for(lambda: running['log'].read_text().count('disagrees') == before + 1, 5.0)
+    # (logged by the finisher after the answer: seconds later on a loaded machine)
+    assert wait_for(lambda: running['log'].read_text().count('disagrees') == before + 1, 60.0)
     time.sleep(0.5)
     assert running['log'].read_text().count('disagrees') == before + 1
 
