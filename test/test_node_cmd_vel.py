@@ -289,15 +289,22 @@ def test_a_plan_takes_over_a_velocity_walk_in_the_middle_of_its_turn(node):
     node['pilot'].command = (0.15, 0.0, 0.3)
     time.sleep(3.0)
     node['pilot'].command = None
-    with client.lock:
-        now = cart[-1].position
-    x0, y0, yaw0 = (now[col[n]] for n in ('hip_x', 'hip_y', 'hip_yaw'))
+    takeovers = log.read_text().count('(takeover)')
     # The goal 2 m ahead, facing about where the front foot will at the next boundary (the
-    # feet lead the pelvis in a turn): the walk goes on along its arc.
-    yaw0 += 0.4
-    gx, gy = x0 + 2.0 * math.cos(yaw0), y0 + 2.0 * math.sin(yaw0)
-    path = _plan(client, gx, gy, yaw0)
+    # feet lead the pelvis in a turn): the walk goes on along its arc. A loaded machine plans
+    # for a later boundary, where such a goal may be refused for its margin (naming the step),
+    # as any plan may: the user asks again, at a boundary of the preview that still turns.
+    for _ in range(2):
+        with client.lock:
+            now = cart[-1].position
+        x0, y0, yaw0 = (now[col[n]] for n in ('hip_x', 'hip_y', 'hip_yaw'))
+        yaw0 += 0.4
+        gx, gy = x0 + 2.0 * math.cos(yaw0), y0 + 2.0 * math.sin(yaw0)
+        path = _plan(client, gx, gy, yaw0)
+        if path.poses:
+            break
     assert path.poses, log.read_text()[-3000:]
+    assert log.read_text().count('(takeover)') > takeovers   # taken over while walking
 
     def at_goal():
         return math.hypot(cart[-1].position[col['hip_x']] - gx,
