@@ -6,9 +6,10 @@ at 20 Hz as a teleop does: 0.15 m/s straight, then CHANGES changes of the turn r
 rad/s, alternately) at random times, each held HOLD_S. Figures:
 
 - ``cmd_vel_change_to_step_*_ms`` (p50, p99, max, ``_n``): from the twist that changed the
-  command (the time it was published) to the first sample of the step walking it (that
-  walk's first stamp, from its log line: the stream's samples from then on are the new
-  walk's);
+  command (the time it was published) to the first sample of the step walking it. Which walk
+  walks the new command, and its first stamp, are read from the node's log line of that walk
+  (the stream itself does not say which command a sample follows); the time is when the
+  probe received that sample;
 - ``cmd_vel_change_within_one_step_ratio``: the share of changes walked within one step period
   (``timing.step_period_s``, ``cmd_vel_step_period_ms``): one plan a step gives 0, the
   baseline;
@@ -112,12 +113,12 @@ def run() -> dict:
         changes, probed, log = _drive(isolated_env(tmp), tmp)
     walks = [(tuple(float(v) for v in m.group(1).split(', ')), int(m.group(2)))
              for m in WALK_LINE.finditer(log)]
+    arrival = dict(reversed(list(zip(probed['planned_ns'], probed['at_ns']))))   # first arrival
     to_step = []
     for at_ns, wz in changes:
         later = [stamp for command, stamp in walks if stamp > at_ns and command[2] == wz]
-        if later:
-            to_step.append((min(later) - at_ns) * 1e-6)
-    arrival = dict(reversed(list(zip(probed['planned_ns'], probed['at_ns']))))   # first arrival
+        if later and min(later) in arrival:   # when the probe received that first sample
+            to_step.append((arrival[min(later)] - at_ns) * 1e-6)
     starts = sorted({stamp for _, stamp in walks})
     lags = [(arrival[s] - s) * 1e-6 for s in starts if s in arrival]
     every = [(at - stamp) * 1e-6 for stamp, at in arrival.items()]   # the baseline

@@ -77,10 +77,10 @@ def test_a_5cm_box_is_stepped_over_with_clearance_and_margin(lateral, x0_m):
 
 
 def test_the_sagittal_walk_leads_in_only_where_its_steps_leave_too_little_room():
-    assert _box_walk(0.20).lead_s == LEAD_IN_S   # the first single support needs the hip moved
-    assert _box_walk(0.60).lead_s == 0.0          # the paper's walk, starting at once
-    assert plan_walk(SAGITTAL).lead_s == 0.0
     led = _box_walk(0.20)
+    assert led.lead_s == LEAD_IN_S           # the first single support needs the hip moved
+    assert _box_walk(0.60).lead_s == 0.0     # the paper's walk, starting at once
+    assert plan_walk(SAGITTAL).lead_s == 0.0
     assert led.swing_start_s[0] == LEAD_IN_S
     again = plan_from_request(led.request)   # as a bag's request re-plans it
     t = led.grid(1000.0)

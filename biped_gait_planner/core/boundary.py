@@ -107,8 +107,7 @@ class BoundaryState:
         continuous). Otherwise (the front foot faces +x, or it still rolls onto its sole)
         the state itself: the walk to a goal refuses a front foot still turned.
         """
-        yaws = [f.yaw_rad or 0.0 for f in (self.rear, self.front)]
-        turn = yaws[1]
+        turn = self.front.yaw_rad or 0.0
         # (a piece 1e-15 s long, where the boundary time and a knot round apart, is no motion)
         still = all(not np.any(pp.c[:-1][:, np.diff(pp.x) > 1e-9])
                     for pp in (self.front_x, self.front_z))
