@@ -26,6 +26,7 @@
   <!-- The planning core, bags and figures -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- rosbags is on PyPI only and has no rosdistro key yet: install it with pip

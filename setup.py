@@ -19,7 +19,7 @@ setup(
         ('share/' + package_name + '/rviz', glob('rviz/*.rviz')),
     ],
     package_data={package_name: ['config/*.yaml']},
-    install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'rosbags'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'PyYAML', 'rosbags'],
     zip_safe=True,
     maintainer='biped_gait_planner developers',
     maintainer_email='biped-gait-planner@example.com',

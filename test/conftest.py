@@ -108,6 +108,21 @@ def make_ros_env(log_dir, domain_id, base=None):
     return env
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session):
+    """
+    Compile the core's numba loops once, before the workers start: they load the cache.
+
+    A fresh clone has no cache; without this, every test process and every node the tests
+    start would compile the same loops at once (seconds each on a loaded machine).
+    """
+    if hasattr(session.config, 'workerinput'):
+        return
+    from biped_gait_planner.core.params import GaitParams
+    from biped_gait_planner.core.planner import plan_walk
+    plan_walk(GaitParams().with_overrides({'walk.num_steps': 1}))
+
+
 def pytest_configure(config):
     """Register the ament markers and isolate this test process from other ROS graphs."""
     config.addinivalue_line('markers', 'linter: a code style check (ament linters)')

@@ -5,8 +5,8 @@ A fresh interpreter with rclpy and every ROS message package made unimportable (
 finder that refuses them, as on a machine without ROS) imports every module under
 biped_gait_planner/core, cli, bag and stream (the walk session, streaming and recording: the
 node passes its publishers in), plans and samples a walk, and runs ``biped_gait step`` and
-``biped_gait walk``. An AST check pins what the core may import: numpy, scipy, yaml, the
-standard library and the core itself.
+``biped_gait walk``. An AST check pins what the core may import: numpy, scipy, numba (the
+compiled rigid-body loops), yaml, the standard library and the core itself.
 """
 
 import ast
@@ -20,7 +20,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / 'biped_gait_planner'
-CORE_ALLOWED = {'numpy', 'scipy', 'yaml'}
+CORE_ALLOWED = {'numpy', 'scipy', 'numba', 'yaml'}
 
 # Everything a ROS installation provides to Python that the node may use.
 BLOCKED = ('rclpy', 'rpyutils', 'rosidl_runtime_py', 'rosidl_parser', 'rosidl_generator_py',

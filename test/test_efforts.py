@@ -12,7 +12,7 @@ import functools
 from biped_gait_planner.core.body import shipped_body
 from biped_gait_planner.core.body3d import robot_wrench
 from biped_gait_planner.core.dynamics import multibody_wrench
-from biped_gait_planner.core.efforts import foot_loads, motion_frames, plan_robot
+from biped_gait_planner.core.efforts import foot_loads, motion_of, plan_robot
 from biped_gait_planner.core.jet import Jet
 from biped_gait_planner.core.lateral import polygon_outside
 from biped_gait_planner.core.params import GaitParams
@@ -45,8 +45,8 @@ def _loads(plan, samples):
     robot = plan_robot(plan)
     jets = {name: Jet(samples.joint_position[:, j], samples.joint_velocity[:, j],
                       samples.joint_acceleration[:, j]) for j, name in enumerate(plan.joint_names)}
-    wrench = robot_wrench(robot, motion_frames(robot, plan.channels, samples.position,
-                                               samples.velocity, samples.acceleration, jets))
+    wrench = robot_wrench(robot, motion_of(robot, plan.channels, samples.position,
+                                           samples.velocity, samples.acceleration, jets))
     points = contact_points(plan, samples.t_s, samples.position)
     return foot_loads(plan, samples.t_s, samples.position, points, wrench.force_n,
                       wrench.moment_nm), points, wrench

@@ -282,35 +282,42 @@ def test_a_plan_takes_over_a_velocity_walk_in_the_middle_of_its_turn(node):
     client, cart, log = node['client'], node['cart'], node['log']
     names = list(cart[0].name)
     col = {n: names.index(n) for n in names}
-    before = time.time_ns()
-    refused = log.read_text().count('is turned by')
-    # It turns as it walks; the twists end and a ~/plan comes at once: the velocity walk's
-    # preview still turns, so the walk to the goal takes over with the feet turned apart.
-    node['pilot'].command = (0.15, 0.0, 0.3)
-    time.sleep(3.0)
-    node['pilot'].command = None
-    takeovers = log.read_text().count('(takeover)')
-    # The goal 2 m ahead, facing about where the front foot will at the next boundary (the
-    # feet lead the pelvis in a turn): the walk goes on along its arc. A loaded machine plans
-    # for a later boundary, where such a goal may be refused for its margin (naming the step),
-    # as any plan may: the user asks again, at a boundary of the preview that still turns.
-    for _ in range(2):
-        with client.lock:
-            now = cart[-1].position
-        x0, y0, yaw0 = (now[col[n]] for n in ('hip_x', 'hip_y', 'hip_yaw'))
-        yaw0 += 0.4
-        gx, gy = x0 + 2.0 * math.cos(yaw0), y0 + 2.0 * math.sin(yaw0)
-        path = _plan(client, gx, gy, yaw0)
-        if path.poses:
-            break
-    assert path.poses, log.read_text()[-3000:]
-    assert log.read_text().count('(takeover)') > takeovers   # taken over while walking
 
     def at_goal():
         return math.hypot(cart[-1].position[col['hip_x']] - gx,
                           cart[-1].position[col['hip_y']] - gy) < 1e-3
-    assert wait_for(lambda: _standing(cart) and at_goal(), 60.0, step=0.2), \
-        log.read_text()[-3000:]
+    # It turns as it walks; the twists end and a ~/plan comes at once: the velocity walk's
+    # preview still turns, so the walk to the goal takes over with the feet turned apart.
+    # A loaded machine may answer only once the velocity walk has stopped (its timeout): that
+    # walk to the goal starts standing, and the user, once there, tries again (3 times).
+    for _ in range(3):
+        before = time.time_ns()
+        refused = log.read_text().count('is turned by')
+        node['pilot'].command = (0.15, 0.0, 0.3)
+        time.sleep(3.0)
+        node['pilot'].command = None
+        takeovers = log.read_text().count('(takeover)')
+        # The goal 2 m ahead, facing about where the front foot will at the next boundary
+        # (the feet lead the pelvis in a turn): the walk goes on along its arc. A loaded
+        # machine plans for a later boundary, where such a goal may be refused for its margin
+        # (naming the step), as any plan may: the user asks again, while the preview turns.
+        for _ in range(2):
+            with client.lock:
+                now = cart[-1].position
+            x0, y0, yaw0 = (now[col[n]] for n in ('hip_x', 'hip_y', 'hip_yaw'))
+            yaw0 += 0.4
+            gx, gy = x0 + 2.0 * math.cos(yaw0), y0 + 2.0 * math.sin(yaw0)
+            path = _plan(client, gx, gy, yaw0)
+            if path.poses:
+                break
+        taken_over = log.read_text().count('(takeover)') > takeovers
+        if path.poses:
+            assert wait_for(lambda: _standing(cart) and at_goal(), 60.0, step=0.2), \
+                log.read_text()[-3000:]
+        if taken_over:
+            break
+    assert path.poses, log.read_text()[-3000:]
+    assert taken_over, log.read_text()[-3000:]   # taken over while walking
     got, _ = _walk_received(node, before)
     assert log.read_text().count('is turned by') == refused
     pos, _ = _one_stream(got)

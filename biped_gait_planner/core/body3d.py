@@ -17,11 +17,12 @@ MuJoCo's inverse dynamics of the same URDF.
 
 from dataclasses import dataclass
 import functools
-from typing import Any, cast, Iterator, Tuple
+from typing import Any, Tuple
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
 
+from . import kernels
 from .body import shipped_urdf_path
 from .dynamics import GRAVITY_M_S2
 from .errors import ParameterError
@@ -56,6 +57,11 @@ class Robot3D:
     def total_mass_kg(self) -> float:
         """Return the mass of the whole robot."""
         return float(sum(mass for mass, _, _ in self.links.values()))
+
+    @functools.cached_property
+    def arrays(self) -> 'TreeArrays':
+        """Return the tree as the compiled loops take it (:func:`tree_arrays`, made once)."""
+        return tree_arrays(self)
 
     @property
     def joint_limits(self) -> tuple:
@@ -143,46 +149,10 @@ def _skew(u):
     return np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
 
 
-# Inside this module vectors are (3, n) and rotations (3, 3, n): a sample's components are
-# rows, so the products below are a few whole-row operations. They are written out element
-# by element: a matrix product (BLAS) may round differently from one process to another, and
-# a plan must be the same in the node and in its planning processes, bit for bit.
-
-def _apply(r, u) -> np.ndarray:
-    """Return ``R u`` (3, n) of matrices (3, 3, n) or (3, 3) and a vector (3,) or (3, n)."""
-    u = np.asarray(u)
-    u = u[:, None] if u.ndim == 1 else u
-    r = r[:, :, None] if r.ndim == 2 else r
-    return r[:, 0] * u[0] + r[:, 1] * u[1] + r[:, 2] * u[2]
-
-
-def _apply_transposed(r, u) -> np.ndarray:
-    """Return ``R^T u`` (3, n) of rotations (3, 3, n) and vectors (3, n)."""
-    return r[0] * u[0] + r[1] * u[1] + r[2] * u[2]
-
-
 def _cross(a, b) -> np.ndarray:
-    """Return the cross products of columns (3, n)."""
+    """Return the cross products of columns (3, n), written out element by element."""
     return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                      a[0] * b[1] - a[1] * b[0]])
-
-
-def _rotate(r, axis, q) -> np.ndarray:
-    """Return ``R E(q)``, E the rotation by ``q`` (n,) about the unit ``axis``."""
-    s, c = np.sin(q), np.cos(q)
-    k: Any = np.flatnonzero(axis)
-    if len(k) == 1:   # a coordinate axis +-e_k: E mixes the two other columns only
-        k = int(k[0])
-        s = s * axis[k]
-        i, j = (k + 1) % 3, (k + 2) % 3
-        out = np.empty(np.shape(r))
-        out[:, k] = r[:, k]
-        out[:, i] = c * r[:, i] + s * r[:, j]
-        out[:, j] = c * r[:, j] - s * r[:, i]
-        return out
-    skew = _skew(axis)   # Rodrigues: E = 1 + sin q K + (1 - cos q) K^2
-    e = np.eye(3)[:, :, None] + s * skew[:, :, None] + (1.0 - c) * (skew @ skew)[:, :, None]
-    return np.stack([_apply(r, e[:, j]) for j in range(3)], axis=1)
 
 
 @dataclass(frozen=True)
@@ -196,20 +166,103 @@ class Frame:
     w: np.ndarray
     dw: np.ndarray
 
-    def point(self, offset) -> tuple:
-        """Return the position and acceleration (3, n) of the link's point at ``offset``."""
-        arm = _apply(self.r, offset)
-        return (self.p + arm,
-                self.a + _cross(self.dw, arm) + _cross(self.w, _cross(self.w, arm)))
+
+@dataclass(frozen=True)
+class LinkFrames:
+    """Every link's motion (:func:`frames`): arrays (n, links, 3) and (n, links, 3, 3)."""
+
+    index: dict
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    r: np.ndarray
+    w: np.ndarray
+    dw: np.ndarray
+
+    def __getitem__(self, name: str) -> Frame:
+        """Return the :class:`Frame` of the link ``name`` (views of the arrays)."""
+        i = self.index[name]
+        return Frame(self.p[:, i].T, self.v[:, i].T, self.a[:, i].T,
+                     self.r[:, i].transpose(1, 2, 0), self.w[:, i].T, self.dw[:, i].T)
 
 
-def frames(robot: Robot3D, base, base_pitch, joints, base_yaw=None) -> dict:
+@dataclass(frozen=True)
+class TreeArrays:
+    """A :class:`Robot3D` as the compiled loops of :mod:`.kernels` take it."""
+
+    index: dict
+    parent: np.ndarray
+    origin: np.ndarray
+    k_axis: np.ndarray
+    axis: np.ndarray
+    skew: np.ndarray
+    skew2: np.ndarray
+    massive: tuple
+    mass_index: np.ndarray
+    mass: np.ndarray
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+def _axis_kind(axis) -> int:
+    """Return k for a coordinate axis +-e_k, -1 for another axis, -2 for none (fixed)."""
+    if axis is None:
+        return -2
+    nonzero = np.flatnonzero(axis)
+    return int(nonzero[0]) if len(nonzero) == 1 else -1
+
+
+def tree_arrays(robot: Robot3D) -> TreeArrays:
+    """Return the arrays of ``robot``'s tree: link 0 the pelvis, link j + 1 joint j's child."""
+    index = {'pelvis': 0}
+    for j, joint in enumerate(robot.joints):
+        index[joint.child] = j + 1
+    axes = [np.zeros(3) if j.axis is None else np.asarray(j.axis, float) for j in robot.joints]
+    skews = [_skew(u) for u in axes]
+    massive = tuple(robot.links)
+    return TreeArrays(
+        index, np.array([index[j.parent] for j in robot.joints], dtype=np.int64),
+        np.array([j.origin_m for j in robot.joints], float).reshape(-1, 3),
+        np.array([_axis_kind(j.axis) for j in robot.joints], dtype=np.int64),
+        np.array(axes).reshape(-1, 3), np.array(skews).reshape(-1, 3, 3),
+        np.array([k @ k for k in skews]).reshape(-1, 3, 3), massive,
+        np.array([index[name] for name in massive], dtype=np.int64),
+        np.array([robot.links[name][0] for name in massive], float),
+        np.array([robot.links[name][1] for name in massive], float).reshape(-1, 3),
+        np.array([robot.links[name][2] for name in massive], float).reshape(-1, 3, 3))
+
+
+_Array = np.ndarray
+#: The arguments of the kernels' forward recursion (:meth:`Motion.args`).
+_ForwardArgs = Tuple[_Array, _Array, _Array, _Array, _Array, _Array, _Array, _Array, _Array,
+                     bool, _Array]
+
+
+@dataclass(frozen=True)
+class Motion:
     """
-    Return every link's :class:`Frame`, name -> frame (the Newton-Euler forward recursion).
+    A motion of a tree as the compiled loops take it (:func:`motion`), sample first.
 
-    A child turning by q about its joint's axis u (world: R_parent u) has
-    w = w_parent + q' u and w' = w'_parent + q'' u + q' w_parent x u; its origin moves with
-    the parent's point at the joint's origin.
+    ``base`` (n, 3, 3): the pelvis origin's position, velocity and acceleration (each x, y,
+    z); ``pitch`` and ``yaw`` (n, 3): the pelvis angles' jets (``turning``: the yaw is used);
+    ``q`` (n, joints, 3): each joint's jet in :attr:`Robot3D.joints` order (0 if fixed).
+    """
+
+    base: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+    turning: bool
+    q: np.ndarray
+
+    def args(self, tree: TreeArrays) -> '_ForwardArgs':
+        """Return the arguments of the kernels' forward recursion for ``tree``."""
+        return (tree.parent, tree.origin, tree.k_axis, tree.axis, tree.skew, tree.skew2,
+                self.base, self.pitch, self.yaw, self.turning, self.q)
+
+
+def motion(robot: Robot3D, base, base_pitch, joints, base_yaw=None) -> Motion:
+    """
+    Return the :class:`Motion` of the pelvis and joint jets.
 
     Parameters
     ----------
@@ -220,41 +273,38 @@ def frames(robot: Robot3D, base, base_pitch, joints, base_yaw=None) -> dict:
     base_pitch : Jet
         The pelvis pitch about +y.
     joints : dict
-        Joint name -> Jet of its angle.
+        Joint name -> Jet of its angle (every moving joint of ``robot``).
     base_yaw : Jet, optional
         The pelvis heading about +z, turned before the pitch (None: 0).
 
     """
-    y = np.array([0.0, 1.0, 0.0])[:, None]
-    p = cast(Tuple[np.ndarray, np.ndarray, np.ndarray],
-             tuple(np.stack([getattr(c, part) for c in base]) for part in ('v', 'd', 'dd')))
-    n = p[0].shape[1]
-    r = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, n))
-    if base_yaw is None:
-        w, dw = base_pitch.d * y, base_pitch.dd * y
-    else:   # R = Rz(yaw) Ry(pitch): the pitch axis is y turned by the yaw
-        z = np.array([0.0, 0.0, 1.0])[:, None]
-        r = _rotate(r, z[:, 0], base_yaw.v)
-        axis = r[:, 1]
-        w = base_yaw.d * z + base_pitch.d * axis
-        spin = _cross(base_yaw.d * z, axis)   # the pitch axis turning with the yaw
-        dw = base_yaw.dd * z + base_pitch.dd * axis + base_pitch.d * spin
-    r = _rotate(r, y[:, 0], base_pitch.v)
-    out = {'pelvis': Frame(*p, r, w, dw)}
-    for joint in robot.joints:
-        parent = out[joint.parent]
-        arm = _apply(parent.r, joint.origin_m)
-        w_arm = _cross(parent.w, arm)
-        p = (parent.p + arm, parent.v + w_arm,
-             parent.a + _cross(parent.dw, arm) + _cross(parent.w, w_arm))
-        if joint.axis is None:
-            out[joint.child] = Frame(*p, parent.r, parent.w, parent.dw)
-            continue
-        q = joints[joint.name]
-        u = _apply(parent.r, joint.axis)
-        out[joint.child] = Frame(*p, _rotate(parent.r, joint.axis, q.v), parent.w + q.d * u,
-                                 parent.dw + q.dd * u + q.d * _cross(parent.w, u))
-    return out
+    n = np.shape(base[0].v)[-1]
+
+    def rows(jet) -> np.ndarray:   # (n, 3): value, rate, acceleration
+        return np.array(jet.triple(), float).reshape(3, n).T
+
+    pitch = np.ascontiguousarray(rows(base_pitch))
+    q = np.zeros((n, len(robot.joints), 3))
+    for j, joint in enumerate(robot.joints):
+        if joint.axis is not None:
+            q[:, j] = rows(joints[joint.name])
+    return Motion(np.ascontiguousarray(np.stack([rows(c) for c in base], axis=2)), pitch,
+                  pitch if base_yaw is None else np.ascontiguousarray(rows(base_yaw)),
+                  base_yaw is not None, q)
+
+
+def frames(robot: Robot3D, base, base_pitch, joints, base_yaw=None) -> LinkFrames:
+    """
+    Return every link's motion (the Newton-Euler forward recursion, :mod:`.kernels`).
+
+    A child turning by q about its joint's axis u (world: R_parent u) has
+    w = w_parent + q' u and w' = w'_parent + q'' u + q' w_parent x u; its origin moves with
+    the parent's point at the joint's origin. The pelvis turns by R = Rz(yaw) Ry(pitch). The
+    arguments are those of :func:`motion`.
+    """
+    tree = robot.arrays
+    return LinkFrames(tree.index, *kernels.link_frames(
+        *motion(robot, base, base_pitch, joints, base_yaw).args(tree)))
 
 
 @dataclass(frozen=True)
@@ -283,62 +333,39 @@ def point_wrench(mass_kg, position, acceleration) -> Wrench3D:
     return Wrench3D(f, cross(position, f))
 
 
-def link_wrenches(robot: Robot3D, link_frames) -> Iterator[tuple]:
+def robot_wrench(robot: Robot3D, moving: Motion) -> Wrench3D:
     """
-    Yield each link's name and the reaction its motion and weight need (each (3, n)).
+    Return the ground reaction the whole robot needs in the motion ``moving``.
 
-    The force ``f = m (c'' + g e_z)`` at the centre of mass c, its moment ``c x f`` about the
-    world origin and the spin ``R (I b' + b x I b)``, the links in the URDF's order (two
-    moments: :func:`robot_wrench` adds them in the order it always has, bit for bit).
+    Each link's force ``f = m (c'' + g e_z)`` at its centre of mass c, its moment ``c x f``
+    about the world origin and its spin ``R (I b' + b x I b)`` (body rates b = R^T w),
+    summed over the links in the URDF's order.
     """
-    g = np.array([0.0, 0.0, GRAVITY_M_S2])[:, None]
-    for name, (mass, com, inertia) in robot.links.items():
-        frame = link_frames[name]
-        c, ddc = frame.point(com)
-        f = mass * (ddc + g)
-        # I b' + b x I b in the body frame (b = R^T w), turned back to the world.
-        w = _apply_transposed(frame.r, frame.w)
-        spin = _apply(inertia, _apply_transposed(frame.r, frame.dw)) + _cross(
-            w, _apply(inertia, w))
-        yield name, f, _cross(c, f), _apply(frame.r, spin)
+    tree = robot.arrays
+    return Wrench3D(*kernels.wrench(*moving.args(tree), tree.mass_index, tree.mass, tree.com,
+                                    tree.inertia, GRAVITY_M_S2))
 
 
-def robot_wrench(robot: Robot3D, link_frames) -> Wrench3D:
-    """Return the ground reaction the whole robot needs in the motion of ``link_frames``."""
-    force = moment = 0.0
-    for _, f, arm, spin in link_wrenches(robot, link_frames):
-        force = force + f
-        moment = moment + arm + spin
-    return Wrench3D(cast(np.ndarray, force).T, cast(np.ndarray, moment).T)
-
-
-def joint_torques(robot: Robot3D, link_frames, ground) -> dict:
+def joint_torques(robot: Robot3D, moving: Motion, ground) -> dict:
     """
     Return each moving joint's torque (n,) for the motion, given the ground's wrench on links.
 
     The backward pass of the Newton-Euler recursion: a joint's parent must supply what the
-    subtree below the joint needs (:func:`link_wrenches`, summed) less what the ground gives
-    it; the torque is the joint axis u (world) . (M_sub - p_joint x F_sub), the moment about
-    the joint's origin p_joint. ``ground`` maps a link name to the (force, moment about the
-    origin) (3, n) the ground exerts on it (the feet); the sign is that of MuJoCo's
-    generalised forces (the parent turns the child about +u).
+    subtree below the joint needs (the links' reactions of :func:`robot_wrench`, summed)
+    less what the ground gives it; the torque is the joint axis u (world) . (M_sub - p_joint
+    x F_sub), the moment about the joint's origin p_joint. ``ground`` maps a link name to
+    the (force, moment about the origin) (3, n) the ground exerts on it (the feet); the sign
+    is that of MuJoCo's generalised forces (the parent turns the child about +u).
     """
-    sub = {}
-    for name, f, arm, spin in link_wrenches(robot, link_frames):
-        sub[name] = (f, arm + spin)
-    for name, (f, m) in ground.items():
-        own = sub.get(name, (0.0, 0.0))
-        sub[name] = (own[0] - f, own[1] - m)
-    torques = {}
-    for joint in reversed(robot.joints):
-        if joint.child not in sub:
-            continue
-        f, m = sub[joint.child]
-        if joint.axis is not None:
-            frame = link_frames[joint.child]
-            moment = m - _cross(frame.p, f)
-            u = _apply(frame.r, joint.axis)
-            torques[joint.name] = u[0] * moment[0] + u[1] * moment[1] + u[2] * moment[2]
-        parent = sub.get(joint.parent, (0.0, 0.0))
-        sub[joint.parent] = (parent[0] + f, parent[1] + m)
-    return torques
+    tree = robot.arrays
+    names = list(ground)
+    pushes = np.zeros((len(moving.base), len(names), 2, 3))
+    for g, name in enumerate(names):
+        pushes[:, g, 0], pushes[:, g, 1] = np.asarray(ground[name][0]).T, np.asarray(
+            ground[name][1]).T
+    out = kernels.torques(*moving.args(tree), tree.mass_index, tree.mass, tree.com,
+                          tree.inertia, GRAVITY_M_S2,
+                          np.array([tree.index[name] for name in names], dtype=np.int64),
+                          pushes)
+    return {joint.name: out[:, j] for j, joint in enumerate(robot.joints)
+            if joint.axis is not None}

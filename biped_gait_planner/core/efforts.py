@@ -37,8 +37,8 @@ from typing import cast, Tuple
 import numpy as np
 
 from .body import shipped_urdf_path
-from .body3d import (cross, frames, joint_torques, read_urdf_3d, Robot3D, robot_wrench,
-                     shipped_robot_3d)
+from .body3d import (cross, joint_torques, Motion, motion, read_urdf_3d, Robot3D,
+                     robot_wrench, shipped_robot_3d)
 from .jet import Jet
 from .legs3d import FEET
 from .phases import StepTimes
@@ -58,9 +58,9 @@ def plan_robot(plan) -> Robot3D:
     return sagittal_robot_3d() if plan.lateral is None else shipped_robot_3d()
 
 
-def motion_frames(robot: Robot3D, channels, pos, vel, acc, joints) -> dict:
+def motion_of(robot: Robot3D, channels, pos, vel, acc, joints) -> Motion:
     """
-    Return the link frames of Cartesian samples (columns ``channels``) and joint jets.
+    Return the :class:`~.body3d.Motion` of Cartesian samples (columns ``channels``) and joints.
 
     ``joints`` maps a joint name to its :class:`~.jet.Jet`. The pelvis is at (hip_x, hip_y,
     hip_z) (hip_y 0 for the sagittal walk), turned by hip_yaw (a walk that turns) and
@@ -76,7 +76,7 @@ def motion_frames(robot: Robot3D, channels, pos, vel, acc, joints) -> dict:
 
     base = tuple(jet(f'hip_{axis}') for axis in 'xyz')
     turning = 'hip_yaw' in col and bool(np.any(pos[:, col['hip_yaw']]))
-    return frames(robot, base, jet('hip_pitch'), joints, jet('hip_yaw') if turning else None)
+    return motion(robot, base, jet('hip_pitch'), joints, jet('hip_yaw') if turning else None)
 
 
 @dataclass(frozen=True)
@@ -253,7 +253,7 @@ def foot_loads(plan, t_s, pos, points, force, moment) -> FootLoads:
 
 
 def joint_efforts(plan, t_s, cartesian: Tuple[np.ndarray, np.ndarray, np.ndarray], joints,
-                  points, link_frames=None, wrench=None) -> np.ndarray:
+                  points, moving=None, wrench=None) -> np.ndarray:
     """
     Return the joints' torques (n, joints) in ``plan.joint_names`` order (N m).
 
@@ -269,8 +269,8 @@ def joint_efforts(plan, t_s, cartesian: Tuple[np.ndarray, np.ndarray, np.ndarray
         Position, velocity and acceleration (n, joints) of ``plan.joint_names``.
     points : list
         The :func:`~.stability.contact_points` of the samples.
-    link_frames : dict, optional
-        Their :func:`motion_frames`, when already computed.
+    moving : Motion, optional
+        Their :func:`motion_of`, when already computed.
     wrench : Wrench3D, optional
         Their ground reaction of the URDF's bodies, when already computed.
 
@@ -281,13 +281,13 @@ def joint_efforts(plan, t_s, cartesian: Tuple[np.ndarray, np.ndarray, np.ndarray
 
     """
     robot = plan_robot(plan)
-    if link_frames is None:
+    if moving is None:
         jets = {name: Jet(*(a[:, j] for a in joints)) for j, name in enumerate(plan.joint_names)}
-        link_frames = motion_frames(robot, plan.channels, *cartesian, jets)
+        moving = motion_of(robot, plan.channels, *cartesian, jets)
     if wrench is None:
-        wrench = robot_wrench(robot, link_frames)
+        wrench = robot_wrench(robot, moving)
     loads = foot_loads(plan, t_s, cartesian[0], points, wrench.force_n, wrench.moment_nm)
     ground = {f'{side}_foot': (loads.force_n[:, foot].T, loads.moment_nm[:, foot].T)
               for foot, side in enumerate(FEET)}
-    torques = joint_torques(robot, link_frames, ground)
+    torques = joint_torques(robot, moving, ground)
     return np.column_stack([torques[name] for name in plan.joint_names])

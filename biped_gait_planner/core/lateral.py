@@ -16,8 +16,8 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from . import interpolation as ip
-from .body3d import point_wrench, robot_wrench, shipped_robot_3d, Wrench3D
-from .efforts import joint_efforts, motion_frames
+from .body3d import Motion, point_wrench, robot_wrench, shipped_robot_3d, Wrench3D
+from .efforts import joint_efforts, motion_of
 from .legs3d import FEET, joint_arrays, KINDS, legs_3d
 from .phases import StepTimes
 from .stability import contact_points, Support, support
@@ -167,21 +167,22 @@ def joint_jets(legs) -> dict:
             for kind, q in zip(KINDS, leg.joints())}
 
 
-def wrench_3d(params, channels, pos, vel, acc, legs, link_frames: dict | None = None) -> Wrench3D:
+def wrench_3d(params, channels, pos, vel, acc, legs,
+              moving: Motion | None = None) -> Wrench3D:
     """
     Return the ground reaction of the ``zmp.model``: the URDF's bodies or one hip mass.
 
-    ``legs`` are the two :class:`~.legs3d.Leg3D` of the samples, ``link_frames`` their
-    :func:`~.efforts.motion_frames` when already computed.
+    ``legs`` are the two :class:`~.legs3d.Leg3D` of the samples, ``moving`` their
+    :func:`~.efforts.motion_of` when already computed.
     """
     col = columns_of(channels)
     hip = [col[f'hip_{axis}'] for axis in 'xyz']
     if params.zmp.model == 'point':
         return point_wrench(1.0, pos[:, hip], acc[:, hip])
     robot = shipped_robot_3d()
-    if link_frames is None:
-        link_frames = motion_frames(robot, channels, pos, vel, acc, joint_jets(legs))
-    return robot_wrench(robot, link_frames)
+    if moving is None:
+        moving = motion_of(robot, channels, pos, vel, acc, joint_jets(legs))
+    return robot_wrench(robot, moving)
 
 
 def sole_corners(plan, points, pos) -> np.ndarray:
@@ -298,10 +299,10 @@ def lateral_samples(plan, t, pos, vel, acc, points, sup, samples_type,
     channels = plan.channels
     legs = leg_joints(plan.params, channels, pos, vel, acc)
     joints = joint_arrays(legs)
-    link_frames = motion_frames(shipped_robot_3d(), channels, pos, vel, acc, joint_jets(legs))
-    wrench = wrench_3d(plan.params, channels, pos, vel, acc, legs, link_frames)
+    moving = motion_of(shipped_robot_3d(), channels, pos, vel, acc, joint_jets(legs))
+    wrench = wrench_3d(plan.params, channels, pos, vel, acc, legs, moving)
     zmp_x, zmp_y = zmp_xy(wrench, sup)
-    effort = joint_efforts(plan, t, (pos, vel, acc), joints, points, link_frames,
+    effort = joint_efforts(plan, t, (pos, vel, acc), joints, points, moving,
                            None if plan.params.zmp.model == 'point' else wrench) \
         if efforts else None
     return samples_type(t_s=t, position=pos, velocity=vel, acceleration=acc,

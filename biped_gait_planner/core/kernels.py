@@ -1,0 +1,252 @@
+"""
+Compiled loops of the rigid-body recursion (numba): link frames, ground reaction, torques.
+
+:mod:`.body3d` describes the robot and what these loops compute; here they run over a whole
+batch of samples in machine code. Each sample's recursion runs in a scratch of one sample's
+link frames (a few kB, in cache): only what the caller asks for is written out, which on
+this machine saves more than the arithmetic (first touches of fresh memory cost ~1 ms per
+MB). Every expression keeps the order of operations of the element-wise numpy code it
+replaced (``R u`` is ``R[:, 0] u_0 + R[:, 1] u_1 + R[:, 2] u_2``, left to right), and numba
+contracts nothing into fused multiply-adds without ``fastmath``, so the results are those of
+that code, bit for bit, and the same in every process.
+
+Layout: sample first: jets (n, ..., 3) of (value, rate, acceleration), link vectors
+(links, 3), rotations (links, 3, 3). The tree (:class:`~.body3d.TreeArrays`): joint j's
+parent is link ``parent[j]``, its child link j + 1 (link 0 the pelvis); ``k_axis[j]`` is k
+for a coordinate axis +-e_k, -1 for another axis (Rodrigues, with ``skew`` and ``skew2 =
+skew @ skew``), -2 for a fixed joint. The machine code is cached beside this file
+(``cache=True``, or in numba's user cache where the package is read-only): only the first
+process compiles (seconds); the others load it (numba's own start-up, a few tenths of a
+second once per process). The loops release the GIL (``nogil``): the node's stream thread
+runs while a plan computes.
+"""
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _rotate(r, out, k_axis, axis, skew, skew2, q):   # pragma: no cover (compiled)
+    """Write ``R E(q)`` into ``out`` (3, 3): E turns by ``q`` about the unit ``axis``."""
+    sn, c = np.sin(q), np.cos(q)
+    if k_axis >= 0:   # +-e_k: E mixes the two other columns only
+        i, j = (k_axis + 1) % 3, (k_axis + 2) % 3
+        sn = sn * axis[k_axis]
+        for a in range(3):
+            ri, rj = r[a, i], r[a, j]
+            out[a, k_axis] = r[a, k_axis]
+            out[a, i] = c * ri + sn * rj
+            out[a, j] = c * rj - sn * ri
+        return
+    for b in range(3):   # Rodrigues: E = 1 + sin q K + (1 - cos q) K^2
+        e0 = (1.0 if b == 0 else 0.0) + sn * skew[0, b] + (1.0 - c) * skew2[0, b]
+        e1 = (1.0 if b == 1 else 0.0) + sn * skew[1, b] + (1.0 - c) * skew2[1, b]
+        e2 = (1.0 if b == 2 else 0.0) + sn * skew[2, b] + (1.0 - c) * skew2[2, b]
+        for a in range(3):
+            out[a, b] = r[a, 0] * e0 + r[a, 1] * e1 + r[a, 2] * e2
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _forward(s, parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, turning, q,
+             p, v, acc, r, w, dw):   # pragma: no cover (compiled)
+    """
+    Write sample ``s``'s link frames into ``p``, ``v``, ``acc``, ``w``, ``dw`` and ``r``.
+
+    ``base`` (n, 3, 3) is the pelvis origin's position, velocity and acceleration (each x,
+    y, z); ``pitch`` and ``yaw`` (n, 3) the pelvis angles' jets (the yaw turned first, used
+    when ``turning``); ``q`` (n, joints, 3) each joint's angle jet (unused for a fixed one).
+    """
+    eye = np.eye(3)
+    zero3 = np.zeros((3, 3))
+    for a in range(3):
+        p[0, a], v[0, a], acc[0, a] = base[s, 0, a], base[s, 1, a], base[s, 2, a]
+    pd, pdd = pitch[s, 1], pitch[s, 2]
+    if turning:   # R = Rz(yaw) Ry(pitch): the pitch axis is y turned by the yaw
+        turned = np.empty((3, 3))
+        _rotate(eye, turned, 2, eye[2], zero3, zero3, yaw[s, 0])
+        yd, ydd = yaw[s, 1], yaw[s, 2]
+        u0, u1, u2 = turned[0, 1], turned[1, 1], turned[2, 1]
+        z0, z1, z2 = yd * 0.0, yd * 0.0, yd * 1.0
+        w[0, 0], w[0, 1], w[0, 2] = z0 + pd * u0, z1 + pd * u1, z2 + pd * u2
+        sp0, sp1, sp2 = z1 * u2 - z2 * u1, z2 * u0 - z0 * u2, z0 * u1 - z1 * u0
+        dw[0, 0] = ydd * 0.0 + pdd * u0 + pd * sp0
+        dw[0, 1] = ydd * 0.0 + pdd * u1 + pd * sp1
+        dw[0, 2] = ydd * 1.0 + pdd * u2 + pd * sp2
+        _rotate(turned, r[0], 1, eye[1], zero3, zero3, pitch[s, 0])
+    else:
+        w[0, 0], w[0, 1], w[0, 2] = pd * 0.0, pd * 1.0, pd * 0.0
+        dw[0, 0], dw[0, 1], dw[0, 2] = pdd * 0.0, pdd * 1.0, pdd * 0.0
+        _rotate(eye, r[0], 1, eye[1], zero3, zero3, pitch[s, 0])
+    for j in range(len(parent)):
+        c, m = j + 1, parent[j]
+        rm = r[m]
+        o0, o1, o2 = origin[j, 0], origin[j, 1], origin[j, 2]
+        ar0 = rm[0, 0] * o0 + rm[0, 1] * o1 + rm[0, 2] * o2
+        ar1 = rm[1, 0] * o0 + rm[1, 1] * o1 + rm[1, 2] * o2
+        ar2 = rm[2, 0] * o0 + rm[2, 1] * o1 + rm[2, 2] * o2
+        w0, w1, w2 = w[m, 0], w[m, 1], w[m, 2]
+        d0, d1, d2 = dw[m, 0], dw[m, 1], dw[m, 2]
+        wa0, wa1, wa2 = w1 * ar2 - w2 * ar1, w2 * ar0 - w0 * ar2, w0 * ar1 - w1 * ar0
+        p[c, 0], p[c, 1], p[c, 2] = p[m, 0] + ar0, p[m, 1] + ar1, p[m, 2] + ar2
+        v[c, 0], v[c, 1], v[c, 2] = v[m, 0] + wa0, v[m, 1] + wa1, v[m, 2] + wa2
+        acc[c, 0] = acc[m, 0] + (d1 * ar2 - d2 * ar1) + (w1 * wa2 - w2 * wa1)
+        acc[c, 1] = acc[m, 1] + (d2 * ar0 - d0 * ar2) + (w2 * wa0 - w0 * wa2)
+        acc[c, 2] = acc[m, 2] + (d0 * ar1 - d1 * ar0) + (w0 * wa1 - w1 * wa0)
+        if k_axis[j] == -2:   # fixed: the child turns with its parent
+            for a in range(3):
+                w[c, a], dw[c, a] = w[m, a], dw[m, a]
+                for b in range(3):
+                    r[c, a, b] = rm[a, b]
+            continue
+        x0, x1, x2 = axis[j, 0], axis[j, 1], axis[j, 2]
+        u0 = rm[0, 0] * x0 + rm[0, 1] * x1 + rm[0, 2] * x2
+        u1 = rm[1, 0] * x0 + rm[1, 1] * x1 + rm[1, 2] * x2
+        u2 = rm[2, 0] * x0 + rm[2, 1] * x1 + rm[2, 2] * x2
+        qd, qdd = q[s, j, 1], q[s, j, 2]
+        w[c, 0], w[c, 1], w[c, 2] = w0 + qd * u0, w1 + qd * u1, w2 + qd * u2
+        dw[c, 0] = d0 + qdd * u0 + qd * (w1 * u2 - w2 * u1)
+        dw[c, 1] = d1 + qdd * u1 + qd * (w2 * u0 - w0 * u2)
+        dw[c, 2] = d2 + qdd * u2 + qd * (w0 * u1 - w1 * u0)
+        _rotate(rm, r[c], k_axis[j], axis[j], skew[j], skew2[j], q[s, j, 0])
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _link_wrench(i, mk, com, ii, gravity, p, acc, r, w, dw, out):   # pragma: no cover
+    """
+    Write link ``i``'s force f, moment c x f and spin R (I b' + b x I b) into ``out`` (3, 3).
+
+    ``mk``, ``com`` and ``ii`` are its mass, centre of mass and inertia (its frame);
+    b = R^T w and b' = R^T w' are its body rates.
+    """
+    ri = r[i]
+    o0, o1, o2 = com[0], com[1], com[2]
+    ar0 = ri[0, 0] * o0 + ri[0, 1] * o1 + ri[0, 2] * o2
+    ar1 = ri[1, 0] * o0 + ri[1, 1] * o1 + ri[1, 2] * o2
+    ar2 = ri[2, 0] * o0 + ri[2, 1] * o1 + ri[2, 2] * o2
+    w0, w1, w2 = w[i, 0], w[i, 1], w[i, 2]
+    d0, d1, d2 = dw[i, 0], dw[i, 1], dw[i, 2]
+    wa0, wa1, wa2 = w1 * ar2 - w2 * ar1, w2 * ar0 - w0 * ar2, w0 * ar1 - w1 * ar0
+    c0, c1, c2 = p[i, 0] + ar0, p[i, 1] + ar1, p[i, 2] + ar2
+    a0 = acc[i, 0] + (d1 * ar2 - d2 * ar1) + (w1 * wa2 - w2 * wa1)
+    a1 = acc[i, 1] + (d2 * ar0 - d0 * ar2) + (w2 * wa0 - w0 * wa2)
+    a2 = acc[i, 2] + (d0 * ar1 - d1 * ar0) + (w0 * wa1 - w1 * wa0)
+    f0, f1, f2 = mk * (a0 + 0.0), mk * (a1 + 0.0), mk * (a2 + gravity)
+    out[0, 0], out[0, 1], out[0, 2] = f0, f1, f2
+    out[1, 0], out[1, 1], out[1, 2] = c1 * f2 - c2 * f1, c2 * f0 - c0 * f2, c0 * f1 - c1 * f0
+    b0 = ri[0, 0] * w0 + ri[1, 0] * w1 + ri[2, 0] * w2
+    b1 = ri[0, 1] * w0 + ri[1, 1] * w1 + ri[2, 1] * w2
+    b2 = ri[0, 2] * w0 + ri[1, 2] * w1 + ri[2, 2] * w2
+    e0 = ri[0, 0] * d0 + ri[1, 0] * d1 + ri[2, 0] * d2
+    e1 = ri[0, 1] * d0 + ri[1, 1] * d1 + ri[2, 1] * d2
+    e2 = ri[0, 2] * d0 + ri[1, 2] * d1 + ri[2, 2] * d2
+    ib0 = ii[0, 0] * b0 + ii[0, 1] * b1 + ii[0, 2] * b2
+    ib1 = ii[1, 0] * b0 + ii[1, 1] * b1 + ii[1, 2] * b2
+    ib2 = ii[2, 0] * b0 + ii[2, 1] * b1 + ii[2, 2] * b2
+    s0 = (ii[0, 0] * e0 + ii[0, 1] * e1 + ii[0, 2] * e2) + (b1 * ib2 - b2 * ib1)
+    s1 = (ii[1, 0] * e0 + ii[1, 1] * e1 + ii[1, 2] * e2) + (b2 * ib0 - b0 * ib2)
+    s2 = (ii[2, 0] * e0 + ii[2, 1] * e1 + ii[2, 2] * e2) + (b0 * ib1 - b1 * ib0)
+    out[2, 0] = ri[0, 0] * s0 + ri[0, 1] * s1 + ri[0, 2] * s2
+    out[2, 1] = ri[1, 0] * s0 + ri[1, 1] * s1 + ri[1, 2] * s2
+    out[2, 2] = ri[2, 0] * s0 + ri[2, 1] * s1 + ri[2, 2] * s2
+
+
+@numba.njit(cache=True, nogil=True)
+def link_frames(parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, turning,
+                q):   # pragma: no cover (compiled)
+    """Return every link's frames p, v, a, w, w' (n, links, 3) and R (n, links, 3, 3)."""
+    n, links = base.shape[0], len(parent) + 1
+    p = np.empty((n, links, 3))
+    v = np.empty((n, links, 3))
+    acc = np.empty((n, links, 3))
+    r = np.empty((n, links, 3, 3))
+    w = np.empty((n, links, 3))
+    dw = np.empty((n, links, 3))
+    for s in range(n):
+        _forward(s, parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, turning, q,
+                 p[s], v[s], acc[s], r[s], w[s], dw[s])
+    return p, v, acc, r, w, dw
+
+
+@numba.njit(cache=True, nogil=True)
+def wrench(parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, turning, q,
+           mass_index, mass, com, inertia, gravity):   # pragma: no cover (compiled)
+    """
+    Return the ground reaction (force, moment about the origin), each (n, 3), of the motion.
+
+    The massive links (``mass_index``: their frames) in their order: the force is the sum of
+    their f, the moment the sum of (c x f + spin), added in that order.
+    """
+    n, links = base.shape[0], len(parent) + 1
+    p, v, acc = np.empty((links, 3)), np.empty((links, 3)), np.empty((links, 3))
+    r, w, dw = np.empty((links, 3, 3)), np.empty((links, 3)), np.empty((links, 3))
+    part = np.empty((3, 3))
+    force, moment = np.zeros((n, 3)), np.zeros((n, 3))
+    for s in range(n):
+        _forward(s, parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, turning, q,
+                 p, v, acc, r, w, dw)
+        for k in range(len(mass_index)):
+            _link_wrench(mass_index[k], mass[k], com[k], inertia[k], gravity, p, acc, r, w, dw,
+                         part)
+            for a in range(3):
+                force[s, a] = force[s, a] + part[0, a]
+                moment[s, a] = moment[s, a] + part[1, a] + part[2, a]
+    return force, moment
+
+
+@numba.njit(cache=True, nogil=True)
+def torques(parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, turning, q,
+            mass_index, mass, com, inertia, gravity, ground_index,
+            ground):   # pragma: no cover (compiled)
+    """
+    Return each joint's torque (n, joints) given the ground's wrench on links (0 if fixed).
+
+    ``ground`` (n, len(ground_index), 2, 3) is the force and moment about the origin the
+    ground exerts on the links ``ground_index``. The backward pass: what a joint's child's
+    subtree needs, (F, M), less the ground's share there; the torque is u . (M - p x F), u
+    the joint's axis and p its origin (the child's frame), in the world.
+    """
+    n, links, joints = base.shape[0], len(parent) + 1, len(parent)
+    p, v, acc = np.empty((links, 3)), np.empty((links, 3)), np.empty((links, 3))
+    r, w, dw = np.empty((links, 3, 3)), np.empty((links, 3)), np.empty((links, 3))
+    sub = np.empty((links, 2, 3))
+    has = np.empty(links, dtype=np.bool_)
+    part = np.empty((3, 3))
+    out = np.zeros((n, joints))
+    for s in range(n):
+        _forward(s, parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, turning, q,
+                 p, v, acc, r, w, dw)
+        has[:] = False
+        for k in range(len(mass_index)):
+            i = mass_index[k]
+            _link_wrench(i, mass[k], com[k], inertia[k], gravity, p, acc, r, w, dw, part)
+            for a in range(3):
+                sub[i, 0, a], sub[i, 1, a] = part[0, a], part[1, a] + part[2, a]
+            has[i] = True
+        for g in range(len(ground_index)):
+            i = ground_index[g]
+            for a in range(3):
+                own_f = sub[i, 0, a] if has[i] else 0.0
+                own_m = sub[i, 1, a] if has[i] else 0.0
+                sub[i, 0, a], sub[i, 1, a] = own_f - ground[s, g, 0, a], own_m - ground[s, g, 1, a]
+            has[i] = True
+        for j in range(joints - 1, -1, -1):
+            c, m = j + 1, parent[j]
+            if not has[c]:
+                continue
+            f0, f1, f2 = sub[c, 0, 0], sub[c, 0, 1], sub[c, 0, 2]
+            if k_axis[j] != -2:
+                m0 = sub[c, 1, 0] - (p[c, 1] * f2 - p[c, 2] * f1)
+                m1 = sub[c, 1, 1] - (p[c, 2] * f0 - p[c, 0] * f2)
+                m2 = sub[c, 1, 2] - (p[c, 0] * f1 - p[c, 1] * f0)
+                x0, x1, x2 = axis[j, 0], axis[j, 1], axis[j, 2]
+                rc = r[c]
+                u0 = rc[0, 0] * x0 + rc[0, 1] * x1 + rc[0, 2] * x2
+                u1 = rc[1, 0] * x0 + rc[1, 1] * x1 + rc[1, 2] * x2
+                u2 = rc[2, 0] * x0 + rc[2, 1] * x1 + rc[2, 2] * x2
+                out[s, j] = u0 * m0 + u1 * m1 + u2 * m2
+            for b in range(2):
+                for a in range(3):
+                    own = sub[m, b, a] if has[m] else 0.0
+                    sub[m, b, a] = own + sub[c, b, a]
+            has[m] = True
+    return out
