@@ -133,7 +133,8 @@ def test_legs_take_a_foot_yaw_channel_as_the_heading():
     channels = {'hip_x': hip[0], 'hip_y': hip[1], 'hip_z': hip[2]}
     for side, sign in zip(SIDES, (1.0, -1.0)):
         channels.update({f'{side}_ankle_x': ankle[0], f'{side}_ankle_z': ankle[2],
-                         f'{side}_ankle_y': sign * ankle[1], f'{side}_foot_pitch': pitch})
+                         f'{side}_ankle_y': Jet.of(sign * a for a in ankle[1].triple()),
+                         f'{side}_foot_pitch': pitch})
     columns = {name: i for i, name in enumerate(channels)}
     pos, vel, acc = (np.column_stack([getattr(j, part) for j in channels.values()])
                      for part in ('v', 'd', 'dd'))

@@ -1,7 +1,7 @@
 """
 Service fuzzing of a running, recording node (issue 5).
 
-Over 2000 ``~/plan`` (nav_msgs/GetPlan) and ``~/start`` (std_srvs/Trigger) requests with hostile
+Over 1000 ``~/plan`` (nav_msgs/GetPlan) and ``~/start`` (std_srvs/Trigger) requests with hostile
 content (NaN, inf, huge, negative, goals behind, empty and unknown frames, start == goal, goals
 just within and just beyond the step limits) come from 8 service clients at once. Every request
 is answered within MAX_ANSWER_S, the stream never misses a sample, and a refused request never
@@ -38,20 +38,22 @@ SEED = int(os.environ.get('BIPED_FUZZ_SEED', '5'))
 RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
 CLIENTS = 8
-REQUESTS = 2080  # two floods of 1040
+REQUESTS = 1280  # two floods of 640 (the issue asked for 1000 or more)
 # A liveness bound, not a speed goal (tests never assert on time; bench/ measures the answer
 # times): no request may stall the node. A 460-step ZMP-hip plan takes ~0.4 s idle and up to
 # ~2 s with 8 clients on a loaded 2-core machine, and a request may wait up to 2 s for the
 # backlog and 3 s for the plans in progress before it is refused busy.
 MAX_ANSWER_S = 15.0
-# Resident growth per request over the second of two floods of 1040 requests, each measured
+# Resident growth per request over the second of two floods of 640 requests, each measured
 # after the same ordinary walk and an idle heap trim (the first flood grows the heap to its
 # working size; a leak of the answers, plans or bags, tens of kB each, grows with every one).
 # Measured (issue 14): -8.6 to +11 kB per request (the idle resident size moves by a few MB
 # between measurements). Now that about 95 % of the valid requests are planned (~400 a
 # flood), a node keeping each planned walk's plan and answer (~1 MB) would grow by ~380 kB per
-# request, one keeping only the answered path (~150 kB) by ~55 kB: both caught.
-MAX_SLOPE_KB_PER_REQUEST = 30.0
+# request, one keeping only the answered path (~150 kB) by ~55 kB: both caught. With floods of
+# 640 (a third of the suite's time was two floods of 1040) the same few MB of noise make up to
+# ~18 kB per request.
+MAX_SLOPE_KB_PER_REQUEST = 40.0
 #: Of the valid requests under the flood, at least this share is planned.
 MIN_PLANNED_SHARE = 0.8
 FLOOD_TIMEOUT_S = 900
@@ -136,7 +138,7 @@ def test_hostile_requests_from_8_clients(node):
     results = floods[0] + floods[1]
     slope_kb = (rss[1] - rss[0]) * 1024.0 / len(floods[1])
     assert proc.poll() is None, 'the node died: ' + node['log'].read_text()[-3000:]
-    assert len(results) == 2 * per_client * CLIENTS >= 2000
+    assert len(results) == 2 * per_client * CLIENTS >= 1000
     times = np.array([r[2] for r in results])
     by_kind = {}
     for r in results:

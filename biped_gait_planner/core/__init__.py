@@ -1,1 +1,1 @@
-"""Planning core: parameters, one step, walks, legs and stability (numpy and scipy only)."""
+"""Planning core: parameters, one step, walks, legs and stability (numpy, scipy, numba)."""

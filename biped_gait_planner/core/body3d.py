@@ -1,7 +1,7 @@
 """
 The rigid bodies of the 3D robot (``urdf/biped.urdf``) and the ground reaction of a motion.
 
-The URDF is read with the standard library (the core keeps to numpy and scipy): every link's
+The URDF is read with the standard library (the core keeps to numpy, scipy, numba): every link's
 mass, centre of mass and inertia tensor, every joint's parent, child, origin and axis. The
 forward kinematics walks the tree from the pelvis as the Newton-Euler recursion does: each
 link's origin with its velocity and acceleration, its rotation R, and its angular velocity w
@@ -12,7 +12,8 @@ and acceleration w' in the world. The reaction the ground must supply is
 
 with the body rates b = R^T w and b' = R^T w'. Its ZMP on the
 plane z = h is x = (h F_x - M_y) / F_z, y = (h F_y + M_x) / F_z. A test proves it equal to
-MuJoCo's inverse dynamics of the same URDF.
+MuJoCo's inverse dynamics of the same URDF. The recursions run in :mod:`.kernels` (compiled
+loops over the samples); this module marshals the tree and the motion for them.
 """
 
 from dataclasses import dataclass

@@ -1,5 +1,5 @@
 """
-Compiled loops of the rigid-body recursion (numba): link frames, ground reaction, torques.
+Compiled loops of the 3D robot (numba): leg inverse kinematics, link frames, reaction, torques.
 
 :mod:`.body3d` describes the robot and what these loops compute; here they run over a whole
 batch of samples in machine code. Each sample's recursion runs in a scratch of one sample's
@@ -7,8 +7,11 @@ link frames (a few kB, in cache): only what the caller asks for is written out, 
 this machine saves more than the arithmetic (first touches of fresh memory cost ~1 ms per
 MB). Every expression keeps the order of operations of the element-wise numpy code it
 replaced (``R u`` is ``R[:, 0] u_0 + R[:, 1] u_1 + R[:, 2] u_2``, left to right), and numba
-contracts nothing into fused multiply-adds without ``fastmath``, so the results are those of
-that code, bit for bit, and the same in every process.
+contracts nothing into fused multiply-adds without ``fastmath``: the frames, reaction and
+torques are those of that code bit for bit; the leg IK differs from it by the last bits of
+libm's arccos, arcsin and atan2 against numpy's own (joint angles within 5e-13 rad on the
+default walk). Every process runs this same code, so plans are equal bit for bit between the
+node and its planning worker.
 
 Layout: sample first: jets (n, ..., 3) of (value, rate, acceleration), link vectors
 (links, 3), rotations (links, 3, 3). The tree (:class:`~.body3d.TreeArrays`): joint j's
@@ -249,4 +252,139 @@ def torques(parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, turning
                     own = sub[m, b, a] if has[m] else 0.0
                     sub[m, b, a] = own + sub[c, b, a]
             has[m] = True
+    return out
+
+
+# Second-order jets (value, rate, acceleration) of one sample (:mod:`.jet`): a product
+# (uv)'' = u'' v + 2 u' v' + u v'', f(u)'' = f'' u'^2 + f' u'' (the chain rule); a difference
+# is the sum with the negation, as the numpy jets had it.
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jadd(a, b):   # pragma: no cover (compiled)
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jaddc(a, c):   # pragma: no cover (compiled)
+    return a[0] + c, a[1], a[2]
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jneg(a):   # pragma: no cover (compiled)
+    return -a[0], -a[1], -a[2]
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jsub(a, b):   # pragma: no cover (compiled)
+    return a[0] + -b[0], a[1] + -b[1], a[2] + -b[2]
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jmul(a, b):   # pragma: no cover (compiled)
+    return (a[0] * b[0], a[1] * b[0] + a[0] * b[1],
+            a[2] * b[0] + 2.0 * a[1] * b[1] + a[0] * b[2])
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jscale(a, c):   # pragma: no cover (compiled)
+    return a[0] * c, a[1] * c, a[2] * c
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jchain(u, f0, f1, f2):   # pragma: no cover (compiled)
+    return f0, f1 * u[1], f2 * u[1] * u[1] + f1 * u[2]
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jsincos(u):   # pragma: no cover (compiled)
+    """Return the jets of sin u and cos u (one sine and one cosine of the value)."""
+    s, c = np.sin(u[0]), np.cos(u[0])
+    return _jchain(u, s, c, -s), _jchain(u, c, -s, -c)
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jsqrt(u):   # pragma: no cover (compiled)
+    r = np.sqrt(u[0])
+    return _jchain(u, r, 0.5 / r, -0.25 / (r * r * r))
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jarc(u, sine):   # pragma: no cover (compiled)
+    """Return arcsin u (``sine``) or arccos u: NaN outside [-1, 1]."""
+    x = u[0] if abs(u[0]) <= 1.0 else np.nan
+    s = np.sqrt(1.0 - u[0] * u[0])
+    if sine:
+        return _jchain(u, np.arcsin(x), 1.0 / s, u[0] / (s * s * s))
+    return _jchain(u, np.arccos(x), -1.0 / s, -u[0] / (s * s * s))
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def _jatan2(y, x):   # pragma: no cover (compiled)
+    n = x[0] * y[1] - y[0] * x[1]
+    dn = x[0] * y[2] - y[0] * x[2]
+    q = x[0] * x[0] + y[0] * y[0]
+    dq = 2.0 * (x[0] * x[1] + y[0] * y[1])
+    return np.arctan2(y[0], x[0]), n / q, (dn * q - n * dq) / (q * q)
+
+
+@numba.njit(cache=True, nogil=True)
+def leg_ik(hip, ankle, foot_pitch, heading, pelvis_yaw, turning, offset, thigh,
+           shank):   # pragma: no cover (compiled)
+    """
+    Return one leg's six joint jets (n, 6, 3) in chain order (:func:`~.legs3d.leg_ik_3d`).
+
+    ``hip`` and ``ankle`` (n, 3, 3) are the jets of x, y, z; ``foot_pitch``, ``heading`` and
+    ``pelvis_yaw`` (n, 3) jets (the pelvis yaw used when ``turning``); ``offset`` the hip
+    joint's y from the hip point.
+    """
+    n = hip.shape[0]
+    out = np.empty((n, 6, 3))
+    l1, l2 = thigh, shank
+    for s in range(n):
+        hx = (hip[s, 0, 0], hip[s, 0, 1], hip[s, 0, 2])
+        hy = (hip[s, 1, 0], hip[s, 1, 1], hip[s, 1, 2])
+        hz = (hip[s, 2, 0], hip[s, 2, 1], hip[s, 2, 2])
+        ax = (ankle[s, 0, 0], ankle[s, 0, 1], ankle[s, 0, 2])
+        ay = (ankle[s, 1, 0], ankle[s, 1, 1], ankle[s, 1, 2])
+        az = (ankle[s, 2, 0], ankle[s, 2, 1], ankle[s, 2, 2])
+        fp = (foot_pitch[s, 0], foot_pitch[s, 1], foot_pitch[s, 2])
+        hd = (heading[s, 0], heading[s, 1], heading[s, 2])
+        if turning:
+            py = (pelvis_yaw[s, 0], pelvis_yaw[s, 1], pelvis_yaw[s, 2])
+            sin_py, cos_py = _jsincos(py)
+            dx = _jsub(_jadd(hx, _jneg(_jscale(sin_py, offset))), ax)
+            dy = _jsub(_jadd(hy, _jscale(cos_py, offset)), ay)
+        else:
+            dx = _jsub(hx, ax)
+            dy = _jsub(_jaddc(hy, offset), ay)
+        dz = _jsub(hz, az)
+        s_yaw, c_yaw = _jsincos(hd)
+        s_p, c_p = _jsincos(fp)
+        forward = _jadd(_jmul(c_yaw, dx), _jmul(s_yaw, dy))
+        r_y = _jsub(_jmul(c_yaw, dy), _jmul(s_yaw, dx))
+        r_x = _jsub(_jmul(c_p, forward), _jmul(s_p, dz))
+        r_z = _jadd(_jmul(s_p, forward), _jmul(c_p, dz))
+        lateral2 = _jadd(_jmul(r_y, r_y), _jmul(r_z, r_z))
+        law = _jaddc(_jadd(_jmul(r_x, r_x), lateral2), -(l1 * l1 + l2 * l2))
+        knee = _jarc(_jscale(law, 1.0 / (2.0 * l1 * l2)), False)
+        ankle_roll = _jatan2(r_y, r_z)
+        sin_k, cos_k = _jsincos(knee)
+        lk = _jscale(sin_k, -l1)
+        ck = _jaddc(_jscale(cos_k, l1), l2)
+        ankle_pitch = _jsub(_jatan2(lk, ck), _jatan2(r_x, _jsqrt(lateral2)))
+        b = _jadd(knee, ankle_pitch)
+        if turning:
+            relative = _jsub(hd, py)
+            s_yaw, c_yaw = _jsincos(relative)
+        s_r, c_r = _jsincos(ankle_roll)
+        s_b, c_b = _jsincos(b)
+        m01 = _jsub(_jneg(_jmul(s_yaw, c_r)), _jmul(_jmul(c_yaw, s_p), s_r))
+        m11 = _jsub(_jmul(c_yaw, c_r), _jmul(_jmul(s_yaw, s_p), s_r))
+        m20 = _jsub(_jmul(_jmul(c_p, c_r), s_b), _jmul(s_p, c_b))
+        m22 = _jadd(_jmul(s_p, s_b), _jmul(_jmul(c_p, c_r), c_b))
+        joints = (_jatan2(_jneg(m01), m11), _jarc(_jneg(_jmul(c_p, s_r)), True),
+                  _jatan2(_jneg(m20), m22), knee, ankle_pitch, ankle_roll)
+        for k in range(6):
+            for a in range(3):
+                out[s, k, a] = joints[k][a]
     return out

@@ -20,15 +20,16 @@ rotation ``Rz(yaw) Rx(roll) Ry(pitch) = R_foot Rx(-ankle roll) Ry(-(knee + ankle
 gives the hip's three angles, with R_foot seen from the pelvis (its heading less the
 pelvis's). The trunk is upright, turned by the pelvis heading ``hip_yaw``.
 
-Everything is computed on :class:`~.jet.Jet` s, so the joint rates and accelerations are the
-exact time derivatives of the angles (the chain rule).
+Everything is computed on second-order jets (:mod:`.jet`; here in compiled loops,
+:func:`~.kernels.leg_ik`), so the joint rates and accelerations are the exact time
+derivatives of the angles (the chain rule).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import jet
+from . import kernels
 from .jet import Jet
 from .params import GaitParams
 
@@ -89,42 +90,20 @@ def leg_ik_3d(hip: tuple, ankle: tuple, foot_pitch: Jet, heading: Jet, side: int
         NaN where the ankle is out of reach.
 
     """
-    offset = hip_joint_offset(side, hip_width_m)
-    if pelvis_yaw is None:   # the hip joint beside the hip point
-        dx, dy = hip[0] - ankle[0], hip[1] + offset - ankle[1]
-    else:
-        dx = hip[0] - jet.sin(pelvis_yaw) * offset - ankle[0]
-        dy = hip[1] + jet.cos(pelvis_yaw) * offset - ankle[1]
-    dz = hip[2] - ankle[2]
-    c_yaw, s_yaw = jet.cos(heading), jet.sin(heading)
-    c_p, s_p = jet.cos(foot_pitch), jet.sin(foot_pitch)
-    # r = Ry(-pitch) Rz(-heading) d: the hip joint from the ankle in the foot's frame.
-    forward = c_yaw * dx + s_yaw * dy
-    r_y = c_yaw * dy - s_yaw * dx
-    r_x = c_p * forward - s_p * dz
-    r_z = s_p * forward + c_p * dz
-    l1, l2 = thigh_m, shank_m
-    lateral2 = r_y * r_y + r_z * r_z
-    knee = jet.arccos((r_x * r_x + lateral2 - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2))
-    ankle_roll = jet.arctan2(r_y, r_z)
-    ankle_pitch = (jet.arctan2(-l1 * jet.sin(knee), l2 + l1 * jet.cos(knee))
-                   - jet.arctan2(r_x, jet.sqrt(lateral2)))
-    # The hip's rotation M = Rz(heading) Ry(pitch) Rx(-ankle roll) Ry(-b): the entries the
-    # angles need (M = Rz(yaw) Rx(roll) Ry(pitch): M21 = sin roll, and so on).
-    b = knee + ankle_pitch
-    if pelvis_yaw is not None:   # M = Rz(-pelvis yaw) R_foot ...: the heading relative to it
-        relative = heading - pelvis_yaw
-        c_yaw, s_yaw = jet.cos(relative), jet.sin(relative)
-    c_r, s_r = jet.cos(ankle_roll), jet.sin(ankle_roll)
-    c_b, s_b = jet.cos(b), jet.sin(b)
-    m01 = -(s_yaw * c_r) - c_yaw * s_p * s_r
-    m11 = c_yaw * c_r - s_yaw * s_p * s_r
-    m20 = c_p * c_r * s_b - s_p * c_b
-    m22 = s_p * s_b + c_p * c_r * c_b
-    hip_yaw = jet.arctan2(-m01, m11)
-    hip_roll = jet.arcsin(-(c_p * s_r))
-    hip_pitch = jet.arctan2(-m20, m22)
-    return Leg3D(hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll)
+    n = np.shape(hip[0].v)[-1]
+
+    def rows(u: Jet) -> np.ndarray:   # (n, 3): value, rate, acceleration
+        return np.array(u.triple(), float).reshape(3, n).T
+
+    def xyz(point: tuple) -> np.ndarray:
+        return np.ascontiguousarray(np.stack([rows(c) for c in point], axis=1))
+
+    yaw = rows(pelvis_yaw) if pelvis_yaw is not None else np.zeros((n, 3))
+    out = kernels.leg_ik(xyz(hip), xyz(ankle), np.ascontiguousarray(rows(foot_pitch)),
+                         np.ascontiguousarray(rows(heading)), np.ascontiguousarray(yaw),
+                         pelvis_yaw is not None, hip_joint_offset(side, hip_width_m),
+                         float(thigh_m), float(shank_m))
+    return Leg3D(*(Jet(out[:, k, 0], out[:, k, 1], out[:, k, 2]) for k in range(6)))
 
 
 def legs_3d(params: GaitParams, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray,
