@@ -116,11 +116,9 @@ def pytest_sessionstart(session):
     A fresh clone has no cache; without this, every test process and every node the tests
     start would compile the same loops at once (seconds each on a loaded machine).
     """
-    if hasattr(session.config, 'workerinput'):
-        return
-    from biped_gait_planner.core.params import GaitParams
-    from biped_gait_planner.core.planner import plan_walk
-    plan_walk(GaitParams().with_overrides({'walk.num_steps': 1}))
+    if not hasattr(session.config, 'workerinput'):
+        from biped_gait_planner.core import kernels
+        kernels.warm_up()
 
 
 def pytest_configure(config):

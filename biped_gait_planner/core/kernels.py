@@ -388,3 +388,22 @@ def leg_ik(hip, ankle, foot_pitch, heading, pelvis_yaw, turning, offset, thigh,
             for a in range(3):
                 out[s, k, a] = joints[k][a]
     return out
+
+
+def warm_up() -> None:
+    """
+    Load every loop now, on a one-joint tree and one sample (compiling it if not cached).
+
+    numba holds the GIL while it loads or compiles a loop, a few tenths of a second at a
+    process's first call: a process that streams calls this before its stream starts.
+    """
+    one = np.zeros((1, 3))
+    tree = (np.zeros(1, np.int64), one, np.ones(1, np.int64), np.array([[0.0, 1.0, 0.0]]),
+            np.zeros((1, 3, 3)), np.zeros((1, 3, 3)))
+    motion = (np.zeros((1, 3, 3)), one, one, False, np.zeros((1, 1, 3)))
+    masses = (np.zeros(1, np.int64), np.ones(1), one, np.zeros((1, 3, 3)), 9.81)
+    link_frames(*tree, *motion)
+    wrench(*tree, *motion, *masses)
+    torques(*tree, *motion, *masses, np.zeros(1, np.int64), np.zeros((1, 1, 2, 3)))
+    leg = np.zeros((1, 3, 3)) + np.array([[0.0], [0.0], [0.6]])
+    leg_ik(leg, np.zeros((1, 3, 3)), one, one, one, False, 0.1, 0.3, 0.3)

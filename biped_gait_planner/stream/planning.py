@@ -19,6 +19,7 @@ import signal
 import sys
 import threading
 
+from ..core import kernels
 from ..core.params import GaitParams
 from ..core.planner import plan_walk
 
@@ -35,7 +36,8 @@ def _init_worker(parent_pid) -> None:
 
     Ctrl-C in a terminal reaches the whole process group: the node stops its worker itself.
     The worker ends with the node even when the node is killed (Linux: PR_SET_PDEATHSIG; if
-    the node died before that was set, at once). A first plan warms the core's caches.
+    the node died before that was set, at once). The compiled loops are loaded and a first
+    plan warms the core's caches.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
@@ -44,6 +46,7 @@ def _init_worker(parent_pid) -> None:
         pass
     if os.getppid() != parent_pid:
         os._exit(0)  # orphaned while starting: the pool's queue would never end it
+    kernels.warm_up()
     plan_walk(GaitParams())
 
 
@@ -101,6 +104,9 @@ class PlanWorker:
     """
 
     def __init__(self, logger=None, enabled=True, waiting=None):
+        # This process plans until the worker is ready, and samples plans for its stream:
+        # its compiled loops are loaded now, before a stream starts (the load holds the GIL).
+        kernels.warm_up()
         self._logger = logger
         self._enabled = enabled
         self._waiting = waiting or contextlib.nullcontext
