@@ -297,15 +297,15 @@ def test_a_plan_takes_over_a_velocity_walk_in_the_middle_of_its_turn(node):
         time.sleep(3.0)
         node['pilot'].command = None
         takeovers = log.read_text().count('(takeover)')
-        # The goal 2 m ahead, facing about where the front foot will at the next boundary
-        # (the feet lead the pelvis in a turn): the walk goes on along its arc. A loaded
-        # machine plans for a later boundary, where such a goal may be refused for its margin
-        # (naming the step), as any plan may: the user asks again, while the preview turns.
+        # The goal 2 m ahead of the hip, facing as the foot turned most (it leads the pelvis
+        # in this left turn): the walk goes on along its arc. Such a goal may be refused for
+        # its margin (naming the step; in the core, 2 of 12 request times along this arc), as
+        # any plan may: the user asks again, while the preview still turns.
         for _ in range(2):
             with client.lock:
                 now = cart[-1].position
-            x0, y0, yaw0 = (now[col[n]] for n in ('hip_x', 'hip_y', 'hip_yaw'))
-            yaw0 += 0.4
+            x0, y0 = now[col['hip_x']], now[col['hip_y']]
+            yaw0 = max(now[col['left_foot_yaw']], now[col['right_foot_yaw']])
             gx, gy = x0 + 2.0 * math.cos(yaw0), y0 + 2.0 * math.sin(yaw0)
             path = _plan(client, gx, gy, yaw0)
             if path.poses:
