@@ -18,9 +18,13 @@ it from another process, ``bench/probe.py`` (the venv's python, one persistent
   subscriber SCHED_FIFO 49 (a user's controller under load would be real-time as well);
 - ``node_stream_*``: the node's own view, from /diagnostics (lateness of its publish calls
   against their deadlines, before the middleware: not what a subscriber sees);
-- ``rclpy_timer_<rate>hz_*`` (idle, loaded, loaded with SCHED_FIFO): the baseline, a plain
-  rclpy timer on a persistent executor, measured the same way (its callbacks against the slots
-  of its own grid; the slots rcl skipped are never received);
+- ``rclpy_publisher_<rate>hz_*`` (idle at each rate, loaded, loaded with SCHED_FIFO): the
+  baseline of the stream, a plain rclpy timer publishing a 12-joint ``JointState`` stamped
+  with its slot, in a process of its own, measured by the same subscriber the same way: what
+  any rclpy publisher gets through DDS on this machine;
+- ``rclpy_timer_<rate>hz_*`` (idle, loaded, loaded with SCHED_FIFO): the timer alone, its
+  callbacks against the slots of its own grid in its own process (no DDS: the floor of the
+  executor's wake-ups; the slots rcl skipped are never received);
 - recording at 1 kHz: CPU of one node process in alternating 7.5 s windows without and with
   recording (``record.enabled`` applies to the next plan), each once the new walk's plan
   topics and bag are written (steady state); the median of the on/off ratios, and drops.
@@ -202,6 +206,24 @@ def _timer_run(rate, load=False, fifo=0, window_s=WINDOW_S):
     return _figures(data, rate)
 
 
+def _publisher_run(rate, load=False, fifo=0, window_s=WINDOW_S):
+    """Run the rclpy publisher baseline at ``rate`` and the subscriber; return the figures."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = _env(tmp)
+        cmd = [sys.executable, str(PROBE)] + (['--fifo', str(fifo)] if fifo else []) + [
+            'publisher', str(rate), str(window_s + 60.0)]
+        pub = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+        try:
+            with _hogged(load):
+                data = _probe(env, ['stream', '/bench_publisher/setpoints', str(rate),
+                                    str(window_s)], fifo=fifo)
+        finally:
+            pub.terminate()
+            pub.communicate(timeout=20)
+    return _figures(data, rate)
+
+
 def _put(results, prefix, figures):
     for key in PROBE_KEYS:
         results[f'{prefix}_{key}'] = figures[key]
@@ -215,6 +237,7 @@ def run() -> dict:
     results = {}
     for rate in RATES_HZ:
         _put(results, f'stream_{rate}hz', _node_run(rate))
+        _put(results, f'rclpy_publisher_{rate}hz', _publisher_run(rate))
         _put(results, f'rclpy_timer_{rate}hz', _timer_run(rate))
     # The default walk is the 3D one (12 channels); the sagittal walk's 9, for comparison.
     _put(results, 'stream_1000hz_sagittal', _node_run(1000, extra={'walk.lateral': 'false'}))
@@ -224,6 +247,10 @@ def run() -> dict:
         if rt:
             results['stream_1000hz_loaded_rt_fifo_applied'] = r['node_rt_fifo']
             results['stream_1000hz_loaded_rt_subscriber_fifo'] = r['fifo']
+    _put(results, 'rclpy_publisher_1000hz_loaded',
+         _publisher_run(1000, load=True, window_s=LOADED_WINDOW_S))
+    _put(results, 'rclpy_publisher_1000hz_loaded_rt',
+         _publisher_run(1000, load=True, fifo=PROBE_RT_PRIORITY, window_s=LOADED_WINDOW_S))
     _put(results, 'rclpy_timer_1000hz_loaded', _timer_run(1000, load=True,
                                                           window_s=LOADED_WINDOW_S))
     t = _timer_run(1000, load=True, fifo=PROBE_RT_PRIORITY, window_s=LOADED_WINDOW_S)

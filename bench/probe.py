@@ -15,6 +15,10 @@ event, a planned time and the time it happened (``time.time_ns()``):
 - ``timer RATE WINDOW_S``: an rclpy timer (the baseline); planned time = the slot it served
   (the timer's next call time before the call, read in the previous callback), time = when
   its callback ran. Slots that rcl skipped (it serves the latest slot due) never run.
+- ``publisher RATE DURATION_S``: the baseline of the stream, the same timer publishing a
+  ``JointState`` of 12 joints on ``/bench_publisher/setpoints`` (stamp = the slot it serves)
+  until killed or for ``DURATION_S``; prints nothing. A ``stream`` probe measures it the way it
+  measures the node: the same path through DDS to a subscriber in another process.
 
 ``--fifo PRIORITY`` runs the process SCHED_FIFO (every thread: set before rclpy starts any).
 ``bench/benchlib.py``'s :func:`grid_figures` turns the output into figures.
@@ -70,6 +74,32 @@ def stream(args, rclpy):
     return t0, t1, stamps, received
 
 
+def _timed(node, rate, serve):
+    """
+    Create an rclpy timer at ``rate`` on ``node`` calling ``serve(slot_ns, now_ns)``.
+
+    ``slot_ns`` is the slot the call serves (from its second call on): rcl advanced its next
+    call time before the previous callback, read there against this process's clock (within
+    microseconds) and snapped to the grid of the first reading, so the slots are exact
+    multiples of the period apart.
+    """
+    state = {'next': None}
+    clock = time.time_ns
+    period = int(round(1e9 / rate))
+
+    def on_tick():
+        now = clock()
+        if state['next'] is not None:
+            serve(state['next'], now)
+        before = clock()
+        until = handle.time_until_next_call()
+        estimate = (before + clock()) // 2 + until
+        anchor = state.setdefault('anchor', estimate)
+        state['next'] = anchor + round((estimate - anchor) / period) * period
+    handle = node.create_timer(1.0 / rate, on_tick)
+    return handle
+
+
 def timer(args, rclpy):
     """Run an rclpy timer at ``args.rate``; return the window and (slot, callback time)."""
     from rclpy.executors import SingleThreadedExecutor
@@ -77,29 +107,42 @@ def timer(args, rclpy):
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     slots, called = [], []
-    state = {'next': None}
-    clock = time.time_ns
-    period = int(round(1e9 / args.rate))
 
-    def on_tick():
-        now = clock()
-        if state['next'] is not None:
-            slots.append(state['next'])
-            called.append(now)
-        # rcl advanced its next call time before this callback: the slot the next call serves.
-        # It is read against this process's clock (within microseconds): snapped to the grid
-        # of the first reading, the slots are exact multiples of the period apart.
-        before = clock()
-        until = handle.time_until_next_call()
-        estimate = (before + clock()) // 2 + until
-        anchor = state.setdefault('anchor', estimate)
-        state['next'] = anchor + round((estimate - anchor) / period) * period
-    handle = node.create_timer(1.0 / args.rate, on_tick)
+    def serve(slot, now):
+        slots.append(slot)
+        called.append(now)
+    _timed(node, args.rate, serve)
+    clock = time.time_ns
     start = clock()
     t0 = start + int(WARMUP_S * 1e9)
     t1 = t0 + int(args.window_s * 1e9)
     _spin(executor, t1 + int(GRACE_S * 1e9))
     return t0, t1, slots, called
+
+
+def publisher(args, rclpy):
+    """Publish a 12-joint ``JointState`` stamped with each slot of an rclpy timer."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    node = rclpy.create_node('bench_publisher')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+    pub = node.create_publisher(JointState, '~/setpoints', qos)
+    msg = JointState()
+    msg.name = [f'joint_{i}' for i in range(12)]
+    msg.position = [0.0] * 12
+    msg.velocity = [0.0] * 12
+
+    def serve(slot, _now):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(slot, 1_000_000_000)
+        pub.publish(msg)
+    _timed(node, args.rate, serve)
+    _spin(executor, time.time_ns() + int(args.duration_s * 1e9))
+    return None
 
 
 def main(argv=None):
@@ -114,6 +157,9 @@ def main(argv=None):
     t = sub.add_parser('timer')
     t.add_argument('rate', type=float)
     t.add_argument('window_s', type=float)
+    p = sub.add_parser('publisher')
+    p.add_argument('rate', type=float)
+    p.add_argument('duration_s', type=float)
     args = parser.parse_args(argv)
     fifo = False
     if args.fifo:
@@ -125,6 +171,8 @@ def main(argv=None):
     import rclpy
     rclpy.init()
     try:
+        if args.kind == 'publisher':
+            return publisher(args, rclpy) or 0
         t0, t1, planned, happened = (stream if args.kind == 'stream' else timer)(args, rclpy)
     finally:
         rclpy.try_shutdown()
