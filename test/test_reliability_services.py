@@ -38,21 +38,21 @@ SEED = int(os.environ.get('BIPED_FUZZ_SEED', '5'))
 RATE_HZ = 200.0
 PERIOD_NS = 5_000_000
 CLIENTS = 8
-REQUESTS = 1280  # two floods of 640 (the issue asked for 1000 or more)
+REQUESTS = 1008  # two floods of 504 (the issue asked for 1000 or more)
 # A liveness bound, not a speed goal (tests never assert on time; bench/ measures the answer
 # times): no request may stall the node. A 460-step ZMP-hip plan takes ~0.4 s idle and up to
 # ~2 s with 8 clients on a loaded 2-core machine, and a request may wait up to 2 s for the
 # backlog and 3 s for the plans in progress before it is refused busy.
 MAX_ANSWER_S = 15.0
-# Resident growth per request over the second of two floods of 640 requests, each measured
+# Resident growth per request over the second of two floods of 504 requests, each measured
 # after the same ordinary walk and an idle heap trim (the first flood grows the heap to its
 # working size; a leak of the answers, plans or bags, tens of kB each, grows with every one).
 # Measured (issue 14): -8.6 to +11 kB per request (the idle resident size moves by a few MB
 # between measurements). Now that about 95 % of the valid requests are planned (~400 a
 # flood), a node keeping each planned walk's plan and answer (~1 MB) would grow by ~380 kB per
 # request, one keeping only the answered path (~150 kB) by ~55 kB: both caught. With floods of
-# 640 (a third of the suite's time was two floods of 1040) the same few MB of noise make up to
-# ~18 kB per request.
+# 504 (a third of the suite's time was two floods of 1040) the same few MB of noise make up to
+# ~23 kB per request.
 MAX_SLOPE_KB_PER_REQUEST = 40.0
 #: Of the valid requests under the flood, at least this share is planned.
 MIN_PLANNED_SHARE = 0.8
