@@ -199,3 +199,23 @@ def test_the_lead_in_keeps_each_instant_one_time():
     for start in plan.swing_start_s:
         assert start in breaks
     assert plan.duration_s == breaks[-1]
+
+
+def test_the_support_hull_distance_is_scipy_s_convex_hull_s():
+    """The ZMP's distance beyond the support is the largest over the hull's facets (qhull)."""
+    from biped_gait_planner.core.kernels import hull_outside
+    from scipy.spatial import ConvexHull
+    rng = np.random.default_rng(23)
+    for corners in (4, 8):
+        p = rng.normal(scale=0.1, size=(300, corners, 2))
+        z = rng.normal(scale=0.15, size=(300, 2))
+        got = hull_outside(p, z)
+        want = [np.max(ConvexHull(q).equations @ np.append(zz, 1.0)) for q, zz in zip(p, z)]
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+        assert (got > 0).any() and (got < 0).any()
+    # A repeated corner adds no edge; a NaN corner or ZMP makes no figure but NaN or -inf.
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [1, 1]], float)
+    assert hull_outside(square[None], np.array([[0.5, 1.25]]))[0] == pytest.approx(0.25)
+    assert hull_outside(square[None], np.array([[0.5, 0.4]]))[0] == pytest.approx(-0.4)
+    assert np.isnan(hull_outside(square[None], np.array([[np.nan, 0.4]]))[0])
+    assert hull_outside(np.full((1, 3, 2), np.nan), np.zeros((1, 2)))[0] == -np.inf

@@ -1,5 +1,5 @@
 """
-Compiled loops of the 3D robot (numba): leg inverse kinematics, link frames, reaction, torques.
+Compiled loops of the 3D robot (numba): leg IK, link frames, reaction, torques, support hull.
 
 :mod:`.body3d` describes the robot and what these loops compute; here they run over a whole
 batch of samples in machine code. Each sample's recursion runs in a scratch of one sample's
@@ -390,6 +390,49 @@ def leg_ik(hip, ankle, foot_pitch, heading, pelvis_yaw, turning, offset, thigh,
     return out
 
 
+@numba.njit(cache=True, nogil=True)
+def hull_outside(p, z):   # pragma: no cover (compiled)
+    """
+    Return how far each point ``z`` (n, 2) lies beyond the convex hull of its ``p`` (n, k, 2).
+
+    Every pair of corners is a candidate edge; an edge of the hull has every corner on one
+    side of its line (within 1e-9 m), and the figure is the largest signed distance of the
+    point beyond such an edge's line, its normal pointing away from the corners. An edge
+    with a NaN corner or of length <= 1e-9 m counts for nothing; -inf without an edge.
+    """
+    n, k = p.shape[0], p.shape[1]
+    out = np.empty(n)
+    for s in range(n):
+        best = -np.inf
+        for i in range(k):
+            for j in range(i + 1, k):
+                d0, d1 = p[s, j, 0] - p[s, i, 0], p[s, j, 1] - p[s, i, 1]
+                length = np.hypot(d0, d1)
+                if not length > 1e-9:
+                    continue
+                nx, ny = d1 / length, -d0 / length
+                offset = nx * p[s, i, 0] + ny * p[s, i, 1]
+                ahead, behind, finite = -np.inf, np.inf, True
+                for c in range(k):
+                    side = nx * p[s, c, 0] + ny * p[s, c, 1] - offset
+                    if side != side:
+                        finite = False
+                    ahead, behind = max(ahead, side), min(behind, side)
+                if not finite:
+                    continue
+                beyond = nx * z[s, 0] + ny * z[s, 1] - offset
+                if ahead <= 1e-9:
+                    value = beyond
+                elif behind >= -1e-9:
+                    value = -beyond
+                else:
+                    continue
+                if best == best and (value != value or value > best):
+                    best = value    # (NaN once a NaN: numpy's max)
+        out[s] = best
+    return out
+
+
 def warm_up() -> None:
     """
     Load every loop now, on a one-joint tree and one sample (compiling it if not cached).
@@ -407,3 +450,4 @@ def warm_up() -> None:
     torques(*tree, *motion, *masses, np.zeros(1, np.int64), np.zeros((1, 1, 2, 3)))
     leg = np.zeros((1, 3, 3)) + np.array([[0.0], [0.0], [0.6]])
     leg_ik(leg, np.zeros((1, 3, 3)), one, one, one, False, 0.1, 0.3, 0.3)
+    hull_outside(np.zeros((1, 3, 2)), np.zeros((1, 2)))

@@ -15,7 +15,7 @@ from typing import Any, List, Sequence, Tuple
 import numpy as np
 from scipy.interpolate import PPoly
 
-from . import interpolation as ip
+from . import interpolation as ip, kernels
 from .body3d import Motion, point_wrench, robot_wrench, shipped_robot_3d, Wrench3D
 from .efforts import joint_efforts, motion_of
 from .legs3d import FEET, joint_arrays, KINDS, legs_3d
@@ -370,23 +370,5 @@ def polygon_outside(plan, points, pos, zmp_x, zmp_y):
     for rows, columns in ((down[0] & down[1], slice(0, 8)), (down[0] & ~down[1], slice(0, 4)),
                           (~down[0] & down[1], slice(4, 8))):
         if rows.any():
-            outside[rows] = _hull_outside(p[rows, columns], z[rows])
+            outside[rows] = kernels.hull_outside(p[rows, columns], z[rows])
     return outside
-
-
-def _hull_outside(p, z):
-    """Return how far each point ``z`` (n, 2) lies beyond the hull of its ``p`` (n, k, 2)."""
-    first, second = np.triu_indices(p.shape[1], 1)      # every pair of corners: an edge
-    d = p[:, second] - p[:, first]
-    length = np.hypot(d[..., 0], d[..., 1])
-    with np.errstate(invalid='ignore', divide='ignore'):
-        nx, ny = d[..., 1] / length, -d[..., 0] / length   # (n, edges)
-        offset = nx * p[:, first, 0] + ny * p[:, first, 1]
-        side = (nx[..., None] * p[:, None, :, 0] + ny[..., None] * p[:, None, :, 1]
-                - offset[..., None])                    # (n, edges, corners)
-        beyond = nx * z[:, :1] + ny * z[:, 1:] - offset
-    ahead, behind = side.max(axis=2), side.min(axis=2)
-    valid = length > 1e-9
-    edge_out = valid & (ahead <= 1e-9)      # every corner behind: the normal points out
-    edge_in = valid & (behind >= -1e-9)     # every corner ahead: it points in
-    return np.where(edge_out, beyond, np.where(edge_in, -beyond, -np.inf)).max(axis=1)
