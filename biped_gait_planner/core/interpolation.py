@@ -202,10 +202,18 @@ def restrict(pp: PPoly, t0: float, t1: float) -> PPoly:
 
 def _reexpand(pp, bases):
     """Coefficients of ``pp`` on intervals starting at ``bases`` (Taylor series at each base)."""
-    px = pp.x
+    idx, h = _bases_in(pp.x, bases)
+    return _taylor(pp.c[:, idx], h.reshape(h.shape + (1,) * (pp.c.ndim - 2)))
+
+
+def _bases_in(px, bases):
+    """Return the interval of breakpoints ``px`` holding each base, and the offset in it."""
     idx = np.clip(np.searchsorted(px, bases, side='right') - 1, 0, len(px) - 2)
-    h = bases - px[idx]
-    c = pp.c[:, idx]
+    return idx, bases - px[idx]
+
+
+def _taylor(c, h):
+    """Return cubic coefficients ``c`` (4, ...) moved by ``h`` along their variable."""
     return np.array([
         c[0],
         3 * c[0] * h + c[1],
@@ -231,8 +239,12 @@ def merge(channels) -> PPoly:
     Every channel must cover the same domain; the result evaluates all channels in one call.
     """
     x = np.unique(np.concatenate([pp.x for pp in channels]))
-    columns = [_reexpand(pp, x[:-1]) for pp in channels]
-    return PPoly.construct_fast(np.stack(columns, axis=-1), x, extrapolate=False)
+    c = np.empty((4, len(x) - 1, len(channels)))
+    h = np.empty((len(x) - 1, len(channels)))
+    for k, pp in enumerate(channels):   # gathered, then moved in one pass
+        idx, h[:, k] = _bases_in(pp.x, x[:-1])
+        c[:, :, k] = pp.c[:, idx]
+    return PPoly.construct_fast(_taylor(c, h), x, extrapolate=False)
 
 
 def knot_jumps(pp: PPoly, orders=(0, 1, 2)) -> np.ndarray:
