@@ -200,19 +200,19 @@ def restrict(pp: PPoly, t0: float, t1: float) -> PPoly:
     return PPoly.construct_fast(_reexpand(pp, x[:-1]), x, extrapolate=False)
 
 
-def _reexpand(pp, bases):
+def _reexpand(pp: PPoly, bases: np.ndarray) -> np.ndarray:
     """Coefficients of ``pp`` on intervals starting at ``bases`` (Taylor series at each base)."""
     idx, h = _bases_in(pp.x, bases)
     return _taylor(pp.c[:, idx], h.reshape(h.shape + (1,) * (pp.c.ndim - 2)))
 
 
-def _bases_in(px, bases):
+def _bases_in(px: np.ndarray, bases: np.ndarray) -> tuple:
     """Return the interval of breakpoints ``px`` holding each base, and the offset in it."""
     idx = np.clip(np.searchsorted(px, bases, side='right') - 1, 0, len(px) - 2)
     return idx, bases - px[idx]
 
 
-def _taylor(c, h):
+def _taylor(c: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Return cubic coefficients ``c`` (4, ...) moved by ``h`` along their variable."""
     return np.array([
         c[0],

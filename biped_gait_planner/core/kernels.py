@@ -391,7 +391,7 @@ def leg_ik(hip, ankle, foot_pitch, heading, pelvis_yaw, turning, offset, thigh,
 
 
 @numba.njit(cache=True, nogil=True)
-def hull_outside(p, z):   # pragma: no cover (compiled)
+def hull_outside(p: np.ndarray, z: np.ndarray) -> np.ndarray:   # pragma: no cover
     """
     Return how far each point ``z`` (n, 2) lies beyond the convex hull of its ``p`` (n, k, 2).
 
