@@ -18,6 +18,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE1 = ROOT / 'config' / 'table1.yaml'
+#: After a service is first seen: time for its server to match this client's response reader.
+DISCOVERY_GRACE_S = 0.2
 
 
 def node_command():
@@ -68,6 +70,7 @@ class Client:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.lock = threading.Lock()
+        self._clients = {}
         self._stop = False
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -91,18 +94,35 @@ class Client:
         return bool(wait_for(lambda: all(self.node.count_publishers(t) > 0 for t in topics),
                              timeout))
 
+    def service_client(self, srv_type, name, timeout=20.0):
+        """
+        Return this node's client of the service ``name``, once the service is there.
+
+        Each service's client is made at its first use and kept. Fast DDS drops a response
+        when the server has not yet matched the client's response reader 100 ms after the
+        request came ("failed to send response (timeout)": the call is never answered), so a
+        client is not made anew for each call, and one that had to wait for the service (new,
+        or the node restarted) waits DISCOVERY_GRACE_S more for that match.
+        """
+        with self.lock:
+            client = self._clients.get((srv_type, name))
+            if client is None:
+                client = self._clients[(srv_type, name)] = self.node.create_client(srv_type,
+                                                                                   name)
+        if not client.service_is_ready():
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise TimeoutError(f'service {name} not available')
+            time.sleep(DISCOVERY_GRACE_S)
+        return client
+
     def call(self, srv_type, name, request, timeout=20.0):
         """Call a service and return the response (raise on timeout)."""
-        client = self.node.create_client(srv_type, name)
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise TimeoutError(f'service {name} not available')
-        future = client.call_async(request)
+        future = self.service_client(srv_type, name, timeout).call_async(request)
         end = time.monotonic() + timeout
         while not future.done():
             if time.monotonic() > end:
                 raise TimeoutError(f'service {name} did not answer')
             time.sleep(0.01)
-        self.node.destroy_client(client)
         return future.result()
 
     def close(self):
