@@ -7,6 +7,7 @@ Used by the node and reliability tests and by ``bench/bench_node.py``.
 import os
 from pathlib import Path
 import shutil
+import struct
 import subprocess
 import sys
 import threading
@@ -87,6 +88,24 @@ class Client:
             with self.lock:
                 box.append(msg)
         self.node.create_subscription(msg_type, topic, cb, qos(depth, transient))
+        return box
+
+    def subscribe_stamps(self, msg_type, topic, depth=1000):
+        """
+        Subscribe and return the list the messages' header stamps (ns) are appended to.
+
+        The messages are not deserialised (the stamp is read from the CDR bytes), so this
+        process keeps up with a 1 kHz stream on a busy machine: a reader that falls more than
+        the writer's history behind loses samples, which the node did publish.
+        """
+        box = []
+
+        def cb(data):
+            # CDR: a 4-byte encapsulation header (byte 1: 1 = little endian), then the stamp.
+            sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+            with self.lock:
+                box.append(sec * 1_000_000_000 + nanosec)
+        self.node.create_subscription(msg_type, topic, cb, qos(depth), raw=True)
         return box
 
     def wait_for_publishers(self, topics, timeout: float = 30.0) -> bool:

@@ -150,8 +150,12 @@ def rss_mb(pid):
 
 def stamp_gaps(msgs, period_ns):
     """Return (skipped, duplicates_or_backwards) of consecutive stamps on a fixed grid."""
-    stamps = np.array([stamp_ns(m) for m in msgs], dtype=np.int64)
-    d = np.diff(stamps)
+    return grid_gaps([stamp_ns(m) for m in msgs], period_ns)
+
+
+def grid_gaps(stamps, period_ns):
+    """Return (skipped, duplicates_or_backwards) of consecutive stamps (ns) on a fixed grid."""
+    d = np.diff(np.asarray(stamps, dtype=np.int64))
     skipped = int(np.sum(np.maximum(np.rint(d / period_ns).astype(np.int64) - 1, 0)))
     return skipped, int(np.sum(d <= 0))
 

@@ -3,7 +3,8 @@ The 1 kHz stream under full CPU load (issue 5).
 
 Two busy-loop processes (bounded, stopped by the test) keep both cores busy while the node
 streams at 1 kHz and records. Every sample is published (the bag, written after each publish,
-has every stamp of the grid; a subscriber in this process sees them too), and /diagnostics
+has every stamp of the grid; a subscriber in this process, reading only the stamps, sees them
+too), and /diagnostics
 reports the lateness, over the whole run and over the last 10 s.
 """
 
@@ -12,7 +13,7 @@ import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from harness.reliability import (Client, Hog, NODE, stamp_gaps, stamp_ns, start_node,
+from harness.reliability import (Client, grid_gaps, Hog, NODE, stamp_ns, start_node,
                                  wait_for)
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -33,7 +34,7 @@ def test_1khz_under_full_cpu_load(ros_env, tmp_path):
     client = Client(ros_env, 'load_client')
     hog = None
     try:
-        cart = client.subscribe(JointState, f'{NODE}/setpoints', 20000)
+        cart = client.subscribe_stamps(JointState, f'{NODE}/setpoints', 20000)
         diags = client.subscribe(DiagnosticArray, '/diagnostics', 100)
         assert wait_for(lambda: len(cart) > 1000, 30.0), log.read_text()[-2000:]
         hog = Hog(LOAD_S + 5.0)
@@ -46,14 +47,14 @@ def test_1khz_under_full_cpu_load(ros_env, tmp_path):
         # The subscriber catches up (on a busy machine it can lag seconds behind the stream)
         # before the node stops: what it had not received then is never delivered.
         now_ns = time.time_ns()
-        assert wait_for(lambda: cart and stamp_ns(cart[-1]) >= now_ns, 60.0)
+        assert wait_for(lambda: cart and cart[-1] >= now_ns, 60.0)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(30) == 0
         time.sleep(0.5)
-        seen = [stamp_ns(m) for m in cart]
+        seen = list(cart)
         # The samples and statuses stamped while loaded (read now: delivery lags on a busy
         # machine, and the 1 Hz diagnostics timer may fire late).
-        window = [m for m in cart if load_start_ns <= stamp_ns(m) < load_end_ns]
+        window = [s for s in seen if load_start_ns <= s < load_end_ns]
         loaded_diags = [m for m in diags if load_start_ns <= stamp_ns(m) < load_end_ns]
     finally:
         if hog is not None:
@@ -73,7 +74,7 @@ def test_1khz_under_full_cpu_load(ros_env, tmp_path):
     # it saw (discovery takes seconds on a busy machine: the stream starts before) to the last
     # (the node stops with samples in flight), every one.
     assert len(window) >= 0.95 * RATE_HZ * LOAD_S
-    assert stamp_gaps(window, PERIOD_NS) == (0, 0)
+    assert grid_gaps(window, PERIOD_NS) == (0, 0)
     assert seen == recorded[(recorded >= seen[0]) & (recorded <= seen[-1])].tolist()
     # Lateness is reported under load, over the whole run and over the last 10 s.
     values = [{kv.key: kv.value for kv in m.status[0].values} for m in loaded_diags]
