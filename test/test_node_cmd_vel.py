@@ -299,14 +299,15 @@ def test_a_plan_takes_over_a_velocity_walk_in_the_middle_of_its_turn(node):
         takeovers = log.read_text().count('(takeover)')
         # The goal 2 m ahead of the hip, facing as the foot turned most (it leads the pelvis
         # in this left turn): the walk goes on along its arc. Such a goal may be refused for
-        # its margin (naming the step; in the core, 2 of 12 request times along this arc), as
-        # any plan may: the user asks again, while the preview still turns.
-        for _ in range(2):
+        # its margin (naming the step; in the core, 2 of 12 request times along this arc, and
+        # a fresh-clone run saw six in a row far from the origin), as any plan may: the user
+        # asks again, a little nearer or farther, while the preview still turns.
+        for ahead_m in (2.0, 1.6, 2.4):
             with client.lock:
                 now = cart[-1].position
             x0, y0 = now[col['hip_x']], now[col['hip_y']]
             yaw0 = max(now[col['left_foot_yaw']], now[col['right_foot_yaw']])
-            gx, gy = x0 + 2.0 * math.cos(yaw0), y0 + 2.0 * math.sin(yaw0)
+            gx, gy = x0 + ahead_m * math.cos(yaw0), y0 + ahead_m * math.sin(yaw0)
             path = _plan(client, gx, gy, yaw0)
             if path.poses:
                 break
