@@ -301,12 +301,14 @@ def test_a_plan_takes_over_a_velocity_walk_in_the_middle_of_its_turn(node):
         # in this left turn): the walk goes on along its arc. Such a goal may be refused for
         # its margin (naming the step; in the core, 2 of 12 request times along this arc, and
         # a fresh-clone run saw six in a row far from the origin), as any plan may: the user
-        # asks again, a little nearer or farther, while the preview still turns.
-        for ahead_m in (2.0, 1.6, 2.4):
+        # asks again, nearer, farther, or facing as the pelvis or the other foot, while the
+        # preview still turns.
+        for ahead_m, facing in ((2.0, max), (1.6, max), (2.4, max), (2.0, None), (2.0, min)):
             with client.lock:
                 now = cart[-1].position
             x0, y0 = now[col['hip_x']], now[col['hip_y']]
-            yaw0 = max(now[col['left_foot_yaw']], now[col['right_foot_yaw']])
+            feet = (now[col['left_foot_yaw']], now[col['right_foot_yaw']])
+            yaw0 = now[col['hip_yaw']] if facing is None else facing(feet)
             gx, gy = x0 + ahead_m * math.cos(yaw0), y0 + ahead_m * math.sin(yaw0)
             path = _plan(client, gx, gy, yaw0)
             if path.poses:
