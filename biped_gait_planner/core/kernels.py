@@ -83,18 +83,12 @@ def _forward(s, parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, tur
     for j in range(len(parent)):
         c, m = j + 1, parent[j]
         rm = r[m]
-        o0, o1, o2 = origin[j, 0], origin[j, 1], origin[j, 2]
-        ar0 = rm[0, 0] * o0 + rm[0, 1] * o1 + rm[0, 2] * o2
-        ar1 = rm[1, 0] * o0 + rm[1, 1] * o1 + rm[1, 2] * o2
-        ar2 = rm[2, 0] * o0 + rm[2, 1] * o1 + rm[2, 2] * o2
+        ar0, ar1, ar2, wa0, wa1, wa2, a0, a1, a2 = _carried(m, origin[j], acc, rm, w, dw)
         w0, w1, w2 = w[m, 0], w[m, 1], w[m, 2]
         d0, d1, d2 = dw[m, 0], dw[m, 1], dw[m, 2]
-        wa0, wa1, wa2 = w1 * ar2 - w2 * ar1, w2 * ar0 - w0 * ar2, w0 * ar1 - w1 * ar0
         p[c, 0], p[c, 1], p[c, 2] = p[m, 0] + ar0, p[m, 1] + ar1, p[m, 2] + ar2
         v[c, 0], v[c, 1], v[c, 2] = v[m, 0] + wa0, v[m, 1] + wa1, v[m, 2] + wa2
-        acc[c, 0] = acc[m, 0] + (d1 * ar2 - d2 * ar1) + (w1 * wa2 - w2 * wa1)
-        acc[c, 1] = acc[m, 1] + (d2 * ar0 - d0 * ar2) + (w2 * wa0 - w0 * wa2)
-        acc[c, 2] = acc[m, 2] + (d0 * ar1 - d1 * ar0) + (w0 * wa1 - w1 * wa0)
+        acc[c, 0], acc[c, 1], acc[c, 2] = a0, a1, a2
         if k_axis[j] == -2:   # fixed: the child turns with its parent
             for a in range(3):
                 w[c, a], dw[c, a] = w[m, a], dw[m, a]
@@ -114,6 +108,26 @@ def _forward(s, parent, origin, k_axis, axis, skew, skew2, base, pitch, yaw, tur
 
 
 @numba.njit(cache=True, nogil=True, inline='always')
+def _carried(m, o, acc, rm, w, dw):   # pragma: no cover (compiled)
+    """
+    Return R o, w x R o and the acceleration of the point at ``o`` (its frame) of link m.
+
+    a = a_m + w' x R o + w x (w x R o): a child's origin, a link's centre of mass.
+    """
+    o0, o1, o2 = o[0], o[1], o[2]
+    ar0 = rm[0, 0] * o0 + rm[0, 1] * o1 + rm[0, 2] * o2
+    ar1 = rm[1, 0] * o0 + rm[1, 1] * o1 + rm[1, 2] * o2
+    ar2 = rm[2, 0] * o0 + rm[2, 1] * o1 + rm[2, 2] * o2
+    w0, w1, w2 = w[m, 0], w[m, 1], w[m, 2]
+    d0, d1, d2 = dw[m, 0], dw[m, 1], dw[m, 2]
+    wa0, wa1, wa2 = w1 * ar2 - w2 * ar1, w2 * ar0 - w0 * ar2, w0 * ar1 - w1 * ar0
+    a0 = acc[m, 0] + (d1 * ar2 - d2 * ar1) + (w1 * wa2 - w2 * wa1)
+    a1 = acc[m, 1] + (d2 * ar0 - d0 * ar2) + (w2 * wa0 - w0 * wa2)
+    a2 = acc[m, 2] + (d0 * ar1 - d1 * ar0) + (w0 * wa1 - w1 * wa0)
+    return ar0, ar1, ar2, wa0, wa1, wa2, a0, a1, a2
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
 def _link_wrench(i, mk, com, ii, gravity, p, acc, r, w, dw, out):   # pragma: no cover
     """
     Write link ``i``'s force f, moment c x f and spin R (I b' + b x I b) into ``out`` (3, 3).
@@ -122,17 +136,10 @@ def _link_wrench(i, mk, com, ii, gravity, p, acc, r, w, dw, out):   # pragma: no
     b = R^T w and b' = R^T w' are its body rates.
     """
     ri = r[i]
-    o0, o1, o2 = com[0], com[1], com[2]
-    ar0 = ri[0, 0] * o0 + ri[0, 1] * o1 + ri[0, 2] * o2
-    ar1 = ri[1, 0] * o0 + ri[1, 1] * o1 + ri[1, 2] * o2
-    ar2 = ri[2, 0] * o0 + ri[2, 1] * o1 + ri[2, 2] * o2
+    ar0, ar1, ar2, _, _, _, a0, a1, a2 = _carried(i, com, acc, ri, w, dw)
     w0, w1, w2 = w[i, 0], w[i, 1], w[i, 2]
     d0, d1, d2 = dw[i, 0], dw[i, 1], dw[i, 2]
-    wa0, wa1, wa2 = w1 * ar2 - w2 * ar1, w2 * ar0 - w0 * ar2, w0 * ar1 - w1 * ar0
     c0, c1, c2 = p[i, 0] + ar0, p[i, 1] + ar1, p[i, 2] + ar2
-    a0 = acc[i, 0] + (d1 * ar2 - d2 * ar1) + (w1 * wa2 - w2 * wa1)
-    a1 = acc[i, 1] + (d2 * ar0 - d0 * ar2) + (w2 * wa0 - w0 * wa2)
-    a2 = acc[i, 2] + (d0 * ar1 - d1 * ar0) + (w0 * wa1 - w1 * wa0)
     f0, f1, f2 = mk * (a0 + 0.0), mk * (a1 + 0.0), mk * (a2 + gravity)
     out[0, 0], out[0, 1], out[0, 2] = f0, f1, f2
     out[1, 0], out[1, 1], out[1, 2] = c1 * f2 - c2 * f1, c2 * f0 - c0 * f2, c0 * f1 - c1 * f0
