@@ -113,9 +113,12 @@ class Client:
         return bool(wait_for(lambda: all(self.node.count_publishers(t) > 0 for t in topics),
                              timeout))
 
-    def service_client(self, srv_type, name, timeout=20.0):
+    def service_client(self, srv_type, name, timeout=20.0, kept=None):
         """
         Return this node's client of the service ``name``, once the service is there.
+
+        ``kept``: the dict the clients are kept in (default: this Client's own; a caller
+        that wants clients of its own, as several concurrent callers do, passes its dict).
 
         Each service's client is made at its first use and kept. Fast DDS drops a response
         when the server has not yet matched the client's response reader 100 ms after the
@@ -123,11 +126,11 @@ class Client:
         client is not made anew for each call, and one that had to wait for the service (new,
         or the node restarted) waits DISCOVERY_GRACE_S more for that match.
         """
+        kept = self._clients if kept is None else kept
         with self.lock:
-            client = self._clients.get((srv_type, name))
+            client = kept.get((srv_type, name))
             if client is None:
-                client = self._clients[(srv_type, name)] = self.node.create_client(srv_type,
-                                                                                   name)
+                client = kept[(srv_type, name)] = self.node.create_client(srv_type, name)
         if not client.service_is_ready():
             if not client.wait_for_service(timeout_sec=timeout):
                 raise TimeoutError(f'service {name} not available')

@@ -91,18 +91,9 @@ class Services:
         self.client = client
         self.node = node
         self._clients = {}
-        self._lock = threading.Lock()
 
     def _get(self, srv_type, name):
-        key = (srv_type, name)
-        with self._lock:
-            cli = self._clients.get(key)
-            if cli is None:
-                cli = self.client.node.create_client(srv_type, f'{self.node}/{name}')
-                self._clients[key] = cli
-        if not cli.service_is_ready() and not cli.wait_for_service(timeout_sec=20.0):
-            raise TimeoutError(f'service {name} not available')
-        return cli
+        return self.client.service_client(srv_type, f'{self.node}/{name}', kept=self._clients)
 
     def call(self, srv_type, name, request, timeout=20.0):
         """Call and return ``(response, seconds)``; raise TimeoutError after ``timeout``."""
