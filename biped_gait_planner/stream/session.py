@@ -358,8 +358,6 @@ class WalkSession:
                     check_facing(boundary)
                 start_x, middle = takeover_start(boundary)
                 kind = 'takeover'
-                self._log_start_mismatch(request_start_x if log_start else None, start_x,
-                                         f'walking (takeover at t = {boundary.time_s:.3f} s)')
                 goal_x, side_kw = plan_arguments((start_x, middle, boundary.heading_rad),
                                                  goal_x, goal_y, yaw, params, max_steps,
                                                  takeover=True, strides=strides)
@@ -375,6 +373,9 @@ class WalkSession:
                                       f'starts from the standing pose')
                     boundary = None
                 else:
+                    # Logged once the start is known: a fallback to standing logs its own.
+                    self._log_start_mismatch(request_start_x if log_start else None, start_x,
+                                             f'walking (takeover at t = {boundary.time_s:.3f} s)')
                     offset_ns = int(round(boundary.time_s * 1e9))
                     continuity_of = (base.plan, boundary.time_s)
             if boundary is None:
